@@ -1,0 +1,47 @@
+# mpci-codegen: the two commands are `make codegen` (set up, emit and check the C)
+# and `make test`. Everything runs in a virtual environment made here (.venv).
+
+PYTHON ?= python3
+CC ?= cc
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+CONFIG ?= mpci_codegen/configs/ur5.toml
+OUT ?= generated
+CHECK_FLAGS := -std=c99 -Wall -Wextra -Werror -O2
+
+.PHONY: all install codegen check verify test clean distclean
+
+all: codegen
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[test]'
+	touch $@
+
+install: $(STAMP)
+
+## codegen: emit generated/<robot>/ from CONFIG, compile it warning-free, verify it against the reference
+codegen: $(STAMP)
+	$(PY) -m mpci_codegen codegen --config $(CONFIG) --out $(OUT)
+	$(MAKE) --no-print-directory check
+	$(PY) -m mpci_codegen verify --config $(CONFIG) --out $(OUT)
+
+## check: every generated .c compiles alone with -std=c99 -Wall -Wextra -Werror
+check:
+	@for f in $(OUT)/*/*.c; do \
+	  echo "$(CC) $(CHECK_FLAGS) -c $$f"; \
+	  $(CC) $(CHECK_FLAGS) -c $$f -o /dev/null || exit 1; \
+	done
+
+## test: the test suite
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+clean:
+	rm -rf .pytest_cache build *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

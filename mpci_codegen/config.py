@@ -1,0 +1,218 @@
+"""Controller configuration: a TOML file read into a frozen, validated dataclass.
+
+The file has three tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
+IV-A values)::
+
+    [robot]       name = "ur5"  (or urdf = "arm.urdf"),  frame = "tool0"
+    [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step
+    [output]      prefix = "mpci_ur5"
+
+Every value is checked when the dataclass is built; a bad one raises
+:class:`~mpci_codegen.errors.ConfigError` naming the field (``controller.p``) and what
+would be valid. Unknown keys are errors, not ignored.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import asdict, dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+from .mpc import a_scalar
+
+__all__ = ["ControllerConfig", "load_config", "default_config", "DEFAULT_CONFIG"]
+
+#: The default configuration file shipped with the package (UR5, Section IV-A).
+DEFAULT_CONFIG = "ur5.toml"
+
+_C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+_SCHEMA: dict[str, dict[str, str]] = {
+    "robot": {"name": "robot", "urdf": "urdf", "frame": "frame", "locked_joints": "locked_joints"},
+    "controller": {
+        "dt": "dt",
+        "p": "p",
+        "m": "m",
+        "gamma_theta": "gamma_theta",
+        "gamma_w": "gamma_w",
+        "k_i": "k_i",
+        "half_step": "half_step",
+    },
+    "output": {"prefix": "prefix"},
+}
+_FIELD_NAME = {attr: f"{table}.{key}" for table, keys in _SCHEMA.items() for key, attr in keys.items()}
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything code generation needs, validated.
+
+    Attributes:
+        robot: ``example-robot-data`` name (``"ur5"``), or ``None`` with ``urdf``.
+        urdf: path of a URDF file, or ``None`` with ``robot``.
+        frame: end-effector frame name; ``None`` takes the named robot's default.
+        locked_joints: extra joints fixed at zero position.
+        dt: control period Δt [s].
+        p: prediction horizon [steps]; ``m``: control horizon [steps], ``p ≥ m ≥ 1``.
+        gamma_theta: Γθ,i, one weight per prediction step (p values, ≥ 0) [1/rad].
+        gamma_w: Γw,i, one weight per control step (m values, ≥ 0) [s²/rad].
+        k_i: K_I,i of eq (74), one per prediction step (p values, ≥ 0) [1];
+            eq (54) divides them by Δt.
+        half_step: evaluate M and h at the half-step state (63)-(64).
+        prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
+    """
+
+    robot: str | None = "ur5"
+    urdf: str | None = None
+    frame: str | None = None
+    locked_joints: tuple[str, ...] = ()
+    dt: float = 0.025
+    p: int = 5
+    m: int = 5
+    gamma_theta: tuple[float, ...] = (150.0, 120.0, 90.0, 60.0, 30.0)
+    gamma_w: tuple[float, ...] = (0.5, 0.4, 0.3, 0.2, 0.1)
+    k_i: tuple[float, ...] = (0.003,) * 5
+    half_step: bool = True
+    prefix: str = field(default="")
+
+    def __post_init__(self) -> None:
+        f = _FIELD_NAME
+        if (self.robot is None) == (self.urdf is None):
+            raise ConfigError("robot", "give exactly one of robot.name (a known robot) and robot.urdf (a file)")
+        for attr in ("robot", "urdf", "frame"):
+            val = getattr(self, attr)
+            if val is not None and (not isinstance(val, str) or not val):
+                raise ConfigError(f[attr], f"must be a non-empty string, got {val!r}")
+        if self.urdf is not None and self.frame is None:
+            raise ConfigError("robot.frame", "a URDF robot needs its end-effector frame name")
+        locked = self.locked_joints
+        if not isinstance(locked, (list, tuple)) or not all(isinstance(x, str) for x in locked):
+            raise ConfigError(f["locked_joints"], f"must be a list of joint names, got {locked!r}")
+        object.__setattr__(self, "locked_joints", tuple(locked))
+
+        dt = self.dt
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+            raise ConfigError(f["dt"], f"must be a finite number > 0 [s], got {dt!r}")
+        object.__setattr__(self, "dt", float(dt))
+        for attr in ("p", "m"):
+            val = getattr(self, attr)
+            if isinstance(val, bool) or not isinstance(val, int) or val < 1:
+                raise ConfigError(f[attr], f"must be an integer >= 1 [steps], got {val!r}")
+        if self.p < self.m:
+            raise ConfigError(
+                f["p"], f"the prediction horizon p={self.p} must be >= the control horizon m={self.m}"
+            )
+        for attr, length, what in (("gamma_theta", self.p, "p"), ("gamma_w", self.m, "m"), ("k_i", self.p, "p")):
+            object.__setattr__(self, attr, _weights(f[attr], getattr(self, attr), length, what))
+        if not any(self.gamma_theta):
+            raise ConfigError(f["gamma_theta"], "all weights are zero: the controller would track nothing")
+        if not isinstance(self.half_step, bool):
+            raise ConfigError(f["half_step"], f"must be true or false, got {self.half_step!r}")
+        _check_hessian(self)
+
+        prefix = self.prefix or (f"mpci_{self.robot}" if self.robot else f"mpci_{Path(self.urdf or '').stem}")
+        if not isinstance(prefix, str) or not _C_IDENT.match(prefix):
+            raise ConfigError(
+                f["prefix"], f"must be a C identifier (letters, digits, '_', not starting with a digit), got {prefix!r}"
+            )
+        object.__setattr__(self, "prefix", prefix)
+
+    @property
+    def name(self) -> str:
+        """Short robot name for folders: the prefix without ``mpci_``."""
+        return self.prefix[5:] if self.prefix.startswith("mpci_") and len(self.prefix) > 5 else self.prefix
+
+    def replace(self, **changes: Any) -> "ControllerConfig":
+        """A validated copy with some fields changed."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values by table, as in the TOML file (``None`` entries dropped)."""
+        flat = asdict(self)
+        out: dict[str, dict[str, Any]] = {}
+        for table, keys in _SCHEMA.items():
+            out[table] = {}
+            for key, attr in keys.items():
+                val = flat[attr]
+                if val is None:
+                    continue
+                out[table][key] = list(val) if isinstance(val, tuple) else val
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "configuration") -> "ControllerConfig":
+        """Build from nested tables as read from TOML; unknown tables or keys are errors."""
+        kwargs: dict[str, Any] = {}
+        for table, content in data.items():
+            if table not in _SCHEMA:
+                raise ConfigError(table, f"unknown table in {where}: valid tables are {', '.join(_SCHEMA)}")
+            if not isinstance(content, dict):
+                raise ConfigError(table, f"must be a table ([{table}]), got {content!r}")
+            for key, val in content.items():
+                if key not in _SCHEMA[table]:
+                    raise ConfigError(
+                        f"{table}.{key}", f"unknown key: valid keys of [{table}] are {', '.join(_SCHEMA[table])}"
+                    )
+                kwargs[_SCHEMA[table][key]] = val
+        if "urdf" in kwargs and "robot" not in kwargs:
+            kwargs["robot"] = None
+        return cls(**kwargs)
+
+
+def _weights(name: str, values: Any, length: int, what: str) -> tuple[float, ...]:
+    if not isinstance(values, (list, tuple)):
+        raise ConfigError(name, f"must be a list of {length} numbers (one per step, {what}={length}), got {values!r}")
+    if len(values) != length:
+        raise ConfigError(name, f"has {len(values)} values, needs {length} (one per step, {what}={length})")
+    out = []
+    for i, v in enumerate(values):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ConfigError(name, f"value {i + 1} is {v!r}: weights must be finite numbers >= 0")
+        out.append(float(v))
+    return tuple(out)
+
+
+def _check_hessian(cfg: ControllerConfig) -> None:
+    """Refuse a singular or nearly singular ``H`` (26): its scalar m × m pattern decides."""
+    a = a_scalar(cfg.p, cfg.m) * cfg.dt**2
+    h = a.T @ np.diag(np.square(cfg.gamma_theta)) @ a + np.diag(np.square(cfg.gamma_w))
+    eig = np.linalg.eigvalsh(h)
+    if eig[0] <= 1e-12 * eig[-1]:
+        raise ConfigError(
+            "controller.gamma_theta, controller.gamma_w",
+            f"H = AᵀΓθᵀΓθA + ΓwᵀΓw (eq 26) is singular (eigenvalues {eig[0]:.3g} to {eig[-1]:.3g}): "
+            "give every gamma_w a positive weight, or gamma_theta positive weights on the last steps",
+        )
+
+
+def load_config(path: str | Path) -> ControllerConfig:
+    """Read and validate a TOML configuration file.
+
+    A relative ``robot.urdf`` is taken relative to the file's folder.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError("", f"cannot read the configuration file {path}: {exc.strerror}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("", f"{path} is not valid TOML: {exc}") from exc
+    urdf = data.get("robot", {}).get("urdf") if isinstance(data.get("robot"), dict) else None
+    if isinstance(urdf, str) and urdf and not Path(urdf).is_absolute():
+        data["robot"]["urdf"] = str((path.parent / urdf).resolve())
+    return ControllerConfig.from_dict(data, where=str(path))
+
+
+def default_config() -> ControllerConfig:
+    """The shipped default: the UR5 with the paper's Section IV-A values."""
+    with resources.as_file(resources.files("mpci_codegen") / "configs" / DEFAULT_CONFIG) as path:
+        return load_config(path)

@@ -1,0 +1,258 @@
+"""Stage 2 of the pipeline: symbolic dynamics and kinematics in CasADi SX.
+
+Everything here is built from the Pinocchio model's own data (joint placements, joint
+axes, link inertias, gravity) with 3-vector algebra, so that the expression graphs stay
+lean. PyPI's ``pin`` wheels carry no ``pinocchio.casadi``; these functions take its
+place and are checked against Pinocchio's numeric ``rnea``, ``crba``,
+``framesForwardKinematics`` and ``getFrameJacobian``.
+
+Conventions:
+    * joint frames follow Pinocchio: the pose of joint ``i`` in its parent is
+      ``jointPlacements[i] * M_joint(q_i)``;
+    * twists and Jacobian rows are ordered ``[ω; v]`` (Lynch & Park, the paper's
+      source); Pinocchio's ``[v; ω]`` is converted at the boundary;
+    * model constants within ``SNAP = 1e-14`` of 0 or ±1 (rounding residue of
+      ``rpy`` angles such as ``cos(π/2) = 6e-17``) are taken as exactly 0 or ±1, which
+      removes dead operations and moves no result by more than 1e-15.
+
+Units: q in rad (m for prismatic joints), dq in rad/s, ddq in rad/s², tau in N·m (N).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .robot import RobotModel
+
+__all__ = ["SNAP", "rnea", "forward_kinematics", "body_jacobian", "dynamics_functions"]
+
+SNAP = 1e-14
+
+
+def _const(a: np.ndarray) -> np.ndarray:
+    """Snap rounding residue to exact 0 and ±1."""
+    a = np.array(a, dtype=float, copy=True)
+    a[np.abs(a) < SNAP] = 0.0
+    a[np.abs(a - 1.0) < SNAP] = 1.0
+    a[np.abs(a + 1.0) < SNAP] = -1.0
+    return a
+
+
+def _mul(R, v):
+    """3×3 times 3-vector; R and v are lists (rows) of SX scalars or floats."""
+    return [R[r][0] * v[0] + R[r][1] * v[1] + R[r][2] * v[2] for r in range(3)]
+
+
+def _mul_t(R, v):
+    """Rᵀ v."""
+    return [R[0][c] * v[0] + R[1][c] * v[1] + R[2][c] * v[2] for c in range(3)]
+
+
+def _matmul(A, B):
+    return [[A[r][0] * B[0][c] + A[r][1] * B[1][c] + A[r][2] * B[2][c] for c in range(3)] for r in range(3)]
+
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _add(a, b):
+    return [a[k] + b[k] for k in range(3)]
+
+
+def _sub(a, b):
+    return [a[k] - b[k] for k in range(3)]
+
+
+def _scale(s, a):
+    return [s * a[k] for k in range(3)]
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _rows(a: np.ndarray):
+    a = _const(a)
+    return [[float(x) for x in row] for row in a] if a.ndim == 2 else [float(x) for x in a]
+
+
+class _Joint:
+    """One joint's constant data: placement, axis, kind and link inertia."""
+
+    def __init__(self, model: pin.Model, jid: int):
+        kind = model.joints[jid].shortname()
+        placement = model.jointPlacements[jid]
+        self.R0 = _rows(placement.rotation)
+        self.p0 = _rows(placement.translation)
+        self.revolute = kind.startswith("JointModelR")
+        if kind[-1] in "XYZ" and not kind.endswith("Unaligned"):
+            axis = np.zeros(3)
+            axis["XYZ".index(kind[-1])] = 1.0
+        else:
+            axis = np.array(model.joints[jid].extract().axis, dtype=float)
+        self.axis = _rows(axis)
+        self.aligned = int(np.count_nonzero(_const(axis))) == 1
+        inertia = model.inertias[jid]
+        self.mass = float(inertia.mass)
+        self.com = _rows(inertia.lever)
+        self.Ic = _rows(inertia.inertia)
+
+    def motion(self, q):
+        """Pose (R, p) of the joint frame in its parent frame at position ``q``."""
+        if not self.revolute:
+            return self.R0, _add(self.p0, _mul(self.R0, _scale(q, self.axis)))
+        c, s = ca.cos(q), ca.sin(q)
+        a = self.axis
+        if self.aligned:
+            k = [i for i in range(3) if a[i] != 0.0][0]
+            sg = a[k]
+            i, j = (k + 1) % 3, (k + 2) % 3
+            Rj = [[0.0] * 3 for _ in range(3)]
+            Rj[k][k] = 1.0
+            Rj[i][i] = c
+            Rj[j][j] = c
+            Rj[i][j] = -sg * s
+            Rj[j][i] = sg * s
+        else:  # Rodrigues' formula about a unit axis
+            t = 1 - c
+            Rj = [
+                [c + a[0] * a[0] * t, a[0] * a[1] * t - a[2] * s, a[0] * a[2] * t + a[1] * s],
+                [a[1] * a[0] * t + a[2] * s, c + a[1] * a[1] * t, a[1] * a[2] * t - a[0] * s],
+                [a[2] * a[0] * t - a[1] * s, a[2] * a[1] * t + a[0] * s, c + a[2] * a[2] * t],
+            ]
+        return _matmul(self.R0, Rj), self.p0
+
+    def subspace(self):
+        """Motion subspace (linear, angular) of the joint, in its own frame."""
+        zero = [0.0, 0.0, 0.0]
+        return (zero, self.axis) if self.revolute else (self.axis, zero)
+
+    def momentum(self, lin, ang):
+        """Spatial inertia times a motion: (linear momentum, angular momentum about origin)."""
+        hl = _scale(self.mass, _add(lin, _cross(ang, self.com)))
+        ha = _add(_mul(self.Ic, ang), _cross(self.com, hl))
+        return hl, ha
+
+
+def _joints(robot: RobotModel) -> list[_Joint]:
+    return [_Joint(robot.model, jid) for jid in range(1, robot.model.njoints)]
+
+
+def _elems(x) -> list:
+    return [x[k] for k in range(x.numel())]
+
+
+def rnea(robot: RobotModel, q, dq, ddq) -> ca.SX:
+    """Recursive Newton-Euler: ``tau = M(q) ddq + h(q, dq)`` as an SX column.
+
+    Args:
+        q, dq, ddq: SX (or DM) columns of length ``n`` [rad, rad/s, rad/s²].
+
+    Returns:
+        SX column ``tau`` [N·m], gravity included (the model's ``gravity``).
+    """
+    joints = _joints(robot)
+    q, dq, ddq = _elems(q), _elems(dq), _elems(ddq)
+    g = _rows(robot.model.gravity.linear)
+    # Base: zero velocity, acceleration -g (gravity as a fictitious base acceleration).
+    v_l, v_a = [0.0] * 3, [0.0] * 3
+    a_l, a_a = [-g[0], -g[1], -g[2]], [0.0] * 3
+    poses, forces = [], []
+    for i, jt in enumerate(joints):
+        R, p = jt.motion(q[i])
+        s_l, s_a = jt.subspace()
+        # Parent motion in this joint's frame: ang' = Rᵀ ang, lin' = Rᵀ (lin + ang × p).
+        pv_a = _mul_t(R, v_a)
+        pv_l = _mul_t(R, _add(v_l, _cross(v_a, p)))
+        pa_a = _mul_t(R, a_a)
+        pa_l = _mul_t(R, _add(a_l, _cross(a_a, p)))
+        v_a = _add(pv_a, _scale(dq[i], s_a))
+        v_l = _add(pv_l, _scale(dq[i], s_l))
+        # a = X a_parent + S ddq + v × (S dq)
+        sd_l, sd_a = _scale(dq[i], s_l), _scale(dq[i], s_a)
+        a_a = _add(_add(pa_a, _scale(ddq[i], s_a)), _cross(v_a, sd_a))
+        a_l = _add(_add(pa_l, _scale(ddq[i], s_l)), _add(_cross(v_a, sd_l), _cross(v_l, sd_a)))
+        # f = I a + v ×* (I v)
+        hl, ha = jt.momentum(v_l, v_a)
+        fl, fa = jt.momentum(a_l, a_a)
+        fl = _add(fl, _cross(v_a, hl))
+        fa = _add(fa, _add(_cross(v_a, ha), _cross(v_l, hl)))
+        poses.append((R, p))
+        forces.append([fl, fa])
+    tau = [None] * len(joints)
+    for i in reversed(range(len(joints))):
+        fl, fa = forces[i]
+        s_l, s_a = joints[i].subspace()
+        tau[i] = _dot(s_l, fl) + _dot(s_a, fa)
+        if i > 0:
+            R, p = poses[i]
+            pfl = _mul(R, fl)
+            pfa = _add(_mul(R, fa), _cross(p, pfl))
+            forces[i - 1][0] = _add(forces[i - 1][0], pfl)
+            forces[i - 1][1] = _add(forces[i - 1][1], pfa)
+    return ca.vertcat(*tau)
+
+
+def _chain(robot: RobotModel, q):
+    """World poses (R, p) of every joint frame, and of the end-effector frame."""
+    q = _elems(q)
+    R_w, p_w = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0, 0.0, 0.0]
+    out = []
+    for i, jt in enumerate(_joints(robot)):
+        R, p = jt.motion(q[i])
+        p_w = _add(p_w, _mul(R_w, p))
+        R_w = _matmul(R_w, R)
+        out.append((R_w, p_w, jt))
+    frame = robot.model.frames[robot.frame_id]
+    R_j, p_j, _ = out[frame.parentJoint - 1]
+    Rf, pf = _rows(frame.placement.rotation), _rows(frame.placement.translation)
+    ee = (_matmul(R_j, Rf), _add(p_j, _mul(R_j, pf)))
+    return out, ee
+
+
+def forward_kinematics(robot: RobotModel, q) -> ca.SX:
+    """Homogeneous pose ``T`` (4×4 SX) of the end-effector frame in the base frame [m]."""
+    _, (R, p) = _chain(robot, q)
+    rows = [R[r] + [p[r]] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+def body_jacobian(robot: RobotModel, q) -> ca.SX:
+    """Body Jacobian ``J_b`` (6×n SX) of the end-effector frame, rows ``[ω; v]``.
+
+    ``V_b = J_b(q) dq`` is the frame's twist expressed in the frame itself
+    (rad/s for ω, m/s for v).
+    """
+    joints, (Rf, pf) = _chain(robot, q)
+    parent = robot.model.frames[robot.frame_id].parentJoint
+    cols = []
+    for i, (R_j, p_j, jt) in enumerate(joints):
+        if i >= parent:  # joints after the frame's parent do not move it
+            cols.append(ca.SX.zeros(6, 1))
+            continue
+        axis_w = _mul(R_j, jt.axis)
+        if jt.revolute:
+            w_b = _mul_t(Rf, axis_w)
+            v_b = _mul_t(Rf, _cross(axis_w, _sub(pf, p_j)))
+        else:
+            w_b = [0.0, 0.0, 0.0]
+            v_b = _mul_t(Rf, axis_w)
+        cols.append(ca.vertcat(*w_b, *v_b))
+    return ca.horzcat(*cols)
+
+
+def dynamics_functions(robot: RobotModel, prefix: str = "") -> dict[str, ca.Function]:
+    """CasADi functions ``rnea(q, dq, ddq) -> tau``, ``fk(q) -> T``, ``jacobian(q) -> J_b``."""
+    n = robot.n
+    q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
+    opts = {"cse": True}
+    return {
+        "rnea": ca.Function(prefix + "rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)],
+                            ["q", "dq", "ddq"], ["tau"], opts),
+        "fk": ca.Function(prefix + "fk", [q], [forward_kinematics(robot, q)], ["q"], ["T"], opts),
+        "jacobian": ca.Function(prefix + "jacobian", [q], [body_jacobian(robot, q)],
+                                ["q"], ["J_b"], opts),
+    }

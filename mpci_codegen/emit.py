@@ -1,0 +1,232 @@
+"""Stage 4 of the pipeline: emit the control laws as one C file and one header.
+
+Code generation follows four separate steps: validate (the configuration is a
+validated :class:`~mpci_codegen.config.ControllerConfig`) → build the CasADi functions
+(:mod:`mpci_codegen.laws`) → generate C with CasADi and render the documentation
+templates of ``templates/`` → write ``<out>/<robot>/<prefix>.{c,h,json}``.
+
+The output is deterministic: the same configuration and tool versions give the same
+bytes (no dates, no machine paths). The JSON holds the configuration, the robot data,
+the gains, each function's signature and operation count, and SHA-256 digests.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from string import Template
+
+import casadi as ca
+import pinocchio as pin
+
+from . import __version__
+from .config import ControllerConfig
+from .errors import CodegenError
+from .laws import LAWS, build_functions, joint_gains, n_operations
+from .robot import ROBOTS, RobotModel, load_robot
+
+__all__ = ["EmitResult", "emit", "templates_dir", "load_metadata", "robot_for"]
+
+#: (template, output suffix) pairs rendered next to the CasADi output.
+TEMPLATES = (("header_doc.h.in", ".h"), ("source_doc.c.in", ".c"))
+
+_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "qd_now": "rad", "qd_preview": "rad",
+          "z": "rad*s", "z_next": "rad*s", "tau": "N*m", "T": "m (position), 1 (rotation)"}
+_MEANING = {
+    "rnea": "inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler)",
+    "fk": "homogeneous pose T of the end-effector frame in the base frame",
+    "joint_mpc": "joint-space MPC, eqs (29), (33), (36)",
+    "joint_mpci": "joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61)",
+}
+
+
+@dataclass(frozen=True)
+class EmitResult:
+    """Paths written by :func:`emit` and the metadata they carry."""
+
+    folder: Path
+    source: Path
+    header: Path
+    metadata_file: Path
+    metadata: dict
+
+
+def templates_dir() -> Path:
+    """The project's ``templates/`` folder (beside the package, in an editable install)."""
+    path = Path(__file__).resolve().parent.parent / "templates"
+    if not path.is_dir():
+        raise CodegenError(
+            f"the templates folder is missing (looked in {path}): install mpci-codegen from its "
+            "source tree with 'pip install -e .'"
+        )
+    return path
+
+
+def robot_for(cfg: ControllerConfig) -> RobotModel:
+    """Load the robot a configuration names."""
+    if cfg.robot is not None:
+        return load_robot(cfg.robot, frame=cfg.frame, locked_joints=cfg.locked_joints)
+    return load_robot(urdf=cfg.urdf, frame=cfg.frame, locked_joints=cfg.locked_joints)
+
+
+def _shape(sp: ca.Sparsity) -> list[int]:
+    return [sp.size1(), sp.size2()]
+
+
+def _signature(f: ca.Function) -> dict:
+    def side(names, sparsity):
+        return [{"name": nm, "shape": _shape(sparsity(i)), "unit": _UNITS.get(nm, "")} for i, nm in enumerate(names)]
+
+    return {
+        "symbol": f.name(),
+        "inputs": side(f.name_in(), f.sparsity_in),
+        "outputs": side(f.name_out(), f.sparsity_out),
+        "operations": n_operations(f),
+        "sz_w": int(f.sz_w()),
+        "sz_iw": int(f.sz_iw()),
+    }
+
+
+def _api_doc(signatures: dict[str, dict]) -> str:
+    lines = []
+    for law, sig in signatures.items():
+        def fmt(items):
+            return ", ".join(f"{x['name']}[{x['shape'][0]}x{x['shape'][1]}]" for x in items)
+
+        lines.append(f" * {sig['symbol']}({fmt(sig['inputs'])}) -> ({fmt(sig['outputs'])})")
+        lines.append(f" *     {_MEANING[law]}; {sig['operations']} operations.")
+    return "\n".join(lines)
+
+
+_STATIC_FN = re.compile(
+    r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+    r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n)",
+    re.M,
+)
+_RELEASE_FN = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{\n)", re.M)
+
+
+def _silence_unused(source: str) -> str:
+    """Mark CasADi's unused parameters as used, for -Wextra -Werror."""
+    source = _STATIC_FN.sub(r"\1  (void)iw; (void)w; (void)mem;\n", source)
+    return _RELEASE_FN.sub(r"\1  (void)mem;\n", source)
+
+
+def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:
+    if cfg.robot is not None:
+        return f"example-robot-data:{ROBOTS[cfg.robot].urdf}"
+    digest = hashlib.sha256(Path(robot.urdf).read_bytes()).hexdigest()
+    return f"{Path(robot.urdf).name} (sha256 {digest})"
+
+
+def _write(path: Path, data: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(data, encoding="utf-8", newline="\n")
+    os.replace(tmp, path)
+
+
+def _fmt_list(xs) -> str:
+    return "[" + ", ".join(repr(float(x)) for x in xs) + "]"
+
+
+def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
+    """Generate ``<out_root>/<robot>/<prefix>.c``, ``.h`` and ``.json`` for a configuration.
+
+    Raises:
+        CodegenError: the output folder cannot be written, or CasADi fails.
+        RobotModelError: the configured robot cannot be loaded.
+    """
+    robot = robot_for(cfg)
+    functions = build_functions(robot, cfg)
+    folder = Path(out_root) / cfg.name
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise CodegenError(f"cannot write to the output folder {folder}: {exc.strerror}") from exc
+
+    base = cfg.prefix
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            gen = ca.CodeGenerator(f"{base}.c", {"with_header": True, "casadi_real": "double", "indent": 2})
+            for f in functions.values():
+                gen.add(f)
+            gen.generate(tmp + os.sep)
+        except RuntimeError as exc:  # pragma: no cover - CasADi internal failure
+            raise CodegenError(f"CasADi code generation failed: {exc}") from exc
+        c_text = Path(tmp, f"{base}.c").read_text(encoding="utf-8")
+        h_text = Path(tmp, f"{base}.h").read_text(encoding="utf-8")
+
+    gains = joint_gains(cfg)
+    signatures = {law: _signature(functions[law]) for law in LAWS}
+    fields = {
+        "prefix": base,
+        "robot": robot.name,
+        "version": __version__,
+        "n": robot.n,
+        "joints": ", ".join(robot.joint_names),
+        "frame": robot.frame,
+        "dt": repr(cfg.dt),
+        "p": cfg.p,
+        "m": cfg.m,
+        "half_step": "yes" if cfg.half_step else "no",
+        "gamma_theta": _fmt_list(cfg.gamma_theta),
+        "gamma_w": _fmt_list(cfg.gamma_w),
+        "k_i": _fmt_list(cfg.k_i),
+        "k_row": "[" + ", ".join(f"{x:.17g}" for x in gains.k) + "]",
+        "api": _api_doc(signatures),
+    }
+    tdir = templates_dir()
+    rendered = {suffix: Template((tdir / name).read_text(encoding="utf-8")).substitute(fields) for name, suffix in TEMPLATES}
+    guard = f"{base.upper()}_H"
+    header = rendered[".h"] + f"#ifndef {guard}\n#define {guard}\n\n" + h_text + f"\n#endif /* {guard} */\n"
+    source = rendered[".c"] + _silence_unused(c_text)
+
+    metadata = {
+        "generator": f"mpci-codegen {__version__}",
+        "casadi": ca.__version__,
+        "pinocchio": pin.__version__,
+        "config": cfg.to_dict(),
+        "robot": {
+            "name": robot.name,
+            "source": _robot_source(robot, cfg),
+            "n": robot.n,
+            "joints": list(robot.joint_names),
+            "frame": robot.frame,
+            "effort_limit": robot.effort_limit.tolist(),
+            "lower": robot.lower.tolist(),
+            "upper": robot.upper.tolist(),
+        },
+        "gains": asdict(gains),
+        "functions": signatures,
+        "files": {
+            f"{base}.c": hashlib.sha256(source.encode()).hexdigest(),
+            f"{base}.h": hashlib.sha256(header.encode()).hexdigest(),
+        },
+    }
+    paths = (folder / f"{base}.c", folder / f"{base}.h", folder / f"{base}.json")
+    try:
+        _write(paths[0], source)
+        _write(paths[1], header)
+        _write(paths[2], json.dumps(metadata, indent=2, sort_keys=True, ensure_ascii=False) + "\n")
+    except OSError as exc:
+        raise CodegenError(f"cannot write the generated files in {folder}: {exc.strerror}") from exc
+    return EmitResult(folder, paths[0], paths[1], paths[2], metadata)
+
+
+def load_metadata(folder: str | os.PathLike) -> dict:
+    """Read the ``<prefix>.json`` of a generated folder."""
+    folder = Path(folder)
+    files = sorted(folder.glob("*.json"))
+    if len(files) != 1:
+        raise CodegenError(
+            f"{folder} should hold exactly one generated <prefix>.json, found {len(files)}: run 'make codegen'"
+        )
+    return json.loads(files[0].read_text(encoding="utf-8"))

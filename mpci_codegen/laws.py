@@ -1,0 +1,126 @@
+"""Stage 3 of the pipeline: the per-step control laws as CasADi functions.
+
+Joint space, Section III-A. With ``K_mpc = k ⊗ I_n`` (:func:`~mpci_codegen.mpc.k_mpc_row`)
+the first optimal acceleration (33) reduces to ``n``-vector algebra on the preview
+columns ``θd(k+i)``:
+
+    w* = Σ_i k_i (θd(k+i) − θ − iΔt θ̇)                        (29), (33)
+       = Σ_i k_i θd(k+i) − σ₀ θ − σ₁ θ̇,   σ₀ = Σ k_i,  σ₁ = Δt Σ i k_i.
+
+MPC-I (Algorithm 1) adds the integral state ``z = Σ θe Δt`` with ``θe = θd − θ`` (39):
+``z ← z + (θd(k) − θ)Δt`` (line 7, before use), ``S_θe = (c ⊗ I) z`` with
+``c_i = 2i+1`` (55), and ``E* = E + K_I S_θe`` with ``K_I = diag(K_I,i)/Δt ⊗ I`` (53),
+(54), so ``w_I* = w* + κ z`` with ``κ = Σ_i k_i K_I,i (2i+1) / Δt``.
+
+The torque (36)/(61) ``τ = M(θ̃) w + h(θ̃, θ̃̇)`` is one RNEA call with acceleration
+``w``, at the half-step state (63)-(64) ``θ̃ = θ + θ̇Δt/2 + w(Δt/2)²/2``,
+``θ̃̇ = θ̇ + wΔt/2`` when ``half_step`` is set, else at ``(θ, θ̇)``.
+
+Units: θ in rad, θ̇ in rad/s, z in rad·s, τ in N·m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+
+from .config import ControllerConfig
+from .dynamics import forward_kinematics, rnea
+from .mpc import integral_coefficients, k_mpc_row
+from .robot import RobotModel
+
+__all__ = ["JointGains", "joint_gains", "build_functions", "LAWS"]
+
+#: The functions every generated file contains, in order, with their argument names.
+LAWS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "rnea": (("q", "dq", "ddq"), ("tau",)),
+    "fk": (("q",), ("T",)),
+    "joint_mpc": (("q", "dq", "qd_preview"), ("tau",)),
+    "joint_mpci": (("q", "dq", "qd_now", "qd_preview", "z"), ("tau", "z_next")),
+}
+
+
+@dataclass(frozen=True)
+class JointGains:
+    """Scalar constants of the joint-space laws (all exact functions of the config).
+
+    Attributes:
+        k: the row of ``K_mpc = k ⊗ I_n`` (p values) [1/s²].
+        sigma0: Σ k_i [1/s²]; ``sigma1``: Δt Σ i k_i [1/s].
+        kappa: Σ k_i K_I,i (2i+1) / Δt [1/s³], the integral gain on ``z``.
+    """
+
+    k: tuple[float, ...]
+    sigma0: float
+    sigma1: float
+    kappa: float
+
+
+def joint_gains(cfg: ControllerConfig) -> JointGains:
+    """The constants of :class:`JointGains` for a configuration."""
+    k = k_mpc_row(cfg.p, cfg.m, cfg.dt, cfg.gamma_theta, cfg.gamma_w)
+    c = integral_coefficients(cfg.p)
+    return JointGains(
+        k=tuple(float(x) for x in k),
+        sigma0=math.fsum(k),
+        sigma1=cfg.dt * math.fsum((i + 1) * k[i] for i in range(cfg.p)),
+        kappa=math.fsum(k[i] * cfg.k_i[i] * c[i] for i in range(cfg.p)) / cfg.dt,
+    )
+
+
+def _torque(robot: RobotModel, cfg: ControllerConfig, q, dq, w):
+    if cfg.half_step:
+        h = cfg.dt / 2
+        return rnea(robot, q + dq * h + 0.5 * w * h * h, dq + w * h, w)
+    return rnea(robot, q, dq, w)
+
+
+def _acceleration(gains: JointGains, q, dq, qd_preview):
+    acc = -gains.sigma0 * q - gains.sigma1 * dq
+    for i, ki in enumerate(gains.k):
+        acc = acc + ki * qd_preview[:, i]
+    return acc
+
+
+def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
+    """The CasADi functions of :data:`LAWS`, named ``<prefix>_<law>``.
+
+    Inputs and outputs are dense columns (``qd_preview`` is ``n × p``, column ``i``
+    is ``θd(k+i)``; ``T`` is 4×4), so the C layout is column-major.
+    """
+    n, p = robot.n, cfg.p
+    gains = joint_gains(cfg)
+    q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
+    qd_now, z = ca.SX.sym("qd_now", n), ca.SX.sym("z", n)
+    qd_preview = ca.SX.sym("qd_preview", n, p)
+    opts = {"cse": True}
+
+    def fn(law, inputs, outputs):
+        names_in, names_out = LAWS[law]
+        return ca.Function(f"{cfg.prefix}_{law}", inputs, outputs, list(names_in), list(names_out), opts)
+
+    w = _acceleration(gains, q, dq, qd_preview)
+    z_next = z + (qd_now - q) * cfg.dt
+    w_i = w + gains.kappa * z_next
+    return {
+        "rnea": fn("rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)]),
+        "fk": fn("fk", [q], [forward_kinematics(robot, q)]),
+        "joint_mpc": fn("joint_mpc", [q, dq, qd_preview], [_torque(robot, cfg, q, dq, w)]),
+        "joint_mpci": fn("joint_mpci", [q, dq, qd_now, qd_preview, z], [_torque(robot, cfg, q, dq, w_i), z_next]),
+    }
+
+
+def n_operations(f: ca.Function) -> int:
+    """Arithmetic operations of an SX function (instructions less inputs, outputs, constants)."""
+    ops = 0
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER):
+            ops += 1
+    return ops
+
+
+__all__.append("n_operations")

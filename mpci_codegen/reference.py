@@ -1,0 +1,89 @@
+"""The NumPy reference of the control laws: Pinocchio numerics and NumPy linear algebra.
+
+Independent of the CasADi path on purpose, so that agreement means something:
+the dynamics are Pinocchio's own ``rnea`` and ``framesForwardKinematics``, and the
+gains are the full Kronecker matrices of :mod:`mpci_codegen.mpc` solved with
+``numpy.linalg.solve``, applied as the paper writes them (29), (33), (53)-(55), (62):
+
+    E* = Θd − I_a θ − I_b θ̇ + K_I S_θe,   S_θe = (c ⊗ I) z_next,   w = K_mpc E*.
+
+The functions have the same signatures as the generated C (see
+:class:`mpci_codegen.runtime.GeneratedLibrary`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .config import ControllerConfig
+from .inputs import as_input
+from .mpc import integral_coefficients, k_mpc, prediction_matrices
+from .robot import RobotModel
+
+__all__ = ["Reference"]
+
+
+class Reference:
+    """Reference implementation of ``rnea``, ``fk``, ``joint_mpc`` and ``joint_mpci``.
+
+    Args:
+        robot: the loaded robot.
+        cfg: the controller configuration (its ``dt``, ``p``, ``m``, weights, ``k_i``,
+            ``half_step``).
+    """
+
+    def __init__(self, robot: RobotModel, cfg: ControllerConfig):
+        self.robot, self.cfg = robot, cfg
+        self.n, self.p = robot.n, cfg.p
+        self._model = robot.model
+        self._data = robot.model.createData()
+        n, p = self.n, self.p
+        self.I_a, self.I_b, self.A = prediction_matrices(n, p, cfg.m, cfg.dt)
+        self.K_mpc = k_mpc(n, p, cfg.m, cfg.dt, cfg.gamma_theta, cfg.gamma_w)
+        self.K_I = np.kron(np.diag(cfg.k_i), np.eye(n)) / cfg.dt
+        self.C = np.kron(integral_coefficients(p).reshape(p, 1), np.eye(n))
+
+    # -- dynamics -----------------------------------------------------------------
+    def rnea(self, q, dq, ddq) -> np.ndarray:
+        """``tau = M(q) ddq + h(q, dq)`` [N·m] from Pinocchio's ``rnea``."""
+        n = self.n
+        q, dq, ddq = (as_input(k, v, (n,)) for k, v in (("q", q), ("dq", dq), ("ddq", ddq)))
+        return np.array(pin.rnea(self._model, self._data, q, dq, ddq))
+
+    def fk(self, q) -> np.ndarray:
+        """Pose ``T`` (4×4) of the end-effector frame in the base frame."""
+        q = as_input("q", q, (self.n,))
+        pin.framesForwardKinematics(self._model, self._data, q)
+        return np.array(self._data.oMf[self.robot.frame_id].homogeneous)
+
+    # -- laws ---------------------------------------------------------------------
+    def _torque(self, q, dq, w):
+        if self.cfg.half_step:
+            h = self.cfg.dt / 2
+            q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
+        return np.array(pin.rnea(self._model, self._data, q, dq, w))
+
+    def _error(self, q, dq, qd_preview):
+        theta_d = qd_preview.reshape(-1, order="F")  # Θd(k+1) of (24): columns stacked
+        return theta_d - self.I_a @ q - self.I_b @ dq  # E_θ(k+1|k), eq (29)
+
+    def joint_mpc(self, q, dq, qd_preview) -> np.ndarray:
+        """Joint-space MPC torque, eqs (29), (33), (36) [N·m]."""
+        n, p = self.n, self.p
+        q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
+        qd_preview = as_input("qd_preview", qd_preview, (n, p))
+        w = self.K_mpc @ self._error(q, dq, qd_preview)
+        return self._torque(q, dq, w)
+
+    def joint_mpci(self, q, dq, qd_now, qd_preview, z) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-space MPC-I (Algorithm 1): returns ``(tau [N·m], z_next [rad·s])``."""
+        n, p = self.n, self.p
+        q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
+        qd_now = as_input("qd_now", qd_now, (n,))
+        qd_preview = as_input("qd_preview", qd_preview, (n, p))
+        z = as_input("z", z, (n,))
+        z_next = z + (qd_now - q) * self.cfg.dt  # lines 5-7: θe = θd − θ, integrated
+        e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
+        w = self.K_mpc @ e_star  # (62)
+        return self._torque(q, dq, w), z_next  # (61), (63)-(64)
