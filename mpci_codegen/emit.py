@@ -27,6 +27,7 @@ import pinocchio as pin
 from . import __version__
 from .config import ControllerConfig
 from .errors import CodegenError
+from .inputs import UNITS
 from .laws import LAWS, build_functions, joint_gains, n_operations
 from .robot import ROBOTS, RobotModel, load_robot
 
@@ -35,8 +36,6 @@ __all__ = ["EmitResult", "emit", "templates_dir", "load_metadata", "robot_for"]
 #: (template, output suffix) pairs rendered next to the CasADi output.
 TEMPLATES = (("header_doc.h.in", ".h"), ("source_doc.c.in", ".c"))
 
-_UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "qd_now": "rad", "qd_preview": "rad",
-          "z": "rad*s", "z_next": "rad*s", "tau": "N*m", "T": "m (position), 1 (rotation)"}
 _MEANING = {
     "rnea": "inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler)",
     "fk": "homogeneous pose T of the end-effector frame in the base frame",
@@ -80,7 +79,7 @@ def _shape(sp: ca.Sparsity) -> list[int]:
 
 def _signature(f: ca.Function) -> dict:
     def side(names, sparsity):
-        return [{"name": nm, "shape": _shape(sparsity(i)), "unit": _UNITS.get(nm, "")} for i, nm in enumerate(names)]
+        return [{"name": nm, "shape": _shape(sparsity(i)), "unit": UNITS.get(nm, "")} for i, nm in enumerate(names)]
 
     return {
         "symbol": f.name(),

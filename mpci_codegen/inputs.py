@@ -6,10 +6,14 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["as_input"]
+__all__ = ["as_input", "UNITS"]
+
+#: Units of the laws' arguments, by name (also written into the generated metadata).
+UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "qd_now": "rad", "qd_preview": "rad",
+         "z": "rad*s", "z_next": "rad*s", "tau": "N*m", "T": "m (position), 1 (rotation)"}
 
 
-def as_input(name: str, value, shape: tuple[int, ...], unit: str = "") -> np.ndarray:
+def as_input(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a C-contiguous float64 array of exactly ``shape``, all finite.
 
     A length-``n`` vector must have shape ``(n,)``; an ``n × p`` matrix ``(n, p)``.
@@ -27,6 +31,6 @@ def as_input(name: str, value, shape: tuple[int, ...], unit: str = "") -> np.nda
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         where = idx[0] if len(idx) == 1 else idx
-        unit_s = f" [{unit}]" if unit else ""
+        unit_s = f" [{UNITS[name]}]" if name in UNITS else ""
         raise InputError(f"{name}{unit_s} contains {arr[idx]} at index {where}: every entry must be finite")
     return np.ascontiguousarray(arr)

@@ -85,7 +85,7 @@ class _CFunction:
 
     def __init__(self, lib: ctypes.CDLL, sig: dict):
         self.symbol = sig["symbol"]
-        self.inputs = [(x["name"], tuple(x["shape"]), x["unit"]) for x in sig["inputs"]]
+        self.inputs = [(x["name"], tuple(x["shape"])) for x in sig["inputs"]]
         self.outputs = [(x["name"], tuple(x["shape"])) for x in sig["outputs"]]
         fn = getattr(lib, self.symbol)
         fn.argtypes = [ctypes.POINTER(_DP), ctypes.POINTER(_DP), ctypes.POINTER(ctypes.c_longlong), _DP, ctypes.c_int]
@@ -96,12 +96,12 @@ class _CFunction:
 
     def __call__(self, *args):
         if len(args) != len(self.inputs):
-            names = ", ".join(n for n, _, _ in self.inputs)
+            names = ", ".join(n for n, _ in self.inputs)
             raise TypeError(f"{self.symbol} takes {len(self.inputs)} inputs ({names}), got {len(args)}")
         arrays = []
-        for (name, shape, unit), value in zip(self.inputs, args):
+        for (name, shape), value in zip(self.inputs, args):
             expect = (shape[0],) if shape[1] == 1 else shape
-            arr = as_input(name, value, expect, unit)
+            arr = as_input(name, value, expect)
             arrays.append(np.asfortranarray(arr) if arr.ndim == 2 else arr)
         outs = [np.zeros(shape, order="F") for _, shape in self.outputs]
         arg = (_DP * len(arrays))(*[a.ctypes.data_as(_DP) for a in arrays])

@@ -1,0 +1,105 @@
+"""C emission: committed output equals a fresh regeneration, compiles alone, documents itself."""
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from conftest import GENERATED
+from mpci_codegen.config import default_config
+from mpci_codegen.emit import emit
+from mpci_codegen.errors import CodegenError
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-c"]
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    return emit(default_config(), tmp_path_factory.mktemp("gen"))
+
+
+def test_committed_generated_equals_fresh_regeneration(fresh):
+    committed = sorted(p.name for p in (GENERATED / "ur5").iterdir())
+    assert committed == sorted(p.name for p in fresh.folder.iterdir())
+    for name in committed:
+        assert (GENERATED / "ur5" / name).read_bytes() == (fresh.folder / name).read_bytes(), (
+            f"generated/ur5/{name} differs from a fresh 'make codegen'"
+        )
+
+
+def test_emission_is_deterministic(fresh, tmp_path):
+    again = emit(default_config(), tmp_path)
+    for path in (fresh.source, fresh.header, fresh.metadata_file):
+        assert path.read_bytes() == (again.folder / path.name).read_bytes()
+
+
+def test_metadata_digests_match_files(fresh):
+    meta = json.loads(fresh.metadata_file.read_text())
+    import hashlib
+
+    for name, digest in meta["files"].items():
+        assert hashlib.sha256((fresh.folder / name).read_bytes()).hexdigest() == digest
+    assert set(meta["functions"]) == {"rnea", "fk", "joint_mpc", "joint_mpci"}
+    assert meta["functions"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
+
+
+@pytest.mark.parametrize("compiler", ["cc", "clang"])
+def test_c_compiles_alone_warning_free(fresh, tmp_path, compiler):
+    if shutil.which(compiler) is None:
+        pytest.skip(f"{compiler} is not installed")
+    proc = subprocess.run([compiler, *STRICT, str(fresh.source), "-o", str(tmp_path / "x.o")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    src = fresh.source.read_text()
+    assert "#include <math.h>" in src and "casadi.h" not in src and "malloc" not in src
+
+
+def test_header_compiles_and_documents_api(fresh, tmp_path):
+    main = tmp_path / "main.c"
+    main.write_text(
+        '#include "mpci_ur5.h"\n'
+        "int main(void) {\n"
+        "  casadi_real q[6] = {0}, dq[6] = {0}, prev[30] = {0}, tau[6];\n"
+        "  const casadi_real* arg[3] = {q, dq, prev};\n"
+        "  casadi_real* res[1] = {tau};\n"
+        "  return mpci_ur5_joint_mpc(arg, res, 0, 0, 0);\n"
+        "}\n"
+    )
+    exe = tmp_path / "main"
+    proc = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fresh.folder}", str(main),
+                           str(fresh.source), "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert subprocess.run([str(exe)]).returncode == 0
+    header = fresh.header.read_text()
+    for line in ("mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])",
+                 "mpci_ur5_fk(q[6x1]) -> (T[4x4])",
+                 "mpci_ur5_joint_mpc(q[6x1], dq[6x1], qd_preview[6x5]) -> (tau[6x1])",
+                 "mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])",
+                 "#ifndef MPCI_UR5_H"):
+        assert line in header
+    assert "/" + "root" not in header and "/tmp" not in fresh.metadata_file.read_text()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_unwritable_output(tmp_path):  # pragma: no cover - CI runs as root
+    tmp_path.chmod(0o500)
+    with pytest.raises(CodegenError, match="cannot write to the output folder"):
+        emit(default_config(), tmp_path)
+
+
+def test_output_under_a_file_is_refused(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(CodegenError, match=r"^cannot write to the output folder .*file/ur5: "):
+        emit(default_config(), blocker)
+
+
+def test_other_robot_emits_and_compiles(tmp_path):
+    cfg = default_config().replace(robot="panda", frame=None, prefix="")
+    res = emit(cfg, tmp_path)
+    assert res.source == Path(tmp_path) / "panda" / "mpci_panda.c"
+    proc = subprocess.run(["cc", *STRICT, str(res.source), "-o", str(tmp_path / "p.o")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -1,0 +1,121 @@
+"""Configuration: the default file reproduces Section IV-A; every bad value is refused by name."""
+
+import pytest
+
+from mpci_codegen.config import ControllerConfig, default_config, load_config
+from mpci_codegen.errors import ConfigError
+
+
+def test_default_is_the_papers_section_iv_a():
+    cfg = default_config()
+    assert (cfg.robot, cfg.frame, cfg.dt, cfg.p, cfg.m) == ("ur5", "tool0", 0.025, 5, 5)
+    assert cfg.gamma_theta == (150, 120, 90, 60, 30)
+    assert cfg.gamma_w == (0.5, 0.4, 0.3, 0.2, 0.1)
+    assert cfg.k_i == (0.003,) * 5
+    assert cfg.half_step is True and cfg.prefix == "mpci_ur5"
+
+
+def test_round_trip_through_dict():
+    cfg = default_config()
+    assert ControllerConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def _err(**changes):
+    with pytest.raises(ConfigError) as exc:
+        default_config().replace(**changes)
+    return str(exc.value)
+
+
+def test_p_less_than_m():
+    assert _err(p=3, m=4, gamma_theta=[1, 1, 1], k_i=[0, 0, 0], gamma_w=[1] * 4) == (
+        "controller.p: the prediction horizon p=3 must be >= the control horizon m=4"
+    )
+
+
+@pytest.mark.parametrize("dt", [0, -0.01, float("nan"), float("inf"), "0.025", True])
+def test_dt_must_be_positive(dt):
+    assert _err(dt=dt) == f"controller.dt: must be a finite number > 0 [s], got {dt!r}"
+
+
+def test_horizon_must_be_integer():
+    assert _err(m=0) == "controller.m: must be an integer >= 1 [steps], got 0"
+    assert _err(p=5.0) == "controller.p: must be an integer >= 1 [steps], got 5.0"
+
+
+def test_negative_weight():
+    assert _err(gamma_w=[0.5, -0.4, 0.3, 0.2, 0.1]) == (
+        "controller.gamma_w: value 2 is -0.4: weights must be finite numbers >= 0"
+    )
+
+
+def test_wrong_length_weights():
+    assert _err(gamma_theta=[150, 120, 90]) == (
+        "controller.gamma_theta: has 3 values, needs 5 (one per step, p=5)"
+    )
+    assert _err(gamma_w=[1] * 6) == "controller.gamma_w: has 6 values, needs 5 (one per step, m=5)"
+    assert _err(k_i=0.003) == (
+        "controller.k_i: must be a list of 5 numbers (one per step, p=5), got 0.003"
+    )
+
+
+def test_all_zero_gamma_theta():
+    assert _err(gamma_theta=[0] * 5) == "controller.gamma_theta: all weights are zero: the controller would track nothing"
+
+
+def test_singular_h():
+    msg = _err(p=2, m=2, gamma_theta=[1, 0], gamma_w=[0, 0], k_i=[0, 0])
+    assert msg.startswith("controller.gamma_theta, controller.gamma_w: H = AᵀΓθᵀΓθA + ΓwᵀΓw (eq 26) is singular")
+    assert msg.endswith("give every gamma_w a positive weight, or gamma_theta positive weights on the last steps")
+
+
+def test_gamma_w_zero_is_fine_when_h_is_regular():
+    assert default_config().replace(gamma_w=[0] * 5).gamma_w == (0.0,) * 5
+
+
+def test_bad_prefix_and_half_step():
+    assert _err(prefix="9lives") == (
+        "output.prefix: must be a C identifier (letters, digits, '_', not starting with a digit), got '9lives'"
+    )
+    assert _err(half_step="yes") == "controller.half_step: must be true or false, got 'yes'"
+
+
+def test_robot_xor_urdf():
+    assert _err(robot=None) == "robot: give exactly one of robot.name (a known robot) and robot.urdf (a file)"
+
+
+def test_unknown_key_in_file(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[robot]\nname = "ur5"\n[controller]\ndt = 0.025\nhorizon = 5\n')
+    with pytest.raises(ConfigError) as exc:
+        load_config(path)
+    assert str(exc.value) == (
+        "controller.horizon: unknown key: valid keys of [controller] are dt, p, m, gamma_theta, gamma_w, k_i, half_step"
+    )
+
+
+def test_unknown_table(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[robots]\nname = "ur5"\n')
+    with pytest.raises(ConfigError, match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, output$"):
+        load_config(path)
+
+
+def test_malformed_toml(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("[controller]\ndt = = 0.025\n")
+    with pytest.raises(ConfigError, match=r"c\.toml is not valid TOML: .*line 2"):
+        load_config(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match=r"^cannot read the configuration file .*none\.toml: No such file or directory$"):
+        load_config(tmp_path / "none.toml")
+
+
+def test_relative_urdf_is_relative_to_the_file(tmp_path):
+    (tmp_path / "sub").mkdir()
+    path = tmp_path / "sub" / "c.toml"
+    path.write_text('[robot]\nurdf = "arm.urdf"\nframe = "tool0"\n')
+    cfg = load_config(path)
+    assert cfg.urdf == str((tmp_path / "sub" / "arm.urdf").resolve()) and cfg.robot is None
+    assert cfg.prefix == "mpci_arm"

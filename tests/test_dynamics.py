@@ -1,0 +1,97 @@
+"""Symbolic dynamics against Pinocchio's numeric algorithms, 200 random states per robot."""
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mpci_codegen.dynamics import body_jacobian, dynamics_functions, rnea
+from mpci_codegen.laws import n_operations
+from mpci_codegen.robot import load_robot
+
+TOL = 1e-10
+
+
+def _states(robot, seed, count=200):
+    rng = np.random.default_rng(seed)
+    lo = np.maximum(robot.lower, -np.pi)
+    hi = np.minimum(robot.upper, np.pi)
+    for _ in range(count):
+        yield rng.uniform(lo, hi), rng.uniform(-3, 3, robot.n), rng.uniform(-10, 10, robot.n)
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda", "ur10"])
+def robot_fns(request):
+    robot = load_robot(request.param)
+    q, ddq = ca.SX.sym("q", robot.n), ca.SX.sym("ddq", robot.n)
+    # M(q) = ∂tau/∂ddq of the symbolic RNEA
+    m_fn = ca.Function("M", [q, ddq], [ca.jacobian(rnea(robot, q, ca.SX.zeros(robot.n), ddq), ddq)])
+    return robot, dynamics_functions(robot), m_fn
+
+
+def test_rnea_matches_pinocchio(robot_fns):
+    robot, fns, _ = robot_fns
+    data = robot.model.createData()
+    worst = max(
+        np.abs(np.array(fns["rnea"](q, dq, ddq)).ravel() - pin.rnea(robot.model, data, q, dq, ddq)).max()
+        for q, dq, ddq in _states(robot, 1)
+    )
+    assert worst <= TOL
+
+
+def test_mass_matrix_matches_crba(robot_fns):
+    robot, _, m_fn = robot_fns
+    data = robot.model.createData()
+    worst = 0.0
+    for q, _, ddq in _states(robot, 2):
+        crba = pin.crba(robot.model, data, q)
+        crba = np.triu(crba) + np.triu(crba, 1).T
+        worst = max(worst, np.abs(np.array(m_fn(q, ddq)) - crba).max())
+    assert worst <= TOL
+
+
+def test_forward_kinematics_matches(robot_fns):
+    robot, fns, _ = robot_fns
+    data = robot.model.createData()
+    worst = 0.0
+    for q, _, _ in _states(robot, 3):
+        pin.framesForwardKinematics(robot.model, data, q)
+        worst = max(worst, np.abs(np.array(fns["fk"](q)) - data.oMf[robot.frame_id].homogeneous).max())
+    assert worst <= TOL
+
+
+def test_body_jacobian_matches_local_frame_jacobian(robot_fns):
+    robot, fns, _ = robot_fns
+    data = robot.model.createData()
+    worst = 0.0
+    for q, _, _ in _states(robot, 4):
+        pin.computeJointJacobians(robot.model, data, q)
+        pin.framesForwardKinematics(robot.model, data, q)
+        j = pin.getFrameJacobian(robot.model, data, robot.frame_id, pin.LOCAL)  # rows [v; ω]
+        worst = max(worst, np.abs(np.array(fns["jacobian"](q)) - np.vstack([j[3:], j[:3]])).max())
+    assert worst <= TOL
+
+
+def test_body_jacobian_is_twist_of_fk():
+    """J_b dq equals the body twist from differentiating T numerically: [T⁻¹ Ṫ]∨ = [ω; v]."""
+    robot = load_robot("ur5")
+    fns = dynamics_functions(robot)
+    rng = np.random.default_rng(5)
+    q, dq = rng.uniform(-np.pi, np.pi, 6), rng.uniform(-1, 1, 6)
+    eps = 1e-6
+    t0 = np.array(fns["fk"](q))
+    t_dot = (np.array(fns["fk"](q + eps * dq)) - np.array(fns["fk"](q - eps * dq))) / (2 * eps)
+    tw = np.linalg.inv(t0) @ t_dot
+    twist = np.array([tw[2, 1], tw[0, 2], tw[1, 0], *tw[:3, 3]])
+    assert np.allclose(np.array(fns["jacobian"](q)) @ dq, twist, atol=1e-8)
+
+
+def test_ur5_rnea_graph_is_lean():
+    fns = dynamics_functions(load_robot("ur5"))
+    assert n_operations(fns["rnea"]) <= 600  # a few hundred, not thousands
+    assert n_operations(fns["fk"]) <= 200
+
+
+def test_symbolic_jacobian_shape_panda():
+    robot = load_robot("panda")
+    assert body_jacobian(robot, ca.SX.sym("q", 7)).shape == (6, 7)

@@ -1,0 +1,160 @@
+"""Generated C through the ctypes runtime against the NumPy reference, and the runtime's errors."""
+
+import numpy as np
+import pytest
+
+from conftest import copy_generated, random_inputs
+from mpci_codegen.config import default_config
+from mpci_codegen.controllers import JointMPC, JointMPCI
+from mpci_codegen.emit import emit, robot_for
+from mpci_codegen.errors import CompileError, InputError
+from mpci_codegen.reference import Reference
+from mpci_codegen.runtime import GeneratedLibrary, compile_shared
+
+SAMPLES = 200
+TOL = 1e-9  # N·m (rad for FK entries, rad·s for z)
+
+
+def _args(law, x):
+    return {
+        "rnea": (x["q"], x["dq"], x["ddq"]),
+        "fk": (x["q"],),
+        "joint_mpc": (x["q"], x["dq"], x["qd_preview"]),
+        "joint_mpci": (x["q"], x["dq"], x["qd_now"], x["qd_preview"], x["z"]),
+    }[law]
+
+
+@pytest.mark.parametrize("law", ["rnea", "fk", "joint_mpc", "joint_mpci"])
+def test_c_matches_reference(lib, ref, law):
+    rng = np.random.default_rng(42)
+    worst = 0.0
+    for _ in range(SAMPLES):
+        x = random_inputs(rng, lib.n, lib.p)
+        got, want = getattr(lib, law)(*_args(law, x)), getattr(ref, law)(*_args(law, x))
+        got, want = (np.concatenate(got), np.concatenate(want)) if isinstance(got, tuple) else (got, want)
+        worst = max(worst, np.abs(got - want).max())
+    assert worst <= TOL
+
+
+def test_half_step_off_matches_reference(tmp_path, monkeypatch):
+    monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
+    cfg = default_config().replace(half_step=False, p=8, m=3, gamma_theta=[150, 120, 90, 60, 30, 20, 10, 5],
+                                   gamma_w=[0.5, 0.4, 0.3], k_i=[0.003] * 8)
+    emit(cfg, tmp_path)
+    lib, ref = GeneratedLibrary(tmp_path / "ur5"), Reference(robot_for(cfg), cfg)
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        x = random_inputs(rng, 6, 8)
+        assert np.abs(lib.joint_mpc(*_args("joint_mpc", x)) - ref.joint_mpc(*_args("joint_mpc", x))).max() <= TOL
+        got, want = lib.joint_mpci(*_args("joint_mpci", x)), ref.joint_mpci(*_args("joint_mpci", x))
+        assert np.abs(np.concatenate(got) - np.concatenate(want)).max() <= TOL
+
+
+def test_half_step_changes_the_torque(lib, ref):
+    """The flag is not dead: at speed, τ at the half-step state differs from τ at (θ, θ̇)."""
+    cfg = default_config().replace(half_step=False)
+    plain = Reference(ref.robot, cfg)
+    x = random_inputs(np.random.default_rng(3), 6, 5)
+    assert np.abs(ref.joint_mpc(*_args("joint_mpc", x)) - plain.joint_mpc(*_args("joint_mpc", x))).max() > 1e-3
+
+
+def test_stateful_controllers_agree(lib, ref):
+    rng = np.random.default_rng(11)
+    c_ctrl, r_ctrl = JointMPCI(lib), JointMPCI(ref)
+    c_ctrl.reset(), r_ctrl.reset()
+    for _ in range(50):
+        x = random_inputs(rng, 6, 5)
+        a = c_ctrl.step(x["q"], x["dq"], x["qd_now"], x["qd_preview"])
+        b = r_ctrl.step(x["q"], x["dq"], x["qd_now"], x["qd_preview"])
+        assert np.abs(a - b).max() <= TOL
+    assert np.abs(c_ctrl.z - r_ctrl.z).max() <= 1e-15 and np.abs(c_ctrl.z).max() > 0
+    c_ctrl.reset()
+    assert not c_ctrl.z.any()
+    x = random_inputs(rng, 6, 5)
+    assert np.array_equal(JointMPC(lib).step(x["q"], x["dq"], x["qd_preview"]),
+                          lib.joint_mpc(x["q"], x["dq"], x["qd_preview"]))
+
+
+def test_mpci_integrates_before_use(lib):
+    """Algorithm 1 line 7 precedes line 8: z_next = z + (θd(k) − θ)Δt, and τ depends on z_next."""
+    q, dq, z = np.zeros(6), np.zeros(6), np.zeros(6)
+    preview = np.zeros((6, 5))
+    qd_now = np.full(6, 0.01)
+    tau, z_next = lib.joint_mpci(q, dq, qd_now, preview, z)
+    assert np.allclose(z_next, 0.01 * 0.025)
+    assert np.abs(tau - lib.joint_mpc(q, dq, preview)).max() > 1e-4
+
+
+@pytest.mark.parametrize("bad, message", [
+    (np.zeros(5), "q must have shape (6,), got (5,)"),
+    (np.zeros((6, 1)), "q must have shape (6,), got (6, 1)"),
+    ([0, 0, np.nan, 0, 0, 0], "q [rad] contains nan at index 2: every entry must be finite"),
+    ("abc", "q must be an array of numbers of shape (6,), got str"),
+])
+def test_bad_q_is_refused_before_c(lib, ref, bad, message):
+    for backend in (lib, ref):
+        with pytest.raises(InputError) as exc:
+            backend.joint_mpc(bad, np.zeros(6), np.zeros((6, 5)))
+        assert str(exc.value) == message
+
+
+def test_bad_preview_and_z(lib):
+    with pytest.raises(InputError, match=r"^qd_preview must have shape \(6, 5\), got \(5, 6\)$"):
+        lib.joint_mpc(np.zeros(6), np.zeros(6), np.zeros((5, 6)))
+    prev = np.zeros((6, 5))
+    prev[1, 3] = np.inf
+    with pytest.raises(InputError, match=r"^qd_preview \[rad\] contains inf at index \(1, 3\): every entry must be finite$"):
+        lib.joint_mpc(np.zeros(6), np.zeros(6), prev)
+    with pytest.raises(InputError, match=r"^z \[rad\*s\] contains nan at index 0"):
+        lib.joint_mpci(np.zeros(6), np.zeros(6), np.zeros(6), np.zeros((6, 5)), [np.nan] + [0] * 5)
+    with pytest.raises(InputError, match=r"^z must have shape \(6,\), got \(3,\)$"):
+        JointMPCI(lib).reset(np.zeros(3))
+
+
+def test_preview_layout_is_column_major(lib):
+    """Column i of qd_preview is θd(k+i): moving only θd(k+1) of joint 1 moves the torque as K_mpc says."""
+    q, dq = np.zeros(6), np.zeros(6)
+    base = lib.joint_mpc(q, dq, np.zeros((6, 5)))
+    prev = np.zeros((6, 5))
+    prev[0, 0] = 1e-6
+    k1 = lib.metadata["gains"]["k"][0]
+    ref_tau = Reference(robot_for(default_config()), default_config())
+    want = ref_tau.rnea(q + 0.5 * k1 * 1e-6 * 0.0125**2 * np.eye(6)[0], k1 * 1e-6 * 0.0125 * np.eye(6)[0],
+                        k1 * 1e-6 * np.eye(6)[0])
+    got = lib.joint_mpc(q, dq, prev)
+    assert np.abs(got - want).max() <= 1e-9 and np.abs(got - base).max() > 1e-7
+
+
+def test_cache_rebuilds_when_c_changes(tmp_path):
+    folder = copy_generated(tmp_path)
+    cache = tmp_path / "cache"
+    first = compile_shared(folder / "mpci_ur5.c", cache=cache)
+    assert compile_shared(folder / "mpci_ur5.c", cache=cache) == first
+    src = folder / "mpci_ur5.c"
+    src.write_text(src.read_text() + "\n/* changed */\n")
+    second = compile_shared(src, cache=cache)
+    assert second != first and second.is_file()
+
+
+def test_missing_compiler(tmp_path):
+    folder = copy_generated(tmp_path)
+    with pytest.raises(CompileError) as exc:
+        compile_shared(folder / "mpci_ur5.c", cc="no-such-cc", cache=tmp_path / "c")
+    assert str(exc.value) == "C compiler 'no-such-cc' not found: install one (gcc or clang) or set CC to its name"
+
+
+def test_failing_compiler_shows_stderr(tmp_path):
+    folder = copy_generated(tmp_path)
+    src = folder / "mpci_ur5.c"
+    src.write_text(src.read_text() + "\nint broken(void) { return undeclared_thing; }\n")
+    with pytest.raises(CompileError) as exc:
+        compile_shared(src, cache=tmp_path / "c")
+    assert "failed (exit 1)" in str(exc.value) and "undeclared_thing" in exc.value.stderr
+    assert "compiler output:" in str(exc.value)
+
+
+def test_missing_generated_folder(tmp_path):
+    from mpci_codegen.errors import CodegenError
+
+    with pytest.raises(CodegenError, match=r"should hold exactly one generated <prefix>\.json, found 0: run 'make codegen'"):
+        GeneratedLibrary(tmp_path)
