@@ -1,7 +1,7 @@
 # mpci-codegen: the two commands are `make codegen` (set up, emit and check the C)
 # and `make test`. Everything runs in a virtual environment made here (.venv).
 
-PYTHON ?= python3
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
 CC ?= cc
 VENV := .venv
 PY := $(VENV)/bin/python
