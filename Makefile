@@ -10,7 +10,7 @@ CONFIG ?= mpci_codegen/configs/ur5.toml
 OUT ?= generated
 CHECK_FLAGS := -std=c99 -Wall -Wextra -Werror -O2
 
-.PHONY: all install codegen check verify test clean distclean
+.PHONY: all install codegen check test lint clean distclean
 
 all: codegen
 
@@ -45,3 +45,9 @@ clean:
 
 distclean: clean
 	rm -rf $(VENV)
+
+## lint: ruff (installed into .venv on first use)
+lint: $(STAMP)
+	@$(PY) -m ruff --version >/dev/null 2>&1 || $(PY) -m pip install --quiet ruff
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .

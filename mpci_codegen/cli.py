@@ -1,8 +1,8 @@
 """Command line: ``mpci-codegen codegen`` and ``mpci-codegen verify``.
 
-    mpci-codegen codegen [--config FILE] [--out DIR]     emit the C into DIR/<robot>/
-    mpci-codegen verify  [--config FILE] [--out DIR] [--samples N]
-                                                         compile it, compare with the reference
+mpci-codegen codegen [--config FILE] [--out DIR]     emit the C into DIR/<robot>/
+mpci-codegen verify  [--config FILE] [--out DIR] [--samples N]
+compile it, compare with the reference
 """
 
 from __future__ import annotations
@@ -47,8 +47,11 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
             ("rnea", lib.rnea(q, dq, ddq), ref.rnea(q, dq, ddq)),
             ("fk", lib.fk(q), ref.fk(q)),
             ("joint_mpc", lib.joint_mpc(q, dq, preview), ref.joint_mpc(q, dq, preview)),
-            ("joint_mpci", np.concatenate(lib.joint_mpci(q, dq, qd_now, preview, z)),
-             np.concatenate(ref.joint_mpci(q, dq, qd_now, preview, z))),
+            (
+                "joint_mpci",
+                np.concatenate(lib.joint_mpci(q, dq, qd_now, preview, z)),
+                np.concatenate(ref.joint_mpci(q, dq, qd_now, preview, z)),
+            ),
         ]
         for law, a, b in pairs:
             worst[law] = max(worst[law], float(np.max(np.abs(a - b))))
@@ -56,9 +59,11 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (2 for a user error)."""
     parser = argparse.ArgumentParser(prog="mpci-codegen", description="MPC-I controllers compiled to standalone C.")
     sub = parser.add_subparsers(dest="command", required=True)
-    for name, text in (("codegen", "emit the C controller"), ("verify", "compile the C and compare it with the reference")):
+    commands = (("codegen", "emit the C controller"), ("verify", "compile the C and compare it with the reference"))
+    for name, text in commands:
         cmd = sub.add_parser(name, help=text)
         cmd.add_argument("--config", help="TOML configuration (default: the shipped UR5 file)")
         cmd.add_argument("--out", default="generated", help="output root folder (default: generated)")

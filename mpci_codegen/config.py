@@ -67,6 +67,7 @@ class ControllerConfig:
             eq (54) divides them by Δt.
         half_step: evaluate M and h at the half-step state (63)-(64).
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
+
     """
 
     robot: str | None = "ur5"
@@ -106,9 +107,7 @@ class ControllerConfig:
             if isinstance(val, bool) or not isinstance(val, int) or val < 1:
                 raise ConfigError(f[attr], f"must be an integer >= 1 [steps], got {val!r}")
         if self.p < self.m:
-            raise ConfigError(
-                f["p"], f"the prediction horizon p={self.p} must be >= the control horizon m={self.m}"
-            )
+            raise ConfigError(f["p"], f"the prediction horizon p={self.p} must be >= the control horizon m={self.m}")
         for attr, length, what in (("gamma_theta", self.p, "p"), ("gamma_w", self.m, "m"), ("k_i", self.p, "p")):
             object.__setattr__(self, attr, _weights(f[attr], getattr(self, attr), length, what))
         if not any(self.gamma_theta):

@@ -153,6 +153,7 @@ def rnea(robot: RobotModel, q, dq, ddq) -> ca.SX:
 
     Returns:
         SX column ``tau`` [N·m], gravity included (the model's ``gravity``).
+
     """
     joints = _joints(robot)
     q, dq, ddq = _elems(q), _elems(dq), _elems(ddq)
@@ -250,9 +251,9 @@ def dynamics_functions(robot: RobotModel, prefix: str = "") -> dict[str, ca.Func
     q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
     opts = {"cse": True}
     return {
-        "rnea": ca.Function(prefix + "rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)],
-                            ["q", "dq", "ddq"], ["tau"], opts),
+        "rnea": ca.Function(
+            prefix + "rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)], ["q", "dq", "ddq"], ["tau"], opts
+        ),
         "fk": ca.Function(prefix + "fk", [q], [forward_kinematics(robot, q)], ["q"], ["T"], opts),
-        "jacobian": ca.Function(prefix + "jacobian", [q], [body_jacobian(robot, q)],
-                                ["q"], ["J_b"], opts),
+        "jacobian": ca.Function(prefix + "jacobian", [q], [body_jacobian(robot, q)], ["q"], ["J_b"], opts),
     }

@@ -94,6 +94,7 @@ def _signature(f: ca.Function) -> dict:
 def _api_doc(signatures: dict[str, dict]) -> str:
     lines = []
     for law, sig in signatures.items():
+
         def fmt(items):
             return ", ".join(f"{x['name']}[{x['shape'][0]}x{x['shape'][1]}]" for x in items)
 
@@ -139,6 +140,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     Raises:
         CodegenError: the output folder cannot be written, or CasADi fails.
         RobotModelError: the configured robot cannot be loaded.
+
     """
     robot = robot_for(cfg)
     functions = build_functions(robot, cfg)
@@ -183,7 +185,9 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "api": _api_doc(signatures),
     }
     tdir = templates_dir()
-    rendered = {suffix: Template((tdir / name).read_text(encoding="utf-8")).substitute(fields) for name, suffix in TEMPLATES}
+    rendered = {
+        suffix: Template((tdir / name).read_text(encoding="utf-8")).substitute(fields) for name, suffix in TEMPLATES
+    }
     guard = f"{base.upper()}_H"
     header = rendered[".h"] + f"#ifndef {guard}\n#define {guard}\n\n" + h_text + f"\n#endif /* {guard} */\n"
     source = rendered[".c"] + _silence_unused(c_text)

@@ -29,6 +29,7 @@ class ConfigError(MpciError, ValueError):
 
     Attributes:
         field: dotted name of the offending field (``controller.p``), or ``""``.
+
     """
 
     def __init__(self, field: str, message: str):
@@ -47,8 +48,7 @@ class UnknownRobotError(RobotModelError):
         self.name = name
         self.known = known
         super().__init__(
-            f"unknown robot {name!r}: known robots are {', '.join(known)}; "
-            "or give the path of a URDF file instead"
+            f"unknown robot {name!r}: known robots are {', '.join(known)}; or give the path of a URDF file instead"
         )
 
 
@@ -58,9 +58,7 @@ class FrameNotFoundError(RobotModelError):
     def __init__(self, frame: str, robot: str, frames: list[str]):
         self.frame = frame
         self.frames = frames
-        super().__init__(
-            f"robot {robot!r} has no frame {frame!r}; its frames are: {', '.join(frames)}"
-        )
+        super().__init__(f"robot {robot!r} has no frame {frame!r}; its frames are: {', '.join(frames)}")
 
 
 class UnsupportedJointError(RobotModelError):
@@ -86,6 +84,7 @@ class CompileError(MpciError):
 
     Attributes:
         stderr: what the compiler printed on its standard error, if it ran.
+
     """
 
     def __init__(self, message: str, stderr: str = ""):

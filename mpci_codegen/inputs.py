@@ -9,8 +9,17 @@ from .errors import InputError
 __all__ = ["as_input", "UNITS"]
 
 #: Units of the laws' arguments, by name (also written into the generated metadata).
-UNITS = {"q": "rad", "dq": "rad/s", "ddq": "rad/s^2", "qd_now": "rad", "qd_preview": "rad",
-         "z": "rad*s", "z_next": "rad*s", "tau": "N*m", "T": "m (position), 1 (rotation)"}
+UNITS = {
+    "q": "rad",
+    "dq": "rad/s",
+    "ddq": "rad/s^2",
+    "qd_now": "rad",
+    "qd_preview": "rad",
+    "z": "rad*s",
+    "z_next": "rad*s",
+    "tau": "N*m",
+    "T": "m (position), 1 (rotation)",
+}
 
 
 def as_input(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
@@ -20,6 +29,7 @@ def as_input(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
 
     Raises:
         InputError: wrong shape, not numeric, or NaN/Inf (naming the argument).
+
     """
     try:
         arr = np.asarray(value, dtype=np.float64)

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-
 from .config import ControllerConfig
 from .dynamics import forward_kinematics, rnea
 from .mpc import integral_coefficients, k_mpc_row
@@ -51,6 +50,7 @@ class JointGains:
         k: the row of ``K_mpc = k ⊗ I_n`` (p values) [1/s²].
         sigma0: Σ k_i [1/s²]; ``sigma1``: Δt Σ i k_i [1/s].
         kappa: Σ k_i K_I,i (2i+1) / Δt [1/s³], the integral gain on ``z``.
+
     """
 
     k: tuple[float, ...]

@@ -116,7 +116,7 @@ def _solve_exact(h: list[list[Fraction]], b: list[list[Fraction]]) -> list[list[
         for r in range(size):
             if r != col and aug[r][col] != 0:
                 f = aug[r][col]
-                aug[r] = [x - f * y for x, y in zip(aug[r], aug[col])]
+                aug[r] = [x - f * y for x, y in zip(aug[r], aug[col], strict=True)]
     return [row[size:] for row in aug]
 
 
@@ -133,8 +133,7 @@ def k_mpc_row(p: int, m: int, dt: float, gamma_theta: Sequence[float], gamma_w: 
     gt2 = [Fraction(float(g)) ** 2 for g in gamma_theta]
     gw2 = [Fraction(float(g)) ** 2 for g in gamma_w]
     at_q = [[a[i][j] * gt2[i] for i in range(p)] for j in range(m)]  # AᵀΓθᵀΓθ, m × p
-    h = [[sum(at_q[r][i] * a[i][c] for i in range(p)) + (gw2[r] if r == c else 0) for c in range(m)]
-         for r in range(m)]
+    h = [[sum(at_q[r][i] * a[i][c] for i in range(p)) + (gw2[r] if r == c else 0) for c in range(m)] for r in range(m)]
     sol = _solve_exact(h, at_q)
     return np.array([float(x) for x in sol[0]])
 

@@ -31,6 +31,7 @@ class Reference:
         robot: the loaded robot.
         cfg: the controller configuration (its ``dt``, ``p``, ``m``, weights, ``k_i``,
             ``half_step``).
+
     """
 
     def __init__(self, robot: RobotModel, cfg: ControllerConfig):

@@ -33,6 +33,7 @@ class RobotSpec:
         urdf: path of the URDF below the package's ``robots/`` folder.
         frame: default end-effector frame.
         locked_joints: joints fixed at zero position (a gripper's fingers, say).
+
     """
 
     urdf: str
@@ -92,6 +93,7 @@ class RobotModel:
         joint_kinds: Pinocchio joint model names (``JointModelRZ``...), in order.
         effort_limit: URDF effort limits [N·m or N], shape ``(n,)``.
         lower, upper: URDF position limits [rad or m], shape ``(n,)``.
+
     """
 
     name: str
@@ -155,6 +157,7 @@ def load_robot(
 
     Raises:
         UnknownRobotError, FrameNotFoundError, UnsupportedJointError, RobotModelError.
+
     """
     if (robot is None) == (urdf is None):
         raise RobotModelError("give either a robot name or a URDF path, not both or neither")
@@ -189,8 +192,7 @@ def load_robot(
     for jid in range(2, model.njoints):
         if model.parents[jid] != jid - 1:
             raise RobotModelError(
-                f"joint {model.names[jid]!r} is not attached to the previous joint: "
-                "only serial chains are supported"
+                f"joint {model.names[jid]!r} is not attached to the previous joint: only serial chains are supported"
             )
 
     frames = [f.name for f in model.frames]

@@ -49,6 +49,7 @@ def compile_shared(source: str | os.PathLike, cc: str | None = None, cache: str 
 
     Raises:
         CompileError: the compiler is missing or fails (its stderr is in the message).
+
     """
     source = Path(source)
     try:
@@ -99,7 +100,7 @@ class _CFunction:
             names = ", ".join(n for n, _ in self.inputs)
             raise TypeError(f"{self.symbol} takes {len(self.inputs)} inputs ({names}), got {len(args)}")
         arrays = []
-        for (name, shape), value in zip(self.inputs, args):
+        for (name, shape), value in zip(self.inputs, args, strict=True):
             expect = (shape[0],) if shape[1] == 1 else shape
             arr = as_input(name, value, expect)
             arrays.append(np.asfortranarray(arr) if arr.ndim == 2 else arr)

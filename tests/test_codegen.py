@@ -7,8 +7,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 from conftest import GENERATED
+
 from mpci_codegen.config import default_config
 from mpci_codegen.emit import emit
 from mpci_codegen.errors import CodegenError
@@ -50,8 +50,9 @@ def test_metadata_digests_match_files(fresh):
 def test_c_compiles_alone_warning_free(fresh, tmp_path, compiler):
     if shutil.which(compiler) is None:
         pytest.skip(f"{compiler} is not installed")
-    proc = subprocess.run([compiler, *STRICT, str(fresh.source), "-o", str(tmp_path / "x.o")],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [compiler, *STRICT, str(fresh.source), "-o", str(tmp_path / "x.o")], capture_output=True, text=True
+    )
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     src = fresh.source.read_text()
     assert "#include <math.h>" in src and "casadi.h" not in src and "malloc" not in src
@@ -69,16 +70,33 @@ def test_header_compiles_and_documents_api(fresh, tmp_path):
         "}\n"
     )
     exe = tmp_path / "main"
-    proc = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fresh.folder}", str(main),
-                           str(fresh.source), "-lm", "-o", str(exe)], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            f"-I{fresh.folder}",
+            str(main),
+            str(fresh.source),
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     assert subprocess.run([str(exe)]).returncode == 0
     header = fresh.header.read_text()
-    for line in ("mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])",
-                 "mpci_ur5_fk(q[6x1]) -> (T[4x4])",
-                 "mpci_ur5_joint_mpc(q[6x1], dq[6x1], qd_preview[6x5]) -> (tau[6x1])",
-                 "mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])",
-                 "#ifndef MPCI_UR5_H"):
+    for line in (
+        "mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])",
+        "mpci_ur5_fk(q[6x1]) -> (T[4x4])",
+        "mpci_ur5_joint_mpc(q[6x1], dq[6x1], qd_preview[6x5]) -> (tau[6x1])",
+        "mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])",
+        "#ifndef MPCI_UR5_H",
+    ):
         assert line in header
     assert "/" + "root" not in header and "/tmp" not in fresh.metadata_file.read_text()
 

@@ -49,17 +49,15 @@ def test_negative_weight():
 
 
 def test_wrong_length_weights():
-    assert _err(gamma_theta=[150, 120, 90]) == (
-        "controller.gamma_theta: has 3 values, needs 5 (one per step, p=5)"
-    )
+    assert _err(gamma_theta=[150, 120, 90]) == ("controller.gamma_theta: has 3 values, needs 5 (one per step, p=5)")
     assert _err(gamma_w=[1] * 6) == "controller.gamma_w: has 6 values, needs 5 (one per step, m=5)"
-    assert _err(k_i=0.003) == (
-        "controller.k_i: must be a list of 5 numbers (one per step, p=5), got 0.003"
-    )
+    assert _err(k_i=0.003) == ("controller.k_i: must be a list of 5 numbers (one per step, p=5), got 0.003")
 
 
 def test_all_zero_gamma_theta():
-    assert _err(gamma_theta=[0] * 5) == "controller.gamma_theta: all weights are zero: the controller would track nothing"
+    assert (
+        _err(gamma_theta=[0] * 5) == "controller.gamma_theta: all weights are zero: the controller would track nothing"
+    )
 
 
 def test_singular_h():
@@ -96,7 +94,9 @@ def test_unknown_key_in_file(tmp_path):
 def test_unknown_table(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[robots]\nname = "ur5"\n')
-    with pytest.raises(ConfigError, match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, output$"):
+    with pytest.raises(
+        ConfigError, match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, output$"
+    ):
         load_config(path)
 
 
@@ -108,7 +108,9 @@ def test_malformed_toml(tmp_path):
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(ConfigError, match=r"^cannot read the configuration file .*none\.toml: No such file or directory$"):
+    with pytest.raises(
+        ConfigError, match=r"^cannot read the configuration file .*none\.toml: No such file or directory$"
+    ):
         load_config(tmp_path / "none.toml")
 
 

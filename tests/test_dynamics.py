@@ -4,6 +4,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+from robots import MIXED_ARM
 
 from mpci_codegen.dynamics import body_jacobian, dynamics_functions, rnea
 from mpci_codegen.laws import n_operations
@@ -20,9 +21,20 @@ def _states(robot, seed, count=200):
         yield rng.uniform(lo, hi), rng.uniform(-3, 3, robot.n), rng.uniform(-10, 10, robot.n)
 
 
-@pytest.fixture(scope="module", params=["ur5", "panda", "ur10"])
-def robot_fns(request):
-    robot = load_robot(request.param)
+@pytest.fixture(scope="module", params=["ur5", "panda", "ur10", "mixed"])
+def robot_fns(request, tmp_path_factory):
+    if request.param == "mixed":  # unaligned revolute and prismatic joints
+        path = tmp_path_factory.mktemp("urdf") / "mixed.urdf"
+        path.write_text(MIXED_ARM)
+        robot = load_robot(urdf=path, frame="tip")
+        assert robot.joint_kinds == (
+            "JointModelRZ",
+            "JointModelRevoluteUnaligned",
+            "JointModelPrismaticUnaligned",
+            "JointModelPX",
+        )
+    else:
+        robot = load_robot(request.param)
     q, ddq = ca.SX.sym("q", robot.n), ca.SX.sym("ddq", robot.n)
     # M(q) = ∂tau/∂ddq of the symbolic RNEA
     m_fn = ca.Function("M", [q, ddq], [ca.jacobian(rnea(robot, q, ca.SX.zeros(robot.n), ddq), ddq)])

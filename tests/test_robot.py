@@ -16,8 +16,9 @@ TWO_LINK = """<?xml version="1.0"?>
 """
 
 
-@pytest.mark.parametrize("name, n, frame", [("ur5", 6, "tool0"), ("ur3", 6, "tool0"), ("ur10", 6, "tool0"),
-                                            ("panda", 7, "panda_hand_tcp")])
+@pytest.mark.parametrize(
+    "name, n, frame", [("ur5", 6, "tool0"), ("ur3", 6, "tool0"), ("ur10", 6, "tool0"), ("panda", 7, "panda_hand_tcp")]
+)
 def test_named_robots_load(name, n, frame):
     robot = load_robot(name)
     assert robot.n == n and robot.frame == frame

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import copy_generated, random_inputs
+
 from mpci_codegen.config import default_config
 from mpci_codegen.controllers import JointMPC, JointMPCI
 from mpci_codegen.emit import emit, robot_for
@@ -38,8 +38,14 @@ def test_c_matches_reference(lib, ref, law):
 
 def test_half_step_off_matches_reference(tmp_path, monkeypatch):
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
-    cfg = default_config().replace(half_step=False, p=8, m=3, gamma_theta=[150, 120, 90, 60, 30, 20, 10, 5],
-                                   gamma_w=[0.5, 0.4, 0.3], k_i=[0.003] * 8)
+    cfg = default_config().replace(
+        half_step=False,
+        p=8,
+        m=3,
+        gamma_theta=[150, 120, 90, 60, 30, 20, 10, 5],
+        gamma_w=[0.5, 0.4, 0.3],
+        k_i=[0.003] * 8,
+    )
     emit(cfg, tmp_path)
     lib, ref = GeneratedLibrary(tmp_path / "ur5"), Reference(robot_for(cfg), cfg)
     rng = np.random.default_rng(7)
@@ -71,8 +77,9 @@ def test_stateful_controllers_agree(lib, ref):
     c_ctrl.reset()
     assert not c_ctrl.z.any()
     x = random_inputs(rng, 6, 5)
-    assert np.array_equal(JointMPC(lib).step(x["q"], x["dq"], x["qd_preview"]),
-                          lib.joint_mpc(x["q"], x["dq"], x["qd_preview"]))
+    assert np.array_equal(
+        JointMPC(lib).step(x["q"], x["dq"], x["qd_preview"]), lib.joint_mpc(x["q"], x["dq"], x["qd_preview"])
+    )
 
 
 def test_mpci_integrates_before_use(lib):
@@ -85,12 +92,15 @@ def test_mpci_integrates_before_use(lib):
     assert np.abs(tau - lib.joint_mpc(q, dq, preview)).max() > 1e-4
 
 
-@pytest.mark.parametrize("bad, message", [
-    (np.zeros(5), "q must have shape (6,), got (5,)"),
-    (np.zeros((6, 1)), "q must have shape (6,), got (6, 1)"),
-    ([0, 0, np.nan, 0, 0, 0], "q [rad] contains nan at index 2: every entry must be finite"),
-    ("abc", "q must be an array of numbers of shape (6,), got str"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (np.zeros(5), "q must have shape (6,), got (5,)"),
+        (np.zeros((6, 1)), "q must have shape (6,), got (6, 1)"),
+        ([0, 0, np.nan, 0, 0, 0], "q [rad] contains nan at index 2: every entry must be finite"),
+        ("abc", "q must be an array of numbers of shape (6,), got str"),
+    ],
+)
 def test_bad_q_is_refused_before_c(lib, ref, bad, message):
     for backend in (lib, ref):
         with pytest.raises(InputError) as exc:
@@ -103,7 +113,9 @@ def test_bad_preview_and_z(lib):
         lib.joint_mpc(np.zeros(6), np.zeros(6), np.zeros((5, 6)))
     prev = np.zeros((6, 5))
     prev[1, 3] = np.inf
-    with pytest.raises(InputError, match=r"^qd_preview \[rad\] contains inf at index \(1, 3\): every entry must be finite$"):
+    with pytest.raises(
+        InputError, match=r"^qd_preview \[rad\] contains inf at index \(1, 3\): every entry must be finite$"
+    ):
         lib.joint_mpc(np.zeros(6), np.zeros(6), prev)
     with pytest.raises(InputError, match=r"^z \[rad\*s\] contains nan at index 0"):
         lib.joint_mpci(np.zeros(6), np.zeros(6), np.zeros(6), np.zeros((6, 5)), [np.nan] + [0] * 5)
@@ -119,8 +131,9 @@ def test_preview_layout_is_column_major(lib):
     prev[0, 0] = 1e-6
     k1 = lib.metadata["gains"]["k"][0]
     ref_tau = Reference(robot_for(default_config()), default_config())
-    want = ref_tau.rnea(q + 0.5 * k1 * 1e-6 * 0.0125**2 * np.eye(6)[0], k1 * 1e-6 * 0.0125 * np.eye(6)[0],
-                        k1 * 1e-6 * np.eye(6)[0])
+    want = ref_tau.rnea(
+        q + 0.5 * k1 * 1e-6 * 0.0125**2 * np.eye(6)[0], k1 * 1e-6 * 0.0125 * np.eye(6)[0], k1 * 1e-6 * np.eye(6)[0]
+    )
     got = lib.joint_mpc(q, dq, prev)
     assert np.abs(got - want).max() <= 1e-9 and np.abs(got - base).max() > 1e-7
 
@@ -156,5 +169,33 @@ def test_failing_compiler_shows_stderr(tmp_path):
 def test_missing_generated_folder(tmp_path):
     from mpci_codegen.errors import CodegenError
 
-    with pytest.raises(CodegenError, match=r"should hold exactly one generated <prefix>\.json, found 0: run 'make codegen'"):
+    with pytest.raises(
+        CodegenError, match=r"should hold exactly one generated <prefix>\.json, found 0: run 'make codegen'"
+    ):
         GeneratedLibrary(tmp_path)
+
+
+def test_urdf_arm_end_to_end(tmp_path, monkeypatch):
+    """Any serial arm from a URDF: emit, compile, and agree with the reference (unaligned and prismatic joints)."""
+    from robots import MIXED_ARM
+
+    monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / "mixed.urdf").write_text(MIXED_ARM)
+    toml = tmp_path / "mixed.toml"
+    toml.write_text(
+        '[robot]\nurdf = "mixed.urdf"\nframe = "tip"\n[controller]\np = 3\nm = 2\n'
+        "gamma_theta = [10, 5, 1]\ngamma_w = [0.1, 0.1]\nk_i = [0.003, 0.003, 0.003]\n"
+    )
+    from mpci_codegen.config import load_config
+
+    cfg = load_config(toml)
+    res = emit(cfg, tmp_path / "out")
+    assert res.metadata["robot"]["source"].startswith("mixed.urdf (sha256 ")
+    lib, ref = GeneratedLibrary(res.folder), Reference(robot_for(cfg), cfg)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        x = random_inputs(rng, 4, 3)
+        for law in ("rnea", "fk", "joint_mpc", "joint_mpci"):
+            got, want = getattr(lib, law)(*_args(law, x)), getattr(ref, law)(*_args(law, x))
+            got, want = (np.concatenate(got), np.concatenate(want)) if isinstance(got, tuple) else (got, want)
+            assert np.abs(got - want).max() <= TOL, law

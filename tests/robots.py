@@ -1,0 +1,26 @@
+"""Small URDF robots for tests, each exercising a joint kind the named arms do not have."""
+
+#: Revolute and prismatic joints about unaligned axes, with offset, rotated placements.
+MIXED_ARM = """<?xml version="1.0"?>
+<robot name="mixed">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.01 0.02 0.1" rpy="0.1 0.2 0.3"/><mass value="2.0"/>
+    <inertia ixx="0.02" iyy="0.03" izz="0.01" ixy="0.001" ixz="0.002" iyz="0.003"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.0 0.05 0.2"/><mass value="1.5"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.015" ixy="0" ixz="0.001" iyz="0"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.03 0 0.05"/><mass value="0.7"/>
+    <inertia ixx="0.004" iyy="0.005" izz="0.006" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l4"><inertial><origin xyz="0 0 0.02"/><mass value="0.3"/>
+    <inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="2"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.05 0 0.3" rpy="0.3 -0.2 0.5"/>
+    <axis xyz="0.6 0.0 0.8"/><limit lower="-3" upper="3" effort="50" velocity="2"/></joint>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/><origin xyz="0 0.1 0.25" rpy="0 1.0 0"/>
+    <axis xyz="0 0.6 0.8"/><limit lower="-0.2" upper="0.2" effort="100" velocity="1"/></joint>
+  <joint name="j4" type="prismatic"><parent link="l3"/><child link="l4"/><origin xyz="0 0 0.1"/>
+    <axis xyz="1 0 0"/><limit lower="-0.2" upper="0.2" effort="100" velocity="1"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="l4"/><child link="tip"/><origin xyz="0.02 0.03 0.05" rpy="0.4 0 0.1"/></joint>
+</robot>
+"""

@@ -1,0 +1,36 @@
+import subprocess
+import sys
+
+from conftest import ROOT
+
+from mpci_codegen.cli import main
+
+
+def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
+    assert main(["codegen", "--out", str(tmp_path)]) == 0
+    assert "operations: rnea" in capsys.readouterr().out
+    assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
+    out = capsys.readouterr().out
+    assert "all 4 functions agree within 1e-09 on 20 random inputs" in out
+
+
+def test_bad_config_is_a_message_not_a_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[controller]\np = 2\nm = 3\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "mpci_codegen", "codegen", "--config", str(bad), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 2
+    assert (
+        proc.stderr
+        == "mpci-codegen: error: controller.p: the prediction horizon p=2 must be >= the control horizon m=3\n"
+    )
+
+
+def test_verify_without_codegen_says_what_to_do(tmp_path, capsys):
+    assert main(["verify", "--out", str(tmp_path)]) == 2
+    assert "run 'make codegen'" in capsys.readouterr().err
