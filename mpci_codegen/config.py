@@ -1,11 +1,12 @@
 """Controller configuration: a TOML file read into a frozen, validated dataclass.
 
-The file has three tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
+The file has four tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
 IV-A values)::
 
     [robot]       name = "ur5"  (or urdf = "arm.urdf"),  frame = "tool0"
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step
-    [output]      prefix = "mpci_ur5"
+    [task]        damping = 1e-4
+    [output]      prefix = "mpci_ur5",  laws = [...]
 
 Every value is checked when the dataclass is built; a bad one raises
 :class:`~mpci_codegen.errors.ConfigError` naming the field (``controller.p``) and what
@@ -27,7 +28,7 @@ import numpy as np
 from .errors import ConfigError
 from .mpc import a_scalar
 
-__all__ = ["ControllerConfig", "load_config", "default_config", "DEFAULT_CONFIG"]
+__all__ = ["ControllerConfig", "load_config", "default_config", "DEFAULT_CONFIG", "LAW_NAMES"]
 
 #: The default configuration file shipped with the package (UR5, Section IV-A).
 DEFAULT_CONFIG = "ur5.toml"
@@ -45,8 +46,12 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "k_i": "k_i",
         "half_step": "half_step",
     },
-    "output": {"prefix": "prefix"},
+    "task": {"damping": "damping"},
+    "output": {"prefix": "prefix", "laws": "laws"},
 }
+
+#: Every function code generation can emit, in the order it emits them.
+LAW_NAMES = ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik")
 _FIELD_NAME = {attr: f"{table}.{key}" for table, keys in _SCHEMA.items() for key, attr in keys.items()}
 
 
@@ -66,7 +71,12 @@ class ControllerConfig:
         k_i: K_I,i of eq (74), one per prediction step (p values, ≥ 0) [1];
             eq (54) divides them by Δt.
         half_step: evaluate M and h at the half-step state (63)-(64).
+        damping: λ of the damped least-squares pseudo-inverse ``J_b† = J_bᵀ(J_b J_bᵀ + λ²I)⁻¹``
+            of MPC-I_NIK (69), > 0 [same units as J_b's singular values: m and rad mixed].
+            Away from singularities it moves a joint step by a relative ``(λ/σ_min)²``;
+            at a singularity it bounds the step by ``‖V_b‖/(2λ)``.
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
+        laws: the functions to emit, from :data:`LAW_NAMES` (default all six).
 
     """
 
@@ -81,7 +91,9 @@ class ControllerConfig:
     gamma_w: tuple[float, ...] = (0.5, 0.4, 0.3, 0.2, 0.1)
     k_i: tuple[float, ...] = (0.003,) * 5
     half_step: bool = True
+    damping: float = 1e-4
     prefix: str = field(default="")
+    laws: tuple[str, ...] = LAW_NAMES
 
     def __post_init__(self) -> None:
         f = _FIELD_NAME
@@ -115,6 +127,16 @@ class ControllerConfig:
         if not isinstance(self.half_step, bool):
             raise ConfigError(f["half_step"], f"must be true or false, got {self.half_step!r}")
         _check_hessian(self)
+        lam = self.damping
+        if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam) or lam <= 0:
+            raise ConfigError(f["damping"], f"must be a finite number > 0, got {lam!r}")
+        object.__setattr__(self, "damping", float(lam))
+        laws = self.laws
+        if not isinstance(laws, (list, tuple)) or not laws or any(law not in LAW_NAMES for law in laws):
+            raise ConfigError(f["laws"], f"must be a non-empty list from {', '.join(LAW_NAMES)}; got {laws!r}")
+        if len(set(laws)) != len(laws):
+            raise ConfigError(f["laws"], f"lists a function twice: {list(laws)!r}")
+        object.__setattr__(self, "laws", tuple(law for law in LAW_NAMES if law in laws))
 
         prefix = self.prefix or (f"mpci_{self.robot}" if self.robot else f"mpci_{Path(self.urdf or '').stem}")
         if not isinstance(prefix, str) or not _C_IDENT.match(prefix):

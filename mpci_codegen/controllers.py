@@ -8,15 +8,22 @@ steps (the integral ``z`` for MPC-I), so both backends are driven the same way::
     ctrl = JointMPCI(backend)
     ctrl.reset()                                  # z = 0
     tau = ctrl.step(q, dq, qd_now, qd_preview)    # every Δt
+
+    nik = TaskNIK(backend)
+    nik.reset()                                   # z = 0, θd(k) = q at the first step
+    tau = nik.step(q, dq, T_preview)              # T_preview: (4, 4p), T_d(k+1)…T_d(k+p)
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
+from .errors import UnreachablePoseError, UnreachablePoseWarning
 from .inputs import as_input
 
-__all__ = ["JointMPC", "JointMPCI"]
+__all__ = ["JointMPC", "JointMPCI", "TaskNIK", "TaskIK"]
 
 
 class JointMPC:
@@ -49,4 +56,67 @@ class JointMPCI:
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
         tau, self.z = self.backend.joint_mpci(q, dq, qd_now, qd_preview, self.z)
+        return tau
+
+
+class _TaskController:
+    """Shared state of the task-space controllers: ``z`` [rad·s] and the previous θd [rad]."""
+
+    def __init__(self, backend):
+        self.backend = backend
+        self.n = backend.n
+        self.reset()
+
+    def reset(self, qd0=None, z=None) -> None:
+        """Zero the integral; ``qd0`` is the initial θd (default: the first measured ``q``)."""
+        self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
+        self.qd_prev = None if qd0 is None else as_input("qd0", qd0, (self.n,)).copy()
+
+    def _prev(self, q):
+        return as_input("q", q, (self.n,)) if self.qd_prev is None else self.qd_prev
+
+
+class TaskNIK(_TaskController):
+    """MPC-I_NIK, Algorithm 2: the preview by the Jacobian chain (68)-(69), then MPC-I.
+
+    The θd(k) of the integral is last step's θd(k+1) (eqs (70)-(71)), kept inside.
+    """
+
+    def step(self, q, dq, T_preview) -> np.ndarray:
+        """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
+        tau, self.z, self.qd_prev = self.backend.task_nik(q, dq, T_preview, self._prev(q), self.z)
+        return tau
+
+
+class TaskIK(_TaskController):
+    """MPC-I_IK, eq (65): the preview by closed-form inverse kinematics, then MPC-I.
+
+    Args:
+        backend: the law backend.
+        on_unreachable: what a desired pose without an IK solution does: ``"warn"``
+            (default, :class:`UnreachablePoseWarning`), ``"raise"``
+            (:class:`UnreachablePoseError`) or ``"ignore"``. In every case the law has
+            kept the previous θd for that pose, so the torque is defined.
+    """
+
+    def __init__(self, backend, on_unreachable: str = "warn"):
+        if on_unreachable not in ("warn", "raise", "ignore"):
+            raise ValueError(f"on_unreachable must be 'warn', 'raise' or 'ignore', got {on_unreachable!r}")
+        self.on_unreachable = on_unreachable
+        self.unreachable = 0
+        super().__init__(backend)
+
+    def step(self, q, dq, T_now, T_preview) -> np.ndarray:
+        """Torque [N·m]; ``T_now`` is T_d(k) (4×4), ``T_preview`` T_d(k+1)…T_d(k+p) (4 × 4p)."""
+        tau, z, qd, missed = self.backend.task_ik(q, dq, T_now, T_preview, self._prev(q), self.z)
+        self.z, self.qd_prev = z, qd
+        self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
+        if self.unreachable and self.on_unreachable != "ignore":
+            msg = (
+                f"{self.unreachable} of the {np.shape(T_preview)[1] // 4 + 1} desired poses are out of reach: "
+                "their θd is the previous one"
+            )
+            if self.on_unreachable == "raise":
+                raise UnreachablePoseError(msg)
+            warnings.warn(msg, UnreachablePoseWarning, stacklevel=2)
         return tau

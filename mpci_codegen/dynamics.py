@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from . import vec3 as v3
 from .robot import RobotModel
 
 __all__ = ["SNAP", "rnea", "forward_kinematics", "body_jacobian", "dynamics_functions"]
@@ -38,40 +39,6 @@ def _const(a: np.ndarray) -> np.ndarray:
     a[np.abs(a - 1.0) < SNAP] = 1.0
     a[np.abs(a + 1.0) < SNAP] = -1.0
     return a
-
-
-def _mul(R, v):
-    """3×3 times 3-vector; R and v are lists (rows) of SX scalars or floats."""
-    return [R[r][0] * v[0] + R[r][1] * v[1] + R[r][2] * v[2] for r in range(3)]
-
-
-def _mul_t(R, v):
-    """Rᵀ v."""
-    return [R[0][c] * v[0] + R[1][c] * v[1] + R[2][c] * v[2] for c in range(3)]
-
-
-def _matmul(A, B):
-    return [[A[r][0] * B[0][c] + A[r][1] * B[1][c] + A[r][2] * B[2][c] for c in range(3)] for r in range(3)]
-
-
-def _cross(a, b):
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def _add(a, b):
-    return [a[k] + b[k] for k in range(3)]
-
-
-def _sub(a, b):
-    return [a[k] - b[k] for k in range(3)]
-
-
-def _scale(s, a):
-    return [s * a[k] for k in range(3)]
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _rows(a: np.ndarray):
@@ -103,7 +70,7 @@ class _Joint:
     def motion(self, q):
         """Pose (R, p) of the joint frame in its parent frame at position ``q``."""
         if not self.revolute:
-            return self.R0, _add(self.p0, _mul(self.R0, _scale(q, self.axis)))
+            return self.R0, v3.add(self.p0, v3.mul(self.R0, v3.scale(q, self.axis)))
         c, s = ca.cos(q), ca.sin(q)
         a = self.axis
         if self.aligned:
@@ -123,7 +90,7 @@ class _Joint:
                 [a[1] * a[0] * t + a[2] * s, c + a[1] * a[1] * t, a[1] * a[2] * t - a[0] * s],
                 [a[2] * a[0] * t - a[1] * s, a[2] * a[1] * t + a[0] * s, c + a[2] * a[2] * t],
             ]
-        return _matmul(self.R0, Rj), self.p0
+        return v3.matmul(self.R0, Rj), self.p0
 
     def subspace(self):
         """Motion subspace (linear, angular) of the joint, in its own frame."""
@@ -132,8 +99,8 @@ class _Joint:
 
     def momentum(self, lin, ang):
         """Spatial inertia times a motion: (linear momentum, angular momentum about origin)."""
-        hl = _scale(self.mass, _add(lin, _cross(ang, self.com)))
-        ha = _add(_mul(self.Ic, ang), _cross(self.com, hl))
+        hl = v3.scale(self.mass, v3.add(lin, v3.cross(ang, self.com)))
+        ha = v3.add(v3.mul(self.Ic, ang), v3.cross(self.com, hl))
         return hl, ha
 
 
@@ -166,51 +133,51 @@ def rnea(robot: RobotModel, q, dq, ddq) -> ca.SX:
         R, p = jt.motion(q[i])
         s_l, s_a = jt.subspace()
         # Parent motion in this joint's frame: ang' = Rᵀ ang, lin' = Rᵀ (lin + ang × p).
-        pv_a = _mul_t(R, v_a)
-        pv_l = _mul_t(R, _add(v_l, _cross(v_a, p)))
-        pa_a = _mul_t(R, a_a)
-        pa_l = _mul_t(R, _add(a_l, _cross(a_a, p)))
-        v_a = _add(pv_a, _scale(dq[i], s_a))
-        v_l = _add(pv_l, _scale(dq[i], s_l))
+        pv_a = v3.mul_t(R, v_a)
+        pv_l = v3.mul_t(R, v3.add(v_l, v3.cross(v_a, p)))
+        pa_a = v3.mul_t(R, a_a)
+        pa_l = v3.mul_t(R, v3.add(a_l, v3.cross(a_a, p)))
+        v_a = v3.add(pv_a, v3.scale(dq[i], s_a))
+        v_l = v3.add(pv_l, v3.scale(dq[i], s_l))
         # a = X a_parent + S ddq + v × (S dq)
-        sd_l, sd_a = _scale(dq[i], s_l), _scale(dq[i], s_a)
-        a_a = _add(_add(pa_a, _scale(ddq[i], s_a)), _cross(v_a, sd_a))
-        a_l = _add(_add(pa_l, _scale(ddq[i], s_l)), _add(_cross(v_a, sd_l), _cross(v_l, sd_a)))
+        sd_l, sd_a = v3.scale(dq[i], s_l), v3.scale(dq[i], s_a)
+        a_a = v3.add(v3.add(pa_a, v3.scale(ddq[i], s_a)), v3.cross(v_a, sd_a))
+        a_l = v3.add(v3.add(pa_l, v3.scale(ddq[i], s_l)), v3.add(v3.cross(v_a, sd_l), v3.cross(v_l, sd_a)))
         # f = I a + v ×* (I v)
         hl, ha = jt.momentum(v_l, v_a)
         fl, fa = jt.momentum(a_l, a_a)
-        fl = _add(fl, _cross(v_a, hl))
-        fa = _add(fa, _add(_cross(v_a, ha), _cross(v_l, hl)))
+        fl = v3.add(fl, v3.cross(v_a, hl))
+        fa = v3.add(fa, v3.add(v3.cross(v_a, ha), v3.cross(v_l, hl)))
         poses.append((R, p))
         forces.append([fl, fa])
     tau = [None] * len(joints)
     for i in reversed(range(len(joints))):
         fl, fa = forces[i]
         s_l, s_a = joints[i].subspace()
-        tau[i] = _dot(s_l, fl) + _dot(s_a, fa)
+        tau[i] = v3.dot(s_l, fl) + v3.dot(s_a, fa)
         if i > 0:
             R, p = poses[i]
-            pfl = _mul(R, fl)
-            pfa = _add(_mul(R, fa), _cross(p, pfl))
-            forces[i - 1][0] = _add(forces[i - 1][0], pfl)
-            forces[i - 1][1] = _add(forces[i - 1][1], pfa)
+            pfl = v3.mul(R, fl)
+            pfa = v3.add(v3.mul(R, fa), v3.cross(p, pfl))
+            forces[i - 1][0] = v3.add(forces[i - 1][0], pfl)
+            forces[i - 1][1] = v3.add(forces[i - 1][1], pfa)
     return ca.vertcat(*tau)
 
 
 def _chain(robot: RobotModel, q):
     """World poses (R, p) of every joint frame, and of the end-effector frame."""
     q = _elems(q)
-    R_w, p_w = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0, 0.0, 0.0]
+    R_w, p_w = v3.IDENTITY, [0.0, 0.0, 0.0]
     out = []
     for i, jt in enumerate(_joints(robot)):
         R, p = jt.motion(q[i])
-        p_w = _add(p_w, _mul(R_w, p))
-        R_w = _matmul(R_w, R)
+        p_w = v3.add(p_w, v3.mul(R_w, p))
+        R_w = v3.matmul(R_w, R)
         out.append((R_w, p_w, jt))
     frame = robot.model.frames[robot.frame_id]
     R_j, p_j, _ = out[frame.parentJoint - 1]
     Rf, pf = _rows(frame.placement.rotation), _rows(frame.placement.translation)
-    ee = (_matmul(R_j, Rf), _add(p_j, _mul(R_j, pf)))
+    ee = (v3.matmul(R_j, Rf), v3.add(p_j, v3.mul(R_j, pf)))
     return out, ee
 
 
@@ -234,13 +201,13 @@ def body_jacobian(robot: RobotModel, q) -> ca.SX:
         if i >= parent:  # joints after the frame's parent do not move it
             cols.append(ca.SX.zeros(6, 1))
             continue
-        axis_w = _mul(R_j, jt.axis)
+        axis_w = v3.mul(R_j, jt.axis)
         if jt.revolute:
-            w_b = _mul_t(Rf, axis_w)
-            v_b = _mul_t(Rf, _cross(axis_w, _sub(pf, p_j)))
+            w_b = v3.mul_t(Rf, axis_w)
+            v_b = v3.mul_t(Rf, v3.cross(axis_w, v3.sub(pf, p_j)))
         else:
             w_b = [0.0, 0.0, 0.0]
-            v_b = _mul_t(Rf, axis_w)
+            v_b = v3.mul_t(Rf, axis_w)
         cols.append(ca.vertcat(*w_b, *v_b))
     return ca.horzcat(*cols)
 

@@ -28,7 +28,7 @@ from . import __version__
 from .config import ControllerConfig
 from .errors import CodegenError
 from .inputs import UNITS
-from .laws import LAWS, build_functions, joint_gains, n_operations
+from .laws import build_functions, joint_gains, n_operations
 from .robot import ROBOTS, RobotModel, load_robot
 
 __all__ = ["EmitResult", "emit", "templates_dir", "load_metadata", "robot_for"]
@@ -41,6 +41,8 @@ _MEANING = {
     "fk": "homogeneous pose T of the end-effector frame in the base frame",
     "joint_mpc": "joint-space MPC, eqs (29), (33), (36)",
     "joint_mpci": "joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61)",
+    "task_nik": "task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I",
+    "task_ik": "task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I",
 }
 
 
@@ -166,7 +168,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         h_text = Path(tmp, f"{base}.h").read_text(encoding="utf-8")
 
     gains = joint_gains(cfg)
-    signatures = {law: _signature(functions[law]) for law in LAWS}
+    signatures = {law: _signature(f) for law, f in functions.items()}
     fields = {
         "prefix": base,
         "robot": robot.name,
@@ -178,6 +180,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "p": cfg.p,
         "m": cfg.m,
         "half_step": "yes" if cfg.half_step else "no",
+        "damping": repr(cfg.damping),
         "gamma_theta": _fmt_list(cfg.gamma_theta),
         "gamma_w": _fmt_list(cfg.gamma_w),
         "k_i": _fmt_list(cfg.k_i),

@@ -17,6 +17,8 @@ __all__ = [
     "CodegenError",
     "CompileError",
     "InputError",
+    "UnreachablePoseError",
+    "UnreachablePoseWarning",
 ]
 
 
@@ -94,3 +96,11 @@ class CompileError(MpciError):
 
 class InputError(MpciError, ValueError):
     """A run-time input of the wrong shape or containing NaN or Inf."""
+
+
+class UnreachablePoseError(MpciError):
+    """A desired pose has no inverse kinematics solution (MPC-I_IK kept the previous θd)."""
+
+
+class UnreachablePoseWarning(UserWarning):
+    """Warning form of :class:`UnreachablePoseError`."""

@@ -26,10 +26,12 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .config import ControllerConfig
+from .config import LAW_NAMES, ControllerConfig
 from .dynamics import forward_kinematics, rnea
+from .errors import CodegenError
 from .mpc import integral_coefficients, k_mpc_row
 from .robot import RobotModel
+from .task import ik_chain, nik_chain
 
 __all__ = ["JointGains", "joint_gains", "build_functions", "LAWS"]
 
@@ -39,6 +41,8 @@ LAWS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "fk": (("q",), ("T",)),
     "joint_mpc": (("q", "dq", "qd_preview"), ("tau",)),
     "joint_mpci": (("q", "dq", "qd_now", "qd_preview", "z"), ("tau", "z_next")),
+    "task_nik": (("q", "dq", "T_preview", "qd_prev", "z"), ("tau", "z_next", "qd_next")),
+    "task_ik": (("q", "dq", "T_now", "T_preview", "qd_prev", "z"), ("tau", "z_next", "qd_next", "unreachable")),
 }
 
 
@@ -85,32 +89,65 @@ def _acceleration(gains: JointGains, q, dq, qd_preview):
     return acc
 
 
-def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
-    """The CasADi functions of :data:`LAWS`, named ``<prefix>_<law>``.
+def _mpci(robot: RobotModel, cfg: ControllerConfig, gains: JointGains, q, dq, qd_now, qd_preview, z):
+    """Algorithm 1 lines 5-12: ``(tau, z_next)`` of MPC-I for an ``n × p`` SX preview."""
+    z_next = z + (qd_now - q) * cfg.dt
+    w_i = _acceleration(gains, q, dq, qd_preview) + gains.kappa * z_next
+    return _torque(robot, cfg, q, dq, w_i), z_next
 
-    Inputs and outputs are dense columns (``qd_preview`` is ``n × p``, column ``i``
-    is ``θd(k+i)``; ``T`` is 4×4), so the C layout is column-major.
+
+def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
+    """The CasADi functions ``cfg.laws`` of :data:`LAWS`, named ``<prefix>_<law>``.
+
+    Inputs and outputs are dense (``qd_preview`` is ``n × p``, column ``i`` is
+    ``θd(k+i)``; ``T_preview`` is ``4 × 4p``, the poses ``T_d(k+1) … T_d(k+p)`` side by
+    side; ``T`` and ``T_now`` are 4×4), so the C layout is column-major.
+
+    Raises:
+        CodegenError: ``task_ik`` for a robot that is not of the UR family.
+
     """
     n, p = robot.n, cfg.p
     gains = joint_gains(cfg)
     q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
-    qd_now, z = ca.SX.sym("qd_now", n), ca.SX.sym("z", n)
+    qd_now, qd_prev, z = ca.SX.sym("qd_now", n), ca.SX.sym("qd_prev", n), ca.SX.sym("z", n)
     qd_preview = ca.SX.sym("qd_preview", n, p)
+    T_now, T_preview = ca.SX.sym("T_now", 4, 4), ca.SX.sym("T_preview", 4, 4 * p)
     opts = {"cse": True}
 
     def fn(law, inputs, outputs):
         names_in, names_out = LAWS[law]
         return ca.Function(f"{cfg.prefix}_{law}", inputs, outputs, list(names_in), list(names_out), opts)
 
-    w = _acceleration(gains, q, dq, qd_preview)
-    z_next = z + (qd_now - q) * cfg.dt
-    w_i = w + gains.kappa * z_next
-    return {
-        "rnea": fn("rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)]),
-        "fk": fn("fk", [q], [forward_kinematics(robot, q)]),
-        "joint_mpc": fn("joint_mpc", [q, dq, qd_preview], [_torque(robot, cfg, q, dq, w)]),
-        "joint_mpci": fn("joint_mpci", [q, dq, qd_now, qd_preview, z], [_torque(robot, cfg, q, dq, w_i), z_next]),
+    def task_nik():
+        preview = ca.horzcat(*nik_chain(robot, q, T_preview, p, cfg.damping))
+        tau, z_next = _mpci(robot, cfg, gains, q, dq, qd_prev, preview, z)  # θd(k) = last step's θd(k+1)
+        return fn("task_nik", [q, dq, T_preview, qd_prev, z], [tau, z_next, preview[:, 0]])
+
+    def task_ik():
+        from .ur_ik import NotURFamilyError, ur_geometry
+
+        try:
+            geometry = ur_geometry(robot)
+        except NotURFamilyError as exc:
+            raise CodegenError(f'{exc}; remove "task_ik" from output.laws to emit the other functions') from exc
+        theta_now, columns, unreachable = ik_chain(geometry, T_now, T_preview, qd_prev, p)
+        tau, z_next = _mpci(robot, cfg, gains, q, dq, theta_now, ca.horzcat(*columns), z)
+        return fn("task_ik", [q, dq, T_now, T_preview, qd_prev, z], [tau, z_next, theta_now, unreachable])
+
+    builders = {
+        "rnea": lambda: fn("rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)]),
+        "fk": lambda: fn("fk", [q], [forward_kinematics(robot, q)]),
+        "joint_mpc": lambda: fn(
+            "joint_mpc", [q, dq, qd_preview], [_torque(robot, cfg, q, dq, _acceleration(gains, q, dq, qd_preview))]
+        ),
+        "joint_mpci": lambda: fn(
+            "joint_mpci", [q, dq, qd_now, qd_preview, z], list(_mpci(robot, cfg, gains, q, dq, qd_now, qd_preview, z))
+        ),
+        "task_nik": task_nik,
+        "task_ik": task_ik,
     }
+    return {law: builders[law]() for law in cfg.laws}
 
 
 def n_operations(f: ca.Function) -> int:
@@ -124,3 +161,4 @@ def n_operations(f: ca.Function) -> int:
 
 
 __all__.append("n_operations")
+assert tuple(LAWS) == LAW_NAMES

@@ -88,3 +88,74 @@ class Reference:
         e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
         w = self.K_mpc @ e_star  # (62)
         return self._torque(q, dq, w), z_next  # (61), (63)-(64)
+
+    # -- task space ---------------------------------------------------------------
+    def body_jacobian(self, q) -> np.ndarray:
+        """Body Jacobian of the end-effector frame, rows ``[ω; v]`` (Pinocchio's LOCAL, reordered)."""
+        q = as_input("q", q, (self.n,))
+        pin.computeJointJacobians(self._model, self._data, q)
+        pin.framesForwardKinematics(self._model, self._data, q)
+        jac = pin.getFrameJacobian(self._model, self._data, self.robot.frame_id, pin.LOCAL)
+        return np.vstack([jac[3:], jac[:3]])
+
+    def _dls(self, jac, twist):
+        lam2 = self.cfg.damping**2
+        if jac.shape[1] >= jac.shape[0]:
+            return jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(jac.shape[0]), twist)
+        return np.linalg.solve(jac.T @ jac + lam2 * np.eye(jac.shape[1]), jac.T @ twist)
+
+    def nik_preview(self, q, T_preview) -> np.ndarray:
+        """``θd(k+1) … θd(k+p)`` (columns of an ``n × p`` array) of Algorithm 2, eqs (68)-(69)."""
+        q = as_input("q", q, (self.n,))
+        T_preview = as_input("T_preview", T_preview, (4, 4 * self.p))
+        pin.framesForwardKinematics(self._model, self._data, q)
+        T_prev = pin.SE3(self._data.oMf[self.robot.frame_id])  # T_d(k) = T_h(k)
+        theta, columns = q.copy(), []
+        for i in range(self.p):
+            T_i = pin.SE3(T_preview[:, 4 * i : 4 * i + 4])
+            log = pin.log6(T_prev.inverse() * T_i)  # (68), Pinocchio orders [v; ω]
+            theta = theta + self._dls(self.body_jacobian(theta), np.r_[log.angular, log.linear])  # (69)
+            columns.append(theta)
+            T_prev = T_i
+        return np.column_stack(columns)
+
+    def task_nik(self, q, dq, T_preview, qd_prev, z):
+        """MPC-I_NIK (Algorithm 2): ``(tau [N·m], z_next [rad·s], qd_next [rad])``.
+
+        ``qd_prev`` is last step's ``θd(k+1)`` (``q(0)`` at the start); ``qd_next`` is this
+        step's ``θd(k+1)``, to be passed as ``qd_prev`` at the next step.
+        """
+        preview = self.nik_preview(q, T_preview)
+        tau, z_next = self.joint_mpci(q, dq, qd_prev, preview, z)
+        return tau, z_next, preview[:, 0].copy()
+
+    def ik_preview(self, T_now, T_preview, qd_prev):
+        """``(θd(k), [θd(k+1) … θd(k+p)] as n × p, unreachable count)`` by closed-form UR IK.
+
+        The inverse kinematics is :mod:`mpci_codegen.ur_ik` on floats: the same algorithm
+        the C runs (its correctness is tested against Pinocchio's forward kinematics).
+        """
+        from .ur_ik import NUMPY_OPS, ik_nearest, ur_geometry
+
+        if not hasattr(self, "_ur_geometry"):
+            self._ur_geometry = ur_geometry(self.robot)
+        T_now = as_input("T_now", T_now, (4, 4))
+        T_preview = as_input("T_preview", T_preview, (4, 4 * self.p))
+        prev = list(as_input("qd_prev", qd_prev, (self.n,)))
+        thetas, missed = [], 0.0
+        for T in [T_now] + [T_preview[:, 4 * i : 4 * i + 4] for i in range(self.p)]:
+            q_i, reached = ik_nearest(self._ur_geometry, T, prev, NUMPY_OPS)
+            missed += 1.0 - float(reached)
+            thetas.append(np.array(q_i, dtype=float))
+            prev = list(q_i)
+        return thetas[0], np.column_stack(thetas[1:]), missed
+
+    def task_ik(self, q, dq, T_now, T_preview, qd_prev, z):
+        """MPC-I_IK (eq (65)): ``(tau [N·m], z_next [rad·s], qd_next [rad], unreachable [1])``.
+
+        ``qd_prev`` is last step's θd(k) (``q(0)`` at the start); ``qd_next`` is this step's
+        θd(k). ``unreachable`` counts the poses of ``T_now, T_preview`` without a solution.
+        """
+        theta_now, preview, missed = self.ik_preview(T_now, T_preview, qd_prev)
+        tau, z_next = self.joint_mpci(q, dq, theta_now, preview, z)
+        return tau, z_next, theta_now, np.array([missed])

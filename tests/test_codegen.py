@@ -42,7 +42,7 @@ def test_metadata_digests_match_files(fresh):
 
     for name, digest in meta["files"].items():
         assert hashlib.sha256((fresh.folder / name).read_bytes()).hexdigest() == digest
-    assert set(meta["functions"]) == {"rnea", "fk", "joint_mpc", "joint_mpci"}
+    assert set(meta["functions"]) == {"rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik"}
     assert meta["functions"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
 
 
@@ -116,8 +116,18 @@ def test_output_under_a_file_is_refused(tmp_path):
 
 
 def test_other_robot_emits_and_compiles(tmp_path):
-    cfg = default_config().replace(robot="panda", frame=None, prefix="")
+    cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=["rnea", "fk", "joint_mpci", "task_nik"])
     res = emit(cfg, tmp_path)
     assert res.source == Path(tmp_path) / "panda" / "mpci_panda.c"
     proc = subprocess.run(["cc", *STRICT, str(res.source), "-o", str(tmp_path / "p.o")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_task_ik_refused_for_a_robot_outside_the_ur_family(tmp_path):
+    cfg = default_config().replace(robot="panda", frame=None, prefix="")
+    with pytest.raises(CodegenError) as exc:
+        emit(cfg, tmp_path)
+    msg = str(exc.value)
+    assert msg.startswith("robot 'panda'") and msg.endswith(
+        '; remove "task_ik" from output.laws to emit the other functions'
+    )

@@ -95,7 +95,7 @@ def test_unknown_table(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[robots]\nname = "ur5"\n')
     with pytest.raises(
-        ConfigError, match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, output$"
+        ConfigError, match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, output$"
     ):
         load_config(path)
 
@@ -121,3 +121,14 @@ def test_relative_urdf_is_relative_to_the_file(tmp_path):
     cfg = load_config(path)
     assert cfg.urdf == str((tmp_path / "sub" / "arm.urdf").resolve()) and cfg.robot is None
     assert cfg.prefix == "mpci_arm"
+
+
+def test_task_and_output_options():
+    cfg = default_config()
+    assert cfg.damping == 1e-4 and cfg.laws == ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik")
+    assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
+    assert _err(laws=["rnea", "ik"]) == (
+        "output.laws: must be a non-empty list from rnea, fk, joint_mpc, joint_mpci, task_nik, task_ik; got ['rnea', 'ik']"
+    )
+    assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
+    assert default_config().replace(laws=["task_ik", "rnea"]).laws == ("rnea", "task_ik")  # emitted in canonical order

@@ -185,6 +185,7 @@ def test_urdf_arm_end_to_end(tmp_path, monkeypatch):
     toml.write_text(
         '[robot]\nurdf = "mixed.urdf"\nframe = "tip"\n[controller]\np = 3\nm = 2\n'
         "gamma_theta = [10, 5, 1]\ngamma_w = [0.1, 0.1]\nk_i = [0.003, 0.003, 0.003]\n"
+        '[output]\nlaws = ["rnea", "fk", "joint_mpc", "joint_mpci"]\n'
     )
     from mpci_codegen.config import load_config
 

@@ -20,6 +20,15 @@
  * Units: q [rad], dq [rad/s], ddq [rad/s^2], z [rad*s], tau [N*m], T: rotation and
  * position [m]. Matrices are column-major; qd_preview column i (i = 1..p) is theta_d(k+i).
  *
+ * Task space: T_preview[4 x 4p] holds the desired poses T_d(k+1) .. T_d(k+p) side by side
+ * (pose i is elements 16(i-1) .. 16i-1, each 4x4 column-major, base frame). Besides z, the
+ * task laws carry the previous desired joint vector: pass qd_prev, get qd_next, and start
+ * with qd_prev = q(0). task_nik: qd_prev is last step's theta_d(k+1) and qd_next this step's
+ * (eqs (70)-(71)); J_b is pseudo-inverted as J^T (J J^T + lambda^2 I)^-1, lambda = 0.0001.
+ * task_ik: T_now is T_d(k); qd_prev is last step's theta_d(k), qd_next this step's; each
+ * theta_d is the IK solution nearest the previous one; unreachable counts the poses of
+ * T_now, T_preview with no solution (their theta_d is the previous one), 0 if all reached.
+ *
  * mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])
  *     inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler); 576 operations.
  * mpci_ur5_fk(q[6x1]) -> (T[4x4])
@@ -28,6 +37,10 @@
  *     joint-space MPC, eqs (29), (33), (36); 686 operations.
  * mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])
  *     joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61); 716 operations.
+ * mpci_ur5_task_nik(q[6x1], dq[6x1], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1])
+ *     task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 5756 operations.
+ * mpci_ur5_task_ik(q[6x1], dq[6x1], T_now[4x4], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1], unreachable[1x1])
+ *     task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I; 8413 operations.
  */
 #ifndef MPCI_UR5_H
 #define MPCI_UR5_H
@@ -123,6 +136,42 @@ int mpci_ur5_joint_mpci_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casad
 #define mpci_ur5_joint_mpci_SZ_RES 2
 #define mpci_ur5_joint_mpci_SZ_IW 0
 #define mpci_ur5_joint_mpci_SZ_W 0
+int mpci_ur5_task_nik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int mpci_ur5_task_nik_checkout(void);
+void mpci_ur5_task_nik_release(int mem);
+void mpci_ur5_task_nik_incref(void);
+void mpci_ur5_task_nik_decref(void);
+casadi_int mpci_ur5_task_nik_n_in(void);
+casadi_int mpci_ur5_task_nik_n_out(void);
+casadi_real mpci_ur5_task_nik_default_in(casadi_int i);
+const char* mpci_ur5_task_nik_name_in(casadi_int i);
+const char* mpci_ur5_task_nik_name_out(casadi_int i);
+const casadi_int* mpci_ur5_task_nik_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_task_nik_sparsity_out(casadi_int i);
+int mpci_ur5_task_nik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_task_nik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define mpci_ur5_task_nik_SZ_ARG 5
+#define mpci_ur5_task_nik_SZ_RES 3
+#define mpci_ur5_task_nik_SZ_IW 0
+#define mpci_ur5_task_nik_SZ_W 0
+int mpci_ur5_task_ik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int mpci_ur5_task_ik_checkout(void);
+void mpci_ur5_task_ik_release(int mem);
+void mpci_ur5_task_ik_incref(void);
+void mpci_ur5_task_ik_decref(void);
+casadi_int mpci_ur5_task_ik_n_in(void);
+casadi_int mpci_ur5_task_ik_n_out(void);
+casadi_real mpci_ur5_task_ik_default_in(casadi_int i);
+const char* mpci_ur5_task_ik_name_in(casadi_int i);
+const char* mpci_ur5_task_ik_name_out(casadi_int i);
+const casadi_int* mpci_ur5_task_ik_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_task_ik_sparsity_out(casadi_int i);
+int mpci_ur5_task_ik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_task_ik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define mpci_ur5_task_ik_SZ_ARG 6
+#define mpci_ur5_task_ik_SZ_RES 4
+#define mpci_ur5_task_ik_SZ_IW 0
+#define mpci_ur5_task_ik_SZ_W 0
 void mpci_ur5_casadi_version(int* major, int* minor, int* patch);
 int mpci_ur5_casadi_int_size(void);
 int mpci_ur5_casadi_real_size(void);

@@ -1,0 +1,104 @@
+"""Task space to joint space (Section III-B): the desired-pose preview as a joint preview.
+
+MPC-I_NIK (Algorithm 2, eqs (68)-(69)), read as PAPER-NOTES fixes: the chain starts
+at the measured pose, ``T_d(k) = fk(θ(k))`` and ``θd(k) = θ(k)``, then for
+``i = 1…p``
+
+    V_b(k+i-1) = log(T_d(k+i-1)⁻¹ T_d(k+i))                       (68)
+    θd(k+i)    = θd(k+i-1) + J_b(θd(k+i-1))† V_b(k+i-1)            (69)
+
+with the damped least-squares pseudo-inverse ``J† = Jᵀ(JJᵀ + λ²I)⁻¹`` (for ``n ≥ 6``;
+the equal ``(JᵀJ + λ²I)⁻¹Jᵀ`` for ``n < 6``), solved by an LDLᵀ factorisation written
+out in SX: nothing is inverted.
+
+MPC-I_IK (eq (65)): every ``θd`` is a closed-form UR inverse kinematics solution
+(:mod:`mpci_codegen.ur_ik`), the one nearest the previous ``θd`` in the chain.
+
+Units: θ in rad, poses in m, V_b in rad and m (per control period).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from . import se3
+from .dynamics import body_jacobian, forward_kinematics
+from .robot import RobotModel
+
+__all__ = ["solve_spd", "dls_step", "nik_chain", "ik_chain", "preview_pose"]
+
+
+def solve_spd(a, b):
+    """Solve ``a x = b`` for a symmetric positive definite ``a`` (lists of SX) by LDLᵀ."""
+    n = len(b)
+    low = [[0.0] * n for _ in range(n)]
+    diag = [0.0] * n
+    for j in range(n):
+        diag[j] = a[j][j] - sum(low[j][k] * low[j][k] * diag[k] for k in range(j))
+        for i in range(j + 1, n):
+            low[i][j] = (a[i][j] - sum(low[i][k] * low[j][k] * diag[k] for k in range(j))) / diag[j]
+    y = [0.0] * n
+    for i in range(n):
+        y[i] = b[i] - sum(low[i][k] * y[k] for k in range(i))
+    x = [0.0] * n
+    for i in reversed(range(n)):
+        x[i] = y[i] / diag[i] - sum(low[k][i] * x[k] for k in range(i + 1, n))
+    return x
+
+
+def dls_step(jac: ca.SX, twist: ca.SX, damping: float) -> ca.SX:
+    """``J† V`` with the damped pseudo-inverse of a 6×n Jacobian (n×1 SX) [rad]."""
+    rows, n = jac.shape
+    lam2 = damping * damping
+    J = [[jac[r, c] for c in range(n)] for r in range(rows)]
+    V = [twist[r] for r in range(rows)]
+    if n >= rows:  # J† V = Jᵀ (J Jᵀ + λ² I)⁻¹ V
+        a = [
+            [sum(J[r][k] * J[c][k] for k in range(n)) + (lam2 if r == c else 0.0) for c in range(rows)]
+            for r in range(rows)
+        ]
+        y = solve_spd(a, V)
+        return ca.vertcat(*[sum(J[r][c] * y[r] for r in range(rows)) for c in range(n)])
+    a = [[sum(J[k][r] * J[k][c] for k in range(rows)) + (lam2 if r == c else 0.0) for c in range(n)] for r in range(n)]
+    jt_v = [sum(J[k][c] * V[k] for k in range(rows)) for c in range(n)]
+    return ca.vertcat(*solve_spd(a, jt_v))
+
+
+def preview_pose(T_preview: ca.SX, i: int):
+    """``(R, p)`` of the ``i``-th pose (0-based) of a 4×4p preview, poses side by side."""
+    return se3.split(T_preview[:, 4 * i : 4 * i + 4])
+
+
+def nik_chain(robot: RobotModel, q: ca.SX, T_preview: ca.SX, p: int, damping: float) -> list[ca.SX]:
+    """``θd(k+1) … θd(k+p)`` of Algorithm 2 lines 4-11, starting at the measured ``q``."""
+    R_prev, p_prev = se3.split(forward_kinematics(robot, q))  # T_d(k) = T_h(k)
+    theta = q
+    out = []
+    for i in range(p):
+        R_i, p_i = preview_pose(T_preview, i)
+        twist = se3.log6(*se3.relative(R_prev, p_prev, R_i, p_i))  # (68)
+        theta = theta + dls_step(body_jacobian(robot, theta), twist, damping)  # (69)
+        out.append(theta)
+        R_prev, p_prev = R_i, p_i
+    return out
+
+
+def ik_chain(geometry, T_now: ca.SX, T_preview: ca.SX, qd_prev: ca.SX, p: int):
+    """``θd(k)`` and ``θd(k+1) … θd(k+p)`` by closed-form IK, each nearest the previous.
+
+    Returns ``(theta_now, preview_columns, unreachable)`` where ``unreachable`` counts
+    the poses (of the ``p + 1``) with no solution; such a pose keeps the previous ``θd``.
+    """
+    from .ur_ik import CASADI_OPS, ik_nearest
+
+    n = qd_prev.numel()
+    prev = [qd_prev[j] for j in range(n)]
+    missed = 0.0
+    poses = [T_now] + [T_preview[:, 4 * i : 4 * i + 4] for i in range(p)]
+    thetas = []
+    for T in poses:
+        q_i, reached = ik_nearest(geometry, T, prev, CASADI_OPS)
+        missed = missed + (1.0 - reached)
+        thetas.append(ca.vertcat(*q_i))
+        prev = list(q_i)
+    return thetas[0], thetas[1:], missed

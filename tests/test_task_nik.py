@@ -1,0 +1,155 @@
+"""MPC-I_NIK (Algorithm 2): generated C against the reference, conversion accuracy, singularities."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from mpci_codegen.config import default_config
+from mpci_codegen.controllers import TaskNIK
+from mpci_codegen.emit import emit, robot_for
+from mpci_codegen.reference import Reference
+from mpci_codegen.runtime import GeneratedLibrary
+
+
+def path_preview(ref, q, step, p):
+    """T_d(k+1)…T_d(k+p) = fk(q + i·step): reachable poses on a smooth joint path."""
+    return np.hstack([ref.fk(q + (i + 1) * step) for i in range(p)])
+
+
+def generic_samples(ref, rng, count, sigma_min=0.05):
+    """Random states whose chain stays away from singularities (σ_min(J_b) ≥ sigma_min).
+
+    Near a singularity the conversion (69) amplifies rounding by 1/σ², so two correct
+    implementations differ there by more than the agreement bounds; singular inputs are
+    tested for finiteness and bounded steps instead (below).
+    """
+    n, p = ref.n, ref.p
+    while count:
+        q = rng.uniform(-np.pi, np.pi, n)
+        step = rng.normal(scale=0.005, size=n)
+        if min(np.linalg.svd(ref.body_jacobian(q + i * step), compute_uv=False)[-1] for i in range(p + 1)) < sigma_min:
+            continue
+        count -= 1
+        yield (
+            q,
+            rng.uniform(-1, 1, n),
+            path_preview(ref, q, step, p),
+            q + rng.normal(scale=1e-3, size=n),
+            rng.uniform(-1e-3, 1e-3, n),
+        )
+
+
+def test_c_matches_reference(lib, ref):
+    rng = np.random.default_rng(2024)
+    worst = np.zeros(3)
+    for q, dq, T_preview, qd_prev, z in generic_samples(ref, rng, 200):
+        got = lib.task_nik(q, dq, T_preview, qd_prev, z)
+        want = ref.task_nik(q, dq, T_preview, qd_prev, z)
+        worst = np.maximum(worst, [np.abs(a - b).max() for a, b in zip(got, want, strict=True)])
+    assert worst[0] <= 1e-8  # tau [N·m]
+    assert worst[1] <= 1e-12  # z_next [rad·s]
+    assert worst[2] <= 1e-10  # qd_next [rad]
+
+
+def test_chain_starts_at_measured_pose_and_uses_qd_prev_for_the_integral(lib, ref):
+    q = np.array([0.3, -1.2, 1.4, -0.4, 1.2, 0.2])
+    z = np.zeros(6)
+    qd_prev = q + 1e-3
+    errors = []
+    for h in (1e-3, 5e-4):
+        T_preview = path_preview(ref, q, np.full(6, h), 5)
+        tau, z_next, qd_next = lib.task_nik(q, q * 0, T_preview, qd_prev, z)
+        assert np.allclose(z_next, (qd_prev - q) * 0.025, atol=1e-16)  # θd(k) = last step's θd(k+1)
+        errors.append(np.abs(qd_next - (q + h)).max())  # θd(k+1) vs the joint vector that made T_d(k+1)
+    # (69) is a first-order step from the measured pose: its error is second order in the step.
+    assert errors[0] <= 1e-5 and 3.0 <= errors[0] / errors[1] <= 5.0
+
+
+def _conversion_error(ref, theta, T):
+    """Rotation [rad] and translation [m] norms of S(T) − S(fk(θ)), S = log(T) as in (79)-(80)."""
+    import pinocchio as pin
+
+    a, b = pin.log6(pin.SE3(T)), pin.log6(pin.SE3(ref.fk(theta)))
+    return np.linalg.norm(a.angular - b.angular), np.linalg.norm(a.linear - b.linear)
+
+
+def test_one_step_conversion_error_far_below_papers(ref):
+    """θd(k+1) of (69) from a pose on the path: its forward kinematics against T_d(k+1).
+
+    Poses around Scenario F's start (joints within N(0, 0.2 rad) of it), with F's fastest
+    step: 0.07 m/s and 0.06 rad/s for one period of 25 ms (1.75 mm, 1.5 mrad). The paper
+    reports the conversion error within 1e-5 (rotation) and 3e-5 (translation); read as
+    squared norms like its E_a, E_p of (79)-(80), ours is orders of magnitude below; as
+    plain norms it is below too.
+    """
+    import pinocchio as pin
+
+    rng = np.random.default_rng(9)
+    worst = np.zeros(2)
+    q_f = np.array([-0.044, -1.324, 1.563, -0.157, 1.528, -0.033])
+    for _ in range(100):
+        q = q_f + rng.normal(scale=0.2, size=6)
+        w, v = rng.normal(size=3), rng.normal(size=3)
+        twist = pin.Motion(v / np.linalg.norm(v) * 1.75e-3, w / np.linalg.norm(w) * 1.5e-3)
+        T1 = (pin.SE3(ref.fk(q)) * pin.exp6(twist)).homogeneous
+        T_preview = np.hstack([T1] * ref.p)
+        theta1 = ref.nik_preview(q, T_preview)[:, 0]
+        worst = np.maximum(worst, _conversion_error(ref, theta1, T1))
+    assert worst[0] ** 2 <= 1e-9 and worst[1] ** 2 <= 3e-9  # squared: four orders below the paper's
+    assert worst[0] <= 1e-5 and worst[1] <= 3e-5  # plain norms [rad], [m]
+
+
+def test_wrist_singularity_gives_finite_bounded_steps(lib, ref):
+    """θ5 = 0 aligns the axes of joints 4 and 6: J_b loses rank; DLS keeps ‖Δθ‖ ≤ ‖V_b‖/(2λ)."""
+    lam = default_config().damping
+    for theta5 in (0.0, 1e-9, 1e-6):
+        q = np.array([0.1, -1.3, 1.5, -0.3, theta5, 0.2])
+        assert np.linalg.svd(ref.body_jacobian(q), compute_uv=False)[-1] < 1e-5
+        rng = np.random.default_rng(1)
+        for _ in range(20):
+            T_preview = path_preview(ref, q, rng.normal(scale=1e-3, size=6), 5)
+            tau, z_next, qd_next = lib.task_nik(q, np.zeros(6), T_preview, q, np.zeros(6))
+            assert np.all(np.isfinite(tau)) and np.all(np.isfinite(qd_next))
+            import pinocchio as pin
+
+            twist = pin.log6(pin.SE3(ref.fk(q)).inverse() * pin.SE3(T_preview[:, :4]))
+            assert np.linalg.norm(qd_next - q) <= np.linalg.norm(twist.vector) / (2 * lam) * (1 + 1e-9)
+
+
+def test_controller_keeps_qd_prev_and_z(lib, ref):
+    rng = np.random.default_rng(4)
+    ctrl_c, ctrl_r = TaskNIK(lib), TaskNIK(ref)
+    q0 = np.array([0.0, -1.2, 1.5, -0.3, 1.57, 0.0])
+    step = np.full(6, 2e-4)
+    for k in range(20):
+        q = q0 + k * step + rng.normal(scale=1e-5, size=6)
+        T_preview = path_preview(ref, q0 + k * step, step, 5)
+        a, b = ctrl_c.step(q, np.zeros(6), T_preview), ctrl_r.step(q, np.zeros(6), T_preview)
+        assert np.abs(a - b).max() <= 1e-8
+    assert np.abs(ctrl_c.qd_prev - ctrl_r.qd_prev).max() <= 1e-10
+    assert np.abs(ctrl_c.z - ctrl_r.z).max() <= 1e-12 and np.abs(ctrl_c.z).max() > 0
+    ctrl_c.reset()
+    assert ctrl_c.qd_prev is None and not ctrl_c.z.any()
+
+
+@pytest.mark.parametrize("robot", ["panda", "mixed"])
+def test_other_joint_counts(robot, tmp_path, monkeypatch):
+    """n = 7 uses Jᵀ(JJᵀ + λ²I)⁻¹, n = 4 (a URDF arm) the equal (JᵀJ + λ²I)⁻¹Jᵀ."""
+    monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
+    laws = ["fk", "task_nik"]
+    if robot == "panda":
+        cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=laws)
+    else:
+        from robots import MIXED_ARM
+
+        (tmp_path / "mixed.urdf").write_text(MIXED_ARM)
+        cfg = default_config().replace(robot=None, urdf=str(tmp_path / "mixed.urdf"), frame="tip", prefix="", laws=laws)
+    res = emit(cfg, tmp_path)
+    lib, ref = GeneratedLibrary(res.folder), Reference(robot_for(cfg), cfg)
+    rng = np.random.default_rng(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for q, dq, T_preview, qd_prev, z in generic_samples(ref, rng, 30, sigma_min=0.02):
+            got, want = lib.task_nik(q, dq, T_preview, qd_prev, z), ref.task_nik(q, dq, T_preview, qd_prev, z)
+            assert np.abs(got[0] - want[0]).max() <= 1e-8 and np.abs(got[2] - want[2]).max() <= 1e-10
