@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .config import LAW_NAMES
 from .emit import load_metadata
 from .errors import CodegenError, CompileError
 from .inputs import as_input
@@ -140,7 +141,8 @@ class GeneratedLibrary:
             fn.restype = ctypes.c_int
             if fn() != want:
                 raise CompileError(f"{prefix}: {probe} is {fn()}, the runtime needs {want}")
-        self.functions = {law: _CFunction(self._lib, sig) for law, sig in self.metadata["functions"].items()}
+        sigs = self.metadata["functions"]
+        self.functions = {law: _CFunction(self._lib, sigs[law]) for law in LAW_NAMES if law in sigs}
 
     def __getattr__(self, law: str):
         functions = self.__dict__.get("functions", {})

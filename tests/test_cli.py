@@ -12,7 +12,8 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     assert "operations: rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    assert "all 4 functions agree within 1e-09 on 20 random inputs" in out
+    assert "all 6 functions agree with the reference on 20 random inputs each" in out
+    assert out.splitlines()[0].startswith("rnea        max |C - reference|: tau ")
 
 
 def test_bad_config_is_a_message_not_a_traceback(tmp_path):

@@ -10,6 +10,7 @@ from mpci_codegen.controllers import TaskNIK
 from mpci_codegen.emit import emit, robot_for
 from mpci_codegen.reference import Reference
 from mpci_codegen.runtime import GeneratedLibrary
+from mpci_codegen.verify import sample
 
 
 def path_preview(ref, q, step, p):
@@ -17,35 +18,12 @@ def path_preview(ref, q, step, p):
     return np.hstack([ref.fk(q + (i + 1) * step) for i in range(p)])
 
 
-def generic_samples(ref, rng, count, sigma_min=0.05):
-    """Random states whose chain stays away from singularities (σ_min(J_b) ≥ sigma_min).
-
-    Near a singularity the conversion (69) amplifies rounding by 1/σ², so two correct
-    implementations differ there by more than the agreement bounds; singular inputs are
-    tested for finiteness and bounded steps instead (below).
-    """
-    n, p = ref.n, ref.p
-    while count:
-        q = rng.uniform(-np.pi, np.pi, n)
-        step = rng.normal(scale=0.005, size=n)
-        if min(np.linalg.svd(ref.body_jacobian(q + i * step), compute_uv=False)[-1] for i in range(p + 1)) < sigma_min:
-            continue
-        count -= 1
-        yield (
-            q,
-            rng.uniform(-1, 1, n),
-            path_preview(ref, q, step, p),
-            q + rng.normal(scale=1e-3, size=n),
-            rng.uniform(-1e-3, 1e-3, n),
-        )
-
-
 def test_c_matches_reference(lib, ref):
     rng = np.random.default_rng(2024)
     worst = np.zeros(3)
-    for q, dq, T_preview, qd_prev, z in generic_samples(ref, rng, 200):
-        got = lib.task_nik(q, dq, T_preview, qd_prev, z)
-        want = ref.task_nik(q, dq, T_preview, qd_prev, z)
+    for _ in range(200):
+        args = sample("task_nik", ref, rng)
+        got, want = lib.task_nik(*args), ref.task_nik(*args)
         worst = np.maximum(worst, [np.abs(a - b).max() for a, b in zip(got, want, strict=True)])
     assert worst[0] <= 1e-8  # tau [N·m]
     assert worst[1] <= 1e-12  # z_next [rad·s]
@@ -150,6 +128,7 @@ def test_other_joint_counts(robot, tmp_path, monkeypatch):
     rng = np.random.default_rng(0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for q, dq, T_preview, qd_prev, z in generic_samples(ref, rng, 30, sigma_min=0.02):
-            got, want = lib.task_nik(q, dq, T_preview, qd_prev, z), ref.task_nik(q, dq, T_preview, qd_prev, z)
+        for _ in range(30):
+            args = sample("task_nik", ref, rng)
+            got, want = lib.task_nik(*args), ref.task_nik(*args)
             assert np.abs(got[0] - want[0]).max() <= 1e-8 and np.abs(got[2] - want[2]).max() <= 1e-10
