@@ -9,8 +9,9 @@ STAMP := $(VENV)/.installed
 CONFIG ?= mpci_codegen/configs/ur5.toml
 OUT ?= generated
 CHECK_FLAGS := -std=c99 -Wall -Wextra -Werror -O2
+export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test lint clean distclean
+.PHONY: all install codegen check test lint experiments demo clean distclean
 
 all: codegen
 
@@ -34,6 +35,14 @@ check:
 	  echo "$(CC) $(CHECK_FLAGS) -c $$f"; \
 	  $(CC) $(CHECK_FLAGS) -c $$f -o /dev/null || exit 1; \
 	done
+
+## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
+experiments: $(STAMP)
+	$(PY) -m sim.experiments --out results
+
+## demo: the main job: emit and verify the C, then run the experiments
+demo: codegen experiments
+	@echo "generated C: $(OUT)/ur5/   results: results/summary.md, results/*.png, results/ur5_letter_f.gif"
 
 ## test: the test suite
 test: $(STAMP)

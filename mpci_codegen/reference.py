@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from .config import ControllerConfig
 from .inputs import as_input
-from .mpc import integral_coefficients, k_mpc, prediction_matrices
+from .mpc import hessian, integral_coefficients, k_mpc, prediction_matrices, weight_matrices
 from .robot import RobotModel
 
 __all__ = ["Reference"]
@@ -44,6 +44,8 @@ class Reference:
         self.K_mpc = k_mpc(n, p, cfg.m, cfg.dt, cfg.gamma_theta, cfg.gamma_w)
         self.K_I = np.kron(np.diag(cfg.k_i), np.eye(n)) / cfg.dt
         self.C = np.kron(integral_coefficients(p).reshape(p, 1), np.eye(n))
+        self.G_theta, self.G_w = weight_matrices(n, cfg.gamma_theta, cfg.gamma_w)
+        self.H = hessian(self.A, self.G_theta, self.G_w)
 
     # -- dynamics -----------------------------------------------------------------
     def rnea(self, q, dq, ddq) -> np.ndarray:
@@ -76,6 +78,21 @@ class Reference:
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
         w = self.K_mpc @ self._error(q, dq, qd_preview)
         return self._torque(q, dq, w)
+
+    def objective(self, q, dq, qd_preview, z_next=None) -> float:
+        """The objective (21) at the law's optimum ``W* = H⁻¹AᵀΓθᵀΓθE`` (32).
+
+        ``J = ‖Γθ(Θ(k+1|k) − Θd)‖² + ‖Γw W*‖²`` with ``Θ(k+1|k) − Θd = AW* − E``; for MPC-I
+        pass ``z_next`` and ``E`` is ``E*`` of (53), the error the law minimises.
+        """
+        n, p = self.n, self.p
+        q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
+        e = self._error(q, dq, as_input("qd_preview", qd_preview, (n, p)))
+        if z_next is not None:
+            e = e + self.K_I @ (self.C @ as_input("z", z_next, (n,)))
+        q_t = self.G_theta.T @ self.G_theta
+        w_opt = np.linalg.solve(self.H, self.A.T @ q_t @ e)
+        return float(np.sum((self.G_theta @ (self.A @ w_opt - e)) ** 2) + np.sum((self.G_w @ w_opt) ** 2))
 
     def joint_mpci(self, q, dq, qd_now, qd_preview, z) -> tuple[np.ndarray, np.ndarray]:
         """Joint-space MPC-I (Algorithm 1): returns ``(tau [N·m], z_next [rad·s])``."""

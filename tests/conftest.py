@@ -1,4 +1,8 @@
-import shutil
+import os
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")  # offscreen rendering; MuJoCo reads it when imported
+
+import shutil  # noqa: E402
 from pathlib import Path
 
 import numpy as np
