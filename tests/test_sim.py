@@ -159,4 +159,4 @@ def test_animation_renders_offscreen(setup, tmp_path):
     with Image.open(path) as im:
         assert im.size == (64, 48) and im.n_frames == 3
         im.seek(1)
-        assert len(set(im.convert("RGB").getdata())) > 4  # a picture, not a blank frame
+        assert len(np.unique(np.asarray(im.convert("RGB")).reshape(-1, 3), axis=0)) > 4  # a picture, not blank
