@@ -6,12 +6,13 @@ CC ?= cc
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-CONFIG ?= mpci_codegen/configs/ur5.toml
+CONFIGS ?= mpci_codegen/configs/ur5.toml mpci_codegen/configs/ur5_f32.toml
 OUT ?= generated
-CHECK_FLAGS := -std=c99 -Wall -Wextra -Werror -O2
+CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
+FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test lint experiments demo clean distclean
+.PHONY: all install codegen check test lint experiments demo firmware-report clean distclean
 
 all: codegen
 
@@ -23,17 +24,19 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
-## codegen: emit generated/<robot>/ from CONFIG, compile it warning-free, verify it against the reference
+## codegen: emit generated/<robot>/ for each of CONFIGS, compile it warning-free, verify it against the reference
 codegen: $(STAMP)
-	$(PY) -m mpci_codegen codegen --config $(CONFIG) --out $(OUT)
+	@for c in $(CONFIGS); do $(PY) -m mpci_codegen codegen --config $$c --out $(OUT) || exit 1; done
 	$(MAKE) --no-print-directory check
-	$(PY) -m mpci_codegen verify --config $(CONFIG) --out $(OUT)
+	@for c in $(CONFIGS); do $(PY) -m mpci_codegen verify --config $$c --out $(OUT) || exit 1; done
 
-## check: every generated .c compiles alone with -std=c99 -Wall -Wextra -Werror
+## check: every generated .c compiles alone with -std=c99 -Wall -Wextra -Wpedantic -Werror (float builds:
+## also -Wdouble-promotion -Wfloat-conversion, so nothing computes in double)
 check:
 	@for f in $(OUT)/*/*.c; do \
-	  echo "$(CC) $(CHECK_FLAGS) -c $$f"; \
-	  $(CC) $(CHECK_FLAGS) -c $$f -o /dev/null || exit 1; \
+	  extra=""; case $$f in *_f32/*) extra="$(FLOAT_FLAGS)";; esac; \
+	  echo "$(CC) $(CHECK_FLAGS) $$extra -c $$f"; \
+	  $(CC) $(CHECK_FLAGS) $$extra -I$$(dirname $$f) -c $$f -o /dev/null || exit 1; \
 	done
 
 ## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
@@ -43,6 +46,10 @@ experiments: $(STAMP)
 ## demo: the main job: emit and verify the C, then run the experiments
 demo: codegen experiments
 	@echo "generated C: $(OUT)/ur5/   results: results/summary.md, results/*.png, results/ur5_letter_f.gif"
+
+## firmware-report: build the examples for Cortex-M7 (double) and M4F (float): code size and stack per law
+firmware-report: $(STAMP)
+	$(PY) -m mpci_codegen.firmware $(OUT)/ur5 $(OUT)/ur5_f32 | tee results/firmware.md
 
 ## test: the test suite
 test: $(STAMP)

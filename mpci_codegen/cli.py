@@ -55,14 +55,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {res.source}, {res.header}, {res.metadata_file} in {time.perf_counter() - t0:.2f} s")
             print(f"operations: {ops}")
         else:
-            from .verify import TOLERANCES
+            from .verify import tolerances
 
+            bounds = tolerances(cfg.precision)
             worst = verify(cfg, out, samples=args.samples)
             failed = []
             for law, outputs in worst.items():
                 parts = []
                 for name, err in outputs.items():
-                    tol = TOLERANCES[law][name]
+                    tol = bounds[law][name]
                     parts.append(f"{name} {err:.2e} (<= {tol:g})")
                     if err > tol:
                         failed.append(f"{law}.{name}")
@@ -70,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
             if failed:
                 print(f"FAILED: {', '.join(failed)} beyond tolerance", file=sys.stderr)
                 return 1
-            print(f"all {len(worst)} functions agree with the reference on {args.samples} random inputs each")
+            count = f"{len(worst)} functions ({cfg.precision})"
+            print(f"all {count} agree with the reference on {args.samples} random inputs each")
     except MpciError as exc:
         print(f"mpci-codegen: error: {exc}", file=sys.stderr)
         return 2

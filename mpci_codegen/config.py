@@ -47,7 +47,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "half_step": "half_step",
     },
     "task": {"damping": "damping"},
-    "output": {"prefix": "prefix", "laws": "laws"},
+    "output": {"prefix": "prefix", "laws": "laws", "precision": "precision"},
 }
 
 #: Every function code generation can emit, in the order it emits them.
@@ -77,6 +77,8 @@ class ControllerConfig:
             at a singularity it bounds the step by ``‖V_b‖/(2λ)``.
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
         laws: the functions to emit, from :data:`LAW_NAMES` (default all six).
+        precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``;
+            a float build goes to the folder ``<robot>_f32`` and computes in float only.
 
     """
 
@@ -94,6 +96,7 @@ class ControllerConfig:
     damping: float = 1e-4
     prefix: str = field(default="")
     laws: tuple[str, ...] = LAW_NAMES
+    precision: str = "double"
 
     def __post_init__(self) -> None:
         f = _FIELD_NAME
@@ -137,6 +140,8 @@ class ControllerConfig:
         if len(set(laws)) != len(laws):
             raise ConfigError(f["laws"], f"lists a function twice: {list(laws)!r}")
         object.__setattr__(self, "laws", tuple(law for law in LAW_NAMES if law in laws))
+        if self.precision not in ("double", "float"):
+            raise ConfigError(f["precision"], f'must be "double" or "float", got {self.precision!r}')
 
         prefix = self.prefix or (f"mpci_{self.robot}" if self.robot else f"mpci_{Path(self.urdf or '').stem}")
         if not isinstance(prefix, str) or not _C_IDENT.match(prefix):
@@ -147,8 +152,9 @@ class ControllerConfig:
 
     @property
     def name(self) -> str:
-        """Short robot name for folders: the prefix without ``mpci_``."""
-        return self.prefix[5:] if self.prefix.startswith("mpci_") and len(self.prefix) > 5 else self.prefix
+        """Output folder name: the prefix without ``mpci_``, with ``_f32`` for a float build."""
+        base = self.prefix[5:] if self.prefix.startswith("mpci_") and len(self.prefix) > 5 else self.prefix
+        return base + ("_f32" if self.precision == "float" else "")
 
     def replace(self, **changes: Any) -> "ControllerConfig":
         """A validated copy with some fields changed."""

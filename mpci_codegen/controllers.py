@@ -111,12 +111,12 @@ class TaskIK(_TaskController):
         tau, z, qd, missed = self.backend.task_ik(q, dq, T_now, T_preview, self._prev(q), self.z)
         self.z, self.qd_prev = z, qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
+        self._report(np.shape(T_preview)[1] // 4 + 1)
+        return tau
+
+    def _report(self, poses: int) -> None:
         if self.unreachable and self.on_unreachable != "ignore":
-            msg = (
-                f"{self.unreachable} of the {np.shape(T_preview)[1] // 4 + 1} desired poses are out of reach: "
-                "their θd is the previous one"
-            )
+            msg = f"{self.unreachable} of the {poses} desired poses are out of reach: their θd is the previous one"
             if self.on_unreachable == "raise":
                 raise UnreachablePoseError(msg)
-            warnings.warn(msg, UnreachablePoseWarning, stacklevel=2)
-        return tau
+            warnings.warn(msg, UnreachablePoseWarning, stacklevel=3)

@@ -24,7 +24,7 @@ from string import Template
 import casadi as ca
 import pinocchio as pin
 
-from . import __version__
+from . import __version__, stateful
 from .config import ControllerConfig
 from .errors import CodegenError
 from .inputs import UNITS
@@ -33,8 +33,39 @@ from .robot import ROBOTS, RobotModel, load_robot
 
 __all__ = ["EmitResult", "emit", "templates_dir", "load_metadata", "robot_for"]
 
-#: (template, output suffix) pairs rendered next to the CasADi output.
-TEMPLATES = (("header_doc.h.in", ".h"), ("source_doc.c.in", ".c"))
+#: Documentation templates prepended to CasADi's output: (template, suffix of <prefix>.<suffix>).
+DOC_TEMPLATES = (("header_doc.h.in", ".h"), ("source_doc.c.in", ".c"))
+#: The stateful API, the example program and the firmware support: (template, output path).
+FILE_TEMPLATES = (
+    ("ctrl.h.in", "{prefix}_ctrl.h"),
+    ("ctrl.c.in", "{prefix}_ctrl.c"),
+    ("example_main.c.in", "example_main.c"),
+    ("Makefile.in", "Makefile"),
+    ("firmware/startup.c.in", "firmware/startup.c"),
+    ("firmware/mps2.ld.in", "firmware/mps2.ld"),
+)
+#: Firmware targets by precision: CPU, FPU, QEMU machine.
+FIRMWARE = {"double": ("cortex-m7", "fpv5-d16", "mps2-an500"), "float": ("cortex-m4", "fpv4-sp-d16", "mps2-an386")}
+
+_MATH = "sin|cos|tan|asin|acos|atan|atan2|sinh|cosh|tanh|exp|log|sqrt|pow|fabs|floor|ceil|fmod|fmin|fmax|erf"
+_MATH_CALL = re.compile(rf"(?<![\w.])({_MATH})\(")
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d+e[+-]\d+)(?![\w.])")
+_TEST = re.compile(r"\((a\d+)\?")
+_NOT = re.compile(r"\(!(a\d+)\)")
+
+
+def to_single_precision(source: str) -> str:
+    """Make CasADi's ``casadi_real = float`` output compute in float only.
+
+    CasADi still prints double literals and calls double math (``1.0e-01``, ``sin(``):
+    they become ``1.0e-01f`` and ``sinf(``. Its tests of a real as a truth value
+    (``(a1?a2:0)``, ``(!a1)``) become explicit comparisons with 0 (the same for every
+    value, NaN included), which clang's ``-Wfloat-conversion`` asks for. Checked by
+    compiling with ``-Wdouble-promotion -Wfloat-conversion -Werror`` (gcc and clang).
+    """
+    source = _MATH_CALL.sub(r"\1f(", _LITERAL.sub(r"\1f", source))
+    return _NOT.sub(r"(\1==0)", _TEST.sub(r"(\1!=0?", source))
+
 
 _MEANING = {
     "rnea": "inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler)",
@@ -79,7 +110,7 @@ def _shape(sp: ca.Sparsity) -> list[int]:
     return [sp.size1(), sp.size2()]
 
 
-def _signature(f: ca.Function) -> dict:
+def _signature(f: ca.Function, header: str) -> dict:
     def side(names, sparsity):
         return [{"name": nm, "shape": _shape(sparsity(i)), "unit": UNITS.get(nm, "")} for i, nm in enumerate(names)]
 
@@ -88,9 +119,17 @@ def _signature(f: ca.Function) -> dict:
         "inputs": side(f.name_in(), f.sparsity_in),
         "outputs": side(f.name_out(), f.sparsity_out),
         "operations": n_operations(f),
-        "sz_w": int(f.sz_w()),
-        "sz_iw": int(f.sz_iw()),
+        "sz_w": _macro(header, f"{f.name()}_SZ_W"),
+        "sz_iw": _macro(header, f"{f.name()}_SZ_IW"),
     }
+
+
+def _macro(header: str, name: str) -> int:
+    """The value of ``#define name N`` in CasADi's header (the C work sizes)."""
+    match = re.search(rf"^#define {name} (\d+)$", header, re.M)
+    if match is None:  # pragma: no cover - CasADi always writes them
+        raise CodegenError(f"CasADi's header has no {name}")
+    return int(match.group(1))
 
 
 def _api_doc(signatures: dict[str, dict]) -> str:
@@ -158,7 +197,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     base = cfg.prefix
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            gen = ca.CodeGenerator(f"{base}.c", {"with_header": True, "casadi_real": "double", "indent": 2})
+            gen = ca.CodeGenerator(f"{base}.c", {"with_header": True, "casadi_real": cfg.precision, "indent": 2})
             for f in functions.values():
                 gen.add(f)
             gen.generate(tmp + os.sep)
@@ -168,7 +207,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         h_text = Path(tmp, f"{base}.h").read_text(encoding="utf-8")
 
     gains = joint_gains(cfg)
-    signatures = {law: _signature(f) for law, f in functions.items()}
+    signatures = {law: _signature(f, h_text) for law, f in functions.items()}
     fields = {
         "prefix": base,
         "robot": robot.name,
@@ -189,11 +228,15 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     }
     tdir = templates_dir()
     rendered = {
-        suffix: Template((tdir / name).read_text(encoding="utf-8")).substitute(fields) for name, suffix in TEMPLATES
+        suffix: Template((tdir / name).read_text(encoding="utf-8")).substitute(fields) for name, suffix in DOC_TEMPLATES
     }
     guard = f"{base.upper()}_H"
     header = rendered[".h"] + f"#ifndef {guard}\n#define {guard}\n\n" + h_text + f"\n#endif /* {guard} */\n"
     source = rendered[".c"] + _silence_unused(c_text)
+    if cfg.precision == "float":
+        source = to_single_precision(source)
+    files = {f"{base}.c": source, f"{base}.h": header}
+    files.update(_stateful_files(robot, cfg, signatures, fields, tdir))
 
     metadata = {
         "generator": f"mpci-codegen {__version__}",
@@ -212,19 +255,46 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         },
         "gains": asdict(gains),
         "functions": signatures,
-        "files": {
-            f"{base}.c": hashlib.sha256(source.encode()).hexdigest(),
-            f"{base}.h": hashlib.sha256(header.encode()).hexdigest(),
-        },
+        "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
     paths = (folder / f"{base}.c", folder / f"{base}.h", folder / f"{base}.json")
     try:
-        _write(paths[0], source)
-        _write(paths[1], header)
+        for name, text in files.items():
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
+            _write(folder / name, text)
         _write(paths[2], json.dumps(metadata, indent=2, sort_keys=True, ensure_ascii=False) + "\n")
     except OSError as exc:
         raise CodegenError(f"cannot write the generated files in {folder}: {exc.strerror}") from exc
     return EmitResult(folder, paths[0], paths[1], paths[2], metadata)
+
+
+def _stateful_files(robot: RobotModel, cfg: ControllerConfig, signatures: dict, fields: dict, tdir: Path) -> dict:
+    """The stateful API, example program, Makefile and firmware start-up, rendered."""
+    from .reference import Reference
+
+    laws = stateful.laws_from(signatures, cfg.prefix)
+    n = robot.n
+    inputs = stateful.example_inputs(Reference(robot, cfg), cfg.dt, cfg.p)
+    data, body = stateful.example_main(laws, inputs, n, cfg.precision)
+    cpu, fpu, machine = FIRMWARE[cfg.precision]
+    values = dict(
+        fields,
+        real=cfg.precision,
+        guard=f"{cfg.prefix.upper()}_CTRL_H",
+        PREFIX=cfg.prefix.upper(),
+        declarations=stateful.declarations(laws, n),
+        implementations=stateful.implementations(laws, n),
+        body=body,
+        cpu=cpu,
+        fpu=fpu,
+        machine=machine,
+    )
+    out = {}
+    for name, target in FILE_TEMPLATES:
+        out[target.format(prefix=cfg.prefix)] = Template((tdir / name).read_text(encoding="utf-8")).substitute(values)
+    inputs_h = f"/* The recorded input sequence of example_main.c (mpci-codegen {__version__}). */\n" + data
+    out["example_inputs.h"] = to_single_precision(inputs_h) if cfg.precision == "float" else inputs_h
+    return out
 
 
 def load_metadata(folder: str | os.PathLike) -> dict:

@@ -40,31 +40,57 @@ def cache_dir() -> Path:
     return Path(base) / "mpci-codegen"
 
 
-def compile_shared(source: str | os.PathLike, cc: str | None = None, cache: str | os.PathLike | None = None) -> Path:
-    """Compile ``source`` into a cached shared library and return its path.
+def compile_shared(
+    source: str | os.PathLike | list, cc: str | None = None, cache: str | os.PathLike | None = None
+) -> Path:
+    """Compile generated C into a cached shared library and return its path.
 
     Args:
-        source: a generated ``.c`` file.
+        source: a generated ``.c`` file, or several (linked into one library).
         cc: the C compiler; default ``$CC`` or ``cc``.
         cache: cache folder; default :func:`cache_dir`.
 
+    The cache key covers the sources, the headers beside them, the compiler and its flags.
+
     Raises:
         CompileError: the compiler is missing or fails (its stderr is in the message).
-
     """
-    source = Path(source)
+    sources = [Path(x) for x in (source if isinstance(source, (list, tuple)) else [source])]
+    parts = []
     try:
-        code = source.read_bytes()
+        for src in sources:
+            parts.append(src.read_bytes())
+        for header in sorted({h for src in sources for h in src.parent.glob("*.h")}):
+            parts.append(header.read_bytes())
     except OSError as exc:
-        raise CodegenError(f"cannot read the generated source {source}: {exc.strerror}; run 'make codegen'") from exc
+        raise CodegenError(
+            f"cannot read the generated source {exc.filename}: {exc.strerror}; run 'make codegen'"
+        ) from exc
     cc = cc or os.environ.get("CC") or "cc"
     if shutil.which(cc) is None:
         raise CompileError(f"C compiler {cc!r} not found: install one (gcc or clang) or set CC to its name")
-    key = hashlib.sha256(b"\0".join([code, cc.encode(), " ".join(CFLAGS).encode()])).hexdigest()[:20]
+    key = hashlib.sha256(b"\0".join([*parts, cc.encode(), " ".join(CFLAGS).encode()])).hexdigest()[:20]
     folder = Path(cache) if cache is not None else cache_dir()
-    target = folder / f"{source.stem}-{key}.so"
+    target = folder / f"{sources[0].stem}-{key}.so"
     if target.is_file():
         return target
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CompileError(f"cannot create the build cache {folder}: {exc.strerror}; set MPCI_CACHE_DIR") from exc
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=folder)
+    os.close(fd)
+    try:
+        cmd = [cc, *CFLAGS, "-o", tmp, *map(str, sources), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            names = ", ".join(map(str, sources))
+            raise CompileError(f"{cc} failed (exit {proc.returncode}) on {names}", proc.stderr.strip())
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -82,19 +108,30 @@ def compile_shared(source: str | os.PathLike, cc: str | None = None, cache: str 
     return target
 
 
+def _real(precision: str):
+    """``(ctypes type, NumPy dtype)`` of ``casadi_real`` for a build precision."""
+    return (ctypes.c_float, np.float32) if precision == "float" else (ctypes.c_double, np.float64)
+
+
+def _to_c(arr: np.ndarray, dtype) -> np.ndarray:
+    return np.asfortranarray(arr, dtype=dtype) if arr.ndim == 2 else np.ascontiguousarray(arr, dtype=dtype)
+
+
 class _CFunction:
     """One CasADi-convention C function with its preallocated argument arrays."""
 
-    def __init__(self, lib: ctypes.CDLL, sig: dict):
+    def __init__(self, lib: ctypes.CDLL, sig: dict, precision: str = "double"):
         self.symbol = sig["symbol"]
         self.inputs = [(x["name"], tuple(x["shape"])) for x in sig["inputs"]]
         self.outputs = [(x["name"], tuple(x["shape"])) for x in sig["outputs"]]
+        c_real, self._dtype = _real(precision)
+        self._ptr = ptr = ctypes.POINTER(c_real)
         fn = getattr(lib, self.symbol)
-        fn.argtypes = [ctypes.POINTER(_DP), ctypes.POINTER(_DP), ctypes.POINTER(ctypes.c_longlong), _DP, ctypes.c_int]
+        fn.argtypes = [ctypes.POINTER(ptr), ctypes.POINTER(ptr), ctypes.POINTER(ctypes.c_longlong), ptr, ctypes.c_int]
         fn.restype = ctypes.c_int
         self._fn = fn
         self._iw = (ctypes.c_longlong * max(1, sig["sz_iw"]))()
-        self._w = (ctypes.c_double * max(1, sig["sz_w"]))()
+        self._w = (c_real * max(1, sig["sz_w"]))()
 
     def __call__(self, *args):
         if len(args) != len(self.inputs):
@@ -103,15 +140,15 @@ class _CFunction:
         arrays = []
         for (name, shape), value in zip(self.inputs, args, strict=True):
             expect = (shape[0],) if shape[1] == 1 else shape
-            arr = as_input(name, value, expect)
-            arrays.append(np.asfortranarray(arr) if arr.ndim == 2 else arr)
-        outs = [np.zeros(shape, order="F") for _, shape in self.outputs]
-        arg = (_DP * len(arrays))(*[a.ctypes.data_as(_DP) for a in arrays])
-        res = (_DP * len(outs))(*[o.ctypes.data_as(_DP) for o in outs])
+            arrays.append(_to_c(as_input(name, value, expect), self._dtype))
+        outs = [np.zeros(shape, order="F", dtype=self._dtype) for _, shape in self.outputs]
+        ptr = self._ptr
+        arg = (ptr * len(arrays))(*[a.ctypes.data_as(ptr) for a in arrays])
+        res = (ptr * len(outs))(*[o.ctypes.data_as(ptr) for o in outs])
         status = self._fn(arg, res, self._iw, self._w, 0)
         if status != 0:  # pragma: no cover - CasADi SX functions always return 0
             raise CodegenError(f"{self.symbol} returned status {status}")
-        outs = [o[:, 0].copy() if o.shape[1] == 1 else np.ascontiguousarray(o) for o in outs]
+        outs = [np.array(o[:, 0], dtype=float) if o.shape[1] == 1 else np.array(o, dtype=float) for o in outs]
         return outs[0] if len(outs) == 1 else tuple(outs)
 
 
@@ -120,29 +157,40 @@ class GeneratedLibrary:
 
     Its methods have the signatures of :class:`~mpci_codegen.reference.Reference`:
     ``rnea(q, dq, ddq) -> tau``, ``fk(q) -> T``, ``joint_mpc(q, dq, qd_preview) -> tau``,
-    ``joint_mpci(q, dq, qd_now, qd_preview, z) -> (tau, z_next)``, with vectors of
-    shape ``(n,)`` and ``qd_preview`` of shape ``(n, p)``.
+    ``joint_mpci(q, dq, qd_now, qd_preview, z) -> (tau, z_next)``, ``task_nik(...)``,
+    ``task_ik(...)``, with vectors of shape ``(n,)`` and ``qd_preview`` of shape ``(n, p)``.
+    Inputs and outputs are float64 arrays; a float build (``precision = "float"``) rounds
+    the inputs to float32. The stateful C API of the folder (``<prefix>_ctrl.c``) is
+    compiled in too: see :func:`stateful_controller`.
     """
 
     def __init__(self, folder: str | os.PathLike, cc: str | None = None):
         self.folder = Path(folder)
         self.metadata = load_metadata(self.folder)
-        prefix = self.metadata["config"]["output"]["prefix"]
+        self.prefix = prefix = self.metadata["config"]["output"]["prefix"]
+        self.precision = self.metadata["config"]["output"].get("precision", "double")
         self.n = int(self.metadata["robot"]["n"])
         self.p = int(self.metadata["config"]["controller"]["p"])
         self.dt = float(self.metadata["config"]["controller"]["dt"])
-        self.library_path = compile_shared(self.folder / f"{prefix}.c", cc=cc)
+        sources = [self.folder / f"{prefix}.c"]
+        if (self.folder / f"{prefix}_ctrl.c").is_file():
+            sources.append(self.folder / f"{prefix}_ctrl.c")
+        self.library_path = compile_shared(sources, cc=cc)
         try:
             self._lib = ctypes.CDLL(str(self.library_path))
         except OSError as exc:  # pragma: no cover - a compiled library that will not load
             raise CompileError(f"cannot load {self.library_path}: {exc}") from exc
-        for probe, want in (("casadi_int_size", ctypes.sizeof(ctypes.c_longlong)), ("casadi_real_size", 8)):
+        c_real, _ = _real(self.precision)
+        for probe, want in (
+            ("casadi_int_size", ctypes.sizeof(ctypes.c_longlong)),
+            ("casadi_real_size", ctypes.sizeof(c_real)),
+        ):
             fn = getattr(self._lib, f"{prefix}_{probe}")
             fn.restype = ctypes.c_int
             if fn() != want:
                 raise CompileError(f"{prefix}: {probe} is {fn()}, the runtime needs {want}")
         sigs = self.metadata["functions"]
-        self.functions = {law: _CFunction(self._lib, sigs[law]) for law in LAW_NAMES if law in sigs}
+        self.functions = {law: _CFunction(self._lib, sigs[law], self.precision) for law in LAW_NAMES if law in sigs}
 
     def __getattr__(self, law: str):
         functions = self.__dict__.get("functions", {})

@@ -68,7 +68,7 @@ def log3(R):
     b = [[0.5 * (R[i][j] + R[j][i]) - (c if i == j else 0.0) for j in range(3)] for i in range(3)]
     cols = []
     for k in range(3):
-        norm = ca.sqrt(ca.fmax(b[k][k] * one_c, 1e-300))
+        norm = ca.sqrt(ca.fmax(b[k][k] * one_c, 1e-30))  # a guard representable in float too
         cols.append([b[i][k] / norm for i in range(3)])
     pick01 = ca.if_else(b[0][0] >= b[1][1], 1.0, 0.0)
     best01 = [ca.if_else(pick01, cols[0][i], cols[1][i]) for i in range(3)]
@@ -87,7 +87,7 @@ def log6(R, p):
     omega, theta = log3(R)
     t2 = theta * theta
     half = 0.5 * theta
-    beta_exact = (1.0 - half * ca.cos(half) / ca.sin(half)) / ca.fmax(t2, 1e-300)
+    beta_exact = (1.0 - half * ca.cos(half) / ca.sin(half)) / ca.fmax(t2, 1e-30)
     beta = ca.if_else(theta < SMALL_BETA, 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0, beta_exact)
     w_p = v3.cross(omega, p)
     v = v3.add(v3.sub(p, v3.scale(0.5, w_p)), v3.scale(beta, v3.cross(omega, w_p)))

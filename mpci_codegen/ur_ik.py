@@ -73,7 +73,7 @@ REACH_TOL = 1e-12
 WRIST_SINGULAR_TOL = 1e-12
 
 _NUM_JOINTS = 6
-_FAR = 1e300  # larger than any squared joint distance [rad²]
+_FAR = 1e30  # larger than any squared joint distance [rad²], and representable in float
 _TWO_PI = 2.0 * math.pi
 
 Vec = list  # a 3-vector: list of floats or SX scalars

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TOLERANCES", "sample", "compare"]
+__all__ = ["TOLERANCES", "FLOAT_TOLERANCES", "tolerances", "sample", "compare"]
 
 #: Largest accepted |C − reference| per (function, output) [the output's unit].
 TOLERANCES: dict[str, dict[str, float]] = {
@@ -28,6 +28,24 @@ TOLERANCES: dict[str, dict[str, float]] = {
     "task_nik": {"tau": 1e-8, "z_next": 1e-12, "qd_next": 1e-10},
     "task_ik": {"tau": 1e-8, "z_next": 1e-12, "qd_next": 1e-10, "unreachable": 0.0},
 }
+
+
+#: The same for a single-precision build (``precision = "float"``), against the double
+#: reference of the same configuration: float's 24-bit mantissa (relative 6e-8 per
+#: operation) through a few hundred to a few thousand operations, on torques up to 150 N·m.
+FLOAT_TOLERANCES: dict[str, dict[str, float]] = {
+    "rnea": {"tau": 1e-4},
+    "fk": {"T": 1e-6},
+    "joint_mpc": {"tau": 1e-3},
+    "joint_mpci": {"tau": 1e-3, "z_next": 1e-7},
+    "task_nik": {"tau": 1e-3, "z_next": 1e-7, "qd_next": 1e-5},
+    "task_ik": {"tau": 1e-3, "z_next": 1e-7, "qd_next": 1e-5, "unreachable": 0.0},
+}
+
+
+def tolerances(precision: str) -> dict[str, dict[str, float]]:
+    """:data:`TOLERANCES` or :data:`FLOAT_TOLERANCES` for a build precision."""
+    return FLOAT_TOLERANCES if precision == "float" else TOLERANCES
 
 
 def _generic_path(ref, rng, sigma_min: float = 0.05):

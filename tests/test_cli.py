@@ -12,7 +12,7 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     assert "operations: rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    assert "all 6 functions agree with the reference on 20 random inputs each" in out
+    assert "all 6 functions (double) agree with the reference on 20 random inputs each" in out
     assert out.splitlines()[0].startswith("rnea        max |C - reference|: tau ")
 
 

@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import GENERATED
+from conftest import GENERATED, ROOT
 
 from mpci_codegen.config import default_config
 from mpci_codegen.emit import emit
@@ -21,19 +21,28 @@ def fresh(tmp_path_factory):
     return emit(default_config(), tmp_path_factory.mktemp("gen"))
 
 
-def test_committed_generated_equals_fresh_regeneration(fresh):
-    committed = sorted(p.name for p in (GENERATED / "ur5").iterdir())
-    assert committed == sorted(p.name for p in fresh.folder.iterdir())
-    for name in committed:
-        assert (GENERATED / "ur5" / name).read_bytes() == (fresh.folder / name).read_bytes(), (
-            f"generated/ur5/{name} differs from a fresh 'make codegen'"
+def _files(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+
+
+@pytest.mark.parametrize("config", ["ur5.toml", "ur5_f32.toml"])
+def test_committed_generated_equals_fresh_regeneration(config, tmp_path):
+    from mpci_codegen.config import load_config
+
+    cfg = load_config(ROOT / "mpci_codegen" / "configs" / config)
+    res = emit(cfg, tmp_path)
+    committed = GENERATED / cfg.name
+    assert _files(committed) == _files(res.folder)
+    for name in _files(committed):
+        assert (committed / name).read_bytes() == (res.folder / name).read_bytes(), (
+            f"generated/{cfg.name}/{name} differs from a fresh 'make codegen'"
         )
 
 
 def test_emission_is_deterministic(fresh, tmp_path):
     again = emit(default_config(), tmp_path)
-    for path in (fresh.source, fresh.header, fresh.metadata_file):
-        assert path.read_bytes() == (again.folder / path.name).read_bytes()
+    for name in _files(fresh.folder):
+        assert (fresh.folder / name).read_bytes() == (again.folder / name).read_bytes()
 
 
 def test_metadata_digests_match_files(fresh):

@@ -3083,7 +3083,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a065=(a061<=a065);
   a060=(a062-a060);
   a067=(a058*a060);
-  a068=1.0000000000000000e-300;
+  a068=1.0000000000000001e-30;
   a067=casadi_fmax(a067,a068);
   a067=sqrt(a067);
   a058=(a058/a067);
@@ -10048,7 +10048,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a120=(a120+a047);
   a120=(a120+a062);
   a120=(a120+a053);
-  a053=1.0000000000000001e+300;
+  a053=1.0000000000000000e+30;
   a062=(a120<a053);
   a062=(a049*a062);
   a120=(a062?a120:0);

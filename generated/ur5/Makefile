@@ -1,0 +1,60 @@
+# Makefile for the generated mpci_ur5 controller (mpci-codegen 0.1.0); plain make, no Python.
+#
+#   make               static library libmpci_ur5.a, shared library libmpci_ur5.so, host example
+#   make run           run the host example (prints the torques of a recorded input sequence)
+#   make firmware      the example for cortex-m7 (double), with CROSS=arm-none-eabi- by default
+#   make run-qemu      run it under QEMU (machine mps2-an500), output through semihosting
+#
+# Embedding: compile mpci_ur5.c and mpci_ur5_ctrl.c with your firmware (C99, -lm) and
+# include mpci_ur5_ctrl.h; nothing else is needed.
+
+PREFIX := mpci_ur5
+CC ?= cc
+AR ?= ar
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror
+SRC := $(PREFIX).c $(PREFIX)_ctrl.c
+OBJ := $(SRC:.c=.o)
+
+CROSS ?= arm-none-eabi-
+CPU ?= cortex-m7
+FPU ?= fpv5-d16
+MACHINE ?= mps2-an500
+ARM_FLAGS := -mcpu=$(CPU) -mthumb -mfpu=$(FPU) -mfloat-abi=hard
+FW_CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -ffunction-sections -fdata-sections
+QEMU ?= qemu-system-arm
+
+.PHONY: all run firmware run-qemu clean
+
+all: lib$(PREFIX).a lib$(PREFIX).so example
+
+%.o: %.c
+	$(CC) $(CFLAGS) -c $< -o $@
+
+lib$(PREFIX).a: $(OBJ)
+	$(AR) rcs $@ $^
+
+lib$(PREFIX).so: $(SRC)
+	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(SRC) -lm
+
+example: example_main.c $(SRC)
+	$(CC) $(CFLAGS) -o $@ example_main.c $(SRC) -lm
+
+run: example
+	./example
+
+firmware: example.elf
+
+example.elf: example_main.c $(SRC) firmware/startup.c firmware/mps2.ld
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -fstack-usage -c $(PREFIX).c -o fw_$(PREFIX).o
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -fstack-usage -c $(PREFIX)_ctrl.c -o fw_$(PREFIX)_ctrl.o
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c example_main.c -o fw_example_main.o
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c firmware/startup.c -o fw_startup.o
+	$(CROSS)gcc $(ARM_FLAGS) -nostartfiles --specs=rdimon.specs -T firmware/mps2.ld -Wl,--gc-sections \
+	  fw_startup.o fw_example_main.o fw_$(PREFIX).o fw_$(PREFIX)_ctrl.o -lm -o $@
+
+run-qemu: example.elf
+	$(QEMU) -M $(MACHINE) -nographic -monitor none -serial none \
+	  -semihosting-config enable=on,target=native -kernel example.elf
+
+clean:
+	rm -f *.o *.su *.a *.so example example.elf

@@ -1,0 +1,168 @@
+"""Build the generated example for Cortex-M, run it under QEMU, and measure it.
+
+The generated folder's own ``Makefile`` does the building (``make firmware``: the example
+program, the controller and the start-up for QEMU's mps2 boards, with
+``arm-none-eabi-gcc``, newlib and semihosting); this module drives it from a copy of the
+folder, runs ``make run-qemu``, parses the printed torques, and reads code size (``nm``
+symbol sizes, ``size`` sections) and stack use (``-fstack-usage``) per law.
+
+    python -m mpci_codegen.firmware [generated/ur5 generated/ur5_f32]   # prints the table
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .emit import load_metadata
+from .errors import CompileError
+from .stateful import STATEFUL_LAWS
+
+__all__ = ["tools_missing", "build", "run_qemu", "run_host", "parse_rows", "sizes", "report"]
+
+TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size", "qemu-system-arm", "make")
+
+
+def tools_missing() -> list[str]:
+    """The tools of :data:`TOOLS` not on ``PATH``."""
+    return [t for t in TOOLS if shutil.which(t) is None]
+
+
+def _make(folder: Path, *targets: str, timeout: float = 600) -> str:
+    proc = subprocess.run(
+        ["make", "--no-print-directory", "-C", str(folder), *targets], capture_output=True, text=True, timeout=timeout
+    )
+    if proc.returncode != 0:
+        raise CompileError(f"make {' '.join(targets)} failed in {folder}", (proc.stdout + proc.stderr).strip())
+    return proc.stdout
+
+
+def build(generated: str | Path, workdir: str | Path) -> Path:
+    """Copy a generated folder into ``workdir`` and ``make firmware`` there; returns the copy."""
+    src = Path(generated)
+    dst = Path(workdir) / src.name
+    if dst.exists():
+        shutil.rmtree(dst)
+    shutil.copytree(src, dst)
+    _make(dst, "firmware")
+    return dst
+
+
+def run_qemu(folder: Path, timeout: float = 120) -> str:
+    """``make run-qemu`` in a built folder: the example's output (semihosting stdout)."""
+    out = _make(folder, "run-qemu", timeout=timeout)
+    return "\n".join(line for line in out.splitlines() if not line.startswith(("qemu-system-arm", "  -semihosting")))
+
+
+def run_host(folder: Path) -> str:
+    """``make run`` in a folder: the host example's output."""
+    out = _make(folder, "run")
+    return "\n".join(line for line in out.splitlines() if re.match(r"^[a-z_]+ \d+ -?\d+ ", line))
+
+
+def parse_rows(text: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{law: (status per step, tau per step)}`` from the example's output lines."""
+    rows: dict[str, tuple[list, list]] = {}
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) < 4 or parts[0] not in STATEFUL_LAWS:
+            continue
+        status, tau = rows.setdefault(parts[0], ([], []))
+        status.append(int(parts[2]))
+        tau.append([float(x) for x in parts[3:]])
+    return {law: (np.array(s), np.array(t)) for law, (s, t) in rows.items()}
+
+
+def _nm_sizes(obj: Path) -> dict[str, int]:
+    out = subprocess.run(
+        ["arm-none-eabi-nm", "-S", "--size-sort", str(obj)], capture_output=True, text=True, check=True
+    ).stdout
+    sizes = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[2].lower() in "tr":
+            name = parts[3].split(".")[0]  # mpci_ur5_f4.constprop.0: GCC's clone of the kernel
+            sizes[name] = sizes.get(name, 0) + int(parts[1], 16)
+    return sizes
+
+
+def _stack(folder: Path) -> dict[str, int]:
+    usage = {}
+    for su in folder.glob("fw_*.su"):
+        for line in su.read_text().splitlines():
+            where, size, _ = line.split("\t")
+            name = where.rsplit(":", 1)[-1].split(".")[0]
+            usage[name] = max(usage.get(name, 0), int(size))
+    return usage
+
+
+def sizes(folder: Path) -> dict:
+    """Per law: code [bytes] of its kernel, raw wrapper and stateful API; worst stack [bytes].
+
+    The law's kernel is CasADi's static ``<prefix>_f<i>`` (in the order the laws were
+    emitted; GCC may inline it into the wrapper or clone it as ``.constprop``); the worst
+    stack is the sum of the frames on the call path
+    ``<law>_step → <law> → kernel`` (libm's leaf functions not counted). Also the whole
+    objects' ``.text``, ``.data`` and ``.bss`` from ``size``.
+    """
+    meta = load_metadata(folder)
+    prefix = meta["config"]["output"]["prefix"]
+    laws = [law for law in ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik") if law in meta["functions"]]
+    text = {**_nm_sizes(folder / f"fw_{prefix}.o"), **_nm_sizes(folder / f"fw_{prefix}_ctrl.o")}
+    stack = _stack(folder)
+    out = {"laws": {}}
+    for i, law in enumerate(laws):
+        if law not in STATEFUL_LAWS:
+            continue
+        kernel = f"{prefix}_f{i}"
+        names = [kernel, f"{prefix}_{law}", f"{prefix}_{law}_step", f"{prefix}_{law}_init"]
+        out["laws"][law] = {
+            "text": sum(text.get(nm, 0) for nm in names),
+            "stack": sum(stack.get(nm, 0) for nm in (kernel, f"{prefix}_{law}", f"{prefix}_{law}_step")),
+        }
+    proc = subprocess.run(
+        ["arm-none-eabi-size", "-B", str(folder / f"fw_{prefix}.o"), str(folder / f"fw_{prefix}_ctrl.o")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.splitlines()[1:]
+    totals = np.sum([[int(x) for x in line.split()[:3]] for line in proc], axis=0)
+    out["objects"] = {"text": int(totals[0]), "data": int(totals[1]), "bss": int(totals[2])}
+    return out
+
+
+def report(folders: list[str | Path]) -> str:
+    """A Markdown table of code size and stack per law for each folder's firmware build."""
+    lines = ["| build | law | code [bytes] | worst stack [bytes] |", "|---|---|---|---|"]
+    totals = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for folder in folders:
+            built = build(folder, tmp)
+            meta = load_metadata(built)
+            cpu = re.search(r"^CPU \?= (\S+)", (built / "Makefile").read_text(), re.M).group(1)
+            label = f"{meta['config']['output'].get('precision', 'double')}, {cpu}"
+            info = sizes(built)
+            for law, v in info["laws"].items():
+                lines.append(f"| {label} | `{law}` | {v['text']} | {v['stack']} |")
+            o = info["objects"]
+            totals.append(f"{label}: `.text` {o['text']}, `.data` {o['data']}, `.bss` {o['bss']} bytes")
+    return (
+        "\n".join(lines)
+        + "\n\nWhole controller objects (`<prefix>.o` + `<prefix>_ctrl.o`, all six functions): "
+        + "; ".join(totals)
+        + ".\n"
+    )
+
+
+if __name__ == "__main__":  # pragma: no cover
+    missing = tools_missing()
+    if missing:
+        print(f"missing tools: {', '.join(missing)}", file=sys.stderr)
+        sys.exit(2)
+    print(report(sys.argv[1:] or ["generated/ur5", "generated/ur5_f32"]))

@@ -1,0 +1,208 @@
+"""The stateful C API (``<prefix>_ctrl.h``) from Python, behind the controllers' interface.
+
+:class:`StatefulJointMPC`, :class:`StatefulJointMPCI`, :class:`StatefulTaskNIK` and
+:class:`StatefulTaskIK` subclass the controllers of :mod:`mpci_codegen.controllers` but keep
+their state in the C struct and call ``<prefix>_<law>_init`` / ``_step``, so the closed
+loop exercises the API a firmware would embed. The struct is mirrored by a
+``ctypes.Structure`` built from the same field list as the C, and its size is checked
+against ``<prefix>_<law>_ctrl_size()``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
+from .errors import CodegenError, InputError
+from .inputs import as_input
+from .runtime import GeneratedLibrary, _real, _to_c
+from .stateful import STATE
+
+__all__ = [
+    "STATUS",
+    "StatefulJointMPC",
+    "StatefulJointMPCI",
+    "StatefulTaskNIK",
+    "StatefulTaskIK",
+    "stateful_controller",
+]
+
+#: The status codes of ``<prefix>_ctrl.h``.
+STATUS = {"OK": 0, "WARN_UNREACHABLE": 1, "ERR_NULL": -1, "ERR_NONFINITE_INPUT": -2, "ERR_NONFINITE_OUTPUT": -3}
+
+
+class _CState:
+    """One C controller struct and its init/step functions."""
+
+    def __init__(self, lib: GeneratedLibrary, law: str, user_inputs: list[tuple[str, tuple]]):
+        self.lib, self.law = lib, law
+        c_real, self.dtype = _real(lib.precision)
+        n = lib.n
+        sig = lib.metadata["functions"][law]
+        fields = []
+        if "z" in STATE[law]:
+            fields.append(("z", c_real * n))
+        if "qd_prev" in STATE[law]:
+            fields += [("qd_prev", c_real * n), ("has_qd_prev", ctypes.c_int)]
+        if law == "task_ik":
+            fields.append(("unreachable", ctypes.c_int))
+        fields += [("iw", ctypes.c_longlong * max(1, sig["sz_iw"])), ("w", c_real * max(1, sig["sz_w"]))]
+        struct = type(f"{law}_ctrl", (ctypes.Structure,), {"_fields_": fields})
+        sym = f"{lib.prefix}_{law}"
+        size_fn = getattr(lib._lib, f"{sym}_ctrl_size")
+        size_fn.restype = ctypes.c_size_t
+        if size_fn() != ctypes.sizeof(struct):  # pragma: no cover - a layout the generator did not write
+            raise CodegenError(f"{sym}_ctrl is {size_fn()} bytes in C but {ctypes.sizeof(struct)} in the binding")
+        self.struct = struct()
+        self.ptr = ctypes.POINTER(c_real)
+        self._init = getattr(lib._lib, f"{sym}_init")
+        self._step = getattr(lib._lib, f"{sym}_step")
+        self._init.restype = self._step.restype = ctypes.c_int
+        self.user_inputs = user_inputs
+
+    def init(self, qd0=None) -> int:
+        args = [ctypes.byref(self.struct)]
+        if "qd_prev" in STATE[self.law]:
+            args.append(
+                None if qd0 is None else _to_c(as_input("qd0", qd0, (self.lib.n,)), self.dtype).ctypes.data_as(self.ptr)
+            )
+        return self._init(*args)
+
+    def step_raw(self, *arrays) -> tuple[int, np.ndarray]:
+        """Call ``_step`` with arrays as given (no checks): ``(status, tau)``."""
+        tau = np.zeros(self.lib.n, dtype=self.dtype)
+        keep = [_to_c(np.asarray(a, dtype=float), self.dtype) for a in arrays]
+        status = self._step(
+            ctypes.byref(self.struct), *[a.ctypes.data_as(self.ptr) for a in keep], tau.ctypes.data_as(self.ptr)
+        )
+        return status, tau.astype(float)
+
+    def step(self, *values) -> tuple[int, np.ndarray]:
+        """Check shapes and finiteness in Python, then step."""
+        arrays = []
+        for (name, shape), value in zip(self.user_inputs, values, strict=True):
+            arrays.append(as_input(name, value, shape))
+        status, tau = self.step_raw(*arrays)
+        if status < 0:
+            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}")
+        return status, tau
+
+    def field(self, name: str) -> np.ndarray:
+        return np.array(getattr(self.struct, name)[:], dtype=float)
+
+
+def _shapes(lib, names):
+    n, p = lib.n, lib.p
+    shape = {"q": (n,), "dq": (n,), "qd_now": (n,), "qd_preview": (n, p), "T_now": (4, 4), "T_preview": (4, 4 * p)}
+    return [(nm, shape[nm]) for nm in names]
+
+
+class StatefulJointMPC(JointMPC):
+    """Joint-space MPC through ``<prefix>_joint_mpc_step``."""
+
+    def __init__(self, lib: GeneratedLibrary):
+        self.c = _CState(lib, "joint_mpc", _shapes(lib, ["q", "dq", "qd_preview"]))
+        super().__init__(lib)
+        self.reset()
+
+    def reset(self) -> None:
+        """Re-initialise the C struct."""
+        self.c.init()
+
+    def step(self, q, dq, qd_preview) -> np.ndarray:
+        """Torque [N·m], see :meth:`JointMPC.step`."""
+        return self.c.step(q, dq, qd_preview)[1]
+
+
+class StatefulJointMPCI(JointMPCI):
+    """Joint-space MPC-I through ``<prefix>_joint_mpci_step``; ``z`` lives in the C struct."""
+
+    def __init__(self, lib: GeneratedLibrary):
+        self.c = _CState(lib, "joint_mpci", _shapes(lib, ["q", "dq", "qd_now", "qd_preview"]))
+        super().__init__(lib)
+        self.reset()
+
+    @property
+    def z(self):
+        """The integral state in the C struct [rad·s]."""
+        return self.c.field("z")
+
+    @z.setter
+    def z(self, value):  # the base class initialises z; the struct is the state
+        pass
+
+    def reset(self, z=None) -> None:
+        """Re-initialise the C struct (z = 0)."""
+        if z is not None:
+            raise NotImplementedError("the C controller starts with z = 0")
+        self.c.init()
+
+    def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
+        """Torque [N·m], see :meth:`JointMPCI.step`."""
+        return self.c.step(q, dq, qd_now, qd_preview)[1]
+
+
+class _StatefulTask:
+    @property
+    def z(self):
+        """The integral state in the C struct [rad·s]."""
+        return self.c.field("z")
+
+    @z.setter
+    def z(self, value):
+        pass
+
+    @property
+    def qd_prev(self):
+        """The previous θd in the C struct [rad], or None before the first step."""
+        return self.c.field("qd_prev") if self.c.struct.has_qd_prev else None
+
+    @qd_prev.setter
+    def qd_prev(self, value):
+        pass
+
+    def reset(self, qd0=None, z=None) -> None:
+        """Re-initialise the C struct: z = 0, θd from ``qd0`` or the first measured q."""
+        if z is not None:
+            raise NotImplementedError("the C controller starts with z = 0")
+        self.c.init(qd0)
+
+
+class StatefulTaskNIK(_StatefulTask, TaskNIK):
+    """MPC-I_NIK through ``<prefix>_task_nik_step``."""
+
+    def __init__(self, lib: GeneratedLibrary):
+        self.c = _CState(lib, "task_nik", _shapes(lib, ["q", "dq", "T_preview"]))
+        TaskNIK.__init__(self, lib)
+
+    def step(self, q, dq, T_preview) -> np.ndarray:
+        """Torque [N·m], see :meth:`TaskNIK.step`."""
+        return self.c.step(q, dq, T_preview)[1]
+
+
+class StatefulTaskIK(_StatefulTask, TaskIK):
+    """MPC-I_IK through ``<prefix>_task_ik_step``; a status of 1 is an unreachable pose."""
+
+    def __init__(self, lib: GeneratedLibrary, on_unreachable: str = "warn"):
+        self.c = _CState(lib, "task_ik", _shapes(lib, ["q", "dq", "T_now", "T_preview"]))
+        TaskIK.__init__(self, lib, on_unreachable)
+
+    def step(self, q, dq, T_now, T_preview) -> np.ndarray:
+        """Torque [N·m], see :meth:`TaskIK.step`."""
+        _, tau = self.c.step(q, dq, T_now, T_preview)
+        self.unreachable = int(self.c.struct.unreachable)
+        self._report(np.shape(T_preview)[1] // 4 + 1)
+        return tau
+
+
+def stateful_controller(lib: GeneratedLibrary, law: str):
+    """The stateful C controller of ``law`` for a generated library."""
+    classes = {
+        "joint_mpc": StatefulJointMPC,
+        "joint_mpci": StatefulJointMPCI,
+        "task_nik": StatefulTaskNIK,
+        "task_ik": StatefulTaskIK,
+    }
+    return classes[law](lib)

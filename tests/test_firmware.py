@@ -1,0 +1,180 @@
+"""The stateful C API, the single-precision build, and the firmware example under QEMU."""
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from conftest import GENERATED, random_inputs
+
+from mpci_codegen import firmware
+from mpci_codegen.controllers import JointMPCI, TaskIK, TaskNIK
+from mpci_codegen.stateful_runtime import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
+from mpci_codegen.verify import sample
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
+
+
+def test_stateful_equals_raw_and_reference(lib, ref):
+    rng = np.random.default_rng(5)
+    c_mpci, r_mpci = StatefulJointMPCI(lib), JointMPCI(ref)
+    c_nik, r_nik = StatefulTaskNIK(lib), TaskNIK(ref)
+    c_ik, r_ik = StatefulTaskIK(lib), TaskIK(ref)
+    mpc = StatefulJointMPC(lib)
+    for _ in range(30):
+        x = random_inputs(rng, 6, 5)
+        assert (
+            np.abs(mpc.step(x["q"], x["dq"], x["qd_preview"]) - ref.joint_mpc(x["q"], x["dq"], x["qd_preview"])).max()
+            <= 1e-9
+        )
+        a = c_mpci.step(x["q"], x["dq"], x["qd_now"], x["qd_preview"])
+        b = r_mpci.step(x["q"], x["dq"], x["qd_now"], x["qd_preview"])
+        assert np.abs(a - b).max() <= 1e-9 and np.abs(c_mpci.z - r_mpci.z).max() <= 1e-12
+        q, dq, T_preview, _, _ = sample("task_nik", ref, rng)
+        assert np.abs(c_nik.step(q, dq, T_preview) - r_nik.step(q, dq, T_preview)).max() <= 1e-8
+        assert np.abs(c_nik.qd_prev - r_nik.qd_prev).max() <= 1e-10
+        q, dq, T_now, T_preview, _, _ = sample("task_ik", ref, rng)
+        assert np.abs(c_ik.step(q, dq, T_now, T_preview) - r_ik.step(q, dq, T_now, T_preview)).max() <= 1e-8
+    c_nik.reset()
+    assert c_nik.qd_prev is None and not c_nik.z.any()
+
+
+def test_nonfinite_input_gives_error_status_zero_torque_and_keeps_state(lib, ref):
+    ctrl = StatefulJointMPCI(lib)
+    x = random_inputs(np.random.default_rng(1), 6, 5)
+    ctrl.step(x["q"], x["dq"], x["qd_now"], x["qd_preview"])
+    z_before = ctrl.z.copy()
+    for bad in (np.nan, np.inf, -np.inf):
+        q = x["q"].copy()
+        q[3] = bad
+        status, tau = ctrl.c.step_raw(q, x["dq"], x["qd_now"], x["qd_preview"])
+        assert status == STATUS["ERR_NONFINITE_INPUT"] and not tau.any()
+        assert np.array_equal(ctrl.z, z_before)
+    T = np.hstack([ref.fk(x["q"])] * 5)
+    T[0, 7] = np.nan
+    nik = StatefulTaskNIK(lib)
+    status, tau = nik.c.step_raw(x["q"], x["dq"], T)
+    assert status == STATUS["ERR_NONFINITE_INPUT"] and not tau.any() and not nik.c.struct.has_qd_prev
+
+
+def test_unreachable_pose_status(lib, ref):
+    q = np.array([0.4, -1.1, 1.3, -0.5, 1.1, -0.3])
+    far = ref.fk(q)
+    far[0, 3] += 3.0
+    ctrl = StatefulTaskIK(lib, on_unreachable="ignore")
+    status, tau = ctrl.c.step(q, np.zeros(6), ref.fk(q), np.hstack([ref.fk(q)] * 4 + [far]))
+    assert status == STATUS["WARN_UNREACHABLE"] and ctrl.c.struct.unreachable == 1 and np.all(np.isfinite(tau))
+
+
+def test_two_controllers_interleaved_equal_each_alone(lib):
+    rng = np.random.default_rng(8)
+    seq_a = [random_inputs(rng, 6, 5) for _ in range(10)]
+    seq_b = [random_inputs(rng, 6, 5) for _ in range(10)]
+
+    def alone(seq):
+        c = StatefulJointMPCI(lib)
+        return [c.step(x["q"], x["dq"], x["qd_now"], x["qd_preview"]) for x in seq]
+
+    a, b = StatefulJointMPCI(lib), StatefulJointMPCI(lib)
+    mixed_a, mixed_b = [], []
+    for xa, xb in zip(seq_a, seq_b, strict=True):
+        mixed_a.append(a.step(xa["q"], xa["dq"], xa["qd_now"], xa["qd_preview"]))
+        mixed_b.append(b.step(xb["q"], xb["dq"], xb["qd_now"], xb["qd_preview"]))
+    assert all(np.array_equal(u, v) for u, v in zip(mixed_a, alone(seq_a), strict=True))
+    assert all(np.array_equal(u, v) for u, v in zip(mixed_b, alone(seq_b), strict=True))
+
+
+def test_closed_loop_runs_on_the_stateful_api(lib):
+    from sim.experiments import Setup, run
+    from sim.plant import Plant
+
+    setup = Setup()
+    raw = run(TaskNIK(lib), Plant(setup.robot), setup.scenario_f, 0.025, 5, duration=1.0)
+    api = run(StatefulTaskNIK(lib), Plant(setup.robot), setup.scenario_f, 0.025, 5, duration=1.0)
+    assert np.array_equal(raw.q, api.q) and np.array_equal(raw.qd_next, api.qd_next)
+
+
+@pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
+def test_no_malloc_stdio_or_globals(folder, tmp_path):
+    prefix = "mpci_ur5"
+    for src in (f"{prefix}.c", f"{prefix}_ctrl.c"):
+        obj = tmp_path / (src + ".o")
+        subprocess.run(
+            ["cc", *STRICT, f"-I{GENERATED / folder}", str(GENERATED / folder / src), "-o", str(obj)], check=True
+        )
+        symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+        undefined = {line.split()[-1] for line in symbols.splitlines() if line.split()[0] == "U"}
+        assert not undefined & {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts", "putchar"}
+        writable = [line for line in symbols.splitlines() if line.split()[-2:-1] and line.split()[-2] in "BbDdCc"]
+        assert writable == [], writable  # no mutable globals: reentrant
+
+
+@pytest.mark.parametrize("compiler", ["gcc", "clang"])
+@pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
+def test_generated_code_is_pedantic_clean(compiler, folder, tmp_path):
+    if shutil.which(compiler) is None:
+        pytest.skip(f"{compiler} is not installed")
+    extra = ["-Wdouble-promotion", "-Wfloat-conversion"] if folder.endswith("f32") else []
+    for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c", "example_main.c"):
+        proc = subprocess.run(
+            [
+                compiler,
+                *STRICT,
+                *extra,
+                f"-I{GENERATED / folder}",
+                str(GENERATED / folder / src),
+                "-o",
+                str(tmp_path / "x.o"),
+            ],
+            capture_output=True,
+            text=True,
+        )
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+def _relative(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+@pytest.fixture(scope="module")
+def qemu_runs(tmp_path_factory):
+    missing = firmware.tools_missing()
+    if missing:
+        pytest.skip(f"firmware tools missing: {', '.join(missing)} (.ci/run installs them)")
+    work = tmp_path_factory.mktemp("fw")
+    out = {}
+    for folder in ("ur5", "ur5_f32"):
+        built = firmware.build(GENERATED / folder, work)
+        out[folder] = (
+            firmware.parse_rows(firmware.run_qemu(built)),
+            firmware.parse_rows(firmware.run_host(built)),
+            built,
+        )
+    return out
+
+
+def test_qemu_cortex_m7_double_equals_host(qemu_runs):
+    target, host, _ = qemu_runs["ur5"]
+    assert set(target) == {"joint_mpc", "joint_mpci", "task_nik", "task_ik"}
+    for law, (status, tau) in target.items():
+        assert tau.shape == (8, 6) and not status.any()
+        assert _relative(tau, host[law][1]) <= 1e-12, law
+
+
+def test_qemu_cortex_m4_float_within_documented_bound(qemu_runs):
+    """Float on the Cortex-M4F against the double build on the same sequence: ≤ 1e-5 (max |Δτ| / max |τ|)."""
+    target, host_float, _ = qemu_runs["ur5_f32"]
+    _, host_double, _ = qemu_runs["ur5"]
+    for law, (status, tau) in target.items():
+        assert not status.any()
+        assert _relative(tau, host_double[law][1]) <= 1e-5, law
+        assert _relative(tau, host_float[law][1]) <= 1e-5, law
+        assert _relative(tau, host_double[law][1]) > 1e-9, law  # it really is float
+
+
+def test_firmware_sizes_are_measured(qemu_runs):
+    for folder in ("ur5", "ur5_f32"):
+        info = firmware.sizes(qemu_runs[folder][2])
+        assert info["objects"]["data"] == 0 and info["objects"]["bss"] == 0  # no globals
+        for law, v in info["laws"].items():
+            assert v["text"] > 1000 and 0 < v["stack"] < 16384, (law, v)
