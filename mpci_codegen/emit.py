@@ -288,6 +288,8 @@ def _stateful_files(robot: RobotModel, cfg: ControllerConfig, signatures: dict, 
         cpu=cpu,
         fpu=fpu,
         machine=machine,
+        float_flags="-Wdouble-promotion -Wfloat-conversion " if cfg.precision == "float" else "",
+        float_flags_host=" -Wdouble-promotion -Wfloat-conversion" if cfg.precision == "float" else "",
     )
     out = {}
     for name, target in FILE_TEMPLATES:

@@ -178,3 +178,31 @@ def test_firmware_sizes_are_measured(qemu_runs):
         assert info["objects"]["data"] == 0 and info["objects"]["bss"] == 0  # no globals
         for law, v in info["laws"].items():
             assert v["text"] > 1000 and 0 < v["stack"] < 16384, (law, v)
+
+
+ARM = {"ur5": ["-mcpu=cortex-m7", "-mfpu=fpv5-d16"], "ur5_f32": ["-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16"]}
+
+
+@pytest.mark.parametrize("compiler", ["arm-none-eabi-gcc", "clang"])
+@pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
+def test_generated_code_is_pedantic_clean_for_arm(compiler, folder, tmp_path):
+    if shutil.which(compiler) is None or shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip(f"{compiler} or the arm-none-eabi toolchain is not installed")
+    target = ["--target=arm-none-eabi", "-isystem", "/usr/lib/arm-none-eabi/include"] if compiler == "clang" else []
+    extra = ["-Wdouble-promotion", "-Wfloat-conversion"] if folder.endswith("f32") else []
+    for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c"):
+        cmd = [
+            compiler,
+            *target,
+            *ARM[folder],
+            "-mthumb",
+            "-mfloat-abi=hard",
+            *STRICT,
+            *extra,
+            f"-I{GENERATED / folder}",
+            str(GENERATED / folder / src),
+            "-o",
+            str(tmp_path / "x.o"),
+        ]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr

@@ -11,7 +11,7 @@
 PREFIX := mpci_ur5
 CC ?= cc
 AR ?= ar
-CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wdouble-promotion -Wfloat-conversion
 SRC := $(PREFIX).c $(PREFIX)_ctrl.c
 OBJ := $(SRC:.c=.o)
 
@@ -20,7 +20,7 @@ CPU ?= cortex-m4
 FPU ?= fpv4-sp-d16
 MACHINE ?= mps2-an386
 ARM_FLAGS := -mcpu=$(CPU) -mthumb -mfpu=$(FPU) -mfloat-abi=hard
-FW_CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -ffunction-sections -fdata-sections
+FW_CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wdouble-promotion -Wfloat-conversion -ffunction-sections -fdata-sections
 QEMU ?= qemu-system-arm
 
 .PHONY: all run firmware run-qemu clean
