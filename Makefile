@@ -12,7 +12,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test lint experiments demo firmware-report clean distclean
+.PHONY: all install codegen check test lint experiments demo firmware-report bench clean distclean
 
 all: codegen
 
@@ -50,6 +50,10 @@ demo: codegen experiments
 ## firmware-report: build the examples for Cortex-M7 (double) and M4F (float): code size and stack per law
 firmware-report: $(STAMP)
 	$(PY) -m mpci_codegen.firmware $(OUT)/ur5 $(OUT)/ur5_f32 | tee results/firmware.md
+
+## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling
+bench: $(STAMP)
+	$(PY) -m mpci_codegen.bench --out results
 
 ## test: the test suite
 test: $(STAMP)

@@ -27,7 +27,7 @@ import pinocchio as pin
 from . import vec3 as v3
 from .robot import RobotModel
 
-__all__ = ["SNAP", "rnea", "forward_kinematics", "body_jacobian", "dynamics_functions"]
+__all__ = ["SNAP", "rnea", "forward_kinematics", "body_jacobian", "aligned_jacobian", "dynamics_functions"]
 
 SNAP = 1e-14
 
@@ -188,12 +188,7 @@ def forward_kinematics(robot: RobotModel, q) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(*row) for row in rows])
 
 
-def body_jacobian(robot: RobotModel, q) -> ca.SX:
-    """Body Jacobian ``J_b`` (6×n SX) of the end-effector frame, rows ``[ω; v]``.
-
-    ``V_b = J_b(q) dq`` is the frame's twist expressed in the frame itself
-    (rad/s for ω, m/s for v).
-    """
+def _jacobian(robot: RobotModel, q, body: bool):
     joints, (Rf, pf) = _chain(robot, q)
     parent = robot.model.frames[robot.frame_id].parentJoint
     cols = []
@@ -202,14 +197,31 @@ def body_jacobian(robot: RobotModel, q) -> ca.SX:
             cols.append(ca.SX.zeros(6, 1))
             continue
         axis_w = v3.mul(R_j, jt.axis)
-        if jt.revolute:
-            w_b = v3.mul_t(Rf, axis_w)
-            v_b = v3.mul_t(Rf, v3.cross(axis_w, v3.sub(pf, p_j)))
-        else:
-            w_b = [0.0, 0.0, 0.0]
-            v_b = v3.mul_t(Rf, axis_w)
-        cols.append(ca.vertcat(*w_b, *v_b))
-    return ca.horzcat(*cols)
+        w, v = (axis_w, v3.cross(axis_w, v3.sub(pf, p_j))) if jt.revolute else ([0.0, 0.0, 0.0], axis_w)
+        if body:
+            w, v = v3.mul_t(Rf, w), v3.mul_t(Rf, v)
+        cols.append(ca.vertcat(*w, *v))
+    return ca.horzcat(*cols), Rf
+
+
+def body_jacobian(robot: RobotModel, q) -> ca.SX:
+    """Body Jacobian ``J_b`` (6×n SX) of the end-effector frame, rows ``[ω; v]``.
+
+    ``V_b = J_b(q) dq`` is the frame's twist expressed in the frame itself
+    (rad/s for ω, m/s for v).
+    """
+    return _jacobian(robot, q, body=True)[0]
+
+
+def aligned_jacobian(robot: RobotModel, q) -> tuple[ca.SX, list]:
+    """``(J_a, R_f)``: the Jacobian at the frame's origin in base-frame axes, rows ``[ω; v]``.
+
+    ``J_a = diag(R_f, R_f) J_b`` with ``R_f`` the frame's rotation (returned as rows of
+    SX). The rotation is orthogonal, so a damped pseudo-inverse of ``J_a`` applied to
+    ``diag(R_f, R_f) V_b`` equals that of ``J_b`` applied to ``V_b``, while ``J_a`` skips
+    the ``R_fᵀ`` products of every column.
+    """
+    return _jacobian(robot, q, body=False)
 
 
 def dynamics_functions(robot: RobotModel, prefix: str = "") -> dict[str, ca.Function]:

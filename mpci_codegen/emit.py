@@ -50,6 +50,7 @@ FIRMWARE = {"double": ("cortex-m7", "fpv5-d16", "mps2-an500"), "float": ("cortex
 _MATH = "sin|cos|tan|asin|acos|atan|atan2|sinh|cosh|tanh|exp|log|sqrt|pow|fabs|floor|ceil|fmod|fmin|fmax|erf"
 _MATH_CALL = re.compile(rf"(?<![\w.])({_MATH})\(")
 _LITERAL = re.compile(r"(?<![\w.])(\d+\.\d+e[+-]\d+)(?![\w.])")
+_BARE = re.compile(r"(?<=[(=*+\-/, ])(\d+\.)(?=[*+\-/); ])")  # CasADi's ``2.*a1``
 _TEST = re.compile(r"\((a\d+)\?")
 _NOT = re.compile(r"\(!(a\d+)\)")
 
@@ -57,13 +58,13 @@ _NOT = re.compile(r"\(!(a\d+)\)")
 def to_single_precision(source: str) -> str:
     """Make CasADi's ``casadi_real = float`` output compute in float only.
 
-    CasADi still prints double literals and calls double math (``1.0e-01``, ``sin(``):
-    they become ``1.0e-01f`` and ``sinf(``. Its tests of a real as a truth value
+    CasADi still prints double literals and calls double math (``1.0e-01``, ``2.*a1``,
+    ``sin(``): they become ``1.0e-01f``, ``2.f*a1`` and ``sinf(``. Its tests of a real as a truth value
     (``(a1?a2:0)``, ``(!a1)``) become explicit comparisons with 0 (the same for every
     value, NaN included), which clang's ``-Wfloat-conversion`` asks for. Checked by
     compiling with ``-Wdouble-promotion -Wfloat-conversion -Werror`` (gcc and clang).
     """
-    source = _MATH_CALL.sub(r"\1f(", _LITERAL.sub(r"\1f", source))
+    source = _MATH_CALL.sub(r"\1f(", _BARE.sub(r"\1f", _LITERAL.sub(r"\1f", source)))
     return _NOT.sub(r"(\1==0)", _TEST.sub(r"(\1!=0?", source))
 
 

@@ -132,23 +132,23 @@ class _CFunction:
         self._fn = fn
         self._iw = (ctypes.c_longlong * max(1, sig["sz_iw"]))()
         self._w = (c_real * max(1, sig["sz_w"]))()
+        # Buffers and pointer arrays made once: a call copies the checked inputs in.
+        self._in = [np.zeros(shape, order="F", dtype=self._dtype) for _, shape in self.inputs]
+        self._out = [np.zeros(shape, order="F", dtype=self._dtype) for _, shape in self.outputs]
+        self._arg = (ptr * len(self._in))(*[a.ctypes.data_as(ptr) for a in self._in])
+        self._res = (ptr * len(self._out))(*[o.ctypes.data_as(ptr) for o in self._out])
+        self._expect = [(shape[0],) if shape[1] == 1 else shape for _, shape in self.inputs]
 
     def __call__(self, *args):
         if len(args) != len(self.inputs):
             names = ", ".join(n for n, _ in self.inputs)
             raise TypeError(f"{self.symbol} takes {len(self.inputs)} inputs ({names}), got {len(args)}")
-        arrays = []
-        for (name, shape), value in zip(self.inputs, args, strict=True):
-            expect = (shape[0],) if shape[1] == 1 else shape
-            arrays.append(_to_c(as_input(name, value, expect), self._dtype))
-        outs = [np.zeros(shape, order="F", dtype=self._dtype) for _, shape in self.outputs]
-        ptr = self._ptr
-        arg = (ptr * len(arrays))(*[a.ctypes.data_as(ptr) for a in arrays])
-        res = (ptr * len(outs))(*[o.ctypes.data_as(ptr) for o in outs])
-        status = self._fn(arg, res, self._iw, self._w, 0)
+        for (name, _), expect, buf, value in zip(self.inputs, self._expect, self._in, args, strict=True):
+            buf.reshape(expect, order="F")[...] = as_input(name, value, expect)
+        status = self._fn(self._arg, self._res, self._iw, self._w, 0)
         if status != 0:  # pragma: no cover - CasADi SX functions always return 0
             raise CodegenError(f"{self.symbol} returned status {status}")
-        outs = [np.array(o[:, 0], dtype=float) if o.shape[1] == 1 else np.array(o, dtype=float) for o in outs]
+        outs = [np.array(o[:, 0], dtype=float) if o.shape[1] == 1 else np.array(o, dtype=float) for o in self._out]
         return outs[0] if len(outs) == 1 else tuple(outs)
 
 

@@ -9,7 +9,9 @@ at the measured pose, ``T_d(k) = fk(θ(k))`` and ``θd(k) = θ(k)``, then for
 
 with the damped least-squares pseudo-inverse ``J† = Jᵀ(JJᵀ + λ²I)⁻¹`` (for ``n ≥ 6``;
 the equal ``(JᵀJ + λ²I)⁻¹Jᵀ`` for ``n < 6``), solved by an LDLᵀ factorisation written
-out in SX: nothing is inverted.
+out in SX: nothing is inverted. ``J_b† V_b`` is computed as ``J_a† (diag(R, R) V_b)`` with
+the base-aligned ``J_a = diag(R, R) J_b`` (:func:`~mpci_codegen.dynamics.aligned_jacobian`):
+the rotation is orthogonal, so the damped solution is the same, for fewer operations.
 
 MPC-I_IK (eq (65)): every ``θd`` is a closed-form UR inverse kinematics solution
 (:mod:`mpci_codegen.ur_ik`), the one nearest the previous ``θd`` in the chain.
@@ -22,10 +24,16 @@ from __future__ import annotations
 import casadi as ca
 
 from . import se3
-from .dynamics import body_jacobian, forward_kinematics
+from . import vec3 as v3
+from .dynamics import aligned_jacobian, forward_kinematics
 from .robot import RobotModel
 
-__all__ = ["solve_spd", "dls_step", "nik_chain", "ik_chain", "preview_pose"]
+__all__ = ["solve_spd", "dls_step", "nik_chain", "ik_chain", "preview_pose", "NEAR_PI_BRANCH"]
+
+#: Whether (68)'s logarithm keeps its near-π branch. Consecutive desired poses are one
+#: control period apart, so their relative rotation is far from π (π rad in 25 ms is
+#: 126 rad/s); without the branch the logarithm stays within 1e-12 up to π − 1e-3 rad.
+NEAR_PI_BRANCH = False
 
 
 def solve_spd(a, b):
@@ -76,8 +84,10 @@ def nik_chain(robot: RobotModel, q: ca.SX, T_preview: ca.SX, p: int, damping: fl
     out = []
     for i in range(p):
         R_i, p_i = preview_pose(T_preview, i)
-        twist = se3.log6(*se3.relative(R_prev, p_prev, R_i, p_i))  # (68)
-        theta = theta + dls_step(body_jacobian(robot, theta), twist, damping)  # (69)
+        twist = se3.log6(*se3.relative(R_prev, p_prev, R_i, p_i), near_pi=NEAR_PI_BRANCH)  # (68), V_b
+        jac, R_f = aligned_jacobian(robot, theta)  # diag(R_f, R_f) J_b: the same damped solution
+        v_a = ca.vertcat(*v3.mul(R_f, [twist[k] for k in range(3)]), *v3.mul(R_f, [twist[k] for k in range(3, 6)]))
+        theta = theta + dls_step(jac, v_a, damping)  # (69)
         out.append(theta)
         R_prev, p_prev = R_i, p_i
     return out

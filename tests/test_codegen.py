@@ -140,3 +140,11 @@ def test_task_ik_refused_for_a_robot_outside_the_ur_family(tmp_path):
     assert msg.startswith("robot 'panda'") and msg.endswith(
         '; remove "task_ik" from output.laws to emit the other functions'
     )
+
+
+def test_operation_counts_of_the_default_laws():
+    """CasADi operation counts cannot drift with machine load: the speed work's targets."""
+    meta = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
+    ops = {law: f["operations"] for law, f in meta["functions"].items()}
+    assert ops["task_nik"] <= 4500
+    assert ops["rnea"] <= 600 and ops["joint_mpci"] <= 750

@@ -78,3 +78,15 @@ def test_inverse_and_relative(fns):
         assert np.abs(np.array(fns["inverse"](a.homogeneous)) - a.inverse().homogeneous).max() <= 1e-15
         want = (a.inverse() * b).homogeneous
         assert np.abs(np.array(fns["relative"](a.homogeneous, b.homogeneous)) - want).max() <= 1e-15
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-9, 1e-4, 0.5, 3.0, np.pi - 1e-3, np.pi - 1e-6])
+def test_log6_without_near_pi_branch_as_documented(angle):
+    """The NIK's logarithm drops the near-π branch: within 1e-12 up to π − 1e-3 rad, 1e-9 at π − 1e-6."""
+    T = ca.SX.sym("T", 4, 4)
+    f = ca.Function("log6", [T], [se3.log6(*se3.split(T), near_pi=False)])
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        omega, v = _random_motion(rng, angle)
+        got = np.array(f(pin.exp6(pin.Motion(v, omega)).homogeneous)).ravel()
+        assert np.abs(got - np.r_[omega, v]).max() <= (1e-12 if angle <= np.pi - 1e-3 else 1e-9)
