@@ -7,9 +7,10 @@ at the measured pose, ``T_d(k) = fk(θ(k))`` and ``θd(k) = θ(k)``, then for
     V_b(k+i-1) = log(T_d(k+i-1)⁻¹ T_d(k+i))                       (68)
     θd(k+i)    = θd(k+i-1) + J_b(θd(k+i-1))† V_b(k+i-1)            (69)
 
-with the damped least-squares pseudo-inverse ``J† = Jᵀ(JJᵀ + λ²I)⁻¹`` (for ``n ≥ 6``;
-the equal ``(JᵀJ + λ²I)⁻¹Jᵀ`` for ``n < 6``), solved by an LDLᵀ factorisation written
-out in SX: nothing is inverted. ``J_b† V_b`` is computed as ``J_a† (diag(R, R) V_b)`` with
+with the damped least-squares pseudo-inverse ``J† = (JᵀJ + λ²I)⁻¹Jᵀ`` for ``n ≤ 6``
+(for the UR's parallel axes the columns share terms that CSE finds in ``JᵀJ``) and the
+equal ``Jᵀ(JJᵀ + λ²I)⁻¹`` for ``n > 6`` (the smaller system), solved by an LDLᵀ
+factorisation written out in SX: nothing is inverted. ``J_b† V_b`` is computed as ``J_a† (diag(R, R) V_b)`` with
 the base-aligned ``J_a = diag(R, R) J_b`` (:func:`~mpci_codegen.dynamics.aligned_jacobian`):
 the rotation is orthogonal, so the damped solution is the same, for fewer operations.
 
@@ -60,7 +61,7 @@ def dls_step(jac: ca.SX, twist: ca.SX, damping: float) -> ca.SX:
     lam2 = damping * damping
     J = [[jac[r, c] for c in range(n)] for r in range(rows)]
     V = [twist[r] for r in range(rows)]
-    if n >= rows:  # J† V = Jᵀ (J Jᵀ + λ² I)⁻¹ V
+    if n > rows:  # J† V = Jᵀ (J Jᵀ + λ² I)⁻¹ V, the smaller system for a redundant arm
         a = [
             [sum(J[r][k] * J[c][k] for k in range(n)) + (lam2 if r == c else 0.0) for c in range(rows)]
             for r in range(rows)

@@ -147,4 +147,4 @@ def test_operation_counts_of_the_default_laws():
     meta = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
     ops = {law: f["operations"] for law, f in meta["functions"].items()}
     assert ops["task_nik"] <= 4500
-    assert ops["rnea"] <= 600 and ops["joint_mpci"] <= 750
+    assert ops["rnea"] <= 450 and ops["joint_mpci"] <= 600

@@ -113,7 +113,7 @@ def test_controller_keeps_qd_prev_and_z(lib, ref):
 
 @pytest.mark.parametrize("robot", ["panda", "mixed"])
 def test_other_joint_counts(robot, tmp_path, monkeypatch):
-    """n = 7 uses Jᵀ(JJᵀ + λ²I)⁻¹, n = 4 (a URDF arm) the equal (JᵀJ + λ²I)⁻¹Jᵀ."""
+    """n = 7 uses Jᵀ(JJᵀ + λ²I)⁻¹, n = 4 (a URDF arm) the equal (JᵀJ + λ²I)⁻¹Jᵀ."""  # n = 6: the latter
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
     laws = ["fk", "task_nik"]
     if robot == "panda":

@@ -24,23 +24,24 @@
  * (pose i is elements 16(i-1) .. 16i-1, each 4x4 column-major, base frame). Besides z, the
  * task laws carry the previous desired joint vector: pass qd_prev, get qd_next, and start
  * with qd_prev = q(0). task_nik: qd_prev is last step's theta_d(k+1) and qd_next this step's
- * (eqs (70)-(71)); J_b is pseudo-inverted as J^T (J J^T + lambda^2 I)^-1, lambda = 0.001.
+ * (eqs (70)-(71)); J_b is pseudo-inverted as (J^T J + lambda^2 I)^-1 J^T = J^T (J J^T + lambda^2 I)^-1,
+ * lambda = 0.001.
  * task_ik: T_now is T_d(k); qd_prev is last step's theta_d(k), qd_next this step's; each
  * theta_d is the IK solution nearest the previous one; unreachable counts the poses of
  * T_now, T_preview with no solution (their theta_d is the previous one), 0 if all reached.
  *
  * mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])
- *     inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler); 576 operations.
+ *     inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler); 441 operations.
  * mpci_ur5_fk(q[6x1]) -> (T[4x4])
  *     homogeneous pose T of the end-effector frame in the base frame; 142 operations.
  * mpci_ur5_joint_mpc(q[6x1], dq[6x1], qd_preview[6x5]) -> (tau[6x1])
- *     joint-space MPC, eqs (29), (33), (36); 686 operations.
+ *     joint-space MPC, eqs (29), (33), (36); 551 operations.
  * mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])
- *     joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61); 716 operations.
+ *     joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61); 581 operations.
  * mpci_ur5_task_nik(q[6x1], dq[6x1], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1])
- *     task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 4476 operations.
+ *     task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 4236 operations.
  * mpci_ur5_task_ik(q[6x1], dq[6x1], T_now[4x4], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1], unreachable[1x1])
- *     task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I; 8413 operations.
+ *     task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I; 8278 operations.
  */
 #ifndef MPCI_UR5_H
 #define MPCI_UR5_H
