@@ -91,21 +91,6 @@ def compile_shared(
         if os.path.exists(tmp):
             os.unlink(tmp)
     return target
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CompileError(f"cannot create the build cache {folder}: {exc.strerror}; set MPCI_CACHE_DIR") from exc
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=folder)
-    os.close(fd)
-    try:
-        proc = subprocess.run([cc, *CFLAGS, "-o", tmp, str(source), "-lm"], capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise CompileError(f"{cc} failed (exit {proc.returncode}) on {source}", proc.stderr.strip())
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return target
 
 
 def _real(precision: str):
