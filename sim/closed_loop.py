@@ -90,12 +90,8 @@ def run(controller, plant, scenario, dt: float, p: int, duration: float | None =
             break
         q, dq = plant.measure()
         preview = scenario.preview(t, dt, p)
-        if law == "joint_mpci":
-            qd_now = scenario.at(t)
-        elif law == "joint_mpc":
-            qd_now = scenario.at(t)
-        else:
-            qd_now = q if controller.qd_prev is None else controller.qd_prev
+        # θd(k): the scenario's for the joint laws, the θd the task laws carry for their integral
+        qd_now = scenario.at(t) if joint else (q if controller.qd_prev is None else controller.qd_prev)
         t0 = time.perf_counter()
         if law == "joint_mpc":
             tau = controller.step(q, dq, preview)

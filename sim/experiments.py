@@ -65,24 +65,20 @@ class Setup:
         return Plant(self.robot, PLANTS[name])
 
 
-def run_j(setup: Setup, plant: str, backend: str = "c", duration: float | None = None) -> dict[str, Trace]:
-    """Scenario J with MPC and MPC-I on one plant."""
+def _runs(setup: Setup, plant: str, backend: str, duration, scenario, controllers) -> dict[str, Trace]:
     laws = setup.lib if backend == "c" else setup.ref
     cfg = setup.cfg
-    return {
-        name: run(cls(laws), setup.plant(plant), setup.scenario_j, cfg.dt, cfg.p, duration)
-        for name, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI))
-    }
+    return {name: run(cls(laws), setup.plant(plant), scenario, cfg.dt, cfg.p, duration) for name, cls in controllers}
+
+
+def run_j(setup: Setup, plant: str, backend: str = "c", duration: float | None = None) -> dict[str, Trace]:
+    """Scenario J with MPC and MPC-I on one plant (backend "c" or "reference")."""
+    return _runs(setup, plant, backend, duration, setup.scenario_j, (("MPC", JointMPC), ("MPC-I", JointMPCI)))
 
 
 def run_f(setup: Setup, plant: str, backend: str = "c", duration: float | None = None) -> dict[str, Trace]:
-    """Scenario F with MPC-I_NIK and MPC-I_IK on one plant."""
-    laws = setup.lib if backend == "c" else setup.ref
-    cfg = setup.cfg
-    return {
-        name: run(cls(laws), setup.plant(plant), setup.scenario_f, cfg.dt, cfg.p, duration)
-        for name, cls in (("MPC-I_NIK", TaskNIK), ("MPC-I_IK", TaskIK))
-    }
+    """Scenario F with MPC-I_NIK and MPC-I_IK on one plant (backend "c" or "reference")."""
+    return _runs(setup, plant, backend, duration, setup.scenario_f, (("MPC-I_NIK", TaskNIK), ("MPC-I_IK", TaskIK)))
 
 
 def conversion_times(setup: Setup, traces: dict[str, Trace]) -> dict[str, np.ndarray]:
