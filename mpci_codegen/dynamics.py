@@ -27,7 +27,16 @@ import pinocchio as pin
 from . import vec3 as v3
 from .robot import RobotModel
 
-__all__ = ["SNAP", "rnea", "forward_kinematics", "body_jacobian", "aligned_jacobian", "dynamics_functions"]
+__all__ = [
+    "SNAP",
+    "rnea",
+    "forward_kinematics",
+    "body_jacobian",
+    "aligned_jacobian",
+    "joint_trig",
+    "shift_trig",
+    "dynamics_functions",
+]
 
 SNAP = 1e-14
 
@@ -67,11 +76,14 @@ class _Joint:
         self.com = _rows(inertia.lever)
         self.Ic = _rows(inertia.inertia)
 
-    def motion(self, q):
-        """Pose (R, p) of the joint frame in its parent frame at position ``q``."""
+    def motion(self, q, cs=None):
+        """Pose (R, p) of the joint frame in its parent frame at position ``q``.
+
+        ``cs``: ``(cos q, sin q)`` when the caller has them already (revolute joints).
+        """
         if not self.revolute:
             return self.R0, v3.add(self.p0, v3.mul(self.R0, v3.scale(q, self.axis)))
-        c, s = ca.cos(q), ca.sin(q)
+        c, s = (ca.cos(q), ca.sin(q)) if cs is None else cs
         a = self.axis
         if self.aligned:
             k = [i for i in range(3) if a[i] != 0.0][0]
@@ -106,7 +118,7 @@ def _elems(x) -> list:
     return [x[k] for k in range(x.numel())]
 
 
-def rnea(robot: RobotModel, q, dq, ddq) -> ca.SX:
+def rnea(robot: RobotModel, q, dq, ddq, trig=None) -> ca.SX:
     """Recursive Newton-Euler: ``tau = M(q) ddq + h(q, dq)`` as an SX column.
 
     The classical form (Luh, Walker and Paul): the forward pass carries each joint frame's
@@ -118,17 +130,19 @@ def rnea(robot: RobotModel, q, dq, ddq) -> ca.SX:
 
     Args:
         q, dq, ddq: SX (or DM) columns of length ``n`` [rad, rad/s, rad/s²].
+        trig: optional ``(cos q_i, sin q_i)`` per joint (see :func:`joint_trig`).
 
     Returns:
         SX column ``tau`` [N·m], gravity included (the model's ``gravity``).
     """
     joints = _joints(robot)
+    trig = trig or [None] * len(joints)
     q, dq, ddq = _elems(q), _elems(dq), _elems(ddq)
     g = _rows(robot.model.gravity.linear)
     w, alpha, acc = [0.0] * 3, [0.0] * 3, [-g[0], -g[1], -g[2]]
     poses, wrenches = [], []
     for i, jt in enumerate(joints):
-        R, p = jt.motion(q[i])
+        R, p = jt.motion(q[i], trig[i])
         s_l, s_a = jt.subspace()
         # The origin's acceleration, carried over the rigid offset p of the parent, in this frame.
         acc = v3.mul_t(R, v3.add(acc, v3.add(v3.cross(alpha, p), v3.cross(w, v3.cross(w, p)))))
@@ -158,13 +172,40 @@ def rnea(robot: RobotModel, q, dq, ddq) -> ca.SX:
     return ca.vertcat(*tau)
 
 
-def _chain(robot: RobotModel, q):
+def joint_trig(robot: RobotModel, q) -> list:
+    """``(cos q_i, sin q_i)`` of every revolute joint (``None`` for prismatic ones)."""
+    q = _elems(q)
+    return [(ca.cos(q[i]), ca.sin(q[i])) if jt.revolute else None for i, jt in enumerate(_joints(robot))]
+
+
+def shift_trig(trig: list, delta) -> list:
+    """``(cos, sin)`` of ``q + δ`` from those of ``q`` by the angle-addition formulas.
+
+    For the small steps of a chain (``δ`` of a control period) libm's ``sincos`` takes its
+    fast path on ``δ``, where it would reduce ``q + δ`` first: fewer instructions, the
+    same values to within a few ulp.
+    """
+    delta = _elems(delta)
+    out = []
+    for i, cs in enumerate(trig):
+        if cs is None:
+            out.append(None)
+            continue
+        c, s = cs
+        cd, sd = ca.cos(delta[i]), ca.sin(delta[i])
+        out.append((c * cd - s * sd, s * cd + c * sd))
+    return out
+
+
+def _chain(robot: RobotModel, q, trig=None):
     """World poses (R, p) of every joint frame, and of the end-effector frame."""
     q = _elems(q)
     R_w, p_w = v3.IDENTITY, [0.0, 0.0, 0.0]
     out = []
-    for i, jt in enumerate(_joints(robot)):
-        R, p = jt.motion(q[i])
+    joints = _joints(robot)
+    trig = trig or [None] * len(joints)
+    for i, jt in enumerate(joints):
+        R, p = jt.motion(q[i], trig[i])
         p_w = v3.add(p_w, v3.mul(R_w, p))
         R_w = v3.matmul(R_w, R)
         out.append((R_w, p_w, jt))
@@ -175,15 +216,15 @@ def _chain(robot: RobotModel, q):
     return out, ee
 
 
-def forward_kinematics(robot: RobotModel, q) -> ca.SX:
+def forward_kinematics(robot: RobotModel, q, trig=None) -> ca.SX:
     """Homogeneous pose ``T`` (4×4 SX) of the end-effector frame in the base frame [m]."""
-    _, (R, p) = _chain(robot, q)
+    _, (R, p) = _chain(robot, q, trig)
     rows = [R[r] + [p[r]] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
     return ca.vertcat(*[ca.horzcat(*row) for row in rows])
 
 
-def _jacobian(robot: RobotModel, q, body: bool):
-    joints, (Rf, pf) = _chain(robot, q)
+def _jacobian(robot: RobotModel, q, body: bool, trig=None):
+    joints, (Rf, pf) = _chain(robot, q, trig)
     parent = robot.model.frames[robot.frame_id].parentJoint
     cols = []
     for i, (R_j, p_j, jt) in enumerate(joints):
@@ -207,7 +248,7 @@ def body_jacobian(robot: RobotModel, q) -> ca.SX:
     return _jacobian(robot, q, body=True)[0]
 
 
-def aligned_jacobian(robot: RobotModel, q) -> tuple[ca.SX, list]:
+def aligned_jacobian(robot: RobotModel, q, trig=None) -> tuple[ca.SX, list]:
     """``(J_a, R_f)``: the Jacobian at the frame's origin in base-frame axes, rows ``[ω; v]``.
 
     ``J_a = diag(R_f, R_f) J_b`` with ``R_f`` the frame's rotation (returned as rows of
@@ -215,7 +256,7 @@ def aligned_jacobian(robot: RobotModel, q) -> tuple[ca.SX, list]:
     ``diag(R_f, R_f) V_b`` equals that of ``J_b`` applied to ``V_b``, while ``J_a`` skips
     the ``R_fᵀ`` products of every column.
     """
-    return _jacobian(robot, q, body=False)
+    return _jacobian(robot, q, body=False, trig=trig)
 
 
 def dynamics_functions(robot: RobotModel, prefix: str = "") -> dict[str, ca.Function]:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .config import LAW_NAMES, ControllerConfig
-from .dynamics import forward_kinematics, rnea
+from .dynamics import forward_kinematics, joint_trig, rnea, shift_trig
 from .errors import CodegenError
 from .mpc import integral_coefficients, k_mpc_row
 from .robot import RobotModel
@@ -75,11 +75,13 @@ def joint_gains(cfg: ControllerConfig) -> JointGains:
     )
 
 
-def _torque(robot: RobotModel, cfg: ControllerConfig, q, dq, w):
+def _torque(robot: RobotModel, cfg: ControllerConfig, q, dq, w, trig=None):
+    """RNEA with acceleration ``w``; ``trig`` = (cos, sin) of ``q`` if at hand (task laws)."""
     if cfg.half_step:
         h = cfg.dt / 2
-        return rnea(robot, q + dq * h + 0.5 * w * h * h, dq + w * h, w)
-    return rnea(robot, q, dq, w)
+        shift = dq * h + 0.5 * w * h * h
+        return rnea(robot, q + shift, dq + w * h, w, None if trig is None else shift_trig(trig, shift))
+    return rnea(robot, q, dq, w, trig)
 
 
 def _acceleration(gains: JointGains, q, dq, qd_preview):
@@ -89,11 +91,11 @@ def _acceleration(gains: JointGains, q, dq, qd_preview):
     return acc
 
 
-def _mpci(robot: RobotModel, cfg: ControllerConfig, gains: JointGains, q, dq, qd_now, qd_preview, z):
+def _mpci(robot: RobotModel, cfg: ControllerConfig, gains: JointGains, q, dq, qd_now, qd_preview, z, trig=None):
     """Algorithm 1 lines 5-12: ``(tau, z_next)`` of MPC-I for an ``n × p`` SX preview."""
     z_next = z + (qd_now - q) * cfg.dt
     w_i = _acceleration(gains, q, dq, qd_preview) + gains.kappa * z_next
-    return _torque(robot, cfg, q, dq, w_i), z_next
+    return _torque(robot, cfg, q, dq, w_i, trig), z_next
 
 
 def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
@@ -120,8 +122,9 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
         return ca.Function(f"{cfg.prefix}_{law}", inputs, outputs, list(names_in), list(names_out), opts)
 
     def task_nik():
-        preview = ca.horzcat(*nik_chain(robot, q, T_preview, p, cfg.damping))
-        tau, z_next = _mpci(robot, cfg, gains, q, dq, qd_prev, preview, z)  # θd(k) = last step's θd(k+1)
+        trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
+        preview = ca.horzcat(*nik_chain(robot, q, T_preview, p, cfg.damping, trig))
+        tau, z_next = _mpci(robot, cfg, gains, q, dq, qd_prev, preview, z, trig)  # θd(k) = last step's θd(k+1)
         return fn("task_nik", [q, dq, T_preview, qd_prev, z], [tau, z_next, preview[:, 0]])
 
     def task_ik():

@@ -26,7 +26,7 @@ import casadi as ca
 
 from . import se3
 from . import vec3 as v3
-from .dynamics import aligned_jacobian, forward_kinematics
+from .dynamics import aligned_jacobian, forward_kinematics, joint_trig, shift_trig
 from .robot import RobotModel
 
 __all__ = ["solve_spd", "dls_step", "nik_chain", "ik_chain", "preview_pose", "NEAR_PI_BRANCH"]
@@ -78,17 +78,25 @@ def preview_pose(T_preview: ca.SX, i: int):
     return se3.split(T_preview[:, 4 * i : 4 * i + 4])
 
 
-def nik_chain(robot: RobotModel, q: ca.SX, T_preview: ca.SX, p: int, damping: float) -> list[ca.SX]:
-    """``θd(k+1) … θd(k+p)`` of Algorithm 2 lines 4-11, starting at the measured ``q``."""
-    R_prev, p_prev = se3.split(forward_kinematics(robot, q))  # T_d(k) = T_h(k)
+def nik_chain(robot: RobotModel, q: ca.SX, T_preview: ca.SX, p: int, damping: float, trig=None) -> list[ca.SX]:
+    """``θd(k+1) … θd(k+p)`` of Algorithm 2 lines 4-11, starting at the measured ``q``.
+
+    ``trig``: ``(cos, sin)`` of ``q`` (:func:`~mpci_codegen.dynamics.joint_trig`); those of
+    each ``θd`` follow by angle addition from the previous ones and the step.
+    """
+    trig = trig or joint_trig(robot, q)
+    R_prev, p_prev = se3.split(forward_kinematics(robot, q, trig))  # T_d(k) = T_h(k)
     theta = q
     out = []
     for i in range(p):
         R_i, p_i = preview_pose(T_preview, i)
         twist = se3.log6(*se3.relative(R_prev, p_prev, R_i, p_i), near_pi=NEAR_PI_BRANCH)  # (68), V_b
-        jac, R_f = aligned_jacobian(robot, theta)  # diag(R_f, R_f) J_b: the same damped solution
+        jac, R_f = aligned_jacobian(robot, theta, trig)  # diag(R_f, R_f) J_b: the same damped solution
         v_a = ca.vertcat(*v3.mul(R_f, [twist[k] for k in range(3)]), *v3.mul(R_f, [twist[k] for k in range(3, 6)]))
-        theta = theta + dls_step(jac, v_a, damping)  # (69)
+        step = dls_step(jac, v_a, damping)
+        theta = theta + step  # (69)
+        if i + 1 < p:
+            trig = shift_trig(trig, step)
         out.append(theta)
         R_prev, p_prev = R_i, p_i
     return out
