@@ -42,7 +42,7 @@ import numpy as np
 
 from . import __version__
 from .config import ControllerConfig, default_config
-from .emit import emit, robot_for, templates_dir
+from .emit import emit, load_metadata, robot_for, templates_dir
 from .laws import n_operations
 from .reference import Reference
 from .runtime import GeneratedLibrary
@@ -74,10 +74,12 @@ def _machine() -> dict:
     }
 
 
-def _input_file(path: Path, law: str, ref, rng, shapes) -> int:
+def _input_file(path: Path, law: str, ref, rng, pick=None) -> int:
+    """Write SETS samples of ``law``'s inputs (``pick`` selects some of them) as raw doubles."""
     rows = []
     for _ in range(SETS):
         args = sample(law, ref, rng)
+        args = pick(args) if pick else args
         rows.append(np.concatenate([np.asarray(a, dtype=float).reshape(-1, order="F") for a in args]))
     data = np.array(rows)
     data.tofile(path)
@@ -144,8 +146,9 @@ def _instructions(exe: Path, inputs: Path, symbol: str, calls: int = 1000) -> fl
 
 
 def _time_python(fn, args, number: int) -> float:
+    """Median ns per call over 5 repeats of ``number`` calls."""
     times = timeit.repeat(lambda: fn(*args), number=number, repeat=5)
-    return min(times) / number * 1e9, statistics.median(times) / number * 1e9
+    return statistics.median(times) / number * 1e9
 
 
 def _conversion_functions(cfg: ControllerConfig, build: Path) -> tuple[Path, dict]:
@@ -193,7 +196,7 @@ def _bench_folder(
 ) -> dict:
     lib = GeneratedLibrary(folder) if python else None
     ref = Reference(robot_for(cfg), cfg)
-    meta = json.loads((folder / f"{cfg.prefix}.json").read_text())
+    meta = load_metadata(folder)
     header = folder / f"{cfg.prefix}.h"
     rng = np.random.default_rng(0)
     out = {}
@@ -201,7 +204,7 @@ def _bench_folder(
         sig = meta["functions"][law]
         symbol = sig["symbol"]
         inputs = build / f"inputs_{cfg.name}_{law}.bin"
-        _input_file(inputs, law, ref, rng, None)
+        _input_file(inputs, law, ref, rng)
         row = {"operations": sig["operations"]}
         for opt in opts:
             exe = _harness(build, header, symbol, sig, law, opt)
@@ -210,8 +213,8 @@ def _bench_folder(
                 row["instructions"] = _instructions(exe, inputs, symbol)
         if python:
             args = sample(law, ref, np.random.default_rng(1))
-            row["python_runtime_ns"] = _time_python(getattr(lib, law), args, 2000)[1]
-            row["numpy_reference_ns"] = _time_python(getattr(ref, law), args, 50 if law.startswith("task") else 500)[1]
+            row["python_runtime_ns"] = _time_python(getattr(lib, law), args, 2000)
+            row["numpy_reference_ns"] = _time_python(getattr(ref, law), args, 50 if law.startswith("task") else 500)
         out[law] = row
     return out
 
@@ -257,26 +260,20 @@ def run_bench(
         header, sigs = _conversion_functions(cfg, build)
         ref = Reference(robot_for(cfg), cfg)
         conv = {}
+        picks = {"conv_nik": lambda a: (a[0], a[2]), "conv_ik": lambda a: (a[2], a[3], a[4])}  # (q, T) / (T, T, qd)
         for name, law in (("conv_nik", "task_nik"), ("conv_ik", "task_ik")):
+            pick = picks[name]
             inputs = build / f"inputs_{name}.bin"
-            rng = np.random.default_rng(2)
-            rows = []
-            for _ in range(SETS):
-                args = sample(law, ref, rng)
-                picked = (args[0], args[2]) if name == "conv_nik" else (args[2], args[3], args[4])
-                rows.append(np.concatenate([np.asarray(a, dtype=float).reshape(-1, order="F") for a in picked]))
-            np.array(rows).tofile(inputs)
+            _input_file(inputs, law, ref, np.random.default_rng(2), pick)
             exe = _harness(build, header, name, sigs[name], law, "-O3")
             conv[name] = {
                 "operations": sigs[name]["operations"],
                 **_time_c(exe, inputs),
                 "instructions": _instructions(exe, inputs, name),
             }
-            args = sample(law, ref, np.random.default_rng(3))
-            if name == "conv_nik":
-                conv[name]["numpy_reference_ns"] = _time_python(ref.nik_preview, (args[0], args[2]), 50)[1]
-            else:
-                conv[name]["numpy_reference_ns"] = _time_python(ref.ik_preview, (args[2], args[3], args[4]), 20)[1]
+            args = pick(sample(law, ref, np.random.default_rng(3)))
+            fn, number = (ref.nik_preview, 50) if name == "conv_nik" else (ref.ik_preview, 20)
+            conv[name]["numpy_reference_ns"] = _time_python(fn, args, number)
         results["conversion"] = conv
         log("conversion done")
         if scaling:

@@ -33,7 +33,7 @@ from .mpc import integral_coefficients, k_mpc_row
 from .robot import RobotModel
 from .task import ik_chain, nik_chain
 
-__all__ = ["JointGains", "joint_gains", "build_functions", "LAWS"]
+__all__ = ["JointGains", "joint_gains", "build_functions", "n_operations", "LAWS"]
 
 #: The functions every generated file contains, in order, with their argument names.
 LAWS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -163,5 +163,4 @@ def n_operations(f: ca.Function) -> int:
     return ops
 
 
-__all__.append("n_operations")
 assert tuple(LAWS) == LAW_NAMES

@@ -112,10 +112,6 @@ class RobotModel:
         """Number of joints."""
         return self.model.nv
 
-    def neutral(self) -> np.ndarray:
-        """The zero joint vector [rad]."""
-        return np.zeros(self.n)
-
 
 def _parse_urdf(path: Path) -> pin.Model:
     if not path.is_file():

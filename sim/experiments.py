@@ -155,7 +155,6 @@ def summary_markdown(metrics: dict) -> str:
             for p in ("nominal", "mismatch")
             for law in ("MPC-I_NIK", "MPC-I_IK")
         ]
-        vals = [vals[0], vals[1], vals[2], vals[3]]
         return f"| {label} | {paper} | " + " | ".join(_fmt(v) for v in vals) + " |"
 
     lines.append(row("max E_a [rad²]", "~1e-6", "E_a"))
