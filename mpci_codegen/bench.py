@@ -48,7 +48,7 @@ from .reference import Reference
 from .runtime import GeneratedLibrary
 from .verify import sample
 
-__all__ = ["run_bench", "main"]
+__all__ = ["run_bench", "count_instructions", "main"]
 
 LAWS = ("rnea", "joint_mpc", "joint_mpci", "task_nik", "task_ik")
 SETS = 64
@@ -143,6 +143,16 @@ def _instructions(exe: Path, inputs: Path, symbol: str, calls: int = 1000) -> fl
         text = out.read_text()
     total = re.search(r"^summary:\s+(\d+)", text, re.M) or re.search(r"^totals:\s+(\d+)", text, re.M)
     return int(total.group(1)) / calls
+
+
+def count_instructions(folder: Path, cfg: ControllerConfig, law: str, build: Path, opt: str = "-O3") -> float | None:
+    """Instructions per call of ``law`` of a generated folder under callgrind (None without valgrind)."""
+    meta = load_metadata(folder)
+    sig = meta["functions"][law]
+    inputs = build / f"inputs_{cfg.name}_{law}.bin"
+    _input_file(inputs, law, Reference(robot_for(cfg), cfg), np.random.default_rng(0))
+    exe = _harness(build, folder / f"{cfg.prefix}.h", sig["symbol"], sig, law, opt)
+    return _instructions(exe, inputs, sig["symbol"])
 
 
 def _time_python(fn, args, number: int) -> float:

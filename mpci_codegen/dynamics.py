@@ -32,7 +32,7 @@ __all__ = [
     "rnea",
     "forward_kinematics",
     "body_jacobian",
-    "aligned_jacobian",
+    "local_jacobian",
     "joint_trig",
     "shift_trig",
     "dynamics_functions",
@@ -197,14 +197,20 @@ def shift_trig(trig: list, delta) -> list:
     return out
 
 
-def _chain(robot: RobotModel, q, trig=None):
-    """World poses (R, p) of every joint frame, and of the end-effector frame."""
+def _chain(robot: RobotModel, q, trig=None, local: bool = False):
+    """Poses (R, p) of every joint frame, and of the end-effector frame.
+
+    In the base frame, or with ``local`` in the first joint's frame (after its motion).
+    """
     q = _elems(q)
     R_w, p_w = v3.IDENTITY, [0.0, 0.0, 0.0]
     out = []
     joints = _joints(robot)
     trig = trig or [None] * len(joints)
     for i, jt in enumerate(joints):
+        if local and i == 0:
+            out.append((R_w, p_w, jt))
+            continue
         R, p = jt.motion(q[i], trig[i])
         p_w = v3.add(p_w, v3.mul(R_w, p))
         R_w = v3.matmul(R_w, R)
@@ -223,8 +229,8 @@ def forward_kinematics(robot: RobotModel, q, trig=None) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(*row) for row in rows])
 
 
-def _jacobian(robot: RobotModel, q, body: bool, trig=None):
-    joints, (Rf, pf) = _chain(robot, q, trig)
+def _jacobian(robot: RobotModel, q, body: bool, trig=None, local: bool = False):
+    joints, (Rf, pf) = _chain(robot, q, trig, local)
     parent = robot.model.frames[robot.frame_id].parentJoint
     cols = []
     for i, (R_j, p_j, jt) in enumerate(joints):
@@ -248,15 +254,17 @@ def body_jacobian(robot: RobotModel, q) -> ca.SX:
     return _jacobian(robot, q, body=True)[0]
 
 
-def aligned_jacobian(robot: RobotModel, q, trig=None) -> tuple[ca.SX, list]:
-    """``(J_a, R_f)``: the Jacobian at the frame's origin in base-frame axes, rows ``[ω; v]``.
+def local_jacobian(robot: RobotModel, q, trig=None) -> tuple[ca.SX, list]:
+    """``(J_1, R_1f)``: the Jacobian at the frame's origin in the first joint's axes, rows ``[ω; v]``.
 
-    ``J_a = diag(R_f, R_f) J_b`` with ``R_f`` the frame's rotation (returned as rows of
-    SX). The rotation is orthogonal, so a damped pseudo-inverse of ``J_a`` applied to
-    ``diag(R_f, R_f) V_b`` equals that of ``J_b`` applied to ``V_b``, while ``J_a`` skips
-    the ``R_fᵀ`` products of every column.
+    ``J_1 = diag(R_1f, R_1f) J_b`` with ``R_1f`` the frame's rotation relative to the first
+    joint's frame after its motion (rows of SX). The rotation is orthogonal, so a damped
+    pseudo-inverse of ``J_1`` applied to ``diag(R_1f, R_1f) V_b`` equals that of ``J_b``
+    applied to ``V_b``, while ``J_1`` skips the ``R_fᵀ`` products of every column. In these axes the first joint's column does not depend on ``q``
+    at all and, for parallel axes after it (the UR's joints 2 to 4), their angular rows
+    are constants: the Jacobian has many exact zeros, and ``JᵀJ`` is cheaper.
     """
-    return _jacobian(robot, q, body=False, trig=trig)
+    return _jacobian(robot, q, body=False, trig=trig, local=True)
 
 
 def dynamics_functions(robot: RobotModel, prefix: str = "") -> dict[str, ca.Function]:

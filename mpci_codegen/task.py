@@ -10,9 +10,13 @@ at the measured pose, ``T_d(k) = fk(θ(k))`` and ``θd(k) = θ(k)``, then for
 with the damped least-squares pseudo-inverse ``J† = (JᵀJ + λ²I)⁻¹Jᵀ`` for ``n ≤ 6``
 (for the UR's parallel axes the columns share terms that CSE finds in ``JᵀJ``) and the
 equal ``Jᵀ(JJᵀ + λ²I)⁻¹`` for ``n > 6`` (the smaller system), solved by an LDLᵀ
-factorisation written out in SX: nothing is inverted. ``J_b† V_b`` is computed as ``J_a† (diag(R, R) V_b)`` with
-the base-aligned ``J_a = diag(R, R) J_b`` (:func:`~mpci_codegen.dynamics.aligned_jacobian`):
-the rotation is orthogonal, so the damped solution is the same, for fewer operations.
+factorisation written out in SX: nothing is inverted. ``J_b† V_b`` is computed as
+``J_1† (diag(R, R) V_b)`` with ``J_1 = diag(R, R) J_b`` the Jacobian in the axes of the
+first joint's moving frame (:func:`~mpci_codegen.dynamics.local_jacobian`, ``R`` the
+end-effector's rotation in that frame): the rotation is orthogonal, so the damped
+solution is the same, and in those axes the Jacobian has many exact zeros (for the UR5,
+12 of 36 entries, and 4 more are ±1), for fewer operations (4,417 → 3,808 for the
+default ``task_nik``).
 
 MPC-I_IK (eq (65)): every ``θd`` is a closed-form UR inverse kinematics solution
 (:mod:`mpci_codegen.ur_ik`), the one nearest the previous ``θd`` in the chain.
@@ -26,7 +30,7 @@ import casadi as ca
 
 from . import se3
 from . import vec3 as v3
-from .dynamics import aligned_jacobian, forward_kinematics, joint_trig, shift_trig
+from .dynamics import forward_kinematics, joint_trig, local_jacobian, shift_trig
 from .robot import RobotModel
 
 __all__ = ["solve_spd", "dls_step", "nik_chain", "ik_chain", "preview_pose", "NEAR_PI_BRANCH"]
@@ -91,7 +95,7 @@ def nik_chain(robot: RobotModel, q: ca.SX, T_preview: ca.SX, p: int, damping: fl
     for i in range(p):
         R_i, p_i = preview_pose(T_preview, i)
         twist = se3.log6(*se3.relative(R_prev, p_prev, R_i, p_i), near_pi=NEAR_PI_BRANCH)  # (68), V_b
-        jac, R_f = aligned_jacobian(robot, theta, trig)  # diag(R_f, R_f) J_b: the same damped solution
+        jac, R_f = local_jacobian(robot, theta, trig)  # diag(R_1f, R_1f) J_b: the same damped solution
         v_a = ca.vertcat(*v3.mul(R_f, [twist[k] for k in range(3)]), *v3.mul(R_f, [twist[k] for k in range(3, 6)]))
         step = dls_step(jac, v_a, damping)
         theta = theta + step  # (69)

@@ -146,5 +146,5 @@ def test_operation_counts_of_the_default_laws():
     """CasADi operation counts cannot drift with machine load: the speed work's targets."""
     meta = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
     ops = {law: f["operations"] for law, f in meta["functions"].items()}
-    assert ops["task_nik"] <= 4500
+    assert ops["task_nik"] <= 3900  # 4,417 with the base-aligned Jacobian, 3,808 in the first joint's axes
     assert ops["rnea"] <= 450 and ops["joint_mpci"] <= 600

@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 from robots import MIXED_ARM
 
-from mpci_codegen.dynamics import body_jacobian, dynamics_functions, rnea
+from mpci_codegen.dynamics import body_jacobian, dynamics_functions, local_jacobian, rnea
 from mpci_codegen.laws import n_operations
 from mpci_codegen.robot import load_robot
 
@@ -81,6 +81,25 @@ def test_body_jacobian_matches_local_frame_jacobian(robot_fns):
         pin.framesForwardKinematics(robot.model, data, q)
         j = pin.getFrameJacobian(robot.model, data, robot.frame_id, pin.LOCAL)  # rows [v; ω]
         worst = max(worst, np.abs(np.array(fns["jacobian"](q)) - np.vstack([j[3:], j[:3]])).max())
+    assert worst <= TOL
+
+
+def test_local_jacobian_is_the_aligned_jacobian_in_the_first_joints_axes(robot_fns):
+    """J_1 = diag(R_1ᵀ, R_1ᵀ) J_world-aligned and R_1f = R_1ᵀ R_f, with R_1 the first joint's rotation."""
+    robot = robot_fns[0]
+    q_sym = ca.SX.sym("q", robot.n)
+    jac, rot = local_jacobian(robot, q_sym)
+    fn = ca.Function("j1", [q_sym], [jac, ca.vertcat(*[ca.horzcat(*row) for row in rot])])
+    data = robot.model.createData()
+    worst = 0.0
+    for q, _, _ in _states(robot, 6, count=50):
+        pin.computeJointJacobians(robot.model, data, q)
+        pin.framesForwardKinematics(robot.model, data, q)
+        j = pin.getFrameJacobian(robot.model, data, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        r1 = data.oMi[1].rotation
+        expected = np.vstack([r1.T @ j[3:], r1.T @ j[:3]])
+        j1, r1f = (np.array(x) for x in fn(q))
+        worst = max(worst, np.abs(j1 - expected).max(), np.abs(r1f - r1.T @ data.oMf[robot.frame_id].rotation).max())
     assert worst <= TOL
 
 
