@@ -260,9 +260,10 @@ def local_jacobian(robot: RobotModel, q, trig=None) -> tuple[ca.SX, list]:
     ``J_1 = diag(R_1f, R_1f) J_b`` with ``R_1f`` the frame's rotation relative to the first
     joint's frame after its motion (rows of SX). The rotation is orthogonal, so a damped
     pseudo-inverse of ``J_1`` applied to ``diag(R_1f, R_1f) V_b`` equals that of ``J_b``
-    applied to ``V_b``, while ``J_1`` skips the ``R_fᵀ`` products of every column. In these axes the first joint's column does not depend on ``q``
-    at all and, for parallel axes after it (the UR's joints 2 to 4), their angular rows
-    are constants: the Jacobian has many exact zeros, and ``JᵀJ`` is cheaper.
+    applied to ``V_b``, while ``J_1`` skips the ``R_fᵀ`` products of every column. In these
+    axes the first joint's column does not depend on ``q`` at all and, for parallel axes
+    after it (the UR's joints 2 to 4), their angular rows are constants: the Jacobian has
+    many exact zeros, and ``JᵀJ`` is cheaper.
     """
     return _jacobian(robot, q, body=False, trig=trig, local=True)
 
