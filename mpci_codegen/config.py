@@ -1,11 +1,12 @@
 """Controller configuration: a TOML file read into a frozen, validated dataclass.
 
-The file has four tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
+The file has five tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
 IV-A values)::
 
     [robot]       name = "ur5"  (or urdf = "arm.urdf"),  frame = "tool0"
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step
     [task]        damping = 1e-4
+    [safety]      torque_limit = "urdf", anti_windup = true, joint_limits = "urdf", pose_tolerance
     [output]      prefix = "mpci_ur5",  laws = [...]
 
 Every value is checked when the dataclass is built; a bad one raises
@@ -47,6 +48,12 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "half_step": "half_step",
     },
     "task": {"damping": "damping"},
+    "safety": {
+        "torque_limit": "torque_limit",
+        "anti_windup": "anti_windup",
+        "joint_limits": "joint_limits",
+        "pose_tolerance": "pose_tolerance",
+    },
     "output": {"prefix": "prefix", "laws": "laws", "precision": "precision"},
 }
 
@@ -75,6 +82,13 @@ class ControllerConfig:
             of MPC-I_NIK (69), > 0 [same units as J_b's singular values: m and rad mixed].
             Away from singularities it moves a joint step by a relative ``(λ/σ_min)²``;
             at a singularity it bounds the step by ``‖V_b‖/(2λ)``.
+        torque_limit: ``"urdf"`` (the effort limits, default), ``"none"``, or n values > 0
+            [N·m]: the stateful step clamps ``|τ_j|`` to it (:mod:`mpci_codegen.safety`).
+        anti_windup: freeze the integral of a saturated joint (conditional integration).
+        joint_limits: ``"urdf"`` (default): flag a measured q outside the URDF limits;
+            ``"none"``: do not check.
+        pose_tolerance: accepted deviation of a desired pose from a rigid transform
+            (``None``: 1e-6 for double, 1e-5 for float).
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
         laws: the functions to emit, from :data:`LAW_NAMES` (default all six).
         precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``;
@@ -94,6 +108,10 @@ class ControllerConfig:
     k_i: tuple[float, ...] = (0.003,) * 5
     half_step: bool = True
     damping: float = 1e-4
+    torque_limit: str | tuple[float, ...] = "urdf"
+    anti_windup: bool = True
+    joint_limits: str = "urdf"
+    pose_tolerance: float | None = None
     prefix: str = field(default="")
     laws: tuple[str, ...] = LAW_NAMES
     precision: str = "double"
@@ -134,6 +152,7 @@ class ControllerConfig:
         if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam) or lam <= 0:
             raise ConfigError(f["damping"], f"must be a finite number > 0, got {lam!r}")
         object.__setattr__(self, "damping", float(lam))
+        self._check_safety()
         laws = self.laws
         if not isinstance(laws, (list, tuple)) or not laws or any(law not in LAW_NAMES for law in laws):
             raise ConfigError(f["laws"], f"must be a non-empty list from {', '.join(LAW_NAMES)}; got {laws!r}")
@@ -149,6 +168,36 @@ class ControllerConfig:
                 f["prefix"], f"must be a C identifier (letters, digits, '_', not starting with a digit), got {prefix!r}"
             )
         object.__setattr__(self, "prefix", prefix)
+
+    def _check_safety(self) -> None:
+        f = _FIELD_NAME
+        limit = self.torque_limit
+        if isinstance(limit, str):
+            if limit not in ("urdf", "none"):
+                raise ConfigError(f["torque_limit"], f'must be "urdf", "none" or a list of limits [N·m], got {limit!r}')
+        elif isinstance(limit, (list, tuple)) and limit:
+            for i, v in enumerate(limit):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                    raise ConfigError(
+                        f["torque_limit"], f'value {i + 1} is {v!r}: limits must be finite numbers > 0 (or "none")'
+                    )
+            object.__setattr__(self, "torque_limit", tuple(float(v) for v in limit))
+        else:
+            raise ConfigError(f["torque_limit"], f'must be "urdf", "none" or a list of limits [N·m], got {limit!r}')
+        if not isinstance(self.anti_windup, bool):
+            raise ConfigError(f["anti_windup"], f"must be true or false, got {self.anti_windup!r}")
+        if self.joint_limits not in ("urdf", "none"):
+            raise ConfigError(f["joint_limits"], f'must be "urdf" or "none", got {self.joint_limits!r}')
+        tol = self.pose_tolerance
+        if tol is not None:
+            if (
+                isinstance(tol, bool)
+                or not isinstance(tol, (int, float))
+                or not math.isfinite(tol)
+                or not 0 < tol < 0.1
+            ):
+                raise ConfigError(f["pose_tolerance"], f"must be a number in (0, 0.1), got {tol!r}")
+            object.__setattr__(self, "pose_tolerance", float(tol))
 
     @property
     def name(self) -> str:

@@ -12,6 +12,13 @@ steps (the integral ``z`` for MPC-I), so both backends are driven the same way::
     nik = TaskNIK(backend)
     nik.reset()                                   # z = 0, θd(k) = q at the first step
     tau = nik.step(q, dq, T_preview)              # T_preview: (4, 4p), T_d(k+1)…T_d(k+p)
+
+Every controller applies the run-time rules of :mod:`mpci_codegen.safety`, as the
+generated C step functions do: the torque is clamped to ``safety.tau_max`` (the joints
+clamped at the last step are in ``saturated``), the integral is frozen by conditional
+integration where that pushes further into the limit, and a measured ``q`` outside the
+URDF limits gives a :class:`~mpci_codegen.errors.JointLimitWarning`. The rules come from
+``backend.safety`` unless a :class:`~mpci_codegen.safety.Safety` is given.
 """
 
 from __future__ import annotations
@@ -20,33 +27,57 @@ import warnings
 
 import numpy as np
 
-from .errors import UnreachablePoseError, UnreachablePoseWarning
+from .errors import InputError, JointLimitWarning, UnreachablePoseError, UnreachablePoseWarning
 from .inputs import as_input
+from .safety import Safety, outside_limits, saturate
 
 __all__ = ["JointMPC", "JointMPCI", "TaskNIK", "TaskIK"]
 
 
-class JointMPC:
-    """Joint-space MPC, eqs (29), (33), (36): no state."""
+class _Limited:
+    """The safety rules shared by the controllers (see the module docstring)."""
 
-    def __init__(self, backend):
+    def _setup(self, backend, safety: Safety | None) -> None:
         self.backend = backend
         self.n = backend.n
+        self.safety = backend.safety if safety is None else safety
+        self.saturated: list[int] = []  # joints whose torque was clamped at the last step
+        self.outside: list[int] = []  # joints outside the URDF limits at the last step
+
+    def _limit(self, q, tau, z=None, z_next=None):
+        """Clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``."""
+        self.outside = outside_limits(np.asarray(q, dtype=float), self.safety)
+        if self.outside:
+            names = ", ".join(str(j + 1) for j in self.outside)
+            warnings.warn(
+                f"joint(s) {names} outside the URDF limits (q = {np.asarray(q)[self.outside]} rad): "
+                "the torque is computed as usual",
+                JointLimitWarning,
+                stacklevel=3,
+            )
+        tau, z_next, self.saturated = saturate(tau, z, z_next, self.safety)
+        return tau, z_next
+
+
+class JointMPC(_Limited):
+    """Joint-space MPC, eqs (29), (33), (36): no state besides the safety flags."""
+
+    def __init__(self, backend, safety: Safety | None = None):
+        self._setup(backend, safety)
 
     def reset(self) -> None:
         """Nothing to reset; present for a uniform interface."""
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m] for joint state ``q`` [rad], ``dq`` [rad/s] and preview ``(n, p)`` [rad]."""
-        return self.backend.joint_mpc(q, dq, qd_preview)
+        return self._limit(q, self.backend.joint_mpc(q, dq, qd_preview))[0]
 
 
-class JointMPCI:
+class JointMPCI(_Limited):
     """Joint-space MPC-I, Algorithm 1, with its integral state ``z`` [rad·s] kept inside."""
 
-    def __init__(self, backend):
-        self.backend = backend
-        self.n = backend.n
+    def __init__(self, backend, safety: Safety | None = None):
+        self._setup(backend, safety)
         self.z = np.zeros(self.n)
 
     def reset(self, z=None) -> None:
@@ -55,16 +86,16 @@ class JointMPCI:
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
-        tau, self.z = self.backend.joint_mpci(q, dq, qd_now, qd_preview, self.z)
+        tau, z_next = self.backend.joint_mpci(q, dq, qd_now, qd_preview, self.z)
+        tau, self.z = self._limit(q, tau, self.z, z_next)
         return tau
 
 
-class _TaskController:
+class _TaskController(_Limited):
     """Shared state of the task-space controllers: ``z`` [rad·s] and the previous θd [rad]."""
 
-    def __init__(self, backend):
-        self.backend = backend
-        self.n = backend.n
+    def __init__(self, backend, safety: Safety | None = None):
+        self._setup(backend, safety)
         self.reset()
 
     def reset(self, qd0=None, z=None) -> None:
@@ -84,7 +115,9 @@ class TaskNIK(_TaskController):
 
     def step(self, q, dq, T_preview) -> np.ndarray:
         """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
-        tau, self.z, self.qd_prev = self.backend.task_nik(q, dq, T_preview, self._prev(q), self.z)
+        tau, z_next, qd_next = self.backend.task_nik(q, dq, T_preview, self._prev(q), self.z)
+        tau, self.z = self._limit(q, tau, self.z, z_next)
+        self.qd_prev = qd_next
         return tau
 
 
@@ -99,17 +132,18 @@ class TaskIK(_TaskController):
             kept the previous θd for that pose, so the torque is defined.
     """
 
-    def __init__(self, backend, on_unreachable: str = "warn"):
+    def __init__(self, backend, on_unreachable: str = "warn", safety: Safety | None = None):
         if on_unreachable not in ("warn", "raise", "ignore"):
-            raise ValueError(f"on_unreachable must be 'warn', 'raise' or 'ignore', got {on_unreachable!r}")
+            raise InputError(f"on_unreachable must be 'warn', 'raise' or 'ignore', got {on_unreachable!r}")
         self.on_unreachable = on_unreachable
         self.unreachable = 0
-        super().__init__(backend)
+        super().__init__(backend, safety)
 
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m]; ``T_now`` is T_d(k) (4×4), ``T_preview`` T_d(k+1)…T_d(k+p) (4 × 4p)."""
         tau, z, qd, missed = self.backend.task_ik(q, dq, T_now, T_preview, self._prev(q), self.z)
-        self.z, self.qd_prev = z, qd
+        tau, self.z = self._limit(q, tau, self.z, z)
+        self.qd_prev = qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
         self._report(np.shape(T_preview)[1] // 4 + 1)
         return tau

@@ -30,6 +30,7 @@ from .errors import CodegenError
 from .inputs import UNITS
 from .laws import build_functions, joint_gains, n_operations
 from .robot import ROBOTS, RobotModel, load_robot
+from .safety import safety_for, safety_metadata
 
 __all__ = ["EmitResult", "emit", "templates_dir", "load_metadata", "robot_for"]
 
@@ -255,6 +256,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
             "upper": robot.upper.tolist(),
         },
         "gains": asdict(gains),
+        "safety": safety_metadata(safety_for(cfg, robot)),
         "functions": signatures,
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
@@ -275,16 +277,40 @@ def _stateful_files(robot: RobotModel, cfg: ControllerConfig, signatures: dict, 
 
     laws = stateful.laws_from(signatures, cfg.prefix)
     n = robot.n
+    if n > 32:
+        raise CodegenError(f"robot {robot.name!r} has {n} joints: the stateful API's joint bit masks hold 32")
+    safety = safety_for(cfg, robot)
     inputs = stateful.example_inputs(Reference(robot, cfg), cfg.dt, cfg.p)
     data, body = stateful.example_main(laws, inputs, n, cfg.precision)
     cpu, fpu, machine = FIRMWARE[cfg.precision]
+    helper_values = dict(
+        prefix=cfg.prefix,
+        n=n,
+        constants=stateful.constants(cfg.prefix, safety, cfg.precision),
+        rigid=stateful.rigid_check(
+            (tdir / "ctrl_rigid.c.in").read_text(encoding="utf-8"), laws, cfg.prefix, safety, cfg.precision
+        ),
+    )
+    helpers = Template((tdir / "ctrl_helpers.c.in").read_text(encoding="utf-8")).substitute(helper_values)
     values = dict(
         fields,
+        helpers=helpers if laws else "",
         real=cfg.precision,
         guard=f"{cfg.prefix.upper()}_CTRL_H",
         PREFIX=cfg.prefix.upper(),
         declarations=stateful.declarations(laws, n),
         implementations=stateful.implementations(laws, n),
+        pose_tol=f"{safety.pose_tolerance:g}",
+        tau_limit_doc=(
+            "the URDF effort limits"
+            if cfg.torque_limit == "urdf"
+            else "INFINITY (no limit)"
+            if cfg.torque_limit == "none"
+            else "the configured values"
+        )
+        + " ("
+        + ", ".join(f"{x:g}" for x in safety.tau_max)
+        + ")",
         body=body,
         cpu=cpu,
         fpu=fpu,

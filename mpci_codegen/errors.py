@@ -19,6 +19,7 @@ __all__ = [
     "InputError",
     "UnreachablePoseError",
     "UnreachablePoseWarning",
+    "JointLimitWarning",
 ]
 
 
@@ -95,7 +96,7 @@ class CompileError(MpciError):
 
 
 class InputError(MpciError, ValueError):
-    """A run-time input of the wrong shape or containing NaN or Inf."""
+    """A run-time input of the wrong shape, containing NaN or Inf, or a pose that is not rigid."""
 
 
 class UnreachablePoseError(MpciError):
@@ -104,3 +105,7 @@ class UnreachablePoseError(MpciError):
 
 class UnreachablePoseWarning(UserWarning):
     """Warning form of :class:`UnreachablePoseError`."""
+
+
+class JointLimitWarning(UserWarning):
+    """A measured joint position outside the URDF limits (the torque is still computed)."""

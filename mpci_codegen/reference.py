@@ -20,6 +20,7 @@ from .config import ControllerConfig
 from .inputs import as_input
 from .mpc import hessian, integral_coefficients, k_mpc, prediction_matrices, weight_matrices
 from .robot import RobotModel
+from .safety import check_poses, safety_for
 
 __all__ = ["Reference"]
 
@@ -46,6 +47,8 @@ class Reference:
         self.C = np.kron(integral_coefficients(p).reshape(p, 1), np.eye(n))
         self.G_theta, self.G_w = weight_matrices(n, cfg.gamma_theta, cfg.gamma_w)
         self.H = hessian(self.A, self.G_theta, self.G_w)
+        #: The torque, joint and pose limits of the configuration (:mod:`mpci_codegen.safety`).
+        self.safety = safety_for(cfg, robot)
 
     # -- dynamics -----------------------------------------------------------------
     def rnea(self, q, dq, ddq) -> np.ndarray:
@@ -125,6 +128,7 @@ class Reference:
         """``θd(k+1) … θd(k+p)`` (columns of an ``n × p`` array) of Algorithm 2, eqs (68)-(69)."""
         q = as_input("q", q, (self.n,))
         T_preview = as_input("T_preview", T_preview, (4, 4 * self.p))
+        check_poses("T_preview", T_preview, self.safety.pose_tolerance)
         pin.framesForwardKinematics(self._model, self._data, q)
         T_prev = pin.SE3(self._data.oMf[self.robot.frame_id])  # T_d(k) = T_h(k)
         theta, columns = q.copy(), []
@@ -158,6 +162,8 @@ class Reference:
             self._ur_geometry = ur_geometry(self.robot)
         T_now = as_input("T_now", T_now, (4, 4))
         T_preview = as_input("T_preview", T_preview, (4, 4 * self.p))
+        check_poses("T_now", T_now, self.safety.pose_tolerance)
+        check_poses("T_preview", T_preview, self.safety.pose_tolerance)
         prev = list(as_input("qd_prev", qd_prev, (self.n,)))
         thetas, missed = [], 0.0
         for T in [T_now] + [T_preview[:, 4 * i : 4 * i + 4] for i in range(self.p)]:

@@ -4,7 +4,7 @@
 digest of the source, the compiler and its flags (so it is rebuilt exactly when the C
 changes). :class:`GeneratedLibrary` loads it and exposes the laws with the same
 signatures as :class:`mpci_codegen.reference.Reference`; every input is checked for
-shape and finiteness before it reaches C.
+shape and finiteness, and every desired pose for rigidity, before it reaches C.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from .config import LAW_NAMES
 from .emit import load_metadata
 from .errors import CodegenError, CompileError
 from .inputs import as_input
+from .safety import check_poses, safety_from_metadata
 
 __all__ = ["compile_shared", "cache_dir", "GeneratedLibrary", "CFLAGS"]
 
@@ -105,8 +106,9 @@ def _to_c(arr: np.ndarray, dtype) -> np.ndarray:
 class _CFunction:
     """One CasADi-convention C function with its preallocated argument arrays."""
 
-    def __init__(self, lib: ctypes.CDLL, sig: dict, precision: str = "double"):
+    def __init__(self, lib: ctypes.CDLL, sig: dict, precision: str = "double", pose_tolerance: float | None = None):
         self.symbol = sig["symbol"]
+        self.pose_tolerance = pose_tolerance
         self.inputs = [(x["name"], tuple(x["shape"])) for x in sig["inputs"]]
         self.outputs = [(x["name"], tuple(x["shape"])) for x in sig["outputs"]]
         c_real, self._dtype = _real(precision)
@@ -129,7 +131,10 @@ class _CFunction:
             names = ", ".join(n for n, _ in self.inputs)
             raise TypeError(f"{self.symbol} takes {len(self.inputs)} inputs ({names}), got {len(args)}")
         for (name, _), expect, buf, value in zip(self.inputs, self._expect, self._in, args, strict=True):
-            buf.reshape(expect, order="F")[...] = as_input(name, value, expect)
+            arr = as_input(name, value, expect)
+            if name.startswith("T_") and self.pose_tolerance is not None:
+                check_poses(name, arr, self.pose_tolerance)
+            buf.reshape(expect, order="F")[...] = arr
         status = self._fn(self._arg, self._res, self._iw, self._w, 0)
         if status != 0:  # pragma: no cover - CasADi SX functions always return 0
             raise CodegenError(f"{self.symbol} returned status {status}")
@@ -175,7 +180,12 @@ class GeneratedLibrary:
             if fn() != want:
                 raise CompileError(f"{prefix}: {probe} is {fn()}, the runtime needs {want}")
         sigs = self.metadata["functions"]
-        self.functions = {law: _CFunction(self._lib, sigs[law], self.precision) for law in LAW_NAMES if law in sigs}
+        #: The torque, joint and pose limits of the configuration (:mod:`mpci_codegen.safety`).
+        self.safety = safety_from_metadata(self.metadata["safety"])
+        tol = self.safety.pose_tolerance
+        self.functions = {
+            law: _CFunction(self._lib, sigs[law], self.precision, tol) for law in LAW_NAMES if law in sigs
+        }
 
     def __getattr__(self, law: str):
         functions = self.__dict__.get("functions", {})

@@ -12,10 +12,20 @@ kept in the struct; this table says which (:data:`STATE`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from string import Template
 
 import numpy as np
 
-__all__ = ["STATEFUL_LAWS", "StatefulLaw", "declarations", "implementations", "example_inputs", "example_main"]
+__all__ = [
+    "STATEFUL_LAWS",
+    "StatefulLaw",
+    "constants",
+    "rigid_check",
+    "declarations",
+    "implementations",
+    "example_inputs",
+    "example_main",
+]
 
 #: Laws that get a stateful controller, with the raw inputs kept in the struct.
 STATE = {
@@ -68,6 +78,38 @@ def laws_from(signatures: dict, prefix: str) -> list[StatefulLaw]:
     return out
 
 
+def _literal(x: float, real: str) -> str:
+    if np.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    text = repr(float(x))
+    return text + ("f" if real == "float" else "")
+
+
+def constants(prefix: str, safety, real: str) -> str:
+    """The limits of ``<prefix>_ctrl.c``: default torque limits, URDF joint limits, pose tolerance."""
+
+    def arr(name, values):
+        return (
+            f"static const casadi_real {prefix}_{name}[{len(values)}] = {{"
+            + ", ".join(_literal(v, real) for v in values)
+            + "};\n"
+        )
+
+    return (
+        arr("tau_max_default", safety.tau_max)
+        + arr("q_min", safety.q_min)
+        + arr("q_max", safety.q_max)
+        + f"static const int {prefix}_anti_windup_default = {int(safety.anti_windup)};\n"
+    )
+
+
+def rigid_check(template: str, laws: list[StatefulLaw], prefix: str, safety, real: str) -> str:
+    """The pose check of ``<prefix>_ctrl.c`` (``templates/ctrl_rigid.c.in``), if a law takes poses."""
+    if not any(nm.startswith("T_") for sl in laws for nm, _ in sl.user_inputs):
+        return ""
+    return Template(template).substitute(prefix=prefix, pose_tol_literal=_literal(safety.pose_tolerance, real))
+
+
 def declarations(laws: list[StatefulLaw], n: int) -> str:
     """The structs and prototypes of ``<prefix>_ctrl.h``."""
     blocks = []
@@ -81,15 +123,22 @@ def declarations(laws: list[StatefulLaw], n: int) -> str:
             fields.append("  int has_qd_prev;           /* 0 until the first step: then theta_d starts at q */")
         if sl.law == "task_ik":
             fields.append("  int unreachable;           /* desired poses without IK solution at the last step */")
+        fields.append(
+            f"  casadi_real tau_max[{n}];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */"
+        )
+        fields.append("  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */")
+        fields.append("  unsigned long saturated;   /* bit j: tau_j was clamped at the last step */")
+        fields.append("  unsigned long outside;     /* bit j: q_j was outside the URDF limits at the last step */")
         fields.append(f"  casadi_int iw[{s}_SZ_IW > 0 ? {s}_SZ_IW : 1];")
         fields.append(f"  casadi_real w[{s}_SZ_W > 0 ? {s}_SZ_W : 1];")
         params = "".join(f", const casadi_real {nm}[{sz}]" for nm, sz in sl.user_inputs)
         init_doc = (
-            "/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q. */"
+            "/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;\n"
+            "   the limits and anti-windup of the configuration. */"
             if "qd_prev" in STATE[sl.law]
-            else "/* Reset: z = 0. */"
+            else "/* Reset: z = 0; the limits and anti-windup of the configuration. */"
             if "z" in STATE[sl.law]
-            else "/* Reset (no state besides the work arrays). */"
+            else "/* Reset: the torque limits of the configuration. */"
         )
         init_params = f", const casadi_real qd0[{n}]" if "qd_prev" in STATE[sl.law] else ""
         blocks.append(
@@ -97,6 +146,8 @@ def declarations(laws: list[StatefulLaw], n: int) -> str:
             f"typedef struct {{\n" + "\n".join(fields) + f"\n}} {s}_ctrl;\n\n"
             f"{init_doc}\n"
             f"int {s}_init({s}_ctrl* c{init_params});\n"
+            f"/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */\n"
+            f"int {s}_set_torque_limit({s}_ctrl* c, const casadi_real tau_max[{n}]);\n"
             f"/* One control step: inputs {', '.join(nm for nm, _ in sl.user_inputs)}; output tau[{n}] [N*m]. */\n"
             f"int {s}_step({s}_ctrl* c{params}, casadi_real tau[{n}]);\n"
             f"/* sizeof({s}_ctrl), for bindings that allocate it. */\n"
@@ -121,9 +172,26 @@ def implementations(laws: list[StatefulLaw], n: int) -> str:
             init_body.append(f"  else {{ {p}_zero(c->qd_prev, {n}); c->has_qd_prev = 0; }}")
         if sl.law == "task_ik":
             init_body.append("  c->unreachable = 0;")
+        init_body.append(f"  {p}_copy(c->tau_max, {p}_tau_max_default, {n});")
+        init_body.append(f"  c->anti_windup = {p}_anti_windup_default;")
+        init_body.append("  c->saturated = 0;")
+        init_body.append("  c->outside = 0;")
         params = "".join(f", const casadi_real {nm}[{sz}]" for nm, sz in sl.user_inputs)
         null_checks = " || ".join(["!c", "!tau"] + [f"!{nm}" for nm, _ in sl.user_inputs])
         finite = " ||\n      ".join(f"!{p}_all_finite({nm}, {sz})" for nm, sz in sl.user_inputs)
+        rigid = []
+        for nm, sz in sl.user_inputs:
+            if nm.startswith("T_"):
+                rigid.append(f"!{p}_rigid({nm}, {sz // 16})")
+        pose_check = (
+            f"""  if ({" || ".join(rigid)}) {{
+    {p}_zero(tau, {n});
+    return MPCI_ERR_BAD_POSE;
+  }}
+"""
+            if rigid
+            else ""
+        )
         outs = []
         for nm, sz in sl.outputs:
             outs.append((nm, sz, "tau" if nm == "tau" else f"out_{nm}"))
@@ -137,22 +205,32 @@ def implementations(laws: list[StatefulLaw], n: int) -> str:
             else:
                 args.append(nm)
         out_checks = " ||\n      ".join(f"!{p}_all_finite({var}, {sz})" for nm, sz, var in outs)
-        commits = []
+        z_args = "c->z, out_z_next" if "z" in state else "NULL, NULL"
+        commits = [f"  c->saturated = {p}_saturate(tau, c->tau_max, {z_args}, c->anti_windup);"]
         for nm, sz, var in outs:
             if nm in UPDATES:
                 commits.append(f"  {p}_copy(c->{UPDATES[nm]}, {var}, {sz});")
         if "qd_prev" in state:
             commits.append("  c->has_qd_prev = 1;")
-        ret = "MPCI_OK"
+        commits.append("  c->outside = outside;")
+        flags = ["(c->saturated ? MPCI_WARN_SATURATED : 0)", "(outside ? MPCI_WARN_JOINT_LIMIT : 0)"]
         if sl.law == "task_ik":
             commits.append("  c->unreachable = (int)out_unreachable[0];")
-            ret = "c->unreachable > 0 ? MPCI_WARN_UNREACHABLE : MPCI_OK"
+            flags.insert(0, "(c->unreachable > 0 ? MPCI_WARN_UNREACHABLE : 0)")
+        ret = " | ".join(flags)
         arg_lines = "".join(f"  arg[{i}] = {a};\n" for i, a in enumerate(args))
         res_lines = "".join(f"  res[{i}] = {var};\n" for i, (_, _, var) in enumerate(outs))
         blocks.append(f"""
 int {s}_init({s}_ctrl* c{init_params}) {{
   if (!c) return MPCI_ERR_NULL;
-{chr(10).join(init_body) if init_body else "  (void)c;"}
+{chr(10).join(init_body)}
+  return MPCI_OK;
+}}
+
+int {s}_set_torque_limit({s}_ctrl* c, const casadi_real tau_max[{n}]) {{
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!{p}_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  {p}_copy(c->tau_max, tau_max, {n});
   return MPCI_OK;
 }}
 
@@ -161,11 +239,17 @@ size_t {s}_ctrl_size(void) {{ return sizeof({s}_ctrl); }}
 int {s}_step({s}_ctrl* c{params}, casadi_real tau[{n}]) {{
 {locals_}  const casadi_real* arg[{s}_SZ_ARG];
   casadi_real* res[{s}_SZ_RES];
+  unsigned long outside;
   if ({null_checks}) return MPCI_ERR_NULL;
   if ({finite}) {{
     {p}_zero(tau, {n});
     return MPCI_ERR_NONFINITE_INPUT;
   }}
+  if (!{p}_limits_ok(c->tau_max)) {{
+    {p}_zero(tau, {n});
+    return MPCI_ERR_BAD_LIMIT;
+  }}
+{pose_check}  outside = {p}_outside(q);
 {arg_lines}{res_lines}  {s}(arg, res, c->iw, c->w, 0);
   if ({out_checks}) {{
     {p}_zero(tau, {n});

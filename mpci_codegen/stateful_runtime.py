@@ -11,13 +11,15 @@ against ``<prefix>_<law>_ctrl_size()``.
 from __future__ import annotations
 
 import ctypes
+import warnings
 
 import numpy as np
 
 from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
-from .errors import CodegenError, InputError
+from .errors import CodegenError, InputError, JointLimitWarning
 from .inputs import as_input
 from .runtime import GeneratedLibrary, _real, _to_c
+from .safety import Safety, check_poses
 from .stateful import STATE
 
 __all__ = [
@@ -30,7 +32,24 @@ __all__ = [
 ]
 
 #: The status codes of ``<prefix>_ctrl.h``.
-STATUS = {"OK": 0, "WARN_UNREACHABLE": 1, "ERR_NULL": -1, "ERR_NONFINITE_INPUT": -2, "ERR_NONFINITE_OUTPUT": -3}
+STATUS = {
+    "OK": 0,
+    "WARN_UNREACHABLE": 1,
+    "WARN_SATURATED": 2,
+    "WARN_JOINT_LIMIT": 4,
+    "ERR_NULL": -1,
+    "ERR_NONFINITE_INPUT": -2,
+    "ERR_NONFINITE_OUTPUT": -3,
+    "ERR_BAD_POSE": -4,
+    "ERR_BAD_LIMIT": -5,
+}
+_MEANING = {
+    -1: "a NULL pointer among the arguments",
+    -2: "NaN or Inf in an input",
+    -3: "the law produced NaN or Inf",
+    -4: "a desired pose is not a rigid transform",
+    -5: "a torque limit is not > 0",
+}
 
 
 class _CState:
@@ -48,6 +67,12 @@ class _CState:
             fields += [("qd_prev", c_real * n), ("has_qd_prev", ctypes.c_int)]
         if law == "task_ik":
             fields.append(("unreachable", ctypes.c_int))
+        fields += [
+            ("tau_max", c_real * n),
+            ("anti_windup", ctypes.c_int),
+            ("saturated", ctypes.c_ulong),
+            ("outside", ctypes.c_ulong),
+        ]
         fields += [("iw", ctypes.c_longlong * max(1, sig["sz_iw"])), ("w", c_real * max(1, sig["sz_w"]))]
         struct = type(f"{law}_ctrl", (ctypes.Structure,), {"_fields_": fields})
         sym = f"{lib.prefix}_{law}"
@@ -80,17 +105,56 @@ class _CState:
         return status, tau.astype(float)
 
     def step(self, *values) -> tuple[int, np.ndarray]:
-        """Check shapes and finiteness in Python, then step."""
+        """Check shapes, finiteness and poses in Python, then step; warn on joint limits."""
         arrays = []
         for (name, shape), value in zip(self.user_inputs, values, strict=True):
             arrays.append(as_input(name, value, shape))
+            if name.startswith("T_"):
+                check_poses(name, arrays[-1], self.lib.safety.pose_tolerance)
         status, tau = self.step_raw(*arrays)
         if status < 0:
-            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}")
+            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {_MEANING[status]}")
+        if status & STATUS["WARN_JOINT_LIMIT"]:
+            joints = self.bits("outside")
+            warnings.warn(
+                f"joint(s) {', '.join(str(j + 1) for j in joints)} outside the URDF limits "
+                f"(q = {arrays[0][joints]} rad): the torque is computed as usual",
+                JointLimitWarning,
+                stacklevel=4,
+            )
         return status, tau
+
+    def bits(self, name: str) -> list[int]:
+        """The joints (0-based) set in the struct's bit mask ``saturated`` or ``outside``."""
+        mask = int(getattr(self.struct, name))
+        return [j for j in range(self.lib.n) if mask >> j & 1]
+
+    def set_torque_limit(self, tau_max) -> None:
+        """``<prefix>_<law>_set_torque_limit``: limits [N·m], each > 0 (``inf``: none)."""
+        arr = _to_c(np.asarray(tau_max, dtype=float).reshape(-1), self.dtype)
+        if arr.shape != (self.lib.n,):
+            raise InputError(f"tau_max must have shape ({self.lib.n},), got {np.shape(tau_max)}")
+        fn = getattr(self.lib._lib, f"{self.lib.prefix}_{self.law}_set_torque_limit")
+        fn.restype = ctypes.c_int
+        status = fn(ctypes.byref(self.struct), arr.ctypes.data_as(self.ptr))
+        if status != 0:
+            raise InputError(f"every torque limit must be a number > 0 [N·m] (inf for none), got {tau_max!r}")
 
     def field(self, name: str) -> np.ndarray:
         return np.array(getattr(self.struct, name)[:], dtype=float)
+
+
+def _flags(ctrl, result) -> np.ndarray:
+    """Copy the struct's safety flags to the controller; return tau."""
+    ctrl.saturated = ctrl.c.bits("saturated")
+    ctrl.outside = ctrl.c.bits("outside")
+    return result[1]
+
+
+def _apply_safety(ctrl) -> None:
+    """Write the controller's :class:`~mpci_codegen.safety.Safety` into the C struct (after init)."""
+    ctrl.c.set_torque_limit(ctrl.safety.tau_max)
+    ctrl.c.struct.anti_windup = int(ctrl.safety.anti_windup)
 
 
 def _shapes(lib, names):
@@ -102,26 +166,27 @@ def _shapes(lib, names):
 class StatefulJointMPC(JointMPC):
     """Joint-space MPC through ``<prefix>_joint_mpc_step``."""
 
-    def __init__(self, lib: GeneratedLibrary):
+    def __init__(self, lib: GeneratedLibrary, safety: Safety | None = None):
         self.c = _CState(lib, "joint_mpc", _shapes(lib, ["q", "dq", "qd_preview"]))
-        super().__init__(lib)
+        super().__init__(lib, safety)
         self.reset()
 
     def reset(self) -> None:
         """Re-initialise the C struct."""
         self.c.init()
+        _apply_safety(self)
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`JointMPC.step`."""
-        return self.c.step(q, dq, qd_preview)[1]
+        return _flags(self, self.c.step(q, dq, qd_preview))
 
 
 class StatefulJointMPCI(JointMPCI):
     """Joint-space MPC-I through ``<prefix>_joint_mpci_step``; ``z`` lives in the C struct."""
 
-    def __init__(self, lib: GeneratedLibrary):
+    def __init__(self, lib: GeneratedLibrary, safety: Safety | None = None):
         self.c = _CState(lib, "joint_mpci", _shapes(lib, ["q", "dq", "qd_now", "qd_preview"]))
-        super().__init__(lib)
+        super().__init__(lib, safety)
         self.reset()
 
     @property
@@ -138,10 +203,11 @@ class StatefulJointMPCI(JointMPCI):
         if z is not None:
             raise NotImplementedError("the C controller starts with z = 0")
         self.c.init()
+        _apply_safety(self)
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`JointMPCI.step`."""
-        return self.c.step(q, dq, qd_now, qd_preview)[1]
+        return _flags(self, self.c.step(q, dq, qd_now, qd_preview))
 
 
 class _StatefulTask:
@@ -168,41 +234,42 @@ class _StatefulTask:
         if z is not None:
             raise NotImplementedError("the C controller starts with z = 0")
         self.c.init(qd0)
+        _apply_safety(self)
 
 
 class StatefulTaskNIK(_StatefulTask, TaskNIK):
     """MPC-I_NIK through ``<prefix>_task_nik_step``."""
 
-    def __init__(self, lib: GeneratedLibrary):
+    def __init__(self, lib: GeneratedLibrary, safety: Safety | None = None):
         self.c = _CState(lib, "task_nik", _shapes(lib, ["q", "dq", "T_preview"]))
-        TaskNIK.__init__(self, lib)
+        TaskNIK.__init__(self, lib, safety)
 
     def step(self, q, dq, T_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`TaskNIK.step`."""
-        return self.c.step(q, dq, T_preview)[1]
+        return _flags(self, self.c.step(q, dq, T_preview))
 
 
 class StatefulTaskIK(_StatefulTask, TaskIK):
     """MPC-I_IK through ``<prefix>_task_ik_step``; a status of 1 is an unreachable pose."""
 
-    def __init__(self, lib: GeneratedLibrary, on_unreachable: str = "warn"):
+    def __init__(self, lib: GeneratedLibrary, on_unreachable: str = "warn", safety: Safety | None = None):
         self.c = _CState(lib, "task_ik", _shapes(lib, ["q", "dq", "T_now", "T_preview"]))
-        TaskIK.__init__(self, lib, on_unreachable)
+        TaskIK.__init__(self, lib, on_unreachable, safety)
 
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`TaskIK.step`."""
-        _, tau = self.c.step(q, dq, T_now, T_preview)
+        tau = _flags(self, self.c.step(q, dq, T_now, T_preview))
         self.unreachable = int(self.c.struct.unreachable)
         self._report(np.shape(T_preview)[1] // 4 + 1)
         return tau
 
 
-def stateful_controller(lib: GeneratedLibrary, law: str):
-    """The stateful C controller of ``law`` for a generated library."""
+def stateful_controller(lib: GeneratedLibrary, law: str, safety: Safety | None = None):
+    """The stateful C controller of ``law`` for a generated library (``safety``: its limits)."""
     classes = {
         "joint_mpc": StatefulJointMPC,
         "joint_mpci": StatefulJointMPCI,
         "task_nik": StatefulTaskNIK,
         "task_ik": StatefulTaskIK,
     }
-    return classes[law](lib)
+    return classes[law](lib, safety=safety)

@@ -6,14 +6,25 @@
  * statically sized): no malloc, no stdio, no globals; two controllers side by side are
  * independent. casadi_real is double.
  *
- * Every step function checks its inputs, calls the law and updates the state only on
- * success. It returns a status:
- *   MPCI_OK (0)                   tau written, state advanced;
- *   MPCI_WARN_UNREACHABLE (1)     task_ik only: some desired poses had no IK solution and
- *                                 kept the previous theta_d; tau written, state advanced;
- *   MPCI_ERR_NULL (-1)            a NULL pointer among the arguments; nothing written;
- *   MPCI_ERR_NONFINITE_INPUT (-2) NaN or Inf in an input; tau set to 0, state unchanged;
- *   MPCI_ERR_NONFINITE_OUTPUT (-3) the law produced NaN or Inf; tau set to 0, state unchanged.
+ * Every step function checks its inputs, calls the law, clamps the torque and updates
+ * the state only on success. It returns a status: 0 or a sum of warning bits (tau written,
+ * state advanced), or a negative error (tau set to 0 unless NULL, state unchanged):
+ *   MPCI_OK (0)                     tau written, state advanced;
+ *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
+ *                                   kept the previous theta_d;
+ *   MPCI_WARN_SATURATED (2)         some |tau_j| exceeded tau_max[j] and was clamped to it
+ *                                   (bits of c->saturated); with c->anti_windup, z_j kept its
+ *                                   value where its increment pushed tau_j further into the
+ *                                   limit (conditional integration);
+ *   MPCI_WARN_JOINT_LIMIT (4)       some measured q_j outside the URDF limits (bits of
+ *                                   c->outside); tau computed as usual;
+ *   MPCI_ERR_NULL (-1)              a NULL pointer among the arguments; nothing written;
+ *   MPCI_ERR_NONFINITE_INPUT (-2)   NaN or Inf in an input;
+ *   MPCI_ERR_NONFINITE_OUTPUT (-3)  the law produced NaN or Inf;
+ *   MPCI_ERR_BAD_POSE (-4)          a desired pose is not a rigid transform: max |R^T R - I|
+ *                                   or |bottom row - [0 0 0 1]| above 1e-06, or det R <= 0;
+ *   MPCI_ERR_BAD_LIMIT (-5)         a tau_max[j] that is not > 0 (NaN, 0, negative).
+ * The torque limits start at the URDF effort limits (150, 150, 150, 28, 28, 28) [N*m].
  *
  * Shapes (n = 6 joints, p = 5 preview steps), column-major; units: q [rad],
  * dq [rad/s], qd_* [rad], poses T: 4x4 homogeneous [m], tau [N*m]. The preview qd_preview
@@ -34,9 +45,13 @@ extern "C" {
 #define MPCI_STATUS_CODES
 #define MPCI_OK 0
 #define MPCI_WARN_UNREACHABLE 1
+#define MPCI_WARN_SATURATED 2
+#define MPCI_WARN_JOINT_LIMIT 4
 #define MPCI_ERR_NULL (-1)
 #define MPCI_ERR_NONFINITE_INPUT (-2)
 #define MPCI_ERR_NONFINITE_OUTPUT (-3)
+#define MPCI_ERR_BAD_POSE (-4)
+#define MPCI_ERR_BAD_LIMIT (-5)
 #endif
 
 #define MPCI_UR5_N 6
@@ -44,12 +59,18 @@ extern "C" {
 
 /* joint_mpc: see mpci_ur5.h for the law. */
 typedef struct {
+  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;   /* bit j: tau_j was clamped at the last step */
+  unsigned long outside;     /* bit j: q_j was outside the URDF limits at the last step */
   casadi_int iw[mpci_ur5_joint_mpc_SZ_IW > 0 ? mpci_ur5_joint_mpc_SZ_IW : 1];
   casadi_real w[mpci_ur5_joint_mpc_SZ_W > 0 ? mpci_ur5_joint_mpc_SZ_W : 1];
 } mpci_ur5_joint_mpc_ctrl;
 
-/* Reset (no state besides the work arrays). */
+/* Reset: the torque limits of the configuration. */
 int mpci_ur5_joint_mpc_init(mpci_ur5_joint_mpc_ctrl* c);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_joint_mpc_set_torque_limit(mpci_ur5_joint_mpc_ctrl* c, const casadi_real tau_max[6]);
 /* One control step: inputs q, dq, qd_preview; output tau[6] [N*m]. */
 int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_preview[30], casadi_real tau[6]);
 /* sizeof(mpci_ur5_joint_mpc_ctrl), for bindings that allocate it. */
@@ -58,12 +79,18 @@ size_t mpci_ur5_joint_mpc_ctrl_size(void);
 /* joint_mpci: see mpci_ur5.h for the law. */
 typedef struct {
   casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;   /* bit j: tau_j was clamped at the last step */
+  unsigned long outside;     /* bit j: q_j was outside the URDF limits at the last step */
   casadi_int iw[mpci_ur5_joint_mpci_SZ_IW > 0 ? mpci_ur5_joint_mpci_SZ_IW : 1];
   casadi_real w[mpci_ur5_joint_mpci_SZ_W > 0 ? mpci_ur5_joint_mpci_SZ_W : 1];
 } mpci_ur5_joint_mpci_ctrl;
 
-/* Reset: z = 0. */
+/* Reset: z = 0; the limits and anti-windup of the configuration. */
 int mpci_ur5_joint_mpci_init(mpci_ur5_joint_mpci_ctrl* c);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_joint_mpci_set_torque_limit(mpci_ur5_joint_mpci_ctrl* c, const casadi_real tau_max[6]);
 /* One control step: inputs q, dq, qd_now, qd_preview; output tau[6] [N*m]. */
 int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_now[6], const casadi_real qd_preview[30], casadi_real tau[6]);
 /* sizeof(mpci_ur5_joint_mpci_ctrl), for bindings that allocate it. */
@@ -74,12 +101,19 @@ typedef struct {
   casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real qd_prev[6];  /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;           /* 0 until the first step: then theta_d starts at q */
+  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;   /* bit j: tau_j was clamped at the last step */
+  unsigned long outside;     /* bit j: q_j was outside the URDF limits at the last step */
   casadi_int iw[mpci_ur5_task_nik_SZ_IW > 0 ? mpci_ur5_task_nik_SZ_IW : 1];
   casadi_real w[mpci_ur5_task_nik_SZ_W > 0 ? mpci_ur5_task_nik_SZ_W : 1];
 } mpci_ur5_task_nik_ctrl;
 
-/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q. */
+/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;
+   the limits and anti-windup of the configuration. */
 int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[6]);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_task_nik_set_torque_limit(mpci_ur5_task_nik_ctrl* c, const casadi_real tau_max[6]);
 /* One control step: inputs q, dq, T_preview; output tau[6] [N*m]. */
 int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real T_preview[80], casadi_real tau[6]);
 /* sizeof(mpci_ur5_task_nik_ctrl), for bindings that allocate it. */
@@ -91,12 +125,19 @@ typedef struct {
   casadi_real qd_prev[6];  /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;           /* 0 until the first step: then theta_d starts at q */
   int unreachable;           /* desired poses without IK solution at the last step */
+  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;   /* bit j: tau_j was clamped at the last step */
+  unsigned long outside;     /* bit j: q_j was outside the URDF limits at the last step */
   casadi_int iw[mpci_ur5_task_ik_SZ_IW > 0 ? mpci_ur5_task_ik_SZ_IW : 1];
   casadi_real w[mpci_ur5_task_ik_SZ_W > 0 ? mpci_ur5_task_ik_SZ_W : 1];
 } mpci_ur5_task_ik_ctrl;
 
-/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q. */
+/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;
+   the limits and anti-windup of the configuration. */
 int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[6]);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_task_ik_set_torque_limit(mpci_ur5_task_ik_ctrl* c, const casadi_real tau_max[6]);
 /* One control step: inputs q, dq, T_now, T_preview; output tau[6] [N*m]. */
 int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real T_now[16], const casadi_real T_preview[80], casadi_real tau[6]);
 /* sizeof(mpci_ur5_task_ik_ctrl), for bindings that allocate it. */

@@ -24,9 +24,93 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
   for (i = 0; i < count; ++i) dst[i] = 0;
 }
 
+/* The limits of the configuration (see mpci_ur5_ctrl.h). */
+static const casadi_real mpci_ur5_tau_max_default[6] = {150.0f, 150.0f, 150.0f, 28.0f, 28.0f, 28.0f};
+static const casadi_real mpci_ur5_q_min[6] = {-6.28318530718f, -6.28318530718f, -3.14159265359f, -6.28318530718f, -6.28318530718f, -6.28318530718f};
+static const casadi_real mpci_ur5_q_max[6] = {6.28318530718f, 6.28318530718f, 3.14159265359f, 6.28318530718f, 6.28318530718f, 6.28318530718f};
+static const int mpci_ur5_anti_windup_default = 1;
+
+/* Every torque limit > 0 (INFINITY allowed; NaN, 0 and negative values are not). */
+static int mpci_ur5_limits_ok(const casadi_real* tau_max) {
+  int j;
+  for (j = 0; j < 6; ++j) {
+    if (!(tau_max[j] > 0)) return 0;
+  }
+  return 1;
+}
+
+/* Bit j set: q_j outside [q_min_j, q_max_j], the URDF limits. */
+static unsigned long mpci_ur5_outside(const casadi_real* q) {
+  unsigned long bits = 0;
+  int j;
+  for (j = 0; j < 6; ++j) {
+    if (!(q[j] >= mpci_ur5_q_min[j] && q[j] <= mpci_ur5_q_max[j])) bits |= 1ul << j;
+  }
+  return bits;
+}
+
+static const casadi_real mpci_ur5_pose_tol = 1e-05f;
+
+static casadi_real mpci_ur5_abs(casadi_real x) { return x < 0 ? -x : x; }
+
+/* Every 4x4 pose (column-major, side by side) a rigid transform: max |R^T R - I| and
+ * |bottom row - [0 0 0 1]| within the pose tolerance, det R > 0. */
+static int mpci_ur5_rigid(const casadi_real* T, int poses) {
+  int k, a, b, r;
+  for (k = 0; k < poses; ++k) {
+    const casadi_real* P = T + 16 * k;
+    casadi_real det;
+    for (a = 0; a < 3; ++a) {
+      for (b = 0; b < 3; ++b) {
+        casadi_real dot = 0;
+        for (r = 0; r < 3; ++r) dot += P[r + 4 * a] * P[r + 4 * b];
+        if (!(mpci_ur5_abs(dot - (a == b ? 1 : 0)) <= mpci_ur5_pose_tol)) return 0;
+      }
+      if (!(mpci_ur5_abs(P[3 + 4 * a]) <= mpci_ur5_pose_tol)) return 0;
+    }
+    if (!(mpci_ur5_abs(P[15] - 1) <= mpci_ur5_pose_tol)) return 0;
+    det = P[0] * (P[5] * P[10] - P[9] * P[6]) - P[4] * (P[1] * P[10] - P[9] * P[2]) +
+          P[8] * (P[1] * P[6] - P[5] * P[2]);
+    if (!(det > 0)) return 0;
+  }
+  return 1;
+}
+
+/* Clamp tau to [-tau_max, tau_max]; where clamped, conditional integration: the integral
+ * keeps its value if its increment pushes the torque further into the limit. Returns the
+ * clamped joints as bits. z and z_next are NULL for a law without an integral. */
+static unsigned long mpci_ur5_saturate(casadi_real* tau, const casadi_real* tau_max, const casadi_real* z,
+                                        casadi_real* z_next, int anti_windup) {
+  unsigned long bits = 0;
+  int j;
+  for (j = 0; j < 6; ++j) {
+    casadi_real raw = tau[j];
+    if (raw > tau_max[j]) {
+      tau[j] = tau_max[j];
+    } else if (raw < -tau_max[j]) {
+      tau[j] = -tau_max[j];
+    } else {
+      continue;
+    }
+    bits |= 1ul << j;
+    if (z && anti_windup && (z_next[j] - z[j]) * raw > 0) z_next[j] = z[j];
+  }
+  return bits;
+}
+
 int mpci_ur5_joint_mpc_init(mpci_ur5_joint_mpc_ctrl* c) {
   if (!c) return MPCI_ERR_NULL;
-  (void)c;
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_joint_mpc_set_torque_limit(mpci_ur5_joint_mpc_ctrl* c, const casadi_real tau_max[6]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, 6);
   return MPCI_OK;
 }
 
@@ -35,6 +119,7 @@ size_t mpci_ur5_joint_mpc_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc_ctr
 int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_preview[30], casadi_real tau[6]) {
   const casadi_real* arg[mpci_ur5_joint_mpc_SZ_ARG];
   casadi_real* res[mpci_ur5_joint_mpc_SZ_RES];
+  unsigned long outside;
   if (!c || !tau || !q || !dq || !qd_preview) return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
@@ -42,6 +127,11 @@ int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], 
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_INPUT;
   }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, 6);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  outside = mpci_ur5_outside(q);
   arg[0] = q;
   arg[1] = dq;
   arg[2] = qd_preview;
@@ -51,13 +141,25 @@ int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], 
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
-
-  return MPCI_OK;
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, NULL, NULL, c->anti_windup);
+  c->outside = outside;
+  return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 
 int mpci_ur5_joint_mpci_init(mpci_ur5_joint_mpci_ctrl* c) {
   if (!c) return MPCI_ERR_NULL;
   mpci_ur5_zero(c->z, 6);
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_joint_mpci_set_torque_limit(mpci_ur5_joint_mpci_ctrl* c, const casadi_real tau_max[6]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, 6);
   return MPCI_OK;
 }
 
@@ -67,6 +169,7 @@ int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6]
   casadi_real out_z_next[6];
   const casadi_real* arg[mpci_ur5_joint_mpci_SZ_ARG];
   casadi_real* res[mpci_ur5_joint_mpci_SZ_RES];
+  unsigned long outside;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
@@ -75,6 +178,11 @@ int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6]
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_INPUT;
   }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, 6);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  outside = mpci_ur5_outside(q);
   arg[0] = q;
   arg[1] = dq;
   arg[2] = qd_now;
@@ -88,8 +196,10 @@ int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6]
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
   mpci_ur5_copy(c->z, out_z_next, 6);
-  return MPCI_OK;
+  c->outside = outside;
+  return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 
 int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[6]) {
@@ -97,6 +207,17 @@ int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[6]) 
   mpci_ur5_zero(c->z, 6);
   if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, 6); c->has_qd_prev = 1; }
   else { mpci_ur5_zero(c->qd_prev, 6); c->has_qd_prev = 0; }
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_task_nik_set_torque_limit(mpci_ur5_task_nik_ctrl* c, const casadi_real tau_max[6]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, 6);
   return MPCI_OK;
 }
 
@@ -107,6 +228,7 @@ int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], co
   casadi_real out_qd_next[6];
   const casadi_real* arg[mpci_ur5_task_nik_SZ_ARG];
   casadi_real* res[mpci_ur5_task_nik_SZ_RES];
+  unsigned long outside;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
@@ -114,6 +236,15 @@ int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], co
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_INPUT;
   }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, 6);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  if (!mpci_ur5_rigid(T_preview, 5)) {
+    mpci_ur5_zero(tau, 6);
+    return MPCI_ERR_BAD_POSE;
+  }
+  outside = mpci_ur5_outside(q);
   arg[0] = q;
   arg[1] = dq;
   arg[2] = T_preview;
@@ -129,10 +260,12 @@ int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], co
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
   mpci_ur5_copy(c->z, out_z_next, 6);
   mpci_ur5_copy(c->qd_prev, out_qd_next, 6);
   c->has_qd_prev = 1;
-  return MPCI_OK;
+  c->outside = outside;
+  return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 
 int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[6]) {
@@ -141,6 +274,17 @@ int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[6]) {
   if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, 6); c->has_qd_prev = 1; }
   else { mpci_ur5_zero(c->qd_prev, 6); c->has_qd_prev = 0; }
   c->unreachable = 0;
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_task_ik_set_torque_limit(mpci_ur5_task_ik_ctrl* c, const casadi_real tau_max[6]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, 6);
   return MPCI_OK;
 }
 
@@ -152,6 +296,7 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], cons
   casadi_real out_unreachable[1];
   const casadi_real* arg[mpci_ur5_task_ik_SZ_ARG];
   casadi_real* res[mpci_ur5_task_ik_SZ_RES];
+  unsigned long outside;
   if (!c || !tau || !q || !dq || !T_now || !T_preview) return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
@@ -160,6 +305,15 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], cons
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_INPUT;
   }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, 6);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  if (!mpci_ur5_rigid(T_now, 1) || !mpci_ur5_rigid(T_preview, 5)) {
+    mpci_ur5_zero(tau, 6);
+    return MPCI_ERR_BAD_POSE;
+  }
+  outside = mpci_ur5_outside(q);
   arg[0] = q;
   arg[1] = dq;
   arg[2] = T_now;
@@ -178,10 +332,12 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], cons
     mpci_ur5_zero(tau, 6);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
   mpci_ur5_copy(c->z, out_z_next, 6);
   mpci_ur5_copy(c->qd_prev, out_qd_next, 6);
   c->has_qd_prev = 1;
+  c->outside = outside;
   c->unreachable = (int)out_unreachable[0];
-  return c->unreachable > 0 ? MPCI_WARN_UNREACHABLE : MPCI_OK;
+  return (c->unreachable > 0 ? MPCI_WARN_UNREACHABLE : 0) | (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 

@@ -1,0 +1,176 @@
+"""Run-time safety of the stateful controllers: torque saturation, anti-windup, input checks.
+
+The generated step functions (``templates/ctrl.c.in`` via :mod:`mpci_codegen.stateful`)
+and the Python controllers (:mod:`mpci_codegen.controllers`) apply the same rules, written
+twice (C and NumPy) so that one checks the other:
+
+* **Saturation.** After the law, ``τ_j`` is clamped to ``[−τmax_j, τmax_j]`` [N·m]
+  (``safety.torque_limit``: the URDF effort limits by default, a list, or ``"none"``).
+* **Anti-windup by conditional integration** (MPC-I laws, ``safety.anti_windup``, on
+  by default). Where joint ``j`` was clamped and the step's increment of the integral
+  pushes the torque further into the limit, ``(z_next_j − z_j) τ_j > 0`` (``z`` raises
+  ``τ`` through ``w_I = w + κ z`` and the positive diagonal of ``M``), the integral keeps
+  its value: ``z_next_j = z_j``. The step's torque is the clamped one either way.
+* **Joint limits.** A measured ``q`` outside the URDF ``[lower, upper]``
+  (``safety.joint_limits = "urdf"``) is reported (status bit ``MPCI_WARN_JOINT_LIMIT``,
+  :class:`~mpci_codegen.errors.JointLimitWarning`); the torque is computed as usual:
+  the arm is where it is, and refusing to control it would be worse.
+* **Poses.** Every desired pose must be a rigid transform: ``max |RᵀR − I|`` and ``max
+  |bottom row − [0 0 0 1]|`` at most ``safety.pose_tolerance`` (default 1e-6 for double,
+  1e-5 for float) and ``det R > 0``. Otherwise the step is refused (``MPCI_ERR_BAD_POSE``,
+  :class:`~mpci_codegen.errors.InputError`): zero torques, state unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError, InputError
+
+__all__ = [
+    "Safety",
+    "safety_for",
+    "safety_metadata",
+    "safety_from_metadata",
+    "pose_error",
+    "check_poses",
+    "saturate",
+    "outside_limits",
+    "POSE_TOLERANCE",
+]
+
+#: Default ``safety.pose_tolerance`` by precision.
+POSE_TOLERANCE = {"double": 1e-6, "float": 1e-5}
+
+
+@dataclass(frozen=True)
+class Safety:
+    """The run-time limits of one configuration and robot.
+
+    Attributes:
+        tau_max: ``|τ_j| ≤ tau_max[j]`` [N·m, or N for a prismatic joint]; ``inf``: no limit.
+        anti_windup: conditional integration of ``z`` while saturated (MPC-I laws).
+        q_min, q_max: joint limits [rad or m] that raise the joint-limit warning
+            (``±inf``: none).
+        pose_tolerance: accepted deviation of a desired pose from a rigid transform.
+
+    """
+
+    tau_max: np.ndarray
+    anti_windup: bool
+    q_min: np.ndarray
+    q_max: np.ndarray
+    pose_tolerance: float
+
+
+def safety_for(cfg, robot) -> Safety:
+    """The :class:`Safety` of a configuration for its loaded robot.
+
+    Raises:
+        ConfigError: ``safety.torque_limit`` has the wrong length, or ``"urdf"`` is asked for
+            a robot whose URDF gives no positive effort limit for some joint.
+
+    """
+    n = robot.n
+    limit = cfg.torque_limit
+    if limit == "none":
+        tau_max = np.full(n, np.inf)
+    elif limit == "urdf":
+        tau_max = np.array(robot.effort_limit, dtype=float)
+        bad = [robot.joint_names[j] for j in range(n) if not (tau_max[j] > 0 and np.isfinite(tau_max[j]))]
+        if bad:
+            raise ConfigError(
+                "safety.torque_limit",
+                f"the URDF gives no positive effort limit for {', '.join(bad)}: give a list of {n} limits [N·m] "
+                'or "none"',
+            )
+    else:
+        if len(limit) != n:
+            raise ConfigError(
+                "safety.torque_limit",
+                f"has {len(limit)} values, the robot has {n} joints ({', '.join(robot.joint_names)})",
+            )
+        tau_max = np.array(limit, dtype=float)
+    if cfg.joint_limits == "urdf":
+        q_min, q_max = np.array(robot.lower, dtype=float), np.array(robot.upper, dtype=float)
+    else:
+        q_min, q_max = np.full(n, -np.inf), np.full(n, np.inf)
+    tol = cfg.pose_tolerance if cfg.pose_tolerance is not None else POSE_TOLERANCE[cfg.precision]
+    return Safety(tau_max, bool(cfg.anti_windup), q_min, q_max, float(tol))
+
+
+def safety_metadata(safety: Safety) -> dict:
+    """The :class:`Safety` as JSON values (``null`` for an infinite limit)."""
+
+    def vec(x):
+        return [None if not np.isfinite(v) else float(v) for v in x]
+
+    return {
+        "tau_max": vec(safety.tau_max),
+        "anti_windup": safety.anti_windup,
+        "q_min": vec(safety.q_min),
+        "q_max": vec(safety.q_max),
+        "pose_tolerance": safety.pose_tolerance,
+    }
+
+
+def safety_from_metadata(data: dict) -> Safety:
+    """The inverse of :func:`safety_metadata`."""
+
+    def vec(x, inf):
+        return np.array([inf if v is None else v for v in x], dtype=float)
+
+    return Safety(
+        vec(data["tau_max"], np.inf),
+        bool(data["anti_windup"]),
+        vec(data["q_min"], -np.inf),
+        vec(data["q_max"], np.inf),
+        float(data["pose_tolerance"]),
+    )
+
+
+def pose_error(T: np.ndarray) -> tuple[float, float]:
+    """``(max(|RᵀR − I|, |bottom row − [0 0 0 1]|), det R)`` of one 4×4 pose."""
+    R = T[:3, :3]
+    err = max(np.abs(R.T @ R - np.eye(3)).max(), np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max())
+    return float(err), float(np.linalg.det(R))
+
+
+def check_poses(name: str, T: np.ndarray, tol: float) -> None:
+    """Raise :class:`InputError` unless every 4×4 block of ``T`` (4 × 4k) is a rigid transform."""
+    for i in range(T.shape[1] // 4):
+        err, det = pose_error(T[:, 4 * i : 4 * i + 4])
+        which = name if T.shape[1] == 4 else f"{name} pose {i + 1}"
+        if not err <= tol:
+            raise InputError(
+                f"{which} is not a rigid transform: max |RᵀR − I| or |bottom row − [0 0 0 1]| is {err:.3g}, "
+                f"the tolerance is {tol:g} (safety.pose_tolerance)"
+            )
+        if not det > 0:
+            raise InputError(f"{which} has det R = {det:.3g}: a reflection, not a rotation")
+
+
+def outside_limits(q: np.ndarray, safety: Safety) -> list[int]:
+    """The joints whose measured position is outside ``[q_min, q_max]``."""
+    return [j for j in range(len(q)) if not (safety.q_min[j] <= q[j] <= safety.q_max[j])]
+
+
+def saturate(tau: np.ndarray, z: np.ndarray | None, z_next: np.ndarray | None, safety: Safety):
+    """Clamp ``τ`` and apply conditional integration: ``(τ, z_next, saturated joints)``."""
+    tau = np.array(tau, dtype=float)
+    z_next = None if z_next is None else np.array(z_next, dtype=float)
+    hit = []
+    for j in range(len(tau)):
+        raw = tau[j]
+        if raw > safety.tau_max[j]:
+            tau[j] = safety.tau_max[j]
+        elif raw < -safety.tau_max[j]:
+            tau[j] = -safety.tau_max[j]
+        else:
+            continue
+        hit.append(j)
+        if z_next is not None and safety.anti_windup and (z_next[j] - z[j]) * raw > 0:
+            z_next[j] = z[j]
+    return tau, z_next, hit
