@@ -95,7 +95,8 @@ def test_unknown_table(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[robots]\nname = "ur5"\n')
     with pytest.raises(
-        ConfigError, match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, safety, output$"
+        ConfigError,
+        match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, safety, output$",
     ):
         load_config(path)
 
