@@ -63,11 +63,12 @@ def _law(controller) -> str:
     raise TypeError(f"unknown controller {type(controller).__name__}")
 
 
-def run(controller, plant, scenario, dt: float, p: int, duration: float | None = None) -> Trace:
+def run(controller, plant, scenario, dt: float, p: int, duration: float | None = None, events=None) -> Trace:
     """Run ``controller`` on ``plant`` along ``scenario`` for ``duration`` [s] (default its horizon).
 
     The plant starts at rest at ``scenario.start``; the controller is reset (integral zero,
-    task laws' θd starting at the first measured ``q``).
+    task laws' θd starting at the first measured ``q``). ``events(t, plant)``, if given, is
+    called at every control step before the measurement (to hold or release a joint, say).
     """
     law = _law(controller)
     duration = scenario.horizon if duration is None else duration
@@ -88,6 +89,8 @@ def run(controller, plant, scenario, dt: float, p: int, duration: float | None =
         rec["T_d"].append(np.eye(4) if joint else scenario.at(t))
         if k == steps:
             break
+        if events is not None:
+            events(t, plant)
         q, dq = plant.measure()
         preview = scenario.preview(t, dt, p)
         # θd(k): the scenario's for the joint laws, the θd the task laws carry for their integral

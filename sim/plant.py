@@ -122,6 +122,7 @@ class Plant:
         self.data = mujoco.MjData(self.model)
         self.limit = np.asarray(robot.effort_limit, dtype=float)
         self._site = self.model.site(robot.frame).id
+        self._damping = self.model.dof_damping.copy()
         self.reset(np.zeros(robot.n))
 
     @property
@@ -131,6 +132,7 @@ class Plant:
 
     def reset(self, q0, dq0=None) -> None:
         """Start at ``q0`` [rad] with velocity ``dq0`` [rad/s] (default at rest)."""
+        self.release()
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = q0
         self.data.qvel[:] = 0.0 if dq0 is None else dq0
@@ -158,6 +160,21 @@ class Plant:
         T[:3, :3] = self.data.site_xmat[self._site].reshape(3, 3)
         T[:3, 3] = self.data.site_xpos[self._site]
         return T
+
+    def hold(self, joint: int, position: float, stiffness: float = 1e4, damping: float = 20.0) -> None:
+        """Hold ``joint`` (0-based) near ``position`` [rad] by a stiff spring-damper, as a stop.
+
+        ``stiffness`` [N·m/rad] and ``damping`` [N·m·s/rad] act at the physics rate (MuJoCo's
+        joint spring), on top of any configured damping, until :meth:`release`.
+        """
+        self.model.jnt_stiffness[joint] = stiffness
+        self.model.qpos_spring[joint] = position
+        self.model.dof_damping[joint] = self._damping[joint] + damping
+
+    def release(self) -> None:
+        """Remove every :meth:`hold`."""
+        self.model.jnt_stiffness[:] = 0.0
+        self.model.dof_damping[:] = self._damping
 
     def apply(self, tau, duration: float) -> np.ndarray:
         """Hold ``tau`` [N·m] for ``duration`` [s] (a whole number of physics steps).

@@ -71,13 +71,17 @@ def quintic(tau):
 
 @dataclass(frozen=True)
 class JointScenario:
-    """A joint-space rest-to-rest motion ``θd(t)`` [rad], held after ``duration`` [s]."""
+    """A joint-space rest-to-rest motion ``θd(t)`` [rad], held after ``duration`` [s].
+
+    The robot starts at rest at ``theta_init``, or at ``start_at`` if given.
+    """
 
     name: str
     theta_init: np.ndarray
     theta_end: np.ndarray
     duration: float
     horizon: float  # simulated time [s]
+    start_at: np.ndarray | None = None
 
     def at(self, t: float) -> np.ndarray:
         """Desired joint vector at time ``t`` [s]."""
@@ -90,7 +94,7 @@ class JointScenario:
     @property
     def start(self) -> np.ndarray:
         """Joint vector the robot starts at, at rest [rad]."""
-        return self.theta_init
+        return self.theta_init if self.start_at is None else self.start_at
 
 
 def _hat(w):

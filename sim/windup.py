@@ -1,0 +1,81 @@
+"""Hold and release: integral windup with and without anti-windup, on the MuJoCo UR5.
+
+The arm starts at rest at Scenario J's start pose, except one joint ``offset`` rad short
+of it; the desired joint vector is the start pose, constant. For ``hold`` seconds that
+joint is held where it starts by a stiff spring (a stop, :meth:`sim.plant.Plant.hold`),
+then released. The controller is joint-space MPC-I with a torque limit ``limit`` on the
+held joint, so the torque saturates during the hold. Without anti-windup the integral
+grows with the hold and drives the joint past its target after release; with conditional
+integration (:mod:`mpci_codegen.safety`) it is frozen while saturated, and the overshoot
+does not depend on how long the joint was held.
+
+Units: s, rad, N·m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from mpci_codegen.controllers import JointMPCI
+
+from .closed_loop import Trace, run
+from .plant import NOMINAL, Plant
+from .scenarios import JointScenario, scenario_j
+
+__all__ = ["HoldResult", "hold_and_release"]
+
+
+@dataclass(frozen=True)
+class HoldResult:
+    """One hold-and-release run.
+
+    Attributes:
+        trace: the closed-loop record.
+        overshoot: largest ``q_j − θd_j`` after the release [rad] (the joint starts below).
+        z_max: largest ``|z_j|`` of the held joint [rad·s].
+        saturated_steps: control steps with the held joint's torque at its limit.
+    """
+
+    trace: Trace
+    overshoot: float
+    z_max: float
+    saturated_steps: int
+
+
+def hold_and_release(
+    backend,
+    robot,
+    dt: float,
+    p: int,
+    hold: float,
+    anti_windup: bool,
+    joint: int = 3,
+    offset: float = 0.5,
+    limit: float = 5.0,
+    after: float = 4.0,
+    controller_class=JointMPCI,
+) -> HoldResult:
+    """Run the hold-and-release experiment once (``joint`` 0-based; ``hold``, ``after`` in s)."""
+    target = scenario_j().theta_init.copy()
+    start = target.copy()
+    start[joint] -= offset
+    tau_max = np.array(backend.safety.tau_max, dtype=float)
+    tau_max[joint] = limit
+    safety = dataclasses.replace(backend.safety, tau_max=tau_max, anti_windup=anti_windup)
+    controller = controller_class(backend, safety=safety)
+    scenario = JointScenario("hold", target, target, 1.0, hold + after, start_at=start)
+
+    def events(t, plant):
+        if t < hold:
+            plant.hold(joint, start[joint])
+        else:
+            plant.release()
+
+    trace = run(controller, Plant(robot, NOMINAL), scenario, dt, p, events=events)
+    released = trace.t[:-1] >= hold
+    overshoot = float(np.max(trace.q[:-1][released, joint] - target[joint]))
+    saturated = int(np.sum(np.abs(trace.tau[:, joint]) >= limit))
+    return HoldResult(trace, overshoot, float(np.abs(trace.z[:, joint]).max()), saturated)
