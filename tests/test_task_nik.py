@@ -95,6 +95,69 @@ def test_wrist_singularity_gives_finite_bounded_steps(lib, ref):
             assert np.linalg.norm(qd_next - q) <= np.linalg.norm(twist.vector) / (2 * lam) * (1 + 1e-9)
 
 
+#: Joint paths through the UR5's singularities: the wrist (θ5 = 0: the axes of joints 4 and
+#: 6 align) and the shoulder (the wrist point on the plane of joint 1's axis and joint 2's
+#: direction; θ2 found by minimising σ_min of J_b to 3e-16).
+SINGULAR_PATHS = {
+    "wrist": (np.array([0.1, -1.3, 1.5, -0.3, 0.2, 0.2]), np.array([0.1, -1.3, 1.5, -0.3, -0.2, 0.2])),
+    "shoulder": (
+        np.array([0.0, -0.38284817860869363 - 0.1, 2.897246558310587, -np.pi / 2, np.pi / 2, 0.0]),
+        np.array([0.0, -0.38284817860869363 + 0.1, 2.897246558310587, -np.pi / 2, np.pi / 2, 0.0]),
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SINGULAR_PATHS))
+def test_nik_along_a_path_through_a_singularity(lib, ref, kind):
+    """The generated task_nik tracks poses fk(q(s)) across the singularity (θ(k+1) = qd_next(k)).
+
+    Every step is finite and within the damped least-squares bound ‖Δθ‖ ≤ ‖V_b‖/(2λ); the
+    path really reaches σ_min(J_b) < 1e-3, and the chain is back on the path after it.
+    """
+    import pinocchio as pin
+
+    lam = default_config().damping
+    start, end = SINGULAR_PATHS[kind]
+    steps, p = 400, ref.p
+    path = [start + (end - start) * s for s in np.linspace(0.0, 1.0, steps + p + 1)]
+    poses = [ref.fk(x) for x in path]
+    q, smallest, worst = start.copy(), np.inf, 0.0
+    for k in range(steps):
+        T_preview = np.hstack(poses[k + 1 : k + 1 + p])
+        tau, z_next, qd_next = lib.task_nik(q, np.zeros(6), T_preview, q, np.zeros(6))
+        assert np.all(np.isfinite(tau)) and np.all(np.isfinite(z_next)) and np.all(np.isfinite(qd_next))
+        twist = pin.log6(pin.SE3(ref.fk(q)).inverse() * pin.SE3(poses[k + 1])).vector
+        worst = max(worst, np.linalg.norm(qd_next - q) * 2 * lam / np.linalg.norm(twist))
+        smallest = min(smallest, np.linalg.svd(ref.body_jacobian(q), compute_uv=False)[-1])
+        q = qd_next
+    assert worst <= 1.0 + 1e-9
+    assert smallest < 1e-3
+    off = pin.log6(pin.SE3(ref.fk(q)).inverse() * pin.SE3(poses[steps])).vector
+    assert np.linalg.norm(off) < 1e-6
+
+
+@pytest.mark.parametrize("kind", sorted(SINGULAR_PATHS))
+def test_steps_at_the_singular_pose_are_bounded_for_any_request(lib, ref, kind):
+    """At the exact singular pose, random small twists (also along the lost direction): ‖Δθ‖ ≤ ‖V_b‖/(2λ)."""
+    import pinocchio as pin
+
+    lam = default_config().damping
+    start, end = SINGULAR_PATHS[kind]
+    q = (start + end) / 2
+    assert np.linalg.svd(ref.body_jacobian(q), compute_uv=False)[-1] < 1e-9
+    rng = np.random.default_rng(9)
+    T = pin.SE3(ref.fk(q))
+    for _ in range(50):
+        poses = [T]
+        for _ in range(ref.p):
+            poses.append(poses[-1] * pin.exp6(rng.normal(scale=1e-3, size=6)))
+        T_preview = np.hstack([x.homogeneous for x in poses[1:]])
+        tau, _, qd_next = lib.task_nik(q, np.zeros(6), T_preview, q, np.zeros(6))
+        assert np.all(np.isfinite(tau)) and np.all(np.isfinite(qd_next))
+        twist = pin.log6(T.inverse() * poses[1]).vector
+        assert np.linalg.norm(qd_next - q) <= np.linalg.norm(twist) / (2 * lam) * (1 + 1e-9)
+
+
 def test_controller_keeps_qd_prev_and_z(lib, ref):
     rng = np.random.default_rng(4)
     ctrl_c, ctrl_r = TaskNIK(lib), TaskNIK(ref)
