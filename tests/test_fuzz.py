@@ -81,9 +81,22 @@ int main(int argc, char** argv) {
 """
 
 
-def test_sanitized_fuzz_of_the_stateful_api(tmp_path):
+def _require_sanitizers(tmp_path) -> None:
+    """Skip unless ``cc`` builds and runs a program with ASan and UBSan."""
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")
+    (tmp_path / "probe.c").write_text("int main(void) { return 0; }\n")
+    probe = subprocess.run(
+        ["cc", "-fsanitize=address,undefined", str(tmp_path / "probe.c"), "-o", str(tmp_path / "probe")],
+        capture_output=True,
+        text=True,
+    )
+    if probe.returncode != 0 or subprocess.run([str(tmp_path / "probe")]).returncode != 0:
+        pytest.skip(f"the compiler lacks the sanitizers: {probe.stderr[:200]}")
+
+
+def test_sanitized_fuzz_of_the_stateful_api(tmp_path):
+    _require_sanitizers(tmp_path)
     folder = GENERATED / "ur5"
     (tmp_path / "fuzz.c").write_text(DRIVER.replace("#include <stdio.h>", "#include <stdio.h>\n#include <stdlib.h>"))
     exe = tmp_path / "fuzz"
@@ -110,11 +123,66 @@ def test_sanitized_fuzz_of_the_stateful_api(tmp_path):
         capture_output=True,
         text=True,
     )
-    if build.returncode != 0 and "sanitize" in build.stderr:
-        pytest.skip(f"the compiler lacks the sanitizers: {build.stderr[:200]}")
     assert build.returncode == 0, build.stderr
     run = subprocess.run([str(exe), "25000"], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0 and run.stderr == "", run.stderr[-2000:]
     calls, errors, bad = (int(x) for x in run.stdout.split())
     assert calls == 100000 and bad == 0
     assert 0 < errors < calls  # NaN/Inf inputs were refused, ordinary ones were not
+
+
+def _raw_driver(meta) -> str:
+    """A C driver calling every raw function with mixed inputs; counts non-finite outputs of ordinary inputs."""
+    lines = [
+        "#include <math.h>",
+        "#include <stdio.h>",
+        "#include <stdlib.h>",
+        '#include "mpci_ur5.h"',
+        DRIVER[DRIVER.index("static unsigned long long state") : DRIVER.index("static int check(")],
+        DRIVER[DRIVER.index("static double pose_noise(") : DRIVER.index("int main(int argc")],
+        "int main(int argc, char** argv) {",
+        "  long steps = argc > 1 ? atol(argv[1]) : 20000, k, calls = 0, bad = 0;",
+        "  static double in[8][256], out[8][256];",
+        "  const double* arg[8]; double* res[8];",
+        "  int i, j, ordinary;",
+        "  for (i = 0; i < 8; ++i) { arg[i] = in[i]; res[i] = out[i]; }",
+        "  for (k = 0; k < steps; ++k) {",
+        "    double p_bad = (k % 3 == 0) ? 0.05 : 0.0;",
+        "    ordinary = p_bad == 0.0;",
+    ]
+    for law, sig in meta["functions"].items():
+        sizes = [x["shape"][0] * x["shape"][1] for x in sig["inputs"]]
+        outs = [x["shape"][0] * x["shape"][1] for x in sig["outputs"]]
+        for i, (x, size) in enumerate(zip(sig["inputs"], sizes, strict=True)):
+            if x["name"].startswith("T"):
+                lines.append(f"    pose_noise(in[{i}], {size // 16}, p_bad);")
+            else:
+                lines.append(f"    fill(in[{i}], {size}, 3.0, p_bad);")
+        lines.append(f"    {sig['symbol']}(arg, res, 0, 0, 0); ++calls;")
+        checks = " ".join(f"for (j = 0; j < {n}; ++j) if (!isfinite(out[{o}][j])) ++bad;" for o, n in enumerate(outs))
+        lines.append(f"    if (ordinary) {{ {checks} }}")
+    lines += ["  }", '  printf("%ld %ld\\n", calls, bad);', "  return 0;", "}"]
+    return "\n".join(lines) + "\n"
+
+
+def test_sanitized_fuzz_of_the_raw_functions(tmp_path):
+    """Every raw function, 1e5 calls in all: no sanitizer finding; ordinary inputs give finite outputs."""
+    import json
+
+    _require_sanitizers(tmp_path)
+    folder = GENERATED / "ur5"
+    meta = json.loads((folder / "mpci_ur5.json").read_text())
+    (tmp_path / "raw.c").write_text(_raw_driver(meta))
+    exe = tmp_path / "raw"
+    flags = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+    build = subprocess.run(
+        ["cc", *flags, f"-I{folder}", str(tmp_path / "raw.c"), str(folder / "mpci_ur5.c"), "-lm", "-o", str(exe)],
+        capture_output=True,
+        text=True,
+    )
+    assert build.returncode == 0, build.stderr
+    steps = 100000 // len(meta["functions"]) + 1
+    run = subprocess.run([str(exe), str(steps)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0 and run.stderr == "", run.stderr[-2000:]
+    calls, bad = (int(x) for x in run.stdout.split())
+    assert calls >= 100000 and bad == 0
