@@ -12,7 +12,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test lint experiments demo firmware-report bench clean distclean
+.PHONY: all install codegen check test lint experiments demo firmware-report bench soak clean distclean
 
 all: codegen
 
@@ -42,6 +42,10 @@ check:
 ## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --out results
+
+## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md
+soak: $(STAMP)
+	$(PY) -m sim.soak --minutes 30 --out results
 
 ## demo: the main job: emit and verify the C, then run the experiments
 demo: codegen experiments

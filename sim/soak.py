@@ -1,0 +1,166 @@
+"""Soak: Scenario F back and forth for a long time, on the mismatch plant with measurement noise.
+
+The letter F (20 s) is drawn forwards, then backwards (its time reversal: every segment
+is rest-to-rest, so the motion is smooth at the turns), again and again, by the stateful
+C controller ``task_nik`` (what a firmware embeds) on :data:`SOAK_PLANT`: PAPER-NOTES'
+mismatch (payload, ×1.1 masses, damping) plus Gaussian noise on the measured q and dq.
+
+:func:`soak` records per pass (20 s) the largest position and rotation errors, the
+largest ``|z|`` and the saturated steps; the checks are that nothing is NaN, the integral
+stays bounded, the error of the last passes stays within the first pass's bound (no
+drift), and a rerun with the same seed gives the same bits. ``python -m sim.soak``
+(``make soak``) runs 30 minutes of simulated time and writes ``results/soak.json``.
+
+Units: s, rad, m, rad·s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mpci_codegen.stateful_runtime import StatefulTaskNIK
+
+from .closed_loop import run
+from .metrics import task_errors
+from .plant import MISMATCH, Plant
+
+__all__ = ["BackAndForth", "SOAK_PLANT", "SoakResult", "soak", "main"]
+
+#: The mismatch plant with measurement noise: 1e-4 rad on q, 1e-3 rad/s on dq (1σ), seed 7.
+SOAK_PLANT = dataclasses.replace(MISMATCH, noise_q=1e-4, noise_dq=1e-3, seed=7)
+
+
+@dataclass(frozen=True)
+class BackAndForth:
+    """A pose scenario played forwards, backwards, forwards, … for ``horizon`` [s]."""
+
+    base: object
+    horizon: float
+
+    @property
+    def start(self):
+        """The joint vector the robot starts at (the base scenario's)."""
+        return self.base.start
+
+    def at(self, t: float) -> np.ndarray:
+        """Desired pose at ``t`` [s]: even passes forwards, odd passes backwards."""
+        period = self.base.duration
+        k, r = divmod(t, period)
+        return self.base.at(r if int(k) % 2 == 0 else period - r)
+
+    def preview(self, t: float, dt: float, p: int) -> np.ndarray:
+        """``T_d(t + iΔt)``, ``i = 1…p``, side by side (4 × 4p)."""
+        return np.hstack([self.at(t + (i + 1) * dt) for i in range(p)])
+
+
+@dataclass(frozen=True)
+class SoakResult:
+    """Per-pass figures of one soak run (one row per 20 s pass) and the run's digest.
+
+    Attributes:
+        passes: number of passes; ``duration``: simulated time [s]; ``wall``: wall time [s].
+        position_max, rotation_max: largest ‖p_d − p‖ [m] and ‖log(R_dᵀR)‖ [rad] per pass.
+        z_max: largest ``|z_j|`` per pass [rad·s]; ``saturated``: clamped steps per pass.
+        finite: every recorded value finite; ``digest``: SHA-256 of q, τ and z (bitwise rerun check).
+    """
+
+    passes: int
+    duration: float
+    wall: float
+    position_max: np.ndarray
+    rotation_max: np.ndarray
+    z_max: np.ndarray
+    saturated: np.ndarray
+    finite: bool
+    digest: str
+
+    def to_dict(self) -> dict:
+        """JSON values."""
+        out = dataclasses.asdict(self)
+        for key in ("position_max", "rotation_max", "z_max", "saturated"):
+            out[key] = np.asarray(out[key]).tolist()
+        return out
+
+
+def soak(setup, duration: float, plant=SOAK_PLANT) -> SoakResult:
+    """Run the soak for ``duration`` [s] of simulated time (a whole number of 20 s passes)."""
+    cfg = setup.cfg
+    scenario = BackAndForth(setup.scenario_f, duration)
+    controller = StatefulTaskNIK(setup.lib)
+    t0 = time.perf_counter()
+    trace = run(controller, Plant(setup.robot, plant), scenario, cfg.dt, cfg.p)
+    wall = time.perf_counter() - t0
+    rot, pos = (np.sqrt(e) for e in task_errors(trace))  # (79)-(80) are squared norms
+    per = int(round(scenario.base.duration / cfg.dt))
+    passes = len(trace.tau) // per
+    rows = [slice(i * per, (i + 1) * per) for i in range(passes)]
+    sat = np.any(np.abs(trace.tau) >= setup.lib.safety.tau_max, axis=1)
+    values = np.concatenate([trace.q.ravel(), trace.dq.ravel(), trace.tau.ravel(), trace.z.ravel()])
+    digest = hashlib.sha256(trace.q.tobytes() + trace.tau.tobytes() + trace.z.tobytes()).hexdigest()
+    return SoakResult(
+        passes=passes,
+        duration=float(duration),
+        wall=wall,
+        position_max=np.array([pos[r].max() for r in rows]),
+        rotation_max=np.array([rot[r].max() for r in rows]),
+        z_max=np.array([np.abs(trace.z[r]).max() for r in rows]),
+        saturated=np.array([int(sat[r].sum()) for r in rows]),
+        finite=bool(np.isfinite(values).all()),
+        digest=digest,
+    )
+
+
+def summary(result: SoakResult, rerun: SoakResult | None = None) -> str:
+    """A Markdown paragraph and table of a soak run."""
+    first, last = result.position_max[0], result.position_max[1:].max()
+    lines = [
+        f"{result.duration:.0f} s simulated ({result.passes} passes of the F, back and forth) in "
+        f"{result.wall:.0f} s: all values finite: {'yes' if result.finite else 'NO'}; "
+        + (f"rerun identical: {'yes' if rerun.digest == result.digest else 'NO'}." if rerun else ""),
+        "",
+        "| | first pass | later passes (max) |",
+        "|---|---|---|",
+        f"| position error max [m] | {first:.3g} | {last:.3g} |",
+        f"| rotation error max [rad] | {result.rotation_max[0]:.3g} | {result.rotation_max[1:].max():.3g} |",
+        f"| max abs z [rad·s] | {result.z_max[0]:.3g} | {result.z_max[1:].max():.3g} |",
+        f"| saturated steps | {result.saturated[0]} | {result.saturated[1:].max()} |",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sim.soak [--minutes 30] [--out results]``: the long soak, run twice."""
+    from .experiments import Setup
+
+    parser = argparse.ArgumentParser(prog="python -m sim.soak", description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=30.0, help="simulated time [min] (default 30)")
+    parser.add_argument("--out", default="results")
+    parser.add_argument("--generated", default="generated")
+    args = parser.parse_args(argv)
+    setup = Setup(generated=args.generated)
+    duration = round(args.minutes * 60.0 / setup.scenario_f.duration) * setup.scenario_f.duration
+    first = soak(setup, duration)
+    second = soak(setup, duration)
+    text = summary(first, second)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "soak.json").write_text(
+        json.dumps({"run": first.to_dict(), "rerun_digest": second.digest}, indent=2) + "\n", encoding="utf-8"
+    )
+    (out / "soak.md").write_text(text, encoding="utf-8")
+    sys.stdout.write(text)
+    ok = first.finite and second.digest == first.digest
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,27 @@
+"""A short soak in the test suite (80 s: four passes of the F on the noisy mismatch plant); ``make soak`` runs 30 min."""
+
+import numpy as np
+import pytest
+
+from sim.experiments import Setup
+from sim.soak import soak
+
+
+@pytest.fixture(scope="module")
+def runs():
+    setup = Setup()
+    return soak(setup, 80.0), soak(setup, 80.0)
+
+
+def test_soak_stays_finite_and_does_not_drift(runs):
+    result, _ = runs
+    assert result.passes == 4 and result.finite
+    early = max(result.position_max[:2].max(), 1e-4)  # the first forward and backward passes
+    assert np.all(result.position_max[2:] <= 1.1 * early)
+    assert np.all(result.rotation_max[2:] <= 1.1 * result.rotation_max[:2].max())
+    assert np.all(result.z_max[2:] <= 1.1 * result.z_max[:2].max())  # the integral does not wind up
+
+
+def test_soak_rerun_is_bitwise_identical(runs):
+    first, second = runs
+    assert first.digest == second.digest
