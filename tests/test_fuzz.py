@@ -150,7 +150,7 @@ def _raw_driver(meta) -> str:
         "    double p_bad = (k % 3 == 0) ? 0.05 : 0.0;",
         "    ordinary = p_bad == 0.0;",
     ]
-    for law, sig in meta["functions"].items():
+    for sig in meta["functions"].values():
         sizes = [x["shape"][0] * x["shape"][1] for x in sig["inputs"]]
         outs = [x["shape"][0] * x["shape"][1] for x in sig["outputs"]]
         for i, (x, size) in enumerate(zip(sig["inputs"], sizes, strict=True)):
