@@ -9,7 +9,7 @@ mismatch (payload, ×1.1 masses, damping) plus Gaussian noise on the measured q 
 largest ``|z|`` and the saturated steps; the checks are that nothing is NaN, the integral
 stays bounded, the error of the last passes stays within the first pass's bound (no
 drift), and a rerun with the same seed gives the same bits. ``python -m sim.soak``
-(``make soak``) runs 30 minutes of simulated time and writes ``results/soak.json``.
+(``make soak``) runs 30 minutes of simulated time and writes ``results/soak.{json,md,png}``.
 
 Units: s, rad, m, rad·s.
 """
@@ -137,6 +137,31 @@ def summary(result: SoakResult, rerun: SoakResult | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figure(result: SoakResult, path) -> None:
+    """Per-pass largest position and rotation errors and ``|z|``: a flat line is no drift."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    passes = np.arange(1, result.passes + 1)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for ax, values, label in (
+        (axes[0], np.asarray(result.position_max) * 1e3, "position error max [mm]"),
+        (axes[1], result.rotation_max, "rotation error max [rad]"),
+        (axes[2], result.z_max, "max |z| [rad·s]"),
+    ):
+        ax.plot(passes, values, ".-", lw=0.8)
+        ax.set_ylabel(label)
+        ax.set_ylim(0, 1.15 * float(np.max(values)))
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("pass of the F (20 s each; odd: forwards, even: backwards)")
+    axes[0].set_title(f"Soak: {result.duration / 60:.0f} min, mismatch plant with measurement noise, task_nik (C)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m sim.soak [--minutes 30] [--out results]``: the long soak, run twice."""
     from .experiments import Setup
@@ -157,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         json.dumps({"run": first.to_dict(), "rerun_digest": second.digest}, indent=2) + "\n", encoding="utf-8"
     )
     (out / "soak.md").write_text(text, encoding="utf-8")
+    figure(first, out / "soak.png")
     sys.stdout.write(text)
     ok = first.finite and second.digest == first.digest
     return 0 if ok else 1
