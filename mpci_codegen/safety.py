@@ -23,6 +23,7 @@ twice (C and NumPy) so that one checks the other:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,6 @@ __all__ = [
     "safety_for",
     "safety_metadata",
     "safety_from_metadata",
-    "pose_error",
     "check_poses",
     "saturate",
     "outside_limits",
@@ -131,46 +131,51 @@ def safety_from_metadata(data: dict) -> Safety:
     )
 
 
-def pose_error(T: np.ndarray) -> tuple[float, float]:
-    """``(max(|RᵀR − I|, |bottom row − [0 0 0 1]|), det R)`` of one 4×4 pose."""
-    R = T[:3, :3]
-    err = max(np.abs(R.T @ R - np.eye(3)).max(), np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max())
-    return float(err), float(np.linalg.det(R))
-
-
 def check_poses(name: str, T: np.ndarray, tol: float) -> None:
     """Raise :class:`InputError` unless every 4×4 block of ``T`` (4 × 4k) is a rigid transform."""
-    for i in range(T.shape[1] // 4):
-        err, det = pose_error(T[:, 4 * i : 4 * i + 4])
-        which = name if T.shape[1] == 4 else f"{name} pose {i + 1}"
+    k = T.shape[1] // 4
+    blocks = T.reshape(4, k, 4).transpose(1, 0, 2)  # (k, 4, 4)
+    R = blocks[:, :3, :3]
+    gram = np.matmul(R.transpose(0, 2, 1), R) - _EYE
+    det = np.linalg.det(R)
+    bottom = T[3] - _bottom_rows(k)
+    if max(-gram.min(), gram.max(), -bottom.min(), bottom.max()) <= tol and det.min() > 0:
+        return
+    for i in range(k):  # the first offending pose, named
+        which = name if k == 1 else f"{name} pose {i + 1}"
+        err = max(np.abs(gram[i]).max(), np.abs(bottom[4 * i : 4 * i + 4]).max())
         if not err <= tol:
             raise InputError(
                 f"{which} is not a rigid transform: max |RᵀR − I| or |bottom row − [0 0 0 1]| is {err:.3g}, "
                 f"the tolerance is {tol:g} (safety.pose_tolerance)"
             )
-        if not det > 0:
-            raise InputError(f"{which} has det R = {det:.3g}: a reflection, not a rotation")
+        if not det[i] > 0:
+            raise InputError(f"{which} has det R = {det[i]:.3g}: a reflection, not a rotation")
+
+
+_EYE = np.eye(3)
+
+
+@functools.lru_cache(maxsize=8)
+def _bottom_rows(k: int) -> np.ndarray:
+    """``[0 0 0 1]`` k times: the bottom rows of k poses side by side (read-only)."""
+    rows = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), k)
+    rows.setflags(write=False)
+    return rows
 
 
 def outside_limits(q: np.ndarray, safety: Safety) -> list[int]:
     """The joints whose measured position is outside ``[q_min, q_max]``."""
-    return [j for j in range(len(q)) if not (safety.q_min[j] <= q[j] <= safety.q_max[j])]
+    return np.flatnonzero(~((safety.q_min <= q) & (q <= safety.q_max))).tolist()
 
 
 def saturate(tau: np.ndarray, z: np.ndarray | None, z_next: np.ndarray | None, safety: Safety):
     """Clamp ``τ`` and apply conditional integration: ``(τ, z_next, saturated joints)``."""
-    tau = np.array(tau, dtype=float)
-    z_next = None if z_next is None else np.array(z_next, dtype=float)
-    hit = []
-    for j in range(len(tau)):
-        raw = tau[j]
-        if raw > safety.tau_max[j]:
-            tau[j] = safety.tau_max[j]
-        elif raw < -safety.tau_max[j]:
-            tau[j] = -safety.tau_max[j]
-        else:
-            continue
-        hit.append(j)
-        if z_next is not None and safety.anti_windup and (z_next[j] - z[j]) * raw > 0:
-            z_next[j] = z[j]
-    return tau, z_next, hit
+    raw = np.asarray(tau, dtype=float)
+    hit = (raw > safety.tau_max) | (raw < -safety.tau_max)
+    if not hit.any():
+        return raw, z_next, []
+    tau = np.clip(raw, -safety.tau_max, safety.tau_max)
+    if z_next is not None and safety.anti_windup:
+        z_next = np.where(hit & ((z_next - z) * raw > 0), z, z_next)
+    return tau, z_next, np.flatnonzero(hit).tolist()
