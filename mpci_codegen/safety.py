@@ -131,16 +131,41 @@ def safety_from_metadata(data: dict) -> Safety:
     )
 
 
+def _all_rigid(T: np.ndarray, tol: float) -> bool:
+    """The test of :func:`check_poses` on plain floats (a third of NumPy's time for a few poses)."""
+    r0, r1, r2, r3 = T.tolist()
+    for c in range(0, len(r0), 4):
+        a0, a1, a2 = r0[c], r1[c], r2[c]  # the columns a, b, c of R
+        b0, b1, b2 = r0[c + 1], r1[c + 1], r2[c + 1]
+        c0, c1, c2 = r0[c + 2], r1[c + 2], r2[c + 2]
+        err = max(
+            abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0),
+            abs(b0 * b0 + b1 * b1 + b2 * b2 - 1.0),
+            abs(c0 * c0 + c1 * c1 + c2 * c2 - 1.0),
+            abs(a0 * b0 + a1 * b1 + a2 * b2),
+            abs(a0 * c0 + a1 * c1 + a2 * c2),
+            abs(b0 * c0 + b1 * c1 + b2 * c2),
+            abs(r3[c]),
+            abs(r3[c + 1]),
+            abs(r3[c + 2]),
+            abs(r3[c + 3] - 1.0),
+        )
+        det = a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
+        if not (err <= tol and det > 0.0):
+            return False
+    return True
+
+
 def check_poses(name: str, T: np.ndarray, tol: float) -> None:
-    """Raise :class:`InputError` unless every 4×4 block of ``T`` (4 × 4k) is a rigid transform."""
+    """Raise :class:`InputError` unless every 4×4 block of ``T`` (4 × 4k, finite) is a rigid transform."""
+    if _all_rigid(T, tol):
+        return
     k = T.shape[1] // 4
     blocks = T.reshape(4, k, 4).transpose(1, 0, 2)  # (k, 4, 4)
     R = blocks[:, :3, :3]
     gram = np.matmul(R.transpose(0, 2, 1), R) - _EYE
     det = np.linalg.det(R)
     bottom = T[3] - _bottom_rows(k)
-    if max(-gram.min(), gram.max(), -bottom.min(), bottom.max()) <= tol and det.min() > 0:
-        return
     for i in range(k):  # the first offending pose, named
         which = name if k == 1 else f"{name} pose {i + 1}"
         err = max(np.abs(gram[i]).max(), np.abs(bottom[4 * i : 4 * i + 4]).max())
@@ -151,6 +176,11 @@ def check_poses(name: str, T: np.ndarray, tol: float) -> None:
             )
         if not det[i] > 0:
             raise InputError(f"{which} has det R = {det[i]:.3g}: a reflection, not a rotation")
+    worst = max(np.abs(gram).max(), np.abs(bottom).max())  # at the tolerance, rounded either side
+    raise InputError(
+        f"{name} is not a rigid transform: max |RᵀR − I| or |bottom row − [0 0 0 1]| is {worst:.3g}, "
+        f"at the tolerance {tol:g} (safety.pose_tolerance)"
+    )
 
 
 _EYE = np.eye(3)
