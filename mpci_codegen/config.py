@@ -161,6 +161,11 @@ class ControllerConfig:
         object.__setattr__(self, "laws", tuple(law for law in LAW_NAMES if law in laws))
         if self.precision not in ("double", "float"):
             raise ConfigError(f["precision"], f'must be "double" or "float", got {self.precision!r}')
+        big = float(np.finfo(np.float32).max)
+        if self.precision == "float" and isinstance(self.torque_limit, tuple) and max(self.torque_limit) > big:
+            raise ConfigError(
+                f["torque_limit"], f'a float build holds limits up to {big:.3g} N·m; use "none" for no limit'
+            )
 
         prefix = self.prefix or (f"mpci_{self.robot}" if self.robot else f"mpci_{Path(self.urdf or '').stem}")
         if not isinstance(prefix, str) or not _C_IDENT.match(prefix):

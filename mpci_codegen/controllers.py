@@ -41,11 +41,25 @@ class _Limited:
         self.backend = backend
         self.n = backend.n
         self.safety = backend.safety if safety is None else safety
+        if not isinstance(self.safety, Safety):
+            raise InputError(
+                f"{type(self).__name__} needs a mpci_codegen.safety.Safety (the backend has none: "
+                "generate a controller law, not only rnea/fk)"
+                if self.safety is None
+                else f"safety must be a mpci_codegen.safety.Safety, got {type(self.safety).__name__}"
+            )
         self.saturated: list[int] = []  # joints whose torque was clamped at the last step
         self.outside: list[int] = []  # joints outside the URDF limits at the last step
 
-    def _limit(self, q, tau, z=None, z_next=None):
-        """Clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``."""
+    def _limit(self, q, tau, z=None, z_next=None, *more):
+        """Refuse a non-finite result, clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``.
+
+        ``more``: further outputs of the law (``qd_next``) that must be finite too. As the C
+        step's ``MPCI_ERR_NONFINITE_OUTPUT``, a NaN or Inf raises before any state changes.
+        """
+        for name, value in (("tau", tau), ("z_next", z_next), *(("qd_next", x) for x in more)):
+            if value is not None and not np.all(np.isfinite(value)):
+                raise InputError(f"the law produced NaN or Inf in {name} ({np.asarray(value)}): nothing was changed")
         self.outside = outside_limits(np.asarray(q, dtype=float), self.safety)
         if self.outside:
             names = ", ".join(str(j + 1) for j in self.outside)
@@ -116,7 +130,7 @@ class TaskNIK(_TaskController):
     def step(self, q, dq, T_preview) -> np.ndarray:
         """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
         tau, z_next, qd_next = self.backend.task_nik(q, dq, T_preview, self._prev(q), self.z)
-        tau, self.z = self._limit(q, tau, self.z, z_next)
+        tau, self.z = self._limit(q, tau, self.z, z_next, qd_next)
         self.qd_prev = qd_next
         return tau
 
@@ -142,7 +156,7 @@ class TaskIK(_TaskController):
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m]; ``T_now`` is T_d(k) (4×4), ``T_preview`` T_d(k+1)…T_d(k+p) (4 × 4p)."""
         tau, z, qd, missed = self.backend.task_ik(q, dq, T_now, T_preview, self._prev(q), self.z)
-        tau, self.z = self._limit(q, tau, self.z, z)
+        tau, self.z = self._limit(q, tau, self.z, z, qd)
         self.qd_prev = qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
         self._report(np.shape(T_preview)[1] // 4 + 1)

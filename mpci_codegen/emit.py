@@ -256,7 +256,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
             "upper": robot.upper.tolist(),
         },
         "gains": asdict(gains),
-        "safety": safety_metadata(safety_for(cfg, robot)),
+        "safety": safety_metadata(safety_for(cfg, robot)) if stateful.laws_from(signatures, cfg.prefix) else None,
         "functions": signatures,
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
@@ -277,40 +277,33 @@ def _stateful_files(robot: RobotModel, cfg: ControllerConfig, signatures: dict, 
 
     laws = stateful.laws_from(signatures, cfg.prefix)
     n = robot.n
-    if n > 32:
+    if laws and n > 32:
         raise CodegenError(f"robot {robot.name!r} has {n} joints: the stateful API's joint bit masks hold 32")
-    safety = safety_for(cfg, robot)
+    safety = safety_for(cfg, robot) if laws else None
     inputs = stateful.example_inputs(Reference(robot, cfg), cfg.dt, cfg.p)
     data, body = stateful.example_main(laws, inputs, n, cfg.precision)
     cpu, fpu, machine = FIRMWARE[cfg.precision]
-    helper_values = dict(
-        prefix=cfg.prefix,
-        n=n,
-        constants=stateful.constants(cfg.prefix, safety, cfg.precision),
-        rigid=stateful.rigid_check(
-            (tdir / "ctrl_rigid.c.in").read_text(encoding="utf-8"), laws, cfg.prefix, safety, cfg.precision
-        ),
-    )
-    helpers = Template((tdir / "ctrl_helpers.c.in").read_text(encoding="utf-8")).substitute(helper_values)
+    helpers = ""
+    if laws:
+        helper_values = dict(
+            prefix=cfg.prefix,
+            n=n,
+            constants=stateful.constants(cfg.prefix, safety, cfg.precision),
+            rigid=stateful.rigid_check(
+                (tdir / "ctrl_rigid.c.in").read_text(encoding="utf-8"), laws, cfg.prefix, safety, cfg.precision
+            ),
+        )
+        helpers = Template((tdir / "ctrl_helpers.c.in").read_text(encoding="utf-8")).substitute(helper_values)
     values = dict(
         fields,
-        helpers=helpers if laws else "",
+        helpers=helpers,
         real=cfg.precision,
         guard=f"{cfg.prefix.upper()}_CTRL_H",
         PREFIX=cfg.prefix.upper(),
         declarations=stateful.declarations(laws, n),
         implementations=stateful.implementations(laws, n),
-        pose_tol=f"{safety.pose_tolerance:g}",
-        tau_limit_doc=(
-            "the URDF effort limits"
-            if cfg.torque_limit == "urdf"
-            else "INFINITY (no limit)"
-            if cfg.torque_limit == "none"
-            else "the configured values"
-        )
-        + " ("
-        + ", ".join(f"{x:g}" for x in safety.tau_max)
-        + ")",
+        pose_tol=f"{safety.pose_tolerance:g}" if safety else "-",
+        tau_limit_doc=_tau_limit_doc(cfg, safety),
         body=body,
         cpu=cpu,
         fpu=fpu,
@@ -324,6 +317,15 @@ def _stateful_files(robot: RobotModel, cfg: ControllerConfig, signatures: dict, 
     inputs_h = f"/* The recorded input sequence of example_main.c (mpci-codegen {__version__}). */\n" + data
     out["example_inputs.h"] = to_single_precision(inputs_h) if cfg.precision == "float" else inputs_h
     return out
+
+
+def _tau_limit_doc(cfg: ControllerConfig, safety) -> str:
+    if safety is None:
+        return "-"
+    source = {"urdf": "the URDF effort limits", "none": "INFINITY (no limit)"}.get(
+        cfg.torque_limit, "the configured values"
+    )
+    return source + " (" + ", ".join(f"{x:g}" for x in safety.tau_max) + ")"
 
 
 def load_metadata(folder: str | os.PathLike) -> dict:

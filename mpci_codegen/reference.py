@@ -13,6 +13,8 @@ The functions have the same signatures as the generated C (see
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 
@@ -47,8 +49,11 @@ class Reference:
         self.C = np.kron(integral_coefficients(p).reshape(p, 1), np.eye(n))
         self.G_theta, self.G_w = weight_matrices(n, cfg.gamma_theta, cfg.gamma_w)
         self.H = hessian(self.A, self.G_theta, self.G_w)
-        #: The torque, joint and pose limits of the configuration (:mod:`mpci_codegen.safety`).
-        self.safety = safety_for(cfg, robot)
+
+    @functools.cached_property
+    def safety(self):
+        """The torque, joint and pose limits of the configuration (:mod:`mpci_codegen.safety`)."""
+        return safety_for(self.cfg, self.robot)
 
     # -- dynamics -----------------------------------------------------------------
     def rnea(self, q, dq, ddq) -> np.ndarray:

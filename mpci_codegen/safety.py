@@ -64,6 +64,30 @@ class Safety:
     q_max: np.ndarray
     pose_tolerance: float
 
+    def __post_init__(self) -> None:
+        tau_max = np.array(self.tau_max, dtype=float).reshape(-1)
+        q_min = np.array(self.q_min, dtype=float).reshape(-1)
+        q_max = np.array(self.q_max, dtype=float).reshape(-1)
+        n = tau_max.size
+        if q_min.size != n or q_max.size != n:
+            raise InputError(
+                f"Safety: tau_max, q_min and q_max need one value per joint, got {n}, {q_min.size}, {q_max.size}"
+            )
+        if not np.all(tau_max > 0):  # NaN fails too
+            raise InputError(
+                f"Safety.tau_max: every torque limit must be a number > 0 [N·m] (inf for none), got {tau_max}"
+            )
+        if np.isnan(q_min).any() or np.isnan(q_max).any() or not np.all(q_min <= q_max):
+            raise InputError(f"Safety: joint limits need q_min <= q_max (±inf for none), got {q_min} and {q_max}")
+        tol = self.pose_tolerance
+        if not (isinstance(tol, (int, float)) and 0 < tol < 0.1):
+            raise InputError(f"Safety.pose_tolerance must be a number in (0, 0.1), got {tol!r}")
+        for name, value in (("tau_max", tau_max), ("q_min", q_min), ("q_max", q_max)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "anti_windup", bool(self.anti_windup))
+        object.__setattr__(self, "pose_tolerance", float(tol))
+
 
 def safety_for(cfg, robot) -> Safety:
     """The :class:`Safety` of a configuration for its loaded robot.
@@ -116,11 +140,12 @@ def safety_metadata(safety: Safety) -> dict:
     }
 
 
-def safety_from_metadata(data: dict) -> Safety:
-    """The inverse of :func:`safety_metadata`."""
+def safety_from_metadata(data: dict, precision: str = "double") -> Safety:
+    """The inverse of :func:`safety_metadata`; a float build's limits rounded to float as in its C."""
 
     def vec(x, inf):
-        return np.array([inf if v is None else v for v in x], dtype=float)
+        out = np.array([inf if v is None else v for v in x], dtype=float)
+        return out.astype(np.float32).astype(float) if precision == "float" else out
 
     return Safety(
         vec(data["tau_max"], np.inf),

@@ -127,8 +127,10 @@ def declarations(laws: list[StatefulLaw], n: int) -> str:
             f"  casadi_real tau_max[{n}];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */"
         )
         fields.append("  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */")
-        fields.append("  unsigned long saturated;   /* bit j: tau_j was clamped at the last step */")
-        fields.append("  unsigned long outside;     /* bit j: q_j was outside the URDF limits at the last step */")
+        fields.append("  unsigned long saturated;   /* bit j: tau_j was clamped by the last step (0 after an error) */")
+        fields.append(
+            "  unsigned long outside;     /* bit j: q_j outside the URDF limits at the last step (0 after an error) */"
+        )
         fields.append(f"  casadi_int iw[{s}_SZ_IW > 0 ? {s}_SZ_IW : 1];")
         fields.append(f"  casadi_real w[{s}_SZ_W > 0 ? {s}_SZ_W : 1];")
         params = "".join(f", const casadi_real {nm}[{sz}]" for nm, sz in sl.user_inputs)
@@ -212,7 +214,7 @@ def implementations(laws: list[StatefulLaw], n: int) -> str:
                 commits.append(f"  {p}_copy(c->{UPDATES[nm]}, {var}, {sz});")
         if "qd_prev" in state:
             commits.append("  c->has_qd_prev = 1;")
-        commits.append("  c->outside = outside;")
+        commits.append("  c->outside = outside;")  # set only on success, like the state
         flags = ["(c->saturated ? MPCI_WARN_SATURATED : 0)", "(outside ? MPCI_WARN_JOINT_LIMIT : 0)"]
         if sl.law == "task_ik":
             commits.append("  c->unreachable = (int)out_unreachable[0];")
@@ -241,6 +243,8 @@ int {s}_step({s}_ctrl* c{params}, casadi_real tau[{n}]) {{
   casadi_real* res[{s}_SZ_RES];
   unsigned long outside;
   if ({null_checks}) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
   if ({finite}) {{
     {p}_zero(tau, {n});
     return MPCI_ERR_NONFINITE_INPUT;

@@ -113,7 +113,8 @@ class _CState:
                 check_poses(name, arrays[-1], self.lib.safety.pose_tolerance)
         status, tau = self.step_raw(*arrays)
         if status < 0:
-            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {_MEANING[status]}")
+            meaning = _MEANING.get(status, "an unknown error")
+            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {meaning}")
         if status & STATUS["WARN_JOINT_LIMIT"]:
             joints = self.bits("outside")
             warnings.warn(
@@ -131,9 +132,13 @@ class _CState:
 
     def set_torque_limit(self, tau_max) -> None:
         """``<prefix>_<law>_set_torque_limit``: limits [N·m], each > 0 (``inf``: none)."""
-        arr = _to_c(np.asarray(tau_max, dtype=float).reshape(-1), self.dtype)
-        if arr.shape != (self.lib.n,):
+        values = np.asarray(tau_max, dtype=float).reshape(-1)
+        if values.shape != (self.lib.n,):
             raise InputError(f"tau_max must have shape ({self.lib.n},), got {np.shape(tau_max)}")
+        big = np.finfo(self.dtype).max
+        if np.any(np.isfinite(values) & (values > big)):
+            raise InputError(f"torque limits above {big:.3g} do not fit the C's {self.lib.precision}: use inf for none")
+        arr = _to_c(values, self.dtype)
         fn = getattr(self.lib._lib, f"{self.lib.prefix}_{self.law}_set_torque_limit")
         fn.restype = ctypes.c_int
         status = fn(ctypes.byref(self.struct), arr.ctypes.data_as(self.ptr))
@@ -152,9 +157,26 @@ def _flags(ctrl, result) -> np.ndarray:
 
 
 def _apply_safety(ctrl) -> None:
-    """Write the controller's :class:`~mpci_codegen.safety.Safety` into the C struct (after init)."""
-    ctrl.c.set_torque_limit(ctrl.safety.tau_max)
-    ctrl.c.struct.anti_windup = int(ctrl.safety.anti_windup)
+    """Write the controller's :class:`~mpci_codegen.safety.Safety` into the C struct (after init).
+
+    Only the torque limits and anti-windup are run-time fields of the struct; the joint
+    limits and the pose tolerance are compiled into the C, so a ``Safety`` that differs from
+    the library's there is refused rather than silently half-applied.
+    """
+    own, built = ctrl.safety, ctrl.c.lib.safety
+    for name in ("q_min", "q_max"):
+        if not np.array_equal(getattr(own, name), getattr(built, name)):
+            raise InputError(
+                f"the stateful C controller has its joint limits compiled in ({name} = {getattr(built, name)}): "
+                "change [safety] joint_limits and regenerate, or use the Python controller"
+            )
+    if own.pose_tolerance != built.pose_tolerance:
+        raise InputError(
+            f"the stateful C controller has its pose tolerance compiled in ({built.pose_tolerance:g}): "
+            "change [safety] pose_tolerance and regenerate, or use the Python controller"
+        )
+    ctrl.c.set_torque_limit(own.tau_max)
+    ctrl.c.struct.anti_windup = int(own.anti_windup)
 
 
 def _shapes(lib, names):

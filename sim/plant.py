@@ -123,6 +123,8 @@ class Plant:
         self.limit = np.asarray(robot.effort_limit, dtype=float)
         self._site = self.model.site(robot.frame).id
         self._damping = self.model.dof_damping.copy()
+        self._stiffness = self.model.jnt_stiffness.copy()
+        self._spring = self.model.qpos_spring.copy()
         self.reset(np.zeros(robot.n))
 
     @property
@@ -172,8 +174,9 @@ class Plant:
         self.model.dof_damping[joint] = self._damping[joint] + damping
 
     def release(self) -> None:
-        """Remove every :meth:`hold`."""
-        self.model.jnt_stiffness[:] = 0.0
+        """Remove every :meth:`hold`: the model's own stiffness, spring position and damping."""
+        self.model.jnt_stiffness[:] = self._stiffness
+        self.model.qpos_spring[:] = self._spring
         self.model.dof_damping[:] = self._damping
 
     def apply(self, tau, duration: float) -> np.ndarray:

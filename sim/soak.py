@@ -8,7 +8,7 @@ mismatch (payload, ×1.1 masses, damping) plus Gaussian noise on the measured q 
 :func:`soak` records per pass (20 s) the largest position and rotation errors, the
 largest ``|z|`` and the saturated steps; the checks are that nothing is NaN, the integral
 stays bounded, the error of the last passes stays within the first pass's bound (no
-drift), and a rerun with the same seed gives the same bits. ``python -m sim.soak``
+drift), and a rerun with the same seed, in a new process, gives the same bits. ``python -m sim.soak``
 (``make soak``) runs 30 minutes of simulated time and writes ``results/soak.{json,md,png}``.
 
 Units: s, rad, m, rad·s.
@@ -20,6 +20,7 @@ import argparse
 import dataclasses
 import hashlib
 import json
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -125,7 +126,7 @@ def summary(result: SoakResult, rerun: SoakResult | None = None) -> str:
     lines = [
         f"{result.duration:.0f} s simulated ({result.passes} passes of the F, back and forth) in "
         f"{result.wall:.0f} s: all values finite: {'yes' if result.finite else 'NO'}; "
-        + (f"rerun identical: {'yes' if rerun.digest == result.digest else 'NO'}." if rerun else ""),
+        + (f"rerun in a new process identical: {'yes' if rerun.digest == result.digest else 'NO'}." if rerun else ""),
         "",
         "| | first pass | later passes (max) |",
         "|---|---|---|",
@@ -162,19 +163,32 @@ def figure(result: SoakResult, path) -> None:
     plt.close(fig)
 
 
+def rerun_digest(duration: float, generated: str = "generated") -> str:
+    """The digest of the same soak run in a fresh Python process (library loaded anew)."""
+    cmd = [sys.executable, "-m", "sim.soak", "--seconds", repr(duration), "--generated", str(generated), "--digest"]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return out.stdout.strip().splitlines()[-1]
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sim.soak [--minutes 30] [--out results]``: the long soak, run twice."""
+    """``python -m sim.soak [--minutes 30] [--out results]``: the long soak, and its rerun in a new process."""
     from .experiments import Setup
 
     parser = argparse.ArgumentParser(prog="python -m sim.soak", description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="simulated time [min] (default 30)")
+    parser.add_argument("--seconds", type=float, help="simulated time [s], instead of --minutes")
     parser.add_argument("--out", default="results")
     parser.add_argument("--generated", default="generated")
+    parser.add_argument("--digest", action="store_true", help="only print the run's digest")
     args = parser.parse_args(argv)
     setup = Setup(generated=args.generated)
-    duration = round(args.minutes * 60.0 / setup.scenario_f.duration) * setup.scenario_f.duration
+    seconds = args.seconds if args.seconds is not None else args.minutes * 60.0
+    duration = round(seconds / setup.scenario_f.duration) * setup.scenario_f.duration
     first = soak(setup, duration)
-    second = soak(setup, duration)
+    if args.digest:
+        sys.stdout.write(first.digest + "\n")
+        return 0
+    second = SoakResult(**{**dataclasses.asdict(first), "digest": rerun_digest(duration, args.generated)})
     text = summary(first, second)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -81,14 +81,15 @@ def test_stateful_step_refuses_a_pose_that_is_not_rigid(lib, ref, how):
         ctrl.step(q, dq, _bent(T_preview, 2, how))
 
 
-def test_pose_tolerance_boundary(lib, ref):
-    """A deviation of half the tolerance is accepted, twice the tolerance refused (1e-6 in double)."""
+@pytest.mark.parametrize(("factor", "accepted"), [(0.5, True), (0.9, True), (1.1, False), (2.0, False)])
+def test_pose_tolerance_boundary(lib, ref, factor, accepted):
+    """R scaled by (1 + ε) has |RᵀR − I| = 2ε + ε²: set to a factor of the tolerance (1e-6 in double)."""
     q, dq, T_preview = _nik_inputs(ref, 1)
     tol = lib.safety.pose_tolerance
     assert tol == 1e-6
-    ctrl = StatefulTaskNIK(lib)
-    assert ctrl.c.step_raw(q, dq, _bent(T_preview, 0, "sheared", 0.5 * tol))[0] >= 0
-    assert ctrl.c.step_raw(q, dq, _bent(T_preview, 0, "sheared", 2.0 * tol))[0] == STATUS["ERR_BAD_POSE"]
+    eps = np.sqrt(1.0 + factor * tol) - 1.0  # (1 + ε)² − 1 = factor · tol
+    status = StatefulTaskNIK(lib).c.step_raw(q, dq, _bent(T_preview, 0, "scaled", eps))[0]
+    assert (status >= 0) if accepted else (status == STATUS["ERR_BAD_POSE"])
 
 
 def test_task_ik_checks_t_now_too(lib, ref):
@@ -198,6 +199,50 @@ def test_infinite_limit_means_no_clamp(lib, ref):
     tau = ctrl.step(q, dq, T_preview)
     raw = lib.task_nik(q, dq, T_preview, q, np.zeros(6))[0]
     assert np.array_equal(tau, raw) and ctrl.saturated == []
+
+
+def test_python_controllers_refuse_a_non_finite_law_output(lib, ref):
+    """As the C step's MPCI_ERR_NONFINITE_OUTPUT: a finite but huge dq overflows the law."""
+    q, _, qd_now, qd_preview, _ = sample("joint_mpci", ref, np.random.default_rng(10))
+    ctrl = JointMPCI(lib)
+    with pytest.raises(InputError, match=r"^the law produced NaN or Inf in tau"):
+        ctrl.step(q, np.full(6, 1e200), qd_now, qd_preview)
+    assert np.array_equal(ctrl.z, np.zeros(6))  # nothing was changed
+    status, tau = StatefulJointMPCI(lib).c.step_raw(q, np.full(6, 1e200), qd_now, qd_preview)
+    assert status == STATUS["ERR_NONFINITE_OUTPUT"] and np.all(tau == 0.0)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"tau_max": np.full(6, -5.0)}, r"^Safety\.tau_max: every torque limit must be a number > 0"),
+        ({"tau_max": np.array([1, 1, 1, 1, 1, np.nan])}, r"^Safety\.tau_max: every torque limit must be a number > 0"),
+        ({"q_min": np.full(6, 1.0), "q_max": np.zeros(6)}, r"^Safety: joint limits need q_min <= q_max"),
+        ({"tau_max": np.ones(5)}, r"^Safety: tau_max, q_min and q_max need one value per joint, got 5, 6, 6$"),
+        ({"pose_tolerance": 0.0}, r"^Safety\.pose_tolerance must be a number in \(0, 0\.1\), got 0\.0$"),
+    ],
+)
+def test_bad_safety_values_are_refused(lib, change, message):
+    with pytest.raises(InputError, match=message):
+        dataclasses.replace(lib.safety, **change)
+
+
+def test_stateful_controller_refuses_limits_compiled_into_its_c(lib):
+    wider = dataclasses.replace(lib.safety, q_min=np.full(6, -np.inf), q_max=np.full(6, np.inf))
+    with pytest.raises(InputError, match=r"^the stateful C controller has its joint limits compiled in"):
+        StatefulJointMPCI(lib, safety=wider)
+    looser = dataclasses.replace(lib.safety, pose_tolerance=1e-3)
+    with pytest.raises(InputError, match=r"^the stateful C controller has its pose tolerance compiled in \(1e-06\)"):
+        StatefulTaskNIK(lib, safety=looser)
+
+
+def test_flags_describe_the_last_call(lib, ref):
+    q, dq, qd_now, qd_preview, _ = sample("joint_mpci", ref, np.random.default_rng(11))
+    ctrl = StatefulJointMPCI(lib)
+    ctrl.c.set_torque_limit(np.full(6, 1e-3))
+    assert ctrl.c.step_raw(q, dq, qd_now, qd_preview)[0] & STATUS["WARN_SATURATED"]
+    assert ctrl.c.step_raw(np.full(6, np.nan), dq, qd_now, qd_preview)[0] == STATUS["ERR_NONFINITE_INPUT"]
+    assert ctrl.c.bits("saturated") == [] and ctrl.c.bits("outside") == []
 
 
 def test_python_controller_over_the_reference_saturates_like_c(lib, ref):

@@ -4,13 +4,12 @@ import numpy as np
 import pytest
 
 from sim.experiments import Setup
-from sim.soak import soak
+from sim.soak import rerun_digest, soak
 
 
 @pytest.fixture(scope="module")
 def runs():
-    setup = Setup()
-    return soak(setup, 80.0), soak(setup, 80.0)
+    return soak(Setup(), 80.0), rerun_digest(80.0)
 
 
 def test_soak_stays_finite_and_does_not_drift(runs):
@@ -23,5 +22,6 @@ def test_soak_stays_finite_and_does_not_drift(runs):
 
 
 def test_soak_rerun_is_bitwise_identical(runs):
-    first, second = runs
-    assert first.digest == second.digest
+    """The same 80 s in a new Python process (the C library loaded anew, MuJoCo and the noise reseeded)."""
+    first, digest = runs
+    assert len(digest) == 64 and first.digest == digest

@@ -111,8 +111,9 @@ SINGULAR_PATHS = {
 def test_nik_along_a_path_through_a_singularity(lib, ref, kind):
     """The generated task_nik tracks poses fk(q(s)) across the singularity (θ(k+1) = qd_next(k)).
 
-    Every step is finite and within the damped least-squares bound ‖Δθ‖ ≤ ‖V_b‖/(2λ); the
-    path really reaches σ_min(J_b) < 1e-3, and the chain is back on the path after it.
+    Every step is finite, within the damped least-squares bound ‖Δθ‖ ≤ ‖V_b‖/(2λ), and equal
+    to the NumPy reference's step (Pinocchio's Jacobian and log, NumPy's solve) within 1e-9
+    rad; the path really reaches σ_min(J_b) < 1e-3, and the chain is back on the path after it.
     """
     import pinocchio as pin
 
@@ -129,6 +130,7 @@ def test_nik_along_a_path_through_a_singularity(lib, ref, kind):
         twist = pin.log6(pin.SE3(ref.fk(q)).inverse() * pin.SE3(poses[k + 1])).vector
         worst = max(worst, np.linalg.norm(qd_next - q) * 2 * lam / np.linalg.norm(twist))
         smallest = min(smallest, np.linalg.svd(ref.body_jacobian(q), compute_uv=False)[-1])
+        assert np.abs(qd_next - ref.nik_preview(q, T_preview)[:, 0]).max() <= 1e-9
         q = qd_next
     assert worst <= 1.0 + 1e-9
     assert smallest < 1e-3
@@ -156,6 +158,7 @@ def test_steps_at_the_singular_pose_are_bounded_for_any_request(lib, ref, kind):
         assert np.all(np.isfinite(tau)) and np.all(np.isfinite(qd_next))
         twist = pin.log6(T.inverse() * poses[1]).vector
         assert np.linalg.norm(qd_next - q) <= np.linalg.norm(twist) / (2 * lam) * (1 + 1e-9)
+        assert np.abs(qd_next - ref.nik_preview(q, T_preview)[:, 0]).max() <= 1e-9
 
 
 def test_controller_keeps_qd_prev_and_z(lib, ref):

@@ -16,6 +16,8 @@
  * below; a NULL input is read as zeros, a NULL output is skipped. iw and w are work arrays
  * of NAME_SZ_IW and NAME_SZ_W elements (0 here: pass NULL); mem is 0. Returns 0.
  * Every function is pure: the integral state z is passed in and returned, never kept.
+ * These raw functions check nothing (NaN in gives NaN out, poses are used as given, torques
+ * are not clamped): mpci_ur5_ctrl.h is the checked, saturating API over them.
  *
  * Units: q [rad], dq [rad/s], ddq [rad/s^2], z [rad*s], tau [N*m], T: rotation and
  * position [m]. Matrices are column-major; qd_preview column i (i = 1..p) is theta_d(k+i).

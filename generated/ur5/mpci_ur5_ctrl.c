@@ -121,6 +121,8 @@ int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], 
   casadi_real* res[mpci_ur5_joint_mpc_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !qd_preview) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
       !mpci_ur5_all_finite(qd_preview, 30)) {
@@ -171,6 +173,8 @@ int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6]
   casadi_real* res[mpci_ur5_joint_mpci_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
       !mpci_ur5_all_finite(qd_now, 6) ||
@@ -230,6 +234,8 @@ int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], co
   casadi_real* res[mpci_ur5_task_nik_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
       !mpci_ur5_all_finite(T_preview, 80)) {
@@ -298,6 +304,8 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], cons
   casadi_real* res[mpci_ur5_task_ik_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !T_now || !T_preview) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
   if (!mpci_ur5_all_finite(q, 6) ||
       !mpci_ur5_all_finite(dq, 6) ||
       !mpci_ur5_all_finite(T_now, 16) ||
