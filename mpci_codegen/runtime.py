@@ -21,7 +21,7 @@ import numpy as np
 
 from .config import LAW_NAMES
 from .emit import load_metadata
-from .errors import CodegenError, CompileError
+from .errors import CodegenError, CompileError, InputError
 from .inputs import as_input
 from .safety import check_poses, safety_from_metadata
 
@@ -139,6 +139,12 @@ class _CFunction:
         if status != 0:  # pragma: no cover - CasADi SX functions always return 0
             raise CodegenError(f"{self.symbol} returned status {status}")
         outs = [np.array(o[:, 0], dtype=float) if o.shape[1] == 1 else np.array(o, dtype=float) for o in self._out]
+        for (name, _), out in zip(self.outputs, outs, strict=True):
+            if not np.isfinite(out).all():
+                raise InputError(
+                    f"{self.symbol} produced NaN or Inf in {name} from finite inputs: an input is too large "
+                    "for the law (rad, rad/s and m of a real arm are fine)"
+                )
         return outs[0] if len(outs) == 1 else tuple(outs)
 
 

@@ -204,10 +204,16 @@ def test_infinite_limit_means_no_clamp(lib, ref):
 def test_python_controllers_refuse_a_non_finite_law_output(lib, ref):
     """As the C step's MPCI_ERR_NONFINITE_OUTPUT: a finite but huge dq overflows the law."""
     q, _, qd_now, qd_preview, _ = sample("joint_mpci", ref, np.random.default_rng(10))
-    ctrl = JointMPCI(lib)
-    with pytest.raises(InputError, match=r"^the law produced NaN or Inf in tau"):
-        ctrl.step(q, np.full(6, 1e200), qd_now, qd_preview)
-    assert np.array_equal(ctrl.z, np.zeros(6))  # nothing was changed
+    huge = np.full(6, 1e200)
+    with pytest.raises(InputError, match=r"^mpci_ur5_joint_mpci produced NaN or Inf in tau from finite inputs"):
+        lib.joint_mpci(q, huge, qd_now, qd_preview, np.zeros(6))  # the raw runtime function
+    for backend in (lib, ref):
+        ctrl = JointMPCI(backend)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # NumPy's overflow, in the reference
+            with pytest.raises(InputError, match=r"produced NaN or Inf in tau"):
+                ctrl.step(q, huge, qd_now, qd_preview)
+        assert np.array_equal(ctrl.z, np.zeros(6))  # nothing was changed
     status, tau = StatefulJointMPCI(lib).c.step_raw(q, np.full(6, 1e200), qd_now, qd_preview)
     assert status == STATUS["ERR_NONFINITE_OUTPUT"] and np.all(tau == 0.0)
 
