@@ -240,6 +240,12 @@ def run_experiments(
             exp_c = {name: np.array([exp_coords(T) for T in tr.T]) for name, tr in runs.items()}
             task_figures(runs, errors, conversion, times, exp_d, exp_c, out, plant)
         log(f"scenario F, {plant} plant: {time.perf_counter() - t0:.1f} s")
+    if figures:
+        from .windup import windup_experiment
+
+        t0 = time.perf_counter()
+        metrics["windup"] = windup_experiment(setup, out)
+        log(f"hold and release (anti-windup): {time.perf_counter() - t0:.1f} s")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     (out / "summary.md").write_text(summary_markdown(metrics), encoding="utf-8")
     if animation:

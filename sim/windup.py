@@ -25,7 +25,7 @@ from .closed_loop import Trace, run
 from .plant import NOMINAL, Plant
 from .scenarios import JointScenario, scenario_j
 
-__all__ = ["HoldResult", "hold_and_release"]
+__all__ = ["HoldResult", "hold_and_release", "windup_experiment"]
 
 
 @dataclass(frozen=True)
@@ -79,3 +79,45 @@ def hold_and_release(
     overshoot = float(np.max(trace.q[:-1][released, joint] - target[joint]))
     saturated = int(np.sum(np.abs(trace.tau[:, joint]) >= limit))
     return HoldResult(trace, overshoot, float(np.abs(trace.z[:, joint]).max()), saturated)
+
+
+def windup_experiment(setup, out, holds=(1.0, 3.0)) -> dict:
+    """Hold 1 s and 3 s, with and without anti-windup, on the stateful C: ``windup.png`` and figures.
+
+    Returns ``{"hold_1s_anti_windup": {"overshoot_rad": …, "z_max": …}, …}``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mpci_codegen.stateful_runtime import StatefulJointMPCI
+
+    cfg = setup.cfg
+    results, metrics = {}, {}
+    for hold in holds:
+        for aw in (True, False):
+            res = hold_and_release(setup.lib, setup.robot, cfg.dt, cfg.p, hold, aw, controller_class=StatefulJointMPCI)
+            results[hold, aw] = res
+            key = f"hold_{hold:g}s_{'anti_windup' if aw else 'no_anti_windup'}"
+            metrics[key] = {"overshoot_rad": res.overshoot, "z_max": res.z_max, "saturated_steps": res.saturated_steps}
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    colours = {True: "tab:blue", False: "tab:red"}
+    for (hold, aw), res in results.items():
+        tr = res.trace
+        style = "-" if hold == max(holds) else ":"
+        label = f"held {hold:g} s, {'anti-windup' if aw else 'no anti-windup'}"
+        axes[0].plot(tr.t, tr.q[:, 3] - tr.qd[-1, 3], style, color=colours[aw], label=label, lw=1.2)
+        axes[1].plot(tr.t[:-1], tr.z[:, 3], style, color=colours[aw], lw=1.2)
+    axes[0].axhline(0.0, color="k", lw=0.6)
+    axes[0].set_ylabel("θ4 − θd4 [rad]")
+    axes[1].set_ylabel("z4 [rad·s]")
+    axes[1].set_xlabel("t [s] (the joint is released at the end of its hold)")
+    axes[0].legend(fontsize=8, loc="upper right")
+    axes[0].set_title("Wrist 1 held against a 5 N·m limit, then released (MPC-I, stateful C)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "windup.png", dpi=110)
+    plt.close(fig)
+    return metrics
