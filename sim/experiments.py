@@ -186,6 +186,21 @@ def summary_markdown(metrics: dict) -> str:
         "Largest joint difference over the whole run [rad]: " + ", ".join(f"{k} {v:.1e}" for k, v in a.items()),
         "",
     ]
+    if "windup" in metrics:
+        w = metrics["windup"]
+        lines += [
+            "## Hold and release: wrist 1 held 0.5 rad short against a 5 N·m limit (not in the paper)",
+            "",
+            "| hold | overshoot, anti-windup [rad] | overshoot, without [rad] | max abs z, anti-windup / without [rad·s] |",
+            "|---|---|---|---|",
+        ]
+        for hold in sorted({k.split("_")[1] for k in w}):
+            a, b = w[f"hold_{hold}_anti_windup"], w[f"hold_{hold}_no_anti_windup"]
+            lines.append(
+                f"| {hold} | {_fmt(a['overshoot_rad'])} | {_fmt(b['overshoot_rad'])} | "
+                f"{_fmt(a['z_max'])} / {_fmt(b['z_max'])} |"
+            )
+        lines.append("")
     return "\n".join(lines)
 
 
