@@ -191,7 +191,8 @@ def summary_markdown(metrics: dict) -> str:
         lines += [
             "## Hold and release: wrist 1 held 0.5 rad short against a 5 N·m limit (not in the paper)",
             "",
-            "| hold | overshoot, anti-windup [rad] | overshoot, without [rad] | max abs z, anti-windup / without [rad·s] |",
+            "| hold | overshoot, anti-windup [rad] | overshoot, without [rad] "
+            "| max abs z, anti-windup / without [rad·s] |",
             "|---|---|---|---|",
         ]
         for hold in sorted({k.split("_")[1] for k in w}):
