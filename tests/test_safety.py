@@ -285,3 +285,38 @@ def test_anti_windup_bounds_the_overshoot_after_a_hold(holds):
 def test_anti_windup_run_settles(holds):
     final = holds[3.0, True].trace
     assert np.isfinite(final.q).all() and abs(final.q[-1, 3] - final.qd[-1, 3]) < 1e-3
+
+
+# ----------------------------------------------------------------------------- float build
+
+
+@pytest.fixture(scope="module")
+def lib_f32(cache, monkeypatch_module):
+    from conftest import GENERATED
+
+    from mpci_codegen.runtime import GeneratedLibrary
+
+    monkeypatch_module.setenv("MPCI_CACHE_DIR", str(cache))
+    return GeneratedLibrary(GENERATED / "ur5_f32")
+
+
+@pytest.fixture(scope="module")
+def monkeypatch_module():
+    with pytest.MonkeyPatch.context() as mp:
+        yield mp
+
+
+def test_float_build_applies_the_same_rules(lib_f32, ref):
+    """The float stateful step: its 1e-5 pose tolerance, clamping, and the float limits in Python."""
+    q, dq, T_preview = _nik_inputs(ref, 12)
+    assert lib_f32.safety.pose_tolerance == 1e-5
+    ctrl = StatefulTaskNIK(lib_f32)
+    assert ctrl.c.step_raw(q, dq, _bent(T_preview, 1, "scaled", 2e-6))[0] >= 0  # float rounding passes
+    assert ctrl.c.step_raw(q, dq, _bent(T_preview, 1, "scaled", 1e-4))[0] == STATUS["ERR_BAD_POSE"]
+    ctrl.c.set_torque_limit(np.full(6, 0.1))  # not a float: the C and Python limits are float(0.1)
+    status, tau = ctrl.c.step_raw(q, dq, T_preview)
+    hit = ctrl.c.bits("saturated")
+    assert status & STATUS["WARN_SATURATED"] and len(hit) >= 3
+    assert np.all(np.abs(tau[hit]) == np.float32(0.1)) and np.all(np.abs(tau) <= np.float32(0.1))
+    with pytest.raises(InputError, match=r"^torque limits above 3\.4e\+38 do not fit the C's float"):
+        ctrl.c.set_torque_limit(np.full(6, 1e39))
