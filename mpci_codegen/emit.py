@@ -30,7 +30,7 @@ from .errors import CodegenError
 from .inputs import UNITS
 from .laws import build_functions, joint_gains, n_operations
 from .robot import ROBOTS, RobotModel, load_robot
-from .safety import safety_for, safety_metadata
+from .safety import Safety, safety_for, safety_metadata
 
 __all__ = ["EmitResult", "emit", "templates_dir", "load_metadata", "robot_for"]
 
@@ -238,7 +238,9 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     if cfg.precision == "float":
         source = to_single_precision(source)
     files = {f"{base}.c": source, f"{base}.h": header}
-    files.update(_stateful_files(robot, cfg, signatures, fields, tdir))
+    laws = stateful.laws_from(signatures, cfg.prefix)
+    safety = safety_for(cfg, robot) if laws else None  # the limits of the stateful API, if there is one
+    files.update(_stateful_files(robot, cfg, laws, safety, fields, tdir))
 
     metadata = {
         "generator": f"mpci-codegen {__version__}",
@@ -256,7 +258,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
             "upper": robot.upper.tolist(),
         },
         "gains": asdict(gains),
-        "safety": safety_metadata(safety_for(cfg, robot)) if stateful.laws_from(signatures, cfg.prefix) else None,
+        "safety": safety_metadata(safety) if safety else None,
         "functions": signatures,
         "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
     }
@@ -271,15 +273,15 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     return EmitResult(folder, paths[0], paths[1], paths[2], metadata)
 
 
-def _stateful_files(robot: RobotModel, cfg: ControllerConfig, signatures: dict, fields: dict, tdir: Path) -> dict:
-    """The stateful API, example program, Makefile and firmware start-up, rendered."""
+def _stateful_files(
+    robot: RobotModel, cfg: ControllerConfig, laws: list, safety: Safety | None, fields: dict, tdir: Path
+) -> dict:
+    """The stateful API (``laws``, with ``safety``'s limits), example program, Makefile and start-up, rendered."""
     from .reference import Reference
 
-    laws = stateful.laws_from(signatures, cfg.prefix)
     n = robot.n
     if laws and n > 32:
         raise CodegenError(f"robot {robot.name!r} has {n} joints: the stateful API's joint bit masks hold 32")
-    safety = safety_for(cfg, robot) if laws else None
     inputs = stateful.example_inputs(Reference(robot, cfg), cfg.dt, cfg.p)
     data, body = stateful.example_main(laws, inputs, n, cfg.precision)
     cpu, fpu, machine = FIRMWARE[cfg.precision]
