@@ -23,7 +23,6 @@ twice (C and NumPy) so that one checks the other:
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -188,9 +187,9 @@ def check_poses(name: str, T: np.ndarray, tol: float) -> None:
     k = T.shape[1] // 4
     blocks = T.reshape(4, k, 4).transpose(1, 0, 2)  # (k, 4, 4)
     R = blocks[:, :3, :3]
-    gram = np.matmul(R.transpose(0, 2, 1), R) - _EYE
+    gram = np.matmul(R.transpose(0, 2, 1), R) - np.eye(3)  # only on the error path: name the pose
     det = np.linalg.det(R)
-    bottom = T[3] - _bottom_rows(k)
+    bottom = T[3] - np.tile([0.0, 0.0, 0.0, 1.0], k)
     for i in range(k):  # the first offending pose, named
         which = name if k == 1 else f"{name} pose {i + 1}"
         err = max(np.abs(gram[i]).max(), np.abs(bottom[4 * i : 4 * i + 4]).max())
@@ -206,17 +205,6 @@ def check_poses(name: str, T: np.ndarray, tol: float) -> None:
         f"{name} is not a rigid transform: max |RᵀR − I| or |bottom row − [0 0 0 1]| is {worst:.3g}, "
         f"at the tolerance {tol:g} (safety.pose_tolerance)"
     )
-
-
-_EYE = np.eye(3)
-
-
-@functools.lru_cache(maxsize=8)
-def _bottom_rows(k: int) -> np.ndarray:
-    """``[0 0 0 1]`` k times: the bottom rows of k poses side by side (read-only)."""
-    rows = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), k)
-    rows.setflags(write=False)
-    return rows
 
 
 def outside_limits(q: np.ndarray, safety: Safety) -> list[int]:
