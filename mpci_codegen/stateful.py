@@ -79,6 +79,7 @@ def laws_from(signatures: dict, prefix: str) -> list[StatefulLaw]:
 
 
 def _literal(x: float, real: str) -> str:
+    """``x`` as a C literal: the shortest decimal that reads back as the same double (``f`` for float)."""
     if np.isinf(x):
         return "INFINITY" if x > 0 else "-INFINITY"
     text = repr(float(x))
@@ -303,15 +304,7 @@ def example_inputs(reference, dt: float, p: int) -> dict[str, list[np.ndarray]]:
 
 def _c_array(name: str, seq: list[np.ndarray], real: str) -> str:
     flat = [x.reshape(-1, order="F") for x in seq]
-    suffix = "f" if real == "float" else ""
-    rows = ",\n".join(
-        "  {"
-        + ", ".join(
-            f"{v:.17g}{suffix}" if "e" in f"{v:.17g}" or "." in f"{v:.17g}" else f"{v:.1f}{suffix}" for v in row
-        )
-        + "}"
-        for row in flat
-    )
+    rows = ",\n".join("  {" + ", ".join(_literal(v, real) for v in row) + "}" for row in flat)
     return f"static const casadi_real {name}[{len(flat)}][{len(flat[0])}] = {{\n{rows}\n}};\n"
 
 
