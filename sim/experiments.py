@@ -195,8 +195,8 @@ def summary_markdown(metrics: dict) -> str:
             "| max abs z, anti-windup / without [rad·s] |",
             "|---|---|---|---|",
         ]
-        for hold in sorted({k.split("_")[1] for k in w}):
-            a, b = w[f"hold_{hold}_anti_windup"], w[f"hold_{hold}_no_anti_windup"]
+        for hold, runs in w.items():
+            a, b = runs["anti_windup"], runs["without"]
             lines.append(
                 f"| {hold} | {_fmt(a['overshoot_rad'])} | {_fmt(b['overshoot_rad'])} | "
                 f"{_fmt(a['z_max'])} / {_fmt(b['z_max'])} |"

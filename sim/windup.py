@@ -84,7 +84,7 @@ def hold_and_release(
 def windup_experiment(setup, out, holds=(1.0, 3.0)) -> dict:
     """Hold 1 s and 3 s, with and without anti-windup, on the stateful C: ``windup.png`` and figures.
 
-    Returns ``{"hold_1s_anti_windup": {"overshoot_rad": …, "z_max": …}, …}``.
+    Returns ``{"1s": {"anti_windup": {"overshoot_rad": …, "z_max": …, …}, "without": {…}}, …}``.
     """
     import matplotlib
 
@@ -99,8 +99,11 @@ def windup_experiment(setup, out, holds=(1.0, 3.0)) -> dict:
         for aw in (True, False):
             res = hold_and_release(setup.lib, setup.robot, cfg.dt, cfg.p, hold, aw, controller_class=StatefulJointMPCI)
             results[hold, aw] = res
-            key = f"hold_{hold:g}s_{'anti_windup' if aw else 'no_anti_windup'}"
-            metrics[key] = {"overshoot_rad": res.overshoot, "z_max": res.z_max, "saturated_steps": res.saturated_steps}
+            metrics.setdefault(f"{hold:g}s", {})["anti_windup" if aw else "without"] = {
+                "overshoot_rad": res.overshoot,
+                "z_max": res.z_max,
+                "saturated_steps": res.saturated_steps,
+            }
     fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     colours = {True: "tab:blue", False: "tab:red"}
     for (hold, aw), res in results.items():
