@@ -33,19 +33,21 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("cache")
 
 
+def _library(folder, cache) -> GeneratedLibrary:
+    """Load a generated folder, compiled into the private build cache."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MPCI_CACHE_DIR", str(cache))
+        return GeneratedLibrary(folder)
+
+
 @pytest.fixture(scope="session")
 def lib(cache):
-    import os
+    return _library(GENERATED / "ur5", cache)
 
-    old = os.environ.get("MPCI_CACHE_DIR")
-    os.environ["MPCI_CACHE_DIR"] = str(cache)
-    try:
-        yield GeneratedLibrary(GENERATED / "ur5")
-    finally:
-        if old is None:
-            os.environ.pop("MPCI_CACHE_DIR", None)
-        else:
-            os.environ["MPCI_CACHE_DIR"] = old
+
+@pytest.fixture(scope="session")
+def lib_f32(cache):
+    return _library(GENERATED / "ur5_f32", cache)
 
 
 @pytest.fixture(scope="session")

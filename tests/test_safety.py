@@ -290,22 +290,6 @@ def test_anti_windup_run_settles(holds):
 # ----------------------------------------------------------------------------- float build
 
 
-@pytest.fixture(scope="module")
-def lib_f32(cache, monkeypatch_module):
-    from conftest import GENERATED
-
-    from mpci_codegen.runtime import GeneratedLibrary
-
-    monkeypatch_module.setenv("MPCI_CACHE_DIR", str(cache))
-    return GeneratedLibrary(GENERATED / "ur5_f32")
-
-
-@pytest.fixture(scope="module")
-def monkeypatch_module():
-    with pytest.MonkeyPatch.context() as mp:
-        yield mp
-
-
 def test_float_build_applies_the_same_rules(lib_f32, ref):
     """The float stateful step: its 1e-5 pose tolerance, clamping, and the float limits in Python."""
     q, dq, T_preview = _nik_inputs(ref, 12)
