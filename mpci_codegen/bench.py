@@ -40,7 +40,7 @@ from string import Template
 import casadi as ca
 import numpy as np
 
-from . import __version__
+from . import __version__, trig
 from .config import ControllerConfig, default_config
 from .emit import emit, load_metadata, robot_for, templates_dir
 from .laws import n_operations
@@ -191,6 +191,8 @@ def _conversion_functions(cfg: ControllerConfig, build: Path) -> tuple[Path, dic
     gen.add(nik)
     gen.add(ik)
     gen.generate(str(build) + os.sep)
+    source = build / "conversion.c"
+    source.write_text(trig.use_own_trig(source.read_text()))  # the sine and cosine of the emitted laws
     sigs = {}
     for f in (nik, ik):
         sigs[f.name()] = {

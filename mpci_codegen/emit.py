@@ -24,7 +24,7 @@ from string import Template
 import casadi as ca
 import pinocchio as pin
 
-from . import __version__, stateful
+from . import __version__, stateful, trig
 from .config import ControllerConfig
 from .errors import CodegenError
 from .inputs import UNITS
@@ -227,6 +227,12 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "k_i": _fmt_list(cfg.k_i),
         "k_row": "[" + ", ".join(f"{x:.17g}" for x in gains.k) + "]",
         "api": _api_doc(signatures),
+        "math_note": (
+            "Literals and math calls are in float (1.0e-01f, sinf), so that nothing computes in double"
+            if cfg.precision == "float"
+            else "sin and cos are mpci_sin and mpci_cos, defined below: one shared reduction, the same\n"
+            " * bits on every target"
+        ),
     }
     tdir = templates_dir()
     rendered = {
@@ -235,8 +241,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     guard = f"{base.upper()}_H"
     header = rendered[".h"] + f"#ifndef {guard}\n#define {guard}\n\n" + h_text + f"\n#endif /* {guard} */\n"
     source = rendered[".c"] + _silence_unused(c_text)
-    if cfg.precision == "float":
-        source = to_single_precision(source)
+    source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source)
     files = {f"{base}.c": source, f"{base}.h": header}
     laws = stateful.laws_from(signatures, cfg.prefix)
     safety = safety_for(cfg, robot) if laws else None  # the limits of the stateful API, if there is one
