@@ -192,7 +192,8 @@ def _conversion_functions(cfg: ControllerConfig, build: Path) -> tuple[Path, dic
     gen.add(ik)
     gen.generate(str(build) + os.sep)
     source = build / "conversion.c"
-    source.write_text(trig.use_own_trig(source.read_text()))  # the sine and cosine of the emitted laws
+    forms = {"conv_nik": trig.FORMS["task_nik"], "conv_ik": trig.FORMS["task_ik"]}  # as in the emitted laws
+    source.write_text(trig.use_own_trig(source.read_text(), forms))
     sigs = {}
     for f in (nik, ik):
         sigs[f.name()] = {

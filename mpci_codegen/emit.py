@@ -241,7 +241,8 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     guard = f"{base.upper()}_H"
     header = rendered[".h"] + f"#ifndef {guard}\n#define {guard}\n\n" + h_text + f"\n#endif /* {guard} */\n"
     source = rendered[".c"] + _silence_unused(c_text)
-    source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source)
+    forms = {f"{base}_{law}": form for law, form in trig.FORMS.items()}
+    source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source, forms)
     files = {f"{base}.c": source, f"{base}.h": header}
     laws = stateful.laws_from(signatures, cfg.prefix)
     safety = safety_for(cfg, robot) if laws else None  # the limits of the stateful API, if there is one

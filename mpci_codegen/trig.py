@@ -8,11 +8,16 @@ functions of ``templates/sincos.c.in``: one inline reduction by π/2 and two sho
 minimax polynomials shared by both, at most 1.2e-16 from the correctly rounded value
 (``tests/test_trig.py``), the same bits on every IEEE-754 target.
 
-A function with many sites (the task-space laws) gets the compact form
-(``templates/sincos_compact.c.in``) instead: the polynomials alone inline for ``|x| ≤
-π/4``, which the chain's small steps take, and one out-of-line call for larger angles.
-Inlining every site there would grow the function past the instruction cache; the
-benchmark (``make bench``) measured it slower.
+Each law has a form (:data:`FORMS`), chosen by measurement (``make bench``):
+
+* ``inline`` (the joint-space laws, ``rnea``, ``fk``): every site inline;
+* ``compact`` (``task_nik``, 62 sites): the polynomials alone inline for ``|x| ≤ π/4``,
+  which the chain's small steps take, and one out-of-line call for the larger angles.
+  Inlining every site grew the function from 48 KB to 62 KB, past the instruction
+  cache, for no gain in time;
+* ``libm`` (``task_ik``, 330 sites): libm's calls, unchanged. Its inverse kinematics
+  takes the sine or the cosine alone of many different angles, where libm computes one
+  function and ours both (8,000 more instructions per call in the compact form).
 
 Single-precision builds keep libm's ``sinf`` and ``cosf``.
 """
@@ -23,13 +28,16 @@ import re
 
 from .errors import CodegenError
 
-__all__ = ["INLINE_SITES", "use_own_trig", "helpers"]
+__all__ = ["FORMS", "use_own_trig", "helpers"]
 
-#: A CasADi function with at most this many ``sin``/``cos`` sites gets them all inline.
-INLINE_SITES = 24
+#: The form of each law's sine and cosine; a law not listed gets ``inline``.
+FORMS = {"task_nik": "compact", "task_ik": "libm"}
+_SUFFIX = {"inline": "", "compact": "_compact"}
 
 _SITE = re.compile(r"(?<![\w.])(sin|cos)\(")
 _FUNCTION = re.compile(r"(?m)^(?=static int casadi_f\d+\()")
+_KERNEL = re.compile(r"^static int (casadi_f\d+)\(")
+_WRAPPER = re.compile(r"(?m)^CASADI_SYMBOL_EXPORT int (\w+)\(const casadi_real\*\* arg.*\n  return (casadi_f\d+)\(")
 _INCLUDE = "#include <math.h>\n"
 
 
@@ -43,27 +51,31 @@ def helpers(compact: bool) -> str:
     return text
 
 
-def use_own_trig(source: str) -> str:
+def use_own_trig(source: str, forms: dict[str, str]) -> str:
     """Replace libm's ``sin``/``cos`` in CasADi's double-precision C with the helpers.
 
-    Each ``static int casadi_fN`` body gets ``mpci_sin``/``mpci_cos`` if it has at most
-    :data:`INLINE_SITES` sites, else ``mpci_sin_compact``/``mpci_cos_compact``. The
-    helpers are inserted after ``#include <math.h>``; a source without sites is returned
-    unchanged.
+    ``forms`` maps an exported function's name (``mpci_ur5_task_nik``) to ``inline``,
+    ``compact`` or ``libm``; a function not named gets ``inline``. The helpers that are
+    used are inserted after ``#include <math.h>``; a source without sites to replace is
+    returned unchanged.
     """
-    if not _SITE.search(source):
+    unknown = sorted({f for f in forms.values() if f not in (*_SUFFIX, "libm")})
+    if unknown:
+        raise CodegenError(f"unknown sine and cosine form(s) {unknown}: expected 'inline', 'compact' or 'libm'")
+    kernel_form = {kernel: forms.get(name, "inline") for name, kernel in _WRAPPER.findall(source)}
+    parts = _FUNCTION.split(source)
+    used = set()
+    for i, part in enumerate(parts):
+        head = _KERNEL.match(part)
+        form = kernel_form.get(head.group(1), "inline") if head else "libm"
+        body, sep, rest = part.partition("\n}\n")
+        if form == "libm" or not _SITE.search(body):
+            continue
+        used.add(form)
+        parts[i] = _SITE.sub(rf"mpci_\1{_SUFFIX[form]}(", body) + sep + rest
+    if not used:
         return source
     if _INCLUDE not in source:
         raise CodegenError("CasADi's C has no '#include <math.h>' to put the sine and cosine after")
-    parts = _FUNCTION.split(source)
-    compact = False
-    for i, part in enumerate(parts):
-        body, sep, rest = part.partition("\n}\n")
-        sites = len(_SITE.findall(body))
-        if sites == 0:
-            continue
-        suffix = "" if sites <= INLINE_SITES else "_compact"
-        compact = compact or bool(suffix)
-        parts[i] = _SITE.sub(rf"mpci_\1{suffix}(", body) + sep + rest
-    include = _INCLUDE + "#include <stdint.h>\n#include <string.h>\n\n" + helpers(compact)
+    include = _INCLUDE + "#include <stdint.h>\n#include <string.h>\n\n" + helpers("compact" in used)
     return "".join(parts).replace(_INCLUDE, include, 1)

@@ -95,39 +95,57 @@ def test_outside_the_reduced_range_is_libm(helpers, form):
     assert np.isnan(s).all() and np.isnan(c).all()
 
 
-def _source(sites: int) -> str:
-    calls = "".join(f"  a{i}=sin(a0);\n" if i % 2 else f"  a{i}=cos(a0);\n" for i in range(sites))
-    return (
-        "#include <math.h>\n\n"
-        "static int casadi_f0(const casadi_real** arg) {\n  casadi_real a0;\n" + calls + "  return 0;\n}\n\n"
-        "int f(void) { return acos(1.0) > 0; }\n"
+def _source(*names: str) -> str:
+    """A CasADi-like C file: one kernel per name, each with a sin and a cos, and its wrapper."""
+    text = "#include <math.h>\n\n"
+    for k, name in enumerate(names):
+        text += (
+            f"static int casadi_f{k}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{\n"
+            "  casadi_real a0, a1;\n  a1=sin(a0);\n  a1=cos(a1);\n  return acos(a1) > 0;\n}\n\n"
+            f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){{\n"
+            f"  return casadi_f{k}(arg, res, iw, w, mem);\n}}\n\n"
+        )
+    return text
+
+
+def test_each_law_gets_its_form():
+    out = trig.use_own_trig(
+        _source("p_rnea", "p_task_nik", "p_task_ik"), {"p_task_nik": "compact", "p_task_ik": "libm"}
     )
+    kernels = out.split("static int casadi_f")[1:]
+    assert "a1=mpci_sin(a0);" in kernels[0] and "a1=mpci_cos(a1);" in kernels[0]
+    assert "a1=mpci_sin_compact(a0);" in kernels[1] and "a1=mpci_cos_compact(a1);" in kernels[1]
+    assert "a1=sin(a0);" in kernels[2] and "a1=cos(a1);" in kernels[2]
+    assert "acos(a1)" in kernels[0]  # other math calls stay
+    assert "mpci_sincos_shared" in out
 
 
-def test_a_small_function_gets_the_inline_form():
-    out = trig.use_own_trig(_source(trig.INLINE_SITES))
-    assert out.count("mpci_sin(a0)") == trig.INLINE_SITES // 2 and "_compact(a0)" not in out
-    assert "mpci_sincos_shared" not in out  # no unused static function: -Wunused-function
-    assert "acos(1.0)" in out  # other math calls stay
+def test_only_the_helpers_in_use_are_emitted():
+    out = trig.use_own_trig(_source("p_rnea"), {})
+    assert "mpci_sincos(" in out and "mpci_sincos_shared" not in out  # no unused static function
 
 
-def test_a_large_function_gets_the_compact_form():
-    out = trig.use_own_trig(_source(trig.INLINE_SITES + 2))
-    assert not re.search(r"(?<![\w.])(sin|cos)\(a0\)", out)
-    assert out.count("mpci_cos_compact(a0)") == trig.INLINE_SITES // 2 + 1 and "mpci_sincos_shared" in out
-
-
-def test_without_sites_nothing_changes_and_a_missing_include_is_refused():
-    src = _source(0)
-    assert trig.use_own_trig(src) == src
+def test_without_sites_nothing_changes_and_bad_forms_are_refused():
+    src = _source("p_task_ik")
+    assert trig.use_own_trig(src, {"p_task_ik": "libm"}) == src
     with pytest.raises(CodegenError, match=r"#include <math\.h>"):
-        trig.use_own_trig(_source(2).replace("#include <math.h>\n", ""))
+        trig.use_own_trig(src.replace("#include <math.h>\n", ""), {})
+    with pytest.raises(
+        CodegenError, match=r"unknown sine and cosine form.*'fast'.*expected 'inline', 'compact' or 'libm'"
+    ):
+        trig.use_own_trig(src, {"p_task_ik": "fast"})
 
 
 def test_committed_c_calls_no_libm_sine_or_cosine_in_the_laws():
     double = (GENERATED / "ur5" / "mpci_ur5.c").read_text()
-    laws = double.split("static int casadi_f0(", 1)[1]
-    assert not re.search(r"(?<![\w.])(sin|cos)\(", laws)
-    assert "mpci_sin(" in laws and "mpci_sin_compact(" in laws  # the joint laws inline, the task laws compact
+    kernels = dict(
+        re.findall(r"(?m)^CASADI_SYMBOL_EXPORT int mpci_ur5_(\w+)\(const.*\n  return (casadi_f\d+)\(", double)
+    )
+    bodies = {k: b.split("\n}\n", 1)[0] for k, b in re.findall(r"(?ms)^static int (casadi_f\d+)\((.*?)^}$", double)}
+    for law, kernel in kernels.items():
+        form = trig.FORMS.get(law, "inline")
+        libm = re.search(r"(?<![\w.])(sin|cos)\(", bodies[kernel])
+        assert bool(libm) == (form == "libm"), law
+        assert (f"mpci_sin{'_compact' if form == 'compact' else ''}(" in bodies[kernel]) == (form != "libm"), law
     single = (GENERATED / "ur5_f32" / "mpci_ur5.c").read_text()
     assert "sinf(" in single and "mpci_sin" not in single

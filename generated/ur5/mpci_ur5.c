@@ -44,12 +44,14 @@ extern "C" {
  */
 #if defined(__GNUC__)
 #define MPCI_TRIG_COLD __attribute__((cold, noinline))
+#define MPCI_TRIG_INLINE static inline __attribute__((always_inline))
 #else
 #define MPCI_TRIG_COLD
+#define MPCI_TRIG_INLINE static inline
 #endif
 
 /* sin and cos of |r| <= pi/4 */
-static inline void mpci_sincos_kernel(double r, double* sn, double* cs) {
+MPCI_TRIG_INLINE void mpci_sincos_kernel(double r, double* sn, double* cs) {
   const double z = r*r, z2 = z*z, z4 = z2*z2;
   const double ps = (-1.66666666666666324348e-01 + z*8.33333333332248946124e-03)
     + z2*(-1.98412698298579493134e-04 + z*2.75573137070700676789e-06)
@@ -67,7 +69,7 @@ static MPCI_TRIG_COLD void mpci_sincos_libm(double x, double* sn, double* cs) {
   *cs = cos(x);
 }
 
-static inline void mpci_sincos(double x, double* sn, double* cs) {
+MPCI_TRIG_INLINE void mpci_sincos(double x, double* sn, double* cs) {
   if (fabs(x) < 1.0e5) {
     /* n = round(x*2/pi): adding 1.5*2^52 rounds to an integer, whose low bits are n mod 4 */
     const double big = x*6.36619772367581382433e-01 + 6755399441055744.0;
@@ -91,8 +93,8 @@ static inline void mpci_sincos(double x, double* sn, double* cs) {
   }
 }
 
-static inline double mpci_sin(double x) { double s, c; mpci_sincos(x, &s, &c); return s; }
-static inline double mpci_cos(double x) { double s, c; mpci_sincos(x, &s, &c); return c; }
+MPCI_TRIG_INLINE double mpci_sin(double x) { double s, c; mpci_sincos(x, &s, &c); return s; }
+MPCI_TRIG_INLINE double mpci_cos(double x) { double s, c; mpci_sincos(x, &s, &c); return c; }
 
 /*
  * The compact form, for a function with many sine and cosine sites (the task-space
@@ -116,7 +118,7 @@ static MPCI_TRIG_SHARED mpci_sincos_pair mpci_sincos_shared(double x) {
   return v;
 }
 
-static inline void mpci_sincos_compact(double x, double* sn, double* cs) {
+MPCI_TRIG_INLINE void mpci_sincos_compact(double x, double* sn, double* cs) {
   if (fabs(x) <= 7.85398163397448279e-01) {
     mpci_sincos_kernel(x, sn, cs);
   } else {
@@ -126,8 +128,8 @@ static inline void mpci_sincos_compact(double x, double* sn, double* cs) {
   }
 }
 
-static inline double mpci_sin_compact(double x) { double s, c; mpci_sincos_compact(x, &s, &c); return s; }
-static inline double mpci_cos_compact(double x) { double s, c; mpci_sincos_compact(x, &s, &c); return c; }
+MPCI_TRIG_INLINE double mpci_sin_compact(double x) { double s, c; mpci_sincos_compact(x, &s, &c); return s; }
+MPCI_TRIG_INLINE double mpci_cos_compact(double x) { double s, c; mpci_sincos_compact(x, &s, &c); return c; }
 
 #ifndef casadi_real
 #define casadi_real double
@@ -6685,7 +6687,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=casadi_fmin(a015,a022);
   a015=acos(a015);
   a025=(a017-a015);
-  a026=mpci_cos_compact(a025);
+  a026=cos(a025);
   a027=arg[3]? arg[3][0] : 0;
   a028=-9.7932773002185058e-12;
   a029=4.8966386501092529e-12;
@@ -6695,7 +6697,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a031=(a031+a032);
   a033=(a026*a031);
   a033=casadi_sq(a033);
-  a034=mpci_sin_compact(a025);
+  a034=sin(a025);
   a035=(a034*a031);
   a035=casadi_sq(a035);
   a033=(a033+a035);
@@ -6744,7 +6746,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a043=casadi_fmin(a043,a022);
   a043=acos(a043);
   a040=(a045-a043);
-  a048=mpci_cos_compact(a040);
+  a048=cos(a040);
   a050=arg[2]? arg[2][0] : 0;
   a051=arg[2]? arg[2][6] : 0;
   a052=(a029*a051);
@@ -6752,7 +6754,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a052+a053);
   a054=(a048*a052);
   a054=casadi_sq(a054);
-  a055=mpci_sin_compact(a040);
+  a055=sin(a040);
   a056=(a055*a052);
   a056=casadi_sq(a056);
   a054=(a054+a056);
@@ -6791,7 +6793,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a055*a058);
   a069=(a069-a070);
   a068=atan2(a068,a069);
-  a070=mpci_sin_compact(a068);
+  a070=sin(a068);
   a071=(a067*a070);
   a072=(a062*a071);
   a064=(a028*a064);
@@ -6808,7 +6810,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=atan2(a072,a071);
   a072=(a057?a072:0);
   a072=(a060+a072);
-  a071=mpci_cos_compact(a072);
+  a071=cos(a072);
   a066=8.9159000004001773e-02;
   a073=-9.1077478892032112e-13;
   a074=(a073*a070);
@@ -6816,7 +6818,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a075=-5.4909999959982247e-03;
   a074=(a074-a075);
   a076=(a071*a074);
-  a077=mpci_sin_compact(a072);
+  a077=sin(a072);
   a078=8.1725000000000003e-01;
   a079=-9.2999999999999999e-02;
   a070=(a079*a070);
@@ -6832,7 +6834,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a081=(a081-a070);
   a074=(a050*a081);
   a082=(a028*a070);
-  a083=mpci_cos_compact(a068);
+  a083=cos(a068);
   a083=(a079*a083);
   a084=(a071*a083);
   a085=(a022-a071);
@@ -6903,10 +6905,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=casadi_fmin(a076,a022);
   a076=acos(a076);
   a095=(a091-a076);
-  a096=mpci_cos_compact(a095);
+  a096=cos(a095);
   a097=(a094*a096);
   a098=-3.9225000000000004e-01;
-  a099=mpci_sin_compact(a095);
+  a099=sin(a095);
   a100=(a098*a099);
   a097=(a097+a100);
   a097=(a093+a097);
@@ -7009,9 +7011,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a106=casadi_sq(a072);
   a099=(a099+a106);
   a076=(a091+a076);
-  a105=mpci_cos_compact(a076);
+  a105=cos(a076);
   a107=(a094*a105);
-  a109=mpci_sin_compact(a076);
+  a109=sin(a076);
   a110=(a098*a109);
   a107=(a107+a110);
   a107=(a093+a107);
@@ -7056,7 +7058,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a105=(a105+a108);
   a105=(a105+a106);
   a054=atan2(a054,a069);
-  a069=mpci_sin_compact(a054);
+  a069=sin(a054);
   a106=(a067*a069);
   a108=(a062*a106);
   a076=(a064*a069);
@@ -7068,12 +7070,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a108=atan2(a108,a064);
   a057=(a057?a108:0);
   a060=(a060+a057);
-  a057=mpci_cos_compact(a060);
+  a057=cos(a060);
   a108=(a073*a069);
   a108=(a066-a108);
   a108=(a108-a075);
   a064=(a057*a108);
-  a062=mpci_sin_compact(a060);
+  a062=sin(a060);
   a069=(a079*a069);
   a069=(a078-a069);
   a069=(a069-a080);
@@ -7086,7 +7088,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a106=(a106-a069);
   a108=(a050*a106);
   a076=(a028*a069);
-  a110=mpci_cos_compact(a054);
+  a110=cos(a054);
   a110=(a079*a110);
   a083=(a057*a110);
   a109=(a022-a057);
@@ -7138,9 +7140,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=casadi_fmin(a064,a022);
   a064=acos(a064);
   a076=(a091-a064);
-  a083=mpci_cos_compact(a076);
+  a083=cos(a076);
   a109=(a094*a083);
-  a110=mpci_sin_compact(a076);
+  a110=sin(a076);
   a111=(a098*a110);
   a109=(a109+a111);
   a109=(a093+a109);
@@ -7237,9 +7239,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=casadi_sq(a060);
   a083=(a083+a057);
   a064=(a091+a064);
-  a048=mpci_cos_compact(a064);
+  a048=cos(a064);
   a055=(a094*a048);
-  a113=mpci_sin_compact(a064);
+  a113=sin(a064);
   a112=(a098*a113);
   a055=(a055+a112);
   a055=(a093+a055);
@@ -7284,10 +7286,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a092=(a092+a076);
   a092=(a092+a057);
   a045=(a045+a043);
-  a043=mpci_cos_compact(a045);
+  a043=cos(a045);
   a057=(a043*a052);
   a057=casadi_sq(a057);
-  a076=mpci_sin_compact(a045);
+  a076=sin(a045);
   a052=(a076*a052);
   a052=casadi_sq(a052);
   a057=(a057+a052);
@@ -7318,7 +7320,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a076*a058);
   a056=(a056-a058);
   a114=atan2(a114,a056);
-  a058=mpci_sin_compact(a114);
+  a058=sin(a114);
   a062=(a067*a058);
   a115=(a108*a062);
   a069=(a028*a069);
@@ -7334,12 +7336,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=atan2(a115,a062);
   a115=(a052?a115:0);
   a115=(a064+a115);
-  a062=mpci_cos_compact(a115);
+  a062=cos(a115);
   a113=(a073*a058);
   a113=(a066-a113);
   a113=(a113-a075);
   a112=(a062*a113);
-  a116=mpci_sin_compact(a115);
+  a116=sin(a115);
   a058=(a079*a058);
   a058=(a078-a058);
   a058=(a058-a080);
@@ -7352,7 +7354,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a117=(a117-a058);
   a113=(a050*a117);
   a118=(a028*a058);
-  a119=mpci_cos_compact(a114);
+  a119=cos(a114);
   a119=(a079*a119);
   a120=(a062*a119);
   a121=(a022-a062);
@@ -7412,9 +7414,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a112=casadi_fmin(a112,a022);
   a112=acos(a112);
   a121=(a091-a112);
-  a119=mpci_cos_compact(a121);
+  a119=cos(a121);
   a122=(a094*a119);
-  a123=mpci_sin_compact(a121);
+  a123=sin(a121);
   a124=(a098*a123);
   a122=(a122+a124);
   a122=(a093+a122);
@@ -7511,9 +7513,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=casadi_sq(a115);
   a119=(a119+a062);
   a112=(a091+a112);
-  a128=mpci_cos_compact(a112);
+  a128=cos(a112);
   a126=(a094*a128);
-  a125=mpci_sin_compact(a112);
+  a125=sin(a112);
   a127=(a098*a125);
   a126=(a126+a127);
   a126=(a093+a126);
@@ -7558,7 +7560,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a128=(a128+a121);
   a128=(a128+a062);
   a057=atan2(a057,a056);
-  a056=mpci_sin_compact(a057);
+  a056=sin(a057);
   a062=(a067*a056);
   a121=(a108*a062);
   a112=(a069*a056);
@@ -7570,12 +7572,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a121=atan2(a121,a069);
   a052=(a052?a121:0);
   a064=(a064+a052);
-  a052=mpci_cos_compact(a064);
+  a052=cos(a064);
   a121=(a073*a056);
   a121=(a066-a121);
   a121=(a121-a075);
   a069=(a052*a121);
-  a108=mpci_sin_compact(a064);
+  a108=sin(a064);
   a056=(a079*a056);
   a056=(a078-a056);
   a056=(a056-a080);
@@ -7588,7 +7590,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=(a062-a056);
   a121=(a050*a062);
   a112=(a028*a056);
-  a127=mpci_cos_compact(a057);
+  a127=cos(a057);
   a127=(a079*a127);
   a058=(a052*a127);
   a125=(a022-a052);
@@ -7640,9 +7642,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=casadi_fmin(a047,a022);
   a047=acos(a047);
   a062=(a091-a047);
-  a056=mpci_cos_compact(a062);
+  a056=cos(a062);
   a112=(a094*a056);
-  a042=mpci_sin_compact(a062);
+  a042=sin(a062);
   a069=(a098*a042);
   a112=(a112+a069);
   a112=(a093+a112);
@@ -7739,9 +7741,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=casadi_sq(a064);
   a056=(a056+a053);
   a047=(a091+a047);
-  a043=mpci_cos_compact(a047);
+  a043=cos(a047);
   a076=(a094*a043);
-  a039=mpci_sin_compact(a047);
+  a039=sin(a047);
   a041=(a098*a039);
   a076=(a076+a041);
   a076=(a093+a076);
@@ -7880,7 +7882,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a108=(a034*a037);
   a059=(a059-a108);
   a064=atan2(a064,a059);
-  a108=mpci_sin_compact(a064);
+  a108=sin(a064);
   a125=(a067*a108);
   a044=(a060*a125);
   a115=(a028*a115);
@@ -7896,12 +7898,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=atan2(a044,a125);
   a044=(a038?a044:0);
   a044=(a072+a044);
-  a125=mpci_cos_compact(a044);
+  a125=cos(a044);
   a063=(a073*a108);
   a063=(a066-a063);
   a063=(a063-a075);
   a083=(a125*a063);
-  a046=mpci_sin_compact(a044);
+  a046=sin(a044);
   a108=(a079*a108);
   a108=(a078-a108);
   a108=(a108-a080);
@@ -7914,7 +7916,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a050=(a050-a108);
   a063=(a027*a050);
   a051=(a028*a108);
-  a052=mpci_cos_compact(a064);
+  a052=cos(a064);
   a052=(a079*a052);
   a084=(a125*a052);
   a127=(a022-a125);
@@ -8002,9 +8004,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a083=casadi_fmin(a083,a022);
   a083=acos(a083);
   a130=(a091-a083);
-  a040=mpci_cos_compact(a130);
+  a040=cos(a130);
   a131=(a094*a040);
-  a132=mpci_sin_compact(a130);
+  a132=sin(a130);
   a133=(a098*a132);
   a131=(a131+a133);
   a131=(a093+a131);
@@ -8225,9 +8227,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=casadi_sq(a044);
   a109=(a109+a111);
   a083=(a091+a083);
-  a054=mpci_cos_compact(a083);
+  a054=cos(a083);
   a086=(a094*a054);
-  a114=mpci_sin_compact(a083);
+  a114=sin(a083);
   a124=(a098*a114);
   a086=(a086+a124);
   a086=(a093+a086);
@@ -8272,7 +8274,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a054=(a054+a068);
   a054=(a054+a111);
   a033=atan2(a033,a059);
-  a059=mpci_sin_compact(a033);
+  a059=sin(a033);
   a111=(a067*a059);
   a068=(a060*a111);
   a083=(a115*a059);
@@ -8284,12 +8286,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=atan2(a068,a115);
   a038=(a038?a068:0);
   a072=(a072+a038);
-  a038=mpci_cos_compact(a072);
+  a038=cos(a072);
   a068=(a073*a059);
   a068=(a066-a068);
   a068=(a068-a075);
   a115=(a038*a068);
-  a060=mpci_sin_compact(a072);
+  a060=sin(a072);
   a059=(a079*a059);
   a059=(a078-a059);
   a059=(a059-a080);
@@ -8302,7 +8304,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=(a111-a059);
   a068=(a027*a111);
   a083=(a028*a059);
-  a124=mpci_cos_compact(a033);
+  a124=cos(a033);
   a124=(a079*a124);
   a051=(a038*a124);
   a114=(a022-a038);
@@ -8354,9 +8356,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=casadi_fmin(a115,a022);
   a115=acos(a115);
   a083=(a091-a115);
-  a051=mpci_cos_compact(a083);
+  a051=cos(a083);
   a114=(a094*a051);
-  a124=mpci_sin_compact(a083);
+  a124=sin(a083);
   a057=(a098*a124);
   a114=(a114+a057);
   a114=(a093+a114);
@@ -8453,9 +8455,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=casadi_sq(a072);
   a051=(a051+a038);
   a115=(a091+a115);
-  a026=mpci_cos_compact(a115);
+  a026=cos(a115);
   a034=(a094*a026);
-  a071=mpci_sin_compact(a115);
+  a071=sin(a115);
   a047=(a098*a071);
   a034=(a034+a047);
   a034=(a093+a034);
@@ -8500,10 +8502,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a129=(a129+a083);
   a129=(a129+a038);
   a017=(a017+a015);
-  a015=mpci_cos_compact(a017);
+  a015=cos(a017);
   a038=(a015*a031);
   a038=casadi_sq(a038);
-  a083=mpci_sin_compact(a017);
+  a083=sin(a017);
   a031=(a083*a031);
   a031=casadi_sq(a031);
   a038=(a038+a031);
@@ -8534,7 +8536,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=(a083*a037);
   a035=(a035-a037);
   a116=atan2(a116,a035);
-  a037=mpci_sin_compact(a116);
+  a037=sin(a116);
   a060=(a067*a037);
   a069=(a068*a060);
   a059=(a028*a059);
@@ -8550,12 +8552,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a069=atan2(a069,a060);
   a069=(a031?a069:0);
   a069=(a115+a069);
-  a060=mpci_cos_compact(a069);
+  a060=cos(a069);
   a071=(a073*a037);
   a071=(a066-a071);
   a071=(a071-a075);
   a047=(a060*a071);
-  a118=mpci_sin_compact(a069);
+  a118=sin(a069);
   a037=(a079*a037);
   a037=(a078-a037);
   a037=(a037-a080);
@@ -8568,7 +8570,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a095=(a095-a037);
   a071=(a027*a095);
   a130=(a028*a037);
-  a125=mpci_cos_compact(a116);
+  a125=cos(a116);
   a125=(a079*a125);
   a113=(a060*a125);
   a048=(a022-a060);
@@ -8628,9 +8630,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=casadi_fmin(a047,a022);
   a047=acos(a047);
   a048=(a091-a047);
-  a125=mpci_cos_compact(a048);
+  a125=cos(a048);
   a110=(a094*a125);
-  a123=mpci_sin_compact(a048);
+  a123=sin(a048);
   a042=(a098*a123);
   a110=(a110+a042);
   a110=(a093+a110);
@@ -8727,9 +8729,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=casadi_sq(a069);
   a125=(a125+a060);
   a047=(a091+a047);
-  a122=mpci_cos_compact(a047);
+  a122=cos(a047);
   a103=(a094*a122);
-  a043=mpci_sin_compact(a047);
+  a043=sin(a047);
   a055=(a098*a043);
   a103=(a103+a055);
   a103=(a093+a103);
@@ -8774,7 +8776,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a122=(a122+a048);
   a122=(a122+a060);
   a038=atan2(a038,a035);
-  a035=mpci_sin_compact(a038);
+  a035=sin(a038);
   a060=(a067*a035);
   a048=(a068*a060);
   a047=(a059*a035);
@@ -8786,12 +8788,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a048=atan2(a048,a059);
   a031=(a031?a048:0);
   a115=(a115+a031);
-  a031=mpci_cos_compact(a115);
+  a031=cos(a115);
   a048=(a073*a035);
   a048=(a066-a048);
   a048=(a048-a075);
   a059=(a031*a048);
-  a068=mpci_sin_compact(a115);
+  a068=sin(a115);
   a035=(a079*a035);
   a035=(a078-a035);
   a035=(a035-a080);
@@ -8804,7 +8806,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=(a060-a035);
   a048=(a027*a060);
   a047=(a028*a035);
-  a055=mpci_cos_compact(a038);
+  a055=cos(a038);
   a055=(a079*a055);
   a037=(a031*a055);
   a043=(a022-a031);
@@ -8856,9 +8858,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a019=casadi_fmin(a019,a022);
   a019=acos(a019);
   a060=(a091-a019);
-  a035=mpci_cos_compact(a060);
+  a035=cos(a060);
   a047=(a094*a035);
-  a014=mpci_sin_compact(a060);
+  a014=sin(a060);
   a059=(a098*a014);
   a047=(a047+a059);
   a047=(a093+a047);
@@ -8955,9 +8957,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=casadi_sq(a115);
   a035=(a035+a032);
   a019=(a091+a019);
-  a015=mpci_cos_compact(a019);
+  a015=cos(a019);
   a083=(a094*a015);
-  a010=mpci_sin_compact(a019);
+  a010=sin(a019);
   a013=(a098*a010);
   a083=(a083+a013);
   a083=(a093+a083);
@@ -9108,7 +9110,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=casadi_fmin(a068,a022);
   a068=acos(a068);
   a025=(a043-a068);
-  a027=mpci_cos_compact(a025);
+  a027=cos(a025);
   a031=arg[3]? arg[3][16] : 0;
   a084=arg[3]? arg[3][22] : 0;
   a055=(a029*a084);
@@ -9116,7 +9118,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a055=(a055+a126);
   a112=(a027*a055);
   a112=casadi_sq(a112);
-  a076=mpci_sin_compact(a025);
+  a076=sin(a025);
   a097=(a076*a055);
   a097=casadi_sq(a097);
   a112=(a112+a097);
@@ -9180,7 +9182,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a136=(a076*a040);
   a135=(a135-a136);
   a115=atan2(a115,a135);
-  a136=mpci_sin_compact(a115);
+  a136=sin(a115);
   a137=(a067*a136);
   a138=(a072*a137);
   a069=(a028*a069);
@@ -9196,12 +9198,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a138=atan2(a138,a137);
   a138=(a131?a138:0);
   a138=(a044+a138);
-  a137=mpci_cos_compact(a138);
+  a137=cos(a138);
   a134=(a073*a136);
   a134=(a066-a134);
   a134=(a134-a075);
   a045=(a137*a134);
-  a139=mpci_sin_compact(a138);
+  a139=sin(a138);
   a136=(a079*a136);
   a136=(a078-a136);
   a136=(a136-a080);
@@ -9214,7 +9216,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a140=(a140-a136);
   a134=(a031*a140);
   a141=(a028*a136);
-  a142=mpci_cos_compact(a115);
+  a142=cos(a115);
   a142=(a079*a142);
   a143=(a137*a142);
   a144=(a022-a137);
@@ -9276,9 +9278,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=casadi_fmin(a045,a022);
   a045=acos(a045);
   a145=(a091-a045);
-  a146=mpci_cos_compact(a145);
+  a146=cos(a145);
   a147=(a094*a146);
-  a148=mpci_sin_compact(a145);
+  a148=sin(a145);
   a149=(a098*a148);
   a147=(a147+a149);
   a147=(a093+a147);
@@ -9499,9 +9501,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=casadi_sq(a138);
   a114=(a114+a057);
   a045=(a091+a045);
-  a033=mpci_cos_compact(a045);
+  a033=cos(a045);
   a127=(a094*a033);
-  a116=mpci_sin_compact(a045);
+  a116=sin(a045);
   a042=(a098*a116);
   a127=(a127+a042);
   a127=(a093+a127);
@@ -9546,7 +9548,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a033+a064);
   a033=(a033+a057);
   a112=atan2(a112,a135);
-  a135=mpci_sin_compact(a112);
+  a135=sin(a112);
   a057=(a067*a135);
   a064=(a072*a057);
   a045=(a069*a135);
@@ -9558,12 +9560,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=atan2(a064,a069);
   a131=(a131?a064:0);
   a044=(a044+a131);
-  a131=mpci_cos_compact(a044);
+  a131=cos(a044);
   a064=(a073*a135);
   a064=(a066-a064);
   a064=(a064-a075);
   a069=(a131*a064);
-  a072=mpci_sin_compact(a044);
+  a072=sin(a044);
   a135=(a079*a135);
   a135=(a078-a135);
   a135=(a135-a080);
@@ -9576,7 +9578,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=(a057-a135);
   a064=(a031*a057);
   a045=(a028*a135);
-  a042=mpci_cos_compact(a112);
+  a042=cos(a112);
   a042=(a079*a042);
   a141=(a131*a042);
   a116=(a022-a131);
@@ -9628,9 +9630,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a069=casadi_fmin(a069,a022);
   a069=acos(a069);
   a045=(a091-a069);
-  a141=mpci_cos_compact(a045);
+  a141=cos(a045);
   a116=(a094*a141);
-  a042=mpci_sin_compact(a045);
+  a042=sin(a045);
   a038=(a098*a042);
   a116=(a116+a038);
   a116=(a093+a116);
@@ -9727,9 +9729,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=casadi_sq(a044);
   a141=(a141+a131);
   a069=(a091+a069);
-  a027=mpci_cos_compact(a069);
+  a027=cos(a069);
   a076=(a094*a027);
-  a118=mpci_sin_compact(a069);
+  a118=sin(a069);
   a060=(a098*a118);
   a076=(a076+a060);
   a076=(a093+a076);
@@ -9774,10 +9776,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a142=(a142+a045);
   a142=(a142+a131);
   a043=(a043+a068);
-  a068=mpci_cos_compact(a043);
+  a068=cos(a043);
   a131=(a068*a055);
   a131=casadi_sq(a131);
-  a045=mpci_sin_compact(a043);
+  a045=sin(a043);
   a055=(a045*a055);
   a055=casadi_sq(a055);
   a131=(a131+a055);
@@ -9808,7 +9810,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a045*a040);
   a097=(a097-a040);
   a059=atan2(a059,a097);
-  a040=mpci_sin_compact(a059);
+  a040=sin(a059);
   a072=(a067*a040);
   a130=(a064*a072);
   a135=(a028*a135);
@@ -9824,12 +9826,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=atan2(a130,a072);
   a130=(a055?a130:0);
   a130=(a069+a130);
-  a072=mpci_cos_compact(a130);
+  a072=cos(a130);
   a118=(a073*a040);
   a118=(a066-a118);
   a118=(a118-a075);
   a060=(a072*a118);
-  a145=mpci_sin_compact(a130);
+  a145=sin(a130);
   a040=(a079*a040);
   a040=(a078-a040);
   a040=(a040-a080);
@@ -9842,7 +9844,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a137=(a137-a040);
   a118=(a031*a137);
   a071=(a028*a040);
-  a026=mpci_cos_compact(a059);
+  a026=cos(a059);
   a026=(a079*a026);
   a124=(a072*a026);
   a123=(a022-a072);
@@ -9902,9 +9904,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=casadi_fmin(a060,a022);
   a060=acos(a060);
   a123=(a091-a060);
-  a026=mpci_cos_compact(a123);
+  a026=cos(a123);
   a014=(a094*a026);
-  a015=mpci_sin_compact(a123);
+  a015=sin(a123);
   a034=(a098*a015);
   a014=(a014+a034);
   a014=(a093+a014);
@@ -10001,9 +10003,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=casadi_sq(a130);
   a026=(a026+a072);
   a060=(a091+a060);
-  a083=mpci_cos_compact(a060);
+  a083=cos(a060);
   a103=(a094*a083);
-  a110=mpci_sin_compact(a060);
+  a110=sin(a060);
   a047=(a098*a110);
   a103=(a103+a047);
   a103=(a093+a103);
@@ -10048,7 +10050,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a083=(a083+a123);
   a083=(a083+a072);
   a131=atan2(a131,a097);
-  a097=mpci_sin_compact(a131);
+  a097=sin(a131);
   a072=(a067*a097);
   a123=(a064*a072);
   a060=(a135*a097);
@@ -10060,12 +10062,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a123=atan2(a123,a135);
   a055=(a055?a123:0);
   a069=(a069+a055);
-  a055=mpci_cos_compact(a069);
+  a055=cos(a069);
   a123=(a073*a097);
   a123=(a066-a123);
   a123=(a123-a075);
   a135=(a055*a123);
-  a064=mpci_sin_compact(a069);
+  a064=sin(a069);
   a097=(a079*a097);
   a097=(a078-a097);
   a097=(a097-a080);
@@ -10078,7 +10080,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=(a072-a097);
   a123=(a031*a072);
   a060=(a028*a097);
-  a047=mpci_cos_compact(a131);
+  a047=cos(a131);
   a047=(a079*a047);
   a040=(a055*a047);
   a110=(a022-a055);
@@ -10130,9 +10132,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=casadi_fmin(a018,a022);
   a018=acos(a018);
   a072=(a091-a018);
-  a097=mpci_cos_compact(a072);
+  a097=cos(a072);
   a060=(a094*a097);
-  a058=mpci_sin_compact(a072);
+  a058=sin(a072);
   a135=(a098*a058);
   a060=(a060+a135);
   a060=(a093+a060);
@@ -10229,9 +10231,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a126=casadi_sq(a069);
   a097=(a097+a126);
   a018=(a091+a018);
-  a068=mpci_cos_compact(a018);
+  a068=cos(a018);
   a045=(a094*a068);
-  a010=mpci_sin_compact(a018);
+  a010=sin(a018);
   a037=(a098*a010);
   a045=(a045+a037);
   a045=(a093+a045);
@@ -10382,7 +10384,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=casadi_fmin(a064,a022);
   a064=acos(a064);
   a025=(a109-a064);
-  a016=mpci_cos_compact(a025);
+  a016=cos(a025);
   a084=arg[3]? arg[3][32] : 0;
   a055=arg[3]? arg[3][38] : 0;
   a143=(a029*a055);
@@ -10390,7 +10392,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a143=(a143+a047);
   a147=(a016*a143);
   a147=casadi_sq(a147);
-  a146=mpci_sin_compact(a025);
+  a146=sin(a025);
   a148=(a146*a143);
   a148=casadi_sq(a148);
   a147=(a147+a148);
@@ -10454,7 +10456,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a157=(a146*a151);
   a156=(a156-a157);
   a069=atan2(a069,a156);
-  a157=mpci_sin_compact(a069);
+  a157=sin(a069);
   a158=(a067*a157);
   a159=(a044*a158);
   a130=(a028*a130);
@@ -10470,12 +10472,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a159=atan2(a159,a158);
   a159=(a150?a159:0);
   a159=(a138+a159);
-  a158=mpci_cos_compact(a159);
+  a158=cos(a159);
   a155=(a073*a157);
   a155=(a066-a155);
   a155=(a155-a075);
   a153=(a158*a155);
-  a160=mpci_sin_compact(a159);
+  a160=sin(a159);
   a157=(a079*a157);
   a157=(a078-a157);
   a157=(a157-a080);
@@ -10488,7 +10490,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=(a161-a157);
   a155=(a084*a161);
   a162=(a028*a157);
-  a163=mpci_cos_compact(a069);
+  a163=cos(a069);
   a163=(a079*a163);
   a164=(a158*a163);
   a165=(a022-a158);
@@ -10550,9 +10552,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a153=casadi_fmin(a153,a022);
   a153=acos(a153);
   a166=(a091-a153);
-  a167=mpci_cos_compact(a166);
+  a167=cos(a166);
   a168=(a094*a167);
-  a169=mpci_sin_compact(a166);
+  a169=sin(a166);
   a170=(a098*a169);
   a168=(a168+a170);
   a168=(a093+a168);
@@ -10773,9 +10775,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=casadi_sq(a159);
   a116=(a116+a038);
   a153=(a091+a153);
-  a112=mpci_cos_compact(a153);
+  a112=cos(a153);
   a144=(a094*a112);
-  a059=mpci_sin_compact(a153);
+  a059=sin(a153);
   a034=(a098*a059);
   a144=(a144+a034);
   a144=(a093+a144);
@@ -10820,7 +10822,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a112=(a112+a115);
   a112=(a112+a038);
   a147=atan2(a147,a156);
-  a156=mpci_sin_compact(a147);
+  a156=sin(a147);
   a038=(a067*a156);
   a115=(a044*a038);
   a153=(a130*a156);
@@ -10832,12 +10834,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=atan2(a115,a130);
   a150=(a150?a115:0);
   a138=(a138+a150);
-  a150=mpci_cos_compact(a138);
+  a150=cos(a138);
   a115=(a073*a156);
   a115=(a066-a115);
   a115=(a115-a075);
   a130=(a150*a115);
-  a044=mpci_sin_compact(a138);
+  a044=sin(a138);
   a156=(a079*a156);
   a156=(a078-a156);
   a156=(a156-a080);
@@ -10850,7 +10852,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=(a038-a156);
   a115=(a084*a038);
   a153=(a028*a156);
-  a034=mpci_cos_compact(a147);
+  a034=cos(a147);
   a034=(a079*a034);
   a162=(a150*a034);
   a059=(a022-a150);
@@ -10902,9 +10904,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=casadi_fmin(a130,a022);
   a130=acos(a130);
   a153=(a091-a130);
-  a162=mpci_cos_compact(a153);
+  a162=cos(a153);
   a059=(a094*a162);
-  a034=mpci_sin_compact(a153);
+  a034=sin(a153);
   a131=(a098*a034);
   a059=(a059+a131);
   a059=(a093+a059);
@@ -11001,9 +11003,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=casadi_sq(a138);
   a162=(a162+a150);
   a130=(a091+a130);
-  a016=mpci_cos_compact(a130);
+  a016=cos(a130);
   a146=(a094*a016);
-  a145=mpci_sin_compact(a130);
+  a145=sin(a130);
   a072=(a098*a145);
   a146=(a146+a072);
   a146=(a093+a146);
@@ -11048,10 +11050,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a163=(a163+a153);
   a163=(a163+a150);
   a109=(a109+a064);
-  a064=mpci_cos_compact(a109);
+  a064=cos(a109);
   a150=(a064*a143);
   a150=casadi_sq(a150);
-  a153=mpci_sin_compact(a109);
+  a153=sin(a109);
   a143=(a153*a143);
   a143=casadi_sq(a143);
   a150=(a150+a143);
@@ -11082,7 +11084,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a151=(a153*a151);
   a148=(a148-a151);
   a135=atan2(a135,a148);
-  a151=mpci_sin_compact(a135);
+  a151=sin(a135);
   a044=(a067*a151);
   a071=(a115*a044);
   a156=(a028*a156);
@@ -11098,12 +11100,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a071=atan2(a071,a044);
   a071=(a143?a071:0);
   a071=(a130+a071);
-  a044=mpci_cos_compact(a071);
+  a044=cos(a071);
   a145=(a073*a151);
   a145=(a066-a145);
   a145=(a145-a075);
   a072=(a044*a145);
-  a166=mpci_sin_compact(a071);
+  a166=sin(a071);
   a151=(a079*a151);
   a151=(a078-a151);
   a151=(a151-a080);
@@ -11116,7 +11118,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a158=(a158-a151);
   a145=(a084*a158);
   a118=(a028*a151);
-  a027=mpci_cos_compact(a135);
+  a027=cos(a135);
   a027=(a079*a027);
   a042=(a044*a027);
   a015=(a022-a044);
@@ -11176,9 +11178,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=casadi_fmin(a072,a022);
   a072=acos(a072);
   a015=(a091-a072);
-  a027=mpci_cos_compact(a015);
+  a027=cos(a015);
   a058=(a094*a027);
-  a068=mpci_sin_compact(a015);
+  a068=sin(a015);
   a076=(a098*a068);
   a058=(a058+a076);
   a058=(a093+a058);
@@ -11275,9 +11277,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=casadi_sq(a071);
   a027=(a027+a044);
   a072=(a091+a072);
-  a045=mpci_cos_compact(a072);
+  a045=cos(a072);
   a103=(a094*a045);
-  a014=mpci_sin_compact(a072);
+  a014=sin(a072);
   a060=(a098*a014);
   a103=(a103+a060);
   a103=(a093+a103);
@@ -11322,7 +11324,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=(a045+a015);
   a045=(a045+a044);
   a150=atan2(a150,a148);
-  a148=mpci_sin_compact(a150);
+  a148=sin(a150);
   a044=(a067*a148);
   a015=(a115*a044);
   a072=(a156*a148);
@@ -11334,12 +11336,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=atan2(a015,a156);
   a143=(a143?a015:0);
   a130=(a130+a143);
-  a143=mpci_cos_compact(a130);
+  a143=cos(a130);
   a015=(a073*a148);
   a015=(a066-a015);
   a015=(a015-a075);
   a156=(a143*a015);
-  a115=mpci_sin_compact(a130);
+  a115=sin(a130);
   a148=(a079*a148);
   a148=(a078-a148);
   a148=(a148-a080);
@@ -11352,7 +11354,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=(a044-a148);
   a015=(a084*a044);
   a072=(a028*a148);
-  a060=mpci_cos_compact(a150);
+  a060=cos(a150);
   a060=(a079*a060);
   a151=(a143*a060);
   a014=(a022-a143);
@@ -11404,9 +11406,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=casadi_fmin(a017,a022);
   a017=acos(a017);
   a044=(a091-a017);
-  a148=mpci_cos_compact(a044);
+  a148=cos(a044);
   a072=(a094*a148);
-  a088=mpci_sin_compact(a044);
+  a088=sin(a044);
   a156=(a098*a088);
   a072=(a072+a156);
   a072=(a093+a072);
@@ -11503,9 +11505,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=casadi_sq(a130);
   a148=(a148+a047);
   a017=(a091+a017);
-  a064=mpci_cos_compact(a017);
+  a064=cos(a017);
   a153=(a094*a064);
-  a010=mpci_sin_compact(a017);
+  a010=sin(a017);
   a040=(a098*a010);
   a153=(a153+a040);
   a153=(a093+a153);
@@ -11656,7 +11658,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=casadi_fmin(a115,a022);
   a115=acos(a115);
   a025=(a114-a115);
-  a110=mpci_cos_compact(a025);
+  a110=cos(a025);
   a055=arg[3]? arg[3][48] : 0;
   a143=arg[3]? arg[3][54] : 0;
   a164=(a029*a143);
@@ -11664,7 +11666,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a164=(a164+a060);
   a168=(a110*a164);
   a168=casadi_sq(a168);
-  a167=mpci_sin_compact(a025);
+  a167=sin(a025);
   a169=(a167*a164);
   a169=casadi_sq(a169);
   a168=(a168+a169);
@@ -11728,7 +11730,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a178=(a167*a172);
   a177=(a177-a178);
   a130=atan2(a130,a177);
-  a178=mpci_sin_compact(a130);
+  a178=sin(a130);
   a179=(a067*a178);
   a180=(a138*a179);
   a071=(a028*a071);
@@ -11744,12 +11746,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a180=atan2(a180,a179);
   a180=(a171?a180:0);
   a180=(a159+a180);
-  a179=mpci_cos_compact(a180);
+  a179=cos(a180);
   a176=(a073*a178);
   a176=(a066-a176);
   a176=(a176-a075);
   a174=(a179*a176);
-  a181=mpci_sin_compact(a180);
+  a181=sin(a180);
   a178=(a079*a178);
   a178=(a078-a178);
   a178=(a178-a080);
@@ -11762,7 +11764,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a182=(a182-a178);
   a176=(a055*a182);
   a183=(a028*a178);
-  a184=mpci_cos_compact(a130);
+  a184=cos(a130);
   a184=(a079*a184);
   a185=(a179*a184);
   a186=(a022-a179);
@@ -11824,9 +11826,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a174=casadi_fmin(a174,a022);
   a174=acos(a174);
   a187=(a091-a174);
-  a188=mpci_cos_compact(a187);
+  a188=cos(a187);
   a189=(a094*a188);
-  a190=mpci_sin_compact(a187);
+  a190=sin(a187);
   a191=(a098*a190);
   a189=(a189+a191);
   a189=(a093+a189);
@@ -12047,9 +12049,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=casadi_sq(a180);
   a059=(a059+a131);
   a174=(a091+a174);
-  a147=mpci_cos_compact(a174);
+  a147=cos(a174);
   a165=(a094*a147);
-  a135=mpci_sin_compact(a174);
+  a135=sin(a174);
   a076=(a098*a135);
   a165=(a165+a076);
   a165=(a093+a165);
@@ -12094,7 +12096,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a147=(a147+a069);
   a147=(a147+a131);
   a168=atan2(a168,a177);
-  a177=mpci_sin_compact(a168);
+  a177=sin(a168);
   a131=(a067*a177);
   a069=(a138*a131);
   a174=(a071*a177);
@@ -12106,12 +12108,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a069=atan2(a069,a071);
   a171=(a171?a069:0);
   a159=(a159+a171);
-  a171=mpci_cos_compact(a159);
+  a171=cos(a159);
   a069=(a073*a177);
   a069=(a066-a069);
   a069=(a069-a075);
   a071=(a171*a069);
-  a138=mpci_sin_compact(a159);
+  a138=sin(a159);
   a177=(a079*a177);
   a177=(a078-a177);
   a177=(a177-a080);
@@ -12124,7 +12126,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=(a131-a177);
   a069=(a055*a131);
   a174=(a028*a177);
-  a076=mpci_cos_compact(a168);
+  a076=cos(a168);
   a076=(a079*a076);
   a183=(a171*a076);
   a135=(a022-a171);
@@ -12176,9 +12178,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a071=casadi_fmin(a071,a022);
   a071=acos(a071);
   a174=(a091-a071);
-  a183=mpci_cos_compact(a174);
+  a183=cos(a174);
   a135=(a094*a183);
-  a076=mpci_sin_compact(a174);
+  a076=sin(a174);
   a150=(a098*a076);
   a135=(a135+a150);
   a135=(a093+a135);
@@ -12275,9 +12277,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a171=casadi_sq(a159);
   a183=(a183+a171);
   a071=(a091+a071);
-  a110=mpci_cos_compact(a071);
+  a110=cos(a071);
   a167=(a094*a110);
-  a166=mpci_sin_compact(a071);
+  a166=sin(a071);
   a044=(a098*a166);
   a167=(a167+a044);
   a167=(a093+a167);
@@ -12322,10 +12324,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a184=(a184+a174);
   a184=(a184+a171);
   a114=(a114+a115);
-  a115=mpci_cos_compact(a114);
+  a115=cos(a114);
   a171=(a115*a164);
   a171=casadi_sq(a171);
-  a174=mpci_sin_compact(a114);
+  a174=sin(a114);
   a164=(a174*a164);
   a164=casadi_sq(a164);
   a171=(a171+a164);
@@ -12356,7 +12358,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a172=(a174*a172);
   a169=(a169-a172);
   a156=atan2(a156,a169);
-  a172=mpci_sin_compact(a156);
+  a172=sin(a156);
   a138=(a067*a172);
   a118=(a069*a138);
   a177=(a028*a177);
@@ -12372,12 +12374,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a118=atan2(a118,a138);
   a118=(a164?a118:0);
   a118=(a071+a118);
-  a138=mpci_cos_compact(a118);
+  a138=cos(a118);
   a166=(a073*a172);
   a166=(a066-a166);
   a166=(a166-a075);
   a044=(a138*a166);
-  a187=mpci_sin_compact(a118);
+  a187=sin(a118);
   a172=(a079*a172);
   a172=(a078-a172);
   a172=(a172-a080);
@@ -12390,7 +12392,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a179=(a179-a172);
   a166=(a055*a179);
   a145=(a028*a172);
-  a016=mpci_cos_compact(a156);
+  a016=cos(a156);
   a016=(a079*a016);
   a034=(a138*a016);
   a068=(a022-a138);
@@ -12450,9 +12452,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=casadi_fmin(a044,a022);
   a044=acos(a044);
   a068=(a091-a044);
-  a016=mpci_cos_compact(a068);
+  a016=cos(a068);
   a088=(a094*a016);
-  a064=mpci_sin_compact(a068);
+  a064=sin(a068);
   a146=(a098*a064);
   a088=(a088+a146);
   a088=(a093+a088);
@@ -12549,9 +12551,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a138=casadi_sq(a118);
   a016=(a016+a138);
   a044=(a091+a044);
-  a153=mpci_cos_compact(a044);
+  a153=cos(a044);
   a103=(a094*a153);
-  a058=mpci_sin_compact(a044);
+  a058=sin(a044);
   a072=(a098*a058);
   a103=(a103+a072);
   a103=(a093+a103);
@@ -12596,7 +12598,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a153=(a153+a068);
   a153=(a153+a138);
   a171=atan2(a171,a169);
-  a169=mpci_sin_compact(a171);
+  a169=sin(a171);
   a138=(a067*a169);
   a068=(a069*a138);
   a044=(a177*a169);
@@ -12608,12 +12610,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=atan2(a068,a177);
   a164=(a164?a068:0);
   a071=(a071+a164);
-  a164=mpci_cos_compact(a071);
+  a164=cos(a071);
   a068=(a073*a169);
   a068=(a066-a068);
   a068=(a068-a075);
   a177=(a164*a068);
-  a069=mpci_sin_compact(a071);
+  a069=sin(a071);
   a169=(a079*a169);
   a169=(a078-a169);
   a169=(a169-a080);
@@ -12626,7 +12628,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a138=(a138-a169);
   a068=(a055*a138);
   a044=(a028*a169);
-  a072=mpci_cos_compact(a171);
+  a072=cos(a171);
   a072=(a079*a072);
   a172=(a164*a072);
   a058=(a022-a164);
@@ -12678,9 +12680,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a043=casadi_fmin(a043,a022);
   a043=acos(a043);
   a138=(a091-a043);
-  a169=mpci_cos_compact(a138);
+  a169=cos(a138);
   a044=(a094*a169);
-  a154=mpci_sin_compact(a138);
+  a154=sin(a138);
   a177=(a098*a154);
   a044=(a044+a177);
   a044=(a093+a044);
@@ -12777,9 +12779,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=casadi_sq(a071);
   a169=(a169+a060);
   a043=(a091+a043);
-  a115=mpci_cos_compact(a043);
+  a115=cos(a043);
   a174=(a094*a115);
-  a010=mpci_sin_compact(a043);
+  a010=sin(a043);
   a151=(a098*a010);
   a174=(a174+a151);
   a174=(a093+a174);
@@ -12930,7 +12932,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a069=casadi_fmin(a069,a022);
   a069=acos(a069);
   a025=(a009-a069);
-  a008=mpci_cos_compact(a025);
+  a008=cos(a025);
   a109=arg[3]? arg[3][64] : 0;
   a014=arg[3]? arg[3][70] : 0;
   a055=(a029*a014);
@@ -12938,7 +12940,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a055=(a055+a143);
   a164=(a008*a055);
   a164=casadi_sq(a164);
-  a185=mpci_sin_compact(a025);
+  a185=sin(a025);
   a072=(a185*a055);
   a072=casadi_sq(a072);
   a164=(a164+a072);
@@ -13002,7 +13004,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a196=(a185*a188);
   a195=(a195-a196);
   a071=atan2(a071,a195);
-  a196=mpci_sin_compact(a071);
+  a196=sin(a071);
   a197=(a067*a196);
   a198=(a159*a197);
   a118=(a028*a118);
@@ -13018,12 +13020,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a198=atan2(a198,a197);
   a198=(a189?a198:0);
   a198=(a180+a198);
-  a197=mpci_cos_compact(a198);
+  a197=cos(a198);
   a194=(a073*a196);
   a194=(a066-a194);
   a194=(a194-a075);
   a192=(a197*a194);
-  a199=mpci_sin_compact(a198);
+  a199=sin(a198);
   a196=(a079*a196);
   a196=(a078-a196);
   a196=(a196-a080);
@@ -13036,7 +13038,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a200=(a200-a196);
   a194=(a109*a200);
   a201=(a028*a196);
-  a202=mpci_cos_compact(a071);
+  a202=cos(a071);
   a202=(a079*a202);
   a203=(a197*a202);
   a204=(a022-a197);
@@ -13098,9 +13100,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a192=casadi_fmin(a192,a022);
   a192=acos(a192);
   a205=(a091-a192);
-  a206=mpci_cos_compact(a205);
+  a206=cos(a205);
   a207=(a094*a206);
-  a208=mpci_sin_compact(a205);
+  a208=sin(a205);
   a209=(a098*a208);
   a207=(a207+a209);
   a207=(a093+a207);
@@ -13321,9 +13323,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=casadi_sq(a198);
   a135=(a135+a150);
   a192=(a091+a192);
-  a168=mpci_cos_compact(a192);
+  a168=cos(a192);
   a186=(a094*a168);
-  a156=mpci_sin_compact(a192);
+  a156=sin(a192);
   a146=(a098*a156);
   a186=(a186+a146);
   a186=(a093+a186);
@@ -13368,7 +13370,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a168=(a168+a130);
   a168=(a168+a150);
   a164=atan2(a164,a195);
-  a195=mpci_sin_compact(a164);
+  a195=sin(a164);
   a150=(a067*a195);
   a130=(a159*a150);
   a192=(a118*a195);
@@ -13380,12 +13382,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=atan2(a130,a118);
   a189=(a189?a130:0);
   a180=(a180+a189);
-  a189=mpci_cos_compact(a180);
+  a189=cos(a180);
   a130=(a073*a195);
   a130=(a066-a130);
   a130=(a130-a075);
   a118=(a189*a130);
-  a159=mpci_sin_compact(a180);
+  a159=sin(a180);
   a195=(a079*a195);
   a195=(a078-a195);
   a195=(a195-a080);
@@ -13398,7 +13400,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=(a150-a195);
   a130=(a109*a150);
   a192=(a028*a195);
-  a146=mpci_cos_compact(a164);
+  a146=cos(a164);
   a146=(a079*a146);
   a201=(a189*a146);
   a156=(a022-a189);
@@ -13450,9 +13452,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a118=casadi_fmin(a118,a022);
   a118=acos(a118);
   a192=(a091-a118);
-  a201=mpci_cos_compact(a192);
+  a201=cos(a192);
   a156=(a094*a201);
-  a146=mpci_sin_compact(a192);
+  a146=sin(a192);
   a171=(a098*a146);
   a156=(a156+a171);
   a156=(a093+a156);
@@ -13549,9 +13551,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a189=casadi_sq(a180);
   a201=(a201+a189);
   a118=(a091+a118);
-  a008=mpci_cos_compact(a118);
+  a008=cos(a118);
   a185=(a094*a008);
-  a187=mpci_sin_compact(a118);
+  a187=sin(a118);
   a138=(a098*a187);
   a185=(a185+a138);
   a185=(a093+a185);
@@ -13596,10 +13598,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a202=(a202+a192);
   a202=(a202+a189);
   a009=(a009+a069);
-  a069=mpci_cos_compact(a009);
+  a069=cos(a009);
   a189=(a069*a055);
   a189=casadi_sq(a189);
-  a192=mpci_sin_compact(a009);
+  a192=sin(a009);
   a055=(a192*a055);
   a055=casadi_sq(a055);
   a189=(a189+a055);
@@ -13630,7 +13632,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a188=(a192*a188);
   a072=(a072-a188);
   a187=atan2(a187,a072);
-  a188=mpci_sin_compact(a187);
+  a188=sin(a187);
   a177=(a067*a188);
   a159=(a138*a177);
   a130=(a028*a130);
@@ -13646,12 +13648,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a159=atan2(a159,a177);
   a159=(a036?a159:0);
   a159=(a055+a159);
-  a177=mpci_cos_compact(a159);
+  a177=cos(a159);
   a195=(a073*a188);
   a195=(a066-a195);
   a195=(a195-a075);
   a118=(a177*a195);
-  a145=mpci_sin_compact(a159);
+  a145=sin(a159);
   a188=(a079*a188);
   a188=(a078-a188);
   a188=(a188-a080);
@@ -13664,7 +13666,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a205=(a205-a188);
   a195=(a109*a205);
   a197=(a028*a188);
-  a166=mpci_cos_compact(a187);
+  a166=cos(a187);
   a166=(a079*a166);
   a110=(a177*a166);
   a076=(a022-a177);
@@ -13724,9 +13726,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a118=casadi_fmin(a118,a022);
   a118=acos(a118);
   a076=(a091-a118);
-  a166=mpci_cos_compact(a076);
+  a166=cos(a076);
   a064=(a094*a166);
-  a154=mpci_sin_compact(a076);
+  a154=sin(a076);
   a115=(a098*a154);
   a064=(a064+a115);
   a064=(a093+a064);
@@ -13823,9 +13825,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a177=casadi_sq(a159);
   a166=(a166+a177);
   a118=(a091+a118);
-  a044=mpci_cos_compact(a118);
+  a044=cos(a118);
   a088=(a094*a044);
-  a167=mpci_sin_compact(a118);
+  a167=sin(a118);
   a103=(a098*a167);
   a088=(a088+a103);
   a088=(a093+a088);
@@ -13870,7 +13872,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=(a044+a076);
   a044=(a044+a177);
   a189=atan2(a189,a072);
-  a072=mpci_sin_compact(a189);
+  a072=sin(a189);
   a177=(a067*a072);
   a076=(a138*a177);
   a118=(a130*a072);
@@ -13882,12 +13884,12 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=atan2(a076,a130);
   a036=(a036?a076:0);
   a055=(a055+a036);
-  a036=mpci_cos_compact(a055);
+  a036=cos(a055);
   a073=(a073*a072);
   a066=(a066-a073);
   a066=(a066-a075);
   a075=(a036*a066);
-  a073=mpci_sin_compact(a055);
+  a073=sin(a055);
   a072=(a079*a072);
   a078=(a078-a072);
   a078=(a078-a080);
@@ -13900,7 +13902,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a080=(a080-a078);
   a066=(a109*a080);
   a072=(a028*a078);
-  a076=mpci_cos_compact(a189);
+  a076=cos(a189);
   a079=(a079*a076);
   a076=(a036*a079);
   a130=(a022-a036);
@@ -13952,9 +13954,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=casadi_fmin(a020,a022);
   a020=acos(a020);
   a011=(a091-a020);
-  a081=mpci_cos_compact(a011);
+  a081=cos(a011);
   a023=(a094*a081);
-  a024=mpci_sin_compact(a011);
+  a024=sin(a011);
   a012=(a098*a024);
   a023=(a023+a012);
   a023=(a093+a023);
@@ -14051,9 +14053,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a143=casadi_sq(a055);
   a081=(a081+a143);
   a020=(a091+a020);
-  a028=mpci_cos_compact(a020);
+  a028=cos(a020);
   a069=(a094*a028);
-  a192=mpci_sin_compact(a020);
+  a192=sin(a020);
   a098=(a098*a192);
   a069=(a069+a098);
   a093=(a093+a069);
@@ -14238,9 +14240,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a186=(a196*a009);
   a066=(a066+a186);
   a002=(a002+a066);
-  a066=mpci_cos_compact(a002);
+  a066=cos(a002);
   a186=(a029*a066);
-  a002=mpci_sin_compact(a002);
+  a002=sin(a002);
   a186=(a186-a002);
   a156=1.5107400000000000e-02;
   a185=(a186*a003);
@@ -14318,10 +14320,10 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a194=(a196*a094);
   a059=(a059+a194);
   a127=(a127+a059);
-  a059=mpci_cos_compact(a127);
+  a059=cos(a127);
   a194=4.0949999999999997e-03;
   a146=(a059*a185);
-  a127=mpci_sin_compact(a127);
+  a127=sin(a127);
   a008=(a064*a003);
   a154=(a186*a005);
   a195=(a154*a082);
@@ -14401,9 +14403,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a199=(a196*a069);
   a028=(a028+a199);
   a063=(a063+a028);
-  a028=mpci_cos_compact(a063);
+  a028=cos(a063);
   a199=(a029*a028);
-  a063=mpci_sin_compact(a063);
+  a063=sin(a063);
   a199=(a199-a063);
   a171=2.1942000000000000e-01;
   a204=(a199*a146);
@@ -14491,9 +14493,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a046=(a196*a133);
   a164=(a164+a046);
   a170=(a170+a164);
-  a164=mpci_sin_compact(a170);
+  a164=sin(a170);
   a046=(a164*a012);
-  a170=mpci_cos_compact(a170);
+  a170=cos(a170);
   a187=(a170*a107);
   a046=(a046-a187);
   a187=(a164*a107);
@@ -14558,9 +14560,9 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a196=(a196*a001);
   a065=(a065+a196);
   a189=(a189+a065);
-  a065=mpci_cos_compact(a189);
+  a065=cos(a189);
   a196=3.3821999999999998e-02;
-  a189=mpci_sin_compact(a189);
+  a189=sin(a189);
   a094=(a009+a094);
   a069=(a094+a069);
   a135=(a164*a069);
