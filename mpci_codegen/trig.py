@@ -1,12 +1,15 @@
-"""Stage 4 of the pipeline, continued: the sine and cosine of the emitted double-precision C.
+"""Stage 4 of the pipeline, continued: the trigonometry of the emitted double-precision C.
 
 CasADi prints ``sin(a)`` and ``cos(a)``, which become calls into libm. In the laws, sine
 and cosine come in pairs of one angle (a joint angle, or a step of the NIK chain), and
 libm's ``sincos`` costs a call, a save and restore of the floating-point control word,
 and every live register spilled around it. :func:`use_own_trig` replaces them with the
 functions of ``templates/sincos.c.in``: one inline reduction by π/2 and two short
-minimax polynomials shared by both, at most 1.2e-16 from the correctly rounded value
-(``tests/test_trig.py``), the same bits on every IEEE-754 target.
+minimax polynomials shared by both, at most 1.2e-16 from glibc's values
+(``tests/test_trig.py``), the same bits on every IEEE-754 target. Likewise ``atan2``
+becomes ``mpci_atan2`` (``templates/atan2.c.in``): the angles of (68)'s logarithm, between
+consecutive desired poses, are small, and there a division and fdlibm's polynomial
+replace libm's call.
 
 Each law has a form (:data:`FORMS`), chosen by measurement (``make bench``):
 
@@ -19,7 +22,8 @@ Each law has a form (:data:`FORMS`), chosen by measurement (``make bench``):
   takes the sine or the cosine alone of many different angles, where libm computes one
   function and ours both (8,000 more instructions per call in the compact form).
 
-Single-precision builds keep libm's ``sinf`` and ``cosf``.
+A law in the ``libm`` form keeps libm's ``atan2`` too; single-precision builds keep libm's
+``sinf``, ``cosf`` and ``atan2f``.
 """
 
 from __future__ import annotations
@@ -30,29 +34,29 @@ from .errors import CodegenError
 
 __all__ = ["FORMS", "use_own_trig", "helpers"]
 
-#: The form of each law's sine and cosine; a law not listed gets ``inline``.
+#: The form of each law's sine and cosine, a law not listed gets ``inline``; its atan2 is
+#: ours unless the form is ``libm``.
 FORMS = {"task_nik": "compact", "task_ik": "libm"}
 _SUFFIX = {"inline": "", "compact": "_compact"}
 
 _SITE = re.compile(r"(?<![\w.])(sin|cos)\(")
+_ATAN2 = re.compile(r"(?<![\w.])atan2\(")
 _FUNCTION = re.compile(r"(?m)^(?=static int casadi_f\d+\()")
 _KERNEL = re.compile(r"^static int (casadi_f\d+)\(")
 _WRAPPER = re.compile(r"(?m)^CASADI_SYMBOL_EXPORT int (\w+)\(const casadi_real\*\* arg.*\n  return (casadi_f\d+)\(")
 _INCLUDE = "#include <math.h>\n"
 
 
-def helpers(compact: bool) -> str:
-    """The C text of the helpers (the compact form's too, if ``compact``)."""
+def helpers(sincos: bool = True, compact: bool = True, atan2: bool = True) -> str:
+    """The C text of the helpers asked for (the compact form needs ``sincos``)."""
     from .emit import templates_dir
 
-    text = (templates_dir() / "sincos.c.in").read_text(encoding="utf-8")
-    if compact:
-        text += (templates_dir() / "sincos_compact.c.in").read_text(encoding="utf-8")
-    return text
+    names = ["trig_prelude"] + ["sincos"] * sincos + ["sincos_compact"] * (sincos and compact) + ["atan2"] * atan2
+    return "".join((templates_dir() / f"{name}.c.in").read_text(encoding="utf-8") for name in names)
 
 
 def use_own_trig(source: str, forms: dict[str, str]) -> str:
-    """Replace libm's ``sin``/``cos`` in CasADi's double-precision C with the helpers.
+    """Replace libm's ``sin``, ``cos`` and ``atan2`` in CasADi's double-precision C with the helpers.
 
     ``forms`` maps an exported function's name (``mpci_ur5_task_nik``) to ``inline``,
     ``compact`` or ``libm``; a function not named gets ``inline``. The helpers that are
@@ -69,13 +73,19 @@ def use_own_trig(source: str, forms: dict[str, str]) -> str:
         head = _KERNEL.match(part)
         form = kernel_form.get(head.group(1), "inline") if head else "libm"
         body, sep, rest = part.partition("\n}\n")
-        if form == "libm" or not _SITE.search(body):
+        if form == "libm":
             continue
-        used.add(form)
-        parts[i] = _SITE.sub(rf"mpci_\1{_SUFFIX[form]}(", body) + sep + rest
+        if _SITE.search(body):
+            used.add(form)
+            body = _SITE.sub(rf"mpci_\1{_SUFFIX[form]}(", body)
+        if _ATAN2.search(body):
+            used.add("atan2")
+            body = _ATAN2.sub("mpci_atan2(", body)
+        parts[i] = body + sep + rest
     if not used:
         return source
     if _INCLUDE not in source:
-        raise CodegenError("CasADi's C has no '#include <math.h>' to put the sine and cosine after")
-    include = _INCLUDE + "#include <stdint.h>\n#include <string.h>\n\n" + helpers("compact" in used)
+        raise CodegenError("CasADi's C has no '#include <math.h>' to put the trigonometric helpers after")
+    text = helpers(bool(used & {"inline", "compact"}), "compact" in used, "atan2" in used)
+    include = _INCLUDE + "#include <stdint.h>\n#include <string.h>\n" + text
     return "".join(parts).replace(_INCLUDE, include, 1)

@@ -23,6 +23,9 @@ void both(const double* x, double* s, double* c, int n) {
 void both_compact(const double* x, double* s, double* c, int n) {
   for (int i = 0; i < n; ++i) { s[i] = mpci_sin_compact(x[i]); c[i] = mpci_cos_compact(x[i]); }
 }
+void arctan2(const double* y, const double* x, double* out, int n) {
+  for (int i = 0; i < n; ++i) out[i] = mpci_atan2(y[i], x[i]);
+}
 """
 
 
@@ -30,7 +33,7 @@ void both_compact(const double* x, double* s, double* c, int n) {
 def helpers(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("trig")
     src = tmp / "trig.c"
-    src.write_text(HARNESS % trig.helpers(compact=True))
+    src.write_text(HARNESS % trig.helpers())
     so = tmp / "trig.so"
     subprocess.run(
         [
@@ -53,7 +56,12 @@ def helpers(tmp_path_factory):
     lib = ctypes.CDLL(str(so))
     ptr = ctypes.POINTER(ctypes.c_double)
 
-    def call(name, x):
+    def call(name, x, y=None):
+        if y is not None:  # atan2(x, y)
+            x, y = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float)
+            out = np.empty_like(x)
+            lib.arctan2(x.ctypes.data_as(ptr), y.ctypes.data_as(ptr), out.ctypes.data_as(ptr), len(x))
+            return out
         x = np.ascontiguousarray(x, dtype=float)
         s, c = np.empty_like(x), np.empty_like(x)
         getattr(lib, name)(x.ctypes.data_as(ptr), s.ctypes.data_as(ptr), c.ctypes.data_as(ptr), len(x))
@@ -95,13 +103,42 @@ def test_outside_the_reduced_range_is_libm(helpers, form):
     assert np.isnan(s).all() and np.isnan(c).all()
 
 
+def test_atan2_within_2ulp_of_libm_on_its_fast_path_and_libm_elsewhere(helpers):
+    rng = np.random.default_rng(8)
+    x = 10.0 ** rng.uniform(-8, 8, 200000)
+    y = x * rng.uniform(-0.4375, 0.4375, x.size)  # the fast path: x > 0, |y| <= 7/16 x
+    y[:1000] = x[:1000] * 1e-9  # tiny angles (consecutive poses)
+    got, want = helpers("arctan2", y, x), np.arctan2(y, x)
+    assert np.max(np.abs(got - want) / np.spacing(np.abs(want))) <= 2.0
+    special = np.array(
+        [
+            [0.0, 1.0],
+            [-0.0, 1.0],
+            [1.0, 0.0],
+            [1.0, -1.0],
+            [-1.0, -1.0],
+            [0.5, 1.0],
+            [1e-300, 1e300],
+            [np.inf, np.inf],
+            [1.0, np.inf],
+            [np.inf, 1.0],
+            [np.nan, 1.0],
+            [1.0, np.nan],
+            [0.0, 0.0],
+        ]
+    )
+    got = helpers("arctan2", special[:, 0], special[:, 1])
+    want = np.arctan2(special[:, 0], special[:, 1])
+    assert np.array_equal(got, want, equal_nan=True), (got, want)
+
+
 def _source(*names: str) -> str:
     """A CasADi-like C file: one kernel per name, each with a sin and a cos, and its wrapper."""
     text = "#include <math.h>\n\n"
     for k, name in enumerate(names):
         text += (
             f"static int casadi_f{k}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{\n"
-            "  casadi_real a0, a1;\n  a1=sin(a0);\n  a1=cos(a1);\n  return acos(a1) > 0;\n}\n\n"
+            "  casadi_real a0, a1;\n  a1=sin(a0);\n  a1=cos(a1);\n  a1=atan2(a0,a1);\n  return acos(a1) > 0;\n}\n\n"
             f"CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){{\n"
             f"  return casadi_f{k}(arg, res, iw, w, mem);\n}}\n\n"
         )
@@ -115,7 +152,8 @@ def test_each_law_gets_its_form():
     kernels = out.split("static int casadi_f")[1:]
     assert "a1=mpci_sin(a0);" in kernels[0] and "a1=mpci_cos(a1);" in kernels[0]
     assert "a1=mpci_sin_compact(a0);" in kernels[1] and "a1=mpci_cos_compact(a1);" in kernels[1]
-    assert "a1=sin(a0);" in kernels[2] and "a1=cos(a1);" in kernels[2]
+    assert "a1=sin(a0);" in kernels[2] and "a1=cos(a1);" in kernels[2] and "a1=atan2(a0,a1);" in kernels[2]
+    assert "a1=mpci_atan2(a0,a1);" in kernels[0] and "a1=mpci_atan2(a0,a1);" in kernels[1]
     assert "acos(a1)" in kernels[0]  # other math calls stay
     assert "mpci_sincos_shared" in out
 
@@ -123,6 +161,9 @@ def test_each_law_gets_its_form():
 def test_only_the_helpers_in_use_are_emitted():
     out = trig.use_own_trig(_source("p_rnea"), {})
     assert "mpci_sincos(" in out and "mpci_sincos_shared" not in out  # no unused static function
+    only_atan2 = _source("p_fk").replace("  a1=sin(a0);\n  a1=cos(a1);\n", "")
+    out = trig.use_own_trig(only_atan2, {})
+    assert "mpci_atan2(" in out and "mpci_sincos" not in out
 
 
 def test_without_sites_nothing_changes_and_bad_forms_are_refused():
@@ -144,7 +185,7 @@ def test_committed_c_calls_no_libm_sine_or_cosine_in_the_laws():
     bodies = {k: b.split("\n}\n", 1)[0] for k, b in re.findall(r"(?ms)^static int (casadi_f\d+)\((.*?)^}$", double)}
     for law, kernel in kernels.items():
         form = trig.FORMS.get(law, "inline")
-        libm = re.search(r"(?<![\w.])(sin|cos)\(", bodies[kernel])
+        libm = re.search(r"(?<![\w.])(sin|cos|atan2)\(", bodies[kernel])
         assert bool(libm) == (form == "libm"), law
         assert (f"mpci_sin{'_compact' if form == 'compact' else ''}(" in bodies[kernel]) == (form != "libm"), law
     single = (GENERATED / "ur5_f32" / "mpci_ur5.c").read_text()

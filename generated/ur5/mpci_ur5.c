@@ -31,16 +31,9 @@ extern "C" {
 #include <string.h>
 
 /*
- * Sine and cosine of the laws (double precision), in place of libm's sin and cos.
- *
- * mpci_sincos(x) reduces x by pi/2 in two parts (Cody and Waite: x - n*P1 is exact for
- * |n| < 2^20 because P1 holds 33 bits of pi/2), then evaluates fdlibm's minimax kernels
- * of sin and cos on [-pi/4, pi/4] (Estrin's scheme, for a short dependency chain) and
- * picks and signs them by the quadrant n mod 4. One reduction serves both functions:
- * the compiler merges mpci_sin(x) and mpci_cos(x) of the same x. Error against the
- * correctly rounded value: at most 1.2e-16 absolute on |x| < 1e5 (tests/test_trig.py).
- * |x| >= 1e5, infinities and NaN go to libm's sin and cos. Assumes the default
- * rounding mode (round to nearest), like the accuracy of every other operation here.
+ * The laws' own trigonometric functions (double precision), emitted by mpci-codegen in
+ * place of libm's calls: inline, without a call's register spills or libm's save and
+ * restore of the floating-point control word, and the same bits on every IEEE-754 target.
  */
 #if defined(__GNUC__)
 #define MPCI_TRIG_COLD __attribute__((cold, noinline))
@@ -49,6 +42,19 @@ extern "C" {
 #define MPCI_TRIG_COLD
 #define MPCI_TRIG_INLINE static inline
 #endif
+
+/*
+ * Sine and cosine of the laws (double precision), in place of libm's sin and cos.
+ *
+ * mpci_sincos(x) reduces x by pi/2 in two parts (Cody and Waite: x - n*P1 is exact for
+ * |n| < 2^20 because P1 holds 33 bits of pi/2), then evaluates fdlibm's minimax kernels
+ * of sin and cos on [-pi/4, pi/4] (Estrin's scheme, for a short dependency chain) and
+ * picks and signs them by the quadrant n mod 4. One reduction serves both functions:
+ * the compiler merges mpci_sin(x) and mpci_cos(x) of the same x. At most 1.2e-16 from
+ * glibc's sin and cos on |x| < 1e5 (tests/test_trig.py).
+ * |x| >= 1e5, infinities and NaN go to libm's sin and cos. Assumes the default
+ * rounding mode (round to nearest), like the accuracy of every other operation here.
+ */
 
 /* sin and cos of |r| <= pi/4 */
 MPCI_TRIG_INLINE void mpci_sincos_kernel(double r, double* sn, double* cs) {
@@ -130,6 +136,28 @@ MPCI_TRIG_INLINE void mpci_sincos_compact(double x, double* sn, double* cs) {
 
 MPCI_TRIG_INLINE double mpci_sin_compact(double x) { double s, c; mpci_sincos_compact(x, &s, &c); return s; }
 MPCI_TRIG_INLINE double mpci_cos_compact(double x) { double s, c; mpci_sincos_compact(x, &s, &c); return c; }
+
+/*
+ * mpci_atan2(y, x) for x > 0 and |y| <= 7/16 x, the angles of the relative rotations
+ * between consecutive desired poses: atan(y/x) by fdlibm's minimax polynomial on
+ * [-7/16, 7/16]. Within 2 ulp of libm there (tests/test_trig.py); every other (y, x),
+ * infinities and NaN included, goes to libm's atan2.
+ */
+static MPCI_TRIG_COLD double mpci_atan2_libm(double y, double x) { return atan2(y, x); }
+
+MPCI_TRIG_INLINE double mpci_atan2(double y, double x) {
+  if (x > 0.0 && x < 1.0e300 && fabs(y) <= 0.4375*x) {
+    const double t = y/x, z = t*t, w = z*z;
+    const double s1 = z*(3.33333333333329318027e-01 + w*(1.42857142725034663711e-01
+      + w*(9.09088713343650656196e-02 + w*(6.66107313738753120669e-02
+      + w*(4.97687799461593236017e-02 + w*1.62858201153657823623e-02)))));
+    const double s2 = w*(-1.99999999998764832476e-01 + w*(-1.11111104054623557880e-01
+      + w*(-7.69187620504482999495e-02 + w*(-5.83357013379057348645e-02
+      + w*-3.65315727442169155270e-02))));
+    return t - t*(s1 + s2);
+  }
+  return mpci_atan2_libm(y, x);
+}
 
 #ifndef casadi_real
 #define casadi_real double
@@ -2760,7 +2788,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a067=1.;
   a066=(a066-a067);
   a066=(a036*a066);
-  a068=atan2(a058,a066);
+  a068=mpci_atan2(a058,a066);
   a069=1.0000000000000001e-30;
   a070=casadi_fmax(a058,a069);
   a071=(2.*a070);
@@ -3438,7 +3466,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=(a090+a037);
   a090=(a090-a067);
   a090=(a036*a090);
-  a037=atan2(a068,a090);
+  a037=mpci_atan2(a068,a090);
   a097=casadi_fmax(a068,a069);
   a098=(2.*a097);
   a098=(a037/a098);
@@ -4076,7 +4104,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a033+a053);
   a033=(a033-a067);
   a033=(a036*a033);
-  a053=atan2(a098,a033);
+  a053=mpci_atan2(a098,a033);
   a037=casadi_fmax(a098,a069);
   a099=(2.*a037);
   a099=(a053/a099);
@@ -4714,7 +4742,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a094+a074);
   a094=(a094-a067);
   a094=(a036*a094);
-  a074=atan2(a012,a094);
+  a074=mpci_atan2(a012,a094);
   a072=casadi_fmax(a012,a069);
   a053=(2.*a072);
   a053=(a074/a053);
@@ -5352,7 +5380,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a108=(a108+a107);
   a108=(a108-a067);
   a108=(a036*a108);
-  a107=atan2(a121,a108);
+  a107=mpci_atan2(a121,a108);
   a101=casadi_fmax(a121,a069);
   a076=(2.*a101);
   a076=(a107/a076);
