@@ -14,8 +14,9 @@ replace libm's call.
 Each law has a form (:data:`FORMS`), chosen by measurement (``make bench``):
 
 * ``inline`` (the joint-space laws, ``rnea``, ``fk``): every site inline;
-* ``compact`` (``task_nik``, 62 sites): the polynomials alone inline for ``|x| ≤ π/4``,
-  which the chain's small steps take, and one out-of-line call for the larger angles.
+* ``compact`` (``task_nik``, 62 sites): the angles that are inputs (the measured ``q``)
+  inline, the computed ones (the chain's steps) by the polynomials alone inline for
+  ``|x| ≤ π/4``, which small steps take, and one out-of-line call for larger angles.
   Inlining every site grew the function from 48 KB to 62 KB, past the instruction
   cache, for no gain in time;
 * ``libm`` (``task_ik``, 330 sites): libm's calls, unchanged. Its inverse kinematics
@@ -41,6 +42,8 @@ _SUFFIX = {"inline": "", "compact": "_compact"}
 
 _SITE = re.compile(r"(?<![\w.])(sin|cos)\(")
 _ATAN2 = re.compile(r"(?<![\w.])atan2\(")
+_ARG_SITE = re.compile(r"(?<![\w.])(sin|cos)\((a\d+)\)")
+_ASSIGN = re.compile(r"^\s*(a\d+)=(.*)$")
 _FUNCTION = re.compile(r"(?m)^(?=static int casadi_f\d+\()")
 _KERNEL = re.compile(r"^static int (casadi_f\d+)\(")
 _WRAPPER = re.compile(r"(?m)^CASADI_SYMBOL_EXPORT int (\w+)\(const casadi_real\*\* arg.*\n  return (casadi_f\d+)\(")
@@ -53,6 +56,24 @@ def helpers(sincos: bool = True, compact: bool = True, atan2: bool = True) -> st
 
     names = ["trig_prelude"] + ["sincos"] * sincos + ["sincos_compact"] * (sincos and compact) + ["atan2"] * atan2
     return "".join((templates_dir() / f"{name}.c.in").read_text(encoding="utf-8") for name in names)
+
+
+def _compact(body: str) -> str:
+    """The compact form: sites whose angle is an input inline, the others compact.
+
+    CasADi's kernels are straight-line assignments ``aN=...;``: the angle ``aN`` of a site
+    is an input if its last assignment above the site reads ``arg[``.
+    """
+    is_input: dict[str, bool] = {}
+    lines = body.split("\n")
+    for k, line in enumerate(lines):
+        if _SITE.search(line):
+            line = _ARG_SITE.sub(lambda m: f"mpci_{m[1]}{'' if is_input.get(m[2]) else '_compact'}({m[2]})", line)
+            lines[k] = _SITE.sub(r"mpci_\1_compact(", line)  # an argument that is an expression
+        assign = _ASSIGN.match(line)
+        if assign:
+            is_input[assign[1]] = assign[2].startswith("arg[")
+    return "\n".join(lines)
 
 
 def use_own_trig(source: str, forms: dict[str, str]) -> str:
@@ -77,7 +98,7 @@ def use_own_trig(source: str, forms: dict[str, str]) -> str:
             continue
         if _SITE.search(body):
             used.add(form)
-            body = _SITE.sub(rf"mpci_\1{_SUFFIX[form]}(", body)
+            body = _compact(body) if form == "compact" else _SITE.sub(r"mpci_\1(", body)
         if _ATAN2.search(body):
             used.add("atan2")
             body = _ATAN2.sub("mpci_atan2(", body)
