@@ -41,9 +41,47 @@ __all__ = ["solve_spd", "dls_step", "nik_chain", "ik_chain", "preview_pose", "NE
 NEAR_PI_BRANCH = False
 
 
+def _adjugate3(a):
+    """Adjugate and determinant of a symmetric 3×3 (lists of SX)."""
+    c00 = a[1][1] * a[2][2] - a[1][2] * a[1][2]
+    c01 = a[0][2] * a[1][2] - a[0][1] * a[2][2]
+    c02 = a[0][1] * a[1][2] - a[0][2] * a[1][1]
+    c11 = a[0][0] * a[2][2] - a[0][2] * a[0][2]
+    c12 = a[0][1] * a[0][2] - a[0][0] * a[1][2]
+    c22 = a[0][0] * a[1][1] - a[0][1] * a[0][1]
+    return [[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]], a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02
+
+
+def _solve_spd6(a, b):
+    """``a x = b`` for a 6×6 SPD ``a`` by 3×3 blocks: ``P = a[:3, :3]`` and its Schur complement.
+
+    Both blocks are SPD, with eigenvalues within those of ``a`` (Cauchy interlacing), and
+    each is solved by its adjugate and determinant: two divisions, and a dependency chain
+    some three times shorter than LDLᵀ's six pivots one after another.
+    """
+    P = [row[:3] for row in a[:3]]
+    Q = [row[3:] for row in a[:3]]
+    adj_p, det_p = _adjugate3(P)
+    r_p = 1.0 / det_p
+    X = [[sum(adj_p[i][k] * Q[k][j] for k in range(3)) * r_p for j in range(3)] for i in range(3)]  # P⁻¹Q
+    S = [[a[3 + i][3 + j] - sum(Q[k][i] * X[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+    S = [[S[min(i, j)][max(i, j)] for j in range(3)] for i in range(3)]  # symmetric: one triangle
+    u = [sum(adj_p[i][k] * b[k] for k in range(3)) * r_p for i in range(3)]  # P⁻¹b₁
+    b2 = [b[3 + i] - sum(Q[k][i] * u[k] for k in range(3)) for i in range(3)]
+    adj_s, det_s = _adjugate3(S)
+    r_s = 1.0 / det_s
+    x2 = [sum(adj_s[i][k] * b2[k] for k in range(3)) * r_s for i in range(3)]
+    return [u[i] - sum(X[i][k] * x2[k] for k in range(3)) for i in range(3)] + x2
+
+
 def solve_spd(a, b):
-    """Solve ``a x = b`` for a symmetric positive definite ``a`` (lists of SX) by LDLᵀ."""
+    """Solve ``a x = b`` for a symmetric positive definite ``a`` (lists of SX).
+
+    6×6 by 3×3 blocks (:func:`_solve_spd6`), any other size by LDLᵀ.
+    """
     n = len(b)
+    if n == 6:
+        return _solve_spd6(a, b)
     low = [[0.0] * n for _ in range(n)]
     diag = [0.0] * n
     for j in range(n):

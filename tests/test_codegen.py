@@ -146,5 +146,7 @@ def test_operation_counts_of_the_default_laws():
     """CasADi operation counts cannot drift with machine load: the speed work's targets."""
     meta = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
     ops = {law: f["operations"] for law, f in meta["functions"].items()}
-    assert ops["task_nik"] <= 3900  # 4,417 with the base-aligned Jacobian, 3,808 in the first joint's axes
+    # 4,417 with the base-aligned Jacobian, 3,808 in the first joint's axes, 3,918 with the
+    # 3×3-block solve (110 more operations for a dependency chain a third as long); target 4,500
+    assert ops["task_nik"] <= 3950
     assert ops["rnea"] <= 450 and ops["joint_mpci"] <= 600

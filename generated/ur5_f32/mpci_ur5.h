@@ -41,7 +41,7 @@
  * mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])
  *     joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61); 581 operations.
  * mpci_ur5_task_nik(q[6x1], dq[6x1], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1])
- *     task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 3808 operations.
+ *     task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 3918 operations.
  * mpci_ur5_task_ik(q[6x1], dq[6x1], T_now[4x4], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1], unreachable[1x1])
  *     task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I; 8278 operations.
  */
