@@ -63,15 +63,15 @@ def _solve_spd6(a, b):
     Q = [row[3:] for row in a[:3]]
     adj_p, det_p = _adjugate3(P)
     r_p = 1.0 / det_p
-    X = [[sum(adj_p[i][k] * Q[k][j] for k in range(3)) * r_p for j in range(3)] for i in range(3)]  # P⁻¹Q
-    S = [[a[3 + i][3 + j] - sum(Q[k][i] * X[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+    X = [v3.scale(r_p, row) for row in v3.matmul(adj_p, Q)]  # P⁻¹Q
+    QtX = v3.matmul_t(Q, X)
+    S = [[a[3 + i][3 + j] - QtX[i][j] for j in range(3)] for i in range(3)]
     S = [[S[min(i, j)][max(i, j)] for j in range(3)] for i in range(3)]  # symmetric: one triangle
-    u = [sum(adj_p[i][k] * b[k] for k in range(3)) * r_p for i in range(3)]  # P⁻¹b₁
-    b2 = [b[3 + i] - sum(Q[k][i] * u[k] for k in range(3)) for i in range(3)]
+    u = v3.scale(r_p, v3.mul(adj_p, b[:3]))  # P⁻¹b₁
+    b2 = v3.sub(b[3:], v3.mul_t(Q, u))
     adj_s, det_s = _adjugate3(S)
-    r_s = 1.0 / det_s
-    x2 = [sum(adj_s[i][k] * b2[k] for k in range(3)) * r_s for i in range(3)]
-    return [u[i] - sum(X[i][k] * x2[k] for k in range(3)) for i in range(3)] + x2
+    x2 = v3.scale(1.0 / det_s, v3.mul(adj_s, b2))
+    return v3.sub(u, v3.mul(X, x2)) + x2
 
 
 def solve_spd(a, b):
