@@ -38,7 +38,7 @@ __all__ = ["FORMS", "use_own_trig", "helpers"]
 #: The form of each law's sine and cosine, a law not listed gets ``inline``; its atan2 is
 #: ours unless the form is ``libm``.
 FORMS = {"task_nik": "compact", "task_ik": "libm"}
-_SUFFIX = {"inline": "", "compact": "_compact"}
+_FORMS = ("inline", "compact", "libm")
 
 _SITE = re.compile(r"(?<![\w.])(sin|cos)\(")
 _ATAN2 = re.compile(r"(?<![\w.])atan2\(")
@@ -84,7 +84,7 @@ def use_own_trig(source: str, forms: dict[str, str]) -> str:
     used are inserted after ``#include <math.h>``; a source without sites to replace is
     returned unchanged.
     """
-    unknown = sorted({f for f in forms.values() if f not in (*_SUFFIX, "libm")})
+    unknown = sorted({f for f in forms.values() if f not in _FORMS})
     if unknown:
         raise CodegenError(f"unknown sine and cosine form(s) {unknown}: expected 'inline', 'compact' or 'libm'")
     kernel_form = {kernel: forms.get(name, "inline") for name, kernel in _WRAPPER.findall(source)}
