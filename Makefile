@@ -41,11 +41,11 @@ check:
 
 ## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
 experiments: $(STAMP)
-	$(PY) -m sim.experiments --out results
+	$(PY) -m mpci_codegen.sim.experiments --out results
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md
 soak: $(STAMP)
-	$(PY) -m sim.soak --minutes 30 --out results
+	$(PY) -m mpci_codegen.sim.soak --minutes 30 --out results
 
 ## demo: the main job: emit and verify the C, then run the experiments
 demo: codegen experiments
@@ -53,11 +53,11 @@ demo: codegen experiments
 
 ## firmware-report: build the examples for Cortex-M7 (double) and M4F (float): code size and stack per law
 firmware-report: $(STAMP)
-	$(PY) -m mpci_codegen.firmware $(OUT)/ur5 $(OUT)/ur5_f32 | tee results/firmware.md
+	$(PY) -m mpci_codegen.check.firmware $(OUT)/ur5 $(OUT)/ur5_f32 | tee results/firmware.md
 
 ## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling
 bench: $(STAMP)
-	$(PY) -m mpci_codegen.bench --out results
+	$(PY) -m mpci_codegen.check.bench --out results
 
 ## test: the test suite
 test: $(STAMP)

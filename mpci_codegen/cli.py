@@ -13,8 +13,9 @@ import time
 from pathlib import Path
 
 from .config import ControllerConfig, default_config, load_config
-from .emit import emit, robot_for
+from .emit.generate import emit
 from .errors import MpciError
+from .model.robot import robot_for
 
 __all__ = ["main", "verify"]
 
@@ -25,9 +26,9 @@ def _config(path: str | None) -> ControllerConfig:
 
 def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
     """Compile ``out/<robot>`` and compare every emitted function with the reference (:mod:`.verify`)."""
-    from .reference import Reference
-    from .runtime import GeneratedLibrary
-    from .verify import compare
+    from .check.reference import Reference
+    from .runtime.library import GeneratedLibrary
+    from .check.verify import compare
 
     lib = GeneratedLibrary(out / cfg.name)
     return compare(lib, Reference(robot_for(cfg), cfg), list(lib.functions), samples=samples, seed=seed)
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {res.source}, {res.header}, {res.metadata_file} in {time.perf_counter() - t0:.2f} s")
             print(f"operations: {ops}")
         else:
-            from .verify import tolerances
+            from .check.verify import tolerances
 
             bounds = tolerances(cfg.precision)
             worst = verify(cfg, out, samples=args.samples)

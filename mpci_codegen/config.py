@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .mpc import a_scalar
+from .laws import LAW_NAMES
 
 __all__ = ["ControllerConfig", "load_config", "default_config", "DEFAULT_CONFIG", "LAW_NAMES"]
 
@@ -57,8 +57,6 @@ _SCHEMA: dict[str, dict[str, str]] = {
     "output": {"prefix": "prefix", "laws": "laws", "precision": "precision"},
 }
 
-#: Every function code generation can emit, in the order it emits them.
-LAW_NAMES = ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik")
 _FIELD_NAME = {attr: f"{table}.{key}" for table, keys in _SCHEMA.items() for key, attr in keys.items()}
 
 
@@ -90,7 +88,7 @@ class ControllerConfig:
         pose_tolerance: accepted deviation of a desired pose from a rigid transform
             (``None``: 1e-6 for double, 1e-5 for float).
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
-        laws: the functions to emit, from :data:`LAW_NAMES` (default all six).
+        laws: the functions to emit, from :data:`~mpci_codegen.laws.LAW_NAMES` (default all).
         precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``;
             a float build goes to the folder ``<robot>_f32`` and computes in float only.
 
@@ -260,9 +258,26 @@ def _weights(name: str, values: Any, length: int, what: str) -> tuple[float, ...
     return tuple(out)
 
 
+def _prediction_pattern(p: int, m: int) -> np.ndarray:
+    """``θ(k+i)`` of a unit double integrator for a unit acceleration at control step ``l`` (column ``l``).
+
+    Stepped one period at a time with the last acceleration held beyond ``m`` (Δt = 1):
+    the scalar pattern of ``A`` (15), built here from its definition so that the check does
+    not depend on the control stage.
+    """
+    a = np.zeros((p, m))
+    for col in range(m):
+        pos = vel = 0.0
+        for i in range(p):
+            acc = 1.0 if min(i, m - 1) == col else 0.0
+            pos, vel = pos + vel + acc / 2, vel + acc
+            a[i, col] = pos
+    return a
+
+
 def _check_hessian(cfg: ControllerConfig) -> None:
     """Refuse a singular or nearly singular ``H`` (26): its scalar m × m pattern decides."""
-    a = a_scalar(cfg.p, cfg.m) * cfg.dt**2
+    a = _prediction_pattern(cfg.p, cfg.m) * cfg.dt**2
     h = a.T @ np.diag(np.square(cfg.gamma_theta)) @ a + np.diag(np.square(cfg.gamma_w))
     eig = np.linalg.eigvalsh(h)
     if eig[0] <= 1e-12 * eig[-1]:

@@ -1,166 +1,259 @@
-"""Stage 3 of the pipeline: the per-step control laws as CasADi functions.
+"""The control laws the compiler emits, each described once.
 
-Joint space, Section III-A. With ``K_mpc = k ⊗ I_n`` (:func:`~mpci_codegen.mpc.k_mpc_row`)
-the first optimal acceleration (33) reduces to ``n``-vector algebra on the preview
-columns ``θd(k+i)``:
+One :class:`Law` entry per function of the generated C: its arguments with shapes, units
+and meaning, the state a controller carries between steps, the warning an output raises,
+and how its inputs are drawn for verification. Everything else is derived from it: the
+configuration's law names, the CasADi function signature (:mod:`mpci_codegen.control`), the
+header documentation, the JSON metadata and the stateful C struct (:mod:`mpci_codegen.emit`),
+the struct's ctypes mirror and the input checks (:mod:`mpci_codegen.runtime`), the verify
+tolerances and the random inputs of verify and bench (:mod:`mpci_codegen.check`). Adding a
+law means adding an entry here and its math in :mod:`mpci_codegen.control.functions`.
 
-    w* = Σ_i k_i (θd(k+i) − θ − iΔt θ̇)                        (29), (33)
-       = Σ_i k_i θd(k+i) − σ₀ θ − σ₁ θ̇,   σ₀ = Σ k_i,  σ₁ = Δt Σ i k_i.
-
-MPC-I (Algorithm 1) adds the integral state ``z = Σ θe Δt`` with ``θe = θd − θ`` (39):
-``z ← z + (θd(k) − θ)Δt`` (line 7, before use), ``S_θe = (c ⊗ I) z`` with
-``c_i = 2i+1`` (55), and ``E* = E + K_I S_θe`` with ``K_I = diag(K_I,i)/Δt ⊗ I`` (53),
-(54), so ``w_I* = w* + κ z`` with ``κ = Σ_i k_i K_I,i (2i+1) / Δt``.
-
-The torque (36)/(61) ``τ = M(θ̃) w + h(θ̃, θ̃̇)`` is one RNEA call with acceleration
-``w``, at the half-step state (63)-(64) ``θ̃ = θ + θ̇Δt/2 + w(Δt/2)²/2``,
-``θ̃̇ = θ̇ + wΔt/2`` when ``half_step`` is set, else at ``(θ, θ̇)``.
-
-Units: θ in rad, θ̇ in rad/s, z in rad·s, τ in N·m.
+Shapes are written in the sizes of the configuration: ``n`` joints and ``p`` prediction
+steps; matrices are column-major in C.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import casadi as ca
+__all__ = ["Arg", "Carry", "Law", "LAWS", "LAW_NAMES", "STATEFUL_LAWS", "UNITS", "law"]
 
-from .config import LAW_NAMES, ControllerConfig
-from .dynamics import forward_kinematics, joint_trig, rnea, shift_trig
-from .errors import CodegenError
-from .mpc import integral_coefficients, k_mpc_row
-from .robot import RobotModel
-from .task import ik_chain, nik_chain
-
-__all__ = ["JointGains", "joint_gains", "build_functions", "n_operations", "LAWS"]
-
-#: The functions every generated file contains, in order, with their argument names.
-LAWS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "rnea": (("q", "dq", "ddq"), ("tau",)),
-    "fk": (("q",), ("T",)),
-    "joint_mpc": (("q", "dq", "qd_preview"), ("tau",)),
-    "joint_mpci": (("q", "dq", "qd_now", "qd_preview", "z"), ("tau", "z_next")),
-    "task_nik": (("q", "dq", "T_preview", "qd_prev", "z"), ("tau", "z_next", "qd_next")),
-    "task_ik": (("q", "dq", "T_now", "T_preview", "qd_prev", "z"), ("tau", "z_next", "qd_next", "unreachable")),
-}
+_POSE = "m (position), 1 (rotation)"
 
 
 @dataclass(frozen=True)
-class JointGains:
-    """Scalar constants of the joint-space laws (all exact functions of the config).
+class Arg:
+    """One input or output of a law.
 
     Attributes:
-        k: the row of ``K_mpc = k ⊗ I_n`` (p values) [1/s²].
-        sigma0: Σ k_i [1/s²]; ``sigma1``: Δt Σ i k_i [1/s].
-        kappa: Σ k_i K_I,i (2i+1) / Δt [1/s³], the integral gain on ``z``.
+        name: the argument's name in C, Python and the metadata.
+        rows, cols: its shape in terms of ``n`` and ``p`` (``"n"``, ``"4"``, ``"1"``;
+            ``"1"``, ``"p"``, ``"4"``, ``"4p"``).
+        unit: its unit (``rad``, ``N*m``, ``1`` for a count).
+        doc: what it is, in a line.
+        tol: for an output, the largest accepted |C − reference| of a double build and of
+            a float build against the double reference [its unit].
+        pose: homogeneous 4×4 poses side by side, each checked to be a rigid transform.
 
     """
 
-    k: tuple[float, ...]
-    sigma0: float
-    sigma1: float
-    kappa: float
+    name: str
+    rows: str
+    cols: str
+    unit: str
+    doc: str
+    tol: tuple[float, float] | None = None
+    pose: bool = False
+
+    def shape(self, n: int, p: int) -> tuple[int, int]:
+        """``(rows, cols)`` for ``n`` joints and ``p`` steps."""
+        return _size(self.rows, n, p), _size(self.cols, n, p)
+
+    def array_shape(self, n: int, p: int) -> tuple[int, ...]:
+        """The NumPy shape a caller passes: ``(n,)`` for a column, else ``(rows, cols)``."""
+        rows, cols = self.shape(n, p)
+        return (rows,) if cols == 1 else (rows, cols)
+
+    def c_size(self, prefix: str) -> str:
+        """The element count as a C expression of the header's macros (``MPCI_UR5_N * MPCI_UR5_P``)."""
+        parts = [_macro(d, prefix) for d in (self.rows, self.cols) if d != "1"]
+        return " * ".join(parts) or "1"
 
 
-def joint_gains(cfg: ControllerConfig) -> JointGains:
-    """The constants of :class:`JointGains` for a configuration."""
-    k = k_mpc_row(cfg.p, cfg.m, cfg.dt, cfg.gamma_theta, cfg.gamma_w)
-    c = integral_coefficients(cfg.p)
-    return JointGains(
-        k=tuple(float(x) for x in k),
-        sigma0=math.fsum(k),
-        sigma1=cfg.dt * math.fsum((i + 1) * k[i] for i in range(cfg.p)),
-        kappa=math.fsum(k[i] * cfg.k_i[i] * c[i] for i in range(cfg.p)) / cfg.dt,
+def _size(dim: str, n: int, p: int) -> int:
+    if dim == "n":
+        return n
+    if dim == "p":
+        return p
+    if dim.endswith("p"):
+        return int(dim[:-1]) * p
+    return int(dim)
+
+
+def _macro(dim: str, prefix: str) -> str:
+    up = prefix.upper()
+    if dim == "n":
+        return f"{up}_N"
+    if dim == "p":
+        return f"{up}_P"
+    if dim.endswith("p"):
+        return f"{dim[:-1]} * {up}_P"
+    return dim
+
+
+@dataclass(frozen=True)
+class Carry:
+    """State a stateful controller keeps between steps: input ``name`` ← output ``update``.
+
+    Attributes:
+        name: the input the struct holds (``z``); it is also the struct field's name.
+        update: the output that replaces it after a successful step (``z_next``).
+        doc: what the struct field holds, in a few words.
+        init: ``None``: reset to zeros; else the name of ``_init``'s optional argument
+            that sets it, which when NULL leaves it unset until the first step, where the
+            measured ``q`` stands in (a flag ``has_<name>`` in the struct says which).
+
+    """
+
+    name: str
+    update: str
+    doc: str
+    init: str | None = None
+
+
+@dataclass(frozen=True)
+class Law:
+    """One emitted function (see the module docstring).
+
+    Attributes:
+        name: the law's name; the C symbol is ``<prefix>_<name>``.
+        meaning: what it computes, with the paper's equations, in a line.
+        inputs, outputs: its arguments in order.
+        carries: state between steps (stateful laws); ``()`` for a stateless one.
+        stateful: whether ``<prefix>_ctrl.h`` gets a controller struct for it.
+        warns: outputs whose nonzero value raises a status bit (output → status name);
+            the struct keeps their last value as an ``int`` field of the same name.
+        samples: which random inputs verify and bench draw: ``"joint"`` (independent
+            joint states and previews) or ``"task"`` (reachable poses on a smooth path).
+        sincos: the form of its emitted sine and cosine (:mod:`mpci_codegen.emit.trig`).
+
+    """
+
+    name: str
+    meaning: str
+    inputs: tuple[Arg, ...]
+    outputs: tuple[Arg, ...]
+    carries: tuple[Carry, ...] = ()
+    stateful: bool = False
+    warns: tuple[tuple[str, str], ...] = ()
+    samples: str = "joint"
+    sincos: str = "inline"
+
+    @property
+    def names_in(self) -> tuple[str, ...]:
+        """Input names in order."""
+        return tuple(a.name for a in self.inputs)
+
+    @property
+    def names_out(self) -> tuple[str, ...]:
+        """Output names in order."""
+        return tuple(a.name for a in self.outputs)
+
+    @property
+    def user_inputs(self) -> tuple[Arg, ...]:
+        """The inputs a caller of the stateful step passes (the others are carried)."""
+        carried = {c.name for c in self.carries}
+        return tuple(a for a in self.inputs if a.name not in carried)
+
+    def arg(self, name: str) -> Arg:
+        """The input or output called ``name``."""
+        for a in self.inputs + self.outputs:
+            if a.name == name:
+                return a
+        raise KeyError(f"{self.name} has no argument {name!r}")
+
+
+def _a(name: str, rows: str, cols: str, unit: str, doc: str, tol: tuple[float, float] | None = None) -> Arg:
+    return Arg(name, rows, cols, unit, doc, tol, pose=unit == _POSE)
+
+
+Q = _a("q", "n", "1", "rad", "measured joint positions theta(k)")
+DQ = _a("dq", "n", "1", "rad/s", "measured joint velocities")
+Z = _a("z", "n", "1", "rad*s", "integral state z = sum(theta_d - theta) dt before this step")
+QD_PREV_NIK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k+1) (q(0) at the start)")
+QD_PREV_IK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k) (q(0) at the start)")
+T_PREVIEW = _a("T_preview", "4", "4p", _POSE, "desired poses T_d(k+1) .. T_d(k+p) side by side, base frame")
+QD_PREVIEW = _a("qd_preview", "n", "p", "rad", "joint preview: column i is theta_d(k+i)")
+
+
+Z_CARRY = Carry("z", "z_next", "integral state z = sum(theta_d - theta) dt")
+QD_CARRY = Carry("qd_prev", "qd_next", "previous theta_d", init="qd0")
+
+
+def _tau(tol):
+    return _a("tau", "n", "1", "N*m", "joint torques", tol)
+
+
+def _z_next(tol):
+    return _a("z_next", "n", "1", "rad*s", "integral state after this step", tol)
+
+
+#: Every law code generation can emit, in the order it emits them.
+LAWS: dict[str, Law] = {
+    law.name: law
+    for law in (
+        Law(
+            "rnea",
+            "inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler)",
+            (Q, DQ, _a("ddq", "n", "1", "rad/s^2", "joint accelerations")),
+            (_tau((1e-9, 1e-4)),),
+        ),
+        Law(
+            "fk",
+            "homogeneous pose T of the end-effector frame in the base frame",
+            (Q,),
+            (_a("T", "4", "4", _POSE, "end-effector pose in the base frame", (1e-12, 1e-6)),),
+        ),
+        Law(
+            "joint_mpc",
+            "joint-space MPC, eqs (29), (33), (36)",
+            (Q, DQ, QD_PREVIEW),
+            (_tau((1e-9, 1e-3)),),
+            stateful=True,
+        ),
+        Law(
+            "joint_mpci",
+            "joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61)",
+            (Q, DQ, _a("qd_now", "n", "1", "rad", "desired joint positions theta_d(k)"), QD_PREVIEW, Z),
+            (_tau((1e-9, 1e-3)), _z_next((1e-12, 1e-7))),
+            carries=(Z_CARRY,),
+            stateful=True,
+        ),
+        Law(
+            "task_nik",
+            "task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I",
+            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z),
+            (
+                _tau((1e-8, 1e-3)),
+                _z_next((1e-12, 1e-7)),
+                _a("qd_next", "n", "1", "rad", "this step's theta_d(k+1), the next step's qd_prev", (1e-10, 1e-5)),
+            ),
+            carries=(Z_CARRY, QD_CARRY),
+            stateful=True,
+            samples="task",
+            sincos="compact",
+        ),
+        Law(
+            "task_ik",
+            "task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I",
+            (Q, DQ, _a("T_now", "4", "4", _POSE, "desired pose T_d(k), base frame"), T_PREVIEW, QD_PREV_IK, Z),
+            (
+                _tau((1e-8, 1e-3)),
+                _z_next((1e-12, 1e-7)),
+                _a("qd_next", "n", "1", "rad", "this step's theta_d(k), the next step's qd_prev", (1e-10, 1e-5)),
+                _a("unreachable", "1", "1", "1", "poses of T_now, T_preview without an IK solution", (0.0, 0.0)),
+            ),
+            carries=(Z_CARRY, QD_CARRY),
+            stateful=True,
+            warns=(("unreachable", "WARN_UNREACHABLE"),),
+            samples="task",
+            sincos="libm",
+        ),
     )
+}
+
+#: The law names, in emission order.
+LAW_NAMES: tuple[str, ...] = tuple(LAWS)
+#: The laws that get a stateful controller in ``<prefix>_ctrl.h``.
+STATEFUL_LAWS: tuple[str, ...] = tuple(name for name, lw in LAWS.items() if lw.stateful)
+#: Units of every argument by name (one name has one unit in every law).
+UNITS: dict[str, str] = {a.name: a.unit for lw in LAWS.values() for a in lw.inputs + lw.outputs}
 
 
-def _torque(robot: RobotModel, cfg: ControllerConfig, q, dq, w, trig=None):
-    """RNEA with acceleration ``w``; ``trig`` = (cos, sin) of ``q`` if at hand (task laws)."""
-    if cfg.half_step:
-        h = cfg.dt / 2
-        shift = dq * h + 0.5 * w * h * h
-        return rnea(robot, q + shift, dq + w * h, w, None if trig is None else shift_trig(trig, shift))
-    return rnea(robot, q, dq, w, trig)
-
-
-def _acceleration(gains: JointGains, q, dq, qd_preview):
-    acc = -gains.sigma0 * q - gains.sigma1 * dq
-    for i, ki in enumerate(gains.k):
-        acc = acc + ki * qd_preview[:, i]
-    return acc
-
-
-def _mpci(robot: RobotModel, cfg: ControllerConfig, gains: JointGains, q, dq, qd_now, qd_preview, z, trig=None):
-    """Algorithm 1 lines 5-12: ``(tau, z_next)`` of MPC-I for an ``n × p`` SX preview."""
-    z_next = z + (qd_now - q) * cfg.dt
-    w_i = _acceleration(gains, q, dq, qd_preview) + gains.kappa * z_next
-    return _torque(robot, cfg, q, dq, w_i, trig), z_next
-
-
-def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
-    """The CasADi functions ``cfg.laws`` of :data:`LAWS`, named ``<prefix>_<law>``.
-
-    Inputs and outputs are dense (``qd_preview`` is ``n × p``, column ``i`` is
-    ``θd(k+i)``; ``T_preview`` is ``4 × 4p``, the poses ``T_d(k+1) … T_d(k+p)`` side by
-    side; ``T`` and ``T_now`` are 4×4), so the C layout is column-major.
-
-    Raises:
-        CodegenError: ``task_ik`` for a robot that is not of the UR family.
-
-    """
-    n, p = robot.n, cfg.p
-    gains = joint_gains(cfg)
-    q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
-    qd_now, qd_prev, z = ca.SX.sym("qd_now", n), ca.SX.sym("qd_prev", n), ca.SX.sym("z", n)
-    qd_preview = ca.SX.sym("qd_preview", n, p)
-    T_now, T_preview = ca.SX.sym("T_now", 4, 4), ca.SX.sym("T_preview", 4, 4 * p)
-    opts = {"cse": True}
-
-    def fn(law, inputs, outputs):
-        names_in, names_out = LAWS[law]
-        return ca.Function(f"{cfg.prefix}_{law}", inputs, outputs, list(names_in), list(names_out), opts)
-
-    def task_nik():
-        trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
-        preview = ca.horzcat(*nik_chain(robot, q, T_preview, p, cfg.damping, trig))
-        tau, z_next = _mpci(robot, cfg, gains, q, dq, qd_prev, preview, z, trig)  # θd(k) = last step's θd(k+1)
-        return fn("task_nik", [q, dq, T_preview, qd_prev, z], [tau, z_next, preview[:, 0]])
-
-    def task_ik():
-        from .ur_ik import NotURFamilyError, ur_geometry
-
-        try:
-            geometry = ur_geometry(robot)
-        except NotURFamilyError as exc:
-            raise CodegenError(f'{exc}; remove "task_ik" from output.laws to emit the other functions') from exc
-        theta_now, columns, unreachable = ik_chain(geometry, T_now, T_preview, qd_prev, p)
-        tau, z_next = _mpci(robot, cfg, gains, q, dq, theta_now, ca.horzcat(*columns), z)
-        return fn("task_ik", [q, dq, T_now, T_preview, qd_prev, z], [tau, z_next, theta_now, unreachable])
-
-    builders = {
-        "rnea": lambda: fn("rnea", [q, dq, ddq], [rnea(robot, q, dq, ddq)]),
-        "fk": lambda: fn("fk", [q], [forward_kinematics(robot, q)]),
-        "joint_mpc": lambda: fn(
-            "joint_mpc", [q, dq, qd_preview], [_torque(robot, cfg, q, dq, _acceleration(gains, q, dq, qd_preview))]
-        ),
-        "joint_mpci": lambda: fn(
-            "joint_mpci", [q, dq, qd_now, qd_preview, z], list(_mpci(robot, cfg, gains, q, dq, qd_now, qd_preview, z))
-        ),
-        "task_nik": task_nik,
-        "task_ik": task_ik,
-    }
-    return {law: builders[law]() for law in cfg.laws}
-
-
-def n_operations(f: ca.Function) -> int:
-    """Arithmetic operations of an SX function (instructions less inputs, outputs, constants)."""
-    ops = 0
-    for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        if op not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER):
-            ops += 1
-    return ops
-
-
-assert tuple(LAWS) == LAW_NAMES
+def law(name: str) -> Law:
+    """The registry entry of ``name`` (a ``KeyError`` lists the known laws)."""
+    try:
+        return LAWS[name]
+    except KeyError:
+        raise KeyError(f"unknown law {name!r}: the laws are {', '.join(LAW_NAMES)}") from None

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mpci_codegen.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 
 __all__ = ["Trace", "run"]
 

@@ -22,11 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from mpci_codegen.config import ControllerConfig, default_config
-from mpci_codegen.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
-from mpci_codegen.emit import robot_for
-from mpci_codegen.reference import Reference
-from mpci_codegen.runtime import GeneratedLibrary
-from mpci_codegen.ur_ik import NUMPY_OPS, ik_nearest, ur_geometry
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.runtime.library import GeneratedLibrary
 
 from .closed_loop import Trace, run
 from .metrics import conversion_errors, exp_coords, joint_metrics, objective_values, task_errors, task_metrics
@@ -56,9 +55,8 @@ class Setup:
         self.robot = robot_for(self.cfg)
         self.lib = GeneratedLibrary(Path(generated) / self.cfg.name)
         self.ref = Reference(self.robot, self.cfg)
-        geometry = ur_geometry(self.robot)
         self.scenario_j = scenario_j()
-        self.scenario_f = scenario_f(lambda T, seed: ik_nearest(geometry, T, list(seed), NUMPY_OPS))
+        self.scenario_f = scenario_f(self.ref.inverse_kinematics)
 
     def plant(self, name: str) -> Plant:
         """A fresh plant ("nominal" or "mismatch")."""

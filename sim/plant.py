@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mpci_codegen.robot import RobotModel, robots_dir
+from mpci_codegen.model.robot import RobotModel, robots_dir
 
 __all__ = ["Mismatch", "NOMINAL", "MISMATCH", "Plant"]
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.stateful_runtime import StatefulTaskNIK
+from mpci_codegen.runtime.stateful import StatefulTaskNIK
 
 from .closed_loop import run
 from .metrics import task_errors

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mpci_codegen.controllers import JointMPCI
+from mpci_codegen.runtime.controllers import JointMPCI
 
 from .closed_loop import Trace, run
 from .plant import NOMINAL, Plant
@@ -91,7 +91,7 @@ def windup_experiment(setup, out, holds=(1.0, 3.0)) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mpci_codegen.stateful_runtime import StatefulJointMPCI
+    from mpci_codegen.runtime.stateful import StatefulJointMPCI
 
     cfg = setup.cfg
     results, metrics = {}, {}

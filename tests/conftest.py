@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from mpci_codegen.config import default_config
-from mpci_codegen.emit import robot_for
-from mpci_codegen.reference import Reference
-from mpci_codegen.runtime import GeneratedLibrary
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.runtime.library import GeneratedLibrary
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"

@@ -7,7 +7,7 @@ import shutil
 import pytest
 from conftest import GENERATED
 
-from mpci_codegen.bench import count_instructions
+from mpci_codegen.check.bench import count_instructions
 from mpci_codegen.config import default_config
 
 pytestmark = pytest.mark.skipif(

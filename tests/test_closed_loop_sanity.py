@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mpci_codegen.controllers import JointMPC, JointMPCI
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 THETA_INIT = np.array([0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0])
 

@@ -10,7 +10,7 @@ import pytest
 from conftest import GENERATED, ROOT
 
 from mpci_codegen.config import default_config
-from mpci_codegen.emit import emit
+from mpci_codegen.emit.generate import emit
 from mpci_codegen.errors import CodegenError
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-c"]

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from conftest import GENERATED, random_inputs
 
-from mpci_codegen import firmware
-from mpci_codegen.controllers import JointMPCI, TaskIK, TaskNIK
-from mpci_codegen.stateful_runtime import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
-from mpci_codegen.verify import sample
+from mpci_codegen.check import firmware
+from mpci_codegen.runtime.controllers import JointMPCI, TaskIK, TaskNIK
+from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
+from mpci_codegen.check.verify import sample
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
 
@@ -85,8 +85,8 @@ def test_two_controllers_interleaved_equal_each_alone(lib):
 
 
 def test_closed_loop_runs_on_the_stateful_api(lib):
-    from sim.experiments import Setup, run
-    from sim.plant import Plant
+    from mpci_codegen.sim.experiments import Setup, run
+    from mpci_codegen.sim.plant import Plant
 
     setup = Setup()
     raw = run(TaskNIK(lib), Plant(setup.robot), setup.scenario_f, 0.025, 5, duration=1.0)

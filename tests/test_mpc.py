@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mpci_codegen.mpc import (
+from mpci_codegen.control.mpc import (
     a_matrix_printed,
     a_scalar,
     integral_coefficients,

@@ -1,7 +1,7 @@
 import pytest
 
 from mpci_codegen.errors import FrameNotFoundError, RobotModelError, UnknownRobotError, UnsupportedJointError
-from mpci_codegen.robot import load_robot
+from mpci_codegen.model.robot import load_robot
 
 TWO_LINK = """<?xml version="1.0"?>
 <robot name="two">

@@ -5,11 +5,12 @@ import pytest
 from conftest import copy_generated, random_inputs
 
 from mpci_codegen.config import default_config
-from mpci_codegen.controllers import JointMPC, JointMPCI
-from mpci_codegen.emit import emit, robot_for
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
+from mpci_codegen.emit.generate import emit
+from mpci_codegen.model.robot import robot_for
 from mpci_codegen.errors import CompileError, InputError
-from mpci_codegen.reference import Reference
-from mpci_codegen.runtime import GeneratedLibrary, compile_shared
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.runtime.library import GeneratedLibrary, compile_shared
 
 SAMPLES = 200
 TOL = 1e-9  # N·m (rad for FK entries, rad·s for z)

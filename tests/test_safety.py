@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from mpci_codegen.config import ControllerConfig, default_config
-from mpci_codegen.controllers import JointMPCI, TaskNIK
-from mpci_codegen.emit import emit
+from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
+from mpci_codegen.emit.generate import emit
 from mpci_codegen.errors import ConfigError, InputError, JointLimitWarning
-from mpci_codegen.stateful_runtime import STATUS, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
-from mpci_codegen.verify import sample
-from sim.windup import hold_and_release
+from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
+from mpci_codegen.check.verify import sample
+from mpci_codegen.sim.windup import hold_and_release
 
 # ----------------------------------------------------------------------------- configuration
 
@@ -131,7 +131,7 @@ def test_joint_outside_urdf_limits_is_flagged_and_still_controlled(lib, ref, ur5
 
 
 def test_joint_limit_check_can_be_turned_off(tmp_path, cache, monkeypatch):
-    from mpci_codegen.runtime import GeneratedLibrary
+    from mpci_codegen.runtime.library import GeneratedLibrary
 
     monkeypatch.setenv("MPCI_CACHE_DIR", str(cache))
     cfg = default_config().replace(joint_limits="none", laws=("joint_mpci",), prefix="mpci_nolim")

@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mpci_codegen import se3
+from mpci_codegen.model import se3
 
 ANGLES = [
     0.0,

@@ -5,11 +5,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.closed_loop import run
-from sim.experiments import PLANTS, Setup, run_f, run_j
-from sim.metrics import conversion_errors, joint_metrics, task_errors
-from sim.plant import MISMATCH, Mismatch, Plant
-from sim.scenarios import T_END, T_INIT, quintic, scenario_j
+from mpci_codegen.sim.closed_loop import run
+from mpci_codegen.sim.experiments import PLANTS, Setup, run_f, run_j
+from mpci_codegen.sim.metrics import conversion_errors, joint_metrics, task_errors
+from mpci_codegen.sim.plant import MISMATCH, Mismatch, Plant
+from mpci_codegen.sim.scenarios import T_END, T_INIT, quintic, scenario_j
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +118,7 @@ def test_f_nominal_short(setup):
 
 
 def test_closed_loop_records_everything(setup):
-    from mpci_codegen.controllers import JointMPCI
+    from mpci_codegen.runtime.controllers import JointMPCI
 
     ctrl = JointMPCI(setup.lib)
     tr = run(ctrl, Plant(setup.robot, PLANTS["nominal"]), setup.scenario_j, 0.025, 5, duration=0.5)
@@ -128,7 +128,7 @@ def test_closed_loop_records_everything(setup):
 
 
 def test_experiments_write_metrics_figures_and_summary(tmp_path):
-    from sim.experiments import run_experiments
+    from mpci_codegen.sim.experiments import run_experiments
 
     metrics = run_experiments(tmp_path, duration_j=0.5, duration_f=0.5, animation=False, log=lambda *_: None)
     names = sorted(p.name for p in tmp_path.iterdir())
@@ -152,7 +152,7 @@ def test_experiments_write_metrics_figures_and_summary(tmp_path):
 def test_animation_renders_offscreen(setup, tmp_path):
     from PIL import Image
 
-    from sim.animation import animate_f
+    from mpci_codegen.sim.animation import animate_f
 
     trace = run_f(setup, "nominal", duration=0.2)["MPC-I_NIK"]
     path = animate_f(setup, trace, tmp_path / "f.gif", width=64, height=48, frames=3)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sim.experiments import Setup
-from sim.soak import rerun_digest, soak
+from mpci_codegen.sim.experiments import Setup
+from mpci_codegen.sim.soak import rerun_digest, soak
 
 
 @pytest.fixture(scope="module")

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from mpci_codegen.config import default_config
-from mpci_codegen.controllers import TaskNIK
-from mpci_codegen.emit import emit, robot_for
-from mpci_codegen.reference import Reference
-from mpci_codegen.runtime import GeneratedLibrary
-from mpci_codegen.verify import sample
+from mpci_codegen.runtime.controllers import TaskNIK
+from mpci_codegen.emit.generate import emit
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.runtime.library import GeneratedLibrary
+from mpci_codegen.check.verify import sample
 
 
 def path_preview(ref, q, step, p):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import GENERATED
 
-from mpci_codegen import trig
+from mpci_codegen.emit import trig
 from mpci_codegen.errors import CodegenError
 
 HARNESS = r"""

@@ -1,4 +1,4 @@
-"""Closed-form UR inverse kinematics (mpci_codegen.ur_ik), checked against Pinocchio's FK.
+"""Closed-form UR inverse kinematics (mpci_codegen.control.ur_ik), checked against Pinocchio's FK.
 
 Pinocchio is the authority: every candidate the closed form calls valid must reproduce the
 pose with ``framesForwardKinematics``, the set of candidates must be the set a numerical
@@ -12,9 +12,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mpci_codegen.robot import load_robot
-from mpci_codegen.ur_ik import (
-    CASADI_OPS,
+from mpci_codegen.model.robot import load_robot
+from mpci_codegen.control.task import CASADI_OPS
+from mpci_codegen.control.ur_ik import (
     NUMPY_OPS,
     NotURFamilyError,
     ik_all,

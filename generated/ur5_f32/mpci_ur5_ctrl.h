@@ -60,9 +60,9 @@ extern "C" {
 /* joint_mpc: see mpci_ur5.h for the law. */
 typedef struct {
   casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated;   /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;     /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_joint_mpc_SZ_IW > 0 ? mpci_ur5_joint_mpc_SZ_IW : 1];
   casadi_real w[mpci_ur5_joint_mpc_SZ_W > 0 ? mpci_ur5_joint_mpc_SZ_W : 1];
 } mpci_ur5_joint_mpc_ctrl;
@@ -80,9 +80,9 @@ size_t mpci_ur5_joint_mpc_ctrl_size(void);
 typedef struct {
   casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated;   /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;     /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_joint_mpci_SZ_IW > 0 ? mpci_ur5_joint_mpci_SZ_IW : 1];
   casadi_real w[mpci_ur5_joint_mpci_SZ_W > 0 ? mpci_ur5_joint_mpci_SZ_W : 1];
 } mpci_ur5_joint_mpci_ctrl;
@@ -100,11 +100,11 @@ size_t mpci_ur5_joint_mpci_ctrl_size(void);
 typedef struct {
   casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real qd_prev[6];  /* previous theta_d [rad] (valid when has_qd_prev) */
-  int has_qd_prev;           /* 0 until the first step: then theta_d starts at q */
+  int has_qd_prev;         /* 0 until the first step: then theta_d starts at q */
   casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated;   /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;     /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_task_nik_SZ_IW > 0 ? mpci_ur5_task_nik_SZ_IW : 1];
   casadi_real w[mpci_ur5_task_nik_SZ_W > 0 ? mpci_ur5_task_nik_SZ_W : 1];
 } mpci_ur5_task_nik_ctrl;
@@ -123,12 +123,12 @@ size_t mpci_ur5_task_nik_ctrl_size(void);
 typedef struct {
   casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real qd_prev[6];  /* previous theta_d [rad] (valid when has_qd_prev) */
-  int has_qd_prev;           /* 0 until the first step: then theta_d starts at q */
-  int unreachable;           /* desired poses without IK solution at the last step */
+  int has_qd_prev;         /* 0 until the first step: then theta_d starts at q */
+  int unreachable;         /* poses of T_now, T_preview without an IK solution at the last step */
   casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;           /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated;   /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;     /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_task_ik_SZ_IW > 0 ? mpci_ur5_task_ik_SZ_IW : 1];
   casadi_real w[mpci_ur5_task_ik_SZ_W > 0 ? mpci_ur5_task_ik_SZ_W : 1];
 } mpci_ur5_task_ik_ctrl;

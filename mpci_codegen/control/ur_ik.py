@@ -1,7 +1,7 @@
 """Closed-form inverse kinematics of the UR family (UR3, UR5, UR10).
 
 One implementation serves two backends: :data:`NUMPY_OPS` evaluates it on Python floats
-(the NumPy reference) and :data:`CASADI_OPS` on CasADi ``SX`` scalars (emitted as C).
+(the NumPy reference) and :data:`~mpci_codegen.control.task.CASADI_OPS` on CasADi ``SX`` scalars (emitted as C).
 The algorithm never branches in Python on a value that depends on the pose: every
 decision goes through ``ops.if_else``, so both backends run the same code path.
 
@@ -41,13 +41,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from . import vec3 as v3
-from .errors import RobotModelError
-from .robot import RobotModel
+from ..model import vec3 as v3
+from ..errors import RobotModelError
+from ..model.robot import RobotModel
 
 __all__ = [
     "STRUCTURE_TOL",
@@ -58,7 +57,6 @@ __all__ = [
     "ur_geometry",
     "Ops",
     "NUMPY_OPS",
-    "CASADI_OPS",
     "ik_all",
     "ik_nearest",
 ]
@@ -157,26 +155,6 @@ NUMPY_OPS = Ops(
     ceil=lambda x: float(math.ceil(x)),
     cast=float,
 )
-
-#: CasADi SX scalars (the generated C).
-CASADI_OPS = Ops(
-    name="casadi",
-    cos=ca.cos,
-    sin=ca.sin,
-    atan2=ca.atan2,
-    sqrt=ca.sqrt,
-    acos=ca.acos,
-    fabs=ca.fabs,
-    fmin=ca.fmin,
-    fmax=ca.fmax,
-    if_else=ca.if_else,
-    lt=lambda a, b: a < b,
-    le=lambda a, b: a <= b,
-    gt=lambda a, b: a > b,
-    ceil=ca.ceil,
-    cast=lambda x: x,
-)
-
 
 # --------------------------------------------------------------------------- geometry
 
@@ -480,12 +458,12 @@ def ik_all(geom: URGeometry, T, q6_fallback, ops: Ops = NUMPY_OPS) -> tuple[list
     Args:
         geom: the arm's geometry, from :func:`ur_geometry`.
         T: 4×4 homogeneous pose of the end-effector frame in the world [m]: nested lists,
-            a NumPy array, or a CasADi SX 4×4 (with :data:`CASADI_OPS`).
+            a NumPy array, or a CasADi SX 4×4 (with :data:`~mpci_codegen.control.task.CASADI_OPS`).
         q6_fallback: θ6 [rad] to use at the wrist singularity (``|sin θ5| <``
             :data:`WRIST_SINGULAR_TOL`), where axis 6 is parallel to axes 2–4 and θ2..θ4
             absorb any θ6 nearby. A fallback far from a feasible θ6 can put the remaining
             planar arm out of reach; the candidates are then flagged invalid.
-        ops: the math backend, :data:`NUMPY_OPS` or :data:`CASADI_OPS`.
+        ops: the math backend, :data:`NUMPY_OPS` or :data:`~mpci_codegen.control.task.CASADI_OPS`.
 
     Returns:
         ``(solutions, valid)``: 8 candidate joint vectors (lists of 6 scalars [rad], wrapped

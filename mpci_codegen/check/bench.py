@@ -35,22 +35,28 @@ import tempfile
 import time
 import timeit
 from pathlib import Path
-from string import Template
 
 import casadi as ca
 import numpy as np
 
-from . import __version__, trig
-from .config import ControllerConfig, default_config
-from .emit import emit, load_metadata, robot_for, templates_dir
-from .laws import n_operations
+from .. import __version__
+
+from ..emit import trig
+from ..config import ControllerConfig, default_config
+from ..control.functions import n_operations
+from ..emit.c_text import render
+from ..emit.generate import emit
+from ..laws import LAWS as REGISTRY
+from ..model.robot import robot_for
+from ..runtime.metadata import load_metadata
 from .reference import Reference
-from .runtime import GeneratedLibrary
+from ..runtime.library import GeneratedLibrary
 from .verify import sample
 
 __all__ = ["run_bench", "count_instructions", "main"]
 
-LAWS = ("rnea", "joint_mpc", "joint_mpci", "task_nik", "task_ik")
+#: The laws timed: every law of the registry but the pose alone (``fk``).
+LAWS = tuple(name for name in REGISTRY if name != "fk")
 SETS = 64
 
 
@@ -104,7 +110,7 @@ def _harness(build: Path, header: Path, symbol: str, sig: dict, law: str, opt: s
         "out_offsets": ", ".join(str(x) for x in np.concatenate([[0], np.cumsum(sizes_out)[:-1]]).astype(int)),
     }
     src = build / f"bench_{symbol}.c"
-    src.write_text(Template((templates_dir() / "bench_main.c.in").read_text()).substitute(values))
+    src.write_text(render("bench_main.c.in", **values))
     exe = build / f"bench_{symbol}{opt}"
     subprocess.run(
         ["cc", "-std=c99", opt, f"-I{header.parent}", str(src), str(header.with_suffix(".c")), "-lm", "-o", str(exe)],
@@ -163,8 +169,8 @@ def _time_python(fn, args, number: int) -> float:
 
 def _conversion_functions(cfg: ControllerConfig, build: Path) -> tuple[Path, dict]:
     """Bench-only C of the conversion parts: the NIK chain and the IK chain alone."""
-    from .task import ik_chain, nik_chain
-    from .ur_ik import ur_geometry
+    from ..control.task import ik_chain, nik_chain
+    from ..control.ur_ik import ur_geometry
 
     robot = robot_for(cfg)
     n, p = robot.n, cfg.p

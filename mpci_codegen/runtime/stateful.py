@@ -1,11 +1,13 @@
 """The stateful C API (``<prefix>_ctrl.h``) from Python, behind the controllers' interface.
 
 :class:`StatefulJointMPC`, :class:`StatefulJointMPCI`, :class:`StatefulTaskNIK` and
-:class:`StatefulTaskIK` subclass the controllers of :mod:`mpci_codegen.controllers` but keep
-their state in the C struct and call ``<prefix>_<law>_init`` / ``_step``, so the closed
-loop exercises the API a firmware would embed. The struct is mirrored by a
-``ctypes.Structure`` built from the same field list as the C, and its size is checked
-against ``<prefix>_<law>_ctrl_size()``.
+:class:`StatefulTaskIK` subclass the controllers of :mod:`mpci_codegen.runtime.controllers`
+but keep their state in the C struct and call ``<prefix>_<law>_init`` / ``_step``, so the
+closed loop exercises the API a firmware would embed. The struct is mirrored by a
+``ctypes.Structure`` built from the field list the generator wrote into the folder's JSON
+(the same list it rendered the C struct from), and its size is checked against
+``<prefix>_<law>_ctrl_size()``. Status codes and their meanings come from
+:mod:`mpci_codegen.status`.
 """
 
 from __future__ import annotations
@@ -15,12 +17,14 @@ import warnings
 
 import numpy as np
 
+from ..errors import CodegenError, InputError, JointLimitWarning
+from ..laws import LAWS
+from ..limits import Safety
+from ..status import CODES, meaning
 from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
-from .errors import CodegenError, InputError, JointLimitWarning
 from .inputs import as_input
-from .runtime import GeneratedLibrary, _real, _to_c
-from .safety import Safety, check_poses
-from .stateful import STATE
+from .library import GeneratedLibrary, real_types, to_c
+from .safety import check_poses
 
 __all__ = [
     "STATUS",
@@ -31,49 +35,23 @@ __all__ = [
     "stateful_controller",
 ]
 
-#: The status codes of ``<prefix>_ctrl.h``.
-STATUS = {
-    "OK": 0,
-    "WARN_UNREACHABLE": 1,
-    "WARN_SATURATED": 2,
-    "WARN_JOINT_LIMIT": 4,
-    "ERR_NULL": -1,
-    "ERR_NONFINITE_INPUT": -2,
-    "ERR_NONFINITE_OUTPUT": -3,
-    "ERR_BAD_POSE": -4,
-    "ERR_BAD_LIMIT": -5,
-}
-_MEANING = {
-    -1: "a NULL pointer among the arguments",
-    -2: "NaN or Inf in an input",
-    -3: "the law produced NaN or Inf",
-    -4: "a desired pose is not a rigid transform",
-    -5: "a torque limit is not > 0",
-}
+#: The status codes of ``<prefix>_ctrl.h`` by name (:data:`mpci_codegen.status.STATUS`).
+STATUS = CODES
 
 
 class _CState:
     """One C controller struct and its init/step functions."""
 
-    def __init__(self, lib: GeneratedLibrary, law: str, user_inputs: list[tuple[str, tuple]]):
+    def __init__(self, lib: GeneratedLibrary, law: str):
         self.lib, self.law = lib, law
-        c_real, self.dtype = _real(lib.precision)
-        n = lib.n
-        sig = lib.metadata["functions"][law]
-        fields = []
-        if "z" in STATE[law]:
-            fields.append(("z", c_real * n))
-        if "qd_prev" in STATE[law]:
-            fields += [("qd_prev", c_real * n), ("has_qd_prev", ctypes.c_int)]
-        if law == "task_ik":
-            fields.append(("unreachable", ctypes.c_int))
-        fields += [
-            ("tau_max", c_real * n),
-            ("anti_windup", ctypes.c_int),
-            ("saturated", ctypes.c_ulong),
-            ("outside", ctypes.c_ulong),
+        c_real, self.dtype = real_types(lib.precision)
+        layout = lib.metadata["stateful"].get(law)
+        if layout is None:
+            raise CodegenError(f"{lib.folder} has no stateful controller for {law!r}: add it to output.laws")
+        types = {"real": c_real, "int": ctypes.c_int, "ulong": ctypes.c_ulong, "casadi_int": ctypes.c_longlong}
+        fields = [
+            (f["name"], types[f["ctype"]] * f["count"] if f["count"] else types[f["ctype"]]) for f in layout["fields"]
         ]
-        fields += [("iw", ctypes.c_longlong * max(1, sig["sz_iw"])), ("w", c_real * max(1, sig["sz_w"]))]
         struct = type(f"{law}_ctrl", (ctypes.Structure,), {"_fields_": fields})
         sym = f"{lib.prefix}_{law}"
         size_fn = getattr(lib._lib, f"{sym}_ctrl_size")
@@ -85,20 +63,21 @@ class _CState:
         self._init = getattr(lib._lib, f"{sym}_init")
         self._step = getattr(lib._lib, f"{sym}_step")
         self._init.restype = self._step.restype = ctypes.c_int
-        self.user_inputs = user_inputs
+        self.user_inputs = [(a, a.array_shape(lib.n, lib.p)) for a in LAWS[law].user_inputs]
+        self.init_args = layout["init_args"]
 
-    def init(self, qd0=None) -> int:
+    def init(self, *initial) -> int:
+        """``<prefix>_<law>_init``; ``initial``: a value (or ``None``: NULL) per optional init argument."""
         args = [ctypes.byref(self.struct)]
-        if "qd_prev" in STATE[self.law]:
-            args.append(
-                None if qd0 is None else _to_c(as_input("qd0", qd0, (self.lib.n,)), self.dtype).ctypes.data_as(self.ptr)
-            )
+        for name, value in zip(self.init_args, initial or [None] * len(self.init_args), strict=True):
+            arr = None if value is None else to_c(as_input(name, value, (self.lib.n,)), self.dtype)
+            args.append(None if arr is None else arr.ctypes.data_as(self.ptr))
         return self._init(*args)
 
     def step_raw(self, *arrays) -> tuple[int, np.ndarray]:
         """Call ``_step`` with arrays as given (no checks): ``(status, tau)``."""
         tau = np.zeros(self.lib.n, dtype=self.dtype)
-        keep = [_to_c(np.asarray(a, dtype=float), self.dtype) for a in arrays]
+        keep = [to_c(np.asarray(a, dtype=float), self.dtype) for a in arrays]
         status = self._step(
             ctypes.byref(self.struct), *[a.ctypes.data_as(self.ptr) for a in keep], tau.ctypes.data_as(self.ptr)
         )
@@ -107,14 +86,13 @@ class _CState:
     def step(self, *values) -> tuple[int, np.ndarray]:
         """Check shapes, finiteness and poses in Python, then step; warn on joint limits."""
         arrays = []
-        for (name, shape), value in zip(self.user_inputs, values, strict=True):
-            arrays.append(as_input(name, value, shape))
-            if name.startswith("T_"):
-                check_poses(name, arrays[-1], self.lib.safety.pose_tolerance)
+        for (arg, shape), value in zip(self.user_inputs, values, strict=True):
+            arrays.append(as_input(arg.name, value, shape))
+            if arg.pose:
+                check_poses(arg.name, arrays[-1], self.lib.safety.pose_tolerance)
         status, tau = self.step_raw(*arrays)
         if status < 0:
-            meaning = _MEANING.get(status, "an unknown error")
-            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {meaning}")
+            raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {meaning(status)}")
         if status & STATUS["WARN_JOINT_LIMIT"]:
             joints = self.bits("outside")
             warnings.warn(
@@ -138,7 +116,7 @@ class _CState:
         big = np.finfo(self.dtype).max
         if np.any(np.isfinite(values) & (values > big)):
             raise InputError(f"torque limits above {big:.3g} do not fit the C's {self.lib.precision}: use inf for none")
-        arr = _to_c(values, self.dtype)
+        arr = to_c(values, self.dtype)
         fn = getattr(self.lib._lib, f"{self.lib.prefix}_{self.law}_set_torque_limit")
         fn.restype = ctypes.c_int
         status = fn(ctypes.byref(self.struct), arr.ctypes.data_as(self.ptr))
@@ -179,17 +157,11 @@ def _apply_safety(ctrl) -> None:
     ctrl.c.struct.anti_windup = int(own.anti_windup)
 
 
-def _shapes(lib, names):
-    n, p = lib.n, lib.p
-    shape = {"q": (n,), "dq": (n,), "qd_now": (n,), "qd_preview": (n, p), "T_now": (4, 4), "T_preview": (4, 4 * p)}
-    return [(nm, shape[nm]) for nm in names]
-
-
 class StatefulJointMPC(JointMPC):
     """Joint-space MPC through ``<prefix>_joint_mpc_step``."""
 
     def __init__(self, lib: GeneratedLibrary, safety: Safety | None = None):
-        self.c = _CState(lib, "joint_mpc", _shapes(lib, ["q", "dq", "qd_preview"]))
+        self.c = _CState(lib, "joint_mpc")
         super().__init__(lib, safety)
         self.reset()
 
@@ -207,7 +179,7 @@ class StatefulJointMPCI(JointMPCI):
     """Joint-space MPC-I through ``<prefix>_joint_mpci_step``; ``z`` lives in the C struct."""
 
     def __init__(self, lib: GeneratedLibrary, safety: Safety | None = None):
-        self.c = _CState(lib, "joint_mpci", _shapes(lib, ["q", "dq", "qd_now", "qd_preview"]))
+        self.c = _CState(lib, "joint_mpci")
         super().__init__(lib, safety)
         self.reset()
 
@@ -263,7 +235,7 @@ class StatefulTaskNIK(_StatefulTask, TaskNIK):
     """MPC-I_NIK through ``<prefix>_task_nik_step``."""
 
     def __init__(self, lib: GeneratedLibrary, safety: Safety | None = None):
-        self.c = _CState(lib, "task_nik", _shapes(lib, ["q", "dq", "T_preview"]))
+        self.c = _CState(lib, "task_nik")
         TaskNIK.__init__(self, lib, safety)
 
     def step(self, q, dq, T_preview) -> np.ndarray:
@@ -275,7 +247,7 @@ class StatefulTaskIK(_StatefulTask, TaskIK):
     """MPC-I_IK through ``<prefix>_task_ik_step``; a status of 1 is an unreachable pose."""
 
     def __init__(self, lib: GeneratedLibrary, on_unreachable: str = "warn", safety: Safety | None = None):
-        self.c = _CState(lib, "task_ik", _shapes(lib, ["q", "dq", "T_now", "T_preview"]))
+        self.c = _CState(lib, "task_ik")
         TaskIK.__init__(self, lib, on_unreachable, safety)
 
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 A backend is any object with the pure law functions (``joint_mpc``, ``joint_mpci``):
 :class:`~mpci_codegen.runtime.GeneratedLibrary` or
-:class:`~mpci_codegen.reference.Reference`. The controller keeps the state between
+:class:`~mpci_codegen.check.reference.Reference`. The controller keeps the state between
 steps (the integral ``z`` for MPC-I), so both backends are driven the same way::
 
     ctrl = JointMPCI(backend)
@@ -13,12 +13,12 @@ steps (the integral ``z`` for MPC-I), so both backends are driven the same way::
     nik.reset()                                   # z = 0, θd(k) = q at the first step
     tau = nik.step(q, dq, T_preview)              # T_preview: (4, 4p), T_d(k+1)…T_d(k+p)
 
-Every controller applies the run-time rules of :mod:`mpci_codegen.safety`, as the
+Every controller applies the run-time rules of :mod:`mpci_codegen.runtime.safety`, as the
 generated C step functions do: the torque is clamped to ``safety.tau_max`` (the joints
 clamped at the last step are in ``saturated``), the integral is frozen by conditional
 integration where that pushes further into the limit, and a measured ``q`` outside the
 URDF limits gives a :class:`~mpci_codegen.errors.JointLimitWarning`. The rules come from
-``backend.safety`` unless a :class:`~mpci_codegen.safety.Safety` is given.
+``backend.safety`` unless a :class:`~mpci_codegen.limits.Safety` is given.
 """
 
 from __future__ import annotations
@@ -27,9 +27,10 @@ import warnings
 
 import numpy as np
 
-from .errors import InputError, JointLimitWarning, UnreachablePoseError, UnreachablePoseWarning
+from ..errors import InputError, JointLimitWarning, UnreachablePoseError, UnreachablePoseWarning
 from .inputs import as_input
-from .safety import Safety, outside_limits, saturate
+from ..limits import Safety
+from .safety import outside_limits, saturate
 
 __all__ = ["JointMPC", "JointMPCI", "TaskNIK", "TaskIK"]
 

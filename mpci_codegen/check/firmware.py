@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .emit import load_metadata
-from .errors import CompileError
-from .stateful import STATEFUL_LAWS
+from ..errors import CompileError
+from ..laws import STATEFUL_LAWS
+from ..runtime.metadata import load_metadata
 
 __all__ = ["tools_missing", "build", "run_qemu", "run_host", "parse_rows", "sizes", "report"]
 

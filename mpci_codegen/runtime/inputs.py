@@ -4,23 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
+from ..laws import UNITS
 
-__all__ = ["as_input", "UNITS"]
-
-#: Units of the laws' arguments, by name (also written into the generated metadata).
-UNITS = {
-    "q": "rad",
-    "dq": "rad/s",
-    "ddq": "rad/s^2",
-    "qd_now": "rad",
-    "qd_preview": "rad",
-    "z": "rad*s",
-    "z_next": "rad*s",
-    "tau": "N*m",
-    "T": "m (position), 1 (rotation)",
-}
-
+__all__ = ["as_input"]
 
 def as_input(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a C-contiguous float64 array of exactly ``shape``, all finite.

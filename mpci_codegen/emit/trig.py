@@ -1,4 +1,4 @@
-"""Stage 4 of the pipeline, continued: the trigonometry of the emitted double-precision C.
+"""Stage 4 of the pipeline (:mod:`mpci_codegen.emit`): the trigonometry of the emitted double-precision C.
 
 CasADi prints ``sin(a)`` and ``cos(a)``, which become calls into libm. In the laws, sine
 and cosine come in pairs of one angle (a joint angle, or a step of the NIK chain), and
@@ -11,7 +11,8 @@ becomes ``mpci_atan2`` (``templates/atan2.c.in``): the angles of (68)'s logarith
 consecutive desired poses, are small, and there a division and fdlibm's polynomial
 replace libm's call.
 
-Each law has a form (:data:`FORMS`), chosen by measurement (``make bench``):
+Each law has a form (``Law.sincos`` in :mod:`mpci_codegen.laws`, here :data:`FORMS`), chosen by
+measurement (``make bench``):
 
 * ``inline`` (the joint-space laws, ``rnea``, ``fk``): every site inline;
 * ``compact`` (``task_nik``, 62 sites): the angles that are inputs (the measured ``q``)
@@ -31,13 +32,15 @@ from __future__ import annotations
 
 import re
 
-from .errors import CodegenError
+from ..errors import CodegenError
+from ..laws import LAWS
+from .c_text import template
 
 __all__ = ["FORMS", "use_own_trig", "helpers"]
 
-#: The form of each law's sine and cosine, a law not listed gets ``inline``; its atan2 is
+#: The form of each law's sine and cosine (the registry's ``Law.sincos``); its atan2 is
 #: ours unless the form is ``libm``.
-FORMS = {"task_nik": "compact", "task_ik": "libm"}
+FORMS = {name: law.sincos for name, law in LAWS.items()}
 _FORMS = ("inline", "compact", "libm")
 
 _SITE = re.compile(r"(?<![\w.])(sin|cos)\(")
@@ -52,10 +55,8 @@ _INCLUDE = "#include <math.h>\n"
 
 def helpers(sincos: bool = True, compact: bool = True, atan2: bool = True) -> str:
     """The C text of the helpers asked for (the compact form needs ``sincos``)."""
-    from .emit import templates_dir
-
     names = ["trig_prelude"] + ["sincos"] * sincos + ["sincos_compact"] * (sincos and compact) + ["atan2"] * atan2
-    return "".join((templates_dir() / f"{name}.c.in").read_text(encoding="utf-8") for name in names)
+    return "".join(template(f"{name}.c.in") for name in names)
 
 
 def _compact(body: str) -> str:

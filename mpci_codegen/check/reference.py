@@ -1,11 +1,18 @@
 """The NumPy reference of the control laws: Pinocchio numerics and NumPy linear algebra.
 
-Independent of the CasADi path on purpose, so that agreement means something:
-the dynamics are Pinocchio's own ``rnea`` and ``framesForwardKinematics``, and the
-gains are the full Kronecker matrices of :mod:`mpci_codegen.mpc` solved with
-``numpy.linalg.solve``, applied as the paper writes them (29), (33), (53)-(55), (62):
+Independent of the generator on purpose, so that agreement means something. It imports
+nothing of :mod:`mpci_codegen.control` but the UR inverse kinematics on floats:
 
-    E* = Θd − I_a θ − I_b θ̇ + K_I S_θe,   S_θe = (c ⊗ I) z_next,   w = K_mpc E*.
+* the dynamics are Pinocchio's own ``rnea`` and ``framesForwardKinematics``;
+* the prediction matrices ``I_a``, ``I_b`` and ``A`` (10)-(15) are not the generator's
+  closed form but built by stepping the prediction itself: each column is the predicted
+  ``Θ(k+1|k)`` of a unit input, the acceleration constant over each period and the last
+  one held beyond ``m`` (assumptions 2 and 3);
+* the optimum is the weighted least-squares solution of (21), ``[ΓθA; Γw] W ≈ [Γθ E; 0]``,
+  through the SVD pseudo-inverse of the stacked matrix (formed once), not ``H⁻¹AᵀΓθᵀΓθ`` (34);
+* the integral term is written as the paper writes it, (53)-(55), (62):
+
+    E* = Θd − I_a θ − I_b θ̇ + K_I S_θe,   S_θe = (c ⊗ I) z_next,   w = first block of W*(E*).
 
 The functions have the same signatures as the generated C (see
 :class:`mpci_codegen.runtime.GeneratedLibrary`).
@@ -18,13 +25,41 @@ import functools
 import numpy as np
 import pinocchio as pin
 
-from .config import ControllerConfig
-from .inputs import as_input
-from .mpc import hessian, integral_coefficients, k_mpc, prediction_matrices, weight_matrices
-from .robot import RobotModel
-from .safety import check_poses, safety_for
+from ..config import ControllerConfig
+from ..limits import safety_for
+from ..model.robot import RobotModel
+from ..runtime.inputs import as_input
+from ..runtime.safety import check_poses
 
-__all__ = ["Reference"]
+__all__ = ["Reference", "stepped_prediction"]
+
+
+def stepped_prediction(n: int, p: int, m: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(I_a, I_b, A)`` of ``Θ(k+1|k) = I_a θ + I_b θ̇ + A W`` by stepping the prediction.
+
+    Each period ``i = 0…p-1`` applies the acceleration ``w_min(i, m-1)`` for ``dt``:
+    ``θ ← θ + dt θ̇ + dt²/2 w``, ``θ̇ ← θ̇ + dt w``. The map is linear, so the matrices are
+    the predictions of unit inputs, one column at a time [1, s, s²].
+    """
+
+    def predict(theta, dtheta, W):  # W: n × m
+        out = []
+        for i in range(p):
+            w = W[:, min(i, m - 1)]
+            theta, dtheta = theta + dt * dtheta + 0.5 * dt * dt * w, dtheta + dt * w
+            out.append(theta)
+        return np.concatenate(out)
+
+    zero_n, zero_w = np.zeros(n), np.zeros((n, m))
+    eye = np.eye(n)
+    i_a = np.column_stack([predict(eye[j], zero_n, zero_w) for j in range(n)])
+    i_b = np.column_stack([predict(zero_n, eye[j], zero_w) for j in range(n)])
+    cols = []
+    for col in range(n * m):  # W stacked by control step: w_1, w_2, … (each n)
+        W = np.zeros(n * m)
+        W[col] = 1.0
+        cols.append(predict(zero_n, zero_n, W.reshape(m, n).T))
+    return i_a, i_b, np.column_stack(cols)
 
 
 class Reference:
@@ -43,16 +78,19 @@ class Reference:
         self._model = robot.model
         self._data = robot.model.createData()
         n, p = self.n, self.p
-        self.I_a, self.I_b, self.A = prediction_matrices(n, p, cfg.m, cfg.dt)
-        self.K_mpc = k_mpc(n, p, cfg.m, cfg.dt, cfg.gamma_theta, cfg.gamma_w)
-        self.K_I = np.kron(np.diag(cfg.k_i), np.eye(n)) / cfg.dt
-        self.C = np.kron(integral_coefficients(p).reshape(p, 1), np.eye(n))
-        self.G_theta, self.G_w = weight_matrices(n, cfg.gamma_theta, cfg.gamma_w)
-        self.H = hessian(self.A, self.G_theta, self.G_w)
+        eye = np.eye(n)
+        self.I_a, self.I_b, self.A = stepped_prediction(n, p, cfg.m, cfg.dt)
+        self.G_theta = np.kron(np.diag(cfg.gamma_theta), eye)  # Γθ (22)
+        self.G_w = np.kron(np.diag(cfg.gamma_w), eye)  # Γw (23)
+        self.K_I = np.kron(np.diag(cfg.k_i), eye) / cfg.dt  # (54) with (74)'s K_I,i
+        self.C = np.kron(np.array([[2.0 * i + 1.0] for i in range(1, p + 1)]), eye)  # Θe(i) = [3θe; 5θe; …] (55)
+        stacked = np.vstack([self.G_theta @ self.A, self.G_w])  # [ΓθA; Γw]
+        self.W_of_E = np.linalg.pinv(stacked)[:, : n * p] @ self.G_theta  # W* = W_of_E @ E (32), nm × np
+        self.K = self.W_of_E[:n]  # its first block row: the gain the law applies (33)
 
     @functools.cached_property
     def safety(self):
-        """The torque, joint and pose limits of the configuration (:mod:`mpci_codegen.safety`)."""
+        """The torque, joint and pose limits of the configuration (:mod:`mpci_codegen.limits`)."""
         return safety_for(self.cfg, self.robot)
 
     # -- dynamics -----------------------------------------------------------------
@@ -84,11 +122,11 @@ class Reference:
         n, p = self.n, self.p
         q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
-        w = self.K_mpc @ self._error(q, dq, qd_preview)
+        w = self.K @ self._error(q, dq, qd_preview)  # (33)
         return self._torque(q, dq, w)
 
     def objective(self, q, dq, qd_preview, z_next=None) -> float:
-        """The objective (21) at the law's optimum ``W* = H⁻¹AᵀΓθᵀΓθE`` (32).
+        """The objective (21) at the law's optimum ``W*`` (32).
 
         ``J = ‖Γθ(Θ(k+1|k) − Θd)‖² + ‖Γw W*‖²`` with ``Θ(k+1|k) − Θd = AW* − E``; for MPC-I
         pass ``z_next`` and ``E`` is ``E*`` of (53), the error the law minimises.
@@ -98,8 +136,7 @@ class Reference:
         e = self._error(q, dq, as_input("qd_preview", qd_preview, (n, p)))
         if z_next is not None:
             e = e + self.K_I @ (self.C @ as_input("z", z_next, (n,)))
-        q_t = self.G_theta.T @ self.G_theta
-        w_opt = np.linalg.solve(self.H, self.A.T @ q_t @ e)
+        w_opt = self.W_of_E @ e
         return float(np.sum((self.G_theta @ (self.A @ w_opt - e)) ** 2) + np.sum((self.G_w @ w_opt) ** 2))
 
     def joint_mpci(self, q, dq, qd_now, qd_preview, z) -> tuple[np.ndarray, np.ndarray]:
@@ -111,7 +148,7 @@ class Reference:
         z = as_input("z", z, (n,))
         z_next = z + (qd_now - q) * self.cfg.dt  # lines 5-7: θe = θd − θ, integrated
         e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
-        w = self.K_mpc @ e_star  # (62)
+        w = self.K @ e_star  # (62)
         return self._torque(q, dq, w), z_next  # (61), (63)-(64)
 
     # -- task space ---------------------------------------------------------------
@@ -155,16 +192,27 @@ class Reference:
         tau, z_next = self.joint_mpci(q, dq, qd_prev, preview, z)
         return tau, z_next, preview[:, 0].copy()
 
+    @functools.cached_property
+    def _ur_geometry(self):
+        from ..control.ur_ik import ur_geometry
+
+        return ur_geometry(self.robot)
+
+    def inverse_kinematics(self, T, seed) -> tuple[list[float], float]:
+        """The closed-form UR solution for the pose ``T`` nearest ``seed`` [rad]: ``(q, reached)``.
+
+        ``reached`` is 1.0, or 0.0 if ``T`` is out of reach (``q`` is then ``seed``).
+        """
+        from ..control.ur_ik import NUMPY_OPS, ik_nearest
+
+        return ik_nearest(self._ur_geometry, T, list(seed), NUMPY_OPS)
+
     def ik_preview(self, T_now, T_preview, qd_prev):
         """``(θd(k), [θd(k+1) … θd(k+p)] as n × p, unreachable count)`` by closed-form UR IK.
 
-        The inverse kinematics is :mod:`mpci_codegen.ur_ik` on floats: the same algorithm
+        The inverse kinematics is :mod:`mpci_codegen.control.ur_ik` on floats: the same algorithm
         the C runs (its correctness is tested against Pinocchio's forward kinematics).
         """
-        from .ur_ik import NUMPY_OPS, ik_nearest, ur_geometry
-
-        if not hasattr(self, "_ur_geometry"):
-            self._ur_geometry = ur_geometry(self.robot)
         T_now = as_input("T_now", T_now, (4, 4))
         T_preview = as_input("T_preview", T_preview, (4, 4 * self.p))
         check_poses("T_now", T_now, self.safety.pose_tolerance)
@@ -172,7 +220,7 @@ class Reference:
         prev = list(as_input("qd_prev", qd_prev, (self.n,)))
         thetas, missed = [], 0.0
         for T in [T_now] + [T_preview[:, 4 * i : 4 * i + 4] for i in range(self.p)]:
-            q_i, reached = ik_nearest(self._ur_geometry, T, prev, NUMPY_OPS)
+            q_i, reached = self.inverse_kinematics(T, prev)
             missed += 1.0 - float(reached)
             thetas.append(np.array(q_i, dtype=float))
             prev = list(q_i)

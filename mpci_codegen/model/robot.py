@@ -1,4 +1,4 @@
-"""Stage 1 of the pipeline: the robot model.
+"""Stage 1 of the pipeline (:mod:`mpci_codegen.model`): the robot model.
 
 A robot is loaded through Pinocchio, either by its ``example-robot-data`` name
 (:data:`ROBOTS`) or from a URDF file, with the end-effector frame given by name.
@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import FrameNotFoundError, RobotModelError, UnknownRobotError, UnsupportedJointError
+from ..errors import FrameNotFoundError, RobotModelError, UnknownRobotError, UnsupportedJointError
 
-__all__ = ["ROBOTS", "RobotModel", "RobotSpec", "load_robot", "robots_dir", "SUPPORTED_JOINTS"]
+__all__ = ["ROBOTS", "RobotModel", "RobotSpec", "load_robot", "robot_for", "robots_dir", "SUPPORTED_JOINTS"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,12 @@ class RobotModel:
     def n(self) -> int:
         """Number of joints."""
         return self.model.nv
+
+    def pose(self, q) -> np.ndarray:
+        """The 4×4 pose of the end-effector frame in the base frame at ``q`` [rad or m] (Pinocchio)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, np.asarray(q, dtype=float))
+        return np.array(data.oMf[self.frame_id].homogeneous)
 
 
 def _parse_urdf(path: Path) -> pin.Model:
@@ -206,3 +212,10 @@ def load_robot(
         lower=np.array(model.lowerPositionLimit, dtype=float),
         upper=np.array(model.upperPositionLimit, dtype=float),
     )
+
+
+def robot_for(cfg) -> RobotModel:
+    """Load the robot a :class:`~mpci_codegen.config.ControllerConfig` names (``[robot]``)."""
+    if cfg.robot is not None:
+        return load_robot(cfg.robot, frame=cfg.frame, locked_joints=cfg.locked_joints)
+    return load_robot(urdf=cfg.urdf, frame=cfg.frame, locked_joints=cfg.locked_joints)

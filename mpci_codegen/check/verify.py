@@ -1,0 +1,102 @@
+"""Agreement of a generated library with the NumPy reference on random inputs.
+
+The inputs of each law are drawn by the family its registry entry names
+(``Law.samples``, :mod:`mpci_codegen.laws`), and picked by its argument names:
+
+* ``joint``: ``q`` uniform in ±π rad, ``dq`` in ±2 rad/s, ``ddq`` in ±10 rad/s²,
+  previews within 0.1 rad and ``qd_now`` within 0.05 rad of ``q``, ``z`` within ±0.01 rad·s;
+* ``task``: reachable poses ``T_d(k+i) = fk(q + i·δ)`` on a smooth joint path
+  (``δ ~ N(0, 5 mrad)``) from a ``q`` whose path keeps the body Jacobian's smallest
+  singular value ≥ 0.05: near a singularity the conversion (69) amplifies rounding by
+  1/σ², and two correct implementations differ by more than these bounds (singular
+  inputs are tested for finite, bounded output instead).
+
+The accepted differences are the registry's ``Arg.tol`` of each output (:func:`tolerances`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..laws import LAWS
+
+__all__ = ["TOLERANCES", "FLOAT_TOLERANCES", "tolerances", "sample", "compare", "max_difference"]
+
+#: Largest accepted |C − reference| per (function, output) [the output's unit], double builds.
+TOLERANCES: dict[str, dict[str, float]] = {
+    name: {a.name: a.tol[0] for a in law.outputs} for name, law in LAWS.items()
+}
+#: The same for a single-precision build (``precision = "float"``), against the double
+#: reference of the same configuration: float's 24-bit mantissa (relative 6e-8 per
+#: operation) through a few hundred to a few thousand operations, on torques up to 150 N·m.
+FLOAT_TOLERANCES: dict[str, dict[str, float]] = {
+    name: {a.name: a.tol[1] for a in law.outputs} for name, law in LAWS.items()
+}
+
+
+def tolerances(precision: str) -> dict[str, dict[str, float]]:
+    """:data:`TOLERANCES` or :data:`FLOAT_TOLERANCES` for a build precision."""
+    return FLOAT_TOLERANCES if precision == "float" else TOLERANCES
+
+
+def _generic_path(ref, rng, sigma_min: float = 0.05):
+    n, p = ref.n, ref.p
+    while True:
+        q = rng.uniform(-np.pi, np.pi, n)
+        step = rng.normal(scale=0.005, size=n)
+        if min(np.linalg.svd(ref.body_jacobian(q + i * step), compute_uv=False)[-1] for i in range(p + 1)) >= sigma_min:
+            return q, step
+
+
+def _joint_pool(ref, rng) -> dict:
+    n, p = ref.n, ref.p
+    q = rng.uniform(-np.pi, np.pi, n)
+    dq = rng.uniform(-2, 2, n)
+    preview = q[:, None] + rng.uniform(-0.1, 0.1, (n, p))
+    ddq = rng.uniform(-10, 10, n)
+    qd_now = q + rng.uniform(-0.05, 0.05, n)
+    z = rng.uniform(-0.01, 0.01, n)
+    return {"q": q, "dq": dq, "ddq": ddq, "qd_preview": preview, "qd_now": qd_now, "z": z}
+
+
+def _task_pool(ref, rng) -> dict:
+    n, p = ref.n, ref.p
+    q, step = _generic_path(ref, rng)
+    dq = rng.uniform(-1, 1, n)
+    T_preview = np.hstack([ref.fk(q + (i + 1) * step) for i in range(p)])
+    z = rng.uniform(-1e-3, 1e-3, n)
+    qd_prev = q + rng.normal(scale=1e-3, size=n)
+    pool = {"q": q, "dq": dq, "T_preview": T_preview, "qd_prev": qd_prev, "z": z}
+    pool["T_now"] = lambda: ref.fk(q + rng.normal(scale=1e-4, size=n))  # drawn only by laws that take it
+    return pool
+
+
+_POOLS = {"joint": _joint_pool, "task": _task_pool}
+
+
+def sample(law: str, ref, rng) -> tuple:
+    """One random input tuple for ``law``, in the order of its arguments."""
+    entry = LAWS[law]
+    pool = _POOLS[entry.samples](ref, rng)
+    return tuple(pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs)
+
+
+def max_difference(got, want) -> list[float]:
+    """``max |got − want|`` per output of one call (a single output or a tuple of them)."""
+    got, want = (got, want) if isinstance(got, tuple) else ((got,), (want,))
+    return [float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in zip(got, want, strict=True)]
+
+
+def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
+    """``{law: {output: max |C − reference|}}`` over ``samples`` random inputs per law."""
+    worst: dict[str, dict[str, float]] = {}
+    for law in laws:
+        rng = np.random.default_rng(seed)
+        names = LAWS[law].names_out
+        worst[law] = dict.fromkeys(names, 0.0)
+        for _ in range(samples):
+            args = sample(law, ref, rng)
+            diffs = max_difference(getattr(lib, law)(*args), getattr(ref, law)(*args))
+            for name, d in zip(names, diffs, strict=True):
+                worst[law][name] = max(worst[law][name], d)
+    return worst

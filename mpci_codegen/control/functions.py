@@ -1,0 +1,108 @@
+"""Stage 3 of the pipeline (:mod:`mpci_codegen.control`): each law of the registry as a CasADi function.
+
+The registry (:data:`mpci_codegen.laws.LAWS`) gives every law's arguments, shapes and
+names; this module gives its math (:data:`_MATH`, one builder per law) and makes the
+``casadi.Function`` named ``<prefix>_<law>`` with exactly the registry's inputs and outputs.
+
+Inputs and outputs are dense (``qd_preview`` is ``n × p``, column ``i`` is ``θd(k+i)``;
+``T_preview`` is ``4 × 4p``, the poses ``T_d(k+1) … T_d(k+p)`` side by side; ``T`` and
+``T_now`` are 4×4), so the C layout is column-major.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..config import ControllerConfig
+from ..errors import CodegenError
+from ..laws import LAWS
+from ..model.dynamics import forward_kinematics, joint_trig, rnea
+from ..model.robot import RobotModel
+from .joint import acceleration, joint_gains, mpci, torque
+from .task import ik_chain, nik_chain
+
+__all__ = ["build_functions", "n_operations"]
+
+
+def _rnea(robot, cfg, gains, x):
+    return [rnea(robot, x["q"], x["dq"], x["ddq"])]
+
+
+def _fk(robot, cfg, gains, x):
+    return [forward_kinematics(robot, x["q"])]
+
+
+def _joint_mpc(robot, cfg, gains, x):
+    return [torque(robot, cfg, x["q"], x["dq"], acceleration(gains, x["q"], x["dq"], x["qd_preview"]))]
+
+
+def _joint_mpci(robot, cfg, gains, x):
+    return list(mpci(robot, cfg, gains, x["q"], x["dq"], x["qd_now"], x["qd_preview"], x["z"]))
+
+
+def _task_nik(robot, cfg, gains, x):
+    q = x["q"]
+    trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
+    preview = ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, trig))
+    tau, z_next = mpci(robot, cfg, gains, q, x["dq"], x["qd_prev"], preview, x["z"], trig)  # θd(k): last θd(k+1)
+    return [tau, z_next, preview[:, 0]]
+
+
+def _task_ik(robot, cfg, gains, x):
+    from .ur_ik import NotURFamilyError, ur_geometry
+
+    try:
+        geometry = ur_geometry(robot)
+    except NotURFamilyError as exc:
+        raise CodegenError(f'{exc}; remove "task_ik" from output.laws to emit the other functions') from exc
+    theta_now, columns, unreachable = ik_chain(geometry, x["T_now"], x["T_preview"], x["qd_prev"], cfg.p)
+    tau, z_next = mpci(robot, cfg, gains, x["q"], x["dq"], theta_now, ca.horzcat(*columns), x["z"])
+    return [tau, z_next, theta_now, unreachable]
+
+
+#: The math of each law: ``(robot, cfg, gains, inputs by name) -> outputs in the registry's order``.
+_MATH = {
+    "rnea": _rnea,
+    "fk": _fk,
+    "joint_mpc": _joint_mpc,
+    "joint_mpci": _joint_mpci,
+    "task_nik": _task_nik,
+    "task_ik": _task_ik,
+}
+if set(_MATH) != set(LAWS):  # pragma: no cover - a law added to one table and not the other
+    raise ImportError(f"control.functions has math for {sorted(_MATH)} but the registry lists {sorted(LAWS)}")
+
+
+def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
+    """The CasADi functions ``cfg.laws`` of the registry, named ``<prefix>_<law>``.
+
+    Raises:
+        CodegenError: ``task_ik`` for a robot that is not of the UR family.
+
+    """
+    n, p = robot.n, cfg.p
+    gains = joint_gains(cfg)
+    out = {}
+    for name in cfg.laws:
+        law = LAWS[name]
+        inputs = {a.name: ca.SX.sym(a.name, *a.shape(n, p)) for a in law.inputs}
+        outputs = _MATH[name](robot, cfg, gains, inputs)
+        out[name] = ca.Function(
+            f"{cfg.prefix}_{name}",
+            list(inputs.values()),
+            outputs,
+            list(law.names_in),
+            list(law.names_out),
+            {"cse": True},
+        )
+    return out
+
+
+def n_operations(f: ca.Function) -> int:
+    """Arithmetic operations of an SX function (instructions less inputs, outputs, constants)."""
+    ops = 0
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op not in (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER):
+            ops += 1
+    return ops

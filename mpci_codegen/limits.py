@@ -1,0 +1,131 @@
+"""The run-time limits of a configuration (``[safety]``) for its robot: :class:`Safety`.
+
+Derived once from the configuration and the robot model by :func:`safety_for`, compiled
+into the stateful C as constants (:mod:`mpci_codegen.emit`), written into the generated
+JSON (:func:`safety_metadata`) and read back by the runtime (:func:`safety_from_metadata`),
+which applies the same rules in Python (:mod:`mpci_codegen.runtime.safety`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError, InputError
+
+__all__ = ["Safety", "safety_for", "safety_metadata", "safety_from_metadata", "POSE_TOLERANCE"]
+
+#: Default ``safety.pose_tolerance`` by precision.
+POSE_TOLERANCE = {"double": 1e-6, "float": 1e-5}
+
+
+@dataclass(frozen=True)
+class Safety:
+    """The run-time limits of one configuration and robot.
+
+    Attributes:
+        tau_max: ``|τ_j| ≤ tau_max[j]`` [N·m, or N for a prismatic joint]; ``inf``: no limit.
+        anti_windup: conditional integration of ``z`` while saturated (MPC-I laws).
+        q_min, q_max: joint limits [rad or m] that raise the joint-limit warning
+            (``±inf``: none).
+        pose_tolerance: accepted deviation of a desired pose from a rigid transform.
+
+    """
+
+    tau_max: np.ndarray
+    anti_windup: bool
+    q_min: np.ndarray
+    q_max: np.ndarray
+    pose_tolerance: float
+
+    def __post_init__(self) -> None:
+        tau_max = np.array(self.tau_max, dtype=float).reshape(-1)
+        q_min = np.array(self.q_min, dtype=float).reshape(-1)
+        q_max = np.array(self.q_max, dtype=float).reshape(-1)
+        n = tau_max.size
+        if q_min.size != n or q_max.size != n:
+            raise InputError(
+                f"Safety: tau_max, q_min and q_max need one value per joint, got {n}, {q_min.size}, {q_max.size}"
+            )
+        if not np.all(tau_max > 0):  # NaN fails too
+            raise InputError(
+                f"Safety.tau_max: every torque limit must be a number > 0 [N·m] (inf for none), got {tau_max}"
+            )
+        if np.isnan(q_min).any() or np.isnan(q_max).any() or not np.all(q_min <= q_max):
+            raise InputError(f"Safety: joint limits need q_min <= q_max (±inf for none), got {q_min} and {q_max}")
+        tol = self.pose_tolerance
+        if not (isinstance(tol, (int, float)) and 0 < tol < 0.1):
+            raise InputError(f"Safety.pose_tolerance must be a number in (0, 0.1), got {tol!r}")
+        for name, value in (("tau_max", tau_max), ("q_min", q_min), ("q_max", q_max)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "anti_windup", bool(self.anti_windup))
+        object.__setattr__(self, "pose_tolerance", float(tol))
+
+
+def safety_for(cfg, robot) -> Safety:
+    """The :class:`Safety` of a configuration for its loaded robot.
+
+    Raises:
+        ConfigError: ``safety.torque_limit`` has the wrong length, or ``"urdf"`` is asked for
+            a robot whose URDF gives no positive effort limit for some joint.
+
+    """
+    n = robot.n
+    limit = cfg.torque_limit
+    if limit == "none":
+        tau_max = np.full(n, np.inf)
+    elif limit == "urdf":
+        tau_max = np.array(robot.effort_limit, dtype=float)
+        bad = [robot.joint_names[j] for j in range(n) if not (tau_max[j] > 0 and np.isfinite(tau_max[j]))]
+        if bad:
+            raise ConfigError(
+                "safety.torque_limit",
+                f"the URDF gives no positive effort limit for {', '.join(bad)}: give a list of {n} limits [N·m] "
+                'or "none"',
+            )
+    else:
+        if len(limit) != n:
+            raise ConfigError(
+                "safety.torque_limit",
+                f"has {len(limit)} values, the robot has {n} joints ({', '.join(robot.joint_names)})",
+            )
+        tau_max = np.array(limit, dtype=float)
+    if cfg.joint_limits == "urdf":
+        q_min, q_max = np.array(robot.lower, dtype=float), np.array(robot.upper, dtype=float)
+    else:
+        q_min, q_max = np.full(n, -np.inf), np.full(n, np.inf)
+    tol = cfg.pose_tolerance if cfg.pose_tolerance is not None else POSE_TOLERANCE[cfg.precision]
+    return Safety(tau_max, bool(cfg.anti_windup), q_min, q_max, float(tol))
+
+
+def safety_metadata(safety: Safety) -> dict:
+    """The :class:`Safety` as JSON values (``null`` for an infinite limit)."""
+
+    def vec(x):
+        return [None if not np.isfinite(v) else float(v) for v in x]
+
+    return {
+        "tau_max": vec(safety.tau_max),
+        "anti_windup": safety.anti_windup,
+        "q_min": vec(safety.q_min),
+        "q_max": vec(safety.q_max),
+        "pose_tolerance": safety.pose_tolerance,
+    }
+
+
+def safety_from_metadata(data: dict, precision: str = "double") -> Safety:
+    """The inverse of :func:`safety_metadata`; a float build's limits rounded to float as in its C."""
+
+    def vec(x, inf):
+        out = np.array([inf if v is None else v for v in x], dtype=float)
+        return out.astype(np.float32).astype(float) if precision == "float" else out
+
+    return Safety(
+        vec(data["tau_max"], np.inf),
+        bool(data["anti_windup"]),
+        vec(data["q_min"], -np.inf),
+        vec(data["q_max"], np.inf),
+        float(data["pose_tolerance"]),
+    )

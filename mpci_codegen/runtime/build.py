@@ -1,0 +1,83 @@
+"""Compile a generated folder's C into a shared library, cached by what determines it.
+
+:func:`compile_shared` builds the generated ``.c`` files into a shared library, cached by
+a digest of the sources, the headers beside them, the compiler and its flags (so it is
+rebuilt exactly when the C changes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from ..errors import CodegenError, CompileError
+
+__all__ = ["compile_shared", "cache_dir", "CFLAGS"]
+
+#: Flags of the runtime's shared build (warnings are errors: the C must be clean).
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror")
+
+
+def cache_dir() -> Path:
+    """``$MPCI_CACHE_DIR``, else ``$XDG_CACHE_HOME/mpci-codegen``, else ``~/.cache/mpci-codegen``."""
+    if os.environ.get("MPCI_CACHE_DIR"):
+        return Path(os.environ["MPCI_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mpci-codegen"
+
+
+def compile_shared(
+    source: str | os.PathLike | list, cc: str | None = None, cache: str | os.PathLike | None = None
+) -> Path:
+    """Compile generated C into a cached shared library and return its path.
+
+    Args:
+        source: a generated ``.c`` file, or several (linked into one library).
+        cc: the C compiler; default ``$CC`` or ``cc``.
+        cache: cache folder; default :func:`cache_dir`.
+
+    The cache key covers the sources, the headers beside them, the compiler and its flags.
+
+    Raises:
+        CompileError: the compiler is missing or fails (its stderr is in the message).
+    """
+    sources = [Path(x) for x in (source if isinstance(source, (list, tuple)) else [source])]
+    parts = []
+    try:
+        for src in sources:
+            parts.append(src.read_bytes())
+        for header in sorted({h for src in sources for h in src.parent.glob("*.h")}):
+            parts.append(header.read_bytes())
+    except OSError as exc:
+        raise CodegenError(
+            f"cannot read the generated source {exc.filename}: {exc.strerror}; run 'make codegen'"
+        ) from exc
+    cc = cc or os.environ.get("CC") or "cc"
+    if shutil.which(cc) is None:
+        raise CompileError(f"C compiler {cc!r} not found: install one (gcc or clang) or set CC to its name")
+    key = hashlib.sha256(b"\0".join([*parts, cc.encode(), " ".join(CFLAGS).encode()])).hexdigest()[:20]
+    folder = Path(cache) if cache is not None else cache_dir()
+    target = folder / f"{sources[0].stem}-{key}.so"
+    if target.is_file():
+        return target
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CompileError(f"cannot create the build cache {folder}: {exc.strerror}; set MPCI_CACHE_DIR") from exc
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=folder)
+    os.close(fd)
+    try:
+        cmd = [cc, *CFLAGS, "-o", tmp, *map(str, sources), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            names = ", ".join(map(str, sources))
+            raise CompileError(f"{cc} failed (exit {proc.returncode}) on {names}", proc.stderr.strip())
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
