@@ -12,7 +12,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test lint experiments demo firmware-report bench soak clean distclean
+.PHONY: all install codegen check test test-fast lint experiments demo firmware-report bench soak clean distclean
 
 all: codegen
 
@@ -59,9 +59,13 @@ firmware-report: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m mpci_codegen.check.bench --out results
 
-## test: the test suite
+## test: the whole test suite
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+## test-fast: the developer's loop, under a minute: everything but the slow, QEMU, valgrind and sanitizer groups
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow and not qemu and not valgrind and not sanitizer"
 
 clean:
 	rm -rf .pytest_cache build *.egg-info

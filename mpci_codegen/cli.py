@@ -27,8 +27,8 @@ def _config(path: str | None) -> ControllerConfig:
 def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
     """Compile ``out/<robot>`` and compare every emitted function with the reference (:mod:`.verify`)."""
     from .check.reference import Reference
-    from .runtime.library import GeneratedLibrary
     from .check.verify import compare
+    from .runtime.library import GeneratedLibrary
 
     lib = GeneratedLibrary(out / cfg.name)
     return compare(lib, Reference(robot_for(cfg), cfg), list(lib.functions), samples=samples, seed=seed)

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.config import ControllerConfig, default_config
-from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.check.reference import Reference
+from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
 from .closed_loop import Trace, run

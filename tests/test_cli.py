@@ -1,11 +1,13 @@
 import subprocess
 import sys
 
-from conftest import ROOT
+import pytest
+from helpers import ROOT
 
 from mpci_codegen.cli import main
 
 
+@pytest.mark.slow
 def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
     assert main(["codegen", "--out", str(tmp_path)]) == 0

@@ -40,17 +40,16 @@ import casadi as ca
 import numpy as np
 
 from .. import __version__
-
-from ..emit import trig
 from ..config import ControllerConfig, default_config
 from ..control.functions import n_operations
+from ..emit import trig
 from ..emit.c_text import render
 from ..emit.generate import emit
 from ..laws import LAWS as REGISTRY
 from ..model.robot import robot_for
+from ..runtime.library import GeneratedLibrary
 from ..runtime.metadata import load_metadata
 from .reference import Reference
-from ..runtime.library import GeneratedLibrary
 from .verify import sample
 
 __all__ = ["run_bench", "count_instructions", "main"]

@@ -23,9 +23,7 @@ from ..laws import LAWS
 __all__ = ["TOLERANCES", "FLOAT_TOLERANCES", "tolerances", "sample", "compare", "max_difference"]
 
 #: Largest accepted |C − reference| per (function, output) [the output's unit], double builds.
-TOLERANCES: dict[str, dict[str, float]] = {
-    name: {a.name: a.tol[0] for a in law.outputs} for name, law in LAWS.items()
-}
+TOLERANCES: dict[str, dict[str, float]] = {name: {a.name: a.tol[0] for a in law.outputs} for name, law in LAWS.items()}
 #: The same for a single-precision build (``precision = "float"``), against the double
 #: reference of the same configuration: float's 24-bit mantissa (relative 6e-8 per
 #: operation) through a few hundred to a few thousand operations, on torques up to 150 N·m.

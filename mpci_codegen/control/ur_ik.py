@@ -44,8 +44,8 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from ..model import vec3 as v3
 from ..errors import RobotModelError
+from ..model import vec3 as v3
 from ..model.robot import RobotModel
 
 __all__ = [

@@ -60,7 +60,9 @@ def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[
     for carry in law.carries:
         arg = law.arg(carry.name)
         if carry.init:
-            fields.append(Field(carry.name, "real", n, str(n), f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})"))
+            fields.append(
+                Field(carry.name, "real", n, str(n), f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})")
+            )
             fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
         else:
             fields.append(Field(carry.name, "real", n, str(n), f"{carry.doc} [{arg.unit}]"))

@@ -28,8 +28,8 @@ import warnings
 import numpy as np
 
 from ..errors import InputError, JointLimitWarning, UnreachablePoseError, UnreachablePoseWarning
-from .inputs import as_input
 from ..limits import Safety
+from .inputs import as_input
 from .safety import outside_limits, saturate
 
 __all__ = ["JointMPC", "JointMPCI", "TaskNIK", "TaskIK"]

@@ -9,6 +9,7 @@ from ..laws import UNITS
 
 __all__ = ["as_input"]
 
+
 def as_input(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a C-contiguous float64 array of exactly ``shape``, all finite.
 

@@ -1,4 +1,31 @@
-"""Small URDF robots for tests, each exercising a joint kind the named arms do not have."""
+"""Helpers of the test suite: paths, random inputs, a copy of a generated folder, small URDF robots."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+GENERATED = ROOT / "generated"
+
+
+def random_inputs(rng, n, p):
+    """One random joint-space input set: q in ±π, dq in ±2 rad/s, previews near q."""
+    q = rng.uniform(-np.pi, np.pi, n)
+    return {
+        "q": q,
+        "dq": rng.uniform(-2, 2, n),
+        "ddq": rng.uniform(-10, 10, n),
+        "qd_now": q + rng.uniform(-0.05, 0.05, n),
+        "qd_preview": q[:, None] + rng.uniform(-0.1, 0.1, (n, p)),
+        "z": rng.uniform(-0.01, 0.01, n),
+    }
+
+
+def copy_generated(dst: Path, name: str = "ur5") -> Path:
+    shutil.copytree(GENERATED / name, dst / name)
+    return dst / name
+
 
 #: Revolute and prismatic joints about unaligned axes, with offset, rotated placements.
 MIXED_ARM = """<?xml version="1.0"?>

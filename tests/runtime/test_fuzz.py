@@ -9,7 +9,10 @@ import shutil
 import subprocess
 
 import pytest
-from conftest import GENERATED
+from helpers import GENERATED
+
+pytestmark = pytest.mark.sanitizer
+
 
 DRIVER = r"""
 #include <math.h>

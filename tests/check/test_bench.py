@@ -5,14 +5,17 @@ import platform
 import shutil
 
 import pytest
-from conftest import GENERATED
+from helpers import GENERATED
 
 from mpci_codegen.check.bench import count_instructions
 from mpci_codegen.config import default_config
 
-pytestmark = pytest.mark.skipif(
-    shutil.which("valgrind") is None or platform.machine() != "x86_64", reason="needs valgrind on x86-64"
-)
+pytestmark = [
+    pytest.mark.valgrind,
+    pytest.mark.skipif(
+        shutil.which("valgrind") is None or platform.machine() != "x86_64", reason="needs valgrind on x86-64"
+    ),
+]
 
 
 @pytest.mark.parametrize(("law", "limit"), [("task_nik", 12_000), ("joint_mpci", 2_000)])

@@ -4,7 +4,6 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.experiments import PLANTS, Setup, run_f, run_j
 from mpci_codegen.sim.metrics import conversion_errors, joint_metrics, task_errors
@@ -127,6 +126,7 @@ def test_closed_loop_records_everything(setup):
     assert np.array_equal(ctrl.z, tr.z[-1]) and np.allclose(tr.qd[3], setup.scenario_j.at(0.075), atol=1e-15)
 
 
+@pytest.mark.slow
 def test_experiments_write_metrics_figures_and_summary(tmp_path):
     from mpci_codegen.sim.experiments import run_experiments
 
@@ -149,10 +149,10 @@ def test_experiments_write_metrics_figures_and_summary(tmp_path):
     assert "| MPC-I, paper | -3.00e-04 |" in (tmp_path / "summary.md").read_text()
 
 
+@pytest.mark.slow
 def test_animation_renders_offscreen(setup, tmp_path):
-    from PIL import Image
-
     from mpci_codegen.sim.animation import animate_f
+    from PIL import Image
 
     trace = run_f(setup, "nominal", duration=0.2)["MPC-I_NIK"]
     path = animate_f(setup, trace, tmp_path / "f.gif", width=64, height=48, frames=3)

@@ -7,7 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from conftest import GENERATED
+from helpers import GENERATED
 
 from mpci_codegen.emit import trig
 from mpci_codegen.errors import CodegenError

@@ -4,10 +4,10 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from robots import MIXED_ARM
+from helpers import MIXED_ARM
 
-from mpci_codegen.model.dynamics import body_jacobian, dynamics_functions, local_jacobian, rnea
 from mpci_codegen.control.functions import n_operations
+from mpci_codegen.model.dynamics import body_jacobian, dynamics_functions, local_jacobian, rnea
 from mpci_codegen.model.robot import load_robot
 
 TOL = 1e-10

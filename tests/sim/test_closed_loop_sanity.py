@@ -44,6 +44,7 @@ def _hold(ctrl, model, seconds, dt=0.025, h=0.001):
     return np.degrees(np.abs(THETA_INIT - q))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["lib", "ref"])
 def test_integral_removes_steady_error(backend, request, ur5):
     laws = request.getfixturevalue(backend)

@@ -2,14 +2,14 @@
 
 import numpy as np
 import pytest
-from conftest import copy_generated, random_inputs
+from helpers import copy_generated, random_inputs
 
-from mpci_codegen.config import default_config
-from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
-from mpci_codegen.emit.generate import emit
-from mpci_codegen.model.robot import robot_for
-from mpci_codegen.errors import CompileError, InputError
 from mpci_codegen.check.reference import Reference
+from mpci_codegen.config import default_config
+from mpci_codegen.emit.generate import emit
+from mpci_codegen.errors import CompileError, InputError
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 from mpci_codegen.runtime.library import GeneratedLibrary, compile_shared
 
 SAMPLES = 200
@@ -37,6 +37,7 @@ def test_c_matches_reference(lib, ref, law):
     assert worst <= TOL
 
 
+@pytest.mark.slow
 def test_half_step_off_matches_reference(tmp_path, monkeypatch):
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
     cfg = default_config().replace(
@@ -139,6 +140,7 @@ def test_preview_layout_is_column_major(lib):
     assert np.abs(got - want).max() <= 1e-9 and np.abs(got - base).max() > 1e-7
 
 
+@pytest.mark.slow
 def test_cache_rebuilds_when_c_changes(tmp_path):
     folder = copy_generated(tmp_path)
     cache = tmp_path / "cache"
@@ -176,9 +178,10 @@ def test_missing_generated_folder(tmp_path):
         GeneratedLibrary(tmp_path)
 
 
+@pytest.mark.slow
 def test_urdf_arm_end_to_end(tmp_path, monkeypatch):
     """Any serial arm from a URDF: emit, compile, and agree with the reference (unaligned and prismatic joints)."""
-    from robots import MIXED_ARM
+    from helpers import MIXED_ARM
 
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
     (tmp_path / "mixed.urdf").write_text(MIXED_ARM)

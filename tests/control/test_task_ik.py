@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from mpci_codegen.runtime.controllers import TaskIK
-from mpci_codegen.errors import UnreachablePoseError, UnreachablePoseWarning
 from mpci_codegen.check.verify import TOLERANCES, sample
+from mpci_codegen.errors import UnreachablePoseError, UnreachablePoseWarning
+from mpci_codegen.runtime.controllers import TaskIK
 
 
 def test_c_matches_reference(lib, ref):

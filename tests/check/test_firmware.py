@@ -5,12 +5,12 @@ import subprocess
 
 import numpy as np
 import pytest
-from conftest import GENERATED, random_inputs
+from helpers import GENERATED, random_inputs
 
 from mpci_codegen.check import firmware
+from mpci_codegen.check.verify import sample
 from mpci_codegen.runtime.controllers import JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
-from mpci_codegen.check.verify import sample
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
 
@@ -84,6 +84,7 @@ def test_two_controllers_interleaved_equal_each_alone(lib):
     assert all(np.array_equal(u, v) for u, v in zip(mixed_b, alone(seq_b), strict=True))
 
 
+@pytest.mark.slow
 def test_closed_loop_runs_on_the_stateful_api(lib):
     from mpci_codegen.sim.experiments import Setup, run
     from mpci_codegen.sim.plant import Plant
@@ -94,6 +95,7 @@ def test_closed_loop_runs_on_the_stateful_api(lib):
     assert np.array_equal(raw.q, api.q) and np.array_equal(raw.qd_next, api.qd_next)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
 def test_no_malloc_stdio_or_globals(folder, tmp_path):
     prefix = "mpci_ur5"
@@ -109,6 +111,7 @@ def test_no_malloc_stdio_or_globals(folder, tmp_path):
         assert writable == [], writable  # no mutable globals: reentrant
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiler", ["gcc", "clang"])
 @pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
 def test_generated_code_is_pedantic_clean(compiler, folder, tmp_path):
@@ -153,6 +156,7 @@ def qemu_runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.qemu
 def test_qemu_cortex_m7_double_equals_host(qemu_runs):
     target, host, _ = qemu_runs["ur5"]
     assert set(target) == {"joint_mpc", "joint_mpci", "task_nik", "task_ik"}
@@ -161,6 +165,7 @@ def test_qemu_cortex_m7_double_equals_host(qemu_runs):
         assert _relative(tau, host[law][1]) <= 1e-12, law
 
 
+@pytest.mark.qemu
 def test_qemu_cortex_m4_float_within_documented_bound(qemu_runs):
     """Float on the Cortex-M4F against the double build on the same sequence: ≤ 1e-5 (max |Δτ| / max |τ|)."""
     target, host_float, _ = qemu_runs["ur5_f32"]
@@ -172,6 +177,7 @@ def test_qemu_cortex_m4_float_within_documented_bound(qemu_runs):
         assert _relative(tau, host_double[law][1]) > 1e-9, law  # it really is float
 
 
+@pytest.mark.qemu
 def test_firmware_sizes_are_measured(qemu_runs):
     for folder in ("ur5", "ur5_f32"):
         info = firmware.sizes(qemu_runs[folder][2])
@@ -183,6 +189,7 @@ def test_firmware_sizes_are_measured(qemu_runs):
 ARM = {"ur5": ["-mcpu=cortex-m7", "-mfpu=fpv5-d16"], "ur5_f32": ["-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16"]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiler", ["arm-none-eabi-gcc", "clang"])
 @pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
 def test_generated_code_is_pedantic_clean_for_arm(compiler, folder, tmp_path):

@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import GENERATED, ROOT
+from helpers import GENERATED, ROOT
 
 from mpci_codegen.config import default_config
 from mpci_codegen.emit.generate import emit
@@ -55,6 +55,7 @@ def test_metadata_digests_match_files(fresh):
     assert meta["functions"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compiler", ["cc", "clang"])
 def test_c_compiles_alone_warning_free(fresh, tmp_path, compiler):
     if shutil.which(compiler) is None:
@@ -67,6 +68,7 @@ def test_c_compiles_alone_warning_free(fresh, tmp_path, compiler):
     assert "#include <math.h>" in src and "casadi.h" not in src and "malloc" not in src
 
 
+@pytest.mark.slow
 def test_header_compiles_and_documents_api(fresh, tmp_path):
     main = tmp_path / "main.c"
     main.write_text(
@@ -124,6 +126,7 @@ def test_output_under_a_file_is_refused(tmp_path):
         emit(default_config(), blocker)
 
 
+@pytest.mark.slow
 def test_other_robot_emits_and_compiles(tmp_path):
     cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=["rnea", "fk", "joint_mpci", "task_nik"])
     res = emit(cfg, tmp_path)

@@ -5,13 +5,13 @@ import warnings
 import numpy as np
 import pytest
 
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.check.verify import sample
 from mpci_codegen.config import default_config
-from mpci_codegen.runtime.controllers import TaskNIK
 from mpci_codegen.emit.generate import emit
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.check.reference import Reference
+from mpci_codegen.runtime.controllers import TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
-from mpci_codegen.check.verify import sample
 
 
 def path_preview(ref, q, step, p):
@@ -178,6 +178,7 @@ def test_controller_keeps_qd_prev_and_z(lib, ref):
     assert ctrl_c.qd_prev is None and not ctrl_c.z.any()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ["panda", "mixed"])
 def test_other_joint_counts(robot, tmp_path, monkeypatch):
     """n = 7 uses Jᵀ(JJᵀ + λ²I)⁻¹, n = 4 (a URDF arm) the equal (JᵀJ + λ²I)⁻¹Jᵀ."""  # n = 6: the latter
@@ -186,7 +187,7 @@ def test_other_joint_counts(robot, tmp_path, monkeypatch):
     if robot == "panda":
         cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=laws)
     else:
-        from robots import MIXED_ARM
+        from helpers import MIXED_ARM
 
         (tmp_path / "mixed.urdf").write_text(MIXED_ARM)
         cfg = default_config().replace(robot=None, urdf=str(tmp_path / "mixed.urdf"), frame="tip", prefix="", laws=laws)

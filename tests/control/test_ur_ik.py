@@ -12,7 +12,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mpci_codegen.model.robot import load_robot
 from mpci_codegen.control.task import CASADI_OPS
 from mpci_codegen.control.ur_ik import (
     NUMPY_OPS,
@@ -21,6 +20,7 @@ from mpci_codegen.control.ur_ik import (
     ik_nearest,
     ur_geometry,
 )
+from mpci_codegen.model.robot import load_robot
 
 UR = ["ur3", "ur5", "ur10"]
 SEED = {"ur3": 3, "ur5": 5, "ur10": 10}

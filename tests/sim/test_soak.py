@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
-
 from mpci_codegen.sim.experiments import Setup
 from mpci_codegen.sim.soak import rerun_digest, soak
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

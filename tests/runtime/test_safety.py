@@ -5,14 +5,14 @@ import warnings
 
 import numpy as np
 import pytest
+from mpci_codegen.sim.windup import hold_and_release
 
+from mpci_codegen.check.verify import sample
 from mpci_codegen.config import ControllerConfig, default_config
-from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.emit.generate import emit
 from mpci_codegen.errors import ConfigError, InputError, JointLimitWarning
+from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
-from mpci_codegen.check.verify import sample
-from mpci_codegen.sim.windup import hold_and_release
 
 # ----------------------------------------------------------------------------- configuration
 
@@ -271,6 +271,7 @@ def holds(lib, ur5, cfg):
     }
 
 
+@pytest.mark.slow
 def test_anti_windup_bounds_the_overshoot_after_a_hold(holds):
     """Held 1 s or 3 s against a 5 N·m limit: with anti-windup the same small overshoot; without, it grows."""
     with_1, with_3 = holds[1.0, True], holds[3.0, True]
@@ -282,6 +283,7 @@ def test_anti_windup_bounds_the_overshoot_after_a_hold(holds):
     assert without_3.z_max > 20 * with_3.z_max
 
 
+@pytest.mark.slow
 def test_anti_windup_run_settles(holds):
     final = holds[3.0, True].trace
     assert np.isfinite(final.q).all() and abs(final.q[-1, 3] - final.qd[-1, 3]) < 1e-3
@@ -290,6 +292,7 @@ def test_anti_windup_run_settles(holds):
 # ----------------------------------------------------------------------------- float build
 
 
+@pytest.mark.slow
 def test_float_build_applies_the_same_rules(lib_f32, ref):
     """The float stateful step: its 1e-5 pose tolerance, clamping, and the float limits in Python."""
     q, dq, T_preview = _nik_inputs(ref, 12)
