@@ -57,8 +57,20 @@ class Arg:
 
     def c_size(self, prefix: str) -> str:
         """The element count as a C expression of the header's macros (``MPCI_UR5_N * MPCI_UR5_P``)."""
-        parts = [_macro(d, prefix) for d in (self.rows, self.cols) if d != "1"]
-        return " * ".join(parts) or "1"
+        factor, macros = 1, []
+        for dim in (self.rows, self.cols):
+            if dim in ("n", "p"):
+                macros.append(_macro(dim, prefix))
+            elif dim.endswith("p"):
+                factor *= int(dim[:-1])
+                macros.append(_macro("p", prefix))
+            else:
+                factor *= int(dim)
+        return " * ".join(([str(factor)] if factor != 1 or not macros else []) + macros)
+
+    def c_poses(self, prefix: str) -> str:
+        """For a pose argument, the number of 4×4 poses side by side as a C expression."""
+        return "1" if self.cols == "4" else _macro(self.cols.removeprefix("4"), prefix)
 
 
 def _size(dim: str, n: int, p: int) -> int:

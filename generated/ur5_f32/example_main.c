@@ -13,12 +13,12 @@
 static void print_row(const char* law, int step, int status, const casadi_real* tau) {
   int j;
   printf("%s %d %d", law, step, status);
-  for (j = 0; j < 6; ++j) printf(" %.17g", (double)tau[j]);
+  for (j = 0; j < MPCI_UR5_N; ++j) printf(" %.17g", (double)tau[j]);
   printf("\n");
 }
 
 int main(void) {
-  casadi_real tau[6];
+  casadi_real tau[MPCI_UR5_N];
   int k, status;
   {
     mpci_ur5_joint_mpc_ctrl c;

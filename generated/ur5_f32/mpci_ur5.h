@@ -10,17 +10,20 @@
  *   K_mpc = k (x) I_6,  k = [23.407092027089334, 42.295167637000539, 36.514431464739559, 21.020163635514802, 6.3096874674937595]  [1/s^2]
  * The configuration and a SHA-256 of this file's companion .c are in mpci_ur5.json.
  *
- * Calling convention (CasADi's): every function is
+ * To embed a controller, use mpci_ur5_ctrl.h: a struct per law that keeps its state, and
+ * init/step functions that check their inputs, clamp the torque and return a status. This
+ * file declares the raw laws under it, documented one by one below (arguments, sizes as
+ * macros of MPCI_UR5_N joints and MPCI_UR5_P preview steps, units).
+ *
+ * Calling convention (CasADi's): every law is
  *     int NAME(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
  * arg[i] points to input i, res[j] to output j, as dense column-major arrays of the sizes
  * below; a NULL input is read as zeros, a NULL output is skipped. iw and w are work arrays
  * of NAME_SZ_IW and NAME_SZ_W elements (0 here: pass NULL); mem is 0. Returns 0.
- * Every function is pure: the integral state z is passed in and returned, never kept.
+ * Every law is pure: the integral state z is passed in and returned, never kept.
  * These raw functions check nothing (NaN in gives NaN out, poses are used as given, torques
  * are not clamped): mpci_ur5_ctrl.h is the checked, saturating API over them.
- *
- * Units: q [rad], dq [rad/s], ddq [rad/s^2], z [rad*s], tau [N*m], T: rotation and
- * position [m]. Matrices are column-major; qd_preview column i (i = 1..p) is theta_d(k+i).
+ * qd_preview column i (i = 1..p) is theta_d(k+i).
  *
  * Task space: T_preview[4 x 4p] holds the desired poses T_d(k+1) .. T_d(k+p) side by side
  * (pose i is elements 16(i-1) .. 16i-1, each 4x4 column-major, base frame). Besides z, the
@@ -31,19 +34,6 @@
  * task_ik: T_now is T_d(k); qd_prev is last step's theta_d(k), qd_next this step's; each
  * theta_d is the IK solution nearest the previous one; unreachable counts the poses of
  * T_now, T_preview with no solution (their theta_d is the previous one), 0 if all reached.
- *
- * mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])
- *     inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler); 441 operations.
- * mpci_ur5_fk(q[6x1]) -> (T[4x4])
- *     homogeneous pose T of the end-effector frame in the base frame; 142 operations.
- * mpci_ur5_joint_mpc(q[6x1], dq[6x1], qd_preview[6x5]) -> (tau[6x1])
- *     joint-space MPC, eqs (29), (33), (36); 551 operations.
- * mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])
- *     joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61); 581 operations.
- * mpci_ur5_task_nik(q[6x1], dq[6x1], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1])
- *     task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 3918 operations.
- * mpci_ur5_task_ik(q[6x1], dq[6x1], T_now[4x4], T_preview[4x20], qd_prev[6x1], z[6x1]) -> (tau[6x1], z_next[6x1], qd_next[6x1], unreachable[1x1])
- *     task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I; 8278 operations.
  */
 #ifndef MPCI_UR5_H
 #define MPCI_UR5_H
@@ -67,7 +57,97 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
+/* Sizes: MPCI_UR5_N joints, MPCI_UR5_P preview steps. */
+#define MPCI_UR5_N 6
+#define MPCI_UR5_P 5
+
+/* ---- The laws. Matrices are column-major; sizes are element counts. ---- */
+
+/* mpci_ur5_rnea: inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler); 441 operations.
+ *   arg[0]  q    [MPCI_UR5_N]  rad      measured joint positions theta(k)
+ *   arg[1]  dq   [MPCI_UR5_N]  rad/s    measured joint velocities
+ *   arg[2]  ddq  [MPCI_UR5_N]  rad/s^2  joint accelerations
+ *   res[0]  tau  [MPCI_UR5_N]  N*m      joint torques
+ */
 int mpci_ur5_rnea(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_rnea_SZ_ARG 3
+#define mpci_ur5_rnea_SZ_RES 1
+#define mpci_ur5_rnea_SZ_IW 0
+#define mpci_ur5_rnea_SZ_W 0
+
+/* mpci_ur5_fk: homogeneous pose T of the end-effector frame in the base frame; 142 operations.
+ *   arg[0]  q  [MPCI_UR5_N]  rad                         measured joint positions theta(k)
+ *   res[0]  T  [16]          m (position), 1 (rotation)  end-effector pose in the base frame
+ */
+int mpci_ur5_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_fk_SZ_ARG 1
+#define mpci_ur5_fk_SZ_RES 1
+#define mpci_ur5_fk_SZ_IW 0
+#define mpci_ur5_fk_SZ_W 0
+
+/* mpci_ur5_joint_mpc: joint-space MPC, eqs (29), (33), (36); 551 operations.
+ *   arg[0]  q           [MPCI_UR5_N]               rad    measured joint positions theta(k)
+ *   arg[1]  dq          [MPCI_UR5_N]               rad/s  measured joint velocities
+ *   arg[2]  qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad    joint preview: column i is theta_d(k+i)
+ *   res[0]  tau         [MPCI_UR5_N]               N*m    joint torques
+ */
+int mpci_ur5_joint_mpc(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_joint_mpc_SZ_ARG 3
+#define mpci_ur5_joint_mpc_SZ_RES 1
+#define mpci_ur5_joint_mpc_SZ_IW 0
+#define mpci_ur5_joint_mpc_SZ_W 0
+
+/* mpci_ur5_joint_mpci: joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61); 581 operations.
+ *   arg[0]  q           [MPCI_UR5_N]               rad    measured joint positions theta(k)
+ *   arg[1]  dq          [MPCI_UR5_N]               rad/s  measured joint velocities
+ *   arg[2]  qd_now      [MPCI_UR5_N]               rad    desired joint positions theta_d(k)
+ *   arg[3]  qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad    joint preview: column i is theta_d(k+i)
+ *   arg[4]  z           [MPCI_UR5_N]               rad*s  integral state z = sum(theta_d - theta) dt before this step
+ *   res[0]  tau         [MPCI_UR5_N]               N*m    joint torques
+ *   res[1]  z_next      [MPCI_UR5_N]               rad*s  integral state after this step
+ */
+int mpci_ur5_joint_mpci(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_joint_mpci_SZ_ARG 5
+#define mpci_ur5_joint_mpci_SZ_RES 2
+#define mpci_ur5_joint_mpci_SZ_IW 0
+#define mpci_ur5_joint_mpci_SZ_W 0
+
+/* mpci_ur5_task_nik: task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I; 3918 operations.
+ *   arg[0]  q          [MPCI_UR5_N]       rad                         measured joint positions theta(k)
+ *   arg[1]  dq         [MPCI_UR5_N]       rad/s                       measured joint velocities
+ *   arg[2]  T_preview  [16 * MPCI_UR5_P]  m (position), 1 (rotation)  desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
+ *   arg[3]  qd_prev    [MPCI_UR5_N]       rad                         last step's theta_d(k+1) (q(0) at the start)
+ *   arg[4]  z          [MPCI_UR5_N]       rad*s                       integral state z = sum(theta_d - theta) dt before this step
+ *   res[0]  tau        [MPCI_UR5_N]       N*m                         joint torques
+ *   res[1]  z_next     [MPCI_UR5_N]       rad*s                       integral state after this step
+ *   res[2]  qd_next    [MPCI_UR5_N]       rad                         this step's theta_d(k+1), the next step's qd_prev
+ */
+int mpci_ur5_task_nik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_task_nik_SZ_ARG 5
+#define mpci_ur5_task_nik_SZ_RES 3
+#define mpci_ur5_task_nik_SZ_IW 0
+#define mpci_ur5_task_nik_SZ_W 0
+
+/* mpci_ur5_task_ik: task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I; 8278 operations.
+ *   arg[0]  q            [MPCI_UR5_N]       rad                         measured joint positions theta(k)
+ *   arg[1]  dq           [MPCI_UR5_N]       rad/s                       measured joint velocities
+ *   arg[2]  T_now        [16]               m (position), 1 (rotation)  desired pose T_d(k), base frame
+ *   arg[3]  T_preview    [16 * MPCI_UR5_P]  m (position), 1 (rotation)  desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
+ *   arg[4]  qd_prev      [MPCI_UR5_N]       rad                         last step's theta_d(k) (q(0) at the start)
+ *   arg[5]  z            [MPCI_UR5_N]       rad*s                       integral state z = sum(theta_d - theta) dt before this step
+ *   res[0]  tau          [MPCI_UR5_N]       N*m                         joint torques
+ *   res[1]  z_next       [MPCI_UR5_N]       rad*s                       integral state after this step
+ *   res[2]  qd_next      [MPCI_UR5_N]       rad                         this step's theta_d(k), the next step's qd_prev
+ *   res[3]  unreachable  [1]                1                           poses of T_now, T_preview without an IK solution
+ */
+int mpci_ur5_task_ik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_task_ik_SZ_ARG 6
+#define mpci_ur5_task_ik_SZ_RES 4
+#define mpci_ur5_task_ik_SZ_IW 0
+#define mpci_ur5_task_ik_SZ_W 0
+
+/* ---- CasADi's helper functions (reference counting, memory, introspection) and build
+ * checks. Not needed to call the laws above. ---- */
 int mpci_ur5_rnea_checkout(void);
 void mpci_ur5_rnea_release(int mem);
 void mpci_ur5_rnea_incref(void);
@@ -81,11 +161,6 @@ const casadi_int* mpci_ur5_rnea_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_rnea_sparsity_out(casadi_int i);
 int mpci_ur5_rnea_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_rnea_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mpci_ur5_rnea_SZ_ARG 3
-#define mpci_ur5_rnea_SZ_RES 1
-#define mpci_ur5_rnea_SZ_IW 0
-#define mpci_ur5_rnea_SZ_W 0
-int mpci_ur5_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int mpci_ur5_fk_checkout(void);
 void mpci_ur5_fk_release(int mem);
 void mpci_ur5_fk_incref(void);
@@ -99,11 +174,6 @@ const casadi_int* mpci_ur5_fk_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_fk_sparsity_out(casadi_int i);
 int mpci_ur5_fk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_fk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mpci_ur5_fk_SZ_ARG 1
-#define mpci_ur5_fk_SZ_RES 1
-#define mpci_ur5_fk_SZ_IW 0
-#define mpci_ur5_fk_SZ_W 0
-int mpci_ur5_joint_mpc(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int mpci_ur5_joint_mpc_checkout(void);
 void mpci_ur5_joint_mpc_release(int mem);
 void mpci_ur5_joint_mpc_incref(void);
@@ -117,11 +187,6 @@ const casadi_int* mpci_ur5_joint_mpc_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_joint_mpc_sparsity_out(casadi_int i);
 int mpci_ur5_joint_mpc_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_joint_mpc_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mpci_ur5_joint_mpc_SZ_ARG 3
-#define mpci_ur5_joint_mpc_SZ_RES 1
-#define mpci_ur5_joint_mpc_SZ_IW 0
-#define mpci_ur5_joint_mpc_SZ_W 0
-int mpci_ur5_joint_mpci(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int mpci_ur5_joint_mpci_checkout(void);
 void mpci_ur5_joint_mpci_release(int mem);
 void mpci_ur5_joint_mpci_incref(void);
@@ -135,11 +200,6 @@ const casadi_int* mpci_ur5_joint_mpci_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_joint_mpci_sparsity_out(casadi_int i);
 int mpci_ur5_joint_mpci_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_joint_mpci_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mpci_ur5_joint_mpci_SZ_ARG 5
-#define mpci_ur5_joint_mpci_SZ_RES 2
-#define mpci_ur5_joint_mpci_SZ_IW 0
-#define mpci_ur5_joint_mpci_SZ_W 0
-int mpci_ur5_task_nik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int mpci_ur5_task_nik_checkout(void);
 void mpci_ur5_task_nik_release(int mem);
 void mpci_ur5_task_nik_incref(void);
@@ -153,11 +213,6 @@ const casadi_int* mpci_ur5_task_nik_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_task_nik_sparsity_out(casadi_int i);
 int mpci_ur5_task_nik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_task_nik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mpci_ur5_task_nik_SZ_ARG 5
-#define mpci_ur5_task_nik_SZ_RES 3
-#define mpci_ur5_task_nik_SZ_IW 0
-#define mpci_ur5_task_nik_SZ_W 0
-int mpci_ur5_task_ik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int mpci_ur5_task_ik_checkout(void);
 void mpci_ur5_task_ik_release(int mem);
 void mpci_ur5_task_ik_incref(void);
@@ -171,15 +226,12 @@ const casadi_int* mpci_ur5_task_ik_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_task_ik_sparsity_out(casadi_int i);
 int mpci_ur5_task_ik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_task_ik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define mpci_ur5_task_ik_SZ_ARG 6
-#define mpci_ur5_task_ik_SZ_RES 4
-#define mpci_ur5_task_ik_SZ_IW 0
-#define mpci_ur5_task_ik_SZ_W 0
 void mpci_ur5_casadi_version(int* major, int* minor, int* patch);
 int mpci_ur5_casadi_int_size(void);
 int mpci_ur5_casadi_real_size(void);
 #ifdef __cplusplus
 } /* extern "C" */
 #endif
+
 
 #endif /* MPCI_UR5_H */

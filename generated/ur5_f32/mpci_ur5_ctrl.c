@@ -25,15 +25,15 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 }
 
 /* The limits of the configuration (see mpci_ur5_ctrl.h). */
-static const casadi_real mpci_ur5_tau_max_default[6] = {150.0f, 150.0f, 150.0f, 28.0f, 28.0f, 28.0f};
-static const casadi_real mpci_ur5_q_min[6] = {-6.28318530718f, -6.28318530718f, -3.14159265359f, -6.28318530718f, -6.28318530718f, -6.28318530718f};
-static const casadi_real mpci_ur5_q_max[6] = {6.28318530718f, 6.28318530718f, 3.14159265359f, 6.28318530718f, 6.28318530718f, 6.28318530718f};
+static const casadi_real mpci_ur5_tau_max_default[MPCI_UR5_N] = {150.0f, 150.0f, 150.0f, 28.0f, 28.0f, 28.0f};
+static const casadi_real mpci_ur5_q_min[MPCI_UR5_N] = {-6.28318530718f, -6.28318530718f, -3.14159265359f, -6.28318530718f, -6.28318530718f, -6.28318530718f};
+static const casadi_real mpci_ur5_q_max[MPCI_UR5_N] = {6.28318530718f, 6.28318530718f, 3.14159265359f, 6.28318530718f, 6.28318530718f, 6.28318530718f};
 static const int mpci_ur5_anti_windup_default = 1;
 
 /* Every torque limit > 0 (INFINITY allowed; NaN, 0 and negative values are not). */
 static int mpci_ur5_limits_ok(const casadi_real* tau_max) {
   int j;
-  for (j = 0; j < 6; ++j) {
+  for (j = 0; j < MPCI_UR5_N; ++j) {
     if (!(tau_max[j] > 0)) return 0;
   }
   return 1;
@@ -43,7 +43,7 @@ static int mpci_ur5_limits_ok(const casadi_real* tau_max) {
 static unsigned long mpci_ur5_outside(const casadi_real* q) {
   unsigned long bits = 0;
   int j;
-  for (j = 0; j < 6; ++j) {
+  for (j = 0; j < MPCI_UR5_N; ++j) {
     if (!(q[j] >= mpci_ur5_q_min[j] && q[j] <= mpci_ur5_q_max[j])) bits |= 1ul << j;
   }
   return bits;
@@ -83,7 +83,7 @@ static unsigned long mpci_ur5_saturate(casadi_real* tau, const casadi_real* tau_
                                         casadi_real* z_next, int anti_windup) {
   unsigned long bits = 0;
   int j;
-  for (j = 0; j < 6; ++j) {
+  for (j = 0; j < MPCI_UR5_N; ++j) {
     casadi_real raw = tau[j];
     if (raw > tau_max[j]) {
       tau[j] = tau_max[j];
@@ -100,37 +100,37 @@ static unsigned long mpci_ur5_saturate(casadi_real* tau, const casadi_real* tau_
 
 int mpci_ur5_joint_mpc_init(mpci_ur5_joint_mpc_ctrl* c) {
   if (!c) return MPCI_ERR_NULL;
-  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
   c->anti_windup = mpci_ur5_anti_windup_default;
   c->saturated = 0;
   c->outside = 0;
   return MPCI_OK;
 }
 
-int mpci_ur5_joint_mpc_set_torque_limit(mpci_ur5_joint_mpc_ctrl* c, const casadi_real tau_max[6]) {
+int mpci_ur5_joint_mpc_set_torque_limit(mpci_ur5_joint_mpc_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
   if (!c || !tau_max) return MPCI_ERR_NULL;
   if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
-  mpci_ur5_copy(c->tau_max, tau_max, 6);
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
   return MPCI_OK;
 }
 
 size_t mpci_ur5_joint_mpc_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc_ctrl); }
 
-int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_preview[30], casadi_real tau[6]) {
+int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]) {
   const casadi_real* arg[mpci_ur5_joint_mpc_SZ_ARG];
   casadi_real* res[mpci_ur5_joint_mpc_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !qd_preview) return MPCI_ERR_NULL;
   c->saturated = 0; /* the flags describe this call, also when it fails */
   c->outside = 0;
-  if (!mpci_ur5_all_finite(q, 6) ||
-      !mpci_ur5_all_finite(dq, 6) ||
-      !mpci_ur5_all_finite(qd_preview, 30)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(qd_preview, MPCI_UR5_N * MPCI_UR5_P)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_limits_ok(c->tau_max)) {
-    mpci_ur5_zero(tau, 6);
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_BAD_LIMIT;
   }
   outside = mpci_ur5_outside(q);
@@ -139,8 +139,8 @@ int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], 
   arg[2] = qd_preview;
   res[0] = tau;
   mpci_ur5_joint_mpc(arg, res, c->iw, c->w, 0);
-  if (!mpci_ur5_all_finite(tau, 6)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   c->saturated = mpci_ur5_saturate(tau, c->tau_max, NULL, NULL, c->anti_windup);
@@ -150,40 +150,40 @@ int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], 
 
 int mpci_ur5_joint_mpci_init(mpci_ur5_joint_mpci_ctrl* c) {
   if (!c) return MPCI_ERR_NULL;
-  mpci_ur5_zero(c->z, 6);
-  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  mpci_ur5_zero(c->z, MPCI_UR5_N);
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
   c->anti_windup = mpci_ur5_anti_windup_default;
   c->saturated = 0;
   c->outside = 0;
   return MPCI_OK;
 }
 
-int mpci_ur5_joint_mpci_set_torque_limit(mpci_ur5_joint_mpci_ctrl* c, const casadi_real tau_max[6]) {
+int mpci_ur5_joint_mpci_set_torque_limit(mpci_ur5_joint_mpci_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
   if (!c || !tau_max) return MPCI_ERR_NULL;
   if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
-  mpci_ur5_copy(c->tau_max, tau_max, 6);
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
   return MPCI_OK;
 }
 
 size_t mpci_ur5_joint_mpci_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpci_ctrl); }
 
-int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_now[6], const casadi_real qd_preview[30], casadi_real tau[6]) {
-  casadi_real out_z_next[6];
+int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]) {
+  casadi_real out_z_next[MPCI_UR5_N];
   const casadi_real* arg[mpci_ur5_joint_mpci_SZ_ARG];
   casadi_real* res[mpci_ur5_joint_mpci_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
   c->saturated = 0; /* the flags describe this call, also when it fails */
   c->outside = 0;
-  if (!mpci_ur5_all_finite(q, 6) ||
-      !mpci_ur5_all_finite(dq, 6) ||
-      !mpci_ur5_all_finite(qd_now, 6) ||
-      !mpci_ur5_all_finite(qd_preview, 30)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(qd_now, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(qd_preview, MPCI_UR5_N * MPCI_UR5_P)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_limits_ok(c->tau_max)) {
-    mpci_ur5_zero(tau, 6);
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_BAD_LIMIT;
   }
   outside = mpci_ur5_outside(q);
@@ -195,59 +195,59 @@ int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6]
   res[0] = tau;
   res[1] = out_z_next;
   mpci_ur5_joint_mpci(arg, res, c->iw, c->w, 0);
-  if (!mpci_ur5_all_finite(tau, 6) ||
-      !mpci_ur5_all_finite(out_z_next, 6)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(out_z_next, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
-  mpci_ur5_copy(c->z, out_z_next, 6);
+  mpci_ur5_copy(c->z, out_z_next, MPCI_UR5_N);
   c->outside = outside;
   return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 
-int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[6]) {
+int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]) {
   if (!c) return MPCI_ERR_NULL;
-  mpci_ur5_zero(c->z, 6);
-  if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, 6); c->has_qd_prev = 1; }
-  else { mpci_ur5_zero(c->qd_prev, 6); c->has_qd_prev = 0; }
-  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  mpci_ur5_zero(c->z, MPCI_UR5_N);
+  if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, MPCI_UR5_N); c->has_qd_prev = 1; }
+  else { mpci_ur5_zero(c->qd_prev, MPCI_UR5_N); c->has_qd_prev = 0; }
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
   c->anti_windup = mpci_ur5_anti_windup_default;
   c->saturated = 0;
   c->outside = 0;
   return MPCI_OK;
 }
 
-int mpci_ur5_task_nik_set_torque_limit(mpci_ur5_task_nik_ctrl* c, const casadi_real tau_max[6]) {
+int mpci_ur5_task_nik_set_torque_limit(mpci_ur5_task_nik_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
   if (!c || !tau_max) return MPCI_ERR_NULL;
   if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
-  mpci_ur5_copy(c->tau_max, tau_max, 6);
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
   return MPCI_OK;
 }
 
 size_t mpci_ur5_task_nik_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_ctrl); }
 
-int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real T_preview[80], casadi_real tau[6]) {
-  casadi_real out_z_next[6];
-  casadi_real out_qd_next[6];
+int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real T_preview[16 * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]) {
+  casadi_real out_z_next[MPCI_UR5_N];
+  casadi_real out_qd_next[MPCI_UR5_N];
   const casadi_real* arg[mpci_ur5_task_nik_SZ_ARG];
   casadi_real* res[mpci_ur5_task_nik_SZ_RES];
   unsigned long outside;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
   c->saturated = 0; /* the flags describe this call, also when it fails */
   c->outside = 0;
-  if (!mpci_ur5_all_finite(q, 6) ||
-      !mpci_ur5_all_finite(dq, 6) ||
-      !mpci_ur5_all_finite(T_preview, 80)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(T_preview, 16 * MPCI_UR5_P)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_limits_ok(c->tau_max)) {
-    mpci_ur5_zero(tau, 6);
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  if (!mpci_ur5_rigid(T_preview, 5)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_rigid(T_preview, MPCI_UR5_P)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_BAD_POSE;
   }
   outside = mpci_ur5_outside(q);
@@ -260,45 +260,45 @@ int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], co
   res[1] = out_z_next;
   res[2] = out_qd_next;
   mpci_ur5_task_nik(arg, res, c->iw, c->w, 0);
-  if (!mpci_ur5_all_finite(tau, 6) ||
-      !mpci_ur5_all_finite(out_z_next, 6) ||
-      !mpci_ur5_all_finite(out_qd_next, 6)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(out_z_next, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(out_qd_next, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
-  mpci_ur5_copy(c->z, out_z_next, 6);
-  mpci_ur5_copy(c->qd_prev, out_qd_next, 6);
+  mpci_ur5_copy(c->z, out_z_next, MPCI_UR5_N);
+  mpci_ur5_copy(c->qd_prev, out_qd_next, MPCI_UR5_N);
   c->has_qd_prev = 1;
   c->outside = outside;
   return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 
-int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[6]) {
+int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]) {
   if (!c) return MPCI_ERR_NULL;
-  mpci_ur5_zero(c->z, 6);
-  if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, 6); c->has_qd_prev = 1; }
-  else { mpci_ur5_zero(c->qd_prev, 6); c->has_qd_prev = 0; }
+  mpci_ur5_zero(c->z, MPCI_UR5_N);
+  if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, MPCI_UR5_N); c->has_qd_prev = 1; }
+  else { mpci_ur5_zero(c->qd_prev, MPCI_UR5_N); c->has_qd_prev = 0; }
   c->unreachable = 0;
-  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, 6);
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
   c->anti_windup = mpci_ur5_anti_windup_default;
   c->saturated = 0;
   c->outside = 0;
   return MPCI_OK;
 }
 
-int mpci_ur5_task_ik_set_torque_limit(mpci_ur5_task_ik_ctrl* c, const casadi_real tau_max[6]) {
+int mpci_ur5_task_ik_set_torque_limit(mpci_ur5_task_ik_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
   if (!c || !tau_max) return MPCI_ERR_NULL;
   if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
-  mpci_ur5_copy(c->tau_max, tau_max, 6);
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
   return MPCI_OK;
 }
 
 size_t mpci_ur5_task_ik_ctrl_size(void) { return sizeof(mpci_ur5_task_ik_ctrl); }
 
-int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real T_now[16], const casadi_real T_preview[80], casadi_real tau[6]) {
-  casadi_real out_z_next[6];
-  casadi_real out_qd_next[6];
+int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real T_now[16], const casadi_real T_preview[16 * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]) {
+  casadi_real out_z_next[MPCI_UR5_N];
+  casadi_real out_qd_next[MPCI_UR5_N];
   casadi_real out_unreachable[1];
   const casadi_real* arg[mpci_ur5_task_ik_SZ_ARG];
   casadi_real* res[mpci_ur5_task_ik_SZ_RES];
@@ -306,19 +306,19 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], cons
   if (!c || !tau || !q || !dq || !T_now || !T_preview) return MPCI_ERR_NULL;
   c->saturated = 0; /* the flags describe this call, also when it fails */
   c->outside = 0;
-  if (!mpci_ur5_all_finite(q, 6) ||
-      !mpci_ur5_all_finite(dq, 6) ||
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
       !mpci_ur5_all_finite(T_now, 16) ||
-      !mpci_ur5_all_finite(T_preview, 80)) {
-    mpci_ur5_zero(tau, 6);
+      !mpci_ur5_all_finite(T_preview, 16 * MPCI_UR5_P)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_limits_ok(c->tau_max)) {
-    mpci_ur5_zero(tau, 6);
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  if (!mpci_ur5_rigid(T_now, 1) || !mpci_ur5_rigid(T_preview, 5)) {
-    mpci_ur5_zero(tau, 6);
+  if (!mpci_ur5_rigid(T_now, 1) || !mpci_ur5_rigid(T_preview, MPCI_UR5_P)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_BAD_POSE;
   }
   outside = mpci_ur5_outside(q);
@@ -333,16 +333,16 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], cons
   res[2] = out_qd_next;
   res[3] = out_unreachable;
   mpci_ur5_task_ik(arg, res, c->iw, c->w, 0);
-  if (!mpci_ur5_all_finite(tau, 6) ||
-      !mpci_ur5_all_finite(out_z_next, 6) ||
-      !mpci_ur5_all_finite(out_qd_next, 6) ||
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(out_z_next, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(out_qd_next, MPCI_UR5_N) ||
       !mpci_ur5_all_finite(out_unreachable, 1)) {
-    mpci_ur5_zero(tau, 6);
+    mpci_ur5_zero(tau, MPCI_UR5_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
-  mpci_ur5_copy(c->z, out_z_next, 6);
-  mpci_ur5_copy(c->qd_prev, out_qd_next, 6);
+  mpci_ur5_copy(c->z, out_z_next, MPCI_UR5_N);
+  mpci_ur5_copy(c->qd_prev, out_qd_next, MPCI_UR5_N);
   c->has_qd_prev = 1;
   c->outside = outside;
   c->unreachable = (int)out_unreachable[0];

@@ -9,26 +9,29 @@
  * Every step function checks its inputs, calls the law, clamps the torque and updates
  * the state only on success. It returns a status: 0 or a sum of warning bits (tau written,
  * state advanced), or a negative error (tau set to 0 unless NULL, state unchanged):
- *   MPCI_OK (0)                     tau written, state advanced;
+ *   MPCI_OK (0)                     tau written, state advanced
  *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
- *                                   kept the previous theta_d;
+ *                                   kept the previous theta_d
  *   MPCI_WARN_SATURATED (2)         some |tau_j| exceeded tau_max[j] and was clamped to it
  *                                   (bits of c->saturated); with c->anti_windup, z_j kept its
  *                                   value where its increment pushed tau_j further into the
- *                                   limit (conditional integration);
+ *                                   limit (conditional integration)
  *   MPCI_WARN_JOINT_LIMIT (4)       some measured q_j outside the URDF limits (bits of
- *                                   c->outside); tau computed as usual;
- *   MPCI_ERR_NULL (-1)              a NULL pointer among the arguments; nothing written;
- *   MPCI_ERR_NONFINITE_INPUT (-2)   NaN or Inf in an input;
- *   MPCI_ERR_NONFINITE_OUTPUT (-3)  the law produced NaN or Inf;
+ *                                   c->outside); tau computed as usual
+ *   MPCI_ERR_NULL (-1)              a NULL pointer among the arguments; nothing written
+ *   MPCI_ERR_NONFINITE_INPUT (-2)   NaN or Inf in an input
+ *   MPCI_ERR_NONFINITE_OUTPUT (-3)  the law produced NaN or Inf
  *   MPCI_ERR_BAD_POSE (-4)          a desired pose is not a rigid transform: max |R^T R - I|
- *                                   or |bottom row - [0 0 0 1]| above 1e-05, or det R <= 0;
- *   MPCI_ERR_BAD_LIMIT (-5)         a tau_max[j] that is not > 0 (NaN, 0, negative).
+ *                                   or |bottom row - [0 0 0 1]| above the pose tolerance, or
+ *                                   det R <= 0
+ *   MPCI_ERR_BAD_LIMIT (-5)         a tau_max[j] that is not > 0 (NaN, 0, negative)
+ * The pose tolerance is 1e-05.
  * The torque limits start at the URDF effort limits (150, 150, 150, 28, 28, 28) [N*m].
  *
- * Shapes (n = 6 joints, p = 5 preview steps), column-major; units: q [rad],
- * dq [rad/s], qd_* [rad], poses T: 4x4 homogeneous [m], tau [N*m]. The preview qd_preview
- * is n x p (column i = theta_d(k+i)); T_preview is 4 x 4p (pose i = elements 16(i-1)..16i-1).
+ * Sizes are element counts in the macros of mpci_ur5.h, MPCI_UR5_N = 6 joints and
+ * MPCI_UR5_P = 5 preview steps; matrices are column-major. Units: q [rad], dq [rad/s],
+ * qd_* [rad], poses T: 4x4 homogeneous [m], tau [N*m]. The preview qd_preview is n x p
+ * (column i = theta_d(k+i)); T_preview is 4 x 4p (pose i = elements 16(i-1)..16i-1).
  */
 #ifndef MPCI_UR5_CTRL_H
 #define MPCI_UR5_CTRL_H
@@ -54,15 +57,12 @@ extern "C" {
 #define MPCI_ERR_BAD_LIMIT (-5)
 #endif
 
-#define MPCI_UR5_N 6
-#define MPCI_UR5_P 5
-
 /* joint_mpc: see mpci_ur5.h for the law. */
 typedef struct {
-  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_joint_mpc_SZ_IW > 0 ? mpci_ur5_joint_mpc_SZ_IW : 1];
   casadi_real w[mpci_ur5_joint_mpc_SZ_W > 0 ? mpci_ur5_joint_mpc_SZ_W : 1];
 } mpci_ur5_joint_mpc_ctrl;
@@ -70,19 +70,19 @@ typedef struct {
 /* Reset: the torque limits of the configuration. */
 int mpci_ur5_joint_mpc_init(mpci_ur5_joint_mpc_ctrl* c);
 /* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
-int mpci_ur5_joint_mpc_set_torque_limit(mpci_ur5_joint_mpc_ctrl* c, const casadi_real tau_max[6]);
-/* One control step: inputs q, dq, qd_preview; output tau[6] [N*m]. */
-int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_preview[30], casadi_real tau[6]);
+int mpci_ur5_joint_mpc_set_torque_limit(mpci_ur5_joint_mpc_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, qd_preview; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_joint_mpc_step(mpci_ur5_joint_mpc_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]);
 /* sizeof(mpci_ur5_joint_mpc_ctrl), for bindings that allocate it. */
 size_t mpci_ur5_joint_mpc_ctrl_size(void);
 
 /* joint_mpci: see mpci_ur5.h for the law. */
 typedef struct {
-  casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
-  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_real z[MPCI_UR5_N];       /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_joint_mpci_SZ_IW > 0 ? mpci_ur5_joint_mpci_SZ_IW : 1];
   casadi_real w[mpci_ur5_joint_mpci_SZ_W > 0 ? mpci_ur5_joint_mpci_SZ_W : 1];
 } mpci_ur5_joint_mpci_ctrl;
@@ -90,56 +90,56 @@ typedef struct {
 /* Reset: z = 0; the limits and anti-windup of the configuration. */
 int mpci_ur5_joint_mpci_init(mpci_ur5_joint_mpci_ctrl* c);
 /* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
-int mpci_ur5_joint_mpci_set_torque_limit(mpci_ur5_joint_mpci_ctrl* c, const casadi_real tau_max[6]);
-/* One control step: inputs q, dq, qd_now, qd_preview; output tau[6] [N*m]. */
-int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real qd_now[6], const casadi_real qd_preview[30], casadi_real tau[6]);
+int mpci_ur5_joint_mpci_set_torque_limit(mpci_ur5_joint_mpci_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, qd_now, qd_preview; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]);
 /* sizeof(mpci_ur5_joint_mpci_ctrl), for bindings that allocate it. */
 size_t mpci_ur5_joint_mpci_ctrl_size(void);
 
 /* task_nik: see mpci_ur5.h for the law. */
 typedef struct {
-  casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
-  casadi_real qd_prev[6];  /* previous theta_d [rad] (valid when has_qd_prev) */
-  int has_qd_prev;         /* 0 until the first step: then theta_d starts at q */
-  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_real z[MPCI_UR5_N];       /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real qd_prev[MPCI_UR5_N]; /* previous theta_d [rad] (valid when has_qd_prev) */
+  int has_qd_prev;                 /* 0 until the first step: then theta_d starts at q */
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_task_nik_SZ_IW > 0 ? mpci_ur5_task_nik_SZ_IW : 1];
   casadi_real w[mpci_ur5_task_nik_SZ_W > 0 ? mpci_ur5_task_nik_SZ_W : 1];
 } mpci_ur5_task_nik_ctrl;
 
 /* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;
    the limits and anti-windup of the configuration. */
-int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[6]);
+int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]);
 /* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
-int mpci_ur5_task_nik_set_torque_limit(mpci_ur5_task_nik_ctrl* c, const casadi_real tau_max[6]);
-/* One control step: inputs q, dq, T_preview; output tau[6] [N*m]. */
-int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real T_preview[80], casadi_real tau[6]);
+int mpci_ur5_task_nik_set_torque_limit(mpci_ur5_task_nik_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, T_preview; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real T_preview[16 * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]);
 /* sizeof(mpci_ur5_task_nik_ctrl), for bindings that allocate it. */
 size_t mpci_ur5_task_nik_ctrl_size(void);
 
 /* task_ik: see mpci_ur5.h for the law. */
 typedef struct {
-  casadi_real z[6];        /* integral state z = sum(theta_d - theta) dt [rad*s] */
-  casadi_real qd_prev[6];  /* previous theta_d [rad] (valid when has_qd_prev) */
-  int has_qd_prev;         /* 0 until the first step: then theta_d starts at q */
-  int unreachable;         /* poses of T_now, T_preview without an IK solution at the last step */
-  casadi_real tau_max[6];  /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
-  int anti_windup;         /* 1: conditional integration of z while saturated (MPC-I laws) */
-  unsigned long saturated; /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;   /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_real z[MPCI_UR5_N];       /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real qd_prev[MPCI_UR5_N]; /* previous theta_d [rad] (valid when has_qd_prev) */
+  int has_qd_prev;                 /* 0 until the first step: then theta_d starts at q */
+  int unreachable;                 /* poses of T_now, T_preview without an IK solution at the last step */
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
   casadi_int iw[mpci_ur5_task_ik_SZ_IW > 0 ? mpci_ur5_task_ik_SZ_IW : 1];
   casadi_real w[mpci_ur5_task_ik_SZ_W > 0 ? mpci_ur5_task_ik_SZ_W : 1];
 } mpci_ur5_task_ik_ctrl;
 
 /* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;
    the limits and anti-windup of the configuration. */
-int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[6]);
+int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]);
 /* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
-int mpci_ur5_task_ik_set_torque_limit(mpci_ur5_task_ik_ctrl* c, const casadi_real tau_max[6]);
-/* One control step: inputs q, dq, T_now, T_preview; output tau[6] [N*m]. */
-int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[6], const casadi_real dq[6], const casadi_real T_now[16], const casadi_real T_preview[80], casadi_real tau[6]);
+int mpci_ur5_task_ik_set_torque_limit(mpci_ur5_task_ik_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, T_now, T_preview; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real T_now[16], const casadi_real T_preview[16 * MPCI_UR5_P], casadi_real tau[MPCI_UR5_N]);
 /* sizeof(mpci_ur5_task_ik_ctrl), for bindings that allocate it. */
 size_t mpci_ur5_task_ik_ctrl_size(void);
 

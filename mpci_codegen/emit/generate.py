@@ -28,10 +28,12 @@ from ..control.joint import joint_gains
 from ..errors import CodegenError
 from ..limits import Safety, safety_for
 from ..model.robot import RobotModel, robot_for
+from ..status import c_defines, c_doc
 from . import stateful, trig
 from .c_text import render, silence_unused, to_single_precision
 from .example import example_inputs, example_main
-from .metadata import api_doc, metadata, signature
+from .header import public_header
+from .metadata import metadata, signature
 
 __all__ = ["EmitResult", "emit", "FILE_TEMPLATES", "FIRMWARE"]
 
@@ -128,7 +130,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "gamma_w": _fmt_list(cfg.gamma_w),
         "k_i": _fmt_list(cfg.k_i),
         "k_row": "[" + ", ".join(f"{x:.17g}" for x in gains.k) + "]",
-        "api": api_doc(signatures),
+        "PREFIX": base.upper(),
         "math_note": (
             "Literals and math calls are in float (1.0e-01f, sinf), so that nothing computes in double"
             if cfg.precision == "float"
@@ -137,8 +139,8 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         ),
     }
     rendered = {suffix: render(name, **fields) for name, suffix in DOC_TEMPLATES}
-    guard = f"{base.upper()}_H"
-    header = rendered[".h"] + f"#ifndef {guard}\n#define {guard}\n\n" + h_text + f"\n#endif /* {guard} */\n"
+    operations = {law: sig["operations"] for law, sig in signatures.items()}
+    header = public_header(rendered[".h"], h_text, base, robot.n, cfg.p, operations)
     source = rendered[".c"] + silence_unused(c_text)
     forms = {f"{base}_{law}": form for law, form in trig.FORMS.items()}
     source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source, forms)
@@ -175,7 +177,7 @@ def _stateful_files(
         helpers = render(
             "ctrl_helpers.c.in",
             prefix=cfg.prefix,
-            n=n,
+            n=f"{cfg.prefix.upper()}_N",
             constants=stateful.constants(cfg.prefix, safety, cfg.precision),
             rigid=stateful.rigid_check(laws, cfg.prefix, safety, cfg.precision),
         )
@@ -184,9 +186,10 @@ def _stateful_files(
         helpers=helpers,
         real=cfg.precision,
         guard=f"{cfg.prefix.upper()}_CTRL_H",
-        PREFIX=cfg.prefix.upper(),
-        declarations=stateful.declarations(laws, cfg.prefix, n, cfg.p, work),
-        implementations=stateful.implementations(laws, cfg.prefix, n, cfg.p),
+        declarations=stateful.declarations(laws, cfg.prefix, n, work),
+        implementations=stateful.implementations(laws, cfg.prefix),
+        status_defines=c_defines(),
+        status_doc=c_doc(),
         pose_tol=f"{safety.pose_tolerance:g}" if safety else "-",
         tau_limit_doc=_tau_limit_doc(cfg, safety),
         body=body,

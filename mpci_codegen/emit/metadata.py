@@ -25,7 +25,7 @@ from ..limits import Safety, safety_metadata
 from ..model.robot import ROBOTS, RobotModel
 from .stateful import struct_fields
 
-__all__ = ["signature", "metadata", "api_doc"]
+__all__ = ["signature", "metadata"]
 
 
 def _macro(header: str, name: str) -> int:
@@ -55,19 +55,6 @@ def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
         "sz_w": _macro(header, f"{f.name()}_SZ_W"),
         "sz_iw": _macro(header, f"{f.name()}_SZ_IW"),
     }
-
-
-def api_doc(signatures: dict[str, dict]) -> str:
-    """The list of functions in the header's comment."""
-    lines = []
-    for law, sig in signatures.items():
-
-        def fmt(items):
-            return ", ".join(f"{x['name']}[{x['shape'][0]}x{x['shape'][1]}]" for x in items)
-
-        lines.append(f" * {sig['symbol']}({fmt(sig['inputs'])}) -> ({fmt(sig['outputs'])})")
-        lines.append(f" *     {LAWS[law].meaning}; {sig['operations']} operations.")
-    return "\n".join(lines)
 
 
 def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:

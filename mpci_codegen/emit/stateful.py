@@ -56,20 +56,21 @@ def stateful_laws(laws) -> list[Law]:
 def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[Field]:
     """The fields of ``<prefix>_<law>_ctrl``, in order."""
     s = f"{prefix}_{law.name}"
+    N = f"{prefix.upper()}_N"  # noqa: N806 - the C macro
     fields = []
     for carry in law.carries:
         arg = law.arg(carry.name)
         if carry.init:
             fields.append(
-                Field(carry.name, "real", n, str(n), f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})")
+                Field(carry.name, "real", n, N, f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})")
             )
             fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
         else:
-            fields.append(Field(carry.name, "real", n, str(n), f"{carry.doc} [{arg.unit}]"))
+            fields.append(Field(carry.name, "real", n, N, f"{carry.doc} [{arg.unit}]"))
     for output, _status in law.warns:
         fields.append(Field(output, "int", 0, "", f"{law.arg(output).doc} at the last step"))
     fields += [
-        Field("tau_max", "real", n, str(n), "torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit"),
+        Field("tau_max", "real", n, N, "torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit"),
         Field("anti_windup", "int", 0, "", "1: conditional integration of z while saturated (MPC-I laws)"),
         Field("saturated", "ulong", 0, "", "bit j: tau_j was clamped by the last step (0 after an error)"),
         Field("outside", "ulong", 0, "", "bit j: q_j outside the URDF limits at the last step (0 after an error)"),
@@ -79,9 +80,13 @@ def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[
     return fields
 
 
-def _field_line(f: Field) -> str:
-    decl = f"{_C_TYPE[f.ctype]} {f.name}" + (f"[{f.size}]" if f.size else "") + ";"
-    return f"  {decl:<25}/* {f.doc} */" if f.doc else f"  {decl}"
+def _struct_body(fields: list[Field]) -> str:
+    """The struct's field lines, comments aligned in one column."""
+    decls = [f"{_C_TYPE[f.ctype]} {f.name}" + (f"[{f.size}]" if f.size else "") + ";" for f in fields]
+    width = max(len(d) for d, f in zip(decls, fields, strict=True) if f.doc) + 1
+    return "\n".join(
+        f"  {d:<{width}}/* {f.doc} */" if f.doc else f"  {d}" for d, f in zip(decls, fields, strict=True)
+    )
 
 
 def constants(prefix: str, safety, real: str) -> str:
@@ -89,7 +94,7 @@ def constants(prefix: str, safety, real: str) -> str:
 
     def arr(name, values):
         return (
-            f"static const casadi_real {prefix}_{name}[{len(values)}] = {{"
+            f"static const casadi_real {prefix}_{name}[{prefix.upper()}_N] = {{"
             + ", ".join(literal(v, real) for v in values)
             + "};\n"
         )
@@ -109,11 +114,12 @@ def rigid_check(laws: list[Law], prefix: str, safety, real: str) -> str:
     return render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(safety.pose_tolerance, real))
 
 
-def _sizes(law: Law, n: int, p: int) -> dict[str, int]:
-    return {a.name: a.shape(n, p)[0] * a.shape(n, p)[1] for a in law.inputs + law.outputs}
+def _sizes(law: Law, prefix: str) -> dict[str, str]:
+    """Each argument's element count as a C expression of the header's macros."""
+    return {a.name: a.c_size(prefix) for a in law.inputs + law.outputs}
 
 
-def _init_params(law: Law, n: int) -> str:
+def _init_params(law: Law, n: str) -> str:
     return "".join(f", const casadi_real {c.init}[{n}]" for c in law.carries if c.init)
 
 
@@ -128,37 +134,39 @@ def _init_doc(law: Law) -> str:
     return "/* Reset: the torque limits of the configuration. */"
 
 
-def declarations(laws: list[Law], prefix: str, n: int, p: int, work: dict[str, tuple[int, int]]) -> str:
+def declarations(laws: list[Law], prefix: str, n: int, work: dict[str, tuple[int, int]]) -> str:
     """The structs and prototypes of ``<prefix>_ctrl.h`` (``work``: CasADi's ``(sz_iw, sz_w)`` per law)."""
     blocks = []
+    N = f"{prefix.upper()}_N"  # noqa: N806 - the C macro
     for law in laws:
         s = f"{prefix}_{law.name}"
-        size = _sizes(law, n, p)
-        fields = "\n".join(_field_line(f) for f in struct_fields(law, prefix, n, *work[law.name]))
+        size = _sizes(law, prefix)
+        fields = _struct_body(struct_fields(law, prefix, n, *work[law.name]))
         params = "".join(f", const casadi_real {a.name}[{size[a.name]}]" for a in law.user_inputs)
         names = ", ".join(a.name for a in law.user_inputs)
         blocks.append(
             f"/* {law.name}: see {prefix}.h for the law. */\n"
             f"typedef struct {{\n{fields}\n}} {s}_ctrl;\n\n"
             f"{_init_doc(law)}\n"
-            f"int {s}_init({s}_ctrl* c{_init_params(law, n)});\n"
+            f"int {s}_init({s}_ctrl* c{_init_params(law, N)});\n"
             f"/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */\n"
-            f"int {s}_set_torque_limit({s}_ctrl* c, const casadi_real tau_max[{n}]);\n"
-            f"/* One control step: inputs {names}; output tau[{n}] [N*m]. */\n"
-            f"int {s}_step({s}_ctrl* c{params}, casadi_real tau[{n}]);\n"
+            f"int {s}_set_torque_limit({s}_ctrl* c, const casadi_real tau_max[{N}]);\n"
+            f"/* One control step: inputs {names}; output tau[{N}] [N*m]. */\n"
+            f"int {s}_step({s}_ctrl* c{params}, casadi_real tau[{N}]);\n"
             f"/* sizeof({s}_ctrl), for bindings that allocate it. */\n"
             f"size_t {s}_ctrl_size(void);\n"
         )
     return "\n".join(blocks)
 
 
-def implementations(laws: list[Law], prefix: str, n: int, p: int) -> str:
+def implementations(laws: list[Law], prefix: str) -> str:
     """The function bodies of ``<prefix>_ctrl.c``."""
     pf = prefix
+    n = f"{prefix.upper()}_N"  # the C macro of the joint count
     blocks = []
     for law in laws:
         s = f"{prefix}_{law.name}"
-        size = _sizes(law, n, p)
+        size = _sizes(law, prefix)
         carried = {c.name: c for c in law.carries}
         updates = {c.update: c.name for c in law.carries}
         init_body = []
@@ -178,7 +186,7 @@ def implementations(laws: list[Law], prefix: str, n: int, p: int) -> str:
         params = "".join(f", const casadi_real {a.name}[{size[a.name]}]" for a in user)
         null_checks = " || ".join(["!c", "!tau"] + [f"!{a.name}" for a in user])
         finite = " ||\n      ".join(f"!{pf}_all_finite({a.name}, {size[a.name]})" for a in user)
-        rigid = [f"!{pf}_rigid({a.name}, {size[a.name] // 16})" for a in user if a.pose]
+        rigid = [f"!{pf}_rigid({a.name}, {a.c_poses(prefix)})" for a in user if a.pose]
         pose_check = (
             f"""  if ({" || ".join(rigid)}) {{
     {pf}_zero(tau, {n});

@@ -101,14 +101,22 @@ def test_header_compiles_and_documents_api(fresh, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert subprocess.run([str(exe)]).returncode == 0
     header = fresh.header.read_text()
-    for line in (
-        "mpci_ur5_rnea(q[6x1], dq[6x1], ddq[6x1]) -> (tau[6x1])",
-        "mpci_ur5_fk(q[6x1]) -> (T[4x4])",
-        "mpci_ur5_joint_mpc(q[6x1], dq[6x1], qd_preview[6x5]) -> (tau[6x1])",
-        "mpci_ur5_joint_mpci(q[6x1], dq[6x1], qd_now[6x1], qd_preview[6x5], z[6x1]) -> (tau[6x1], z_next[6x1])",
+    fence = header.index("/* ---- CasADi's helper functions")
+    laws, helpers = header[:fence], header[fence:]
+    for law in ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik"):
+        proto = f"int mpci_ur5_{law}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);"
+        assert proto in laws and f"#define mpci_ur5_{law}_SZ_W" in laws  # the laws before the fence
+        assert f"mpci_ur5_{law}_checkout(void);" in helpers and f"mpci_ur5_{law}_checkout" not in laws
+    for line in (  # sizes as macros, units, meanings from the registry
+        "#define MPCI_UR5_N 6",
+        "#define MPCI_UR5_P 5",
+        " *   arg[3]  qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad    joint preview: column i is theta_d(k+i)",
+        " *   arg[2]  T_preview  [16 * MPCI_UR5_P]  m (position), 1 (rotation)",
+        "/* mpci_ur5_joint_mpci: joint-space MPC-I, Algorithm 1",
         "#ifndef MPCI_UR5_H",
     ):
-        assert line in header
+        assert line in header, line
+    assert header.index("#define MPCI_UR5_N") < header.index("int mpci_ur5_rnea(")
     assert "/" + "root" not in header and "/tmp" not in fresh.metadata_file.read_text()
 
 
