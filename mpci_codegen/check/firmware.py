@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CompileError
-from ..laws import STATEFUL_LAWS
+from ..laws import LAW_NAMES, STATEFUL_LAWS
 from ..runtime.metadata import load_metadata
 
 __all__ = ["tools_missing", "build", "run_qemu", "run_host", "parse_rows", "sizes", "report"]
@@ -113,7 +113,7 @@ def sizes(folder: Path) -> dict:
     """
     meta = load_metadata(folder)
     prefix = meta["config"]["output"]["prefix"]
-    laws = [law for law in ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik") if law in meta["functions"]]
+    laws = [law for law in LAW_NAMES if law in meta["functions"]]
     text = {**_nm_sizes(folder / f"fw_{prefix}.o"), **_nm_sizes(folder / f"fw_{prefix}_ctrl.o")}
     stack = _stack(folder)
     out = {"laws": {}}
