@@ -81,7 +81,7 @@ class ControllerConfig:
             Away from singularities it moves a joint step by a relative ``(λ/σ_min)²``;
             at a singularity it bounds the step by ``‖V_b‖/(2λ)``.
         torque_limit: ``"urdf"`` (the effort limits, default), ``"none"``, or n values > 0
-            [N·m]: the stateful step clamps ``|τ_j|`` to it (:mod:`mpci_codegen.safety`).
+            [N·m]: the stateful step clamps ``|τ_j|`` to it (:mod:`mpci_codegen.runtime.safety`).
         anti_windup: freeze the integral of a saturated joint (conditional integration).
         joint_limits: ``"urdf"`` (default): flag a measured q outside the URDF limits;
             ``"none"``: do not check.

@@ -44,10 +44,10 @@ class _Limited:
         self.safety = backend.safety if safety is None else safety
         if not isinstance(self.safety, Safety):
             raise InputError(
-                f"{type(self).__name__} needs a mpci_codegen.safety.Safety (the backend has none: "
+                f"{type(self).__name__} needs a mpci_codegen.limits.Safety (the backend has none: "
                 "generate a controller law, not only rnea/fk)"
                 if self.safety is None
-                else f"safety must be a mpci_codegen.safety.Safety, got {type(self.safety).__name__}"
+                else f"safety must be a mpci_codegen.limits.Safety, got {type(self.safety).__name__}"
             )
         self.saturated: list[int] = []  # joints whose torque was clamped at the last step
         self.outside: list[int] = []  # joints outside the URDF limits at the last step

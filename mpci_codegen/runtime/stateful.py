@@ -135,7 +135,7 @@ def _flags(ctrl, result) -> np.ndarray:
 
 
 def _apply_safety(ctrl) -> None:
-    """Write the controller's :class:`~mpci_codegen.safety.Safety` into the C struct (after init).
+    """Write the controller's :class:`~mpci_codegen.limits.Safety` into the C struct (after init).
 
     Only the torque limits and anti-windup are run-time fields of the struct; the joint
     limits and the pose tolerance are compiled into the C, so a ``Safety`` that differs from
