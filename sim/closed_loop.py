@@ -3,7 +3,7 @@
 At every control step ``k`` (time ``t = kΔt``) the loop measures the plant, builds the
 controller's inputs from the scenario (joint or pose preview), calls ``step``, times the
 call, and holds the torque for ``Δt``. The controllers are those of
-:mod:`mpci_codegen.controllers` over either backend (generated C or NumPy reference).
+:mod:`mpci_codegen.runtime.controllers` over either backend (generated C or NumPy reference).
 
 Units: s, rad, N·m, m.
 """

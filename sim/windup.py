@@ -6,7 +6,7 @@ joint is held where it starts by a stiff spring (a stop, :meth:`sim.plant.Plant.
 then released. The controller is joint-space MPC-I with a torque limit ``limit`` on the
 held joint, so the torque saturates during the hold. Without anti-windup the integral
 grows with the hold and drives the joint past its target after release; with conditional
-integration (:mod:`mpci_codegen.safety`) it is frozen while saturated, and the overshoot
+integration (:mod:`mpci_codegen.runtime.safety`) it is frozen while saturated, and the overshoot
 does not depend on how long the joint was held.
 
 Units: s, rad, N·m.
