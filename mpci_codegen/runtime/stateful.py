@@ -21,7 +21,7 @@ from ..errors import CodegenError, InputError, JointLimitWarning
 from ..laws import LAWS
 from ..limits import Safety
 from ..status import CODES, meaning
-from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
+from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK, _Limited
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
 from .safety import check_poses
@@ -32,6 +32,7 @@ __all__ = [
     "StatefulJointMPCI",
     "StatefulTaskNIK",
     "StatefulTaskIK",
+    "StatefulController",
     "stateful_controller",
 ]
 
@@ -258,12 +259,40 @@ class StatefulTaskIK(_StatefulTask, TaskIK):
         return tau
 
 
+class StatefulController(_Limited):
+    """Any stateful law of the registry through its C API, with the inputs its entry names.
+
+    ``step(*inputs)`` takes the law's user inputs in order (``LAWS[law].user_inputs``) and
+    returns the torque [N·m]; ``reset(*initial)`` takes one value (or ``None``) per optional
+    argument of ``_init``. The law-specific classes above add the names and state
+    properties of their Python counterparts; this one serves a law that has none yet.
+    """
+
+    def __init__(self, lib: GeneratedLibrary, law: str, safety: Safety | None = None):
+        self.c = _CState(lib, law)
+        self._setup(lib, safety)
+        self.reset()
+
+    def reset(self, *initial) -> None:
+        """Re-initialise the C struct."""
+        self.c.init(*initial)
+        _apply_safety(self)
+
+    def step(self, *inputs) -> np.ndarray:
+        """Torque [N·m] for the law's user inputs."""
+        return _flags(self, self.c.step(*inputs))
+
+
+_CLASSES = {
+    "joint_mpc": StatefulJointMPC,
+    "joint_mpci": StatefulJointMPCI,
+    "task_nik": StatefulTaskNIK,
+    "task_ik": StatefulTaskIK,
+}
+
+
 def stateful_controller(lib: GeneratedLibrary, law: str, safety: Safety | None = None):
     """The stateful C controller of ``law`` for a generated library (``safety``: its limits)."""
-    classes = {
-        "joint_mpc": StatefulJointMPC,
-        "joint_mpci": StatefulJointMPCI,
-        "task_nik": StatefulTaskNIK,
-        "task_ik": StatefulTaskIK,
-    }
-    return classes[law](lib, safety=safety)
+    if law in _CLASSES:
+        return _CLASSES[law](lib, safety=safety)
+    return StatefulController(lib, law, safety)
