@@ -1,6 +1,6 @@
 """The paper's Section IV experiments: scenario J (MPC vs MPC-I) and scenario F (NIK vs IK).
 
-``python -m sim.experiments [--out results]`` (``make experiments``) runs, with the
+``python -m mpci_codegen.sim.experiments [--out results]`` (``make experiments``) runs, with the
 generated C through the runtime:
 
 * J with MPC and MPC-I on the nominal and the mismatch plant (Figs 2-5);
@@ -113,39 +113,48 @@ def _fmt(x: float) -> str:
     return f"{x:.2e}" if abs(x) < 1e-3 or abs(x) >= 1e4 else f"{x:.4f}"
 
 
-def summary_markdown(metrics: dict) -> str:
-    """The summary table: our numbers beside the paper's."""
-    lines = ["# Experiments: our numbers beside the paper's", ""]
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+#: Closed-loop runs in the order the paper presents them (``metrics.json`` keeps keys sorted).
+_RUN_ORDER = ("J/MPC", "J/MPC-I", "F/MPC-I_NIK", "F/MPC-I_IK")
+
+
+def _in_order(keys, order) -> list:
+    return [k for k in order if k in keys] + sorted(set(keys) - set(order))
+
+
+def j_final_table(metrics: dict) -> str:
+    """Scenario J: the final joint error [deg] of MPC and MPC-I on both plants, beside the paper's."""
     j = metrics["J"]
-    lines += [
-        "## Scenario J, final joint error at t = 12 s [deg] (paper: Fig. 4 / Section V)",
-        "",
-        "| law, plant | θ1 | θ2 | θ3 | θ4 | θ5 | θ6 |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    rows = []
     for law in ("MPC", "MPC-I"):
-        lines.append(f"| {law}, paper | " + " | ".join(_fmt(x) for x in PAPER["J_final_error_deg"][law]) + " |")
+        rows.append([f"{law}, paper", *(_fmt(x) for x in PAPER["J_final_error_deg"][law])])
         for plant in ("nominal", "mismatch"):
-            vals = j[plant][law]["final_error_deg"]
-            lines.append(f"| {law}, ours, {plant} | " + " | ".join(_fmt(x) for x in vals) + " |")
-    lines += [
-        "",
+            rows.append([f"{law}, ours, {plant}", *(_fmt(x) for x in j[plant][law]["final_error_deg"])])
+    return _table(["law, plant", "θ1", "θ2", "θ3", "θ4", "θ5", "θ6"], rows)
+
+
+def j_max_error_line(metrics: dict) -> str:
+    """Scenario J: the largest joint error during the motion [deg], one sentence."""
+    j = metrics["J"]
+    return (
         "Largest error during the motion [deg]: "
         + ", ".join(
             f"{law} {plant} {max(j[plant][law]['max_error_deg']):.4f}"
             for plant in ("nominal", "mismatch")
             for law in ("MPC", "MPC-I")
         )
-        + ".",
-        "",
-    ]
+        + ".\n"
+    )
+
+
+def f_table(metrics: dict) -> str:
+    """Scenario F: ``E_a``, ``E_p`` (79)-(80) and the conversion error of NIK and IK on both plants."""
     f = metrics["F"]
-    lines += [
-        "## Scenario F (paper: Figs 8-10)",
-        "",
-        "| quantity | paper | NIK nominal | IK nominal | NIK mismatch | IK mismatch |",
-        "|---|---|---|---|---|---|",
-    ]
 
     def row(label, paper, key, sub="max"):
         vals = [
@@ -153,54 +162,83 @@ def summary_markdown(metrics: dict) -> str:
             for p in ("nominal", "mismatch")
             for law in ("MPC-I_NIK", "MPC-I_IK")
         ]
-        return f"| {label} | {paper} | " + " | ".join(_fmt(v) for v in vals) + " |"
+        return [label, paper, *(_fmt(v) for v in vals)]
 
-    lines.append(row("max E_a [rad²]", "~1e-6", "E_a"))
-    lines.append(row("max E_p [m²]", "~1e-6", "E_p"))
-    lines.append(row("RMS E_a [rad²]", "", "E_a", "rms"))
-    lines.append(row("RMS E_p [m²]", "", "E_p", "rms"))
-    lines.append(row("max conversion error, rotation (squared) [rad²]", "1e-5", "conversion_a"))
-    lines.append(row("max conversion error, translation (squared) [m²]", "3e-5", "conversion_p"))
-    lines.append(row("max conversion error, rotation (norm) [rad]", "", "conversion_a_norm_max"))
-    lines.append(row("max conversion error, translation (norm) [m]", "", "conversion_p_norm_max"))
-    lines.append(row("saturated periods", "", "saturated_periods"))
-    t = metrics["conversion_time_median_us"]
-    lines += [
-        "",
-        "## Per-step time of the conversion part, median [µs] (paper: MATLAB, Core i5 3.4 GHz)",
-        "",
-        "| | paper | ours |",
-        "|---|---|---|",
-        f"| NIK conversion (NumPy reference) | 1400 | {t['NIK conversion (NumPy ref.)']:.1f} |",
-        f"| IK conversion (NumPy reference) | 13200 | {t['IK conversion (NumPy ref.)']:.1f} |",
-        f"| NIK whole law (generated C via ctypes) | | {t['NIK whole law (C via ctypes)']:.1f} |",
-        f"| IK whole law (generated C via ctypes) | | {t['IK whole law (C via ctypes)']:.1f} |",
-        "",
+    rows = [
+        row("max E_a [rad²]", "~1e-6", "E_a"),
+        row("max E_p [m²]", "~1e-6", "E_p"),
+        row("RMS E_a [rad²]", "", "E_a", "rms"),
+        row("RMS E_p [m²]", "", "E_p", "rms"),
+        row("max conversion error, rotation (squared) [rad²]", "1e-5", "conversion_a"),
+        row("max conversion error, translation (squared) [m²]", "3e-5", "conversion_p"),
+        row("max conversion error, rotation (norm) [rad]", "", "conversion_a_norm_max"),
+        row("max conversion error, translation (norm) [m]", "", "conversion_p_norm_max"),
+        row("saturated periods", "", "saturated_periods"),
     ]
+    return _table(["quantity", "paper", "NIK nominal", "IK nominal", "NIK mismatch", "IK mismatch"], rows)
+
+
+def conversion_time_table(metrics: dict) -> str:
+    """Scenario F: median per-step time [µs] of the conversion part and of the whole law, beside the paper's."""
+    t = metrics["conversion_time_median_us"]
+    paper_us = {law: f"{ms * 1000:.0f}" for law, ms in PAPER["F_ik_time_median_ms"].items()}
+    rows = [
+        ["NIK conversion (NumPy reference)", paper_us["MPC-I_NIK"], f"{t['NIK conversion (NumPy ref.)']:.1f}"],
+        ["IK conversion (NumPy reference)", paper_us["MPC-I_IK"], f"{t['IK conversion (NumPy ref.)']:.1f}"],
+        ["NIK whole law (generated C via ctypes)", "", f"{t['NIK whole law (C via ctypes)']:.1f}"],
+        ["IK whole law (generated C via ctypes)", "", f"{t['IK whole law (C via ctypes)']:.1f}"],
+    ]
+    return _table(["", "paper", "ours"], rows)
+
+
+def agreement_line(metrics: dict) -> str:
+    """The largest joint difference [rad] between the generated C and the reference in closed loop."""
     a = metrics["agreement_rad"]
-    lines += [
-        "## Generated C against the NumPy reference in closed loop (nominal plant)",
-        "",
-        "Largest joint difference over the whole run [rad]: " + ", ".join(f"{k} {v:.1e}" for k, v in a.items()),
-        "",
+    return (
+        "Largest joint difference over the whole run [rad]: "
+        + ", ".join(f"{k} {a[k]:.1e}" for k in _in_order(a, _RUN_ORDER))
+        + "\n"
+    )
+
+
+def windup_table(metrics: dict) -> str:
+    """Hold and release: overshoot and largest ``|z|`` with and without anti-windup, per hold time."""
+    w = metrics["windup"]
+    rows = []
+    for hold in sorted(w, key=lambda h: float(h.rstrip("s"))):
+        a, b = w[hold]["anti_windup"], w[hold]["without"]
+        rows.append(
+            [hold, _fmt(a["overshoot_rad"]), _fmt(b["overshoot_rad"]), f"{_fmt(a['z_max'])} / {_fmt(b['z_max'])}"]
+        )
+    header = [
+        "hold",
+        "overshoot, anti-windup [rad]",
+        "overshoot, without [rad]",
+        "max abs z, anti-windup / without [rad·s]",
+    ]
+    return _table(header, rows)
+
+
+def summary_markdown(metrics: dict) -> str:
+    """``summary.md``: our numbers beside the paper's, from the run's metrics (or ``metrics.json`` loaded)."""
+    parts = [
+        "# Experiments: our numbers beside the paper's\n",
+        "## Scenario J, final joint error at t = 12 s [deg] (paper: Fig. 4 / Section V)\n",
+        j_final_table(metrics),
+        j_max_error_line(metrics),
+        "## Scenario F (paper: Figs 8-10)\n",
+        f_table(metrics),
+        "## Per-step time of the conversion part, median [µs] (paper: MATLAB, Core i5 3.4 GHz)\n",
+        conversion_time_table(metrics),
+        "## Generated C against the NumPy reference in closed loop (nominal plant)\n",
+        agreement_line(metrics),
     ]
     if "windup" in metrics:
-        w = metrics["windup"]
-        lines += [
-            "## Hold and release: wrist 1 held 0.5 rad short against a 5 N·m limit (not in the paper)",
-            "",
-            "| hold | overshoot, anti-windup [rad] | overshoot, without [rad] "
-            "| max abs z, anti-windup / without [rad·s] |",
-            "|---|---|---|---|",
+        parts += [
+            "## Hold and release: wrist 1 held 0.5 rad short against a 5 N·m limit (not in the paper)\n",
+            windup_table(metrics),
         ]
-        for hold, runs in w.items():
-            a, b = runs["anti_windup"], runs["without"]
-            lines.append(
-                f"| {hold} | {_fmt(a['overshoot_rad'])} | {_fmt(b['overshoot_rad'])} | "
-                f"{_fmt(a['z_max'])} / {_fmt(b['z_max'])} |"
-            )
-        lines.append("")
-    return "\n".join(lines)
+    return "\n".join(parts)
 
 
 def run_experiments(

@@ -2,14 +2,16 @@
 
 The letter F (20 s) is drawn forwards, then backwards (its time reversal: every segment
 is rest-to-rest, so the motion is smooth at the turns), again and again, by the stateful
-C controller ``task_nik`` (what a firmware embeds) on :data:`SOAK_PLANT`: PAPER-NOTES'
-mismatch (payload, ×1.1 masses, damping) plus Gaussian noise on the measured q and dq.
+C controller ``task_nik`` (what a firmware embeds) on :data:`SOAK_PLANT`: the mismatch
+plant of ``docs/paper-notes.md`` (payload, ×1.1 masses, damping) plus Gaussian noise on
+the measured q and dq.
 
 :func:`soak` records per pass (20 s) the largest position and rotation errors, the
 largest ``|z|`` and the saturated steps; the checks are that nothing is NaN, the integral
 stays bounded, the error of the last passes stays within the first pass's bound (no
-drift), and a rerun with the same seed, in a new process, gives the same bits. ``python -m sim.soak``
-(``make soak``) runs 30 minutes of simulated time and writes ``results/soak.{json,md,png}``.
+drift), and a rerun with the same seed, in a new process, gives the same bits.
+``python -m mpci_codegen.sim.soak`` (``make soak``) runs 30 minutes of simulated time and
+writes ``results/soak.{json,md,png}``.
 
 Units: s, rad, m, rad·s.
 """
@@ -34,7 +36,7 @@ from .closed_loop import run
 from .metrics import task_errors
 from .plant import MISMATCH, Plant
 
-__all__ = ["BackAndForth", "SOAK_PLANT", "SoakResult", "soak", "main"]
+__all__ = ["BackAndForth", "SOAK_PLANT", "SoakResult", "soak", "soak_json", "summary_markdown", "main"]
 
 #: The mismatch plant with measurement noise: 1e-4 rad on q, 1e-3 rad/s on dq (1σ), seed 7.
 SOAK_PLANT = dataclasses.replace(MISMATCH, noise_q=1e-4, noise_dq=1e-3, seed=7)
@@ -120,22 +122,51 @@ def soak(setup, duration: float, plant=SOAK_PLANT) -> SoakResult:
     )
 
 
-def summary(result: SoakResult, rerun: SoakResult | None = None) -> str:
-    """A Markdown paragraph and table of a soak run."""
-    first, last = result.position_max[0], result.position_max[1:].max()
+def soak_json(result: SoakResult, rerun: SoakResult | None = None) -> dict:
+    """What ``soak.json`` holds: the run's per-pass figures and the rerun's digest."""
+    return {"run": result.to_dict(), "rerun_digest": rerun.digest if rerun else None}
+
+
+def soak_line(data: dict) -> str:
+    """One sentence: simulated and wall time, finiteness and the bitwise rerun, from ``soak.json``."""
+    run, rerun = data["run"], data.get("rerun_digest")
+    return (
+        f"{run['duration']:.0f} s simulated ({run['passes']} passes of the F, back and forth) in "
+        f"{run['wall']:.0f} s: all values finite: {'yes' if run['finite'] else 'NO'}; "
+        + (f"rerun in a new process identical: {'yes' if rerun == run['digest'] else 'NO'}." if rerun else "")
+        + "\n"
+    )
+
+
+def soak_table(data: dict) -> str:
+    """First pass against the worst later pass: errors, ``|z|`` and saturated steps, from ``soak.json``."""
+    run = data["run"]
+
+    def first_later(key):
+        return run[key][0], max(run[key][1:])
+
+    (p0, p1), (r0, r1), (z0, z1), (s0, s1) = (
+        first_later(k) for k in ("position_max", "rotation_max", "z_max", "saturated")
+    )
     lines = [
-        f"{result.duration:.0f} s simulated ({result.passes} passes of the F, back and forth) in "
-        f"{result.wall:.0f} s: all values finite: {'yes' if result.finite else 'NO'}; "
-        + (f"rerun in a new process identical: {'yes' if rerun.digest == result.digest else 'NO'}." if rerun else ""),
-        "",
         "| | first pass | later passes (max) |",
         "|---|---|---|",
-        f"| position error max [m] | {first:.3g} | {last:.3g} |",
-        f"| rotation error max [rad] | {result.rotation_max[0]:.3g} | {result.rotation_max[1:].max():.3g} |",
-        f"| max abs z [rad·s] | {result.z_max[0]:.3g} | {result.z_max[1:].max():.3g} |",
-        f"| saturated steps | {result.saturated[0]} | {result.saturated[1:].max()} |",
+        f"| position error max [m] | {p0:.3g} | {p1:.3g} |",
+        f"| rotation error max [rad] | {r0:.3g} | {r1:.3g} |",
+        f"| max abs z [rad·s] | {z0:.3g} | {z1:.3g} |",
+        f"| saturated steps | {s0} | {s1} |",
     ]
     return "\n".join(lines) + "\n"
+
+
+def summary_markdown(data: dict) -> str:
+    """``soak.md``: the sentence and the table, from ``soak.json`` (or :func:`soak_json`)."""
+    return soak_line(data) + "\n" + soak_table(data)
+
+
+def summary(result: SoakResult, rerun: SoakResult | None = None) -> str:
+    """A Markdown paragraph and table of a soak run (:func:`summary_markdown` of its JSON)."""
+    return summary_markdown(soak_json(result, rerun))
 
 
 def figure(result: SoakResult, path) -> None:
@@ -171,7 +202,7 @@ def rerun_digest(duration: float, generated: str = "generated") -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sim.soak [--minutes 30] [--out results]``: the long soak, and its rerun in a new process."""
+    """``python -m mpci_codegen.sim.soak [--minutes 30] [--out results]``: the long soak and its rerun."""
     from .experiments import Setup
 
     parser = argparse.ArgumentParser(prog="python -m sim.soak", description=__doc__.splitlines()[0])
@@ -192,9 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     text = summary(first, second)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "soak.json").write_text(
-        json.dumps({"run": first.to_dict(), "rerun_digest": second.digest}, indent=2) + "\n", encoding="utf-8"
-    )
+    (out / "soak.json").write_text(json.dumps(soak_json(first, second), indent=2) + "\n", encoding="utf-8")
     (out / "soak.md").write_text(text, encoding="utf-8")
     figure(first, out / "soak.png")
     sys.stdout.write(text)

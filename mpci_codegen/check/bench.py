@@ -52,7 +52,16 @@ from ..runtime.metadata import load_metadata
 from .reference import Reference
 from .verify import sample
 
-__all__ = ["run_bench", "count_instructions", "main"]
+__all__ = [
+    "run_bench",
+    "count_instructions",
+    "markdown",
+    "machine_markdown",
+    "laws_table",
+    "conversion_table",
+    "scaling_table",
+    "main",
+]
 
 #: The laws timed: every law of the registry but the pose alone (``fk``).
 LAWS = tuple(name for name in REGISTRY if name != "fk")
@@ -314,19 +323,31 @@ def _f(x, digits=0):
     return "—" if x is None else f"{x:,.{digits}f}"
 
 
-def markdown(r: dict) -> str:
-    """The benchmark tables."""
+def _law_order(names) -> list[str]:
+    """Laws in the registry's order (JSON keeps them sorted by name), unknown names last."""
+    known = [law for law in REGISTRY if law in names]
+    return known + sorted(set(names) - set(known))
+
+
+def machine_markdown(r: dict) -> str:
+    """The machine, tool versions, code generation and compile times of a run (two lines)."""
     m = r["machine"]
-    lines = [
-        f"Machine: {m['cpu']}, {m['cores']} cores, {m['cc']}, Python {m['python']}, CasADi {m['casadi']}.",
+    return (
+        f"Machine: {m['cpu']}, {m['cores']} cores, {m['cc']}, Python {m['python']}, CasADi {m['casadi']}.\n"
         f"Code generation {r['codegen_s']:.2f} s; C file {r['c_file_bytes']:,} bytes; compile "
-        f"{r['compile-O2_s']:.1f} s at -O2, {r['compile-O3_s']:.1f} s at -O3.",
-        "",
+        f"{r['compile-O2_s']:.1f} s at -O2, {r['compile-O3_s']:.1f} s at -O3.\n"
+    )
+
+
+def laws_table(r: dict) -> str:
+    """Per law: operations, C time at -O2 and -O3, instructions, Python runtime, NumPy reference."""
+    lines = [
         "| law | CasADi ops | C -O2 median [ns] (IQR) | C -O3 median [ns] (IQR) | instructions (-O3) | "
         "Python runtime [ns] | NumPy reference [ns] | reference / C -O3 |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for law, v in r["laws"].items():
+    for law in _law_order(r["laws"]):
+        v = r["laws"][law]
         o2, o3 = v["c-O2"], v["c-O3"]
         lines.append(
             f"| `{law}` | {v['operations']:,} | {o2['median_ns']:.0f} ({o2['q1_ns']:.0f}–{o2['q3_ns']:.0f}) | "
@@ -334,10 +355,12 @@ def markdown(r: dict) -> str:
             f"{v['python_runtime_ns']:,.0f} | {v['numpy_reference_ns']:,.0f} | "
             f"{v['numpy_reference_ns'] / o3['median_ns']:,.0f}× |"
         )
-    lines += [
-        "",
-        "Conversion part only (task → joint preview), C at -O3 beside the NumPy reference:",
-        "",
+    return "\n".join(lines) + "\n"
+
+
+def conversion_table(r: dict) -> str:
+    """The conversion part alone (task → joint preview) of NIK and IK: C at -O3 and the NumPy reference."""
+    lines = [
         "| part | CasADi ops | C median [ns] | instructions | NumPy reference [ns] |",
         "|---|---|---|---|---|",
     ]
@@ -347,22 +370,37 @@ def markdown(r: dict) -> str:
             f"| {label} | {v['operations']:,} | {v['median_ns']:.0f} | {_f(v['instructions'])} | "
             f"{v['numpy_reference_ns']:,.0f} |"
         )
-    if "scaling" in r:
-        lines += [
-            "",
-            "Scaling (C at -O3):",
-            "",
-            "| robot | p | `joint_mpci` ops | instructions | ns | `task_nik` ops | instructions | ns |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        for row in r["scaling"]:
-            a, b = row["joint_mpci"], row["task_nik"]
-            lines.append(
-                f"| {row['robot']} | {row['p']} | {a['operations']:,} | {_f(a['instructions'])} | "
-                f"{a['c-O3']['median_ns']:.0f} | {b['operations']:,} | {_f(b['instructions'])} | "
-                f"{b['c-O3']['median_ns']:.0f} |"
-            )
     return "\n".join(lines) + "\n"
+
+
+def scaling_table(r: dict) -> str:
+    """``joint_mpci`` and ``task_nik`` against the prediction horizon and the robot, C at -O3."""
+    lines = [
+        "| robot | p | `joint_mpci` ops | instructions | ns | `task_nik` ops | instructions | ns |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in r["scaling"]:
+        a, b = row["joint_mpci"], row["task_nik"]
+        lines.append(
+            f"| {row['robot']} | {row['p']} | {a['operations']:,} | {_f(a['instructions'])} | "
+            f"{a['c-O3']['median_ns']:.0f} | {b['operations']:,} | {_f(b['instructions'])} | "
+            f"{b['c-O3']['median_ns']:.0f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def markdown(r: dict) -> str:
+    """``bench.md``: the machine and every table, from the run's results (or ``bench.json`` loaded)."""
+    text = (
+        machine_markdown(r)
+        + "\n"
+        + laws_table(r)
+        + "\nConversion part only (task → joint preview), C at -O3 beside the NumPy reference:\n\n"
+        + conversion_table(r)
+    )
+    if "scaling" in r:
+        text += "\nScaling (C at -O3):\n\n" + scaling_table(r)
+    return text
 
 
 def _plot(r: dict, path: Path) -> None:
