@@ -12,7 +12,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test test-fast lint experiments demo firmware-report bench soak clean distclean
+.PHONY: all install codegen check test test-fast lint experiments demo firmware-report bench soak docs clean distclean
 
 all: codegen
 
@@ -58,6 +58,11 @@ firmware-report: $(STAMP)
 ## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling
 bench: $(STAMP)
 	$(PY) -m mpci_codegen.check.bench --out results
+
+## docs: re-render the tables of README.md and docs/ and the results/*.md reports from results/*.json
+## (after make bench, make experiments or make soak; tests/test_docs.py fails while they differ)
+docs: $(STAMP)
+	$(PY) -m mpci_codegen.sim.docs_tables
 
 ## test: the whole test suite
 test: $(STAMP)

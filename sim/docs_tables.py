@@ -1,0 +1,264 @@
+"""The tables of README.md and docs/, rendered from what they report: never typed by hand.
+
+A rendered table sits in its Markdown file between two markers::
+
+    <!-- table: bench.laws -->
+
+    | law | CasADi ops | ... |
+
+    <!-- end table -->
+
+:data:`TABLES` lists every one: the file, the marker, the render function and the JSON it
+renders. Tables of measured figures are rendered from ``results/*.json`` by a function of
+the script that measured them (:mod:`mpci_codegen.check.bench`, :mod:`.experiments`,
+:mod:`.soak`), the same function that script's own report in ``results/*.md`` is made of
+(:data:`REPORTS`), so the reports and the docs cannot disagree. Tables of facts of the code
+(the status codes, the laws' arguments and bounds, the shipped configuration file) are
+rendered from the code itself.
+
+``python -m mpci_codegen.sim.docs_tables`` (``make docs``) rewrites every table and report
+in place from the committed JSON; ``--check`` only lists what differs (exit status 1).
+``tests/test_docs.py`` fails when a committed table differs from its rendering.
+
+This module sits in the simulation stage, the last of the pipeline, because it imports the
+renderers of every stage; it runs nothing but the renderers: no simulation, no compiler.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Callable
+
+from mpci_codegen import status
+from mpci_codegen.check import bench
+from mpci_codegen.config import DEFAULT_CONFIG
+from mpci_codegen.laws import LAWS
+
+from . import experiments, soak
+
+__all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
+
+_BLOCK = re.compile(r"<!-- table: (?P<name>[\w.-]+) -->\n(?P<body>.*?)<!-- end table -->", re.S)
+
+
+@dataclass(frozen=True)
+class Table:
+    """One rendered table: ``render(data)`` between the markers ``name`` of ``doc``.
+
+    Attributes:
+        doc: the Markdown file, relative to the repository root.
+        name: the marker's name (``<!-- table: NAME -->``).
+        render: takes the loaded JSON (``{}`` for a table of the code) and returns Markdown.
+        source: the JSON file it renders, relative to the root; ``None`` for the code's own facts.
+    """
+
+    doc: str
+    name: str
+    render: Callable[[dict], str]
+    source: str | None
+
+
+@dataclass(frozen=True)
+class Report:
+    """A whole ``results/*.md`` written by a measuring script, rendered again from its JSON."""
+
+    path: str
+    render: Callable[[dict], str]
+    source: str
+
+
+def _unit(unit: str) -> str:
+    return unit.replace("*", "·").replace("^2", "²")
+
+
+def _arg(a) -> str:
+    dims = "×".join(d for d in (a.rows, a.cols) if d != "1") or "1"
+    unit = ("poses" if a.cols.endswith("p") else "pose") + " (m)" if a.pose else _unit(a.unit)
+    return f"`{a.name}[{dims}]`" + (f" {unit}" if unit != "1" else "")
+
+
+def laws_table(_: dict | None = None) -> str:
+    """The raw C functions of the law registry: arguments in order, with shapes and units."""
+    lines = ["| function | computes | inputs | outputs |", "|---|---|---|---|"]
+    for name, law in LAWS.items():
+        ins = ", ".join(_arg(a) for a in law.inputs)
+        outs = ", ".join(_arg(a) for a in law.outputs)
+        lines.append(f"| `<prefix>_{name}` | {law.meaning} | {ins} | {outs} |")
+    return "\n".join(lines) + "\n"
+
+
+def bounds_table(_: dict | None = None) -> str:
+    """The largest accepted |C − reference| per output, double and float builds (the registry's ``tol``)."""
+    lines = ["| law | output | unit | bound, double | bound, float |", "|---|---|---|---:|---:|"]
+    for name, law in LAWS.items():
+        for a in law.outputs:
+            lines.append(f"| `{name}` | `{a.name}` | {_unit(a.unit)} | {a.tol[0]:g} | {a.tol[1]:g} |")
+    return "\n".join(lines) + "\n"
+
+
+def shipped_config(_: dict | None = None) -> str:
+    """The default configuration file as shipped (``mpci_codegen/configs/ur5.toml``), as a TOML block."""
+    text = (resources.files("mpci_codegen.configs") / DEFAULT_CONFIG).read_text(encoding="utf-8")
+    return "```toml\n" + text.rstrip("\n") + "\n```\n"
+
+
+def _status(_: dict | None = None) -> str:
+    """:func:`mpci_codegen.status.markdown_table`, with the ``|`` inside a meaning escaped for Markdown."""
+    lines = status.markdown_table().splitlines()
+    rows = []
+    for line in lines[2:]:
+        code, macro, meaning = line[2:-2].split(" | ", 2)
+        rows.append(f"| {code} | {macro} | {meaning.replace('|', chr(92) + '|')} |")
+    return "\n".join(lines[:2] + rows) + "\n"
+
+
+_METRICS = "results/metrics.json"
+_BENCH = "results/bench.json"
+_SOAK = "results/soak.json"
+
+#: Every rendered table of README.md and docs/*.md.
+TABLES: tuple[Table, ...] = (
+    Table("README.md", "experiments.j_final", experiments.j_final_table, _METRICS),
+    Table("docs/results.md", "experiments.j_final", experiments.j_final_table, _METRICS),
+    Table("docs/results.md", "experiments.j_max", experiments.j_max_error_line, _METRICS),
+    Table("docs/results.md", "experiments.f", experiments.f_table, _METRICS),
+    Table("docs/results.md", "experiments.conversion_time", experiments.conversion_time_table, _METRICS),
+    Table("docs/results.md", "experiments.agreement", experiments.agreement_line, _METRICS),
+    Table("docs/results.md", "experiments.windup", experiments.windup_table, _METRICS),
+    Table("docs/results.md", "soak.line", soak.soak_line, _SOAK),
+    Table("docs/results.md", "soak.table", soak.soak_table, _SOAK),
+    Table("docs/results.md", "laws.bounds", bounds_table, None),
+    Table("docs/performance.md", "bench.machine", bench.machine_markdown, _BENCH),
+    Table("docs/performance.md", "bench.laws", bench.laws_table, _BENCH),
+    Table("docs/performance.md", "bench.conversion", bench.conversion_table, _BENCH),
+    Table("docs/performance.md", "bench.scaling", bench.scaling_table, _BENCH),
+    Table("docs/config.md", "config.ur5", shipped_config, None),
+    Table("docs/c-api.md", "laws.functions", laws_table, None),
+    Table("docs/c-api.md", "status.codes", _status, None),
+)
+
+#: The reports the measuring scripts write, from the same render functions.
+REPORTS: tuple[Report, ...] = (
+    Report("results/bench.md", bench.markdown, _BENCH),
+    Report("results/summary.md", experiments.summary_markdown, _METRICS),
+    Report("results/soak.md", soak.summary_markdown, _SOAK),
+)
+
+
+def _load(root: Path, source: str | None, cache: dict) -> dict:
+    if source is None:
+        return {}
+    if source not in cache:
+        cache[source] = json.loads((root / source).read_text(encoding="utf-8"))
+    return cache[source]
+
+
+def render(table: Table, root: Path, cache: dict | None = None) -> str:
+    """The text between ``table``'s markers (``root``: the repository root): its rendering, set off by blank lines."""
+    text = table.render(_load(root, table.source, {} if cache is None else cache))
+    return "\n" + text.rstrip("\n") + "\n\n"
+
+
+def blocks(text: str) -> dict[str, str]:
+    """``{marker name: text between the markers}`` of a Markdown text."""
+    out: dict[str, str] = {}
+    for m in _BLOCK.finditer(text):
+        if m["name"] in out:
+            raise ValueError(f"marker {m['name']!r} appears twice")
+        out[m["name"]] = m["body"]
+    return out
+
+
+def _docs(root: Path) -> dict[str, str]:
+    """Every Markdown file that may hold tables: README.md and docs/*.md, by relative path."""
+    paths = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    return {p.relative_to(root).as_posix(): p.read_text(encoding="utf-8") for p in paths if p.exists()}
+
+
+def _rendered(root: Path) -> tuple[dict[str, str], dict[str, str], list[str]]:
+    """``(docs as they are, docs as rendered, problems)``; reports are compared separately."""
+    cache: dict = {}
+    current = _docs(root)
+    new = dict(current)
+    problems = []
+    registered: dict[str, set[str]] = {}
+    for t in TABLES:
+        registered.setdefault(t.doc, set()).add(t.name)
+        if t.doc not in new:
+            problems.append(f"{t.doc}: missing (table {t.name})")
+            continue
+        found = blocks(new[t.doc])
+        if t.name not in found:
+            problems.append(f"{t.doc}: no markers for table {t.name}")
+            continue
+        body = render(t, root, cache)
+        new[t.doc] = new[t.doc].replace(
+            f"<!-- table: {t.name} -->\n{found[t.name]}<!-- end table -->",
+            f"<!-- table: {t.name} -->\n{body}<!-- end table -->",
+        )
+    for doc, text in current.items():
+        for name in set(blocks(text)) - registered.get(doc, set()):
+            problems.append(f"{doc}: table {name} is not registered in mpci_codegen.sim.docs_tables.TABLES")
+    return current, new, problems
+
+
+def stale(root: Path) -> list[str]:
+    """What differs from its rendering: tables and reports by name, and marker problems."""
+    current, new, problems = _rendered(root)
+    for doc in current:
+        if current[doc] != new[doc]:
+            old_blocks, new_blocks = blocks(current[doc]), blocks(new[doc])
+            problems += [
+                f"{doc}: table {n} differs from its rendering" for n in new_blocks if old_blocks[n] != new_blocks[n]
+            ]
+    cache: dict = {}
+    for r in REPORTS:
+        if (root / r.path).read_text(encoding="utf-8") != r.render(_load(root, r.source, cache)):
+            problems.append(f"{r.path} differs from its JSON")
+    return problems
+
+
+def update(root: Path) -> list[str]:
+    """Rewrite every table and report that differs from its rendering; returns the files written."""
+    current, new, problems = _rendered(root)
+    if problems:
+        raise ValueError("; ".join(problems))
+    written = []
+    for doc in current:
+        if current[doc] != new[doc]:
+            (root / doc).write_text(new[doc], encoding="utf-8")
+            written.append(doc)
+    cache: dict = {}
+    for r in REPORTS:
+        text = r.render(_load(root, r.source, cache))
+        if (root / r.path).read_text(encoding="utf-8") != text:
+            (root / r.path).write_text(text, encoding="utf-8")
+            written.append(r.path)
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mpci_codegen.sim.docs_tables [--check] [--root DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.docs_tables", description=__doc__.splitlines()[0])
+    parser.add_argument("--root", default=".", help="repository root (default: the current folder)")
+    parser.add_argument("--check", action="store_true", help="only list what differs; exit 1 if anything does")
+    args = parser.parse_args(argv)
+    root = Path(args.root)
+    if args.check:
+        problems = stale(root)
+        for line in problems:
+            print(line)
+        return 1 if problems else 0
+    written = update(root)
+    print("rewrote " + ", ".join(written) if written else "every table and report is up to date")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
