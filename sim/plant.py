@@ -52,7 +52,7 @@ class Mismatch:
 
 #: The plant is the controller's model.
 NOMINAL = Mismatch()
-#: PAPER-NOTES' mismatch plant: 0.5 kg 5 cm along tool0's z, links ×1.1, 0.5 N·m·s/rad damping.
+#: The mismatch plant of ``docs/paper-notes.md``: 0.5 kg 5 cm along tool0's z, links ×1.1, 0.5 N·m·s/rad damping.
 MISMATCH = Mismatch(payload_mass=0.5, payload_offset=(0.0, 0.0, 0.05), mass_scale=1.1, damping=0.5)
 
 

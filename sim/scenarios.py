@@ -1,6 +1,6 @@
 """The experiments' desired trajectories: Scenario J (joint space) and Scenario F (task space).
 
-Both as PAPER-NOTES fixes them (the paper's Table 2 and Fig. 6(b) did not survive):
+Both as ``docs/paper-notes.md`` fixes them (the paper's Table 2 and Fig. 6(b) did not survive):
 
 * **J**: ``θ_init = (0, −π/2, π/2, −π/2, −π/2, 0)`` rad to
   ``θ_end = θ_init + (π/3, −π/4, π/3, −π/6, π/4, π/6)`` rad by a fifth-order polynomial
@@ -162,14 +162,14 @@ class PoseScenario:
 
 
 def scenario_j() -> JointScenario:
-    """Scenario J of PAPER-NOTES (Section IV-A)."""
+    """Scenario J of ``docs/paper-notes.md`` (Section IV-A)."""
     theta_init = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
     delta = np.array([np.pi / 3, -np.pi / 4, np.pi / 3, -np.pi / 6, np.pi / 4, np.pi / 6])
     return JointScenario("J", theta_init, theta_init + delta, duration=8.0, horizon=12.0)
 
 
 def scenario_f(inverse_kinematics) -> PoseScenario:
-    """Scenario F of PAPER-NOTES (Section IV-B).
+    """Scenario F of ``docs/paper-notes.md`` (Section IV-B).
 
     Args:
         inverse_kinematics: ``f(T, seed) -> (q, reached)``, e.g. the closed-form UR
