@@ -103,5 +103,5 @@ def c_doc(width: int = 94) -> str:
 def markdown_table() -> str:
     """The status codes as a Markdown table (``docs/c-api.md``)."""
     rows = ["| code | macro | meaning |", "|---:|---|---|"]
-    rows += [f"| {s.code} | `{s.macro}` | {s.meaning} |" for s in STATUS]
+    rows += [f"| {s.code} | `{s.macro}` | {s.meaning.replace('|', chr(92) + '|')} |" for s in STATUS]
     return "\n".join(rows) + "\n"

@@ -109,13 +109,8 @@ def shipped_config(_: dict | None = None) -> str:
 
 
 def _status(_: dict | None = None) -> str:
-    """:func:`mpci_codegen.status.markdown_table`, with the ``|`` inside a meaning escaped for Markdown."""
-    lines = status.markdown_table().splitlines()
-    rows = []
-    for line in lines[2:]:
-        code, macro, meaning = line[2:-2].split(" | ", 2)
-        rows.append(f"| {code} | {macro} | {meaning.replace('|', chr(92) + '|')} |")
-    return "\n".join(lines[:2] + rows) + "\n"
+    """:func:`mpci_codegen.status.markdown_table` (it takes no JSON)."""
+    return status.markdown_table()
 
 
 _METRICS = "results/metrics.json"

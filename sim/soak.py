@@ -196,7 +196,16 @@ def figure(result: SoakResult, path) -> None:
 
 def rerun_digest(duration: float, generated: str = "generated") -> str:
     """The digest of the same soak run in a fresh Python process (library loaded anew)."""
-    cmd = [sys.executable, "-m", "sim.soak", "--seconds", repr(duration), "--generated", str(generated), "--digest"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mpci_codegen.sim.soak",
+        "--seconds",
+        repr(duration),
+        "--generated",
+        str(generated),
+        "--digest",
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return out.stdout.strip().splitlines()[-1]
 
@@ -205,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m mpci_codegen.sim.soak [--minutes 30] [--out results]``: the long soak and its rerun."""
     from .experiments import Setup
 
-    parser = argparse.ArgumentParser(prog="python -m sim.soak", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.soak", description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="simulated time [min] (default 30)")
     parser.add_argument("--seconds", type=float, help="simulated time [s], instead of --minutes")
     parser.add_argument("--out", default="results")

@@ -9,8 +9,9 @@ at the measured pose, ``T_d(k) = fk(θ(k))`` and ``θd(k) = θ(k)``, then for
 
 with the damped least-squares pseudo-inverse ``J† = (JᵀJ + λ²I)⁻¹Jᵀ`` for ``n ≤ 6``
 (for the UR's parallel axes the columns share terms that CSE finds in ``JᵀJ``) and the
-equal ``Jᵀ(JJᵀ + λ²I)⁻¹`` for ``n > 6`` (the smaller system), solved by an LDLᵀ
-factorisation written out in SX (:mod:`mpci_codegen.model.linalg`): nothing is inverted. ``J_b† V_b`` is computed as
+equal ``Jᵀ(JJᵀ + λ²I)⁻¹`` for ``n > 6`` (the smaller system), written out in SX
+(:mod:`mpci_codegen.model.linalg`: a 6×6 system by 3×3 blocks, other sizes by LDLᵀ):
+nothing is inverted. ``J_b† V_b`` is computed as
 ``J_1† (diag(R, R) V_b)`` with ``J_1 = diag(R, R) J_b`` the Jacobian in the axes of the
 first joint's moving frame (:func:`~mpci_codegen.model.dynamics.local_jacobian`, ``R`` the
 end-effector's rotation in that frame): the rotation is orthogonal, so the damped

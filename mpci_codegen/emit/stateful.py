@@ -61,9 +61,8 @@ def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[
     for carry in law.carries:
         arg = law.arg(carry.name)
         if carry.init:
-            fields.append(
-                Field(carry.name, "real", n, N, f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})")
-            )
+            doc = f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})"
+            fields.append(Field(carry.name, "real", n, N, doc))
             fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
         else:
             fields.append(Field(carry.name, "real", n, N, f"{carry.doc} [{arg.unit}]"))
@@ -83,10 +82,9 @@ def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[
 def _struct_body(fields: list[Field]) -> str:
     """The struct's field lines, comments aligned in one column."""
     decls = [f"{_C_TYPE[f.ctype]} {f.name}" + (f"[{f.size}]" if f.size else "") + ";" for f in fields]
-    width = max(len(d) for d, f in zip(decls, fields, strict=True) if f.doc) + 1
-    return "\n".join(
-        f"  {d:<{width}}/* {f.doc} */" if f.doc else f"  {d}" for d, f in zip(decls, fields, strict=True)
-    )
+    pairs = list(zip(decls, fields, strict=True))
+    width = max(len(d) for d, f in pairs if f.doc) + 1
+    return "\n".join(f"  {d:<{width}}/* {f.doc} */" if f.doc else f"  {d}" for d, f in pairs)
 
 
 def constants(prefix: str, safety, real: str) -> str:

@@ -104,7 +104,9 @@ def test_header_compiles_and_documents_api(fresh, tmp_path):
     fence = header.index("/* ---- CasADi's helper functions")
     laws, helpers = header[:fence], header[fence:]
     for law in ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik"):
-        proto = f"int mpci_ur5_{law}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);"
+        proto = (
+            f"int mpci_ur5_{law}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem)"
+        )
         assert proto in laws and f"#define mpci_ur5_{law}_SZ_W" in laws  # the laws before the fence
         assert f"mpci_ur5_{law}_checkout(void);" in helpers and f"mpci_ur5_{law}_checkout" not in laws
     for line in (  # sizes as macros, units, meanings from the registry
