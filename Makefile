@@ -1,5 +1,5 @@
-# mpci-codegen: the two commands are `make codegen` (set up, emit and check the C)
-# and `make test`. Everything runs in a virtual environment made here (.venv).
+# mpci-codegen: the two commands are `make demo` (set up, emit and verify the C, run the
+# paper's experiments) and `make test`. Everything runs in a virtual environment made here (.venv).
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 CC ?= cc
@@ -28,7 +28,8 @@ install: $(STAMP)
 codegen: $(STAMP)
 	@for c in $(CONFIGS); do $(PY) -m mpci_codegen codegen --config $$c --out $(OUT) || exit 1; done
 	$(MAKE) --no-print-directory check
-	@for c in $(CONFIGS); do $(PY) -m mpci_codegen verify --config $$c --out $(OUT) || exit 1; done
+	@for c in $(CONFIGS); do $(PY) -m mpci_codegen verify --config $$c --out $(OUT) --results results || exit 1; done
+	@$(MAKE) --no-print-directory docs
 
 ## check: every generated .c compiles alone with -std=c99 -Wall -Wextra -Wpedantic -Werror (float builds:
 ## also -Wdouble-promotion -Wfloat-conversion, so nothing computes in double)
@@ -42,10 +43,12 @@ check:
 ## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
 experiments: $(STAMP)
 	$(PY) -m mpci_codegen.sim.experiments --out results
+	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md
 soak: $(STAMP)
 	$(PY) -m mpci_codegen.sim.soak --minutes 30 --out results
+	@$(MAKE) --no-print-directory docs
 
 ## demo: the main job: emit and verify the C, then run the experiments
 demo: codegen experiments
@@ -53,11 +56,13 @@ demo: codegen experiments
 
 ## firmware-report: build the examples for Cortex-M7 (double) and M4F (float): code size and stack per law
 firmware-report: $(STAMP)
-	$(PY) -m mpci_codegen.check.firmware $(OUT)/ur5 $(OUT)/ur5_f32 | tee results/firmware.md
+	$(PY) -m mpci_codegen.check.firmware --out results $(OUT)/ur5 $(OUT)/ur5_f32
+	@$(MAKE) --no-print-directory docs
 
 ## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling
 bench: $(STAMP)
 	$(PY) -m mpci_codegen.check.bench --out results
+	@$(MAKE) --no-print-directory docs
 
 ## docs: re-render the tables of README.md and docs/ and the results/*.md reports from results/*.json
 ## (after make bench, make experiments or make soak; tests/test_docs.py fails while they differ)

@@ -1,7 +1,7 @@
 """Command line: ``mpci-codegen codegen`` and ``mpci-codegen verify``.
 
 mpci-codegen codegen [--config FILE] [--out DIR]     emit the C into DIR/<robot>/
-mpci-codegen verify  [--config FILE] [--out DIR] [--samples N]
+mpci-codegen verify  [--config FILE] [--out DIR] [--samples N] [--results DIR]
 compile it, compare with the reference
 """
 
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .config import ControllerConfig, default_config, load_config
 from .emit.generate import emit
-from .errors import MpciError
+from .errors import CodegenError, MpciError
 from .model.robot import robot_for
 
 __all__ = ["main", "verify"]
@@ -34,6 +34,16 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
     return compare(lib, Reference(robot_for(cfg), cfg), list(lib.functions), samples=samples, seed=seed)
 
 
+def _write_report(path: Path, data: dict) -> None:
+    import json
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise CodegenError(f"cannot write {path}: {exc.strerror}") from exc
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for a user error)."""
     parser = argparse.ArgumentParser(prog="mpci-codegen", description="MPC-I controllers compiled to standalone C.")
@@ -45,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         cmd.add_argument("--out", default="generated", help="output root folder (default: generated)")
         if name == "verify":
             cmd.add_argument("--samples", type=int, default=200, help="random inputs per function (default 200)")
+            cmd.add_argument("--results", help="also write the figures to RESULTS/verify_<robot>.json")
     args = parser.parse_args(argv)
     try:
         cfg = _config(args.config)
@@ -74,6 +85,13 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
             count = f"{len(worst)} functions ({cfg.precision})"
             print(f"all {count} agree with the reference on {args.samples} random inputs each")
+            if args.results:
+                from .check.verify import report
+
+                _write_report(
+                    Path(args.results) / f"verify_{cfg.name}.json",
+                    report(cfg.name, cfg.precision, worst, args.samples, 0),
+                )
     except MpciError as exc:
         print(f"mpci-codegen: error: {exc}", file=sys.stderr)
         return 2

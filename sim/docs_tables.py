@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Callable
 
 from mpci_codegen import status
-from mpci_codegen.check import bench
+from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
@@ -55,13 +55,14 @@ class Table:
         doc: the Markdown file, relative to the repository root.
         name: the marker's name (``<!-- table: NAME -->``).
         render: takes the loaded JSON (``{}`` for a table of the code) and returns Markdown.
-        source: the JSON file it renders, relative to the root; ``None`` for the code's own facts.
+        source: the JSON file it renders (or a tuple of them, rendered from the list of documents),
+            relative to the root; ``None`` for the code's own facts.
     """
 
     doc: str
     name: str
     render: Callable[[dict], str]
-    source: str | None
+    source: str | tuple[str, ...] | None
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,8 @@ def _status(_: dict | None = None) -> str:
 _METRICS = "results/metrics.json"
 _BENCH = "results/bench.json"
 _SOAK = "results/soak.json"
+_FIRMWARE = "results/firmware.json"
+_VERIFY = ("results/verify_ur5.json", "results/verify_ur5_f32.json")
 
 #: Every rendered table of README.md and docs/*.md.
 TABLES: tuple[Table, ...] = (
@@ -133,6 +136,8 @@ TABLES: tuple[Table, ...] = (
     Table("docs/performance.md", "bench.laws", bench.laws_table, _BENCH),
     Table("docs/performance.md", "bench.conversion", bench.conversion_table, _BENCH),
     Table("docs/performance.md", "bench.scaling", bench.scaling_table, _BENCH),
+    Table("docs/results.md", "verify", verify.markdown, _VERIFY),
+    Table("docs/firmware.md", "firmware.sizes", firmware.markdown, _FIRMWARE),
     Table("docs/config.md", "config.ur5", shipped_config, None),
     Table("docs/c-api.md", "laws.functions", laws_table, None),
     Table("docs/c-api.md", "status.codes", _status, None),
@@ -143,12 +148,16 @@ REPORTS: tuple[Report, ...] = (
     Report("results/bench.md", bench.markdown, _BENCH),
     Report("results/summary.md", experiments.summary_markdown, _METRICS),
     Report("results/soak.md", soak.summary_markdown, _SOAK),
+    Report("results/firmware.md", firmware.markdown, _FIRMWARE),
 )
 
 
-def _load(root: Path, source: str | None, cache: dict) -> dict:
+def _load(root: Path, source: str | tuple[str, ...] | None, cache: dict):
+    """The JSON of ``source``: ``{}`` for none, a list of documents for a tuple of files."""
     if source is None:
         return {}
+    if isinstance(source, tuple):
+        return [_load(root, one, cache) for one in source]
     if source not in cache:
         cache[source] = json.loads((root / source).read_text(encoding="utf-8"))
     return cache[source]

@@ -6,7 +6,7 @@ program, the controller and the start-up for QEMU's mps2 boards, with
 folder, runs ``make run-qemu``, parses the printed torques, and reads code size (``nm``
 symbol sizes, ``size`` sections) and stack use (``-fstack-usage``) per law.
 
-    python -m mpci_codegen.firmware [generated/ur5 generated/ur5_f32]   # prints the table
+    python -m mpci_codegen.check.firmware [--out results] [generated/ur5 generated/ur5_f32]
 """
 
 from __future__ import annotations
@@ -24,7 +24,18 @@ from ..errors import CompileError
 from ..laws import LAW_NAMES, STATEFUL_LAWS
 from ..runtime.metadata import load_metadata
 
-__all__ = ["tools_missing", "build", "run_qemu", "run_host", "parse_rows", "sizes", "report"]
+__all__ = [
+    "tools_missing",
+    "build",
+    "run_qemu",
+    "run_host",
+    "parse_rows",
+    "sizes",
+    "measure",
+    "markdown",
+    "report",
+    "main",
+]
 
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size", "qemu-system-arm", "make")
 
@@ -137,32 +148,65 @@ def sizes(folder: Path) -> dict:
     return out
 
 
-def report(folders: list[str | Path]) -> str:
-    """A Markdown table of code size and stack per law for each folder's firmware build."""
-    lines = ["| build | law | code [bytes] | worst stack [bytes] |", "|---|---|---|---|"]
-    totals = []
+def measure(folders: list[str | Path]) -> dict:
+    """Code size and stack per law, and the objects' sections, of each folder's firmware build.
+
+    ``{"builds": [{"label": "double, cortex-m7", "laws": {law: {"text", "stack"}}, "objects": {...}}]}``.
+    """
+    builds = []
     with tempfile.TemporaryDirectory() as tmp:
         for folder in folders:
             built = build(folder, tmp)
             meta = load_metadata(built)
             cpu = re.search(r"^CPU \?= (\S+)", (built / "Makefile").read_text(), re.M).group(1)
             label = f"{meta['config']['output'].get('precision', 'double')}, {cpu}"
-            info = sizes(built)
-            for law, v in info["laws"].items():
-                lines.append(f"| {label} | `{law}` | {v['text']} | {v['stack']} |")
-            o = info["objects"]
-            totals.append(f"{label}: `.text` {o['text']}, `.data` {o['data']}, `.bss` {o['bss']} bytes")
+            builds.append({"label": label, **sizes(built)})
+    return {"builds": builds}
+
+
+def markdown(data: dict) -> str:
+    """The Markdown table of :func:`measure`'s result (``results/firmware.md`` and ``docs/firmware.md``)."""
+    lines = ["| build | law | code [bytes] | worst stack [bytes] |", "|---|---|---|---|"]
+    totals = []
+    for b in data["builds"]:
+        for law, v in b["laws"].items():
+            lines.append(f"| {b['label']} | `{law}` | {v['text']} | {v['stack']} |")
+        o = b["objects"]
+        totals.append(f"{b['label']}: `.text` {o['text']}, `.data` {o['data']}, `.bss` {o['bss']} bytes")
     return (
         "\n".join(lines)
-        + "\n\nWhole controller objects (`<prefix>.o` + `<prefix>_ctrl.o`, all six functions): "
+        + "\n\nWhole controller objects (`<prefix>.o` + `<prefix>_ctrl.o`, every emitted function): "
         + "; ".join(totals)
         + ".\n"
     )
 
 
-if __name__ == "__main__":  # pragma: no cover
+def report(folders: list[str | Path]) -> str:
+    """:func:`markdown` of :func:`measure`: the firmware table of some generated folders."""
+    return markdown(measure(folders))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mpci_codegen.check.firmware [--out results] [folders]``: results/firmware.{json,md}."""
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.check.firmware", description=__doc__.splitlines()[0])
+    parser.add_argument("folders", nargs="*", default=["generated/ur5", "generated/ur5_f32"])
+    parser.add_argument("--out", default="results", help="folder of firmware.json and firmware.md (default results)")
+    args = parser.parse_args(argv)
     missing = tools_missing()
     if missing:
         print(f"missing tools: {', '.join(missing)}", file=sys.stderr)
-        sys.exit(2)
-    print(report(sys.argv[1:] or ["generated/ur5", "generated/ur5_f32"]))
+        return 2
+    data = measure(args.folders)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "firmware.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    (out / "firmware.md").write_text(markdown(data), encoding="utf-8")
+    print(markdown(data))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..laws import LAWS
 
-__all__ = ["TOLERANCES", "FLOAT_TOLERANCES", "tolerances", "sample", "compare", "max_difference"]
+__all__ = ["TOLERANCES", "FLOAT_TOLERANCES", "tolerances", "sample", "compare", "max_difference", "report", "markdown"]
 
 #: Largest accepted |C − reference| per (function, output) [the output's unit], double builds.
 TOLERANCES: dict[str, dict[str, float]] = {name: {a.name: a.tol[0] for a in law.outputs} for name, law in LAWS.items()}
@@ -98,3 +98,34 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict
             for name, d in zip(names, diffs, strict=True):
                 worst[law][name] = max(worst[law][name], d)
     return worst
+
+
+def report(name: str, precision: str, worst: dict[str, dict[str, float]], samples: int, seed: int) -> dict:
+    """The JSON of one verify run (``results/verify_<name>.json``): each output's worst difference and bound."""
+    bounds = tolerances(precision)
+    return {
+        "config": name,
+        "precision": precision,
+        "samples": samples,
+        "seed": seed,
+        "laws": {
+            law: {out: {"max": err, "bound": bounds[law][out]} for out, err in outputs.items()}
+            for law, outputs in worst.items()
+        },
+    }
+
+
+def markdown(reports: list[dict]) -> str:
+    """One table of verify reports (:func:`report`): per law and output, max |C − reference| beside its bound."""
+    head = "| law | output | " + " | ".join(f"{r['config']} ({r['precision']})" for r in reports) + " |"
+    lines = [head, "|---|---|" + "---:|" * len(reports)]
+    for law in LAWS:
+        for out in LAWS[law].names_out:
+            cells = []
+            for r in reports:
+                v = r["laws"].get(law, {}).get(out)
+                cells.append("" if v is None else f"{v['max']:.2e} (≤ {v['bound']:g})")
+            if any(cells):
+                lines.append(f"| `{law}` | `{out}` | " + " | ".join(cells) + " |")
+    samples = {r["samples"] for r in reports}
+    return "\n".join(lines) + f"\n\nMax over {', '.join(map(str, sorted(samples)))} random inputs per law.\n"
