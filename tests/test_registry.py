@@ -1,0 +1,90 @@
+"""The law registry and the status codes are the one description everything else follows."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+from helpers import GENERATED
+
+from mpci_codegen import status
+from mpci_codegen.config import default_config
+from mpci_codegen.control.functions import build_functions
+from mpci_codegen.laws import LAWS, STATEFUL_LAWS, law
+
+META = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
+
+
+def test_one_name_has_one_unit_and_shape_in_every_law():
+    seen = {}
+    for entry in LAWS.values():
+        for a in entry.inputs + entry.outputs:
+            assert seen.setdefault(a.name, (a.unit, a.rows, a.cols)) == (a.unit, a.rows, a.cols), a.name
+
+
+def test_every_output_has_its_verify_bounds_and_every_carry_its_update():
+    for entry in LAWS.values():
+        assert all(a.tol is not None and 0 <= a.tol[0] <= a.tol[1] for a in entry.outputs), entry.name
+        for carry in entry.carries:
+            assert entry.arg(carry.name) in entry.inputs and entry.arg(carry.update) in entry.outputs
+            assert entry.arg(carry.name).shape(6, 5) == entry.arg(carry.update).shape(6, 5)
+
+
+def test_casadi_functions_have_the_registry_signature(ur5):
+    cfg = default_config()
+    for name, f in build_functions(ur5, cfg).items():
+        entry = LAWS[name]
+        assert f.name() == f"{cfg.prefix}_{name}"
+        assert tuple(f.name_in()) == entry.names_in and tuple(f.name_out()) == entry.names_out
+        for i, a in enumerate(entry.inputs):
+            assert (f.sparsity_in(i).size1(), f.sparsity_in(i).size2()) == a.shape(ur5.n, cfg.p), a.name
+        for i, a in enumerate(entry.outputs):
+            assert (f.sparsity_out(i).size1(), f.sparsity_out(i).size2()) == a.shape(ur5.n, cfg.p), a.name
+
+
+def test_metadata_follows_the_registry():
+    for name, sig in META["functions"].items():
+        entry = LAWS[name]
+        assert [(x["name"], x["unit"]) for x in sig["inputs"]] == [(a.name, a.unit) for a in entry.inputs]
+        assert [(x["name"], x["unit"]) for x in sig["outputs"]] == [(a.name, a.unit) for a in entry.outputs]
+        assert sig["meaning"] == entry.meaning
+    assert sorted(META["stateful"]) == sorted(STATEFUL_LAWS)
+    for name, layout in META["stateful"].items():
+        assert layout["user_inputs"] == [a.name for a in LAWS[name].user_inputs]
+
+
+@pytest.mark.parametrize(
+    ("arg", "size"),
+    [
+        (law("joint_mpc").arg("qd_preview"), "MPCI_UR5_N * MPCI_UR5_P"),
+        (law("task_ik").arg("T_now"), "16"),
+        (law("task_nik").arg("T_preview"), "16 * MPCI_UR5_P"),
+        (law("task_ik").arg("unreachable"), "1"),
+    ],
+)
+def test_sizes_as_macro_expressions(arg, size):
+    assert arg.c_size("mpci_ur5") == size
+    n, p = 6, 5
+    assert eval(size.replace("MPCI_UR5_N", str(n)).replace("MPCI_UR5_P", str(p))) == np.prod(arg.shape(n, p))
+
+
+def test_unknown_law_names_the_known_ones():
+    with pytest.raises(KeyError, match="unknown law 'mpc_x': the laws are rnea, fk, joint_mpc"):
+        law("mpc_x")
+
+
+def test_the_generated_header_defines_the_status_codes_of_the_table():
+    header = (GENERATED / "ur5" / "mpci_ur5_ctrl.h").read_text()
+    defined = dict(re.findall(r"^#define MPCI_(\w+) \(?(-?\d+)\)?$", header, re.M))
+    assert {k: int(v) for k, v in defined.items()} == status.CODES
+    for s in status.STATUS:  # and documents each, with its meaning's first words
+        assert f"{s.macro} ({s.code})" in header and s.meaning[:30] in header.replace("\n *   ", " ")
+
+
+def test_status_meanings():
+    assert status.meaning(-4).startswith("a desired pose is not a rigid transform")
+    both = status.meaning(status.CODES["WARN_SATURATED"] | status.CODES["WARN_JOINT_LIMIT"])
+    assert both.startswith("some |tau_j| exceeded") and "; some measured q_j outside" in both
+    assert status.meaning(8) == "an unknown status 8" and status.meaning(-9) == "an unknown status -9"
+    warnings = [s.code for s in status.STATUS if s.code > 0]
+    assert all(c & (c - 1) == 0 for c in warnings) and len(set(warnings)) == len(warnings)  # distinct bits
