@@ -51,3 +51,19 @@ MIXED_ARM = """<?xml version="1.0"?>
   <joint name="tip_joint" type="fixed"><parent link="l4"/><child link="tip"/><origin xyz="0.02 0.03 0.05" rpy="0.4 0 0.1"/></joint>
 </robot>
 """
+
+
+def over_tolerance(worst: dict, precision: str = "double") -> dict:
+    """The outputs of a :func:`mpci_codegen.check.verify.compare` result above the registry's tolerances.
+
+    ``{"law.output": (difference, tolerance)}``; empty when every output agrees (NaN counts as over).
+    """
+    from mpci_codegen.check.verify import tolerances
+
+    tol = tolerances(precision)
+    return {
+        f"{law}.{out}": (d, tol[law][out])
+        for law, outs in worst.items()
+        for out, d in outs.items()
+        if not d <= tol[law][out]
+    }

@@ -4,9 +4,10 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import over_tolerance
 
 from mpci_codegen.check.reference import Reference
-from mpci_codegen.check.verify import sample
+from mpci_codegen.check.verify import compare
 from mpci_codegen.config import default_config
 from mpci_codegen.emit.generate import emit
 from mpci_codegen.model.robot import robot_for
@@ -20,15 +21,8 @@ def path_preview(ref, q, step, p):
 
 
 def test_c_matches_reference(lib, ref):
-    rng = np.random.default_rng(2024)
-    worst = np.zeros(3)
-    for _ in range(200):
-        args = sample("task_nik", ref, rng)
-        got, want = lib.task_nik(*args), ref.task_nik(*args)
-        worst = np.maximum(worst, [np.abs(a - b).max() for a, b in zip(got, want, strict=True)])
-    assert worst[0] <= 1e-8  # tau [N·m]
-    assert worst[1] <= 1e-12  # z_next [rad·s]
-    assert worst[2] <= 1e-10  # qd_next [rad]
+    """200 random inputs on smooth reachable paths (verify's sampler), every output within the registry's tolerance."""
+    assert over_tolerance(compare(lib, ref, ["task_nik"], samples=200, seed=2024)) == {}
 
 
 def test_chain_starts_at_measured_pose_and_uses_qd_prev_for_the_integral(lib, ref):
@@ -58,9 +52,9 @@ def test_one_step_conversion_error_far_below_papers(ref):
 
     Poses around Scenario F's start (joints within N(0, 0.2 rad) of it), with F's fastest
     step: 0.07 m/s and 0.06 rad/s for one period of 25 ms (1.75 mm, 1.5 mrad). The paper
-    reports the conversion error within 1e-5 (rotation) and 3e-5 (translation); read as
-    squared norms like its E_a, E_p of (79)-(80), ours is orders of magnitude below; as
-    plain norms it is below too.
+    reports the conversion error within 1e-5 (rotation) and 3e-5 (translation); ours is
+    below that as plain norms, so as squared norms like its E_a, E_p of (79)-(80) it is
+    within 1e-10 and 9e-10, four to five orders of magnitude below.
     """
     import pinocchio as pin
 
@@ -75,8 +69,8 @@ def test_one_step_conversion_error_far_below_papers(ref):
         T_preview = np.hstack([T1] * ref.p)
         theta1 = ref.nik_preview(q, T_preview)[:, 0]
         worst = np.maximum(worst, _conversion_error(ref, theta1, T1))
-    assert worst[0] ** 2 <= 1e-9 and worst[1] ** 2 <= 3e-9  # squared: four orders below the paper's
-    assert worst[0] <= 1e-5 and worst[1] <= 3e-5  # plain norms [rad], [m]
+    assert worst[0] <= 1e-5  # [rad]; measured 8.2e-6 (the first-order step's own error)
+    assert worst[1] <= 3e-5  # [m]; measured 9.2e-6
 
 
 def test_wrist_singularity_gives_finite_bounded_steps(lib, ref):
@@ -193,10 +187,6 @@ def test_other_joint_counts(robot, tmp_path, monkeypatch):
         cfg = default_config().replace(robot=None, urdf=str(tmp_path / "mixed.urdf"), frame="tip", prefix="", laws=laws)
     res = emit(cfg, tmp_path)
     lib, ref = GeneratedLibrary(res.folder), Reference(robot_for(cfg), cfg)
-    rng = np.random.default_rng(0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for _ in range(30):
-            args = sample("task_nik", ref, rng)
-            got, want = lib.task_nik(*args), ref.task_nik(*args)
-            assert np.abs(got[0] - want[0]).max() <= 1e-8 and np.abs(got[2] - want[2]).max() <= 1e-10
+        assert over_tolerance(compare(lib, ref, laws, samples=30, seed=0)) == {}

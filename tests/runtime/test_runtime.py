@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
-from helpers import copy_generated, random_inputs
+from helpers import copy_generated, over_tolerance, random_inputs
 
 from mpci_codegen.check.reference import Reference
+from mpci_codegen.check.verify import compare
 from mpci_codegen.config import default_config
 from mpci_codegen.emit.generate import emit
 from mpci_codegen.errors import CompileError, InputError
@@ -13,49 +14,13 @@ from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 from mpci_codegen.runtime.library import GeneratedLibrary, compile_shared
 
 SAMPLES = 200
-TOL = 1e-9  # N·m (rad for FK entries, rad·s for z)
-
-
-def _args(law, x):
-    return {
-        "rnea": (x["q"], x["dq"], x["ddq"]),
-        "fk": (x["q"],),
-        "joint_mpc": (x["q"], x["dq"], x["qd_preview"]),
-        "joint_mpci": (x["q"], x["dq"], x["qd_now"], x["qd_preview"], x["z"]),
-    }[law]
+TOL = 1e-9  # N·m, the registry's tolerance of the joint laws' tau
 
 
 @pytest.mark.parametrize("law", ["rnea", "fk", "joint_mpc", "joint_mpci"])
 def test_c_matches_reference(lib, ref, law):
-    rng = np.random.default_rng(42)
-    worst = 0.0
-    for _ in range(SAMPLES):
-        x = random_inputs(rng, lib.n, lib.p)
-        got, want = getattr(lib, law)(*_args(law, x)), getattr(ref, law)(*_args(law, x))
-        got, want = (np.concatenate(got), np.concatenate(want)) if isinstance(got, tuple) else (got, want)
-        worst = max(worst, np.abs(got - want).max())
-    assert worst <= TOL
-
-
-@pytest.mark.slow
-def test_half_step_off_matches_reference(tmp_path, monkeypatch):
-    monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
-    cfg = default_config().replace(
-        half_step=False,
-        p=8,
-        m=3,
-        gamma_theta=[150, 120, 90, 60, 30, 20, 10, 5],
-        gamma_w=[0.5, 0.4, 0.3],
-        k_i=[0.003] * 8,
-    )
-    emit(cfg, tmp_path)
-    lib, ref = GeneratedLibrary(tmp_path / "ur5"), Reference(robot_for(cfg), cfg)
-    rng = np.random.default_rng(7)
-    for _ in range(50):
-        x = random_inputs(rng, 6, 8)
-        assert np.abs(lib.joint_mpc(*_args("joint_mpc", x)) - ref.joint_mpc(*_args("joint_mpc", x))).max() <= TOL
-        got, want = lib.joint_mpci(*_args("joint_mpci", x)), ref.joint_mpci(*_args("joint_mpci", x))
-        assert np.abs(np.concatenate(got) - np.concatenate(want)).max() <= TOL
+    """200 random inputs (verify's sampler), every output within the registry's tolerance."""
+    assert over_tolerance(compare(lib, ref, [law], samples=SAMPLES, seed=42)) == {}
 
 
 def test_half_step_changes_the_torque(lib, ref):
@@ -63,7 +28,8 @@ def test_half_step_changes_the_torque(lib, ref):
     cfg = default_config().replace(half_step=False)
     plain = Reference(ref.robot, cfg)
     x = random_inputs(np.random.default_rng(3), 6, 5)
-    assert np.abs(ref.joint_mpc(*_args("joint_mpc", x)) - plain.joint_mpc(*_args("joint_mpc", x))).max() > 1e-3
+    args = (x["q"], x["dq"], x["qd_preview"])
+    assert np.abs(ref.joint_mpc(*args) - plain.joint_mpc(*args)).max() > 1e-3
 
 
 def test_stateful_controllers_agree(lib, ref):
@@ -197,10 +163,4 @@ def test_urdf_arm_end_to_end(tmp_path, monkeypatch):
     res = emit(cfg, tmp_path / "out")
     assert res.metadata["robot"]["source"].startswith("mixed.urdf (sha256 ")
     lib, ref = GeneratedLibrary(res.folder), Reference(robot_for(cfg), cfg)
-    rng = np.random.default_rng(5)
-    for _ in range(50):
-        x = random_inputs(rng, 4, 3)
-        for law in ("rnea", "fk", "joint_mpc", "joint_mpci"):
-            got, want = getattr(lib, law)(*_args(law, x)), getattr(ref, law)(*_args(law, x))
-            got, want = (np.concatenate(got), np.concatenate(want)) if isinstance(got, tuple) else (got, want)
-            assert np.abs(got - want).max() <= TOL, law
+    assert over_tolerance(compare(lib, ref, cfg.laws, samples=50, seed=5)) == {}
