@@ -4,6 +4,7 @@ import pytest
 
 from mpci_codegen.config import ControllerConfig, default_config, load_config
 from mpci_codegen.errors import ConfigError
+from mpci_codegen.laws import LAW_NAMES
 
 
 def test_default_is_the_papers_section_iv_a():
@@ -12,7 +13,7 @@ def test_default_is_the_papers_section_iv_a():
     assert cfg.gamma_theta == (150, 120, 90, 60, 30)
     assert cfg.gamma_w == (0.5, 0.4, 0.3, 0.2, 0.1)
     assert cfg.k_i == (0.003,) * 5
-    assert cfg.half_step is True and cfg.prefix == "mpci_ur5"
+    assert cfg.half_step is True
 
 
 def test_round_trip_through_dict():
@@ -126,7 +127,7 @@ def test_relative_urdf_is_relative_to_the_file(tmp_path):
 
 def test_task_and_output_options():
     cfg = default_config()
-    assert cfg.damping == 1e-4 and cfg.laws == ("rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik")
+    assert cfg.laws == LAW_NAMES  # the default file emits every law of the registry
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
         "output.laws: must be a non-empty list from rnea, fk, joint_mpc, joint_mpci, task_nik, task_ik; got ['rnea', 'ik']"

@@ -162,7 +162,7 @@ def test_qemu_cortex_m7_double_equals_host(qemu_runs):
     assert set(target) == {"joint_mpc", "joint_mpci", "task_nik", "task_ik"}
     for law, (status, tau) in target.items():
         assert tau.shape == (8, 6) and not status.any()
-        assert _relative(tau, host[law][1]) <= 1e-12, law
+        assert _relative(tau, host[law][1]) <= 1e-14, law  # measured 0 (joint laws, task_nik), 1.1e-15 (task_ik)
 
 
 @pytest.mark.qemu
@@ -172,8 +172,8 @@ def test_qemu_cortex_m4_float_within_documented_bound(qemu_runs):
     _, host_double, _ = qemu_runs["ur5"]
     for law, (status, tau) in target.items():
         assert not status.any()
-        assert _relative(tau, host_double[law][1]) <= 1e-5, law
-        assert _relative(tau, host_float[law][1]) <= 1e-5, law
+        assert _relative(tau, host_double[law][1]) <= 1e-5, law  # measured 9.0e-7 to 1.7e-6
+        assert _relative(tau, host_float[law][1]) <= 1e-5, law  # measured 5.9e-8 to 8.9e-7
         assert _relative(tau, host_double[law][1]) > 1e-9, law  # it really is float
 
 

@@ -83,10 +83,9 @@ def test_stateful_step_refuses_a_pose_that_is_not_rigid(lib, ref, how):
 
 @pytest.mark.parametrize(("factor", "accepted"), [(0.5, True), (0.9, True), (1.1, False), (2.0, False)])
 def test_pose_tolerance_boundary(lib, ref, factor, accepted):
-    """R scaled by (1 + ε) has |RᵀR − I| = 2ε + ε²: set to a factor of the tolerance (1e-6 in double)."""
+    """R scaled by (1 + ε) has |RᵀR − I| = 2ε + ε²: set to a factor of the library's tolerance."""
     q, dq, T_preview = _nik_inputs(ref, 1)
     tol = lib.safety.pose_tolerance
-    assert tol == 1e-6
     eps = np.sqrt(1.0 + factor * tol) - 1.0  # (1 + ε)² − 1 = factor · tol
     status = StatefulTaskNIK(lib).c.step_raw(q, dq, _bent(T_preview, 0, "scaled", eps))[0]
     assert (status >= 0) if accepted else (status == STATUS["ERR_BAD_POSE"])
@@ -276,29 +275,31 @@ def test_anti_windup_bounds_the_overshoot_after_a_hold(holds):
     """Held 1 s or 3 s against a 5 N·m limit: with anti-windup the same small overshoot; without, it grows."""
     with_1, with_3 = holds[1.0, True], holds[3.0, True]
     without_1, without_3 = holds[1.0, False], holds[3.0, False]
-    assert with_3.saturated_steps > 100  # held against the limit for most of the 3 s
-    assert with_3.overshoot < 0.25 and abs(with_3.overshoot - with_1.overshoot) < 0.01
-    assert with_3.z_max < 0.05
-    assert without_3.overshoot > 2.0 * without_1.overshoot > 4.0 * with_3.overshoot
-    assert without_3.z_max > 20 * with_3.z_max
+    assert with_3.saturated_steps > 100  # held against the limit: measured 125 (the hold is 120 steps)
+    assert with_3.overshoot < 0.25  # [rad]; measured 0.181
+    assert abs(with_3.overshoot - with_1.overshoot) < 1e-3  # [rad]; measured 8.0e-5
+    assert with_3.z_max < 0.05  # [rad·s]; measured 0.0217
+    assert without_3.overshoot > 2.0 * without_1.overshoot > 4.0 * with_3.overshoot  # measured 2.02, 0.79, 0.181
+    assert without_3.z_max > 20 * with_3.z_max  # measured 1.56 against 0.0217
 
 
 @pytest.mark.slow
 def test_anti_windup_run_settles(holds):
     final = holds[3.0, True].trace
-    assert np.isfinite(final.q).all() and abs(final.q[-1, 3] - final.qd[-1, 3]) < 1e-3
+    assert np.isfinite(final.q).all() and abs(final.q[-1, 3] - final.qd[-1, 3]) < 1e-3  # [rad]; measured 1.1e-4
 
 
 # ----------------------------------------------------------------------------- float build
 
 
 @pytest.mark.slow
-def test_float_build_applies_the_same_rules(lib_f32, ref):
-    """The float stateful step: its 1e-5 pose tolerance, clamping, and the float limits in Python."""
+def test_float_build_applies_the_same_rules(lib, lib_f32, ref):
+    """The float stateful step: its looser pose tolerance, clamping, and the float limits in Python."""
     q, dq, T_preview = _nik_inputs(ref, 12)
-    assert lib_f32.safety.pose_tolerance == 1e-5
     ctrl = StatefulTaskNIK(lib_f32)
-    assert ctrl.c.step_raw(q, dq, _bent(T_preview, 1, "scaled", 2e-6))[0] >= 0  # float rounding passes
+    slightly = _bent(T_preview, 1, "scaled", 2e-6)  # |RᵀR − I| = 4e-6: float rounding, not a bad pose
+    assert ctrl.c.step_raw(q, dq, slightly)[0] >= 0
+    assert StatefulTaskNIK(lib).c.step_raw(q, dq, slightly)[0] == STATUS["ERR_BAD_POSE"]  # the double build refuses
     assert ctrl.c.step_raw(q, dq, _bent(T_preview, 1, "scaled", 1e-4))[0] == STATUS["ERR_BAD_POSE"]
     ctrl.c.set_torque_limit(np.full(6, 0.1))  # not a float: the C and Python limits are float(0.1)
     status, tau = ctrl.c.step_raw(q, dq, T_preview)

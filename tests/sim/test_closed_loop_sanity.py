@@ -50,5 +50,6 @@ def test_integral_removes_steady_error(backend, request, ur5):
     laws = request.getfixturevalue(backend)
     mpc = _hold(JointMPC(laws), ur5.model, 8.0)
     mpci = _hold(JointMPCI(laws), ur5.model, 8.0)
-    assert mpc.max() > 0.1  # degrees: MPC alone does not reject the model error
-    assert mpci.max() <= 0.01 and mpci.max() * 50 <= mpc.max()
+    assert mpc.max() > 0.1  # degrees: MPC alone does not reject the model error; measured 1.17
+    assert mpci.max() <= 0.01  # degrees; measured 0.0027
+    assert mpci.max() * 50 <= mpc.max()  # measured 426×

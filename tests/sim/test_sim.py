@@ -1,5 +1,7 @@
 """The MuJoCo plant, the scenarios and the closed loop (short runs with asserted bounds)."""
 
+import json
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -9,6 +11,9 @@ from mpci_codegen.sim.experiments import PLANTS, Setup, run_f, run_j
 from mpci_codegen.sim.metrics import conversion_errors, joint_metrics, task_errors
 from mpci_codegen.sim.plant import MISMATCH, Mismatch, Plant
 from mpci_codegen.sim.scenarios import T_END, T_INIT, quintic, scenario_j
+
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.runtime.controllers import JointMPCI
 
 
 @pytest.fixture(scope="module")
@@ -89,11 +94,36 @@ def test_scenario_f(setup):
     assert np.allclose(corners, [(0, 0, 0), (0.2, 0, 0), (0.2, 0.15, 0), (0.2, 0, 0), (0.1, 0, 0), (0.1, 0.1, 0)])
 
 
+#: Largest |q_C − q_reference| over a closed-loop run [rad]: the C and the reference compute the
+#: same law with different arithmetic (CasADi's expression against Pinocchio and NumPy), so only
+#: rounding separates them; measured 4e-16 to 9e-16 on the runs below.
+AGREEMENT = 1e-14
+
+
 def test_j_nominal_c_equals_reference_and_tracks(setup):
     c, r = run_j(setup, "nominal", duration=4.0), run_j(setup, "nominal", backend="reference", duration=4.0)
     for name in ("MPC", "MPC-I"):
-        assert np.abs(c[name].q - r[name].q).max() <= 1e-8
-        assert max(joint_metrics(c[name], setup.scenario_j)["max_error_deg"]) <= 0.05
+        assert np.abs(c[name].q - r[name].q).max() <= AGREEMENT  # measured 6.7e-16, 4.4e-16
+        assert max(joint_metrics(c[name], setup.scenario_j)["max_error_deg"]) <= 0.05  # measured 0.029, 0.017
+
+
+def test_j_closed_loop_fails_without_the_half_step(setup):
+    """A C that skipped the half-step (63)-(64) would fail the closed-loop agreement.
+
+    The C closed loop equals the reference's with the configured half-step within
+    :data:`AGREEMENT` (measured 4.4e-16 rad over 2 s, MPC-I); the reference without the
+    half-step is 1.6e-4 rad from it (measured), ten orders of magnitude beyond the bound: the
+    agreement sees M and h evaluated at (θ, θ̇) instead of the half-step state.
+    """
+    cfg = setup.cfg
+    assert cfg.half_step  # the configuration under test evaluates at the half-step state
+    skipped = Reference(setup.robot, cfg.replace(half_step=False))
+    traces = {
+        name: run(JointMPCI(laws), setup.plant("nominal"), setup.scenario_j, cfg.dt, cfg.p, duration=2.0)
+        for name, laws in (("c", setup.lib), ("reference", setup.ref), ("skipped", skipped))
+    }
+    assert np.abs(traces["c"].q - traces["reference"].q).max() <= AGREEMENT
+    assert np.abs(traces["skipped"].q - traces["reference"].q).max() >= 1e6 * AGREEMENT
 
 
 def test_j_mismatch_integral_removes_the_steady_error(setup):
@@ -101,24 +131,28 @@ def test_j_mismatch_integral_removes_the_steady_error(setup):
     runs = run_j(setup, "mismatch")
     mpc = np.abs(joint_metrics(runs["MPC"], setup.scenario_j)["final_error_deg"])
     mpci = np.abs(joint_metrics(runs["MPC-I"], setup.scenario_j)["final_error_deg"])
-    assert mpci.max() <= 0.02
-    assert mpci.max() * 20 <= mpc.max()
+    assert mpci.max() <= 0.02  # measured 0.012
+    assert mpci.max() * 20 <= mpc.max()  # measured 206×
+
+
+#: Largest conversion error of each task law over the 3 s below, squared as (79)-(80) [rad², m²]:
+#: NIK's first-order step (69) measured 1.8e-13 and 1.9e-11 (the whole F: 1.4e-10 and 2.8e-11);
+#: the closed-form IK is exact to rounding, measured 1.3e-30 and 3.6e-31. The paper: 1e-5, 3e-5.
+CONVERSION = {"MPC-I_NIK": (2e-12, 2e-10), "MPC-I_IK": (2e-29, 4e-30)}
 
 
 def test_f_nominal_short(setup):
     c, r = run_f(setup, "nominal", duration=3.0), run_f(setup, "nominal", backend="reference", duration=3.0)
     for name in ("MPC-I_NIK", "MPC-I_IK"):
-        assert np.abs(c[name].q - r[name].q).max() <= 1e-8
+        assert np.abs(c[name].q - r[name].q).max() <= AGREEMENT  # measured 8.9e-16, 6.7e-16
         e_a, e_p = task_errors(c[name])
-        assert e_a.max() <= 1e-6 and e_p.max() <= 1e-6
+        assert e_a.max() <= 2e-8 and e_p.max() <= 2e-7  # [rad², m²]; measured 2.1e-9, 2.2e-8 (both laws)
         c_a, c_p = conversion_errors(c[name], setup.ref.fk)
-        assert c_a.max() <= 1e-5 and c_p.max() <= 3e-5  # squared, as (79)-(80)
+        assert c_a.max() <= CONVERSION[name][0] and c_p.max() <= CONVERSION[name][1]
         assert c[name].unreachable == 0 and c[name].saturated == 0
 
 
 def test_closed_loop_records_everything(setup):
-    from mpci_codegen.runtime.controllers import JointMPCI
-
     ctrl = JointMPCI(setup.lib)
     tr = run(ctrl, Plant(setup.robot, PLANTS["nominal"]), setup.scenario_j, 0.025, 5, duration=0.5)
     assert tr.law == "joint_mpci" and len(tr.t) == 21 and tr.q.shape == (21, 6) and tr.tau.shape == (20, 6)
@@ -128,7 +162,7 @@ def test_closed_loop_records_everything(setup):
 
 @pytest.mark.slow
 def test_experiments_write_metrics_figures_and_summary(tmp_path):
-    from mpci_codegen.sim.experiments import run_experiments
+    from mpci_codegen.sim.experiments import run_experiments, summary_markdown
 
     metrics = run_experiments(tmp_path, duration_j=0.5, duration_f=0.5, animation=False, log=lambda *_: None)
     names = sorted(p.name for p in tmp_path.iterdir())
@@ -145,8 +179,10 @@ def test_experiments_write_metrics_figures_and_summary(tmp_path):
         assert f"{fig}_nominal.png" in names and f"{fig}_mismatch.png" in names
     assert "metrics.json" in names and "summary.md" in names
     assert set(metrics["agreement_rad"]) == {"J/MPC", "J/MPC-I", "F/MPC-I_NIK", "F/MPC-I_IK"}
-    assert max(metrics["agreement_rad"].values()) <= 1e-8
-    assert "| MPC-I, paper | -3.00e-04 |" in (tmp_path / "summary.md").read_text()
+    assert max(metrics["agreement_rad"].values()) <= AGREEMENT  # measured 4.4e-16 to 8.9e-16
+    # the report is the one its JSON renders: the numbers of this run, not a stale file
+    written = json.loads((tmp_path / "metrics.json").read_text())
+    assert (tmp_path / "summary.md").read_text() == summary_markdown(written)
 
 
 @pytest.mark.slow
