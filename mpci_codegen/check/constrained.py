@@ -1,0 +1,208 @@
+"""The constrained MPC-I plan, in NumPy and solved by DAQP: the reference of the constrained laws.
+
+Per joint ``j`` the decision is the accelerations ``W_j = (w_j,1 … w_j,m)`` [rad/s²], the last
+held beyond ``m`` (as in ``A``). With ``θ, θ̇`` measured, the predictions over ``i = 1…p`` are
+
+    θ̂_j = I_a θ_j + I_b θ̇_j + A W_j,      θ̂̇_j = θ̇_j + V W_j,
+
+``I_a, I_b, A`` from :func:`~mpci_codegen.check.reference.stepped_prediction` and ``V`` the
+velocity the same stepping gives. The plan minimises the paper's cost (26) on the reference,
+
+    Σ_i Γθ,i² (θd_j(k+i) − θ̂_j(k+i))² + Σ_l Γw,l² w_j,l²,
+
+so that with no limit active ``w_j,1`` is ``joint_mpc``'s acceleration, subject to
+
+* ``q_min ≤ θ̂(k+i) ≤ q_max`` and ``|θ̂̇(k+i)| ≤ v_max``, ``i = 1…p``; ``|w_l| ≤ a_max``, ``l = 1…m``;
+* ``|M (w_1 + κ z⁺) + h| ≤ τ_max``: the commanded acceleration is the plan's first step plus
+  MPC-I's compensation ``κ z⁺``; ``M`` and ``h`` are Pinocchio's mass matrix and bias forces at
+  the measured state (the applied torque is RNEA at the half-step state, as in the
+  unconstrained laws, clamped to ``τ_max``).
+
+Every limit may be ``inf`` (none). The torque rows are hard; the position, velocity and
+acceleration rows are relaxed only when they cannot all hold, by an exact (L1) penalty on
+their violation: :func:`plan` first solves the hard problem, and only if DAQP finds it
+infeasible solves the penalised one, so the result is the hard optimum whenever one exists.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import daqp
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+from .reference import Reference, stepped_prediction
+
+__all__ = ["LIMIT_COLUMNS", "Plan", "ConstrainedReference", "check_limits"]
+
+#: The columns of the ``n × 5`` limits array, in order.
+LIMIT_COLUMNS = ("q_min", "q_max", "v_max", "a_max", "tau_max")
+#: Weight of the L1 penalty on a relaxed row's violation, per unit of the row [1/(rad or rad/s)].
+PENALTY = 1e6
+_INF = 1e30  # what DAQP reads as no bound
+_INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
+
+
+def check_limits(limits, n: int) -> np.ndarray:
+    """``limits`` as an ``n × 5`` float array (columns :data:`LIMIT_COLUMNS`), validated.
+
+    Raises:
+        InputError: wrong shape, NaN, ``q_min > q_max``, or a ``v_max``, ``a_max`` or
+            ``tau_max`` that is not > 0 (``inf`` means no limit).
+
+    """
+    arr = np.asarray(limits, dtype=float)
+    if arr.shape != (n, 5):
+        raise InputError(f"limits must have shape ({n}, 5) (columns {', '.join(LIMIT_COLUMNS)}), got {arr.shape}")
+    if np.isnan(arr).any():
+        j, c = np.argwhere(np.isnan(arr))[0]
+        raise InputError(f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is NaN: give a number, or inf for no limit")
+    bad = np.flatnonzero(arr[:, 0] > arr[:, 1])
+    if bad.size:
+        j = int(bad[0])
+        raise InputError(f"limits: joint {j + 1} has q_min {arr[j, 0]:g} > q_max {arr[j, 1]:g} [rad]")
+    for c in (2, 3, 4):
+        bad = np.flatnonzero(~(arr[:, c] > 0))
+        if bad.size:
+            j = int(bad[0])
+            raise InputError(
+                f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is {arr[j, c]:g}: it must be > 0 (inf for none)"
+            )
+    return arr
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The solution of one constrained plan.
+
+    Attributes:
+        W: the optimal accelerations, ``n × m`` (column ``l`` = step ``l``) [rad/s²].
+        w: the commanded acceleration ``W[:, 0] + κ z⁺`` [rad/s²].
+        relaxed: the position, velocity or acceleration rows could not all hold.
+        active: which kinds of limit are active at the optimum, of
+            ``"position"``, ``"velocity"``, ``"acceleration"``, ``"torque"``.
+        iterations: DAQP's iterations (both solves when relaxed).
+        dual: the multipliers of the rows of :meth:`ConstrainedReference.problem` (negative at
+            an active lower bound, positive at an active upper bound); ``None`` when relaxed.
+
+    """
+
+    W: np.ndarray
+    w: np.ndarray
+    relaxed: bool
+    active: frozenset
+    iterations: int
+    dual: np.ndarray | None
+
+
+class ConstrainedReference:
+    """The constrained plan of a configuration and robot (the unconstrained laws' reference inside).
+
+    Args:
+        reference: the :class:`~mpci_codegen.check.reference.Reference` of the same
+            configuration (its weights, gains and Pinocchio model).
+
+    """
+
+    def __init__(self, reference: Reference):
+        self.ref = ref = reference
+        cfg = ref.cfg
+        self.n, self.p, self.m = ref.n, cfg.p, cfg.m
+        _, i_b, a = stepped_prediction(1, self.p, self.m, cfg.dt)
+        self.A, self.I_b = a, i_b[:, 0]
+        self.V = self._velocity_rows()
+        g_theta2 = np.diag(np.square(cfg.gamma_theta))
+        self.H1 = a.T @ g_theta2 @ a + np.diag(np.square(cfg.gamma_w))  # one joint's Hessian (26), m × m
+        self._grad = -a.T @ g_theta2  # g_j = _grad @ e_j
+        k = ref.K[0, :: self.n]  # the scalar row of the reference's gain K = k ⊗ I
+        c = np.array([2.0 * i + 1.0 for i in range(1, self.p + 1)])  # (55)
+        self.kappa = float(np.sum(k * np.asarray(cfg.k_i) * c) / cfg.dt)  # κ: w_I = w + κ z⁺ [1/s³]
+
+    def _velocity_rows(self) -> np.ndarray:
+        """``V``: ``θ̂̇(k+i) − θ̇`` for a unit ``w_l``, stepped as the prediction is [s]."""
+        dt, p, m = self.ref.cfg.dt, self.p, self.m
+        v = np.zeros((p, m))
+        for col in range(m):
+            vel = 0.0
+            for i in range(p):
+                vel += dt * (1.0 if min(i, m - 1) == col else 0.0)
+                v[i, col] = vel
+        return v
+
+    def _dynamics(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        model, data = self.ref._model, self.ref._data
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        return mass, np.array(pin.nonLinearEffects(model, data, q, dq))
+
+    def problem(self, q, dq, qd_preview, z_next, limits):
+        """The QP of one step: ``(H, f, rows, lower, upper, kinds)`` over ``x = vec(W)`` (joint-major).
+
+        ``kinds`` names each row: ``"position"``, ``"velocity"``, ``"acceleration"`` or ``"torque"``.
+        """
+        n, p, m = self.n, self.p, self.m
+        lim = check_limits(limits, n)
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        theta_d = np.asarray(qd_preview, float)  # n × p
+        H = np.kron(np.eye(n), self.H1)
+        f = np.concatenate([self._grad @ (theta_d[j] - q[j] - self.I_b * dq[j]) for j in range(n)])
+        rows, lower, upper, kinds = [], [], [], []
+
+        def add(block, lo, hi, kind):
+            keep = np.isfinite(lo) | np.isfinite(hi)
+            rows.append(block[keep])
+            lower.append(lo[keep])
+            upper.append(hi[keep])
+            kinds.extend([kind] * int(keep.sum()))
+
+        for j in range(n):
+            sel = np.zeros((m, n * m))
+            sel[:, j * m : (j + 1) * m] = np.eye(m)
+            free = q[j] + self.I_b * dq[j]
+            add(self.A @ sel, lim[j, 0] - free, lim[j, 1] - free, "position")
+            add(self.V @ sel, np.full(p, -lim[j, 2] - dq[j]), np.full(p, lim[j, 2] - dq[j]), "velocity")
+            add(sel, np.full(m, -lim[j, 3]), np.full(m, lim[j, 3]), "acceleration")
+        mass, bias = self._dynamics(q, dq)
+        first = np.zeros((n, n * m))
+        first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
+        offset = bias + mass @ (self.kappa * np.asarray(z_next, float))
+        add(mass @ first, -lim[:, 4] - offset, lim[:, 4] - offset, "torque")
+        return H, f, np.vstack(rows), np.concatenate(lower), np.concatenate(upper), kinds
+
+    def plan(self, q, dq, qd_preview, z_next, limits) -> Plan:
+        """The constrained plan of one step (see the module docstring)."""
+        n, m = self.n, self.m
+        H, f, C, lo, hi, kinds = self.problem(q, dq, qd_preview, z_next, limits)
+        x, _, flag, info = daqp.solve(H, f, C, np.clip(hi, -_INF, _INF), np.clip(lo, -_INF, _INF))
+        iterations, relaxed, dual = int(info["iterations"]), False, np.array(info["lam"])
+        if flag == _INFEASIBLE:
+            x, iterations = self._relaxed(H, f, C, lo, hi, kinds, iterations)
+            relaxed, dual = True, None
+        elif flag != 1:
+            raise InputError(f"DAQP did not solve the plan (exit flag {flag})")
+        W = x[: n * m].reshape(n, m)
+        cx = C @ x[: n * m]
+        tol = 1e-9 * (1.0 + np.abs(cx))
+        active = frozenset(np.array(kinds)[(cx <= lo + tol) | (cx >= hi - tol)].tolist()) if kinds else frozenset()
+        return Plan(W, W[:, 0] + self.kappa * np.asarray(z_next, float), relaxed, active, iterations, dual)
+
+    def _relaxed(self, H, f, C, lo, hi, kinds, iterations):
+        """The L1-penalised problem: one slack ``s_r ≥ 0`` per soft row, ``ρ Σ s`` added to the cost."""
+        soft = np.array([k != "torque" for k in kinds])
+        k = int(soft.sum())
+        nx = H.shape[0]
+        S = np.zeros((C.shape[0], k))
+        S[np.flatnonzero(soft), np.arange(k)] = 1.0
+        Hx = np.zeros((nx + k, nx + k))
+        Hx[:nx, :nx] = H
+        fx = np.concatenate([f, np.full(k, PENALTY)])
+        # c W − s ≤ hi and c W + s ≥ lo on the soft rows; the torque rows as they are; s ≥ 0.
+        rows = np.vstack([np.hstack([C, -S]), np.hstack([C, S]), np.hstack([np.zeros((k, nx)), np.eye(k)])])
+        upper = np.concatenate([hi, np.full(C.shape[0], _INF), np.full(k, _INF)])
+        lower = np.concatenate([np.full(C.shape[0], -_INF), lo, np.zeros(k)])
+        x, _, flag, info = daqp.solve(Hx, fx, rows, upper, lower, eps_prox=1e-6)
+        if flag != 1:
+            raise InputError(f"the torque limits cannot hold for this state (DAQP exit flag {flag})")
+        return x[:nx], iterations + int(info["iterations"])

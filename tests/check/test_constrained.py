@@ -1,0 +1,127 @@
+"""The constrained plan's reference (NumPy + DAQP) keeps the contract of the constrained laws.
+
+With no limit active it is ``joint_mpc``'s acceleration and, with MPC-I's compensation, the
+``joint_mpci`` law; with limits it satisfies the KKT conditions of the hard problem; the
+penalised problem is solved only when the hard one is infeasible, and keeps the torque rows.
+"""
+
+import numpy as np
+import pytest
+
+from mpci_codegen.check.constrained import ConstrainedReference, check_limits
+from mpci_codegen.errors import InputError
+
+N, P = 6, 5
+
+
+@pytest.fixture(scope="module")
+def cref(ref):
+    return ConstrainedReference(ref)
+
+
+def _state(rng):
+    q = rng.uniform(-1.5, 1.5, N)
+    dq = rng.uniform(-0.5, 0.5, N)
+    preview = q[:, None] + rng.uniform(-0.15, 0.15, (N, P))
+    qd_now = q + rng.uniform(-0.02, 0.02, N)
+    z = rng.uniform(-0.01, 0.01, N)
+    return q, dq, qd_now, preview, z
+
+
+def _none():
+    lim = np.full((N, 5), np.inf)
+    lim[:, 0] = -np.inf
+    return lim
+
+
+def test_with_no_limit_the_plan_is_joint_mpc_and_the_law_joint_mpci(ref, cref):
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q, dq, qd_now, preview, z = _state(rng)
+        z_next = z + (qd_now - q) * ref.cfg.dt
+        plan = cref.plan(q, dq, preview, z_next, _none())
+        assert not plan.relaxed and plan.active == frozenset()
+        assert np.abs(ref._torque(q, dq, plan.W[:, 0]) - ref.joint_mpc(q, dq, preview)).max() <= 1e-12
+        tau, want_z = ref.joint_mpci(q, dq, qd_now, preview, z)
+        assert np.abs(ref._torque(q, dq, plan.w) - tau).max() <= 1e-12 and np.array_equal(z_next, want_z)
+
+
+def _limits(kind, q):
+    lim = _none()
+    if kind in ("position", "all"):
+        lim[:, 0], lim[:, 1] = q - 0.05, q + 0.02
+    if kind in ("velocity", "all"):
+        lim[:, 2] = 0.6
+    if kind in ("acceleration", "all"):
+        lim[:, 3] = 3.0
+    if kind in ("torque", "all"):
+        lim[:, 4] = [40.0, 40.0, 20.0, 5.0, 5.0, 5.0]
+    return lim
+
+
+@pytest.mark.parametrize("kind", ["position", "velocity", "acceleration", "torque", "all"])
+def test_limited_plans_satisfy_the_kkt_conditions(ref, cref, kind):
+    rng = np.random.default_rng(1)
+    hits = 0
+    for _ in range(20):
+        q, dq, qd_now, preview, z = _state(rng)
+        dq *= 0.2  # a state the limits can hold
+        z_next = z + (qd_now - q) * ref.cfg.dt
+        lim = _limits(kind, q)
+        plan = cref.plan(q, dq, preview, z_next, lim)
+        H, f, C, lo, hi, kinds = cref.problem(q, dq, preview, z_next, lim)
+        x, lam = plan.W.reshape(-1), plan.dual
+        assert not plan.relaxed
+        scale = 1.0 + np.abs(lo[np.isfinite(lo)]).max(initial=0) + np.abs(hi[np.isfinite(hi)]).max(initial=0)
+        cx = C @ x
+        assert np.all(cx >= lo - 1e-9 * scale) and np.all(cx <= hi + 1e-9 * scale)  # primal
+        grad = H @ x + f + C.T @ lam
+        assert np.abs(grad).max() <= 1e-9 * (1.0 + np.abs(f).max())  # stationarity
+        at_lo, at_hi = np.isclose(cx, lo, atol=1e-9 * scale), np.isclose(cx, hi, atol=1e-9 * scale)
+        assert np.all((lam <= 1e-9) | at_hi) and np.all((lam >= -1e-9) | at_lo)  # complementarity, signs
+        hits += bool(plan.active)
+    assert hits >= 5, f"limits of kind {kind} were active in only {hits} of 20 plans"
+
+
+def test_penalised_only_when_the_hard_problem_is_infeasible(ref, cref):
+    rng = np.random.default_rng(2)
+    q, dq, qd_now, preview, z = _state(rng)
+    dq[:] = 1.0  # 1 rad/s, and at most 0.05 rad/s less after one step of 2 rad/s²
+    lim = _none()
+    lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
+    plan = cref.plan(q, dq, preview, z, lim)
+    assert plan.relaxed and {"velocity", "acceleration"} <= plan.active
+    H, f, C, lo, hi, kinds = cref.problem(q, dq, preview, z, lim)
+    torque = np.array(kinds) == "torque"
+    cx = C @ plan.W.reshape(-1)
+    assert np.all(cx[torque] >= lo[torque] - 1e-9 * 100) and np.all(cx[torque] <= hi[torque] + 1e-9 * 100)
+    assert np.abs(plan.W).max() <= 2.0 + 1e-6  # the penalty keeps the relaxed rows as close as it can
+    lim[:, 2] = 1.2
+    assert not cref.plan(q, dq, preview, z, lim).relaxed
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda a: a.__setitem__((2, 0), 1.0), "limits: joint 3 has q_min 1 > q_max 0.5 [rad]"),
+        (lambda a: a.__setitem__((0, 2), -1.0), "limits: v_max of joint 1 is -1: it must be > 0 (inf for none)"),
+        (lambda a: a.__setitem__((4, 4), 0.0), "limits: tau_max of joint 5 is 0: it must be > 0 (inf for none)"),
+        (
+            lambda a: a.__setitem__((1, 3), np.nan),
+            "limits: a_max of joint 2 is NaN: give a number, or inf for no limit",
+        ),
+    ],
+)
+def test_bad_limits_are_refused_with_the_projects_message(change, message):
+    lim = np.tile([-1.0, 0.5, 1.0, 5.0, 10.0], (N, 1))
+    change(lim)
+    with pytest.raises(InputError) as err:
+        check_limits(lim, N)
+    assert str(err.value) == message
+
+
+def test_limits_of_the_wrong_shape():
+    with pytest.raises(
+        InputError, match=r"limits must have shape \(6, 5\) \(columns q_min, q_max, v_max, a_max, tau_max\)"
+    ):
+        check_limits(np.zeros((5, 6)), N)
