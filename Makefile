@@ -43,6 +43,7 @@ check:
 ## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
 experiments: $(STAMP)
 	$(PY) -m mpci_codegen.sim.experiments --out results
+	$(PY) -m mpci_codegen.sim.constrained_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md

@@ -40,7 +40,7 @@ from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
-from . import experiments, soak
+from . import constrained_study, experiments, soak
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -118,6 +118,7 @@ _METRICS = "results/metrics.json"
 _BENCH = "results/bench.json"
 _SOAK = "results/soak.json"
 _FIRMWARE = "results/firmware.json"
+_CONSTRAINED = "results/constrained_study.json"
 _VERIFY = ("results/verify_ur5.json", "results/verify_ur5_f32.json")
 
 #: Every rendered table of README.md and docs/*.md.
@@ -138,6 +139,8 @@ TABLES: tuple[Table, ...] = (
     Table("docs/performance.md", "bench.scaling", bench.scaling_table, _BENCH),
     Table("docs/results.md", "verify", verify.markdown, _VERIFY),
     Table("docs/firmware.md", "firmware.sizes", firmware.markdown, _FIRMWARE),
+    Table("docs/constrained.md", "constrained.designs", constrained_study.table, _CONSTRAINED),
+    Table("docs/constrained.md", "constrained.beta", constrained_study.beta_table, _CONSTRAINED),
     Table("docs/config.md", "config.ur5", shipped_config, None),
     Table("docs/c-api.md", "laws.functions", laws_table, None),
     Table("docs/c-api.md", "status.codes", _status, None),

@@ -20,8 +20,10 @@ so that with no limit active ``w_j,1`` is ``joint_mpc``'s acceleration, subject 
 
 Every limit may be ``inf`` (none). The torque rows are hard; the position, velocity and
 acceleration rows are relaxed only when they cannot all hold, by an exact (L1) penalty on
-their violation: :func:`plan` first solves the hard problem, and only if DAQP finds it
-infeasible solves the penalised one, so the result is the hard optimum whenever one exists.
+their violation (with a tiny quadratic weight besides, :data:`SLACK_WEIGHT`, that keeps the
+problem strictly convex): :meth:`ConstrainedReference.plan` first solves the hard problem
+with DAQP, and only if DAQP finds it infeasible solves the penalised one with quadprog, so
+the result is the hard optimum whenever one exists.
 """
 
 from __future__ import annotations
@@ -31,16 +33,19 @@ from dataclasses import dataclass
 import daqp
 import numpy as np
 import pinocchio as pin
+import quadprog
 
 from ..errors import InputError
 from .reference import Reference, stepped_prediction
 
-__all__ = ["LIMIT_COLUMNS", "Plan", "ConstrainedReference", "check_limits"]
+__all__ = ["LIMIT_COLUMNS", "QP", "Plan", "ConstrainedReference", "check_limits"]
 
 #: The columns of the ``n × 5`` limits array, in order.
 LIMIT_COLUMNS = ("q_min", "q_max", "v_max", "a_max", "tau_max")
 #: Weight of the L1 penalty on a relaxed row's violation, per unit of the row [1/(rad or rad/s)].
 PENALTY = 1e6
+#: A quadratic weight on the violations besides, so that the penalised Hessian is definite.
+SLACK_WEIGHT = 1e-6
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
 
@@ -74,6 +79,30 @@ def check_limits(limits, n: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class QP:
+    """One step's problem: minimise ``½ xᵀHx + fᵀx`` subject to ``lower ≤ C x ≤ upper``, ``x = vec(W)``.
+
+    ``x`` is joint-major (``x[j*m + l] = w_j,l+1``). ``kinds`` names each row
+    (``"position"``, ``"velocity"``, ``"acceleration"``, ``"torque"``) and ``joints`` the joint
+    it limits (for a torque row, the joint whose torque it is).
+    """
+
+    H: np.ndarray
+    f: np.ndarray
+    C: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    kinds: np.ndarray
+    joints: np.ndarray
+
+    def at_bounds(self, x: np.ndarray, rel: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+        """Rows at their lower and at their upper bound at ``x`` (within ``rel`` relative)."""
+        cx = self.C @ x
+        tol = rel * (1.0 + np.abs(cx))
+        return cx <= self.lower + tol, cx >= self.upper - tol
+
+
+@dataclass(frozen=True)
 class Plan:
     """The solution of one constrained plan.
 
@@ -83,7 +112,9 @@ class Plan:
         relaxed: the position, velocity or acceleration rows could not all hold.
         active: which kinds of limit are active at the optimum, of
             ``"position"``, ``"velocity"``, ``"acceleration"``, ``"torque"``.
-        iterations: DAQP's iterations (both solves when relaxed).
+        iterations: DAQP's iterations on the hard problem.
+        limited: per joint, whether one of its position, velocity or acceleration rows is active.
+        torque_side: per joint, +1 (-1) where its torque is at the upper (lower) limit, else 0.
         dual: the multipliers of the rows of :meth:`ConstrainedReference.problem` (negative at
             an active lower bound, positive at an active upper bound); ``None`` when relaxed.
 
@@ -94,6 +125,8 @@ class Plan:
     relaxed: bool
     active: frozenset
     iterations: int
+    limited: np.ndarray
+    torque_side: np.ndarray
     dual: np.ndarray | None
 
 
@@ -137,72 +170,88 @@ class ConstrainedReference:
         mass = np.triu(mass) + np.triu(mass, 1).T
         return mass, np.array(pin.nonLinearEffects(model, data, q, dq))
 
-    def problem(self, q, dq, qd_preview, z_next, limits):
-        """The QP of one step: ``(H, f, rows, lower, upper, kinds)`` over ``x = vec(W)`` (joint-major).
-
-        ``kinds`` names each row: ``"position"``, ``"velocity"``, ``"acceleration"`` or ``"torque"``.
-        """
+    def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
+        """The QP of one step (see :class:`QP`)."""
         n, p, m = self.n, self.p, self.m
         lim = check_limits(limits, n)
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         theta_d = np.asarray(qd_preview, float)  # n × p
         H = np.kron(np.eye(n), self.H1)
         f = np.concatenate([self._grad @ (theta_d[j] - q[j] - self.I_b * dq[j]) for j in range(n)])
-        rows, lower, upper, kinds = [], [], [], []
+        rows, lower, upper, kinds, joints = [], [], [], [], []
 
-        def add(block, lo, hi, kind):
+        def add(block, lo, hi, kind, joint):
             keep = np.isfinite(lo) | np.isfinite(hi)
             rows.append(block[keep])
             lower.append(lo[keep])
             upper.append(hi[keep])
             kinds.extend([kind] * int(keep.sum()))
+            joints.extend(np.broadcast_to(joint, keep.shape)[keep].tolist())
 
         for j in range(n):
             sel = np.zeros((m, n * m))
             sel[:, j * m : (j + 1) * m] = np.eye(m)
             free = q[j] + self.I_b * dq[j]
-            add(self.A @ sel, lim[j, 0] - free, lim[j, 1] - free, "position")
-            add(self.V @ sel, np.full(p, -lim[j, 2] - dq[j]), np.full(p, lim[j, 2] - dq[j]), "velocity")
-            add(sel, np.full(m, -lim[j, 3]), np.full(m, lim[j, 3]), "acceleration")
+            add(self.A @ sel, lim[j, 0] - free, lim[j, 1] - free, "position", j)
+            add(self.V @ sel, np.full(p, -lim[j, 2] - dq[j]), np.full(p, lim[j, 2] - dq[j]), "velocity", j)
+            add(sel, np.full(m, -lim[j, 3]), np.full(m, lim[j, 3]), "acceleration", j)
         mass, bias = self._dynamics(q, dq)
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
         offset = bias + mass @ (self.kappa * np.asarray(z_next, float))
-        add(mass @ first, -lim[:, 4] - offset, lim[:, 4] - offset, "torque")
-        return H, f, np.vstack(rows), np.concatenate(lower), np.concatenate(upper), kinds
+        add(mass @ first, -lim[:, 4] - offset, lim[:, 4] - offset, "torque", np.arange(n))
+        kinds_, joints_ = np.array(kinds, dtype=str), np.array(joints, dtype=int)
+        return QP(H, f, np.vstack(rows), np.concatenate(lower), np.concatenate(upper), kinds_, joints_)
 
     def plan(self, q, dq, qd_preview, z_next, limits) -> Plan:
         """The constrained plan of one step (see the module docstring)."""
         n, m = self.n, self.m
-        H, f, C, lo, hi, kinds = self.problem(q, dq, qd_preview, z_next, limits)
-        x, _, flag, info = daqp.solve(H, f, C, np.clip(hi, -_INF, _INF), np.clip(lo, -_INF, _INF))
+        qp = self.problem(q, dq, qd_preview, z_next, limits)
+        lo, hi = np.clip(qp.lower, -_INF, _INF), np.clip(qp.upper, -_INF, _INF)
+        x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo)
         iterations, relaxed, dual = int(info["iterations"]), False, np.array(info["lam"])
         if flag == _INFEASIBLE:
-            x, iterations = self._relaxed(H, f, C, lo, hi, kinds, iterations)
+            x, iterations = self._relaxed(qp, iterations)
             relaxed, dual = True, None
         elif flag != 1:
             raise InputError(f"DAQP did not solve the plan (exit flag {flag})")
-        W = x[: n * m].reshape(n, m)
-        cx = C @ x[: n * m]
-        tol = 1e-9 * (1.0 + np.abs(cx))
-        active = frozenset(np.array(kinds)[(cx <= lo + tol) | (cx >= hi - tol)].tolist()) if kinds else frozenset()
-        return Plan(W, W[:, 0] + self.kappa * np.asarray(z_next, float), relaxed, active, iterations, dual)
+        x = x[: n * m]
+        at_lo, at_hi = qp.at_bounds(x)
+        hit = at_lo | at_hi
+        torque = qp.kinds == "torque"
+        limited = np.zeros(n, bool)
+        limited[qp.joints[hit & ~torque]] = True
+        side = np.zeros(n)
+        side[qp.joints[at_hi & torque]] = 1.0
+        side[qp.joints[at_lo & torque]] = -1.0
+        W = x.reshape(n, m)
+        w = W[:, 0] + self.kappa * np.asarray(z_next, float)
+        return Plan(W, w, relaxed, frozenset(qp.kinds[hit].tolist()), iterations, limited, side, dual)
 
-    def _relaxed(self, H, f, C, lo, hi, kinds, iterations):
-        """The L1-penalised problem: one slack ``s_r ≥ 0`` per soft row, ``ρ Σ s`` added to the cost."""
-        soft = np.array([k != "torque" for k in kinds])
+    def _relaxed(self, qp: QP, iterations: int):
+        """The L1-penalised problem, one slack ``s_r ≥ 0`` per soft row, solved by quadprog.
+
+        ``min ½ WᵀHW + fᵀW + ρ Σ s + ½ε‖s‖²`` subject to ``lo − s ≤ C W ≤ hi + s`` on the soft
+        rows, the torque rows as they are, and ``s ≥ 0`` (``ρ`` = :data:`PENALTY`, ``ε`` =
+        :data:`SLACK_WEIGHT`). quadprog's dual method (Goldfarb–Idnani) starts from the
+        unconstrained optimum and needs no feasible start.
+        """
+        H, f, C, lo, hi = qp.H, qp.f, qp.C, qp.lower, qp.upper
+        soft = qp.kinds != "torque"
         k = int(soft.sum())
         nx = H.shape[0]
         S = np.zeros((C.shape[0], k))
         S[np.flatnonzero(soft), np.arange(k)] = 1.0
-        Hx = np.zeros((nx + k, nx + k))
-        Hx[:nx, :nx] = H
-        fx = np.concatenate([f, np.full(k, PENALTY)])
-        # c W − s ≤ hi and c W + s ≥ lo on the soft rows; the torque rows as they are; s ≥ 0.
-        rows = np.vstack([np.hstack([C, -S]), np.hstack([C, S]), np.hstack([np.zeros((k, nx)), np.eye(k)])])
-        upper = np.concatenate([hi, np.full(C.shape[0], _INF), np.full(k, _INF)])
-        lower = np.concatenate([np.full(C.shape[0], -_INF), lo, np.zeros(k)])
-        x, _, flag, info = daqp.solve(Hx, fx, rows, upper, lower, eps_prox=1e-6)
-        if flag != 1:
-            raise InputError(f"the torque limits cannot hold for this state (DAQP exit flag {flag})")
-        return x[:nx], iterations + int(info["iterations"])
+        G = np.zeros((nx + k, nx + k))
+        G[:nx, :nx] = H
+        G[nx:, nx:] = SLACK_WEIGHT * np.eye(k)
+        a = -np.concatenate([f, np.full(k, PENALTY)])
+        rows, bounds = [], []  # quadprog: rows · x >= bound
+        up, down = np.isfinite(hi), np.isfinite(lo)
+        rows += [-np.hstack([C, -S])[up], np.hstack([C, S])[down], np.hstack([np.zeros((k, nx)), np.eye(k)])]
+        bounds += [-hi[up], lo[down], np.zeros(k)]
+        try:
+            x = quadprog.solve_qp(G, a, np.vstack(rows).T, np.concatenate(bounds), 0)[0]
+        except ValueError as exc:  # quadprog: "constraints are inconsistent, no solution"
+            raise InputError(f"the torque limits cannot hold for this state ({exc})") from exc
+        return x[:nx], iterations

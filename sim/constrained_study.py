@@ -1,0 +1,270 @@
+"""How the integral of MPC-I should evolve while limits shape the plan: three designs, simulated.
+
+The constrained plan (:mod:`mpci_codegen.check.constrained`, NumPy + DAQP) keeps MPC-I's
+compensation ``κ z⁺`` outside the plan: the commanded acceleration is ``w_1 + κ z⁺``. With no
+limit active the law is MPC-I, ``z⁺ = z + (θd − θ)Δt``. Where a limit shapes joint ``j``'s plan
+the reference error ``θd − θ`` no longer says what the model got wrong (the arm is held back on
+purpose), so three rules for ``z⁺_j`` are compared on the plants and scenarios below:
+
+* ``integral``: MPC-I's integral of ``θd − θ`` regardless;
+* ``freeze``: ``z⁺_j = z_j`` while joint ``j``'s plan was limited at the last step;
+* ``prediction``: while it was limited, integrate the one-step prediction error
+  ``e_j = θ̂_j(k|k−1) − θ_j(k)`` (where the plan said the joint would be, ``θ + Δtθ̇ + Δt²/2 w_1``
+  of the last step, minus where it is) with the gain ``β·2/(κΔt²)``: an acceleration
+  disturbance ``d`` gives ``e = −Δt²/2 (κz + d)``, so ``κz⁺ = (1−β)κz − βd`` converges to
+  ``−d`` and the plan's motion is the arm's. ``β`` = :data:`BETA` unless given (the study
+  also sweeps it).
+
+In every design the integral is frozen where the joint's torque is at its limit and the
+step would push it further (conditional integration, as in the unconstrained laws).
+
+``python -m mpci_codegen.sim.constrained_study --out results`` writes
+``results/constrained_study.json``; :func:`table` renders it. This is a design study in
+NumPy: the generated C of the constrained laws does not exist yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.config import default_config
+from mpci_codegen.model.robot import robot_for
+
+from .plant import MISMATCH, NOMINAL, Mismatch, Plant
+from .scenarios import JointScenario, scenario_j
+
+__all__ = ["DESIGNS", "BETA", "BETAS", "ConstrainedMPCI", "run", "study", "table", "beta_table", "main"]
+
+DESIGNS = ("integral", "freeze", "prediction")
+#: The prediction design's tracking rate per control period (0 < β ≤ 1), chosen by the sweep.
+BETA = 0.2
+#: The rates the study sweeps for the prediction design.
+BETAS = (0.1, 0.2, 0.5, 1.0)
+#: The mismatch plant with the 1 kg payload of the constrained scenarios (else as MISMATCH).
+HEAVY = Mismatch(payload_mass=1.0, payload_offset=(0.0, 0.0, 0.05), mass_scale=1.1, damping=0.5)
+PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH, "mismatch 1 kg": HEAVY}
+
+
+class ConstrainedMPCI:
+    """MPC-I over the constrained plan, with one of :data:`DESIGNS` for its integral."""
+
+    def __init__(self, cref: ConstrainedReference, limits: np.ndarray, design: str, beta: float = BETA):
+        if design not in DESIGNS:
+            raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
+        self.cref, self.limits, self.design, self.beta = cref, np.asarray(limits, float), design, beta
+        self.ref = cref.ref
+        self.dt = self.ref.cfg.dt
+        self.reset()
+
+    def reset(self) -> None:
+        """``z = 0``, no previous plan."""
+        n = self.cref.n
+        self.z = np.zeros(n)
+        self._predicted = None  # θ̂(k|k−1) of the last plan's first step
+        self._limited = np.zeros(n, bool)
+        self._side = np.zeros(n)
+        self.plan = None
+
+    def _z_next(self, q, qd_now) -> np.ndarray:
+        z_ref = self.z + (qd_now - q) * self.dt  # MPC-I, Algorithm 1 line 7
+        if self.design == "integral" or self._predicted is None:
+            z_next = z_ref
+        elif self.design == "freeze":
+            z_next = np.where(self._limited, self.z, z_ref)
+        else:
+            gain = self.beta * 2.0 / (self.cref.kappa * self.dt**2)
+            z_next = np.where(self._limited, self.z + gain * (self._predicted - q), z_ref)
+        push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
+        return np.where(push, self.z, z_next)
+
+    def step(self, q, dq, qd_now, preview) -> np.ndarray:
+        """Torque [N·m], clamped to ``τ_max``."""
+        z_next = self._z_next(q, qd_now)
+        plan = self.cref.plan(q, dq, preview, z_next, self.limits)
+        tau = self.ref._torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
+        tau_max = self.limits[:, 4]
+        self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
+        tau = np.clip(tau, -tau_max, tau_max)
+        self._predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
+        self._limited = plan.limited
+        self.z, self.plan = z_next, plan
+        return tau
+
+
+@dataclass(frozen=True)
+class StepScenario:
+    """``θd`` jumps by ``jump`` [rad] on every joint at ``at`` [s] from Scenario J's start."""
+
+    name: str
+    theta_init: np.ndarray
+    jump: float
+    at_time: float
+    horizon: float
+
+    def at(self, t: float) -> np.ndarray:
+        """Desired joint vector at ``t`` [s]."""
+        return self.theta_init + (self.jump if t >= self.at_time else 0.0)
+
+    def preview(self, t: float, dt: float, p: int) -> np.ndarray:
+        """``θd(t + iΔt)``, ``i = 1…p``."""
+        return np.column_stack([self.at(t + (i + 1) * dt) for i in range(p)])
+
+    @property
+    def start(self) -> np.ndarray:
+        """Where the arm starts, at rest."""
+        return self.theta_init
+
+
+#: The joint stop: wrist 1 (joint 4) limited to 0.3 rad above its start, its reference 0.2 rad beyond.
+STOP_JOINT, STOP_MARGIN, STOP_BEYOND = 3, 0.3, 0.2
+
+
+def scenarios() -> dict:
+    """The study's scenarios, 10 s each, from Scenario J's start.
+
+    *fast J*: Scenario J's motion in 1.5 s; *step*: 0.3 rad on every joint at 0.5 s; *joint
+    stop*: wrist 1 moved in 1.5 s to :data:`STOP_BEYOND` beyond its ``q_max`` (the others still).
+    """
+    j = scenario_j()
+    stop_end = j.theta_init.copy()
+    stop_end[STOP_JOINT] += STOP_MARGIN + STOP_BEYOND
+    return {
+        "fast J": JointScenario("fast J", j.theta_init, j.theta_end, duration=1.5, horizon=10.0),
+        "step": StepScenario("step", j.theta_init, 0.3, 0.5, 10.0),
+        "joint stop": JointScenario("joint stop", j.theta_init, stop_end, duration=1.5, horizon=10.0),
+    }
+
+
+def _limits(ref: Reference, scenario: str = "fast J") -> np.ndarray:
+    """The limits of a scenario: URDF positions and torques, ``v_max`` 1.0 rad/s, ``a_max`` 8 rad/s².
+
+    For the joint stop, wrist 1's ``q_max`` is :data:`STOP_MARGIN` above its start.
+    """
+    s = ref.safety
+    lim = np.column_stack([s.q_min, s.q_max, np.full(ref.n, 1.0), np.full(ref.n, 8.0), s.tau_max])
+    if scenario == "joint stop":
+        lim[STOP_JOINT, 1] = scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN
+    return lim
+
+
+def run(ctrl: ConstrainedMPCI, plant: Plant, scenario, duration: float) -> dict:
+    """One closed loop: the controller on the plant along the scenario; the figures of the study."""
+    dt, p = ctrl.dt, ctrl.ref.p
+    steps = int(round(duration / dt))
+    plant.reset(scenario.start)
+    ctrl.reset()
+    dq_max, tau_over, limited_steps, relaxed, beyond = 0.0, 0.0, 0, 0, 0.0
+    q_min, q_max = ctrl.limits[:, 0], ctrl.limits[:, 1]
+    for k in range(steps):
+        t = k * dt
+        q, dq = plant.measure()
+        tau = ctrl.step(q, dq, scenario.at(t), scenario.preview(t, dt, p))
+        limited_steps += bool(ctrl.plan.limited.any())
+        relaxed += ctrl.plan.relaxed
+        tau_over = max(tau_over, float(np.max(np.abs(tau) / ctrl.limits[:, 4])))
+        plant.apply(tau, dt)
+        q_now, dq_now = plant.state()
+        dq_max = max(dq_max, float(np.abs(dq_now).max()))
+        beyond = max(beyond, float(np.max(np.maximum(q_now - q_max, q_min - q_now))))
+    q, _ = plant.state()
+    error = np.degrees(q - np.clip(scenario.at(duration), q_min, q_max))  # against the reachable target
+    return {
+        "final_error_deg": float(np.abs(error).max()),
+        "position_beyond_limit_deg": float(np.degrees(max(beyond, 0.0))),
+        "max_velocity": dq_max,
+        "velocity_overshoot_pct": 100.0 * (dq_max / float(ctrl.limits[:, 2].max()) - 1.0),
+        "limited_steps": limited_steps,
+        "relaxed_steps": relaxed,
+        "max_torque_ratio": tau_over,
+        "final_abs_kappa_z": float(np.abs(ctrl.cref.kappa * ctrl.z).max()),
+    }
+
+
+def study() -> dict:
+    """Every design on every plant and scenario: ``{scenario: {plant: {design: figures}}}``."""
+    cfg = default_config()
+    robot = robot_for(cfg)
+    ref = Reference(robot, cfg)
+    cref = ConstrainedReference(ref)
+    out: dict = {"beta": BETA, "limits": {"v_max": 1.0, "a_max": 8.0}, "runs": {}, "beta_sweep": {}}
+    for sname, scenario in scenarios().items():
+        limits = _limits(ref, sname)
+        for pname, mismatch in PLANTS.items():
+            for design in DESIGNS:
+                t0 = time.perf_counter()
+                fig = run(ConstrainedMPCI(cref, limits, design), Plant(robot, mismatch), scenario, scenario.horizon)
+                fig["wall_s"] = time.perf_counter() - t0
+                out["runs"].setdefault(sname, {}).setdefault(pname, {})[design] = fig
+        for beta in BETAS:
+            ctrl = ConstrainedMPCI(cref, limits, "prediction", beta)
+            out["beta_sweep"].setdefault(sname, {})[repr(beta)] = run(
+                ctrl, Plant(robot, HEAVY), scenario, scenario.horizon
+            )
+    return out
+
+
+#: The scenarios in the order the tables list them (the JSON keeps its keys sorted).
+SCENARIOS = ("fast J", "step", "joint stop")
+
+
+def _ordered(keys, order: tuple) -> list:
+    return [k for k in order if k in keys] + sorted(set(keys) - set(order))
+
+
+def table(data: dict) -> str:
+    """The study as a Markdown table: per scenario, plant and design, the error 10 s after the start.
+
+    The final error is against the reachable target (the reference clipped to the position
+    limits); ``speed over v_max`` is the largest sampled joint speed above ``v_max`` in percent
+    of it (negative: it stayed below); ``beyond q_max`` the largest position past a limit.
+    """
+    head = (
+        "| scenario | plant | design | final error [deg] | speed over v_max [%] | beyond q_max [deg] | limited steps |"
+    )
+    lines = [head, "|---|---|---|---:|---:|---:|---:|"]
+    for sname in _ordered(data["runs"], SCENARIOS):
+        plants = data["runs"][sname]
+        for pname in _ordered(plants, tuple(PLANTS)):
+            designs = plants[pname]
+            for design in DESIGNS:
+                f = designs[design]
+                figures = f"{f['final_error_deg']:.3g} | {f['velocity_overshoot_pct']:.2f}"
+                figures += f" | {f['position_beyond_limit_deg']:.3f} | {f['limited_steps']}"
+                lines.append(f"| {sname} | {pname} | {design} | {figures} |")
+    return "\n".join(lines) + "\n"
+
+
+def beta_table(data: dict) -> str:
+    """The prediction design's rate ``β`` against the error and the velocity overshoot, 1 kg mismatch."""
+    lines = ["| scenario | β | final error [deg] | speed over v_max [%] |", "|---|---:|---:|---:|"]
+    for sname in _ordered(data["beta_sweep"], SCENARIOS):
+        betas = data["beta_sweep"][sname]
+        for beta in sorted(betas, key=float):
+            f = betas[beta]
+            lines.append(f"| {sname} | {beta} | {f['final_error_deg']:.3g} | {f['velocity_overshoot_pct']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mpci_codegen.sim.constrained_study [--out results]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.constrained_study")
+    parser.add_argument("--out", default="results")
+    args = parser.parse_args(argv)
+    data = study()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "constrained_study.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    print(table(data) + "\n" + beta_table(data))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

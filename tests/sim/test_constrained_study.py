@@ -1,0 +1,62 @@
+"""The integral designs of the constrained plan, on the plant (the design study of sim/constrained_study.py)."""
+
+import numpy as np
+import pytest
+from mpci_codegen.sim import constrained_study as cs
+from mpci_codegen.sim.plant import Plant
+
+from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.runtime.controllers import JointMPCI
+
+
+@pytest.fixture(scope="module")
+def cref(ref):
+    return ConstrainedReference(ref)
+
+
+def _no_limits(n):
+    lim = np.full((n, 5), np.inf)
+    lim[:, 0] = -np.inf
+    return lim
+
+
+@pytest.mark.parametrize("design", cs.DESIGNS)
+def test_with_no_limit_every_design_is_mpci(ref, cref, design):
+    rng = np.random.default_rng(3)
+    ctrl, mpci = cs.ConstrainedMPCI(cref, _no_limits(ref.n), design), JointMPCI(ref)
+    ctrl.reset()
+    mpci.reset()
+    for _ in range(10):
+        q = rng.uniform(-1, 1, ref.n)
+        dq, qd_now = rng.uniform(-0.5, 0.5, ref.n), q + rng.uniform(-0.02, 0.02, ref.n)
+        preview = q[:, None] + rng.uniform(-0.1, 0.1, (ref.n, ref.p))
+        assert np.abs(ctrl.step(q, dq, qd_now, preview) - mpci.step(q, dq, qd_now, preview)).max() <= 1e-12
+        assert np.abs(ctrl.z - mpci.z).max() <= 1e-15
+
+
+@pytest.mark.slow
+def test_step_on_the_heavy_plant_prediction_is_offset_free_and_freeze_deadlocks(ref, cref, ur5):
+    scenario = cs.scenarios()["step"]
+    limits = cs._limits(ref)
+    got = {
+        design: cs.run(cs.ConstrainedMPCI(cref, limits, design), Plant(ur5, cs.HEAVY), scenario, 10.0)
+        for design in ("freeze", "prediction")
+    }
+    assert got["prediction"]["final_error_deg"] <= 0.01  # measured 0.0012
+    assert got["prediction"]["velocity_overshoot_pct"] <= 6.0  # measured 4.6
+    assert got["freeze"]["final_error_deg"] >= 1.0  # measured 8.95: the plan stays at its limit
+    assert got["freeze"]["limited_steps"] > 300  # measured 395 of 400
+
+
+@pytest.mark.slow
+def test_joint_stop_integral_diverges_and_prediction_stops_at_the_limit(ref, cref, ur5):
+    scenario = cs.scenarios()["joint stop"]
+    limits = cs._limits(ref, "joint stop")
+    assert limits[cs.STOP_JOINT, 1] == pytest.approx(scenario.start[cs.STOP_JOINT] + cs.STOP_MARGIN)
+    got = {
+        design: cs.run(cs.ConstrainedMPCI(cref, limits, design), Plant(ur5, cs.NOMINAL), scenario, 10.0)
+        for design in ("integral", "prediction")
+    }
+    assert got["prediction"]["final_error_deg"] <= 0.01  # measured 2.6e-8, against the stop
+    assert got["prediction"]["position_beyond_limit_deg"] <= 0.05  # measured 0.001
+    assert got["integral"]["position_beyond_limit_deg"] >= 10.0  # measured 450: wound up past the stop
