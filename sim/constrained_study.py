@@ -13,7 +13,10 @@ purpose), so three rules for ``z⁺_j`` are compared on the plants and scenarios
   of the last step, minus where it is) with the gain ``β·2/(κΔt²)``: an acceleration
   disturbance ``d`` gives ``e = −Δt²/2 (κz + d)``, so ``κz⁺ = (1−β)κz − βd`` converges to
   ``−d`` and the plan's motion is the arm's. ``β`` = :data:`BETA` unless given (the study
-  also sweeps it).
+  also sweeps it);
+* ``observer``: estimate ``d`` at every step from the same prediction error
+  (``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)``, ``γ`` = :data:`GAMMA`) and, while limited, set
+  ``z⁺_j = −d̂_j/κ`` at once instead of converging to it.
 
 In every design the integral is frozen where the joint's torque is at its limit and the
 step would push it further (conditional integration, as in the unconstrained laws).
@@ -43,7 +46,9 @@ from .scenarios import JointScenario, scenario_j
 
 __all__ = ["DESIGNS", "BETA", "BETAS", "ConstrainedMPCI", "run", "study", "table", "beta_table", "main"]
 
-DESIGNS = ("integral", "freeze", "prediction")
+DESIGNS = ("integral", "freeze", "prediction", "observer")
+#: The observer design's filter rate per control period.
+GAMMA = 0.2
 #: The prediction design's tracking rate per control period (0 < β ≤ 1), chosen by the sweep.
 BETA = 0.2
 #: The rates the study sweeps for the prediction design.
@@ -71,6 +76,7 @@ class ConstrainedMPCI:
         self._predicted = None  # θ̂(k|k−1) of the last plan's first step
         self._limited = np.zeros(n, bool)
         self._side = np.zeros(n)
+        self._d_hat = np.zeros(n)  # the observer's acceleration disturbance [rad/s²]
         self.plan = None
 
     def _z_next(self, q, qd_now) -> np.ndarray:
@@ -79,6 +85,11 @@ class ConstrainedMPCI:
             z_next = z_ref
         elif self.design == "freeze":
             z_next = np.where(self._limited, self.z, z_ref)
+        elif self.design == "observer":
+            kappa = self.cref.kappa
+            measured = -2.0 * (self._predicted - q) / self.dt**2 - kappa * self.z  # d of the last period
+            self._d_hat = (1.0 - GAMMA) * self._d_hat + GAMMA * measured
+            z_next = np.where(self._limited, -self._d_hat / kappa, z_ref)
         else:
             gain = self.beta * 2.0 / (self.cref.kappa * self.dt**2)
             z_next = np.where(self._limited, self.z + gain * (self._predicted - q), z_ref)
