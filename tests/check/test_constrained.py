@@ -69,7 +69,8 @@ def test_limited_plans_satisfy_the_kkt_conditions(ref, cref, kind):
         z_next = z + (qd_now - q) * ref.cfg.dt
         lim = _limits(kind, q)
         plan = cref.plan(q, dq, preview, z_next, lim)
-        H, f, C, lo, hi, kinds = cref.problem(q, dq, preview, z_next, lim)
+        qp = cref.problem(q, dq, preview, z_next, lim)
+        H, f, C, lo, hi = qp.H, qp.f, qp.C, qp.lower, qp.upper
         x, lam = plan.W.reshape(-1), plan.dual
         assert not plan.relaxed
         scale = 1.0 + np.abs(lo[np.isfinite(lo)]).max(initial=0) + np.abs(hi[np.isfinite(hi)]).max(initial=0)
@@ -91,9 +92,9 @@ def test_penalised_only_when_the_hard_problem_is_infeasible(ref, cref):
     lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
     plan = cref.plan(q, dq, preview, z, lim)
     assert plan.relaxed and {"velocity", "acceleration"} <= plan.active
-    H, f, C, lo, hi, kinds = cref.problem(q, dq, preview, z, lim)
-    torque = np.array(kinds) == "torque"
-    cx = C @ plan.W.reshape(-1)
+    qp = cref.problem(q, dq, preview, z, lim)
+    lo, hi, torque = qp.lower, qp.upper, qp.kinds == "torque"
+    cx = qp.C @ plan.W.reshape(-1)
     assert np.all(cx[torque] >= lo[torque] - 1e-9 * 100) and np.all(cx[torque] <= hi[torque] + 1e-9 * 100)
     assert np.abs(plan.W).max() <= 2.0 + 1e-6  # the penalty keeps the relaxed rows as close as it can
     lim[:, 2] = 1.2
