@@ -1,12 +1,13 @@
 """Controller configuration: a TOML file read into a frozen, validated dataclass.
 
-The file has five tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
+The file has six tables (see ``mpci_codegen/configs/ur5.toml``, the paper's Section
 IV-A values)::
 
     [robot]       name = "ur5"  (or urdf = "arm.urdf"),  frame = "tool0"
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step
     [task]        damping = 1e-4
     [safety]      torque_limit = "urdf", anti_windup = true, joint_limits = "urdf", pose_tolerance
+    [limits]      v_max = "urdf", a_max = "none"   (of the constrained plan)
     [output]      prefix = "mpci_ur5",  laws = [...]
 
 Every value is checked when the dataclass is built; a bad one raises
@@ -54,6 +55,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "joint_limits": "joint_limits",
         "pose_tolerance": "pose_tolerance",
     },
+    "limits": {"v_max": "v_max", "a_max": "a_max"},
     "output": {"prefix": "prefix", "laws": "laws", "precision": "precision"},
 }
 
@@ -87,6 +89,9 @@ class ControllerConfig:
             ``"none"``: do not check.
         pose_tolerance: accepted deviation of a desired pose from a rigid transform
             (``None``: 1e-6 for double, 1e-5 for float).
+        v_max: the constrained plan's speed limits: ``"urdf"`` (the URDF velocity limits,
+            default), ``"none"``, one number for every joint or n values > 0 [rad/s].
+        a_max: its acceleration limits: ``"none"`` (default), one number or n values > 0 [rad/s²].
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
         laws: the functions to emit, from :data:`~mpci_codegen.laws.LAW_NAMES` (default all).
         precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``;
@@ -110,6 +115,8 @@ class ControllerConfig:
     anti_windup: bool = True
     joint_limits: str = "urdf"
     pose_tolerance: float | None = None
+    v_max: str | float | tuple[float, ...] = "urdf"
+    a_max: str | float | tuple[float, ...] = "none"
     prefix: str = field(default="")
     laws: tuple[str, ...] = LAW_NAMES
     precision: str = "double"
@@ -151,6 +158,8 @@ class ControllerConfig:
             raise ConfigError(f["damping"], f"must be a finite number > 0, got {lam!r}")
         object.__setattr__(self, "damping", float(lam))
         self._check_safety()
+        for attr, words in (("v_max", ("urdf", "none")), ("a_max", ("none",))):
+            object.__setattr__(self, attr, _limit(f[attr], getattr(self, attr), words))
         laws = self.laws
         if not isinstance(laws, (list, tuple)) or not laws or any(law not in LAW_NAMES for law in laws):
             raise ConfigError(f["laws"], f"must be a non-empty list from {', '.join(LAW_NAMES)}; got {laws!r}")
@@ -243,6 +252,27 @@ class ControllerConfig:
         if "urdf" in kwargs and "robot" not in kwargs:
             kwargs["robot"] = None
         return cls(**kwargs)
+
+
+def _limit(name: str, value: Any, words: tuple[str, ...]) -> str | float | tuple[float, ...]:
+    """A limit of ``[limits]``: one of ``words``, a number > 0, or a list of numbers > 0."""
+    choices = " or ".join(f'"{w}"' for w in words)
+    expected = f"{choices}, a number > 0 or a list of one per joint"
+
+    def number(v, where):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ConfigError(name, f"{where}is {v!r}: limits must be finite numbers > 0 ({expected})")
+        return float(v)
+
+    if isinstance(value, str):
+        if value not in words:
+            raise ConfigError(name, f"must be {expected}, got {value!r}")
+        return value
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise ConfigError(name, f"must be {expected}, got an empty list")
+        return tuple(number(v, f"value {i + 1} ") for i, v in enumerate(value))
+    return number(value, "")
 
 
 def _weights(name: str, values: Any, length: int, what: str) -> tuple[float, ...]:

@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import ConfigError, InputError
 
-__all__ = ["Safety", "safety_for", "safety_metadata", "safety_from_metadata", "POSE_TOLERANCE"]
+__all__ = ["Safety", "safety_for", "safety_metadata", "safety_from_metadata", "plan_limits", "POSE_TOLERANCE"]
 
 #: Default ``safety.pose_tolerance`` by precision.
 POSE_TOLERANCE = {"double": 1e-6, "float": 1e-5}
@@ -129,3 +129,40 @@ def safety_from_metadata(data: dict, precision: str = "double") -> Safety:
         vec(data["q_max"], np.inf),
         float(data["pose_tolerance"]),
     )
+
+
+def _per_joint(name: str, value, n: int, robot, urdf: np.ndarray | None) -> np.ndarray:
+    if value == "none":
+        return np.full(n, np.inf)
+    if value == "urdf":
+        bad = [robot.joint_names[j] for j in range(n) if not (urdf[j] > 0 and np.isfinite(urdf[j]))]
+        if bad:
+            raise ConfigError(
+                name, f'the URDF gives no positive limit for {", ".join(bad)}: give a number, a list or "none"'
+            )
+        return np.array(urdf, dtype=float)
+    if isinstance(value, tuple):
+        if len(value) != n:
+            raise ConfigError(
+                name, f"has {len(value)} values, the robot has {n} joints ({', '.join(robot.joint_names)})"
+            )
+        return np.array(value, dtype=float)
+    return np.full(n, float(value))
+
+
+def plan_limits(cfg, robot) -> np.ndarray:
+    """The ``n × 5`` limits of the constrained plan: columns ``q_min, q_max, v_max, a_max, τ_max``.
+
+    Positions and torques are those of :func:`safety_for` (``[safety] joint_limits`` and
+    ``torque_limit``); speeds and accelerations those of ``[limits]``; ``inf`` for none.
+
+    Raises:
+        ConfigError: a list of the wrong length, or ``"urdf"`` for a joint the URDF gives no
+            positive velocity limit.
+
+    """
+    n = robot.n
+    safety = safety_for(cfg, robot)
+    v_max = _per_joint("limits.v_max", cfg.v_max, n, robot, robot.velocity_limit)
+    a_max = _per_joint("limits.a_max", cfg.a_max, n, robot, None)
+    return np.column_stack([safety.q_min, safety.q_max, v_max, a_max, safety.tau_max])

@@ -39,6 +39,7 @@ import numpy as np
 from mpci_codegen.check.constrained import ConstrainedReference
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config
+from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
 
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
@@ -157,10 +158,10 @@ def scenarios() -> dict:
 def _limits(ref: Reference, scenario: str = "fast J") -> np.ndarray:
     """The limits of a scenario: URDF positions and torques, ``v_max`` 1.0 rad/s, ``a_max`` 8 rad/s².
 
-    For the joint stop, wrist 1's ``q_max`` is :data:`STOP_MARGIN` above its start.
+    From the configuration's ``[limits]`` (:func:`~mpci_codegen.limits.plan_limits`); for the
+    joint stop, wrist 1's ``q_max`` is :data:`STOP_MARGIN` above its start.
     """
-    s = ref.safety
-    lim = np.column_stack([s.q_min, s.q_max, np.full(ref.n, 1.0), np.full(ref.n, 8.0), s.tau_max])
+    lim = plan_limits(ref.cfg.replace(v_max=1.0, a_max=8.0), ref.robot)
     if scenario == "joint stop":
         lim[STOP_JOINT, 1] = scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN
     return lim

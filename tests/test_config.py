@@ -97,7 +97,7 @@ def test_unknown_table(tmp_path):
     path.write_text('[robots]\nname = "ur5"\n')
     with pytest.raises(
         ConfigError,
-        match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, safety, output$",
+        match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, safety, limits, output$",
     ):
         load_config(path)
 

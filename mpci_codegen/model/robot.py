@@ -92,6 +92,7 @@ class RobotModel:
         joint_names: the ``n`` actuated joints, in order.
         joint_kinds: Pinocchio joint model names (``JointModelRZ``...), in order.
         effort_limit: URDF effort limits [N·m or N], shape ``(n,)``.
+        velocity_limit: URDF velocity limits [rad/s or m/s], shape ``(n,)``.
         lower, upper: URDF position limits [rad or m], shape ``(n,)``.
 
     """
@@ -104,6 +105,7 @@ class RobotModel:
     joint_names: tuple[str, ...]
     joint_kinds: tuple[str, ...]
     effort_limit: np.ndarray = field(repr=False)
+    velocity_limit: np.ndarray = field(repr=False)
     lower: np.ndarray = field(repr=False)
     upper: np.ndarray = field(repr=False)
 
@@ -209,6 +211,7 @@ def load_robot(
         joint_names=tuple(model.names[1:]),
         joint_kinds=tuple(kinds),
         effort_limit=np.array(model.effortLimit, dtype=float),
+        velocity_limit=np.array(model.velocityLimit, dtype=float),
         lower=np.array(model.lowerPositionLimit, dtype=float),
         upper=np.array(model.upperPositionLimit, dtype=float),
     )
