@@ -112,11 +112,12 @@ class Plan:
         relaxed: the position, velocity or acceleration rows could not all hold.
         active: which kinds of limit are active at the optimum, of
             ``"position"``, ``"velocity"``, ``"acceleration"``, ``"torque"``.
-        iterations: DAQP's iterations on the hard problem.
+        iterations: the solver's iterations on the hard problem.
         limited: per joint, whether one of its position, velocity or acceleration rows is active.
         torque_side: per joint, +1 (-1) where its torque is at the upper (lower) limit, else 0.
         dual: the multipliers of the rows of :meth:`ConstrainedReference.problem` (negative at
-            an active lower bound, positive at an active upper bound); ``None`` when relaxed.
+            an active lower bound, positive at an active upper bound); ``None`` when relaxed
+            or from another solver than DAQP.
 
     """
 
@@ -136,11 +137,15 @@ class ConstrainedReference:
     Args:
         reference: the :class:`~mpci_codegen.check.reference.Reference` of the same
             configuration (its weights, gains and Pinocchio model).
+        solver: the hard problem's solver, ``solver(qp) -> (x, status)`` with status
+            ``>= 0`` solved, ``-1`` infeasible; default DAQP (a generated C solver can stand
+            in, to compare closed loops). The penalised problem is always quadprog's.
 
     """
 
-    def __init__(self, reference: Reference):
+    def __init__(self, reference: Reference, solver=None):
         self.ref = ref = reference
+        self.solver = solver
         cfg = ref.cfg
         self.n, self.p, self.m = ref.n, cfg.p, cfg.m
         _, i_b, a = stepped_prediction(1, self.p, self.m, cfg.dt)
@@ -207,9 +212,14 @@ class ConstrainedReference:
         """The constrained plan of one step (see the module docstring)."""
         n, m = self.n, self.m
         qp = self.problem(q, dq, qd_preview, z_next, limits)
-        lo, hi = np.clip(qp.lower, -_INF, _INF), np.clip(qp.upper, -_INF, _INF)
-        x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo)
-        iterations, relaxed, dual = int(info["iterations"]), False, np.array(info["lam"])
+        if self.solver is None:
+            lo, hi = np.clip(qp.lower, -_INF, _INF), np.clip(qp.upper, -_INF, _INF)
+            x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo)
+            iterations, dual = int(info["iterations"]), np.array(info["lam"])
+        else:
+            x, status = self.solver(qp)
+            flag, iterations, dual = (1 if status >= 0 else status), max(status, 0), None
+        relaxed = False
         if flag == _INFEASIBLE:
             x, iterations = self._relaxed(qp, iterations)
             relaxed, dual = True, None

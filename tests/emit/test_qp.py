@@ -113,3 +113,29 @@ def test_stops_at_its_iteration_limit(ref, solver):
     status, _ = _solve(solver, qp)
     assert status > 1
     assert _solve(solver, qp, max_iter=1)[0] == -2
+
+
+@pytest.mark.slow
+def test_a_closed_loop_with_the_c_solver_is_the_closed_loop_with_daqp(ref, solver, ur5):
+    from mpci_codegen.sim import constrained_study as cs
+    from mpci_codegen.sim.plant import Plant
+
+    def c_solver(qp):
+        status, x = _solve(solver, qp)
+        return x, status
+
+    scenario, limits = cs.scenarios()["fast J"], cs._limits(ref)
+    runs = {}
+    for name, cref in (("daqp", ConstrainedReference(ref)), ("c", ConstrainedReference(ref, c_solver))):
+        ctrl = cs.ConstrainedMPCI(cref, limits, "prediction")
+        plant = Plant(ur5, cs.HEAVY)
+        plant.reset(scenario.start)
+        ctrl.reset()
+        qs = []
+        for k in range(120):  # 3 s: the motion and the limits
+            q, dq = plant.measure()
+            t = k * ref.cfg.dt
+            plant.apply(ctrl.step(q, dq, scenario.at(t), scenario.preview(t, ref.cfg.dt, ref.p)), ref.cfg.dt)
+            qs.append(plant.state()[0])
+        runs[name] = np.array(qs)
+    assert np.abs(runs["c"] - runs["daqp"]).max() <= 1e-12  # measured 1.3e-14 rad
