@@ -64,6 +64,30 @@ class Safety:
         object.__setattr__(self, "pose_tolerance", float(tol))
 
 
+def _per_joint(name: str, value, robot, urdf: np.ndarray | None, kind: str, give: str) -> np.ndarray:
+    """One limit per joint from a configuration value: ``"none"`` (inf), ``"urdf"``, a number or a list.
+
+    ``urdf`` holds the URDF's ``kind`` limits; ``give`` says what to write instead when one is missing.
+    """
+    n = robot.n
+    if value == "none":
+        return np.full(n, np.inf)
+    if value == "urdf":
+        bad = [robot.joint_names[j] for j in range(n) if not (urdf[j] > 0 and np.isfinite(urdf[j]))]
+        if bad:
+            raise ConfigError(
+                name, f'the URDF gives no positive {kind} limit for {", ".join(bad)}: give {give} or "none"'
+            )
+        return np.array(urdf, dtype=float)
+    if isinstance(value, tuple):
+        if len(value) != n:
+            raise ConfigError(
+                name, f"has {len(value)} values, the robot has {n} joints ({', '.join(robot.joint_names)})"
+            )
+        return np.array(value, dtype=float)
+    return np.full(n, float(value))
+
+
 def safety_for(cfg, robot) -> Safety:
     """The :class:`Safety` of a configuration for its loaded robot.
 
@@ -73,25 +97,9 @@ def safety_for(cfg, robot) -> Safety:
 
     """
     n = robot.n
-    limit = cfg.torque_limit
-    if limit == "none":
-        tau_max = np.full(n, np.inf)
-    elif limit == "urdf":
-        tau_max = np.array(robot.effort_limit, dtype=float)
-        bad = [robot.joint_names[j] for j in range(n) if not (tau_max[j] > 0 and np.isfinite(tau_max[j]))]
-        if bad:
-            raise ConfigError(
-                "safety.torque_limit",
-                f"the URDF gives no positive effort limit for {', '.join(bad)}: give a list of {n} limits [N·m] "
-                'or "none"',
-            )
-    else:
-        if len(limit) != n:
-            raise ConfigError(
-                "safety.torque_limit",
-                f"has {len(limit)} values, the robot has {n} joints ({', '.join(robot.joint_names)})",
-            )
-        tau_max = np.array(limit, dtype=float)
+    tau_max = _per_joint(
+        "safety.torque_limit", cfg.torque_limit, robot, robot.effort_limit, "effort", f"a list of {n} limits [N·m]"
+    )
     if cfg.joint_limits == "urdf":
         q_min, q_max = np.array(robot.lower, dtype=float), np.array(robot.upper, dtype=float)
     else:
@@ -131,25 +139,6 @@ def safety_from_metadata(data: dict, precision: str = "double") -> Safety:
     )
 
 
-def _per_joint(name: str, value, n: int, robot, urdf: np.ndarray | None) -> np.ndarray:
-    if value == "none":
-        return np.full(n, np.inf)
-    if value == "urdf":
-        bad = [robot.joint_names[j] for j in range(n) if not (urdf[j] > 0 and np.isfinite(urdf[j]))]
-        if bad:
-            raise ConfigError(
-                name, f'the URDF gives no positive limit for {", ".join(bad)}: give a number, a list or "none"'
-            )
-        return np.array(urdf, dtype=float)
-    if isinstance(value, tuple):
-        if len(value) != n:
-            raise ConfigError(
-                name, f"has {len(value)} values, the robot has {n} joints ({', '.join(robot.joint_names)})"
-            )
-        return np.array(value, dtype=float)
-    return np.full(n, float(value))
-
-
 def plan_limits(cfg, robot) -> np.ndarray:
     """The ``n × 5`` limits of the constrained plan: columns ``q_min, q_max, v_max, a_max, τ_max``.
 
@@ -161,8 +150,7 @@ def plan_limits(cfg, robot) -> np.ndarray:
             positive velocity limit.
 
     """
-    n = robot.n
     safety = safety_for(cfg, robot)
-    v_max = _per_joint("limits.v_max", cfg.v_max, n, robot, robot.velocity_limit)
-    a_max = _per_joint("limits.a_max", cfg.a_max, n, robot, None)
+    v_max = _per_joint("limits.v_max", cfg.v_max, robot, robot.velocity_limit, "velocity", "a number, a list")
+    a_max = _per_joint("limits.a_max", cfg.a_max, robot, None, "acceleration", "a number, a list")
     return np.column_stack([safety.q_min, safety.q_max, v_max, a_max, safety.tau_max])
