@@ -40,7 +40,7 @@ from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
-from . import constrained_study, experiments, soak
+from . import constrained_experiments, constrained_study, experiments, soak
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -144,6 +144,12 @@ TABLES: tuple[Table, ...] = (
     Table("docs/config.md", "config.ur5", shipped_config, None),
     Table("docs/c-api.md", "laws.functions", laws_table, None),
     Table("docs/c-api.md", "status.codes", _status, None),
+    Table(
+        "docs/constrained.md",
+        "constrained.experiments",
+        constrained_experiments.table,
+        "results/constrained_experiments.json",
+    ),
 )
 
 #: The reports the measuring scripts write, from the same render functions.

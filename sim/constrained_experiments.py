@@ -1,0 +1,742 @@
+"""The closed-loop experiments of constrained MPC-I: the constrained law beside today's clamp.
+
+``python -m mpci_codegen.sim.constrained_experiments --out results`` runs four scenarios on the
+nominal and the mismatch plant (:data:`~.plant.NOMINAL`, :data:`~.plant.MISMATCH`), each with
+two controllers side by side:
+
+* ``clamp``: today's unconstrained law (:class:`~mpci_codegen.runtime.JointMPCI` or
+  :class:`~mpci_codegen.runtime.TaskNIK` over the generated C), its torque clamped to the URDF
+  effort limits by the safety rules; the other limits are not honoured by it, only counted;
+* ``constrained``: the constrained law, from :func:`constrained_controller`. Today that is the
+  NumPy plan (:class:`~.constrained_study.ConstrainedMPCI`, the ``prediction`` rule,
+  ``β`` = 0.2, solved by DAQP); the generated C (``<prefix>_joint_mpci_qp``,
+  ``<prefix>_task_nik_qp``) replaces it in that one function.
+
+The scenarios (:func:`scenarios`), all 10 s simulated:
+
+* *fast J*: Scenario J's motion in 1.5 s, ``v_max`` = 1.0 rad/s, ``a_max`` = 8 rad/s²;
+* *step*: the reference jumps 0.3 rad on every joint at 0.5 s (the same limits);
+* *joint stop*: wrist 1 sent in 1.5 s to 0.2 rad beyond a ``q_max`` set 0.3 rad above its
+  start (the same limits besides);
+* *fast F*: Scenario F's letter in 5 s instead of 20, then 5 s of hold at its last pose,
+  ``v_max`` = 0.8 rad/s, ``a_max`` as configured (none); through MPC-I_NIK's joint preview
+  (Algorithm 2) then the same constrained plan.
+
+Positions and torques are limited as the URDF says (:func:`~mpci_codegen.limits.plan_limits`).
+
+What is measured (:func:`metrics`), per run:
+
+* velocity: ``|q̇_j|/v_max − 1``, its largest value over every physics step (1 ms): the torque is
+  held over a control period one physics step at a time so that no peak between two control
+  steps is missed;
+* acceleration: the *measured* one, ``(q̇(k+1) − q̇(k))/Δt`` of the plant at the control rate,
+  against ``a_max``; beside it the *plan's* first acceleration ``w_1`` (what the limit rows
+  bound; the applied ``w_1 + κz⁺`` adds the integral's compensation), for the constrained law;
+* torque: ``|τ|/τ_max − 1`` of the controller's output; the steps with a torque at its limit;
+* position: the largest excursion beyond ``[q_min, q_max]`` over every physics step, in degrees
+  and in percent of the range ``q_max − q_min`` (negative: the smallest margin);
+* the steps that exceeded each limit by more than 1 % (the acceptance threshold), the steps
+  with a limit active in the plan (by kind), the relaxed steps, the solver's iterations;
+* the final error 10 s after the start, against the reachable target (the reference clipped to
+  the position limits), in degrees per joint; for fast F the task-space position error [mm] and
+  rotation error [deg], largest and final, and the largest ``E_a``, ``E_p`` of (79)-(80).
+
+``results/constrained_experiments.json`` holds the figures and the acceptance checks of the
+issue; ``results/constrained_<scenario>.png`` the figures; :func:`table` renders the docs table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.config import ControllerConfig, default_config
+from mpci_codegen.errors import JointLimitWarning
+from mpci_codegen.limits import plan_limits
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
+from mpci_codegen.runtime.library import GeneratedLibrary
+
+from .constrained_study import BETA, STOP_BEYOND, STOP_JOINT, STOP_MARGIN, ConstrainedMPCI, StepScenario
+from .metrics import exp_coords
+from .plant import MISMATCH, NOMINAL, Plant
+from .scenarios import JointScenario, scenario_f, scenario_j
+
+__all__ = [
+    "KINDS",
+    "CONTROLLERS",
+    "SCENARIOS",
+    "PLANTS",
+    "Context",
+    "constrained_controller",
+    "clamp_controller",
+    "scenarios",
+    "limits_for",
+    "run",
+    "metrics",
+    "acceptance",
+    "experiments",
+    "figures",
+    "table",
+    "main",
+]
+
+#: The kinds of limit, in the order of their bits (``1 << index``) and of the figures' rows.
+KINDS = ("position", "velocity", "acceleration", "torque")
+CONTROLLERS = ("clamp", "constrained")
+SCENARIOS = ("fast J", "step", "joint stop", "fast F")
+PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
+#: The simulated time of every scenario [s]; fast F: 5 s of motion, then 5 s of hold.
+HORIZON = 10.0
+FAST_J_DURATION, FAST_F_DURATION = 1.5, 5.0
+#: The limits besides the URDF's: ``[limits]`` values given to :func:`~mpci_codegen.limits.plan_limits`.
+JOINT_LIMITS = {"v_max": 1.0, "a_max": 8.0}
+TASK_LIMITS = {"v_max": 0.8}
+#: An overshoot above this [%] counts as a violation (the issue's acceptance on the nominal plant).
+VIOLATION_PCT = 1.0
+#: The issue's acceptance: nominal, every kind ≤ 1 %; mismatch, velocity ≤ 3 %; fast J and step ≤ 0.05°.
+ACCEPT_NOMINAL_PCT, ACCEPT_MISMATCH_VELOCITY_PCT, ACCEPT_FINAL_DEG = 1.0, 3.0, 0.05
+_AT_LIMIT = 1e-9  # relative: a torque this close to τ_max is at its limit
+
+
+# -- the controllers --------------------------------------------------------------------------
+
+
+@dataclass
+class Context:
+    """What every run shares: configuration, robot, the NumPy reference and the generated library."""
+
+    cfg: ControllerConfig
+    robot: object
+    ref: Reference
+    cref: ConstrainedReference
+    lib: GeneratedLibrary
+
+    @classmethod
+    def build(cls, generated: str | Path = "generated", lib: GeneratedLibrary | None = None) -> Context:
+        """The default configuration's context; ``lib`` if given, else ``generated/<name>`` compiled."""
+        cfg = default_config()
+        robot = robot_for(cfg)
+        ref = Reference(robot, cfg)
+        lib = GeneratedLibrary(Path(generated) / cfg.name) if lib is None else lib
+        return cls(cfg, robot, ref, ConstrainedReference(ref), lib)
+
+
+class _ReferenceJointQP:
+    """The NumPy stand-in of the generated ``<prefix>_joint_mpci_qp`` controller.
+
+    :class:`~.constrained_study.ConstrainedMPCI` with the ``prediction`` rule, and the
+    attributes the C controller will have after each step (see :func:`constrained_controller`).
+    """
+
+    def __init__(self, cref: ConstrainedReference, limits: np.ndarray):
+        self.law = ConstrainedMPCI(cref, limits, "prediction", BETA)
+        self.limits = self.law.limits
+        self.n = cref.n
+        self.reset()
+
+    def reset(self) -> None:
+        """``z = 0``, no previous plan."""
+        self.law.reset()
+        self.z = self.law.z
+        self.limited = np.zeros(self.n, bool)
+        self.active: frozenset = frozenset()
+        self.relaxed, self.iterations = False, 0
+        self.plan_acceleration = np.zeros(self.n)
+
+    def step(self, q, dq, qd_now, preview) -> np.ndarray:
+        """Torque [N·m], clamped to ``τ_max``."""
+        tau = self.law.step(q, dq, qd_now, preview)
+        plan = self.law.plan
+        self.z = self.law.z
+        self.limited, self.active = plan.limited.copy(), plan.active
+        self.relaxed, self.iterations = bool(plan.relaxed), int(plan.iterations)
+        self.plan_acceleration = plan.W[:, 0].copy()
+        return tau
+
+
+class _ReferenceTaskQP(_ReferenceJointQP):
+    """The NumPy stand-in of ``<prefix>_task_nik_qp``: MPC-I_NIK's preview, then the constrained plan.
+
+    The preview ``θd(k+1) … θd(k+p)`` is the reference's Algorithm 2 chain
+    (:meth:`~mpci_codegen.check.reference.Reference.nik_preview`, from the measured pose); the
+    ``θd(k)`` of the integral is last step's ``θd(k+1)`` (``q`` at the first step), as
+    :meth:`~mpci_codegen.check.reference.Reference.task_nik`'s ``qd_prev``.
+    """
+
+    def __init__(self, cref: ConstrainedReference, limits: np.ndarray):
+        self.ref = cref.ref
+        super().__init__(cref, limits)
+
+    def reset(self) -> None:
+        """``z = 0``; ``θd(k)`` is the first measured ``q``."""
+        super().reset()
+        self.qd_prev = None
+
+    def step(self, q, dq, T_preview) -> np.ndarray:
+        """Torque [N·m] for the poses ``T_d(k+1) … T_d(k+p)`` (4 × 4p)."""
+        preview = self.ref.nik_preview(q, T_preview)
+        qd_now = np.asarray(q, float) if self.qd_prev is None else self.qd_prev
+        tau = super().step(q, dq, qd_now, preview)
+        self.qd_prev = preview[:, 0].copy()
+        return tau
+
+
+def constrained_controller(kind: str, limits, ctx: Context):
+    """The constrained law of ``kind`` (``"joint"`` or ``"task"``) under ``limits`` (n × 5).
+
+    The only place that chooses its implementation: today the NumPy plan; the generated C
+    controller replaces it here. Whatever is returned must have:
+
+    * ``reset()``: ``z = 0`` (the task law: ``θd(k)`` = the first measured ``q``);
+    * ``step(q, dq, qd_now, preview) -> tau`` (``"joint"``; ``preview`` n × p [rad]) or
+      ``step(q, dq, T_preview) -> tau`` (``"task"``; ``T_preview`` 4 × 4p), ``tau`` [N·m];
+    * after each step: ``limited`` (n booleans: the joints whose position, velocity or
+      acceleration rows were active), ``active`` (the kinds of limit active: a set of names of
+      :data:`KINDS`, or an int of their bits ``1 << KINDS.index(kind)``), ``relaxed`` (bool),
+      ``iterations`` (int);
+    * optionally ``plan_acceleration`` (n, the plan's ``w_1`` [rad/s²]), recorded when present.
+    """
+    if kind == "joint":
+        return _ReferenceJointQP(ctx.cref, limits)
+    if kind == "task":
+        return _ReferenceTaskQP(ctx.cref, limits)
+    raise ValueError(f"kind must be 'joint' or 'task', got {kind!r}")
+
+
+def clamp_controller(kind: str, ctx: Context):
+    """Today's unconstrained MPC-I over the generated C: torque clamped by the safety rules only."""
+    return JointMPCI(ctx.lib) if kind == "joint" else TaskNIK(ctx.lib)
+
+
+def _bits(active) -> int:
+    """The kinds of ``active`` (names or bits) as bits of :data:`KINDS`."""
+    if isinstance(active, (int, np.integer)):
+        return int(active)
+    return sum(1 << KINDS.index(k) for k in active)
+
+
+# -- the scenarios ----------------------------------------------------------------------------
+
+
+def scenarios(ctx: Context) -> dict:
+    """``{name: (law kind, scenario)}`` of :data:`SCENARIOS` (see the module docstring)."""
+    j = scenario_j()
+    stop_end = j.theta_init.copy()
+    stop_end[STOP_JOINT] += STOP_MARGIN + STOP_BEYOND
+    f = scenario_f(ctx.ref.inverse_kinematics)
+    return {
+        "fast J": ("joint", JointScenario("fast J", j.theta_init, j.theta_end, FAST_J_DURATION, HORIZON)),
+        "step": ("joint", StepScenario("step", j.theta_init, 0.3, 0.5, HORIZON)),
+        "joint stop": ("joint", JointScenario("joint stop", j.theta_init, stop_end, FAST_J_DURATION, HORIZON)),
+        "fast F": ("task", dataclasses.replace(f, name="fast F", duration=FAST_F_DURATION, horizon=HORIZON)),
+    }
+
+
+def limits_for(ctx: Context, scenario: str) -> np.ndarray:
+    """The n × 5 limits of a scenario (columns ``q_min, q_max, v_max, a_max, τ_max``)."""
+    given = TASK_LIMITS if scenario == "fast F" else JOINT_LIMITS
+    lim = plan_limits(ctx.cfg.replace(**given), ctx.robot)
+    if scenario == "joint stop":
+        lim[STOP_JOINT, 1] = scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN
+    return lim
+
+
+# -- one run ----------------------------------------------------------------------------------
+
+
+def _hold(plant: Plant, tau, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hold ``tau`` for ``dt``, one physics step at a time: the peaks ``|q̇|``, ``max q``, ``min q`` in it."""
+    h = plant.model.opt.timestep
+    steps = int(round(dt / h))
+    speed = np.zeros(plant.robot.n)
+    hi, lo = np.full(plant.robot.n, -np.inf), np.full(plant.robot.n, np.inf)
+    for _ in range(steps):
+        plant.apply(tau, h)
+        q, dq = plant.state()
+        speed, hi, lo = np.maximum(speed, np.abs(dq)), np.maximum(hi, q), np.minimum(lo, q)
+    return speed, hi, lo
+
+
+def run(ctrl, plant: Plant, kind: str, scenario, dt: float, p: int, duration: float | None = None) -> dict:
+    """One closed loop of ``ctrl`` (joint or task ``kind``) on ``plant``: the recorded arrays.
+
+    Per control step ``k``: ``q``, ``dq`` at ``t = kΔt`` (one more row: the state at the end),
+    ``tau``, the peaks over the period at the physics rate (``peak_speed``, ``peak_q``,
+    ``trough_q``), ``active`` (bits of :data:`KINDS`; -1 for a controller that reports none),
+    ``relaxed``, ``iterations``, ``limited`` (n), ``plan_acceleration`` (NaN if not reported),
+    ``clipped`` (the safety rules clamped τ, for the clamp controller), ``compute`` [s]; for
+    the task law also the actual and desired poses ``T``, ``T_d`` (N+1 each).
+    """
+    if plant.mismatch.delay:
+        raise ValueError("the physics-rate sampling holds the torque step by step: a delayed plant is not supported")
+    duration = scenario.horizon if duration is None else duration
+    steps = int(round(duration / dt))
+    n = plant.robot.n
+    task = kind == "task"
+    plant.reset(scenario.start)
+    ctrl.reset()
+    keys = ("t", "q", "dq", "tau", "peak_speed", "peak_q", "trough_q", "active", "relaxed", "iterations")
+    rec: dict[str, list] = {k: [] for k in (*keys, "limited", "plan_acceleration", "clipped", "compute", "T", "T_d")}
+    for k in range(steps + 1):
+        t = k * dt
+        q_true, dq_true = plant.state()
+        rec["t"].append(t)
+        rec["q"].append(q_true)
+        rec["dq"].append(dq_true)
+        if task:
+            rec["T"].append(plant.pose())
+            rec["T_d"].append(scenario.at(t))
+        if k == steps:
+            break
+        q, dq = plant.measure()
+        preview = scenario.preview(t, dt, p)
+        t0 = time.perf_counter()
+        tau = ctrl.step(q, dq, preview) if task else ctrl.step(q, dq, scenario.at(t), preview)
+        rec["compute"].append(time.perf_counter() - t0)
+        rec["tau"].append(np.asarray(tau, float).copy())
+        reports = hasattr(ctrl, "active")
+        rec["active"].append(_bits(ctrl.active) if reports else -1)
+        rec["relaxed"].append(bool(getattr(ctrl, "relaxed", False)))
+        rec["iterations"].append(int(getattr(ctrl, "iterations", 0)))
+        rec["limited"].append(np.asarray(getattr(ctrl, "limited", np.zeros(n, bool)), bool).copy())
+        acc = getattr(ctrl, "plan_acceleration", None)
+        rec["plan_acceleration"].append(np.full(n, np.nan) if acc is None else np.asarray(acc, float).copy())
+        rec["clipped"].append(bool(getattr(ctrl, "saturated", [])))
+        speed, hi, lo = _hold(plant, tau, dt)
+        rec["peak_speed"].append(speed)
+        rec["peak_q"].append(hi)
+        rec["trough_q"].append(lo)
+    out = {k: np.array(v) for k, v in rec.items() if v}
+    out.update(kind=kind, dt=dt, duration=duration)
+    return out
+
+
+# -- the metrics ------------------------------------------------------------------------------
+
+
+def _pct(ratio: np.ndarray) -> float | None:
+    """The largest ``ratio − 1`` in percent; ``None`` where the limit is none (every ratio 0 of inf)."""
+    finite = ratio[np.isfinite(ratio)]
+    return None if finite.size == 0 else float(100.0 * (finite.max() - 1.0))
+
+
+def _ratio(x: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """``|x| / limit`` per sample and joint, NaN where the limit is none."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.abs(x) / limit
+    return np.where(np.isfinite(limit), r, np.nan)
+
+
+def ratios(trace: dict, limits: np.ndarray) -> dict[str, np.ndarray]:
+    """Per control step and joint, each measured quantity over its limit (1 = at the limit).
+
+    ``velocity``: the peak speed over the period (physics rate); ``acceleration``: measured, the
+    plant's velocity differenced at the control rate; ``plan_acceleration``: the plan's ``w_1``;
+    ``torque``: the controller's output; ``position``: the excursion beyond the nearer limit
+    over the period, in fractions of the range ``q_max − q_min`` (0 = at the limit).
+    """
+    q_min, q_max, v_max, a_max, tau_max = (limits[:, c] for c in range(5))
+    measured_acc = np.diff(trace["dq"], axis=0) / trace["dt"]
+    beyond = np.maximum(trace["peak_q"] - q_max, q_min - trace["trough_q"])
+    span = q_max - q_min
+    return {
+        "velocity": _ratio(trace["peak_speed"], v_max),
+        "acceleration": _ratio(measured_acc, a_max),
+        "plan_acceleration": _ratio(trace["plan_acceleration"], a_max),
+        "torque": _ratio(trace["tau"], tau_max),
+        "position": np.where(np.isfinite(span), beyond / span, np.nan),
+        "beyond_rad": beyond,
+    }
+
+
+def _over(r: np.ndarray, threshold: float) -> np.ndarray:
+    """Per step: some joint's ratio above ``threshold`` (NaN is never above)."""
+    return np.any(np.nan_to_num(r, nan=-np.inf) > threshold, axis=1)
+
+
+def exceeded(trace: dict, limits: np.ndarray) -> dict[str, np.ndarray]:
+    """Per step and kind: exceeded by more than :data:`VIOLATION_PCT` (torque: clipped by the safety rules)."""
+    r = ratios(trace, limits)
+    over = 1.0 + VIOLATION_PCT / 100.0
+    return {
+        "position": _over(r["position"], VIOLATION_PCT / 100.0),
+        "velocity": _over(r["velocity"], over),
+        "acceleration": _over(r["acceleration"], over),
+        "torque": _over(r["torque"], over) | trace["clipped"],
+    }
+
+
+def _task_errors(trace: dict) -> dict:
+    T, T_d = trace["T"], trace["T_d"]
+    pos = 1000.0 * np.linalg.norm(T_d[:, :3, 3] - T[:, :3, 3], axis=1)
+    rel = np.einsum("kji,kjl->kil", T_d[:, :3, :3], T[:, :3, :3])  # R_dᵀ R
+    rot = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+    s_d, s = np.array([exp_coords(x) for x in T_d]), np.array([exp_coords(x) for x in T])
+    return {
+        "position_error_mm": {"max": float(pos.max()), "final": float(pos[-1])},
+        "rotation_error_deg": {"max": float(rot.max()), "final": float(rot[-1])},
+        "E_a_max": float(np.max(np.sum((s_d[:, :3] - s[:, :3]) ** 2, axis=1))),
+        "E_p_max": float(np.max(np.sum((s_d[:, 3:] - s[:, 3:]) ** 2, axis=1))),
+    }
+
+
+def metrics(trace: dict, limits: np.ndarray, scenario) -> dict:
+    """The figures of one run (see the module docstring); JSON values."""
+    r = ratios(trace, limits)
+    over = exceeded(trace, limits)
+    q_min, q_max, tau_max = limits[:, 0], limits[:, 1], limits[:, 4]
+    reports = bool(np.all(trace["active"] >= 0))
+    beyond = float(np.max(r["beyond_rad"]))
+    position = r["position"][np.isfinite(r["position"])]
+    out = {
+        "overshoot_pct": {
+            "velocity": _pct(r["velocity"]),
+            "acceleration_measured": _pct(r["acceleration"]),
+            "acceleration_plan": _pct(r["plan_acceleration"]) if reports else None,
+            "torque": _pct(r["torque"]),
+            "position_of_range": float(100.0 * position.max()) if position.size else None,
+        },
+        "position_beyond_deg": float(np.degrees(beyond)),
+        "steps": int(len(trace["tau"])),
+        "steps_over_1pct": {k: int(v.sum()) for k, v in over.items()},
+        "torque_at_limit_steps": int(np.any(np.abs(trace["tau"]) >= tau_max * (1.0 - _AT_LIMIT), axis=1).sum()),
+        "compute_median_us": float(np.median(trace["compute"]) * 1e6),
+    }
+    if reports:
+        active = trace["active"]
+        hist = np.bincount(trace["iterations"])
+        out.update(
+            active_steps=int(np.count_nonzero(active)),
+            active_steps_by_kind={k: int(np.count_nonzero(active & (1 << i))) for i, k in enumerate(KINDS)},
+            limited_steps=int(np.any(trace["limited"], axis=1).sum()),
+            relaxed_steps=int(np.sum(trace["relaxed"])),
+            iterations_max=int(trace["iterations"].max()),
+            iterations_histogram={str(i): int(c) for i, c in enumerate(hist) if c},
+        )
+    if trace["kind"] == "joint":
+        target = np.clip(scenario.at(trace["duration"]), q_min, q_max)  # the reachable target
+        err = np.degrees(trace["q"][-1] - target)
+        out["final_error_deg"] = err.tolist()
+        out["final_error_max_deg"] = float(np.abs(err).max())
+    else:
+        out.update(_task_errors(trace))
+    return out
+
+
+# -- the acceptance of the issue --------------------------------------------------------------
+
+
+def acceptance(runs: dict) -> list[dict]:
+    """The issue's checks on the constrained law: ``[{check, scenario, plant, measured, bound, ok}]``.
+
+    Nominal plant: no velocity, acceleration (measured), torque or position limit exceeded by
+    more than 1 %. Mismatch plant: velocity within 3 %, the other overshoots stated with no
+    bound. Fast J and step: within 0.05° of the reachable target on every joint at 10 s.
+    """
+    checks = []
+
+    def add(check, sname, pname, measured, bound):
+        ok = None if bound is None or measured is None else bool(measured <= bound)
+        checks.append(
+            {"check": check, "scenario": sname, "plant": pname, "measured": measured, "bound": bound, "ok": ok}
+        )
+
+    for sname in _ordered(runs, SCENARIOS):
+        for pname in _ordered(runs[sname], tuple(PLANTS)):
+            f = runs[sname][pname]["constrained"]
+            o = f["overshoot_pct"]
+            nominal = pname == "nominal"
+            for key, label in (
+                ("velocity", "velocity over v_max [%]"),
+                ("acceleration_measured", "measured acceleration over a_max [%]"),
+                ("torque", "torque over tau_max [%]"),
+                ("position_of_range", "position beyond q limits [% of range]"),
+            ):
+                if nominal:
+                    bound = ACCEPT_NOMINAL_PCT
+                else:
+                    bound = ACCEPT_MISMATCH_VELOCITY_PCT if key == "velocity" else None
+                add(label, sname, pname, o[key], bound)
+            if sname in ("fast J", "step"):
+                add("final error, every joint [deg]", sname, pname, f["final_error_max_deg"], ACCEPT_FINAL_DEG)
+    return checks
+
+
+# -- everything -------------------------------------------------------------------------------
+
+
+def _vec(x) -> list:
+    return [None if not np.isfinite(v) else float(v) for v in x]
+
+
+def experiments(
+    ctx: Context, duration: float | None = None, names=SCENARIOS, plants=tuple(PLANTS), log=print
+) -> tuple[dict, dict]:
+    """Every scenario × plant × controller: ``(results JSON, {scenario: {plant: {controller: trace}}})``."""
+    dt, p = ctx.cfg.dt, ctx.cfg.p
+    all_scenarios = scenarios(ctx)
+    data: dict = {
+        "controller": {
+            "clamp": "JointMPCI / TaskNIK over the generated C, torque clamped to the URDF effort limits",
+            "constrained": f"NumPy plan (ConstrainedMPCI, prediction rule, beta {BETA}, DAQP)",
+        },
+        "dt": dt,
+        "plant_timestep": 0.001,
+        "horizon_s": HORIZON if duration is None else duration,
+        "measured": {
+            "velocity": "|dq|/v_max - 1 [%], the largest over every physics step (1 ms)",
+            "acceleration_measured": "|dq(k+1) - dq(k)|/dt / a_max - 1 [%], the plant's velocity at the control rate",
+            "acceleration_plan": "|w_1|/a_max - 1 [%], the plan's first acceleration (without kappa z)",
+            "torque": "|tau|/tau_max - 1 [%], the controller's output",
+            "position_of_range": "largest excursion beyond [q_min, q_max] over every physics step, % of q_max - q_min",
+            "steps_over_1pct": "control steps where a joint exceeded the limit by more than 1 % (torque: or clipped)",
+            "final_error_deg": "q - clip(reference, q_min, q_max) at the end of the run",
+            "position_error_mm": "|p_d - p| of the end-effector at the control steps",
+        },
+        "scenarios": {},
+        "runs": {},
+    }
+    traces: dict = {}
+    t_all = time.perf_counter()
+    for sname in names:
+        kind, scenario = all_scenarios[sname]
+        limits = limits_for(ctx, sname)
+        data["scenarios"][sname] = {
+            "law": kind,
+            "limits": {c: _vec(limits[:, i]) for i, c in enumerate(("q_min", "q_max", "v_max", "a_max", "tau_max"))},
+            "motion_s": getattr(scenario, "duration", None),
+        }
+        for pname in plants:
+            for cname in CONTROLLERS:
+                ctrl = (
+                    constrained_controller(kind, limits, ctx) if cname == "constrained" else clamp_controller(kind, ctx)
+                )
+                plant = Plant(ctx.robot, PLANTS[pname])
+                t0 = time.perf_counter()
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", JointLimitWarning)
+                    trace = run(ctrl, plant, kind, scenario, dt, p, duration)
+                fig = metrics(trace, limits, scenario)
+                fig["wall_s"] = time.perf_counter() - t0
+                data["runs"].setdefault(sname, {}).setdefault(pname, {})[cname] = fig
+                traces.setdefault(sname, {}).setdefault(pname, {})[cname] = (trace, limits)
+                log(f"{sname}, {pname}, {cname}: {fig['wall_s']:.1f} s")
+    data["wall_s"] = time.perf_counter() - t_all
+    data["acceptance"] = acceptance(data["runs"])
+    return data, traces
+
+
+# -- figures ----------------------------------------------------------------------------------
+
+_COLORS = {"clamp": "tab:orange", "constrained": "tab:blue"}
+
+
+def _slug(name: str) -> str:
+    return name.lower().replace(" ", "_")
+
+
+#: The time each scenario's figure shows [s] (the runs are 10 s; nothing moves after this).
+FIGURE_WINDOW = {"fast J": 4.0, "step": 4.0, "joint stop": 4.0, "fast F": 7.0}
+
+
+def figures(traces: dict, out: Path) -> list[Path]:
+    """One PNG per scenario, ``constrained_<scenario>.png``: a column per plant.
+
+    Rows: the largest speed over ``v_max`` (physics rate), the measured acceleration over
+    ``a_max`` (in rad/s² where there is none), the torque over ``τ_max`` (each the largest over
+    the joints), wrist 1 against its ``q_max`` for the joint stop, and the raster of which kinds
+    of limit the constrained plan had active (blue) and which the clamp controller exceeded by
+    more than 1 % or had its torque clipped (orange), per step.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    paths = []
+    for sname, plants in traces.items():
+        stop = sname == "joint stop"
+        rows = ["velocity", "acceleration", "torque", *(["position"] if stop else []), "active"]
+        fig, axes = plt.subplots(len(rows), len(plants), figsize=(5.5 * len(plants), 2.1 * len(rows)), squeeze=False)
+        first = next(iter(next(iter(plants.values())).values()))[0]
+        window = min(FIGURE_WINDOW.get(sname, first["duration"]), first["duration"])
+        fig.suptitle(f"Constrained MPC-I beside the clamp: {sname} (first {window:g} s of {first['duration']:g} s)")
+        for col, (pname, ctrls) in enumerate(plants.items()):
+            ax = {name: axes[r, col] for r, name in enumerate(rows)}
+            raster, peaks = [], []
+            for cname, (trace, limits) in ctrls.items():
+                t = trace["t"][:-1]
+                r = ratios(trace, limits)
+                color = _COLORS[cname]
+                speed = np.nanmax(r["velocity"], axis=1)
+                ax["velocity"].plot(t, speed, color=color, lw=1)
+                peaks.append(f"{cname} {100.0 * (speed.max() - 1.0):+.2f} %")
+                if np.isfinite(r["acceleration"]).any():
+                    ax["acceleration"].plot(t, np.nanmax(r["acceleration"], axis=1), color=color, lw=1)
+                    ax["acceleration"].set_ylabel("|q̈|/a_max (measured)")
+                else:
+                    acc = np.abs(np.diff(trace["dq"], axis=0)).max(axis=1) / trace["dt"]
+                    ax["acceleration"].plot(t, acc, color=color, lw=1)
+                    ax["acceleration"].set_ylabel("|q̈| [rad/s²], no a_max")
+                ax["torque"].plot(t, np.nanmax(r["torque"], axis=1), color=color, lw=1, label=cname)
+                if stop:
+                    ax["position"].plot(
+                        trace["t"], np.degrees(trace["q"][:, STOP_JOINT] - limits[STOP_JOINT, 1]), color=color
+                    )
+                if cname == "constrained":
+                    raster += [np.where(trace["active"] & (1 << i), 1, 0) for i in range(len(KINDS))]
+                else:
+                    over = exceeded(trace, limits)
+                    raster += [np.where(over[k], 2, 0) for k in KINDS]
+            ax["velocity"].set_ylabel("|q̇|/v_max")
+            ax["velocity"].text(
+                0.98,
+                0.95,
+                "peak: " + ", ".join(peaks),
+                transform=ax["velocity"].transAxes,
+                ha="right",
+                va="top",
+                fontsize=7,
+                bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8},
+            )
+            ax["torque"].set_ylabel("|τ|/τ_max")
+            for key in ("velocity", "acceleration", "torque"):
+                if key != "acceleration" or ax[key].get_ylabel().startswith("|q̈|/"):
+                    ax[key].axhline(1.0, color="k", lw=0.8, ls="--")
+            if stop:
+                ax["position"].axhline(0.0, color="k", lw=0.8, ls="--")
+                ax["position"].set_ylabel("θ4 − q_max [deg]")
+            for key in rows:
+                ax[key].set_xlim(0.0, window)
+                if key != "active":
+                    ax[key].grid(alpha=0.3)
+            axes[0, col].set_title(f"{pname} plant")
+            ax["torque"].legend(fontsize=8, loc="upper right")
+            names = [f"{c}: {k}" for c in ctrls for k in KINDS]
+            t_end = first["t"][-1]
+            ax["active"].imshow(
+                np.array(raster),
+                aspect="auto",
+                interpolation="nearest",
+                cmap=ListedColormap(["white", _COLORS["constrained"], _COLORS["clamp"]]),
+                vmin=0,
+                vmax=2,
+                extent=(0.0, t_end, len(names) - 0.5, -0.5),
+            )
+            ax["active"].set_xlim(0.0, window)
+            ax["active"].set_yticks(range(len(names)), names, fontsize=7)
+            ax["active"].set_xlabel("t [s]")
+            ax["active"].set_title("blue: active in the plan; orange: exceeded by > 1 % (τ: clipped)", fontsize=8)
+        fig.tight_layout()
+        path = out / f"constrained_{_slug(sname)}.png"
+        fig.savefig(path, dpi=80, metadata={"Software": None})
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+# -- the docs table ---------------------------------------------------------------------------
+
+
+def _ordered(keys, order: tuple) -> list:
+    return [k for k in order if k in keys] + sorted(set(keys) - set(order))
+
+
+def _num(x, fmt: str = ".2f") -> str:
+    return "—" if x is None else format(x, fmt)
+
+
+def table(data: dict) -> str:
+    """The experiments as a Markdown table: per scenario, plant and controller, overshoots and errors.
+
+    Overshoots are the largest over every sample in percent of the limit (negative: it stayed
+    below): speed at the physics rate, acceleration measured at the control rate, torque as
+    commanded. ``beyond q`` is the largest excursion past a position limit (negative: the
+    smallest margin). The final error is at 10 s against the reachable target, the largest over
+    the joints [deg]; for fast F the task-space position error, final and (largest) [mm].
+    ``over 1 %`` counts the steps with a speed, acceleration or position limit exceeded by
+    more than 1 % or the torque clipped; ``active`` the steps with a limit active in the plan.
+    """
+    head = (
+        "| scenario | plant | controller | speed over v_max [%] | accel. over a_max [%] | torque over τ_max [%] "
+        "| beyond q [deg] | final error | steps over 1 % (v, a, q, τ) | active steps | relaxed | max iterations |"
+    )
+    lines = [head, "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
+    for sname in _ordered(data["runs"], SCENARIOS):
+        for pname in _ordered(data["runs"][sname], tuple(PLANTS)):
+            for cname in _ordered(data["runs"][sname][pname], CONTROLLERS):
+                f = data["runs"][sname][pname][cname]
+                o, s = f["overshoot_pct"], f["steps_over_1pct"]
+                if "final_error_max_deg" in f:
+                    final = f"{f['final_error_max_deg']:.3g}°"
+                else:
+                    e = f["position_error_mm"]
+                    final = f"{e['final']:.3g} mm ({e['max']:.3g})"
+                counts = f"{s['velocity']}, {s['acceleration']}, {s['position']}, {s['torque']}"
+                cells = [
+                    sname,
+                    pname,
+                    cname,
+                    _num(o["velocity"]),
+                    _num(o["acceleration_measured"]),
+                    _num(o["torque"]),
+                    f"{f['position_beyond_deg']:.3f}",
+                    final,
+                    counts,
+                    str(f.get("active_steps", "—")),
+                    str(f.get("relaxed_steps", "—")),
+                    str(f.get("iterations_max", "—")),
+                ]
+                lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def acceptance_lines(data: dict) -> str:
+    """The acceptance checks as a Markdown list (for the command's report)."""
+    out = []
+    for c in data["acceptance"]:
+        if c["measured"] is None:
+            verdict = "no such limit"
+        else:
+            verdict = "no bound" if c["ok"] is None else ("ok" if c["ok"] else "FAILS")
+        measured = _num(c["measured"], ".4g")
+        bound = "" if c["bound"] is None else f" (bound {c['bound']:g})"
+        out.append(f"- {c['scenario']}, {c['plant']}: {c['check']} {measured}{bound}: {verdict}")
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mpci_codegen.sim.constrained_experiments [--out results] [--generated generated]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.constrained_experiments")
+    parser.add_argument("--out", default="results", help="output folder (default: results)")
+    parser.add_argument("--generated", default="generated", help="generated C root (default: generated)")
+    parser.add_argument("--no-figures", action="store_true", help="the JSON only")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    ctx = Context.build(args.generated)
+    data, traces = experiments(ctx)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "constrained_experiments.json"
+    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    if not args.no_figures:
+        figures(traces, out)
+    print(table(data) + "\n" + acceptance_lines(data))
+    print(f"{path} and figures in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
