@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .laws import LAW_NAMES
+from .laws import LAW_NAMES, QP_LAW_NAMES, QP_LAWS
 
 __all__ = ["ControllerConfig", "load_config", "default_config", "DEFAULT_CONFIG", "LAW_NAMES"]
 
@@ -118,7 +118,7 @@ class ControllerConfig:
     v_max: str | float | tuple[float, ...] = "urdf"
     a_max: str | float | tuple[float, ...] = "none"
     prefix: str = field(default="")
-    laws: tuple[str, ...] = LAW_NAMES
+    laws: tuple[str, ...] = LAW_NAMES + QP_LAW_NAMES
     precision: str = "double"
 
     def __post_init__(self) -> None:
@@ -160,12 +160,12 @@ class ControllerConfig:
         self._check_safety()
         for attr, words in (("v_max", ("urdf", "none")), ("a_max", ("none",))):
             object.__setattr__(self, attr, _limit(f[attr], getattr(self, attr), words))
-        laws = self.laws
-        if not isinstance(laws, (list, tuple)) or not laws or any(law not in LAW_NAMES for law in laws):
-            raise ConfigError(f["laws"], f"must be a non-empty list from {', '.join(LAW_NAMES)}; got {laws!r}")
+        laws, known = self.laws, LAW_NAMES + QP_LAW_NAMES
+        if not isinstance(laws, (list, tuple)) or not laws or any(law not in known for law in laws):
+            raise ConfigError(f["laws"], f"must be a non-empty list from {', '.join(known)}; got {laws!r}")
         if len(set(laws)) != len(laws):
             raise ConfigError(f["laws"], f"lists a function twice: {list(laws)!r}")
-        object.__setattr__(self, "laws", tuple(law for law in LAW_NAMES if law in laws))
+        object.__setattr__(self, "laws", tuple(law for law in known if law in laws))
         if self.precision not in ("double", "float"):
             raise ConfigError(f["precision"], f'must be "double" or "float", got {self.precision!r}')
         big = float(np.finfo(np.float32).max)
@@ -216,6 +216,17 @@ class ControllerConfig:
         """Output folder name: the prefix without ``mpci_``, with ``_f32`` for a float build."""
         base = self.prefix[5:] if self.prefix.startswith("mpci_") and len(self.prefix) > 5 else self.prefix
         return base + ("_f32" if self.precision == "float" else "")
+
+    @property
+    def qp_laws(self) -> tuple[str, ...]:
+        """The constrained laws among :attr:`laws` (:data:`~mpci_codegen.laws.QP_LAWS`), in order."""
+        return tuple(law for law in self.laws if law in QP_LAWS)
+
+    @property
+    def casadi_laws(self) -> tuple[str, ...]:
+        """The CasADi functions to emit: :attr:`laws` less the constrained ones, plus those they call."""
+        needed = set(self.laws) | {need for law in self.qp_laws for need in QP_LAWS[law].needs}
+        return tuple(law for law in LAW_NAMES if law in needed)
 
     def replace(self, **changes: Any) -> "ControllerConfig":
         """A validated copy with some fields changed."""

@@ -9,15 +9,30 @@ the struct's ctypes mirror and the input checks (:mod:`mpci_codegen.runtime`), t
 tolerances and the random inputs of verify and bench (:mod:`mpci_codegen.check`). Adding a
 law means adding an entry here and its math in :mod:`mpci_codegen.control.functions`.
 
-Shapes are written in the sizes of the configuration: ``n`` joints and ``p`` prediction
-steps; matrices are column-major in C.
+Shapes are written in the sizes of the configuration: ``n`` joints, ``p`` prediction
+steps and ``m`` control steps; matrices are column-major in C.
+
+The constrained laws (:data:`QP_LAWS`) are described the same way, but their C is a
+template (``templates/qp_plan.c.in``) that calls the CasADi functions they ``need``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Arg", "Carry", "Law", "LAWS", "LAW_NAMES", "STATEFUL_LAWS", "UNITS", "law"]
+__all__ = [
+    "Arg",
+    "Carry",
+    "Law",
+    "LAWS",
+    "LAW_NAMES",
+    "STATEFUL_LAWS",
+    "QP_LAWS",
+    "QP_LAW_NAMES",
+    "UNITS",
+    "LIMIT_COLUMNS",
+    "law",
+]
 
 _POSE = "m (position), 1 (rotation)"
 
@@ -28,8 +43,8 @@ class Arg:
 
     Attributes:
         name: the argument's name in C, Python and the metadata.
-        rows, cols: its shape in terms of ``n`` and ``p`` (``"n"``, ``"4"``, ``"1"``;
-            ``"1"``, ``"p"``, ``"4"``, ``"4p"``).
+        rows, cols: its shape in terms of ``n``, ``p`` and ``m`` (``"n"``, ``"4"``, ``"1"``;
+            ``"1"``, ``"n"``, ``"p"``, ``"m"``, ``"5"``, ``"4"``, ``"4p"``).
         unit: its unit (``rad``, ``N*m``, ``1`` for a count).
         doc: what it is, in a line.
         tol: for an output, the largest accepted |C − reference| of a double build and of
@@ -46,20 +61,20 @@ class Arg:
     tol: tuple[float, float] | None = None
     pose: bool = False
 
-    def shape(self, n: int, p: int) -> tuple[int, int]:
-        """``(rows, cols)`` for ``n`` joints and ``p`` steps."""
-        return _size(self.rows, n, p), _size(self.cols, n, p)
+    def shape(self, n: int, p: int, m: int | None = None) -> tuple[int, int]:
+        """``(rows, cols)`` for ``n`` joints, ``p`` prediction and ``m`` control steps."""
+        return _size(self.rows, n, p, m), _size(self.cols, n, p, m)
 
-    def array_shape(self, n: int, p: int) -> tuple[int, ...]:
+    def array_shape(self, n: int, p: int, m: int | None = None) -> tuple[int, ...]:
         """The NumPy shape a caller passes: ``(n,)`` for a column, else ``(rows, cols)``."""
-        rows, cols = self.shape(n, p)
+        rows, cols = self.shape(n, p, m)
         return (rows,) if cols == 1 else (rows, cols)
 
     def c_size(self, prefix: str) -> str:
         """The element count as a C expression of the header's macros (``MPCI_UR5_N * MPCI_UR5_P``)."""
         factor, macros = 1, []
         for dim in (self.rows, self.cols):
-            if dim in ("n", "p"):
+            if dim in ("n", "p", "m"):
                 macros.append(_macro(dim, prefix))
             elif dim.endswith("p"):
                 factor *= int(dim[:-1])
@@ -73,11 +88,15 @@ class Arg:
         return "1" if self.cols == "4" else _macro(self.cols.removeprefix("4"), prefix)
 
 
-def _size(dim: str, n: int, p: int) -> int:
+def _size(dim: str, n: int, p: int, m: int | None = None) -> int:
     if dim == "n":
         return n
     if dim == "p":
         return p
+    if dim == "m":
+        if m is None:
+            raise ValueError("this argument's size depends on the control horizon m: pass m")
+        return m
     if dim.endswith("p"):
         return int(dim[:-1]) * p
     return int(dim)
@@ -89,6 +108,8 @@ def _macro(dim: str, prefix: str) -> str:
         return f"{up}_N"
     if dim == "p":
         return f"{up}_P"
+    if dim == "m":
+        return f"{up}_M"
     if dim.endswith("p"):
         return f"{dim[:-1]} * {up}_P"
     return dim
@@ -129,6 +150,7 @@ class Law:
         samples: which random inputs verify and bench draw: ``"joint"`` (independent
             joint states and previews) or ``"task"`` (reachable poses on a smooth path).
         sincos: the form of its emitted sine and cosine (:mod:`mpci_codegen.emit.trig`).
+        needs: for a constrained law, the CasADi functions its C calls.
 
     """
 
@@ -141,6 +163,7 @@ class Law:
     warns: tuple[tuple[str, str], ...] = ()
     samples: str = "joint"
     sincos: str = "inline"
+    needs: tuple[str, ...] = ()
 
     @property
     def names_in(self) -> tuple[str, ...]:
@@ -154,8 +177,12 @@ class Law:
 
     @property
     def user_inputs(self) -> tuple[Arg, ...]:
-        """The inputs a caller of the stateful step passes (the others are carried)."""
-        carried = {c.name for c in self.carries}
+        """The inputs a caller of the stateful step passes.
+
+        The others are carried, and a constrained law's controller holds its ``limits``
+        (set by ``_set_limits``).
+        """
+        carried = {c.name for c in self.carries} | {"limits"}
         return tuple(a for a in self.inputs if a.name not in carried)
 
     def arg(self, name: str) -> Arg:
@@ -177,6 +204,16 @@ QD_PREV_NIK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k+1) (q(0) at 
 QD_PREV_IK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k) (q(0) at the start)")
 T_PREVIEW = _a("T_preview", "4", "4p", _POSE, "desired poses T_d(k+1) .. T_d(k+p) side by side, base frame")
 QD_PREVIEW = _a("qd_preview", "n", "p", "rad", "joint preview: column i is theta_d(k+i)")
+QD_NOW = _a("qd_now", "n", "1", "rad", "desired joint positions theta_d(k)")
+#: The columns of a constrained law's ``limits`` (``n × 5``, column-major), in order.
+LIMIT_COLUMNS = ("q_min", "q_max", "v_max", "a_max", "tau_max")
+LIMITS = _a(
+    "limits",
+    "n",
+    "5",
+    "rad, rad, rad/s, rad/s^2, N*m",
+    "limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)",
+)
 
 
 Z_CARRY = Carry("z", "z_next", "integral state z = sum(theta_d - theta) dt")
@@ -208,6 +245,23 @@ LAWS: dict[str, Law] = {
             (_a("T", "4", "4", _POSE, "end-effector pose in the base frame", (1e-12, 1e-6)),),
         ),
         Law(
+            "dynamics",
+            "mass matrix M(q) (RNEA's Jacobian in ddq) and bias torques h(q, dq) = RNEA(q, dq, 0)",
+            (Q, DQ),
+            (
+                _a("M", "n", "n", "kg*m^2", "joint-space mass matrix", (1e-9, 1e-4)),
+                _a("h", "n", "1", "N*m", "Coriolis, centrifugal and gravity torques", (1e-9, 1e-4)),
+            ),
+        ),
+        Law(
+            "nik_preview",
+            "MPC-I_NIK's joint preview, Algorithm 2 (68)-(69), from the measured pose",
+            (Q, T_PREVIEW),
+            (_a("qd_preview", "n", "p", "rad", "joint preview: column i is theta_d(k+i)", (1e-10, 1e-5)),),
+            samples="task",
+            sincos="compact",
+        ),
+        Law(
             "joint_mpc",
             "joint-space MPC, eqs (29), (33), (36)",
             (Q, DQ, QD_PREVIEW),
@@ -217,7 +271,7 @@ LAWS: dict[str, Law] = {
         Law(
             "joint_mpci",
             "joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61)",
-            (Q, DQ, _a("qd_now", "n", "1", "rad", "desired joint positions theta_d(k)"), QD_PREVIEW, Z),
+            (Q, DQ, QD_NOW, QD_PREVIEW, Z),
             (_tau((1e-9, 1e-3)), _z_next((1e-12, 1e-7))),
             carries=(Z_CARRY,),
             stateful=True,
@@ -255,17 +309,60 @@ LAWS: dict[str, Law] = {
     )
 }
 
+
+def _qp_outputs(tol):
+    return (
+        _tau(tol),
+        _z_next((1e-12, 1e-7)),
+        _a("w_plan", "n", "m", "rad/s^2", "the plan W: column l is w(k+l-1), l = 1..m", (1e-9, 1e-3)),
+        _a("iterations", "1", "1", "1", "iterations of the QP solver (int)"),
+    )
+
+
+#: The constrained laws (``docs/constrained.md``): the C of ``templates/qp_plan.c.in``.
+QP_LAWS: dict[str, Law] = {
+    law.name: law
+    for law in (
+        Law(
+            "joint_mpci_qp",
+            "constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits",
+            (Q, DQ, QD_NOW, QD_PREVIEW, Z, LIMITS),
+            _qp_outputs((1e-9, 1e-3)),
+            carries=(Z_CARRY,),
+            stateful=True,
+            needs=("rnea", "dynamics"),
+        ),
+        Law(
+            "task_nik_qp",
+            "constrained task-space MPC-I_NIK: Algorithm 2's joint preview, then joint_mpci_qp's plan",
+            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, LIMITS),
+            _qp_outputs((1e-8, 1e-3))[:2]
+            + (_a("qd_next", "n", "1", "rad", "this step's theta_d(k+1), the next step's qd_prev", (1e-10, 1e-5)),)
+            + _qp_outputs((1e-8, 1e-3))[2:],
+            carries=(Z_CARRY, QD_CARRY),
+            stateful=True,
+            samples="task",
+            needs=("rnea", "dynamics", "nik_preview"),
+        ),
+    )
+}
+#: The constrained laws' names, in emission order.
+QP_LAW_NAMES: tuple[str, ...] = tuple(QP_LAWS)
+
 #: The law names, in emission order.
 LAW_NAMES: tuple[str, ...] = tuple(LAWS)
 #: The laws that get a stateful controller in ``<prefix>_ctrl.h``.
 STATEFUL_LAWS: tuple[str, ...] = tuple(name for name, lw in LAWS.items() if lw.stateful)
 #: Units of every argument by name (one name has one unit in every law).
-UNITS: dict[str, str] = {a.name: a.unit for lw in LAWS.values() for a in lw.inputs + lw.outputs}
+UNITS: dict[str, str] = {a.name: a.unit for lw in (*LAWS.values(), *QP_LAWS.values()) for a in lw.inputs + lw.outputs}
 
 
 def law(name: str) -> Law:
     """The registry entry of ``name`` (a ``KeyError`` lists the known laws)."""
+    if name in QP_LAWS:
+        return QP_LAWS[name]
     try:
         return LAWS[name]
     except KeyError:
-        raise KeyError(f"unknown law {name!r}: the laws are {', '.join(LAW_NAMES)}") from None
+        known = ", ".join(LAW_NAMES + QP_LAW_NAMES)
+        raise KeyError(f"unknown law {name!r}: the laws are {known}") from None

@@ -13,8 +13,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConfigError, InputError
+from .laws import LIMIT_COLUMNS
 
-__all__ = ["Safety", "safety_for", "safety_metadata", "safety_from_metadata", "plan_limits", "POSE_TOLERANCE"]
+__all__ = [
+    "Safety",
+    "safety_for",
+    "safety_metadata",
+    "safety_from_metadata",
+    "plan_limits",
+    "check_limits",
+    "POSE_TOLERANCE",
+]
 
 #: Default ``safety.pose_tolerance`` by precision.
 POSE_TOLERANCE = {"double": 1e-6, "float": 1e-5}
@@ -154,3 +163,36 @@ def plan_limits(cfg, robot) -> np.ndarray:
     v_max = _per_joint("limits.v_max", cfg.v_max, robot, robot.velocity_limit, "velocity", "a number, a list")
     a_max = _per_joint("limits.a_max", cfg.a_max, robot, None, "acceleration", "a number, a list")
     return np.column_stack([safety.q_min, safety.q_max, v_max, a_max, safety.tau_max])
+
+
+def check_limits(limits, n: int) -> np.ndarray:
+    """``limits`` as an ``n × 5`` float array (columns :data:`LIMIT_COLUMNS`), validated.
+
+    Raises:
+        InputError: wrong shape, NaN, ``q_min > q_max``, or a ``v_max``, ``a_max`` or
+            ``tau_max`` that is not > 0 (``inf`` means no limit).
+
+    """
+    arr = np.asarray(limits, dtype=float)
+    if arr.shape != (n, 5):
+        raise InputError(f"limits must have shape ({n}, 5) (columns {', '.join(LIMIT_COLUMNS)}), got {arr.shape}")
+    if np.isnan(arr).any():
+        j, c = np.argwhere(np.isnan(arr))[0]
+        raise InputError(f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is NaN: give a number, or inf for no limit")
+    for c, wrong, none in ((0, np.inf, "-inf"), (1, -np.inf, "inf")):
+        bad = np.flatnonzero(arr[:, c] == wrong)
+        if bad.size:
+            j = int(bad[0])
+            raise InputError(f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is {wrong:g}: use {none} for no limit")
+    bad = np.flatnonzero(arr[:, 0] > arr[:, 1])
+    if bad.size:
+        j = int(bad[0])
+        raise InputError(f"limits: joint {j + 1} has q_min {arr[j, 0]:g} > q_max {arr[j, 1]:g} [rad]")
+    for c in (2, 3, 4):
+        bad = np.flatnonzero(~(arr[:, c] > 0))
+        if bad.size:
+            j = int(bad[0])
+            raise InputError(
+                f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is {arr[j, c]:g}: it must be > 0 (inf for none)"
+            )
+    return arr

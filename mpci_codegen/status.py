@@ -53,6 +53,18 @@ STATUS: tuple[Status, ...] = (
         4,
         "some measured q_j outside the URDF limits (bits of c->outside); tau computed as usual",
     ),
+    Status(
+        "WARN_RELAXED",
+        8,
+        "constrained laws only: the position, velocity and acceleration limits of some joints (bits of "
+        "c->relaxed) could not all hold and were relaxed by the exact penalty; the torque limits held",
+    ),
+    Status(
+        "WARN_ITER_LIMIT",
+        16,
+        "constrained laws only: the QP solver reached its iteration limit; the last iterate was used and "
+        "the torque clamped to tau_max",
+    ),
     Status("ERR_NULL", -1, "a NULL pointer among the arguments; nothing written"),
     Status("ERR_NONFINITE_INPUT", -2, "NaN or Inf in an input"),
     Status("ERR_NONFINITE_OUTPUT", -3, "the law produced NaN or Inf"),
@@ -62,7 +74,12 @@ STATUS: tuple[Status, ...] = (
         "a desired pose is not a rigid transform: max |R^T R - I| or |bottom row - [0 0 0 1]| "
         "above the pose tolerance, or det R <= 0",
     ),
-    Status("ERR_BAD_LIMIT", -5, "a tau_max[j] that is not > 0 (NaN, 0, negative)"),
+    Status(
+        "ERR_BAD_LIMIT",
+        -5,
+        "a tau_max[j] that is not > 0 (NaN, 0, negative); for the constrained laws also a NaN limit, "
+        "q_min > q_max, or a v_max or a_max that is not > 0",
+    ),
 )
 
 #: ``{"OK": 0, "WARN_SATURATED": 2, ...}``: the codes by name.

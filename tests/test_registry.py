@@ -69,7 +69,7 @@ def test_sizes_as_macro_expressions(arg, size):
 
 
 def test_unknown_law_names_the_known_ones():
-    with pytest.raises(KeyError, match="unknown law 'mpc_x': the laws are rnea, fk, joint_mpc"):
+    with pytest.raises(KeyError, match="unknown law 'mpc_x': the laws are rnea, fk, dynamics"):
         law("mpc_x")
 
 
@@ -85,6 +85,6 @@ def test_status_meanings():
     assert status.meaning(-4).startswith("a desired pose is not a rigid transform")
     both = status.meaning(status.CODES["WARN_SATURATED"] | status.CODES["WARN_JOINT_LIMIT"])
     assert both.startswith("some |tau_j| exceeded") and "; some measured q_j outside" in both
-    assert status.meaning(8) == "an unknown status 8" and status.meaning(-9) == "an unknown status -9"
+    assert status.meaning(32) == "an unknown status 32" and status.meaning(-9) == "an unknown status -9"
     warnings = [s.code for s in status.STATUS if s.code > 0]
     assert all(c & (c - 1) == 0 for c in warnings) and len(set(warnings)) == len(warnings)  # distinct bits

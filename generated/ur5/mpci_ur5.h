@@ -85,6 +85,29 @@ int mpci_ur5_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casa
 #define mpci_ur5_fk_SZ_IW 0
 #define mpci_ur5_fk_SZ_W 0
 
+/* mpci_ur5_dynamics: mass matrix M(q) (RNEA's Jacobian in ddq) and bias torques h(q, dq) = RNEA(q, dq, 0); 944 operations.
+ *   arg[0]  q   [MPCI_UR5_N]               rad     measured joint positions theta(k)
+ *   arg[1]  dq  [MPCI_UR5_N]               rad/s   measured joint velocities
+ *   res[0]  M   [MPCI_UR5_N * MPCI_UR5_N]  kg*m^2  joint-space mass matrix
+ *   res[1]  h   [MPCI_UR5_N]               N*m     Coriolis, centrifugal and gravity torques
+ */
+int mpci_ur5_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_dynamics_SZ_ARG 2
+#define mpci_ur5_dynamics_SZ_RES 2
+#define mpci_ur5_dynamics_SZ_IW 0
+#define mpci_ur5_dynamics_SZ_W 0
+
+/* mpci_ur5_nik_preview: MPC-I_NIK's joint preview, Algorithm 2 (68)-(69), from the measured pose; 3312 operations.
+ *   arg[0]  q           [MPCI_UR5_N]               rad                         measured joint positions theta(k)
+ *   arg[1]  T_preview   [16 * MPCI_UR5_P]          m (position), 1 (rotation)  desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
+ *   res[0]  qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                         joint preview: column i is theta_d(k+i)
+ */
+int mpci_ur5_nik_preview(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_nik_preview_SZ_ARG 2
+#define mpci_ur5_nik_preview_SZ_RES 1
+#define mpci_ur5_nik_preview_SZ_IW 0
+#define mpci_ur5_nik_preview_SZ_W 0
+
 /* mpci_ur5_joint_mpc: joint-space MPC, eqs (29), (33), (36); 551 operations.
  *   arg[0]  q           [MPCI_UR5_N]               rad    measured joint positions theta(k)
  *   arg[1]  dq          [MPCI_UR5_N]               rad/s  measured joint velocities
@@ -174,6 +197,32 @@ const casadi_int* mpci_ur5_fk_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_fk_sparsity_out(casadi_int i);
 int mpci_ur5_fk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_fk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_dynamics_checkout(void);
+void mpci_ur5_dynamics_release(int mem);
+void mpci_ur5_dynamics_incref(void);
+void mpci_ur5_dynamics_decref(void);
+casadi_int mpci_ur5_dynamics_n_in(void);
+casadi_int mpci_ur5_dynamics_n_out(void);
+casadi_real mpci_ur5_dynamics_default_in(casadi_int i);
+const char* mpci_ur5_dynamics_name_in(casadi_int i);
+const char* mpci_ur5_dynamics_name_out(casadi_int i);
+const casadi_int* mpci_ur5_dynamics_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_dynamics_sparsity_out(casadi_int i);
+int mpci_ur5_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_nik_preview_checkout(void);
+void mpci_ur5_nik_preview_release(int mem);
+void mpci_ur5_nik_preview_incref(void);
+void mpci_ur5_nik_preview_decref(void);
+casadi_int mpci_ur5_nik_preview_n_in(void);
+casadi_int mpci_ur5_nik_preview_n_out(void);
+casadi_real mpci_ur5_nik_preview_default_in(casadi_int i);
+const char* mpci_ur5_nik_preview_name_in(casadi_int i);
+const char* mpci_ur5_nik_preview_name_out(casadi_int i);
+const casadi_int* mpci_ur5_nik_preview_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_nik_preview_sparsity_out(casadi_int i);
+int mpci_ur5_nik_preview_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_nik_preview_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_joint_mpc_checkout(void);
 void mpci_ur5_joint_mpc_release(int mem);
 void mpci_ur5_joint_mpc_incref(void);

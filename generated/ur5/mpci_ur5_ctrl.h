@@ -18,13 +18,22 @@
  *                                   limit (conditional integration)
  *   MPCI_WARN_JOINT_LIMIT (4)       some measured q_j outside the URDF limits (bits of
  *                                   c->outside); tau computed as usual
+ *   MPCI_WARN_RELAXED (8)           constrained laws only: the position, velocity and
+ *                                   acceleration limits of some joints (bits of c->relaxed)
+ *                                   could not all hold and were relaxed by the exact penalty;
+ *                                   the torque limits held
+ *   MPCI_WARN_ITER_LIMIT (16)       constrained laws only: the QP solver reached its
+ *                                   iteration limit; the last iterate was used and the torque
+ *                                   clamped to tau_max
  *   MPCI_ERR_NULL (-1)              a NULL pointer among the arguments; nothing written
  *   MPCI_ERR_NONFINITE_INPUT (-2)   NaN or Inf in an input
  *   MPCI_ERR_NONFINITE_OUTPUT (-3)  the law produced NaN or Inf
  *   MPCI_ERR_BAD_POSE (-4)          a desired pose is not a rigid transform: max |R^T R - I|
  *                                   or |bottom row - [0 0 0 1]| above the pose tolerance, or
  *                                   det R <= 0
- *   MPCI_ERR_BAD_LIMIT (-5)         a tau_max[j] that is not > 0 (NaN, 0, negative)
+ *   MPCI_ERR_BAD_LIMIT (-5)         a tau_max[j] that is not > 0 (NaN, 0, negative); for the
+ *                                   constrained laws also a NaN limit, q_min > q_max, or a
+ *                                   v_max or a_max that is not > 0
  * The pose tolerance is 1e-06.
  * The torque limits start at the URDF effort limits (150, 150, 150, 28, 28, 28) [N*m].
  *
@@ -50,6 +59,8 @@ extern "C" {
 #define MPCI_WARN_UNREACHABLE 1
 #define MPCI_WARN_SATURATED 2
 #define MPCI_WARN_JOINT_LIMIT 4
+#define MPCI_WARN_RELAXED 8
+#define MPCI_WARN_ITER_LIMIT 16
 #define MPCI_ERR_NULL (-1)
 #define MPCI_ERR_NONFINITE_INPUT (-2)
 #define MPCI_ERR_NONFINITE_OUTPUT (-3)

@@ -20,8 +20,9 @@ so that with no limit active ``w_j,1`` is ``joint_mpc``'s acceleration, subject 
 
 Every limit may be ``inf`` (none). The torque rows are hard; the position, velocity and
 acceleration rows are relaxed only when they cannot all hold, by an exact (L1) penalty on
-their violation (with a tiny quadratic weight besides, :data:`SLACK_WEIGHT`, that keeps the
-problem strictly convex): :meth:`ConstrainedReference.plan` first solves the hard problem
+how far each kind of limit of each joint is widened (with a tiny quadratic weight besides,
+:data:`~mpci_codegen.control.constrained.SLACK_WEIGHT`, that keeps the problem strictly
+convex): :meth:`ConstrainedReference.plan` first solves the hard problem
 with DAQP, and only if DAQP finds it infeasible solves the penalised one with quadprog, so
 the result is the hard optimum whenever one exists.
 """
@@ -35,47 +36,16 @@ import numpy as np
 import pinocchio as pin
 import quadprog
 
+from ..control.constrained import KINDS, PENALTY, SLACK_WEIGHT
 from ..errors import InputError
+from ..laws import LIMIT_COLUMNS
+from ..limits import check_limits
 from .reference import Reference, stepped_prediction
 
 __all__ = ["LIMIT_COLUMNS", "QP", "Plan", "ConstrainedReference", "check_limits"]
 
-#: The columns of the ``n × 5`` limits array, in order.
-LIMIT_COLUMNS = ("q_min", "q_max", "v_max", "a_max", "tau_max")
-#: Weight of the L1 penalty on a relaxed row's violation, per unit of the row [1/(rad or rad/s)].
-PENALTY = 1e6
-#: A quadratic weight on the violations besides, so that the penalised Hessian is definite.
-SLACK_WEIGHT = 1e-6
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
-
-
-def check_limits(limits, n: int) -> np.ndarray:
-    """``limits`` as an ``n × 5`` float array (columns :data:`LIMIT_COLUMNS`), validated.
-
-    Raises:
-        InputError: wrong shape, NaN, ``q_min > q_max``, or a ``v_max``, ``a_max`` or
-            ``tau_max`` that is not > 0 (``inf`` means no limit).
-
-    """
-    arr = np.asarray(limits, dtype=float)
-    if arr.shape != (n, 5):
-        raise InputError(f"limits must have shape ({n}, 5) (columns {', '.join(LIMIT_COLUMNS)}), got {arr.shape}")
-    if np.isnan(arr).any():
-        j, c = np.argwhere(np.isnan(arr))[0]
-        raise InputError(f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is NaN: give a number, or inf for no limit")
-    bad = np.flatnonzero(arr[:, 0] > arr[:, 1])
-    if bad.size:
-        j = int(bad[0])
-        raise InputError(f"limits: joint {j + 1} has q_min {arr[j, 0]:g} > q_max {arr[j, 1]:g} [rad]")
-    for c in (2, 3, 4):
-        bad = np.flatnonzero(~(arr[:, c] > 0))
-        if bad.size:
-            j = int(bad[0])
-            raise InputError(
-                f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is {arr[j, c]:g}: it must be > 0 (inf for none)"
-            )
-    return arr
 
 
 @dataclass(frozen=True)
@@ -239,19 +209,21 @@ class ConstrainedReference:
         return Plan(W, w, relaxed, frozenset(qp.kinds[hit].tolist()), iterations, limited, side, dual)
 
     def _relaxed(self, qp: QP, iterations: int):
-        """The L1-penalised problem, one slack ``s_r ≥ 0`` per soft row, solved by quadprog.
+        """The penalised problem, one slack ``s ≥ 0`` per joint and kind of limit, solved by quadprog.
 
         ``min ½ WᵀHW + fᵀW + ρ Σ s + ½ε‖s‖²`` subject to ``lo − s ≤ C W ≤ hi + s`` on the soft
-        rows, the torque rows as they are, and ``s ≥ 0`` (``ρ`` = :data:`PENALTY`, ``ε`` =
+        rows (``s`` the slack of the row's joint and kind: the limit widened by ``s``), the
+        torque rows as they are, and ``s ≥ 0`` (``ρ`` = :data:`PENALTY`, ``ε`` =
         :data:`SLACK_WEIGHT`). quadprog's dual method (Goldfarb–Idnani) starts from the
         unconstrained optimum and needs no feasible start.
         """
         H, f, C, lo, hi = qp.H, qp.f, qp.C, qp.lower, qp.upper
         soft = qp.kinds != "torque"
-        k = int(soft.sum())
+        k = 3 * self.n
         nx = H.shape[0]
         S = np.zeros((C.shape[0], k))
-        S[np.flatnonzero(soft), np.arange(k)] = 1.0
+        for r in np.flatnonzero(soft):
+            S[r, 3 * qp.joints[r] + KINDS.index(qp.kinds[r])] = 1.0
         G = np.zeros((nx + k, nx + k))
         G[:nx, :nx] = H
         G[nx:, nx:] = SLACK_WEIGHT * np.eye(k)

@@ -32,6 +32,20 @@ def _fk(robot, cfg, gains, x):
     return [forward_kinematics(robot, x["q"])]
 
 
+def _dynamics(robot, cfg, gains, x):
+    n = robot.n
+    ddq = ca.SX.sym("ddq", n)
+    tau = rnea(robot, x["q"], x["dq"], ddq)  # linear in ddq: M is its Jacobian, h its value at 0
+    mass = ca.densify(ca.jacobian(tau, ddq))  # dense: the C writes every entry, column-major
+    bias = ca.substitute(tau, ddq, ca.SX.zeros(n))
+    return [mass, bias]
+
+
+def _nik_preview(robot, cfg, gains, x):
+    q = x["q"]
+    return [ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, joint_trig(robot, q)))]
+
+
 def _joint_mpc(robot, cfg, gains, x):
     return [torque(robot, cfg, x["q"], x["dq"], acceleration(gains, x["q"], x["dq"], x["qd_preview"]))]
 
@@ -64,6 +78,8 @@ def _task_ik(robot, cfg, gains, x):
 _MATH = {
     "rnea": _rnea,
     "fk": _fk,
+    "dynamics": _dynamics,
+    "nik_preview": _nik_preview,
     "joint_mpc": _joint_mpc,
     "joint_mpci": _joint_mpci,
     "task_nik": _task_nik,
@@ -74,7 +90,7 @@ if set(_MATH) != set(LAWS):  # pragma: no cover - a law added to one table and n
 
 
 def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
-    """The CasADi functions ``cfg.laws`` of the registry, named ``<prefix>_<law>``.
+    """The CasADi functions ``cfg.casadi_laws`` of the registry, named ``<prefix>_<law>``.
 
     Raises:
         CodegenError: ``task_ik`` for a robot that is not of the UR family.
@@ -83,7 +99,7 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
     n, p = robot.n, cfg.p
     gains = joint_gains(cfg)
     out = {}
-    for name in cfg.laws:
+    for name in cfg.casadi_laws:
         law = LAWS[name]
         inputs = {a.name: ca.SX.sym(a.name, *a.shape(n, p)) for a in law.inputs}
         outputs = _MATH[name](robot, cfg, gains, inputs)

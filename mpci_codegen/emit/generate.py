@@ -26,10 +26,10 @@ from ..config import ControllerConfig
 from ..control.functions import build_functions, n_operations
 from ..control.joint import joint_gains
 from ..errors import CodegenError
-from ..limits import Safety, safety_for
+from ..limits import Safety, plan_limits, safety_for
 from ..model.robot import RobotModel, robot_for
 from ..status import c_defines, c_doc
-from . import stateful, trig
+from . import qp, stateful, trig
 from .c_text import render, silence_unused, to_single_precision
 from .example import example_inputs, example_main
 from .header import public_header
@@ -146,11 +146,17 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source, forms)
     files = {f"{base}.c": source, f"{base}.h": header}
     laws = stateful.stateful_laws(cfg.laws)
-    safety = safety_for(cfg, robot) if laws else None  # the limits of the stateful API, if there is one
+    # the limits of the stateful API, if there is one
+    safety = safety_for(cfg, robot) if laws or cfg.qp_laws else None
     work = {name: (sig["sz_iw"], sig["sz_w"]) for name, sig in signatures.items()}
     files.update(_stateful_files(robot, cfg, laws, safety, fields, work))
+    limits = plan_limits(cfg, robot) if cfg.qp_laws else None
+    if cfg.qp_laws:
+        files.update(qp.qp_files(cfg, robot.n, limits, fields, safety.pose_tolerance))
 
     meta = metadata(cfg, robot, gains, safety, signatures, laws, files)
+    if cfg.qp_laws:
+        meta["constrained"] = qp.qp_metadata(cfg, robot.n, limits)
     paths = (folder / f"{base}.c", folder / f"{base}.h", folder / f"{base}.json")
     try:
         for name, text in files.items():

@@ -1,25 +1,191 @@
-"""The C of the constrained laws' QP solver, rendered from ``templates/qp.c.in``.
+"""The constrained laws' C: ``<prefix>_qp.h`` and ``<prefix>_qp.c`` (``docs/constrained.md``).
 
-A dense dual active-set method (Goldfarb–Idnani) for ``min ½xᵀHx + fᵀx`` subject to
-``lo ≤ Cx ≤ hi``, sized at generation time: for the constrained plan of
-:mod:`mpci_codegen.check.constrained`, ``n·m`` variables and at most ``n(2p + m) + n`` rows
-(position and velocity over the horizon, acceleration over the plan, torque). It is verified
-against DAQP on those problems (``tests/emit/test_qp.py``); the generated laws do not call it
-yet.
+Rendered from ``templates/qp_plan.{h,c}.in`` (the solver and the plan, shared) and one
+fragment per law (``qp_joint.c.in``, ``qp_task.c.in``), with the plan's constants of
+:mod:`mpci_codegen.control.constrained` written as literals. The laws call the CasADi
+functions of ``<prefix>.c`` they need (``Law.needs`` in :mod:`mpci_codegen.laws`). Each law's
+stateful struct is described by :func:`struct_fields`, which also goes into the JSON, from
+which the runtime builds its ctypes mirror.
 """
 
 from __future__ import annotations
 
-from .c_text import render
+import numpy as np
 
-__all__ = ["plan_sizes", "qp_source"]
+from ..config import ControllerConfig
+from ..control.constrained import BETA, PENALTY, SLACK_WEIGHT, plan_matrices
+from ..control.joint import joint_gains
+from ..laws import QP_LAWS, Law
+from ..status import c_defines, c_doc
+from .c_text import literal, render, to_single_precision
+from .stateful import Field, struct_body
+
+__all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata", "MAX_ITER"]
+
+#: Iterations per solve before the solver stops with ``MPCI_WARN_ITER_LIMIT``.
+MAX_ITER = 100
+_FRAGMENTS = {"joint_mpci_qp": "qp_joint.c.in", "task_nik_qp": "qp_task.c.in"}
 
 
 def plan_sizes(n: int, p: int, m: int) -> tuple[int, int]:
-    """``(variables, rows)`` of the constrained plan for ``n`` joints, horizons ``p`` and ``m``."""
-    return n * m, n * (2 * p + m) + n
+    """``(variables, two-sided rows)`` of the largest problem: the relaxed plan of every joint."""
+    return n * m + 3 * n, n * (2 * p + m) + n + 3 * n
 
 
-def qp_source(prefix: str, nx: int, nc: int) -> str:
-    """``<prefix>_qp.c``: the solver for at most ``nx`` variables and ``nc`` rows."""
-    return render("qp.c.in", prefix=prefix, PREFIX=prefix.upper(), nx=nx, nc=nc)
+def struct_fields(law: Law, prefix: str, n: int, p: int, m: int) -> list[Field]:
+    """The fields of ``<prefix>_<law>_ctrl``, in order."""
+    up = prefix.upper()
+    N = f"{up}_N"  # noqa: N806 - the C macro
+    fields = [Field("z", "real", n, N, "integral state z [rad*s]")]
+    if any(c.init for c in law.carries):
+        fields += [
+            Field("qd_prev", "real", n, N, "previous theta_d(k+1) [rad] (valid when has_qd_prev)"),
+            Field("has_qd_prev", "int", 0, "", "0 until the first step: then theta_d starts at q"),
+        ]
+    return fields + [
+        Field("limits", "real", 5 * n, f"{N} * 5", "limits, n x 5 column-major; see _set_limits"),
+        Field("predicted", "real", n, N, "the last plan's one-step prediction [rad]"),
+        Field("has_predicted", "int", 0, "", "0 until the first step"),
+        Field("side", "int", n, N, "+1 / -1: joint j's torque at its upper / lower limit at the last step"),
+        Field("limited", "ulong", 0, "", "bit j: a position, velocity or acceleration limit shaped joint j's plan"),
+        Field("relaxed", "ulong", 0, "", "bit j: joint j's limits were relaxed at the last step"),
+        Field("active", "int", 0, "", f"{up}_ACTIVE_* bits: the kinds of limit active at the last step"),
+        Field("iterations", "int", 0, "", "QP iterations of the last step"),
+        Field("saturated", "ulong", 0, "", "bit j: tau_j was clamped by the last step (0 after an error)"),
+        Field("outside", "ulong", 0, "", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
+        Field("warm", "uchar", 2 * plan_sizes(n, p, m)[1], f"2 * {up}_QP_NC", "the last step's active rows"),
+    ]
+
+
+def _arr(values, real: str) -> str:
+    return ", ".join(literal(float(v), real) for v in np.asarray(values, float).ravel())
+
+
+def _law_doc(prefix: str, law: Law) -> str:
+    rows = [(a.name, a) for a in law.inputs + law.outputs]
+    cells = [(name, f"[{a.c_size(prefix)}]", a.unit, a.doc) for name, a in rows]
+    widths = [max(len(c[k]) for c in cells) for k in range(3)]
+    lines = [f"/* {prefix}_{law.name}: {law.meaning}."]
+    lines += [" *   " + "  ".join(c[k].ljust(widths[k]) for k in range(3)) + "  " + c[3] for c in cells]
+    lines.append(" * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).")
+    return "\n".join(lines) + "\n */\n"
+
+
+def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
+    up = prefix.upper()
+    N = f"{up}_N"  # noqa: N806 - the C macro
+    blocks = []
+    for law in laws:
+        s = f"{prefix}_{law.name}"
+        ins = ", ".join(f"const casadi_real {a.name}[{a.c_size(prefix)}]" for a in law.inputs)
+        outs = ", ".join(
+            "int* iterations" if a.name == "iterations" else f"casadi_real {a.name}[{a.c_size(prefix)}]"
+            for a in law.outputs
+        )
+        user = "".join(f",\n    const casadi_real {a.name}[{a.c_size(prefix)}]" for a in law.user_inputs)
+        init = ", const casadi_real qd0[" + N + "]" if any(c.init for c in law.carries) else ""
+        init_doc = (
+            "z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q; " if init else "z = 0; "
+        )
+        blocks.append(
+            _law_doc(prefix, law)
+            + f"int {s}("
+            + ",\n    ".join(ins.split(", ") + outs.split(", "))
+            + ");\n\n"
+            + f"/* {law.name}'s controller: the integral does not wind up while limits hold the arm back. */\n"
+            + f"typedef struct {{\n{struct_body(struct_fields(law, prefix, n, p, m))}\n}} {s}_ctrl;\n\n"
+            + f"/* Reset: {init_doc}the configuration's limits; no warm start. */\n"
+            + f"int {s}_init({s}_ctrl* c{init});\n"
+            + "/* Limits (n x 5, column-major, as the argument limits above): MPCI_OK, or\n"
+            + "   MPCI_ERR_BAD_LIMIT and no change. Scaling the v_max column is a speed slider. */\n"
+            + f"int {s}_set_limits({s}_ctrl* c, const casadi_real limits[{N} * 5]);\n"
+            + "/* One control step: the plan, the integral's rule under limits, the state on success. */\n"
+            + f"int {s}_step({s}_ctrl* c{user}, casadi_real tau[{N}]);\n"
+            + f"/* sizeof({s}_ctrl), for bindings that allocate it. */\n"
+            + f"size_t {s}_ctrl_size(void);\n"
+        )
+    return "\n".join(blocks)
+
+
+def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, pose_tolerance: float) -> dict[str, str]:
+    """``{name: text}`` of ``<prefix>_qp.h`` and ``<prefix>_qp.c`` for ``cfg.qp_laws`` (empty if none).
+
+    ``limits``: the default ``n × 5`` limits (:func:`~mpci_codegen.limits.plan_limits`);
+    ``fields``: the values of the generator's templates (prefix, version, ...).
+    """
+    laws = [QP_LAWS[name] for name in cfg.qp_laws]
+    if not laws:
+        return {}
+    real, prefix = cfg.precision, cfg.prefix
+    mats = plan_matrices(cfg)
+    kappa = joint_gains(cfg).kappa
+    nx, nc = plan_sizes(n, cfg.p, cfg.m)
+    single = real == "float"
+    values = dict(
+        fields,
+        real=real,
+        m=cfg.m,
+        nx=nx,
+        nc=nc,
+        nnz=max(cfg.m, n, 1),
+        max_iter=MAX_ITER,
+        rho=f"{PENALTY:g}",
+        guard=f"{prefix.upper()}_QP_H",
+        status_defines=c_defines(),
+        status_doc=c_doc(),
+        declarations=_declarations(laws, prefix, n, cfg.p, cfg.m),
+        coef=_arr(mats.rows, real),
+        ib=_arr(mats.ib, real),
+        kw=_arr(mats.KW, real),
+        l1t=_arr(mats.L1T, real),
+        limits=_arr(np.asarray(limits, float).T, real),  # column-major n × 5
+        kappa=literal(kappa, real),
+        dt=literal(cfg.dt, real),
+        half=literal(cfg.dt / 2 if cfg.half_step else 0.0, real),
+        gain=literal(BETA * 2.0 / (kappa * cfg.dt**2), real),
+        rho_literal=literal(PENALTY, real),
+        slack_j=literal(1.0 / np.sqrt(SLACK_WEIGHT), real),
+        slack_weight=f"{SLACK_WEIGHT:g}",
+        eps=literal(1e-5 if single else 1e-12, real),
+        tiny=literal(1e-8 if single else 1e-14, real),
+        rigid=""
+        if "task_nik_qp" not in cfg.qp_laws
+        else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
+        laws="".join(render(_FRAGMENTS[law.name], prefix=prefix) for law in laws),
+    )
+    source = render("qp_plan.c.in", **values)
+    if single:
+        source = to_single_precision(source)
+    return {f"{prefix}_qp.h": render("qp_plan.h.in", **values), f"{prefix}_qp.c": source}
+
+
+def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
+    """The JSON's ``constrained`` section: each law's arguments and struct, the solver's sizes."""
+    nx, nc = plan_sizes(n, cfg.p, cfg.m)
+
+    def args(items):
+        return [{"name": a.name, "shape": list(a.shape(n, cfg.p, cfg.m)), "unit": a.unit} for a in items]
+
+    laws = {}
+    for name in cfg.qp_laws:
+        law = QP_LAWS[name]
+        laws[name] = {
+            "symbol": f"{cfg.prefix}_{name}",
+            "meaning": law.meaning,
+            "inputs": args(law.inputs),
+            "outputs": args(law.outputs),
+            "user_inputs": [a.name for a in law.user_inputs],
+            "init_args": [c.init for c in law.carries if c.init],
+            "fields": [f.as_json() for f in struct_fields(law, cfg.prefix, n, cfg.p, cfg.m)],
+        }
+    return {
+        "laws": laws,
+        "m": cfg.m,
+        "nx": nx,
+        "nc": nc,
+        "max_iter": MAX_ITER,
+        "beta": BETA,
+        "penalty": PENALTY,
+        "slack_weight": SLACK_WEIGHT,
+        "limits": np.asarray(limits, float).tolist(),
+    }

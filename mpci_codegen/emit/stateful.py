@@ -17,7 +17,16 @@ from ..laws import LAWS, Law
 from ..status import CODES
 from .c_text import literal, render
 
-__all__ = ["Field", "struct_fields", "constants", "rigid_check", "declarations", "implementations", "stateful_laws"]
+__all__ = [
+    "Field",
+    "struct_fields",
+    "struct_body",
+    "constants",
+    "rigid_check",
+    "declarations",
+    "implementations",
+    "stateful_laws",
+]
 
 
 @dataclass(frozen=True)
@@ -27,7 +36,7 @@ class Field:
     Attributes:
         name: the field's name.
         ctype: ``"real"`` (``casadi_real``), ``"int"``, ``"ulong"`` (``unsigned long``) or
-            ``"casadi_int"``.
+            ``"uchar"`` (``unsigned char``) or ``"casadi_int"``.
         count: elements (0 for a scalar).
         size: the element count as C text (a macro expression), ``""`` for a scalar.
         doc: the field's comment.
@@ -45,7 +54,13 @@ class Field:
         return asdict(self)
 
 
-_C_TYPE = {"real": "casadi_real", "int": "int", "ulong": "unsigned long", "casadi_int": "casadi_int"}
+_C_TYPE = {
+    "real": "casadi_real",
+    "int": "int",
+    "ulong": "unsigned long",
+    "uchar": "unsigned char",
+    "casadi_int": "casadi_int",
+}
 
 
 def stateful_laws(laws) -> list[Law]:
@@ -79,7 +94,7 @@ def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[
     return fields
 
 
-def _struct_body(fields: list[Field]) -> str:
+def struct_body(fields: list[Field]) -> str:
     """The struct's field lines, comments aligned in one column."""
     decls = [f"{_C_TYPE[f.ctype]} {f.name}" + (f"[{f.size}]" if f.size else "") + ";" for f in fields]
     pairs = list(zip(decls, fields, strict=True))
@@ -139,7 +154,7 @@ def declarations(laws: list[Law], prefix: str, n: int, work: dict[str, tuple[int
     for law in laws:
         s = f"{prefix}_{law.name}"
         size = _sizes(law, prefix)
-        fields = _struct_body(struct_fields(law, prefix, n, *work[law.name]))
+        fields = struct_body(struct_fields(law, prefix, n, *work[law.name]))
         params = "".join(f", const casadi_real {a.name}[{size[a.name]}]" for a in law.user_inputs)
         names = ", ".join(a.name for a in law.user_inputs)
         blocks.append(

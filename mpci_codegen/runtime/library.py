@@ -107,8 +107,9 @@ class GeneratedLibrary:
         self.p = int(self.metadata["config"]["controller"]["p"])
         self.dt = float(self.metadata["config"]["controller"]["dt"])
         sources = [self.folder / f"{prefix}.c"]
-        if (self.folder / f"{prefix}_ctrl.c").is_file():
-            sources.append(self.folder / f"{prefix}_ctrl.c")
+        for extra in ("ctrl", "qp"):  # the stateful API, the constrained laws
+            if (self.folder / f"{prefix}_{extra}.c").is_file():
+                sources.append(self.folder / f"{prefix}_{extra}.c")
         self.library_path = compile_shared(sources, cc=cc)
         try:
             self._lib = ctypes.CDLL(str(self.library_path))

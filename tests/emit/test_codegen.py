@@ -51,7 +51,17 @@ def test_metadata_digests_match_files(fresh):
 
     for name, digest in meta["files"].items():
         assert hashlib.sha256((fresh.folder / name).read_bytes()).hexdigest() == digest
-    assert set(meta["functions"]) == {"rnea", "fk", "joint_mpc", "joint_mpci", "task_nik", "task_ik"}
+    assert set(meta["functions"]) == {
+        "rnea",
+        "fk",
+        "dynamics",
+        "nik_preview",
+        "joint_mpc",
+        "joint_mpci",
+        "task_nik",
+        "task_ik",
+    }
+    assert set(meta["constrained"]["laws"]) == {"joint_mpci_qp", "task_nik_qp"}
     assert meta["functions"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
 
 

@@ -1,55 +1,24 @@
-"""The C QP solver (templates/qp.c.in) against DAQP on the constrained plan's problems."""
+"""The constrained laws' C (templates/qp_plan.c.in) against the NumPy + DAQP reference of the plan."""
 
-import ctypes
-import subprocess
-
-import daqp
 import numpy as np
 import pytest
 
 from mpci_codegen.check.constrained import ConstrainedReference
-from mpci_codegen.emit.qp import plan_sizes, qp_source
+from mpci_codegen.errors import InputError
+from mpci_codegen.runtime.constrained import ConstrainedLaw
+from mpci_codegen.status import CODES
 
 N, P, M = 6, 5, 5
-NX, NC = plan_sizes(N, P, M)
-STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-fPIC", "-shared"]
-
-
-class Work(ctypes.Structure):
-    _fields_ = [
-        ("J", ctypes.c_double * (NX * NX)),
-        ("R", ctypes.c_double * (NX * NX)),
-        ("u", ctypes.c_double * (NX + 1)),
-        ("act", ctypes.c_int * NX),
-        ("q", ctypes.c_int),
-    ]
 
 
 @pytest.fixture(scope="module")
-def solver(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("qp")
-    (folder / "qp.c").write_text(qp_source("mpci_ur5", NX, NC))
-    for cc in ("cc", "clang"):
-        subprocess.run([cc, *STRICT, "-o", str(folder / f"qp_{cc}.so"), str(folder / "qp.c"), "-lm"], check=True)
-    lib = ctypes.CDLL(str(folder / "qp_cc.so"))
-    lib.mpci_ur5_qp_solve.restype = ctypes.c_int
-    return lib.mpci_ur5_qp_solve
+def cref(ref):
+    return ConstrainedReference(ref)
 
 
-def _solve(solver, qp, max_iter=200):
-    ptr = ctypes.POINTER(ctypes.c_double)
-    linv_t = np.ascontiguousarray(np.linalg.inv(np.linalg.cholesky(qp.H)).T)
-    arrays = [np.ascontiguousarray(a, dtype=float) for a in (linv_t, qp.f, qp.C, qp.lower, qp.upper)]
-    x, work = np.zeros(qp.H.shape[0]), Work()
-    status = solver(
-        qp.H.shape[0],
-        qp.C.shape[0],
-        *[a.ctypes.data_as(ptr) for a in arrays],
-        x.ctypes.data_as(ptr),
-        ctypes.byref(work),
-        max_iter,
-    )
-    return status, x
+@pytest.fixture(scope="module")
+def law(lib):
+    return ConstrainedLaw(lib, "joint_mpci_qp")
 
 
 def _case(rng, kind):
@@ -57,6 +26,7 @@ def _case(rng, kind):
     dq = rng.uniform(-0.5, 0.5, N) * (0.2 if kind != "infeasible" else 2.0)
     preview = q[:, None] + rng.uniform(-0.15, 0.15, (N, P))
     z = rng.uniform(-0.01, 0.01, N)
+    qd_now = q + rng.uniform(-0.01, 0.01, N)
     lim = np.full((N, 5), np.inf)
     lim[:, 0] = -np.inf
     if kind in ("position", "all"):
@@ -67,75 +37,104 @@ def _case(rng, kind):
         lim[:, 3] = 3.0 if kind != "infeasible" else 2.0
     if kind in ("torque", "all"):
         lim[:, 4] = [40.0, 40.0, 20.0, 5.0, 5.0, 5.0]
-    return q, dq, preview, z, lim
+    return q, dq, qd_now, preview, z, lim
+
+
+def _z_plus(ref, q, qd_now, z):
+    return z + (qd_now - q) * ref.cfg.dt
 
 
 @pytest.mark.parametrize("kind", ["none", "position", "velocity", "acceleration", "torque", "all"])
-def test_equals_daqp_on_the_plans_problems(ref, solver, kind):
-    cref = ConstrainedReference(ref)
+def test_the_plan_equals_the_reference_on_random_feasible_instances(ref, cref, law, kind):
     rng = np.random.default_rng(11)
-    worst, active, solved = 0.0, 0, 0
+    worst, violation, active, solved = 0.0, 0.0, 0, 0
     for _ in range(40):
-        q, dq, preview, z, lim = _case(rng, kind)
-        qp = cref.problem(q, dq, preview, z, lim)
-        status, x = _solve(solver, qp)
-        want, _, flag, _ = daqp.solve(qp.H, qp.f, qp.C, np.clip(qp.upper, -1e30, 1e30), np.clip(qp.lower, -1e30, 1e30))
-        if flag == -1:  # infeasible (some "all" cases): the solver must say so too
-            assert status == -1
+        q, dq, qd_now, preview, z, lim = _case(rng, kind)
+        zp = _z_plus(ref, q, qd_now, z)
+        want = cref.plan(q, dq, preview, zp, lim)
+        if want.relaxed:  # some "all" cases are infeasible: checked below
             continue
-        assert flag == 1 and status >= 0
+        got = law(q, dq, qd_now, preview, z, lim)
         solved += 1
-        worst = max(worst, np.abs(x - want).max() / (1.0 + np.abs(want).max()))
-        cx = qp.C @ x
-        scale = 1.0 + np.abs(cx)
-        assert np.all(cx >= qp.lower - 1e-9 * scale) and np.all(cx <= qp.upper + 1e-9 * scale)
-        active += status > 0
-    assert solved >= 30 and worst <= 1e-9  # measured 2.5e-16 (none) to 5.4e-13 (all), relative
+        worst = max(worst, np.abs(got.w_plan - want.W).max() / (1.0 + np.abs(want.W).max()))
+        qp = cref.problem(q, dq, preview, zp, lim)
+        cx = qp.C @ got.w_plan.ravel()
+        if cx.size:
+            scale = 1.0 + np.abs(cx)
+            violation = max(violation, float(np.max(np.maximum(qp.lower - cx, cx - qp.upper) / scale)))
+        active += got.iterations > 0
+        assert not got.status & CODES["WARN_RELAXED"]
+        np.testing.assert_allclose(got.z_next, zp, rtol=0, atol=1e-15)
+    assert solved >= 30
+    assert worst <= 1e-9  # measured 1e-14 relative
+    assert violation <= 1e-9
     assert (active > 0) == (kind != "none")
 
 
-def test_reports_an_infeasible_problem_as_daqp_does(ref, solver):
-    cref = ConstrainedReference(ref)
+def test_with_no_limit_the_law_is_joint_mpci(ref, cref, law):
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q, dq, qd_now, preview, z, lim = _case(rng, "none")
+        got = law(q, dq, qd_now, preview, z, lim)
+        tau, z_next = ref.joint_mpci(q, dq, qd_now, preview, z)
+        assert got.iterations == 0 and got.status == 0
+        np.testing.assert_allclose(got.tau, tau, rtol=0, atol=1e-12 * (1 + np.abs(tau).max()))
+        np.testing.assert_allclose(got.z_next, z_next, rtol=0, atol=1e-12)
+        want = cref.plan(q, dq, preview, _z_plus(ref, q, qd_now, z), lim).W  # joint_mpc's plan
+        np.testing.assert_allclose(got.w_plan, want, rtol=0, atol=1e-12 * (1 + np.abs(want).max()))
+
+
+def test_infeasible_limits_are_relaxed_as_the_reference_and_the_torque_holds(ref, cref, law):
     rng = np.random.default_rng(12)
     seen = 0
-    for _ in range(20):
-        qp = cref.problem(*_case(rng, "infeasible"))
-        _, _, flag, _ = daqp.solve(qp.H, qp.f, qp.C, np.clip(qp.upper, -1e30, 1e30), np.clip(qp.lower, -1e30, 1e30))
-        status, _ = _solve(solver, qp)
-        assert (status == -1) == (flag == -1)
-        seen += flag == -1
+    for _ in range(30):
+        q, dq, qd_now, preview, z, lim = _case(rng, "infeasible")
+        lim[:, 4] = [60.0, 60.0, 30.0, 8.0, 8.0, 8.0]
+        want = cref.plan(q, dq, preview, _z_plus(ref, q, qd_now, z), lim)
+        got = law(q, dq, qd_now, preview, z, lim)
+        assert bool(got.status & CODES["WARN_RELAXED"]) == want.relaxed
+        assert np.all(np.abs(got.tau) <= lim[:, 4])
+        if want.relaxed:
+            seen += 1
+            np.testing.assert_allclose(got.w_plan, want.W, rtol=0, atol=1e-7 * (1 + np.abs(want.W).max()))
     assert seen >= 10
 
 
-def test_stops_at_its_iteration_limit(ref, solver):
-    cref = ConstrainedReference(ref)
-    qp = cref.problem(*_case(np.random.default_rng(13), "all"))
-    status, _ = _solve(solver, qp)
-    assert status > 1
-    assert _solve(solver, qp, max_iter=1)[0] == -2
+def test_the_torque_rows_hold_when_they_bind(ref, cref, law):
+    rng = np.random.default_rng(14)
+    bound = 0
+    for _ in range(40):
+        q, dq, qd_now, preview, z, lim = _case(rng, "torque")
+        got = law(q, dq, qd_now, preview, z, lim)
+        zp = _z_plus(ref, q, qd_now, z)
+        mass, bias = cref._dynamics(q, dq)
+        tau_lin = mass @ (got.w_plan[:, 0] + cref.kappa * zp) + bias
+        assert np.all(np.abs(tau_lin) <= lim[:, 4] * (1 + 1e-9))
+        assert np.all(np.abs(got.tau) <= lim[:, 4])
+        bound += bool(np.any(np.isclose(np.abs(tau_lin), lim[:, 4], rtol=1e-9)))
+    assert bound >= 10
 
 
-@pytest.mark.slow
-def test_a_closed_loop_with_the_c_solver_is_the_closed_loop_with_daqp(ref, solver, ur5):
-    from mpci_codegen.sim import constrained_study as cs
-    from mpci_codegen.sim.plant import Plant
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda lim: lim.__setitem__((0, 0), 1.0) or lim.__setitem__((0, 1), 0.5), "q_min"),
+        (lambda lim: lim.__setitem__((2, 2), -1.0), "v_max of joint 3"),
+        (lambda lim: lim.__setitem__((1, 3), np.nan), "NaN"),
+        (lambda lim: lim.__setitem__((4, 4), 0.0), "tau_max of joint 5"),
+    ],
+)
+def test_bad_limits_are_refused_in_python_and_in_c(law, change, message):
+    q, dq, qd_now, preview, z, lim = _case(np.random.default_rng(1), "all")
+    change(lim)
+    with pytest.raises(InputError, match=message):
+        law(q, dq, qd_now, preview, z, lim)
+    status, out = law.call_raw(q, dq, qd_now, preview, z, np.asfortranarray(lim))
+    assert status == CODES["ERR_BAD_LIMIT"] and np.all(out["tau"] == 0)
 
-    def c_solver(qp):
-        status, x = _solve(solver, qp)
-        return x, status
 
-    scenario, limits = cs.scenarios()["fast J"], cs._limits(ref)
-    runs = {}
-    for name, cref in (("daqp", ConstrainedReference(ref)), ("c", ConstrainedReference(ref, c_solver))):
-        ctrl = cs.ConstrainedMPCI(cref, limits, "prediction")
-        plant = Plant(ur5, cs.HEAVY)
-        plant.reset(scenario.start)
-        ctrl.reset()
-        qs = []
-        for k in range(120):  # 3 s: the motion and the limits
-            q, dq = plant.measure()
-            t = k * ref.cfg.dt
-            plant.apply(ctrl.step(q, dq, scenario.at(t), scenario.preview(t, ref.cfg.dt, ref.p)), ref.cfg.dt)
-            qs.append(plant.state()[0])
-        runs[name] = np.array(qs)
-    assert np.abs(runs["c"] - runs["daqp"]).max() <= 1e-12  # measured 1.3e-14 rad
+def test_a_nan_state_is_an_error_and_the_torque_zero(law):
+    q, dq, qd_now, preview, z, lim = _case(np.random.default_rng(2), "all")
+    q[3] = np.nan
+    status, out = law.call_raw(q, dq, qd_now, preview, z, lim)
+    assert status == CODES["ERR_NONFINITE_INPUT"] and np.all(out["tau"] == 0)
