@@ -25,13 +25,22 @@ def _config(path: str | None) -> ControllerConfig:
 
 
 def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
-    """Compile ``out/<robot>`` and compare every emitted function with the reference (:mod:`.verify`)."""
+    """Compile ``out/<robot>`` and compare every emitted function with the reference (:mod:`.verify`).
+
+    The constrained laws are compared on states with each kind of limit active; the relaxed
+    instances among them are counted in ``verify.relaxed`` (law → count).
+    """
     from .check.reference import Reference
-    from .check.verify import compare
+    from .check.verify import compare, compare_constrained
     from .runtime.library import GeneratedLibrary
 
     lib = GeneratedLibrary(out / cfg.name)
-    return compare(lib, Reference(robot_for(cfg), cfg), list(lib.functions), samples=samples, seed=seed)
+    ref = Reference(robot_for(cfg), cfg)
+    worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed)
+    qp_laws = list(lib.metadata.get("constrained", {}).get("laws", {}))
+    constrained, relaxed = compare_constrained(lib, ref, qp_laws, samples=samples, seed=seed)
+    verify.relaxed = relaxed
+    return {**worst, **constrained}
 
 
 def _write_report(path: Path, data: dict) -> None:
@@ -79,12 +88,18 @@ def main(argv: list[str] | None = None) -> int:
                     parts.append(f"{name} {err:.2e} (<= {tol:g})")
                     if err > tol:
                         failed.append(f"{law}.{name}")
-                print(f"{law:11s} max |C - reference|: " + ", ".join(parts))
+                print(f"{law:13s} max |C - reference|: " + ", ".join(parts))
             if failed:
                 print(f"FAILED: {', '.join(failed)} beyond tolerance", file=sys.stderr)
                 return 1
             count = f"{len(worst)} functions ({cfg.precision})"
             print(f"all {count} agree with the reference on {args.samples} random inputs each")
+            if verify.relaxed:
+                from .check.verify import LIMIT_KINDS
+
+                kinds = ", ".join(LIMIT_KINDS)
+                counts = ", ".join(f"{law} {k}" for law, k in verify.relaxed.items())
+                print(f"constrained laws: {args.samples} inputs per kind of limit ({kinds}); relaxed: {counts}")
             if args.results:
                 from .check.verify import report
 

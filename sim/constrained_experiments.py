@@ -7,10 +7,12 @@ two controllers side by side:
 * ``clamp``: today's unconstrained law (:class:`~mpci_codegen.runtime.JointMPCI` or
   :class:`~mpci_codegen.runtime.TaskNIK` over the generated C), its torque clamped to the URDF
   effort limits by the safety rules; the other limits are not honoured by it, only counted;
-* ``constrained``: the constrained law, from :func:`constrained_controller`. Today that is the
-  NumPy plan (:class:`~.constrained_study.ConstrainedMPCI`, the ``prediction`` rule,
-  ``β`` = 0.2, solved by DAQP); the generated C (``<prefix>_joint_mpci_qp``,
-  ``<prefix>_task_nik_qp``) replaces it in that one function.
+* ``constrained``: the generated constrained law, ``<prefix>_joint_mpci_qp`` or
+  ``<prefix>_task_nik_qp`` through its stateful C API
+  (:class:`~mpci_codegen.runtime.constrained.ConstrainedController`), from
+  :func:`constrained_controller`; its NumPy reference
+  (:class:`~mpci_codegen.check.constrained.ConstrainedMPCI`, solved by DAQP) is the other
+  backend there, and moves the arm the same (``tests/sim/test_constrained_c.py``).
 
 The scenarios (:func:`scenarios`), all 10 s simulated:
 
@@ -58,16 +60,17 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.errors import JointLimitWarning
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
-from .constrained_study import BETA, STOP_BEYOND, STOP_JOINT, STOP_MARGIN, ConstrainedMPCI, StepScenario
+from .constrained_study import STOP_BEYOND, STOP_JOINT, STOP_MARGIN, StepScenario
 from .metrics import exp_coords
 from .plant import MISMATCH, NOMINAL, Plant
 from .scenarios import JointScenario, scenario_f, scenario_j
@@ -135,12 +138,12 @@ class Context:
 class _ReferenceJointQP:
     """The NumPy stand-in of the generated ``<prefix>_joint_mpci_qp`` controller.
 
-    :class:`~.constrained_study.ConstrainedMPCI` with the ``prediction`` rule, and the
-    attributes the C controller will have after each step (see :func:`constrained_controller`).
+    :class:`~mpci_codegen.check.constrained.ConstrainedMPCI` (the generated C's integral
+    rule), with the attributes of :func:`constrained_controller` after each step.
     """
 
     def __init__(self, cref: ConstrainedReference, limits: np.ndarray):
-        self.law = ConstrainedMPCI(cref, limits, "prediction", BETA)
+        self.law = ConstrainedMPCI(cref, limits)
         self.limits = self.law.limits
         self.n = cref.n
         self.reset()
@@ -192,11 +195,38 @@ class _ReferenceTaskQP(_ReferenceJointQP):
         return tau
 
 
-def constrained_controller(kind: str, limits, ctx: Context):
+class _CQP:
+    """The generated constrained law's stateful C API, with the attributes of :func:`constrained_controller`."""
+
+    def __init__(self, lib: GeneratedLibrary, law: str, limits: np.ndarray):
+        self.c = ConstrainedController(lib, law, limits)
+        self.n = lib.n
+        self.reset()
+
+    def reset(self) -> None:
+        """``_init`` (``z = 0``; the task law's ``θd(k)`` is the first measured ``q``), then the limits."""
+        self.c.reset()
+        self._record()
+
+    def _record(self) -> None:
+        self.limited = np.isin(np.arange(self.n), self.c.limited)
+        self.active, self.relaxed, self.iterations = self.c.active, bool(self.c.relaxed), self.c.iterations
+        self.z = self.c.z
+
+    def step(self, *inputs) -> np.ndarray:
+        """Torque [N·m]: ``(q, dq, qd_now, preview)`` or ``(q, dq, T_preview)``."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", JointLimitWarning)  # the joint stop is reached on purpose
+            tau = self.c.step(*inputs)
+        self._record()
+        return tau
+
+
+def constrained_controller(kind: str, limits, ctx: Context, backend: str = "c"):
     """The constrained law of ``kind`` (``"joint"`` or ``"task"``) under ``limits`` (n × 5).
 
-    The only place that chooses its implementation: today the NumPy plan; the generated C
-    controller replaces it here. Whatever is returned must have:
+    ``backend``: ``"c"``, the generated law's stateful C API (``ctx.lib``), or
+    ``"reference"``, its NumPy reference. Whatever is returned has:
 
     * ``reset()``: ``z = 0`` (the task law: ``θd(k)`` = the first measured ``q``);
     * ``step(q, dq, qd_now, preview) -> tau`` (``"joint"``; ``preview`` n × p [rad]) or
@@ -207,11 +237,13 @@ def constrained_controller(kind: str, limits, ctx: Context):
       ``iterations`` (int);
     * optionally ``plan_acceleration`` (n, the plan's ``w_1`` [rad/s²]), recorded when present.
     """
-    if kind == "joint":
-        return _ReferenceJointQP(ctx.cref, limits)
-    if kind == "task":
-        return _ReferenceTaskQP(ctx.cref, limits)
-    raise ValueError(f"kind must be 'joint' or 'task', got {kind!r}")
+    if kind not in ("joint", "task"):
+        raise ValueError(f"kind must be 'joint' or 'task', got {kind!r}")
+    if backend == "c":
+        return _CQP(ctx.lib, "joint_mpci_qp" if kind == "joint" else "task_nik_qp", limits)
+    if backend == "reference":
+        return (_ReferenceJointQP if kind == "joint" else _ReferenceTaskQP)(ctx.cref, limits)
+    raise ValueError(f"backend must be 'c' or 'reference', got {backend!r}")
 
 
 def clamp_controller(kind: str, ctx: Context):
@@ -489,7 +521,7 @@ def experiments(
     data: dict = {
         "controller": {
             "clamp": "JointMPCI / TaskNIK over the generated C, torque clamped to the URDF effort limits",
-            "constrained": f"NumPy plan (ConstrainedMPCI, prediction rule, beta {BETA}, DAQP)",
+            "constrained": "the generated joint_mpci_qp / task_nik_qp through their stateful C API (onset rule)",
         },
         "dt": dt,
         "plant_timestep": 0.001,

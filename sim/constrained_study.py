@@ -1,29 +1,15 @@
-"""How the integral of MPC-I should evolve while limits shape the plan: three designs, simulated.
+"""How the integral of MPC-I should evolve while limits shape the plan: five designs, simulated.
 
 The constrained plan (:mod:`mpci_codegen.check.constrained`, NumPy + DAQP) keeps MPC-I's
 compensation ``κ z⁺`` outside the plan: the commanded acceleration is ``w_1 + κ z⁺``. With no
 limit active the law is MPC-I, ``z⁺ = z + (θd − θ)Δt``. Where a limit shapes joint ``j``'s plan
 the reference error ``θd − θ`` no longer says what the model got wrong (the arm is held back on
-purpose), so three rules for ``z⁺_j`` are compared on the plants and scenarios below:
-
-* ``integral``: MPC-I's integral of ``θd − θ`` regardless;
-* ``freeze``: ``z⁺_j = z_j`` while joint ``j``'s plan was limited at the last step;
-* ``prediction``: while it was limited, integrate the one-step prediction error
-  ``e_j = θ̂_j(k|k−1) − θ_j(k)`` (where the plan said the joint would be, ``θ + Δtθ̇ + Δt²/2 w_1``
-  of the last step, minus where it is) with the gain ``β·2/(κΔt²)``: an acceleration
-  disturbance ``d`` gives ``e = −Δt²/2 (κz + d)``, so ``κz⁺ = (1−β)κz − βd`` converges to
-  ``−d`` and the plan's motion is the arm's. ``β`` = :data:`BETA` unless given (the study
-  also sweeps it);
-* ``observer``: estimate ``d`` at every step from the same prediction error
-  (``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)``, ``γ`` = :data:`GAMMA`) and, while limited, set
-  ``z⁺_j = −d̂_j/κ`` at once instead of converging to it.
-
-In every design the integral is frozen where the joint's torque is at its limit and the
-step would push it further (conditional integration, as in the unconstrained laws).
+purpose), so the rules of :class:`~mpci_codegen.check.constrained.ConstrainedMPCI`
+(``integral``, ``freeze``, ``prediction``, ``observer`` and ``onset``, the generated C's) are
+compared on the plants and scenarios below, and the prediction rule's rate ``β`` is swept.
 
 ``python -m mpci_codegen.sim.constrained_study --out results`` writes
-``results/constrained_study.json``; :func:`table` renders it. This is a design study in
-NumPy: the generated C of the constrained laws does not exist yet.
+``results/constrained_study.json``; :func:`table` renders it.
 """
 
 from __future__ import annotations
@@ -36,9 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.constrained import DESIGNS, ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config
+from mpci_codegen.control.constrained import BETA
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
 
@@ -47,68 +34,11 @@ from .scenarios import JointScenario, scenario_j
 
 __all__ = ["DESIGNS", "BETA", "BETAS", "ConstrainedMPCI", "run", "study", "table", "beta_table", "main"]
 
-DESIGNS = ("integral", "freeze", "prediction", "observer")
-#: The observer design's filter rate per control period.
-GAMMA = 0.2
-#: The prediction design's tracking rate per control period (0 < β ≤ 1), chosen by the sweep.
-BETA = 0.2
 #: The rates the study sweeps for the prediction design.
 BETAS = (0.1, 0.2, 0.5, 1.0)
 #: The mismatch plant with the 1 kg payload of the constrained scenarios (else as MISMATCH).
 HEAVY = Mismatch(payload_mass=1.0, payload_offset=(0.0, 0.0, 0.05), mass_scale=1.1, damping=0.5)
 PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH, "mismatch 1 kg": HEAVY}
-
-
-class ConstrainedMPCI:
-    """MPC-I over the constrained plan, with one of :data:`DESIGNS` for its integral."""
-
-    def __init__(self, cref: ConstrainedReference, limits: np.ndarray, design: str, beta: float = BETA):
-        if design not in DESIGNS:
-            raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
-        self.cref, self.limits, self.design, self.beta = cref, np.asarray(limits, float), design, beta
-        self.ref = cref.ref
-        self.dt = self.ref.cfg.dt
-        self.reset()
-
-    def reset(self) -> None:
-        """``z = 0``, no previous plan."""
-        n = self.cref.n
-        self.z = np.zeros(n)
-        self._predicted = None  # θ̂(k|k−1) of the last plan's first step
-        self._limited = np.zeros(n, bool)
-        self._side = np.zeros(n)
-        self._d_hat = np.zeros(n)  # the observer's acceleration disturbance [rad/s²]
-        self.plan = None
-
-    def _z_next(self, q, qd_now) -> np.ndarray:
-        z_ref = self.z + (qd_now - q) * self.dt  # MPC-I, Algorithm 1 line 7
-        if self.design == "integral" or self._predicted is None:
-            z_next = z_ref
-        elif self.design == "freeze":
-            z_next = np.where(self._limited, self.z, z_ref)
-        elif self.design == "observer":
-            kappa = self.cref.kappa
-            measured = -2.0 * (self._predicted - q) / self.dt**2 - kappa * self.z  # d of the last period
-            self._d_hat = (1.0 - GAMMA) * self._d_hat + GAMMA * measured
-            z_next = np.where(self._limited, -self._d_hat / kappa, z_ref)
-        else:
-            gain = self.beta * 2.0 / (self.cref.kappa * self.dt**2)
-            z_next = np.where(self._limited, self.z + gain * (self._predicted - q), z_ref)
-        push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
-        return np.where(push, self.z, z_next)
-
-    def step(self, q, dq, qd_now, preview) -> np.ndarray:
-        """Torque [N·m], clamped to ``τ_max``."""
-        z_next = self._z_next(q, qd_now)
-        plan = self.cref.plan(q, dq, preview, z_next, self.limits)
-        tau = self.ref._torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
-        tau_max = self.limits[:, 4]
-        self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
-        tau = np.clip(tau, -tau_max, tau_max)
-        self._predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
-        self._limited = plan.limited
-        self.z, self.plan = z_next, plan
-        return tau
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,9 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718, 
 #define Q_DT 0.025                  /* dt [s] */
 #define Q_HALF 0.0125              /* the half step dt/2 [s] (0: torque at the measured state) */
 #define Q_GAIN 6.701125787218915              /* the prediction-error gain of the integral while limited [s] */
+#define Q_GAMMA 0.2            /* the disturbance estimate's filter rate per period */
+#define Q_TWO_DT2 3199.9999999999995        /* 2 / dt^2 [1/s^2] */
+#define Q_INV_KAPPA 0.010470509042529556    /* 1 / kappa [s^3] */
 #define Q_RHO 1000000.0                /* the exact penalty's weight per unit of a relaxed limit */
 #define Q_SLACK_J 1000.0        /* 1/sqrt of the slacks' quadratic weight 1e-06 */
 #define Q_EPS 1e-12                /* a row is violated beyond eps (1 + |bound|) */
@@ -492,18 +495,41 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
   return status;
 }
 
-/* The integral of the stateful step: MPC-I's z + (qd_now - q) dt; where the last plan of joint j
- * was limited, z + gain (predicted - q) instead (the one-step prediction error); frozen where
- * the torque was at its limit and the step would push it further. */
+/* The integral of the stateful step (the "onset" rule of docs/constrained.md): MPC-I's
+ * z + (qd_now - q) dt; where the last plan of joint j was limited, z + gain (predicted - q)
+ * instead (the one-step prediction error); frozen where the torque was at its limit and the
+ * step would push it further. d_out: the disturbance estimate after this step's measurement. */
 static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, const casadi_real* qd_now,
                                   const casadi_real* predicted, int has_predicted, unsigned long limited,
-                                  const int* side, casadi_real* zplus) {
+                                  const int* side, const casadi_real* d_in, casadi_real* d_out, casadi_real* zplus) {
   int j;
   for (j = 0; j < Q_N; ++j) {
     zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
-    if (has_predicted && (limited >> j & 1ul)) zplus[j] = z[j] + Q_GAIN * (predicted[j] - q[j]);
+    d_out[j] = d_in[j];
+    if (has_predicted) {
+      casadi_real measured = -Q_TWO_DT2 * (predicted[j] - q[j]) - Q_KAPPA * z[j];
+      d_out[j] = (1 - Q_GAMMA) * d_in[j] + Q_GAMMA * measured;
+      if (limited >> j & 1ul) zplus[j] = z[j] + Q_GAIN * (predicted[j] - q[j]);
+    }
     if ((casadi_real)side[j] * (zplus[j] - z[j]) > 0) zplus[j] = z[j];
   }
+}
+
+/* Where a limit engages on joint j (limited now, not at the last step), the compensation starts
+ * from the disturbance estimate: z+_j = -d_hat_j / kappa (frozen as above). Returns whether any
+ * z+_j changed, so that the plan is solved again. */
+static int mpci_ur5_qp_onset(unsigned long now, unsigned long before, const casadi_real* d_hat,
+                              const casadi_real* z, const int* side, casadi_real* zplus) {
+  int j, changed = 0;
+  for (j = 0; j < Q_N; ++j) {
+    casadi_real v;
+    if (!((now & ~before) >> j & 1ul)) continue;
+    v = -d_hat[j] * Q_INV_KAPPA;
+    if ((casadi_real)side[j] * (v - z[j]) > 0) v = z[j];
+    if (v != zplus[j]) changed = 1;
+    zplus[j] = v;
+  }
+  return changed;
 }
 
 /* The one-step prediction of the plan without the compensation: where joint j should be at the
@@ -575,6 +601,7 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
   for (i = 0; i < Q_N; ++i) {
     c->z[i] = 0;
     c->predicted[i] = 0;
+    c->d_hat[i] = 0;
     c->side[i] = 0;
   }
   for (i = 0; i < Q_N * 5; ++i) c->limits[i] = mpci_ur5_qp_limits_default[i];
@@ -598,10 +625,10 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc
 int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                  const casadi_real qd_now[Q_N], const casadi_real qd_preview[Q_N * Q_P],
                                  casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], d_hat[Q_N];
   unsigned char warm[2 * Q_NC];
   mpci_ur5_qp_report rep;
-  int i, status;
+  int i, status, first;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
   c->saturated = c->outside = 0; /* the flags describe this call, also when it fails */
   if (!mpci_ur5_qp_finite(q, Q_N) || !mpci_ur5_qp_finite(dq, Q_N) || !mpci_ur5_qp_finite(qd_now, Q_N) ||
@@ -613,12 +640,19 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     mpci_ur5_qp_fill(tau, Q_N, 0);
     return MPCI_ERR_BAD_LIMIT;
   }
-  mpci_ur5_qp_integral(c->z, q, qd_now, c->predicted, c->has_predicted, c->limited, c->side, zplus);
+  mpci_ur5_qp_integral(c->z, q, qd_now, c->predicted, c->has_predicted, c->limited, c->side, c->d_hat, d_hat,
+                        zplus);
   status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+  if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
+    first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+    rep.info.iterations += first;
+  }
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) {
     c->z[i] = zplus[i];
+    c->d_hat[i] = d_hat[i];
     c->side[i] = rep.side[i];
   }
   mpci_ur5_qp_predict(q, dq, w_plan, c->predicted);
@@ -690,6 +724,7 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
     c->z[i] = 0;
     c->qd_prev[i] = qd0 ? qd0[i] : 0;
     c->predicted[i] = 0;
+    c->d_hat[i] = 0;
     c->side[i] = 0;
   }
   c->has_qd_prev = qd0 ? 1 : 0;
@@ -713,10 +748,10 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], preview[Q_N * Q_P];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], preview[Q_N * Q_P], d_hat[Q_N];
   unsigned char warm[2 * Q_NC];
   mpci_ur5_qp_report rep;
-  int i, status;
+  int i, status, first;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
   c->saturated = c->outside = 0; /* the flags describe this call, also when it fails */
   if (!mpci_ur5_qp_finite(q, Q_N) || !mpci_ur5_qp_finite(dq, Q_N) || !mpci_ur5_qp_finite(T_preview, 16 * Q_P)) {
@@ -737,12 +772,18 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   mpci_ur5_qp_integral(c->z, q, c->has_qd_prev ? c->qd_prev : q, c->predicted, c->has_predicted, c->limited, c->side,
-                        zplus);
+                        c->d_hat, d_hat, zplus);
   status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+  if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
+    first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
+    status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+    rep.info.iterations += first;
+  }
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) {
     c->z[i] = zplus[i];
+    c->d_hat[i] = d_hat[i];
     c->side[i] = rep.side[i];
     c->qd_prev[i] = preview[i];
   }

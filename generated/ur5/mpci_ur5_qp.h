@@ -130,6 +130,7 @@ typedef struct {
   casadi_real z[MPCI_UR5_N];              /* integral state z [rad*s] */
   casadi_real limits[MPCI_UR5_N * 5];     /* limits, n x 5 column-major; see _set_limits */
   casadi_real predicted[MPCI_UR5_N];      /* the last plan's one-step prediction [rad] */
+  casadi_real d_hat[MPCI_UR5_N];          /* the acceleration disturbance estimate [rad/s^2] */
   int has_predicted;                      /* 0 until the first step */
   int side[MPCI_UR5_N];                   /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
   unsigned long limited;                  /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
@@ -188,6 +189,7 @@ typedef struct {
   int has_qd_prev;                        /* 0 until the first step: then theta_d starts at q */
   casadi_real limits[MPCI_UR5_N * 5];     /* limits, n x 5 column-major; see _set_limits */
   casadi_real predicted[MPCI_UR5_N];      /* the last plan's one-step prediction [rad] */
+  casadi_real d_hat[MPCI_UR5_N];          /* the acceleration disturbance estimate [rad/s^2] */
   int has_predicted;                      /* 0 until the first step */
   int side[MPCI_UR5_N];                   /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
   unsigned long limited;                  /* bit j: a position, velocity or acceleration limit shaped joint j's plan */

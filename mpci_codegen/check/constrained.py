@@ -33,16 +33,15 @@ from dataclasses import dataclass
 
 import daqp
 import numpy as np
-import pinocchio as pin
 import quadprog
 
-from ..control.constrained import KINDS, PENALTY, SLACK_WEIGHT
+from ..control.constrained import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
 from ..errors import InputError
 from ..laws import LIMIT_COLUMNS
 from ..limits import check_limits
 from .reference import Reference, stepped_prediction
 
-__all__ = ["LIMIT_COLUMNS", "QP", "Plan", "ConstrainedReference", "check_limits"]
+__all__ = ["LIMIT_COLUMNS", "QP", "Plan", "ConstrainedReference", "ConstrainedMPCI", "DESIGNS", "check_limits"]
 
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
@@ -140,10 +139,25 @@ class ConstrainedReference:
         return v
 
     def _dynamics(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
-        model, data = self.ref._model, self.ref._data
-        mass = pin.crba(model, data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        return mass, np.array(pin.nonLinearEffects(model, data, q, dq))
+        return self.ref.dynamics(q, dq)
+
+    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, limits):
+        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], W [rad/s²], relaxed)``.
+
+        ``z⁺ = z + (θd(k) − θ)Δt`` (the stateless function has no memory of the last plan, so
+        MPC-I's rule); the plan; the torque RNEA at the half-step state, clamped to ``τ_max``.
+        """
+        z_next = np.asarray(z, float) + (np.asarray(qd_now, float) - np.asarray(q, float)) * self.ref.cfg.dt
+        lim = check_limits(limits, self.n)
+        plan = self.plan(q, dq, qd_preview, z_next, lim)
+        tau = np.clip(self.ref._torque(np.asarray(q, float), np.asarray(dq, float), plan.w), -lim[:, 4], lim[:, 4])
+        return tau, z_next, plan.W, plan.relaxed
+
+    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, limits):
+        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], W, relaxed)``."""
+        preview = self.ref.nik_preview(q, T_preview)
+        tau, z_next, W, relaxed = self.joint_mpci_qp(q, dq, qd_prev, preview, z, limits)
+        return tau, z_next, preview[:, 0].copy(), W, relaxed
 
     def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
         """The QP of one step (see :class:`QP`)."""
@@ -237,3 +251,87 @@ class ConstrainedReference:
         except ValueError as exc:  # quadprog: "constraints are inconsistent, no solution"
             raise InputError(f"the torque limits cannot hold for this state ({exc})") from exc
         return x[:nx], iterations
+
+
+#: The integral rules under limits (``docs/constrained.md``); ``"onset"`` is the generated C's.
+DESIGNS = ("integral", "freeze", "prediction", "observer", "onset")
+
+
+class ConstrainedMPCI:
+    """MPC-I over the constrained plan, stateful, with one of :data:`DESIGNS` for its integral.
+
+    With no limit active every design is MPC-I: ``z⁺ = z + (θd(k) − θ)Δt``. Where joint ``j``'s
+    plan was limited at the last step (a position, velocity or acceleration row active):
+
+    * ``integral``: MPC-I's integral regardless; ``freeze``: ``z⁺_j = z_j``;
+    * ``prediction``: ``z⁺_j = z_j + β·2/(κΔt²)·e_j`` with ``e_j = θ̂_j(k|k−1) − θ_j(k)`` the last
+      plan's one-step prediction error (``θ + Δtθ̇ + Δt²/2 w_1``, without the compensation): an
+      acceleration disturbance ``d`` gives ``e = −Δt²/2 (κz + d)``, so ``κz`` converges to ``−d``
+      at the rate ``β`` per period;
+    * ``observer``: ``z⁺_j = −d̂_j/κ``, with ``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)`` every period;
+    * ``onset`` (the generated C's): ``prediction``, and at the step where a limit engages on
+      joint ``j`` (limited in this step's plan, not in the last one's) ``z⁺_j = −d̂_j/κ`` and
+      the plan is solved again: the compensation starts from the disturbance estimate
+      instead of the integral of the tracking lag, which would otherwise push past the limit.
+
+    Every design freezes ``z_j`` where the last step's torque of joint ``j`` was at its limit
+    and the new value would push further. The torque is RNEA at the half-step state of the
+    command ``w_1 + κz⁺``, clamped to ``τ_max``.
+    """
+
+    def __init__(self, cref: ConstrainedReference, limits, design: str = "onset", beta: float = BETA):
+        if design not in DESIGNS:
+            raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
+        self.cref, self.limits, self.design, self.beta = cref, check_limits(limits, cref.n), design, beta
+        self.ref = cref.ref
+        self.dt = self.ref.cfg.dt
+        self.reset()
+
+    def reset(self) -> None:
+        """``z = 0``, no previous plan, no disturbance estimate."""
+        n = self.cref.n
+        self.z = np.zeros(n)
+        self._predicted = None  # θ̂(k|k−1) of the last plan's first step
+        self._limited = np.zeros(n, bool)
+        self._side = np.zeros(n)
+        self.d_hat = np.zeros(n)  # the acceleration disturbance estimate [rad/s²]
+        self.plan = None
+
+    def _freeze(self, z_next):
+        push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
+        return np.where(push, self.z, z_next)
+
+    def _z_next(self, q, qd_now) -> np.ndarray:
+        kappa, dt = self.cref.kappa, self.dt
+        z_ref = self.z + (qd_now - q) * dt  # MPC-I, Algorithm 1 line 7
+        if self._predicted is None:
+            return self._freeze(z_ref)
+        measured = -2.0 * (self._predicted - q) / dt**2 - kappa * self.z  # d of the last period
+        self.d_hat = (1.0 - GAMMA) * self.d_hat + GAMMA * measured
+        if self.design == "integral":
+            z_next = z_ref
+        elif self.design == "freeze":
+            z_next = np.where(self._limited, self.z, z_ref)
+        elif self.design == "observer":
+            z_next = np.where(self._limited, -self.d_hat / kappa, z_ref)
+        else:
+            gain = self.beta * 2.0 / (kappa * dt**2)
+            z_next = np.where(self._limited, self.z + gain * (self._predicted - q), z_ref)
+        return self._freeze(z_next)
+
+    def step(self, q, dq, qd_now, preview) -> np.ndarray:
+        """Torque [N·m], clamped to ``τ_max``."""
+        z_next = self._z_next(q, qd_now)
+        plan = self.cref.plan(q, dq, preview, z_next, self.limits)
+        onset = plan.limited & ~self._limited
+        if self.design == "onset" and self._predicted is not None and onset.any():
+            z_next = self._freeze(np.where(onset, -self.d_hat / self.cref.kappa, z_next))
+            plan = self.cref.plan(q, dq, preview, z_next, self.limits)
+        tau = self.ref._torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
+        tau_max = self.limits[:, 4]
+        self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
+        tau = np.clip(tau, -tau_max, tau_max)
+        self._predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
+        self._limited = plan.limited
+        self.z, self.plan = z_next, plan
+        return tau

@@ -100,6 +100,14 @@ class Reference:
         q, dq, ddq = (as_input(k, v, (n,)) for k, v in (("q", q), ("dq", dq), ("ddq", ddq)))
         return np.array(pin.rnea(self._model, self._data, q, dq, ddq))
 
+    def dynamics(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, h)``: Pinocchio's ``crba`` (symmetrised) [kg·m²] and ``nonLinearEffects`` [N·m]."""
+        n = self.n
+        q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
+        mass = pin.crba(self._model, self._data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        return np.array(mass), np.array(pin.nonLinearEffects(self._model, self._data, q, dq))
+
     def fk(self, q) -> np.ndarray:
         """Pose ``T`` (4×4) of the end-effector frame in the base frame."""
         q = as_input("q", q, (self.n,))

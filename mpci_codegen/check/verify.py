@@ -12,24 +12,55 @@ The inputs of each law are drawn by the family its registry entry names
   inputs are tested for finite, bounded output instead).
 
 The accepted differences are the registry's ``Arg.tol`` of each output (:func:`tolerances`).
+
+The constrained laws (:func:`compare_constrained`) draw the same states and, per
+:data:`LIMIT_KINDS`, limits around them that are active: positions a few hundredths of a
+radian away, speeds and accelerations below what the unconstrained plan asks, torques a
+fraction of the URDF's; ``all`` together. Instances whose limits cannot all hold are
+compared separately (``w_plan relaxed``, :data:`RELAXED_TOLERANCE`): there the reference is
+quadprog's solution of the penalised problem.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..laws import LAWS
+from ..laws import LAWS, QP_LAWS
 
-__all__ = ["TOLERANCES", "FLOAT_TOLERANCES", "tolerances", "sample", "compare", "max_difference", "report", "markdown"]
+__all__ = [
+    "TOLERANCES",
+    "FLOAT_TOLERANCES",
+    "RELAXED_TOLERANCE",
+    "LIMIT_KINDS",
+    "tolerances",
+    "sample",
+    "compare",
+    "compare_constrained",
+    "max_difference",
+    "report",
+    "markdown",
+]
 
+_ALL = {**LAWS, **QP_LAWS}
 #: Largest accepted |C − reference| per (function, output) [the output's unit], double builds.
-TOLERANCES: dict[str, dict[str, float]] = {name: {a.name: a.tol[0] for a in law.outputs} for name, law in LAWS.items()}
+TOLERANCES: dict[str, dict[str, float]] = {
+    name: {a.name: a.tol[0] for a in law.outputs if a.tol} for name, law in _ALL.items()
+}
 #: The same for a single-precision build (``precision = "float"``), against the double
 #: reference of the same configuration: float's 24-bit mantissa (relative 6e-8 per
 #: operation) through a few hundred to a few thousand operations, on torques up to 150 N·m.
 FLOAT_TOLERANCES: dict[str, dict[str, float]] = {
-    name: {a.name: a.tol[1] for a in law.outputs} for name, law in LAWS.items()
+    name: {a.name: a.tol[1] for a in law.outputs if a.tol} for name, law in _ALL.items()
 }
+#: The relaxed plans' accepted |C − reference| [rad/s²] (double, float). The penalised problem's
+#: weights span 1e-6 to 1e6, so float's 6e-8 leaves about one digit of the relaxed plan:
+#: measured 1.8e-11 (double) and 0.72 (float) on the default configuration.
+RELAXED_TOLERANCE = (1e-9, 1.0)
+for _name in QP_LAWS:
+    TOLERANCES[_name]["w_plan relaxed"] = RELAXED_TOLERANCE[0]
+    FLOAT_TOLERANCES[_name]["w_plan relaxed"] = RELAXED_TOLERANCE[1]
+#: The kinds of limit the constrained laws are verified with, alone and together.
+LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all")
 
 
 def tolerances(precision: str) -> dict[str, dict[str, float]]:
@@ -100,6 +131,57 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict
     return worst
 
 
+def _limits(kind: str, ref, pool: dict, rng) -> np.ndarray:
+    n = ref.n
+    lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
+    q = pool["q"]
+    if kind in ("position", "all"):
+        lim[:, 0], lim[:, 1] = q - rng.uniform(0.02, 0.2, n), q + rng.uniform(0.01, 0.1, n)
+    if kind in ("velocity", "all"):
+        lim[:, 2] = rng.uniform(0.5, 2.5, n)
+    if kind in ("acceleration", "all"):
+        lim[:, 3] = rng.uniform(2.0, 10.0, n)
+    if kind in ("torque", "all"):
+        lim[:, 4] = ref.robot.effort_limit * rng.uniform(0.2, 0.8, n)
+    return lim
+
+
+def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tuple[dict, dict]:
+    """``({law: {output: max |C − reference|}}, {law: relaxed instances})`` for the constrained laws.
+
+    ``samples`` random states per kind of :data:`LIMIT_KINDS`; the reference is
+    :class:`~mpci_codegen.check.constrained.ConstrainedReference`'s stateless law.
+    """
+    from ..runtime.constrained import ConstrainedLaw
+    from .constrained import ConstrainedReference
+
+    cref = ConstrainedReference(ref)
+    worst: dict[str, dict[str, float]] = {}
+    relaxed: dict[str, int] = {}
+    for law in laws:
+        entry, c_law = QP_LAWS[law], ConstrainedLaw(lib, law)
+        names = [a.name for a in entry.outputs if a.name != "iterations"]
+        worst[law] = dict.fromkeys([*names, "w_plan relaxed"], 0.0)
+        relaxed[law] = 0
+        rng = np.random.default_rng(seed)
+        for kind in LIMIT_KINDS:
+            for _ in range(samples):
+                pool = _POOLS[entry.samples](ref, rng)
+                args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+                lim = _limits(kind, ref, pool, rng)
+                *want, was_relaxed = getattr(cref, law)(*args, lim)
+                got = c_law(*args, lim)
+                outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
+                if was_relaxed:
+                    relaxed[law] += 1
+                    d = float(np.max(np.abs(got.w_plan - want[-1])))
+                    worst[law]["w_plan relaxed"] = max(worst[law]["w_plan relaxed"], d)
+                    continue
+                for name, w in zip(names, want, strict=True):
+                    worst[law][name] = max(worst[law][name], float(np.max(np.abs(outs[name] - w))))
+    return worst, relaxed
+
+
 def report(name: str, precision: str, worst: dict[str, dict[str, float]], samples: int, seed: int) -> dict:
     """The JSON of one verify run (``results/verify_<name>.json``): each output's worst difference and bound."""
     bounds = tolerances(precision)
@@ -119,8 +201,8 @@ def markdown(reports: list[dict]) -> str:
     """One table of verify reports (:func:`report`): per law and output, max |C − reference| beside its bound."""
     head = "| law | output | " + " | ".join(f"{r['config']} ({r['precision']})" for r in reports) + " |"
     lines = [head, "|---|---|" + "---:|" * len(reports)]
-    for law in LAWS:
-        for out in LAWS[law].names_out:
+    for law, entry in _ALL.items():
+        for out in [*entry.names_out, "w_plan relaxed"]:
             cells = []
             for r in reports:
                 v = r["laws"].get(law, {}).get(out)

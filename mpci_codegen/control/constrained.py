@@ -9,7 +9,7 @@ unconstrained plan is ``W_j = K_W e_j`` with ``e_j`` the preview less the free r
 ``K_W`` is computed in exact rationals and ``L⁻ᵀ`` (``H1 = LLᵀ``) by correctly rounded
 float operations in a fixed order, so the generated constants are the same bytes on every
 machine. The integral's rule while limited and the penalty of the relaxed problem are
-design constants here (:data:`BETA`, :data:`PENALTY`, :data:`SLACK_WEIGHT`).
+design constants here (:data:`BETA`, :data:`GAMMA`, :data:`PENALTY`, :data:`SLACK_WEIGHT`).
 """
 
 from __future__ import annotations
@@ -23,10 +23,12 @@ import numpy as np
 from ..config import ControllerConfig
 from .mpc import _solve_exact, a_scalar
 
-__all__ = ["BETA", "PENALTY", "SLACK_WEIGHT", "KINDS", "PlanMatrices", "plan_matrices"]
+__all__ = ["BETA", "GAMMA", "PENALTY", "SLACK_WEIGHT", "KINDS", "PlanMatrices", "plan_matrices"]
 
 #: While a limit shapes joint ``j``'s plan, ``κz`` tracks the disturbance at this rate per period.
 BETA = 0.2
+#: The disturbance estimate's filter rate per period (its value sets ``κz`` when a limit engages).
+GAMMA = 0.2
 #: The exact penalty's weight per unit of a relaxed limit (rad, rad/s or rad/s²).
 PENALTY = 1e6
 #: A quadratic weight on the slacks besides, so that the relaxed problem is strictly convex.

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import ControllerConfig
-from ..control.constrained import BETA, PENALTY, SLACK_WEIGHT, plan_matrices
+from ..control.constrained import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
 from ..control.joint import joint_gains
 from ..laws import QP_LAWS, Law
 from ..status import c_defines, c_doc
@@ -45,6 +45,7 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int) -> list[Field]:
     return fields + [
         Field("limits", "real", 5 * n, f"{N} * 5", "limits, n x 5 column-major; see _set_limits"),
         Field("predicted", "real", n, N, "the last plan's one-step prediction [rad]"),
+        Field("d_hat", "real", n, N, "the acceleration disturbance estimate [rad/s^2]"),
         Field("has_predicted", "int", 0, "", "0 until the first step"),
         Field("side", "int", n, N, "+1 / -1: joint j's torque at its upper / lower limit at the last step"),
         Field("limited", "ulong", 0, "", "bit j: a position, velocity or acceleration limit shaped joint j's plan"),
@@ -143,6 +144,9 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         dt=literal(cfg.dt, real),
         half=literal(cfg.dt / 2 if cfg.half_step else 0.0, real),
         gain=literal(BETA * 2.0 / (kappa * cfg.dt**2), real),
+        gamma=literal(GAMMA, real),
+        two_dt2=literal(2.0 / cfg.dt**2, real),
+        inv_kappa=literal(1.0 / kappa, real),
         rho_literal=literal(PENALTY, real),
         slack_j=literal(1.0 / np.sqrt(SLACK_WEIGHT), real),
         slack_weight=f"{SLACK_WEIGHT:g}",
@@ -185,6 +189,7 @@ def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
         "nc": nc,
         "max_iter": MAX_ITER,
         "beta": BETA,
+        "gamma": GAMMA,
         "penalty": PENALTY,
         "slack_weight": SLACK_WEIGHT,
         "limits": np.asarray(limits, float).tolist(),

@@ -1,0 +1,77 @@
+"""The generated constrained laws in closed loop: the same motion as their NumPy reference."""
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from mpci_codegen.sim import constrained_study as cs
+from mpci_codegen.sim.plant import Plant
+
+from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference
+from mpci_codegen.errors import JointLimitWarning
+from mpci_codegen.runtime.constrained import ConstrainedController
+from mpci_codegen.runtime.stateful import StatefulJointMPCI
+
+
+@pytest.fixture(scope="module")
+def cref(ref):
+    return ConstrainedReference(ref)
+
+
+def _loop(ctrl, plant, scenario, dt, p, steps, limits_at=None):
+    plant.reset(scenario.start)
+    ctrl.reset()
+    qs, dqs = [], []
+    for k in range(steps):
+        if limits_at is not None and k in limits_at:
+            ctrl.set_limits(limits_at[k])
+        q, dq = plant.measure()
+        t = k * dt
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", JointLimitWarning)
+            tau = ctrl.step(q, dq, scenario.at(t), scenario.preview(t, dt, p))
+        plant.apply(tau, dt)
+        qs.append(plant.state()[0])
+        dqs.append(plant.state()[1])
+    return np.array(qs), np.array(dqs)
+
+
+@pytest.mark.parametrize("scenario", ["fast J", "step", "joint stop", "torque"])
+def test_the_c_moves_the_arm_as_its_reference(ref, cref, lib, ur5, scenario):
+    """2 s on the 1 kg mismatch plant; "torque": fast J with every torque limit at 40 % of the URDF's."""
+    sc = cs.scenarios()["fast J" if scenario == "torque" else scenario]
+    limits = cs._limits(ref, "fast J" if scenario == "torque" else scenario)
+    if scenario == "torque":
+        limits[:, 4] *= 0.4
+    dt, p = ref.cfg.dt, ref.p
+    c = ConstrainedController(lib, "joint_mpci_qp", limits)
+    got, _ = _loop(c, Plant(ur5, cs.HEAVY), sc, dt, p, 80)
+    want, _ = _loop(ConstrainedMPCI(cref, limits), Plant(ur5, cs.HEAVY), sc, dt, p, 80)
+    assert np.abs(got - want).max() <= 1e-9  # measured 1e-15 to 4e-15 rad
+
+
+def test_with_no_limit_the_controller_is_joint_mpci(ref, lib, ur5):
+    """No limit at all (torque neither): the closed loop of the unconstrained stateful joint_mpci."""
+    sc = cs.scenarios()["fast J"]
+    none = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (ref.n, 1))
+    got, _ = _loop(
+        ConstrainedController(lib, "joint_mpci_qp", none), Plant(ur5, cs.MISMATCH), sc, ref.cfg.dt, ref.p, 80
+    )
+    mpci = StatefulJointMPCI(lib, replace(lib.safety, tau_max=np.full(ref.n, np.inf)))
+    want, _ = _loop(mpci, Plant(ur5, cs.MISMATCH), sc, ref.cfg.dt, ref.p, 80)
+    assert np.abs(got - want).max() <= 1e-12
+
+
+def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
+    """Halving v_max at 0.5 s of the fast J: from the next steps on the speed stays below the new limit."""
+    sc = cs.scenarios()["fast J"]
+    limits = cs._limits(ref, "fast J")
+    slow = limits.copy()
+    slow[:, 2] *= 0.5
+    ctrl = ConstrainedController(lib, "joint_mpci_qp", limits)
+    _, dqs = _loop(ctrl, Plant(ur5, cs.NOMINAL), sc, ref.cfg.dt, ref.p, 80, {20: slow})
+    assert np.abs(dqs[:20]).max() > 0.6  # measured: the arm was faster than the new limit
+    # a_max = 8 rad/s² takes the speed from 1.0 down to 0.5 rad/s in 0.0625 s: 3 periods
+    assert np.abs(dqs[24:]).max() <= 0.5 * 1.01
+    np.testing.assert_array_equal(ctrl.limits, slow)
