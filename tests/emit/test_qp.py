@@ -5,7 +5,7 @@ import pytest
 
 from mpci_codegen.check.constrained import ConstrainedReference
 from mpci_codegen.errors import InputError
-from mpci_codegen.runtime.constrained import ConstrainedLaw
+from mpci_codegen.runtime.constrained import ConstrainedController, ConstrainedLaw
 from mpci_codegen.status import CODES
 
 N, P, M = 6, 5, 5
@@ -138,3 +138,20 @@ def test_a_nan_state_is_an_error_and_the_torque_zero(law):
     q[3] = np.nan
     status, out = law.call_raw(q, dq, qd_now, preview, z, lim)
     assert status == CODES["ERR_NONFINITE_INPUT"] and np.all(out["tau"] == 0)
+
+
+def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
+    ctrl = ConstrainedController(lib, "joint_mpci_qp")
+    before = ctrl.limits.copy()
+    bad = before.copy()
+    bad[1, 0] = np.inf
+    with pytest.raises(InputError, match="q_min of joint 2 is inf: use -inf for no limit"):
+        ctrl.set_limits(bad)
+    import ctypes
+
+    arr = np.asfortranarray(bad)
+    fn = getattr(lib._lib, "mpci_ur5_joint_mpci_qp_set_limits")
+    status = fn(ctypes.byref(ctrl.struct), arr.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+    assert status == CODES["ERR_BAD_LIMIT"]
+    np.testing.assert_array_equal(ctrl.limits, before)  # the configuration's, from the URDF and [limits]
+    np.testing.assert_array_equal(before, ctrl.default_limits)

@@ -75,3 +75,36 @@ def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
     # a_max = 8 rad/s² takes the speed from 1.0 down to 0.5 rad/s in 0.0625 s: 3 periods
     assert np.abs(dqs[24:]).max() <= 0.5 * 1.01
     np.testing.assert_array_equal(ctrl.limits, slow)
+
+
+def test_the_float_build_moves_the_arm_as_the_double(ref, lib, lib_f32, ur5):
+    """2 s of fast J on the mismatch plant: float against double C (measured 1.7e-6 rad over 10 s)."""
+    sc, limits = cs.scenarios()["fast J"], cs._limits(ref, "fast J")
+    runs = [
+        _loop(ConstrainedController(b, "joint_mpci_qp", limits), Plant(ur5, cs.MISMATCH), sc, ref.cfg.dt, ref.p, 80)[0]
+        for b in (lib, lib_f32)
+    ]
+    assert np.abs(runs[0] - runs[1]).max() <= 1e-5
+
+
+def test_task_nik_qp_moves_the_arm_as_its_reference(lib):
+    """2 s of the fast F (v_max 0.8 rad/s) on the mismatch plant: the C against the NumPy chain and plan."""
+    from mpci_codegen.sim import constrained_experiments as ce
+
+    ctx = ce.Context.build(lib=lib)
+    kind, scenario = ce.scenarios(ctx)["fast F"]
+    limits = ce.limits_for(ctx, "fast F")
+    runs = {
+        backend: ce.run(
+            ce.constrained_controller(kind, limits, ctx, backend),
+            Plant(ctx.robot, ce.PLANTS["mismatch"]),
+            kind,
+            scenario,
+            ctx.cfg.dt,
+            ctx.cfg.p,
+            duration=2.0,
+        )
+        for backend in ("c", "reference")
+    }
+    assert runs["c"]["active"].any()  # the speed limit shapes the motion
+    assert np.abs(runs["c"]["q"] - runs["reference"]["q"]).max() <= 1e-9
