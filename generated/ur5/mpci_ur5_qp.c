@@ -318,11 +318,11 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
 }
 
 /* The plan of one step: x (joint-major W, then the slacks) and info. warm: rows tried first (may
- * be NULL); warm_out: receives this step's active rows (may be NULL). */
+ * be NULL); warm_out: receives this step's active rows (may be NULL); w: the solver's work space. */
 static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                               const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
-                              mpci_ur5_qp_info* info, const unsigned char* warm, unsigned char* warm_out) {
-  mpci_ur5_qp_work w;
+                              mpci_ur5_qp_info* info, const unsigned char* warm, unsigned char* warm_out,
+                              mpci_ur5_qp_work* w) {
   mpci_ur5_qp_problem pr;
   casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], mass[Q_N * Q_N], bias[Q_N];
   int i, j, k, l, st, torque_ok = 1;
@@ -369,7 +369,7 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
       pj.nx = pj.relaxed ? Q_M + 3 : Q_M;
       pj.nc = pj.relaxed ? Q_R1 + 3 : Q_R1;
       for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
-      st = mpci_ur5_qp_solve(&pj, xj, &w);
+      st = mpci_ur5_qp_solve(&pj, xj, w);
       info->iterations += st > 0 ? st : 0;
     }
     if (st == Q_ITER_LIMIT) {
@@ -382,7 +382,7 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
         x[Q_N * Q_M + 3 * j + k] = xj[Q_M + k];
         if (xj[Q_M + k] > 0) info->relaxed |= 1ul << j;
       }
-    mpci_ur5_qp_record(&w, j, info, warm_out);
+    mpci_ur5_qp_record(w, j, info, warm_out);
   }
   /* The torque rows at that plan: RNEA is linear in the acceleration, so this is M a + h. */
   for (j = 0; j < Q_N; ++j) acc[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
@@ -411,7 +411,7 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
     pr.nx = pr.relaxed ? Q_NX : Q_N * Q_M;
     pr.nc = pr.relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
     for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
-    st = mpci_ur5_qp_solve(&pr, x, &w);
+    st = mpci_ur5_qp_solve(&pr, x, w);
     info->iterations += st > 0 ? st : 0;
   }
   if (st < 0) { /* iteration limit (or, never expected, the torque rows alone infeasible) */
@@ -422,7 +422,7 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
   info->active = 0;
   if (warm_out)
     for (i = 0; i < 2 * Q_NC; ++i) warm_out[i] = 0;
-  mpci_ur5_qp_record(&w, -1, info, warm_out);
+  mpci_ur5_qp_record(w, -1, info, warm_out);
   if (pr.relaxed == 2)
     for (i = Q_N * Q_M; i < Q_NX; ++i)
       if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
@@ -463,10 +463,11 @@ typedef struct {
  * to tau_max, w_plan; the status (warning bits) or MPCI_ERR_NONFINITE_OUTPUT (tau zeroed). */
 static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                             const casadi_real* zplus, const casadi_real* lim, casadi_real* tau, casadi_real* w_plan,
-                            mpci_ur5_qp_report* rep, const unsigned char* warm, unsigned char* warm_out) {
+                            mpci_ur5_qp_report* rep, const unsigned char* warm, unsigned char* warm_out,
+                            mpci_ur5_qp_work* w) {
   casadi_real x[Q_NX], cmd[Q_N], qh[Q_N], dqh[Q_N];
   int j, l, status = MPCI_OK;
-  mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out);
+  mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, w);
   for (j = 0; j < Q_N; ++j) {
     cmd[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
     qh[j] = q[j] + dq[j] * Q_HALF + 5.0e-01 * cmd[j] * Q_HALF * Q_HALF;
@@ -575,6 +576,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
                             casadi_real w_plan[Q_N * Q_M], int* iterations) {
   casadi_real zplus[Q_N];
   mpci_ur5_qp_report rep;
+  mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int j, status;
   if (!q || !dq || !qd_now || !qd_preview || !z || !limits || !tau || !z_next || !w_plan || !iterations)
     return MPCI_ERR_NULL;
@@ -588,7 +590,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     return MPCI_ERR_BAD_LIMIT;
   }
   for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, limits, tau, w_plan, &rep, 0, 0);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, limits, tau, w_plan, &rep, 0, 0, &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) z_next[j] = zplus[j];
@@ -642,10 +644,10 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
   }
   mpci_ur5_qp_integral(c->z, q, qd_now, c->predicted, c->has_predicted, c->limited, c->side, c->d_hat, d_hat,
                         zplus);
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
     rep.info.iterations += first;
   }
   c->iterations = rep.info.iterations;
@@ -685,6 +687,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
                           casadi_real w_plan[Q_N * Q_M], int* iterations) {
   casadi_real zplus[Q_N], preview[Q_N * Q_P];
   mpci_ur5_qp_report rep;
+  mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int j, status;
   if (!q || !dq || !T_preview || !qd_prev || !z || !limits || !tau || !z_next || !qd_next || !w_plan || !iterations)
     return MPCI_ERR_NULL;
@@ -707,7 +710,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_prev[j] - q[j]) * Q_DT; /* theta_d(k): last theta_d(k+1) */
-  status = mpci_ur5_qp_law(q, dq, preview, zplus, limits, tau, w_plan, &rep, 0, 0);
+  status = mpci_ur5_qp_law(q, dq, preview, zplus, limits, tau, w_plan, &rep, 0, 0, &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) {
@@ -773,10 +776,10 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   }
   mpci_ur5_qp_integral(c->z, q, c->has_qd_prev ? c->qd_prev : q, c->predicted, c->has_predicted, c->limited, c->side,
                         c->d_hat, d_hat, zplus);
-  status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+  status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm);
+    status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
     rep.info.iterations += first;
   }
   c->iterations = rep.info.iterations;

@@ -21,7 +21,8 @@
  * are violated is solved alone (m variables); only if the torque rows are then violated is the
  * coupled problem of all joints solved. At most MPCI_UR5_QP_MAX_ITER iterations per solve
  * (WARN_ITER_LIMIT: the last iterate is used, the torque still clamped). No malloc, no static
- * state, no stdio; the stateless functions use about sizeof(mpci_ur5_qp_work) bytes of stack.
+ * state, no stdio. The solver's work space (mpci_ur5_qp_work) is in the controller struct of
+ * the stateful API, and on the stack of the stateless functions.
  *
  * limits is n x 5, column-major: columns q_min [rad], q_max [rad], v_max [rad/s], a_max
  * [rad/s^2], tau_max [N*m]; INFINITY (or -INFINITY for q_min) means none. It is refused
@@ -140,6 +141,7 @@ typedef struct {
   unsigned long saturated;                /* bit j: tau_j was clamped by the last step (0 after an error) */
   unsigned long outside;                  /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
   unsigned char warm[2 * MPCI_UR5_QP_NC]; /* the last step's active rows */
+  mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_joint_mpci_qp_ctrl;
 
 /* Reset: z = 0; the configuration's limits; no warm start. */
@@ -199,6 +201,7 @@ typedef struct {
   unsigned long saturated;                /* bit j: tau_j was clamped by the last step (0 after an error) */
   unsigned long outside;                  /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
   unsigned char warm[2 * MPCI_UR5_QP_NC]; /* the last step's active rows */
+  mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_task_nik_qp_ctrl;
 
 /* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q; the configuration's limits; no warm start. */

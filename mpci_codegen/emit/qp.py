@@ -32,8 +32,11 @@ def plan_sizes(n: int, p: int, m: int) -> tuple[int, int]:
     return n * m + 3 * n, n * (2 * p + m) + n + 3 * n
 
 
-def struct_fields(law: Law, prefix: str, n: int, p: int, m: int) -> list[Field]:
-    """The fields of ``<prefix>_<law>_ctrl``, in order."""
+def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "double") -> list[Field]:
+    """The fields of ``<prefix>_<law>_ctrl``, in order; the last, ``work``, is a ``<prefix>_qp_work``.
+
+    The ctypes mirror reads ``work`` as an array of reals of the same size and alignment.
+    """
     up = prefix.upper()
     N = f"{up}_N"  # noqa: N806 - the C macro
     fields = [Field("z", "real", n, N, "integral state z [rad*s]")]
@@ -55,7 +58,16 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int) -> list[Field]:
         Field("saturated", "ulong", 0, "", "bit j: tau_j was clamped by the last step (0 after an error)"),
         Field("outside", "ulong", 0, "", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
         Field("warm", "uchar", 2 * plan_sizes(n, p, m)[1], f"2 * {up}_QP_NC", "the last step's active rows"),
+        Field("work", "real", _work_reals(n, p, m, real), "", f"the solver's work space ({prefix}_qp_work)"),
     ]
+
+
+def _work_reals(n: int, p: int, m: int, real: str) -> int:
+    """``sizeof(<prefix>_qp_work)`` in reals: ``J``, ``R``, ``u``, then ``NX + 1`` ints, padded."""
+    nx = plan_sizes(n, p, m)[0]
+    size = 8 if real == "double" else 4
+    nbytes = size * (2 * nx * nx + nx + 1) + 4 * (nx + 1)
+    return -(-nbytes // size)
 
 
 def _arr(values, real: str) -> str:
@@ -70,6 +82,12 @@ def _law_doc(prefix: str, law: Law) -> str:
     lines += [" *   " + "  ".join(c[k].ljust(widths[k]) for k in range(3)) + "  " + c[3] for c in cells]
     lines.append(" * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).")
     return "\n".join(lines) + "\n */\n"
+
+
+def _struct(law: Law, prefix: str, n: int, p: int, m: int) -> str:
+    fields = struct_fields(law, prefix, n, p, m)
+    body = struct_body(fields[:-1])
+    return body + f"\n  {prefix}_qp_work work; /* {fields[-1].doc.split(' (')[0]}: no stack for the solver */"
 
 
 def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
@@ -94,7 +112,7 @@ def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
             + ",\n    ".join(ins.split(", ") + outs.split(", "))
             + ");\n\n"
             + f"/* {law.name}'s controller: the integral does not wind up while limits hold the arm back. */\n"
-            + f"typedef struct {{\n{struct_body(struct_fields(law, prefix, n, p, m))}\n}} {s}_ctrl;\n\n"
+            + f"typedef struct {{\n{_struct(law, prefix, n, p, m)}\n}} {s}_ctrl;\n\n"
             + f"/* Reset: {init_doc}the configuration's limits; no warm start. */\n"
             + f"int {s}_init({s}_ctrl* c{init});\n"
             + "/* Limits (n x 5, column-major, as the argument limits above): MPCI_OK, or\n"
@@ -180,7 +198,7 @@ def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
             "outputs": args(law.outputs),
             "user_inputs": [a.name for a in law.user_inputs],
             "init_args": [c.init for c in law.carries if c.init],
-            "fields": [f.as_json() for f in struct_fields(law, cfg.prefix, n, cfg.p, cfg.m)],
+            "fields": [f.as_json() for f in struct_fields(law, cfg.prefix, n, cfg.p, cfg.m, cfg.precision)],
         }
     return {
         "laws": laws,
