@@ -63,6 +63,7 @@ firmware-report: $(STAMP)
 ## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling
 bench: $(STAMP)
 	$(PY) -m mpci_codegen.check.bench --out results
+	$(PY) -m mpci_codegen.sim.constrained_bench --out results
 	@$(MAKE) --no-print-directory docs
 
 ## docs: re-render the tables of README.md and docs/ and the results/*.md reports from results/*.json

@@ -40,7 +40,7 @@ from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
-from . import constrained_experiments, constrained_study, experiments, soak
+from . import constrained_bench, constrained_experiments, constrained_study, experiments, soak
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -150,6 +150,7 @@ TABLES: tuple[Table, ...] = (
         constrained_experiments.table,
         "results/constrained_experiments.json",
     ),
+    Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
 )
 
 #: The reports the measuring scripts write, from the same render functions.

@@ -1,0 +1,80 @@
+"""The constrained benchmark's harness (sim/constrained_bench.py, templates/bench_qp.c.in) on a few recorded steps.
+
+The harness must replay what the Python binding ran: the stateful step gives the recorded torques
+and states, the stateless law the binding's outputs for the same inputs. Times are only checked
+to be positive: no wall-clock bound is asserted.
+"""
+
+import numpy as np
+import pytest
+from mpci_codegen.sim import constrained_bench as cb
+from mpci_codegen.sim import constrained_experiments as ce
+
+from mpci_codegen.runtime.constrained import ConstrainedLaw
+
+
+@pytest.fixture(scope="module")
+def ctx(lib):
+    return ce.Context.build(lib=lib)
+
+
+@pytest.fixture(scope="module")
+def recorded(ctx):
+    """0.75 s of the step (its preview reaches the jump at 0.375 s) and 0.75 s of fast F (limited from 0.525 s)."""
+    return {
+        "joint_mpci_qp": [cb.record(ctx, "joint_mpci_qp", "step", "nominal", duration=0.75)],
+        "task_nik_qp": [cb.record(ctx, "task_nik_qp", "fast F", "nominal", duration=0.75)],
+    }
+
+
+@pytest.fixture(scope="module")
+def harness(ctx, tmp_path_factory):
+    build = tmp_path_factory.mktemp("bench_qp")
+    return build, cb.build_harness(ctx.lib.folder, build, "-O2"), cb.build_harness(ctx.lib.folder, build, "-O2", True)
+
+
+def _stateless_inputs(seq, k):
+    z = seq.z_in()[k]
+    if seq.task:
+        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, seq.limits
+    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, seq.limits
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", ["joint_mpci_qp", "task_nik_qp"])
+def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_returns(ctx, recorded, harness, law):
+    build, exe, counting = harness
+    (seq,) = recorded[law]
+    out = cb.replay(exe, [seq], passes=2, build=build)
+    assert out["ns"].shape == (2, seq.steps, len(cb.FUNCTIONS))
+    used = [cb.FUNCTIONS.index(f) for f in ("stateful", "stateless", "unconstrained", "dynamics", "rnea")]
+    if seq.task:
+        used.append(cb.FUNCTIONS.index("nik_preview"))
+    assert np.all(out["ns"][:, :, used] > 0)
+    # the stateful step from _init and _set_limits replays the closed loop the binding ran
+    assert np.array_equal(out["stateful"]["tau"], seq.tau)
+    assert np.array_equal(out["stateful"]["z"], seq.z_after)
+    assert np.array_equal(out["stateful"]["iterations"], seq.iterations)
+    assert np.array_equal(out["stateful"]["active"], seq.active)
+    assert (seq.active != 0).any() and (seq.active == 0).any()  # some steps limited, some not
+    # the stateless law equals the binding's for the same inputs
+    law_fn = ConstrainedLaw(ctx.lib, law)
+    for k in range(seq.steps):
+        want = law_fn(*_stateless_inputs(seq, k))
+        got = out["stateless"]
+        assert np.array_equal(got["tau"][k], want.tau), k
+        assert np.array_equal(got["z_next"][k], want.z_next), k
+        assert np.array_equal(got["w_plan"][k], want.w_plan), k
+        assert got["iterations"][k] == want.iterations and got["status"][k] == want.status, k
+        if seq.task:
+            assert np.array_equal(got["qd_next"][k], want.qd_next), k
+    # z_in makes the stateless law's z+ the stateful step's: the same QP, so the same torque
+    np.testing.assert_allclose(out["stateless"]["tau"], seq.tau, rtol=0, atol=1e-9)
+    # the counting build: two rnea calls per plan, and no coupled phase while the torque holds
+    counted = cb.replay(counting, [seq], passes=1, build=build)
+    assert np.array_equal(counted["stateful"]["tau"], seq.tau)
+    assert np.all(counted["rnea_calls"] >= 2) and np.all(counted["rnea_calls"] % 2 == 0)
+    assert np.all(counted["dynamics_calls"] == 0)  # measured: the torque limits never bind here
+    phase, alone = cb.phases_of(cb.qps_of(ctx, seq), counted["dynamics_calls"])
+    assert set(phase.tolist()) == {0, 1} and np.array_equal(alone > 0, seq.active != 0)  # the C's own report
+    assert np.all(out["dynamics_calls"] == -1)  # the timed build does not count
