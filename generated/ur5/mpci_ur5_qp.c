@@ -20,6 +20,9 @@
  * response's i dt [s], the unconstrained gain W_j = KW e_j (m x p, row-major, [1/s^2]) and
  * L^-T of one joint's Hessian H1 = A'Gt^2 A + Gw^2 (m x m, row-major). */
 static const casadi_real mpci_ur5_qp_coef[Q_R1 * Q_M] = {0.00031250000000000006, 0.0, 0.0, 0.0, 0.0, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0, 0.0, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0, 0.0021875, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0028125000000000003, 0.0021875, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.025, 0.0, 0.0, 0.0, 0.0, 0.025, 0.025, 0.0, 0.0, 0.0, 0.025, 0.025, 0.025, 0.0, 0.0, 0.025, 0.025, 0.025, 0.025, 0.0, 0.025, 0.025, 0.025, 0.025, 0.025, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0};
+/* Each row's nonzero columns: c0 <= l < c1. */
+static const int mpci_ur5_qp_c0[Q_R1] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 4};
+static const int mpci_ur5_qp_c1[Q_R1] = {1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5};
 static const casadi_real mpci_ur5_qp_ib[Q_P] = {0.025, 0.05, 0.07500000000000001, 0.1, 0.125};
 static const casadi_real mpci_ur5_qp_kw[Q_M * Q_P] = {23.407092027089334, 42.29516763700054, 36.51443146473956, 21.020163635514802, 6.3096874674937595, -4.13507664845466, 17.51089885937952, 34.17215995885653, 24.9620558919522, 8.498557892702264, -3.2012538991394726, -8.514393691007545, 16.935017309903348, 28.476093190249184, 12.10758342638184, -2.1944765279660934, -5.987299488892286, -8.224944128890069, 21.07721430844884, 18.158139801936322, -1.3864059376817344, -3.8570091040101864, -5.470007079881399, -4.962005571693147, 25.864854926479477};
 static const casadi_real mpci_ur5_qp_l1t[Q_M * Q_M] = {1.799030822379209, -0.26032985178773743, -0.14252426413522504, -0.06340337283593725, -0.019797946767434862, 0.0, 2.3709200289902768, -0.16498869807507174, -0.08010055445445838, -0.026665979515862474, 0.0, 0.0, 3.2455274138487753, -0.10290995312164128, -0.037990042041336845, 0.0, 0.0, 0.0, 4.940294193776761, -0.05697491152238768, 0.0, 0.0, 0.0, 0.0, 9.959504168559171};
@@ -61,6 +64,13 @@ typedef struct {
   int iter_limit;
 } mpci_ur5_qp_info;
 
+/* A joint solved alone: its factors and active set (local row ids), for the coupled problem. */
+typedef struct {
+  casadi_real J[Q_M * Q_M], R[Q_M * Q_M], u[Q_M];
+  int act[Q_M];
+  int q;
+} mpci_ur5_qp_alone;
+
 static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P ? 1 : 2); }
 
 /* Row r of a problem: its coefficients (the lower side, + row) and its slack. */
@@ -68,11 +78,11 @@ static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_ro
   int nsoft = pr->joint >= 0 ? Q_R1 : Q_N * Q_R1, l;
   row->slack = -1;
   if (r < nsoft) {
-    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1;
-    row->nnz = Q_M;
-    for (l = 0; l < Q_M; ++l) {
-      row->idx[l] = j * Q_M + l;
-      row->val[l] = mpci_ur5_qp_coef[k * Q_M + l];
+    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1, c0 = mpci_ur5_qp_c0[k];
+    row->nnz = mpci_ur5_qp_c1[k] - c0;
+    for (l = 0; l < row->nnz; ++l) {
+      row->idx[l] = j * Q_M + c0 + l;
+      row->val[l] = mpci_ur5_qp_coef[k * Q_M + c0 + l];
     }
     if (pr->relaxed) row->slack = (pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k);
   } else if (pr->joint < 0 && r < nsoft + Q_N) {
@@ -87,6 +97,27 @@ static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_ro
     row->idx[0] = (pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N);
     row->val[0] = 1;
   }
+}
+
+/* Row r's value at x (the lower side's sign) and its slack's value (0 if none), without
+ * forming the row. */
+static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const casadi_real* x, casadi_real* slack) {
+  int nsoft = pr->joint >= 0 ? Q_R1 : Q_N * Q_R1, l;
+  casadi_real v = 0;
+  *slack = 0;
+  if (r < nsoft) {
+    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1;
+    const casadi_real* c = mpci_ur5_qp_coef + k * Q_M;
+    const casadi_real* w = x + j * Q_M;
+    for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += c[l] * w[l];
+    if (pr->relaxed) *slack = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k)];
+  } else if (pr->joint < 0 && r < nsoft + Q_N) {
+    int t = r - nsoft;
+    for (l = 0; l < Q_N; ++l) v += pr->mass[t + l * Q_N] * x[l * Q_M];
+  } else {
+    v = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N)];
+  }
+  return v;
 }
 
 /* n'x of side `side` (0: row >= lo, 1: -row >= -hi); the slack enters both sides with +1. */
@@ -170,23 +201,29 @@ static void mpci_ur5_qp_add(mpci_ur5_qp_work* w, int nx, casadi_real* d, int id)
   w->q = q + 1;
 }
 
-/* Goldfarb-Idnani from x = the unconstrained optimum (slacks 0, their bounds active with the
- * multiplier rho). Returns the iterations, Q_INFEASIBLE or Q_ITER_LIMIT; the active rows are
- * w->act[0 .. w->q). */
-static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci_ur5_qp_work* w) {
+/* Goldfarb-Idnani. Cold (resume = 0): from x = the unconstrained optimum (slacks 0, their bounds
+ * active with the multiplier rho). Resume: from x, the active set and the factors in w, which
+ * must be an optimum of the rows in w->act (the joints solved alone, for the coupled problem).
+ * Returns the iterations, Q_INFEASIBLE or Q_ITER_LIMIT; the active rows are w->act[0 .. w->q). */
+static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci_ur5_qp_work* w, int resume) {
   casadi_real d[Q_NX], z[Q_NX], r[Q_NX];
   unsigned char on[2 * Q_NC];
   mpci_ur5_qp_row row;
   int nx = pr->nx, nc = pr->nc, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M, blocks = pr->joint >= 0 ? 1 : Q_N;
   int i, j, b, iter = 0;
-  for (j = 0; j < nx; ++j)
-    for (i = 0; i < nx; ++i) w->J[i + j * Q_NX] = 0;
-  for (b = 0; b < blocks; ++b)
-    for (i = 0; i < Q_M; ++i)
-      for (j = 0; j < Q_M; ++j) w->J[b * Q_M + i + (b * Q_M + j) * Q_NX] = mpci_ur5_qp_l1t[i * Q_M + j];
-  for (i = nw; i < nx; ++i) w->J[i + i * Q_NX] = Q_SLACK_J;
   for (i = 0; i < 2 * nc; ++i) on[i] = 0;
-  w->q = 0;
+  if (resume) {
+    for (i = 0; i < w->q; ++i) on[w->act[i]] = 1;
+    nw = nx; /* no slack bound to activate */
+  } else {
+    for (j = 0; j < nx; ++j)
+      for (i = 0; i < nx; ++i) w->J[i + j * Q_NX] = 0;
+    for (b = 0; b < blocks; ++b)
+      for (i = 0; i < Q_M; ++i)
+        for (j = 0; j < Q_M; ++j) w->J[b * Q_M + i + (b * Q_M + j) * Q_NX] = mpci_ur5_qp_l1t[i * Q_M + j];
+    for (i = nw; i < nx; ++i) w->J[i + i * Q_NX] = Q_SLACK_J;
+    w->q = 0;
+  }
   for (i = nw; i < nx; ++i) { /* the slacks' bounds s >= 0, active at s = 0 */
     int id = 2 * (nc - (nx - nw) + (i - nw));
     mpci_ur5_qp_get(pr, id >> 1, &row);
@@ -198,19 +235,25 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
   for (;;) {
     int p = -1, pp = -1;
     casadi_real worst = 0, worst_p = 0, sp;
-    for (i = 0; i < 2 * nc; ++i) { /* step 1: the most violated row, preferring the warm ones */
-      casadi_real bnd = (i & 1) ? -pr->hi[i >> 1] : pr->lo[i >> 1], s;
-      if (!(fabs(bnd) < INFINITY) || on[i]) continue;
-      mpci_ur5_qp_get(pr, i >> 1, &row);
-      s = (mpci_ur5_qp_side(&row, i & 1, x) - bnd) / (1 + fabs(bnd));
-      if (s >= -Q_EPS) continue;
-      if (s < worst) {
-        worst = s;
-        p = i;
-      }
-      if (pr->prefer[i] && s < worst_p) {
-        worst_p = s;
-        pp = i;
+    for (j = 0; j < nc; ++j) { /* step 1: the most violated row, preferring the warm ones */
+      casadi_real lo = pr->lo[j], hi = pr->hi[j], v, sl;
+      int side;
+      if (!(fabs(lo) < INFINITY) && !(fabs(hi) < INFINITY)) continue;
+      v = mpci_ur5_qp_value(pr, j, x, &sl);
+      for (side = 0; side < 2; ++side) {
+        casadi_real bnd = side ? -hi : lo, s;
+        i = 2 * j + side;
+        if (!(fabs(bnd) < INFINITY) || on[i]) continue;
+        s = ((side ? -v : v) + sl - bnd) / (1 + fabs(bnd));
+        if (s >= -Q_EPS) continue;
+        if (s < worst) {
+          worst = s;
+          p = i;
+        }
+        if (pr->prefer[i] && s < worst_p) {
+          worst_p = s;
+          pp = i;
+        }
       }
     }
     if (pp >= 0) p = pp;
@@ -264,15 +307,39 @@ static int mpci_ur5_qp_global(int j, int r) {
   return r < Q_R1 ? j * Q_R1 + r : Q_N * Q_R1 + Q_N + 3 * j + (r - Q_R1);
 }
 
-/* Any row of joint j (global bounds lo, hi) violated at W_j? */
-static int mpci_ur5_qp_violated(const casadi_real* lo, const casadi_real* hi, int j, const casadi_real* wj) {
-  int k, l;
-  for (k = 0; k < Q_R1; ++k) {
-    casadi_real v = 0, a = lo[j * Q_R1 + k], b = hi[j * Q_R1 + k];
-    for (l = 0; l < Q_M; ++l) v += mpci_ur5_qp_coef[k * Q_M + l] * wj[l];
-    if (v - a < -Q_EPS * (1 + fabs(a)) || b - v < -Q_EPS * (1 + fabs(b))) return 1;
+/* Joint j's row bounds (global numbering) from the measured state and the limits. */
+static void mpci_ur5_qp_bounds(casadi_real qj, casadi_real dqj, const casadi_real* lim, int j, casadi_real* lo,
+                                casadi_real* hi) {
+  int i, l;
+  for (i = 0; i < Q_P; ++i) {
+    casadi_real free_i = qj + mpci_ur5_qp_ib[i] * dqj;
+    lo[j * Q_R1 + i] = lim[j] - free_i;
+    hi[j * Q_R1 + i] = lim[j + Q_N] - free_i;
+    lo[j * Q_R1 + Q_P + i] = -lim[j + 2 * Q_N] - dqj;
+    hi[j * Q_R1 + Q_P + i] = lim[j + 2 * Q_N] - dqj;
   }
-  return 0;
+  for (l = 0; l < Q_M; ++l) {
+    lo[j * Q_R1 + 2 * Q_P + l] = -lim[j + 3 * Q_N];
+    hi[j * Q_R1 + 2 * Q_P + l] = lim[j + 3 * Q_N];
+  }
+}
+
+/* Does joint j's plan W_j hold all its rows (within the solver's tolerance)? The predictions are
+ * stepped (theta += dt theta_dot + dt^2/2 w, theta_dot += dt w) instead of formed from A and V. */
+static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* lim, int j, const casadi_real* wj) {
+  casadi_real th = 0, v = 0, qmin = lim[j], qmax = lim[j + Q_N], vmax = lim[j + 2 * Q_N], amax = lim[j + 3 * Q_N];
+  int i, l;
+  for (l = 0; l < Q_M; ++l)
+    if (fabs(wj[l]) - amax > Q_EPS * (1 + amax)) return 0;
+  for (i = 0; i < Q_P; ++i) { /* th, v: the plan's part of the prediction, A W_j and V W_j */
+    casadi_real wl = wj[i < Q_M ? i : Q_M - 1], free_i = qj + mpci_ur5_qp_ib[i] * dqj, a = qmin - free_i,
+                b = qmax - free_i, c = vmax - dqj, d = -vmax - dqj;
+    th += Q_DT * v + 5.0e-01 * Q_DT * Q_DT * wl;
+    v += Q_DT * wl;
+    if (th - a < -Q_EPS * (1 + fabs(a)) || b - th < -Q_EPS * (1 + fabs(b))) return 0;
+    if (v - d < -Q_EPS * (1 + fabs(d)) || c - v < -Q_EPS * (1 + fabs(c))) return 0;
+  }
+  return 1;
 }
 
 /* Record the active set of a solve (joint j, or -1 for the full problem) in info and warm_out. */
@@ -326,12 +393,15 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
   mpci_ur5_qp_problem pr;
   casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], mass[Q_N * Q_N], bias[Q_N];
   int i, j, k, l, st, torque_ok = 1;
+  unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in pr; solved alone */
+  int resumable = 1;                    /* every joint solved alone without relaxing or failing */
+  mpci_ur5_qp_alone alone[Q_N];
   info->limited = info->relaxed = 0;
   info->active = info->iterations = info->iter_limit = 0;
   for (j = 0; j < Q_N; ++j) info->side[j] = 0;
   if (warm_out)
     for (i = 0; i < 2 * Q_NC; ++i) warm_out[i] = 0;
-  for (j = 0; j < Q_N; ++j) { /* the unconstrained plan (joint_mpc's) and every joint's row bounds */
+  for (j = 0; j < Q_N; ++j) { /* the unconstrained plan (joint_mpc's) */
     casadi_real e[Q_P];
     for (i = 0; i < Q_P; ++i) e[i] = qd_preview[j + i * Q_N] - q[j] - mpci_ur5_qp_ib[i] * dq[j];
     for (l = 0; l < Q_M; ++l) {
@@ -339,23 +409,14 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
       for (i = 0; i < Q_P; ++i) v += mpci_ur5_qp_kw[l * Q_P + i] * e[i];
       x0[j * Q_M + l] = v;
     }
-    for (i = 0; i < Q_P; ++i) {
-      casadi_real free_i = q[j] + mpci_ur5_qp_ib[i] * dq[j];
-      pr.lo[j * Q_R1 + i] = lim[j] - free_i;
-      pr.hi[j * Q_R1 + i] = lim[j + Q_N] - free_i;
-      pr.lo[j * Q_R1 + Q_P + i] = -lim[j + 2 * Q_N] - dq[j];
-      pr.hi[j * Q_R1 + Q_P + i] = lim[j + 2 * Q_N] - dq[j];
-    }
-    for (l = 0; l < Q_M; ++l) {
-      pr.lo[j * Q_R1 + 2 * Q_P + l] = -lim[j + 3 * Q_N];
-      pr.hi[j * Q_R1 + 2 * Q_P + l] = lim[j + 3 * Q_N];
-    }
   }
   for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
   /* Each joint alone: its rows are its own while the torque rows hold. */
   for (j = 0; j < Q_N; ++j) {
     mpci_ur5_qp_problem pj;
-    if (!mpci_ur5_qp_violated(pr.lo, pr.hi, j, x0 + j * Q_M)) continue;
+    if (mpci_ur5_qp_free(q[j], dq[j], lim, j, x0 + j * Q_M)) continue;
+    mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr.lo, pr.hi);
+    bounded |= 1ul << j;
     pj.joint = j;
     pj.mass = 0;
     for (k = 0; k < Q_R1 + 3; ++k) {
@@ -369,13 +430,30 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
       pj.nx = pj.relaxed ? Q_M + 3 : Q_M;
       pj.nc = pj.relaxed ? Q_R1 + 3 : Q_R1;
       for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
-      st = mpci_ur5_qp_solve(&pj, xj, w);
+      st = mpci_ur5_qp_solve(&pj, xj, w, 0);
       info->iterations += st > 0 ? st : 0;
     }
     if (st == Q_ITER_LIMIT) {
       info->iter_limit = 1;
     }
-    if (st < 0) continue; /* the unconstrained plan stays for this joint; the torque is clamped */
+    if (st < 0) {
+      resumable = 0;
+      continue; /* the unconstrained plan stays for this joint; the torque is clamped */
+    }
+    if (pj.relaxed == 1) { /* solved without relaxing: keep its factors */
+      int c;
+      alone[j].q = w->q;
+      for (c = 0; c < Q_M; ++c)
+        for (i = 0; i < Q_M; ++i) alone[j].J[i + c * Q_M] = w->J[i + c * Q_NX];
+      for (c = 0; c < w->q; ++c) {
+        for (i = 0; i <= c; ++i) alone[j].R[i + c * Q_M] = w->R[i + c * Q_NX];
+        alone[j].u[c] = w->u[c];
+        alone[j].act[c] = w->act[c];
+      }
+    } else {
+      resumable = 0;
+    }
+    solved |= 1ul << j;
     for (l = 0; l < Q_M; ++l) x[j * Q_M + l] = xj[l];
     if (pj.relaxed == 2)
       for (k = 0; k < 3; ++k) {
@@ -393,6 +471,8 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
   }
   if (torque_ok) return;
   /* The coupled problem of every joint with the torque rows. */
+  for (j = 0; j < Q_N; ++j)
+    if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr.lo, pr.hi);
   mpci_ur5_qp_call_dynamics(q, dq, mass, bias);
   pr.joint = -1;
   pr.mass = mass;
@@ -407,11 +487,42 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
     pr.hi[i] = INFINITY;
   }
   for (i = 0; i < 2 * Q_NC; ++i) pr.prefer[i] = (unsigned char)((warm && warm[i]) || (warm_out && warm_out[i]));
-  for (st = Q_INFEASIBLE, pr.relaxed = info->relaxed ? 1 : 0; pr.relaxed < 2 && st == Q_INFEASIBLE; ++pr.relaxed) {
+  st = Q_INFEASIBLE;
+  pr.relaxed = 0;
+  if (resumable) { /* resume from the joints solved alone: their optimum, factors and active rows */
+    casadi_real xs[Q_NX];
+    int col = 0, c;
+    pr.nx = Q_N * Q_M;
+    pr.nc = Q_N * Q_R1 + Q_N;
+    for (c = 0; c < pr.nx; ++c)
+      for (i = 0; i < pr.nx; ++i) w->J[i + c * Q_NX] = w->R[i + c * Q_NX] = 0;
+    for (k = 0; k < 2; ++k) /* the active columns first, then the others */
+      for (j = 0; j < Q_N; ++j) {
+        int qj = solved >> j & 1ul ? alone[j].q : 0;
+        for (c = k ? qj : 0; c < (k ? Q_M : qj); ++c, ++col) {
+          for (i = 0; i < Q_M; ++i)
+            w->J[j * Q_M + i + col * Q_NX] =
+                solved >> j & 1ul ? alone[j].J[i + c * Q_M] : mpci_ur5_qp_l1t[i * Q_M + c];
+          if (k) continue;
+          for (i = 0; i <= c; ++i) w->R[col - c + i + col * Q_NX] = alone[j].R[i + c * Q_M];
+          w->u[col] = alone[j].u[c];
+          w->act[col] = 2 * (j * Q_R1 + (alone[j].act[c] >> 1)) + (alone[j].act[c] & 1);
+        }
+        if (!k) w->q = col;
+      }
+    for (i = 0; i < Q_NX; ++i) xs[i] = x[i];
+    st = mpci_ur5_qp_solve(&pr, x, w, 1);
+    info->iterations += st > 0 ? st : 0;
+    if (st < 0)
+      for (i = 0; i < Q_NX; ++i) x[i] = xs[i];
+    pr.relaxed = 1; /* tried without relaxing */
+  }
+  for (; pr.relaxed < 2 && st == Q_INFEASIBLE; ++pr.relaxed) {
+    if (!pr.relaxed && info->relaxed) continue;
     pr.nx = pr.relaxed ? Q_NX : Q_N * Q_M;
     pr.nc = pr.relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
     for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
-    st = mpci_ur5_qp_solve(&pr, x, w);
+    st = mpci_ur5_qp_solve(&pr, x, w, 0);
     info->iterations += st > 0 ? st : 0;
   }
   if (st < 0) { /* iteration limit (or, never expected, the torque rows alone infeasible) */

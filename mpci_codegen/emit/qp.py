@@ -154,6 +154,8 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         status_doc=c_doc(),
         declarations=_declarations(laws, prefix, n, cfg.p, cfg.m),
         coef=_arr(mats.rows, real),
+        c0=", ".join(str(int(np.flatnonzero(r)[0])) for r in mats.rows),
+        c1=", ".join(str(int(np.flatnonzero(r)[-1]) + 1) for r in mats.rows),
         ib=_arr(mats.ib, real),
         kw=_arr(mats.KW, real),
         l1t=_arr(mats.L1T, real),
