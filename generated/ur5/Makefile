@@ -6,14 +6,20 @@
 #   make run-qemu      run it under QEMU (machine mps2-an500), output through semihosting
 #
 # Embedding: compile mpci_ur5.c and mpci_ur5_ctrl.c with your firmware (C99, -lm) and
-# include mpci_ur5_ctrl.h; nothing else is needed.
+# include mpci_ur5_ctrl.h; for the constrained laws also mpci_ur5_qp.c and mpci_ur5_qp.h.
 
 PREFIX := mpci_ur5
 CC ?= cc
 AR ?= ar
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror
-SRC := $(PREFIX).c $(PREFIX)_ctrl.c
+# The constrained laws, if this folder has them: in the libraries, and run by the example
+# (-DEXAMPLE_<law> for each law $(PREFIX)_qp.h declares).
+QP_SRC := $(wildcard $(PREFIX)_qp.c)
+QP_LAWS := $(if $(QP_SRC),$(shell sed -n 's/^size_t $(PREFIX)_\([a-z0-9_]*\)_ctrl_size(void);.*/\1/p' $(PREFIX)_qp.h))
+EXAMPLE_DEFS := $(if $(QP_SRC),-DEXAMPLE_QP $(QP_LAWS:%=-DEXAMPLE_%))
+SRC := $(PREFIX).c $(PREFIX)_ctrl.c $(QP_SRC)
 OBJ := $(SRC:.c=.o)
+HDR := $(wildcard *.h)
 
 CROSS ?= arm-none-eabi-
 CPU ?= cortex-m7
@@ -21,36 +27,44 @@ FPU ?= fpv5-d16
 MACHINE ?= mps2-an500
 ARM_FLAGS := -mcpu=$(CPU) -mthumb -mfpu=$(FPU) -mfloat-abi=hard
 FW_CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -ffunction-sections -fdata-sections
+# the controller's objects report each function's stack frame (fw_*.su)
+STACK_FLAGS ?= -fstack-usage
+FW_OBJ := $(SRC:%.c=fw_%.o)
 QEMU ?= qemu-system-arm
 
 .PHONY: all run firmware run-qemu clean
 
 all: lib$(PREFIX).a lib$(PREFIX).so example
 
-%.o: %.c
+%.o: %.c $(HDR)
 	$(CC) $(CFLAGS) -c $< -o $@
 
 lib$(PREFIX).a: $(OBJ)
 	$(AR) rcs $@ $^
 
-lib$(PREFIX).so: $(SRC)
+lib$(PREFIX).so: $(SRC) $(HDR)
 	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(SRC) -lm
 
-example: example_main.c $(SRC)
-	$(CC) $(CFLAGS) -o $@ example_main.c $(SRC) -lm
+example: example_main.c $(SRC) $(HDR)
+	$(CC) $(CFLAGS) $(EXAMPLE_DEFS) -o $@ example_main.c $(SRC) -lm
 
 run: example
 	./example
 
 firmware: example.elf
 
-example.elf: example_main.c $(SRC) firmware/startup.c firmware/mps2.ld
-	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -fstack-usage -c $(PREFIX).c -o fw_$(PREFIX).o
-	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -fstack-usage -c $(PREFIX)_ctrl.c -o fw_$(PREFIX)_ctrl.o
-	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c example_main.c -o fw_example_main.o
-	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c firmware/startup.c -o fw_startup.o
+fw_%.o: %.c $(HDR)
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) $(STACK_FLAGS) -c $< -o $@
+
+fw_example_main.o: example_main.c $(HDR)
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) $(EXAMPLE_DEFS) -c example_main.c -o $@
+
+fw_startup.o: firmware/startup.c
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c firmware/startup.c -o $@
+
+example.elf: fw_startup.o fw_example_main.o $(FW_OBJ) firmware/mps2.ld
 	$(CROSS)gcc $(ARM_FLAGS) -nostartfiles --specs=rdimon.specs -T firmware/mps2.ld -Wl,--gc-sections \
-	  fw_startup.o fw_example_main.o fw_$(PREFIX).o fw_$(PREFIX)_ctrl.o -lm -o $@
+	  fw_startup.o fw_example_main.o $(FW_OBJ) -lm -o $@
 
 run-qemu: example.elf
 	$(QEMU) -M $(MACHINE) -nographic -monitor none -serial none \

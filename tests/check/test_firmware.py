@@ -13,6 +13,9 @@ from mpci_codegen.runtime.controllers import JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
+EXAMPLE_QP = ["-DEXAMPLE_QP", "-DEXAMPLE_joint_mpci_qp", "-DEXAMPLE_task_nik_qp"]
+LAWS = ("joint_mpc", "joint_mpci", "task_nik", "task_ik")
+QP = ("joint_mpci_qp", "task_nik_qp")
 
 
 def test_stateful_equals_raw_and_reference(lib, ref):
@@ -99,7 +102,7 @@ def test_closed_loop_runs_on_the_stateful_api(lib):
 @pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
 def test_no_malloc_stdio_or_globals(folder, tmp_path):
     prefix = "mpci_ur5"
-    for src in (f"{prefix}.c", f"{prefix}_ctrl.c"):
+    for src in (f"{prefix}.c", f"{prefix}_ctrl.c", f"{prefix}_qp.c"):
         obj = tmp_path / (src + ".o")
         subprocess.run(
             ["cc", *STRICT, f"-I{GENERATED / folder}", str(GENERATED / folder / src), "-o", str(obj)], check=True
@@ -118,12 +121,15 @@ def test_generated_code_is_pedantic_clean(compiler, folder, tmp_path):
     if shutil.which(compiler) is None:
         pytest.skip(f"{compiler} is not installed")
     extra = ["-Wdouble-promotion", "-Wfloat-conversion"] if folder.endswith("f32") else []
-    for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c", "example_main.c"):
+    builds = [(src, []) for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c", "mpci_ur5_qp.c", "example_main.c")]
+    builds.append(("example_main.c", EXAMPLE_QP))  # the constrained laws' blocks, as the Makefile builds it
+    for src, defines in builds:
         proc = subprocess.run(
             [
                 compiler,
                 *STRICT,
                 *extra,
+                *defines,
                 f"-I{GENERATED / folder}",
                 str(GENERATED / folder / src),
                 "-o",
@@ -132,7 +138,24 @@ def test_generated_code_is_pedantic_clean(compiler, folder, tmp_path):
             capture_output=True,
             text=True,
         )
-        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+        assert proc.returncode == 0 and proc.stderr == "", (src, defines, proc.stderr)
+
+
+def test_makefile_builds_the_constrained_laws_into_the_example(tmp_path):
+    """The generated Makefile compiles <prefix>_qp.c and defines EXAMPLE_<law> for each law its header declares."""
+    if shutil.which("make") is None or shutil.which("sed") is None:
+        pytest.skip("make or sed is not installed")
+    folder = GENERATED / "ur5"
+    shutil.copytree(folder, tmp_path / "ur5")
+    out = subprocess.run(
+        ["make", "-n", "-C", str(tmp_path / "ur5"), "example", "example.elf"], capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    assert "-o example example_main.c mpci_ur5.c mpci_ur5_ctrl.c mpci_ur5_qp.c -lm" in out.stdout
+    assert " ".join(EXAMPLE_QP) in out.stdout and "fw_mpci_ur5_qp.o" in out.stdout
+    (tmp_path / "ur5" / "mpci_ur5_qp.c").unlink()  # a folder without the constrained laws
+    out = subprocess.run(["make", "-n", "-C", str(tmp_path / "ur5"), "example"], capture_output=True, text=True)
+    assert out.returncode == 0 and "EXAMPLE_" not in out.stdout and "_qp" not in out.stdout, out.stdout
 
 
 def _relative(a, b):
@@ -159,10 +182,42 @@ def qemu_runs(tmp_path_factory):
 @pytest.mark.qemu
 def test_qemu_cortex_m7_double_equals_host(qemu_runs):
     target, host, _ = qemu_runs["ur5"]
-    assert set(target) == {"joint_mpc", "joint_mpci", "task_nik", "task_ik"}
-    for law, (status, tau) in target.items():
+    assert {name for name in target if name in LAWS + QP} == set(LAWS + QP)
+    for law in LAWS:
+        status, tau = target[law]
         assert tau.shape == (8, 6) and not status.any()
         assert _relative(tau, host[law][1]) <= 1e-14, law  # measured 0 (joint laws, task_nik), 1.1e-15 (task_ik)
+
+
+def _qp_rows(rows, law):
+    """The example's lines of a constrained law: ``{name: (status, values)}``."""
+    return {name: v for name, v in rows.items() if name == law or name.startswith(law + "_")}
+
+
+@pytest.mark.qemu
+@pytest.mark.parametrize("law", QP)
+def test_qemu_cortex_m7_constrained_laws_equal_host(qemu_runs, law, ur5, cfg):
+    """The constrained laws on the M7 under limits active on the example's sequence: the host's within 1e-9."""
+    from mpci_codegen.emit.example import example_inputs
+
+    target, host, _ = qemu_runs["ur5"]
+    rows = _qp_rows(target, law)
+    expected = {law, f"{law}_info", f"{law}_raw", f"{law}_raw_z_next", f"{law}_raw_w_plan", f"{law}_raw_info"}
+    assert expected <= set(rows) and set(rows) == set(_qp_rows(host, law))
+    for name, (status, values) in rows.items():
+        assert status.shape == (8,) and np.array_equal(status, host[name][0]), name
+        if name.endswith("info"):
+            assert np.array_equal(values, host[name][1]), name  # active kinds, iterations, joint bits
+        else:
+            assert _relative(values, host[name][1]) <= 1e-9, name  # measured 0: the same bits
+    # the limits bind: every kind active at some step, relaxed and saturated steps, the torque within tau_max
+    tau_max = example_inputs(ur5, cfg.dt, cfg.p)["limits"][0][:, 4]
+    active = np.bitwise_or.reduce(rows[f"{law}_info"][1][:, 0].astype(int))
+    statuses = np.bitwise_or.reduce(rows[law][0])
+    assert active == 15 and statuses & 8 and statuses & 2, (active, statuses)
+    for name in (law, f"{law}_raw"):
+        assert (np.abs(rows[name][1]) <= tau_max).all(), name
+    assert rows[f"{law}_raw_info"][1][:, 1].min() > 0  # the stateless function solved QPs too
 
 
 @pytest.mark.qemu
@@ -170,7 +225,8 @@ def test_qemu_cortex_m4_float_within_documented_bound(qemu_runs):
     """Float on the Cortex-M4F against the double build on the same sequence: ≤ 1e-5 (max |Δτ| / max |τ|)."""
     target, host_float, _ = qemu_runs["ur5_f32"]
     _, host_double, _ = qemu_runs["ur5"]
-    for law, (status, tau) in target.items():
+    for law in LAWS:
+        status, tau = target[law]
         assert not status.any()
         assert _relative(tau, host_double[law][1]) <= 1e-5, law  # measured 9.0e-7 to 1.7e-6
         assert _relative(tau, host_float[law][1]) <= 1e-5, law  # measured 5.9e-8 to 8.9e-7
@@ -178,12 +234,46 @@ def test_qemu_cortex_m4_float_within_documented_bound(qemu_runs):
 
 
 @pytest.mark.qemu
+@pytest.mark.parametrize("law", QP)
+def test_qemu_cortex_m4_float_constrained_laws_within_documented_bound(qemu_runs, law):
+    """The float constrained laws on the M4F against the double build (docs/firmware.md#under-qemu).
+
+    The torques within 1e-5 relative, as the other laws; the same statuses and active kinds of
+    limit; z_next within 1e-3 (a difference of nearby positions: eps_float |q| / |qd - q|); the
+    plan's first column (the applied acceleration) within 1e-4 of max |w|. The other columns are
+    not bounded: where a joint's limits are relaxed, the exact penalty (1e6 per unit) leaves the
+    plan's later steps below float's resolution of the cost.
+    """
+    target, host_float, _ = qemu_runs["ur5_f32"]
+    _, host_double, _ = qemu_runs["ur5"]
+    rows = _qp_rows(target, law)
+    for name in (law, f"{law}_raw"):
+        assert np.array_equal(rows[name][0], host_double[name][0]), name
+        assert _relative(rows[name][1], host_double[name][1]) <= 1e-5, name  # measured 7.6e-7 to 1.6e-6
+        assert _relative(rows[name][1], host_float[name][1]) <= 1e-5, name  # measured 1.2e-7 to 1.3e-6
+        assert _relative(rows[name][1], host_double[name][1]) > 1e-9, name  # it really is float
+    for name in (f"{law}_info", f"{law}_raw_info"):
+        assert np.array_equal(rows[name][1][:, 0], host_double[name][1][:, 0]), name  # active kinds
+    z = f"{law}_raw_z_next"
+    assert _relative(rows[z][1], host_double[z][1]) <= 1e-3  # measured 3.2e-5 to 7.0e-5
+    w_float, w_double = rows[f"{law}_raw_w_plan"][1], host_double[f"{law}_raw_w_plan"][1]
+    first = np.abs(w_float[:, :6] - w_double[:, :6]).max() / np.abs(w_double).max()
+    assert first <= 1e-4, first  # measured 7.0e-6 to 1.4e-5
+
+
+@pytest.mark.qemu
 def test_firmware_sizes_are_measured(qemu_runs):
     for folder in ("ur5", "ur5_f32"):
         info = firmware.sizes(qemu_runs[folder][2])
         assert info["objects"]["data"] == 0 and info["objects"]["bss"] == 0  # no globals
+        assert set(info["laws"]) == set(LAWS + QP)
+        work = 2 * 48 * 48 * (4 if folder.endswith("f32") else 8)  # the QP solver's J and R
         for law, v in info["laws"].items():
-            assert v["text"] > 1000 and 0 < v["stack"] < 16384, (law, v)
+            assert v["text"] > 1000 and 0 < v["stack"] < 16384 and v["struct"] > 0, (law, v)
+            if law in QP:  # the work space: in the controller struct, on the stack of the stateless function
+                assert work < v["struct"] < work + 4096 and work < v["stack_raw"] < work + 16384, (law, v)
+            else:
+                assert v["stack_raw"] <= v["stack"] and v["struct"] < 1024, (law, v)
 
 
 ARM = {"ur5": ["-mcpu=cortex-m7", "-mfpu=fpv5-d16"], "ur5_f32": ["-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16"]}
@@ -197,7 +287,7 @@ def test_generated_code_is_pedantic_clean_for_arm(compiler, folder, tmp_path):
         pytest.skip(f"{compiler} or the arm-none-eabi toolchain is not installed")
     target = ["--target=arm-none-eabi", "-isystem", "/usr/lib/arm-none-eabi/include"] if compiler == "clang" else []
     extra = ["-Wdouble-promotion", "-Wfloat-conversion"] if folder.endswith("f32") else []
-    for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c"):
+    for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c", "mpci_ur5_qp.c"):
         cmd = [
             compiler,
             *target,
