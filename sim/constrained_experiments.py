@@ -91,6 +91,7 @@ __all__ = [
     "experiments",
     "figures",
     "table",
+    "summary_table",
     "main",
 ]
 
@@ -732,6 +733,31 @@ def table(data: dict) -> str:
                     str(f.get("iterations_max", "—")),
                 ]
                 lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def summary_table(data: dict) -> str:
+    """The README's table: per scenario and plant, the clamp beside the constrained law.
+
+    Their speed over ``v_max`` [%] and position past a limit [deg] (negative: within), and the
+    constrained law's final error (the largest joint, or the F's position) 10 s after the start.
+    """
+    head = (
+        "| scenario | plant | speed over v_max [%]: clamp | constrained | past a joint limit [deg]: clamp "
+        "| constrained | final error, constrained |"
+    )
+    lines = [head, "|---|---|---:|---:|---:|---:|---:|"]
+    for sname in _ordered(data["runs"], SCENARIOS):
+        for pname in _ordered(data["runs"][sname], tuple(PLANTS)):
+            runs = data["runs"][sname][pname]
+            c = runs["constrained"]
+            if "final_error_max_deg" in c:
+                final = f"{c['final_error_max_deg']:.2g}°"
+            else:
+                final = f"{c['position_error_mm']['final']:.2g} mm"
+            cells = [_num(runs[k]["overshoot_pct"]["velocity"]) for k in ("clamp", "constrained")]
+            cells += [f"{runs[k]['position_beyond_deg']:.3f}" for k in ("clamp", "constrained")]
+            lines.append(f"| {sname} | {pname} | " + " | ".join(cells) + f" | {final} |")
     return "\n".join(lines) + "\n"
 
 

@@ -151,6 +151,12 @@ TABLES: tuple[Table, ...] = (
         "results/constrained_experiments.json",
     ),
     Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
+    Table(
+        "README.md",
+        "constrained.summary",
+        constrained_experiments.summary_table,
+        "results/constrained_experiments.json",
+    ),
 )
 
 #: The reports the measuring scripts write, from the same render functions.

@@ -834,6 +834,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
 int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd0[Q_N]) {
   int i;
   if (!c) return MPCI_ERR_NULL;
+  if (qd0 && !mpci_ur5_qp_finite(qd0, Q_N)) return MPCI_ERR_NONFINITE_INPUT; /* nothing changed */
   for (i = 0; i < Q_N; ++i) {
     c->z[i] = 0;
     c->qd_prev[i] = qd0 ? qd0[i] : 0;

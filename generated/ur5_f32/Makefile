@@ -12,11 +12,8 @@ PREFIX := mpci_ur5
 CC ?= cc
 AR ?= ar
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wdouble-promotion -Wfloat-conversion
-# The constrained laws, if this folder has them: in the libraries, and run by the example
-# (-DEXAMPLE_<law> for each law $(PREFIX)_qp.h declares).
-QP_SRC := $(wildcard $(PREFIX)_qp.c)
-QP_LAWS := $(if $(QP_SRC),$(shell sed -n 's/^size_t $(PREFIX)_\([a-z0-9_]*\)_ctrl_size(void);.*/\1/p' $(PREFIX)_qp.h))
-EXAMPLE_DEFS := $(if $(QP_SRC),-DEXAMPLE_QP $(QP_LAWS:%=-DEXAMPLE_%))
+# The constrained laws of the configuration, in the libraries and the example.
+QP_SRC := mpci_ur5_qp.c
 SRC := $(PREFIX).c $(PREFIX)_ctrl.c $(QP_SRC)
 OBJ := $(SRC:.c=.o)
 HDR := $(wildcard *.h)
@@ -46,7 +43,7 @@ lib$(PREFIX).so: $(SRC) $(HDR)
 	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(SRC) -lm
 
 example: example_main.c $(SRC) $(HDR)
-	$(CC) $(CFLAGS) $(EXAMPLE_DEFS) -o $@ example_main.c $(SRC) -lm
+	$(CC) $(CFLAGS) -o $@ example_main.c $(SRC) -lm
 
 run: example
 	./example
@@ -57,7 +54,7 @@ fw_%.o: %.c $(HDR)
 	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) $(STACK_FLAGS) -c $< -o $@
 
 fw_example_main.o: example_main.c $(HDR)
-	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) $(EXAMPLE_DEFS) -c example_main.c -o $@
+	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c example_main.c -o $@
 
 fw_startup.o: firmware/startup.c
 	$(CROSS)gcc $(ARM_FLAGS) $(FW_CFLAGS) -c firmware/startup.c -o $@

@@ -208,6 +208,7 @@ int mpci_ur5_joint_mpci_step(mpci_ur5_joint_mpci_ctrl* c, const casadi_real q[MP
 
 int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]) {
   if (!c) return MPCI_ERR_NULL;
+  if (qd0 && !mpci_ur5_all_finite(qd0, MPCI_UR5_N)) return MPCI_ERR_NONFINITE_INPUT;
   mpci_ur5_zero(c->z, MPCI_UR5_N);
   if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, MPCI_UR5_N); c->has_qd_prev = 1; }
   else { mpci_ur5_zero(c->qd_prev, MPCI_UR5_N); c->has_qd_prev = 0; }
@@ -276,6 +277,7 @@ int mpci_ur5_task_nik_step(mpci_ur5_task_nik_ctrl* c, const casadi_real q[MPCI_U
 
 int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]) {
   if (!c) return MPCI_ERR_NULL;
+  if (qd0 && !mpci_ur5_all_finite(qd0, MPCI_UR5_N)) return MPCI_ERR_NONFINITE_INPUT;
   mpci_ur5_zero(c->z, MPCI_UR5_N);
   if (qd0) { mpci_ur5_copy(c->qd_prev, qd0, MPCI_UR5_N); c->has_qd_prev = 1; }
   else { mpci_ur5_zero(c->qd_prev, MPCI_UR5_N); c->has_qd_prev = 0; }

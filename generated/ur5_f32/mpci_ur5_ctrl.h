@@ -120,7 +120,8 @@ typedef struct {
   casadi_real w[mpci_ur5_task_nik_SZ_W > 0 ? mpci_ur5_task_nik_SZ_W : 1];
 } mpci_ur5_task_nik_ctrl;
 
-/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;
+/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q
+   (MPCI_ERR_NONFINITE_INPUT and nothing changed if it holds NaN or Inf);
    the limits and anti-windup of the configuration. */
 int mpci_ur5_task_nik_init(mpci_ur5_task_nik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]);
 /* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
@@ -144,7 +145,8 @@ typedef struct {
   casadi_real w[mpci_ur5_task_ik_SZ_W > 0 ? mpci_ur5_task_ik_SZ_W : 1];
 } mpci_ur5_task_ik_ctrl;
 
-/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;
+/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q
+   (MPCI_ERR_NONFINITE_INPUT and nothing changed if it holds NaN or Inf);
    the limits and anti-windup of the configuration. */
 int mpci_ur5_task_ik_init(mpci_ur5_task_ik_ctrl* c, const casadi_real qd0[MPCI_UR5_N]);
 /* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */

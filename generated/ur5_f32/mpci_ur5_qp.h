@@ -204,7 +204,8 @@ typedef struct {
   mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_task_nik_qp_ctrl;
 
-/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q; the configuration's limits; no warm start. */
+/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q
+   (MPCI_ERR_NONFINITE_INPUT and nothing changed if it holds NaN or Inf); the configuration's limits; no warm start. */
 int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd0[MPCI_UR5_N]);
 /* Limits (n x 5, column-major, as the argument limits above): MPCI_OK, or
    MPCI_ERR_BAD_LIMIT and no change. Scaling the v_max column is a speed slider. */

@@ -119,6 +119,9 @@ static int run(int count, int n, int mc, const double *H, const double *f, const
             if (load(bub, bu + (size_t)k * mc, (size_t)mc)) mask |= DAQP_UPDATE_d;
             if (load(blb, bl + (size_t)k * mc, (size_t)mc)) mask |= DAQP_UPDATE_d;
             if (mask & (DAQP_UPDATE_Rinv | DAQP_UPDATE_M)) mask |= DAQP_UPDATE_sense; /* as Model.update */
+            /* and DAQP's shortcut when the unconstrained optimum is feasible, as daqp_quadprog has
+             * (DAQP itself skips it while a warm-start row is active) */
+            mask |= DAQP_UPDATE_unconstrained;
             memset(&res, 0, sizeof res);
             res.x = x + (size_t)k * n;
             res.lam = lam + (size_t)k * mc;

@@ -5,11 +5,9 @@ prints its torques, so that runs on different targets (the host, QEMU's Cortex-M
 can be compared line by line. The sequence is a smooth joint path, its desired poses from
 the robot model's forward kinematics (Pinocchio): no reference implementation is needed.
 
-The constrained laws (``<prefix>_qp.h``) run too, through their stateful API and their
-stateless function, under limits chosen to bind on the sequence (:func:`example_limits`).
-Their blocks are compiled where ``EXAMPLE_<law>`` is defined: the folder's ``Makefile``
-defines it for each constrained law its ``<prefix>_qp.h`` declares (and ``EXAMPLE_QP`` if there
-is one), so the same ``example_main.c`` builds in a folder without them.
+The constrained laws of the configuration (``<prefix>_qp.h``) run too, through their stateful
+API and their stateless function, under limits chosen to bind on the sequence
+(:func:`example_limits`).
 """
 
 from __future__ import annotations
@@ -135,8 +133,7 @@ def _qp_block(law: Law, prefix: str) -> str:
     for c in law.carries:
         carry_back.append(f"for (j = 0; j < {law.arg(c.name).c_size(prefix)}; ++j) {c.name}[j] = {c.update}[j];")
     nl, nl2 = "\n      ", "\n    "
-    return f"""#ifdef EXAMPLE_{law.name}
-  {{
+    return f"""  {{
     static {s}_ctrl c; /* holds the solver's work space: static, as a firmware places it */
     {nl2.join(locals_)}
     int j, iterations = 0;
@@ -158,15 +155,13 @@ def _qp_block(law: Law, prefix: str) -> str:
         {(nl + "  ").join(carry_back)}
       }}
     }}
-  }}
-#endif"""
+  }}"""
 
 
-def example_main(laws: list[Law], prefix: str, inputs: dict, real: str) -> tuple[str, str]:
+def example_main(laws: list[Law], prefix: str, inputs: dict, real: str, qp_laws=()) -> tuple[str, str]:
     """``example_inputs.h`` (the recorded sequence and limits) and the body of ``example_main.c``.
 
-    ``laws``: the stateful laws; every constrained law of the registry follows them, each in
-    its ``#ifdef EXAMPLE_<law>`` block.
+    ``laws``: the stateful laws; ``qp_laws``: the constrained laws (names), which follow them.
     """
     data = [f"#define EXAMPLE_STEPS {STEPS}\n"]
     for name in (*_RECORDED, "limits"):
@@ -184,5 +179,5 @@ def example_main(laws: list[Law], prefix: str, inputs: dict, real: str) -> tuple
       print_row("{law.name}", k, status, tau);
     }}
   }}""")
-    body.extend(_qp_block(law, prefix) for law in QP_LAWS.values())
+    body.extend(_qp_block(QP_LAWS[name], prefix) for name in qp_laws)
     return "".join(data), "\n".join(body)

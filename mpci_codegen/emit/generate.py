@@ -176,7 +176,7 @@ def _stateful_files(
     if laws and n > 32:
         raise CodegenError(f"robot {robot.name!r} has {n} joints: the stateful API's joint bit masks hold 32")
     inputs = example_inputs(robot, cfg.dt, cfg.p)
-    data, body = example_main(laws, cfg.prefix, inputs, cfg.precision)
+    data, body = example_main(laws, cfg.prefix, inputs, cfg.precision, cfg.qp_laws)
     cpu, fpu, machine = FIRMWARE[cfg.precision]
     helpers = ""
     if laws:
@@ -204,6 +204,9 @@ def _stateful_files(
         machine=machine,
         float_flags="-Wdouble-promotion -Wfloat-conversion " if cfg.precision == "float" else "",
         float_flags_host=" -Wdouble-promotion -Wfloat-conversion" if cfg.precision == "float" else "",
+        qp_src=f"{cfg.prefix}_qp.c" if cfg.qp_laws else "",
+        qp_include=f'#include "{cfg.prefix}_qp.h"\n' if cfg.qp_laws else "",
+        qp_helpers=render("example_qp_helpers.c.in") if cfg.qp_laws else "",
     )
     out = {target.format(prefix=cfg.prefix): render(name, **values) for name, target in FILE_TEMPLATES}
     inputs_h = f"/* The recorded input sequence of example_main.c (mpci-codegen {__version__}). */\n" + data

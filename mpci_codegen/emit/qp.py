@@ -104,7 +104,10 @@ def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
         user = "".join(f",\n    const casadi_real {a.name}[{a.c_size(prefix)}]" for a in law.user_inputs)
         init = ", const casadi_real qd0[" + N + "]" if any(c.init for c in law.carries) else ""
         init_doc = (
-            "z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q; " if init else "z = 0; "
+            "z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q\n"
+            "   (MPCI_ERR_NONFINITE_INPUT and nothing changed if it holds NaN or Inf); "
+            if init
+            else "z = 0; "
         )
         blocks.append(
             _law_doc(prefix, law)

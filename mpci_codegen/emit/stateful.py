@@ -139,7 +139,8 @@ def _init_params(law: Law, n: str) -> str:
 def _init_doc(law: Law) -> str:
     if any(c.init for c in law.carries):
         return (
-            "/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q;\n"
+            "/* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q\n"
+            "   (MPCI_ERR_NONFINITE_INPUT and nothing changed if it holds NaN or Inf);\n"
             "   the limits and anti-windup of the configuration. */"
         )
     if law.carries:
@@ -183,6 +184,9 @@ def implementations(laws: list[Law], prefix: str) -> str:
         carried = {c.name: c for c in law.carries}
         updates = {c.update: c.name for c in law.carries}
         init_body = []
+        for c in law.carries:  # a non-finite initial value is refused before anything changes
+            if c.init:
+                init_body.append(f"  if ({c.init} && !{pf}_all_finite({c.init}, {n})) return MPCI_ERR_NONFINITE_INPUT;")
         for c in law.carries:
             if c.init:
                 init = c.init

@@ -13,7 +13,6 @@ from mpci_codegen.runtime.controllers import JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
-EXAMPLE_QP = ["-DEXAMPLE_QP", "-DEXAMPLE_joint_mpci_qp", "-DEXAMPLE_task_nik_qp"]
 LAWS = ("joint_mpc", "joint_mpci", "task_nik", "task_ik")
 QP = ("joint_mpci_qp", "task_nik_qp")
 
@@ -121,15 +120,12 @@ def test_generated_code_is_pedantic_clean(compiler, folder, tmp_path):
     if shutil.which(compiler) is None:
         pytest.skip(f"{compiler} is not installed")
     extra = ["-Wdouble-promotion", "-Wfloat-conversion"] if folder.endswith("f32") else []
-    builds = [(src, []) for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c", "mpci_ur5_qp.c", "example_main.c")]
-    builds.append(("example_main.c", EXAMPLE_QP))  # the constrained laws' blocks, as the Makefile builds it
-    for src, defines in builds:
+    for src in ("mpci_ur5.c", "mpci_ur5_ctrl.c", "mpci_ur5_qp.c", "example_main.c"):
         proc = subprocess.run(
             [
                 compiler,
                 *STRICT,
                 *extra,
-                *defines,
                 f"-I{GENERATED / folder}",
                 str(GENERATED / folder / src),
                 "-o",
@@ -138,24 +134,30 @@ def test_generated_code_is_pedantic_clean(compiler, folder, tmp_path):
             capture_output=True,
             text=True,
         )
-        assert proc.returncode == 0 and proc.stderr == "", (src, defines, proc.stderr)
+        assert proc.returncode == 0 and proc.stderr == "", (src, proc.stderr)
 
 
 def test_makefile_builds_the_constrained_laws_into_the_example(tmp_path):
-    """The generated Makefile compiles <prefix>_qp.c and defines EXAMPLE_<law> for each law its header declares."""
-    if shutil.which("make") is None or shutil.which("sed") is None:
-        pytest.skip("make or sed is not installed")
-    folder = GENERATED / "ur5"
-    shutil.copytree(folder, tmp_path / "ur5")
+    """The generated Makefile compiles <prefix>_qp.c into the example when the configuration has constrained laws."""
+    if shutil.which("make") is None:
+        pytest.skip("make is not installed")
     out = subprocess.run(
-        ["make", "-n", "-C", str(tmp_path / "ur5"), "example", "example.elf"], capture_output=True, text=True
+        ["make", "-n", "-C", str(GENERATED / "ur5"), "example", "example.elf"], capture_output=True, text=True
     )
     assert out.returncode == 0, out.stderr
     assert "-o example example_main.c mpci_ur5.c mpci_ur5_ctrl.c mpci_ur5_qp.c -lm" in out.stdout
-    assert " ".join(EXAMPLE_QP) in out.stdout and "fw_mpci_ur5_qp.o" in out.stdout
-    (tmp_path / "ur5" / "mpci_ur5_qp.c").unlink()  # a folder without the constrained laws
-    out = subprocess.run(["make", "-n", "-C", str(tmp_path / "ur5"), "example"], capture_output=True, text=True)
-    assert out.returncode == 0 and "EXAMPLE_" not in out.stdout and "_qp" not in out.stdout, out.stdout
+    assert "fw_mpci_ur5_qp.o" in out.stdout
+    from mpci_codegen.config import default_config
+    from mpci_codegen.emit.generate import emit
+
+    res = emit(default_config().replace(laws=["rnea", "joint_mpci"]), tmp_path)  # no constrained law
+    assert not (res.folder / "mpci_ur5_qp.c").exists()
+    assert (
+        "_qp(" not in (res.folder / "example_main.c").read_text()
+        and '_qp.h"' not in (res.folder / "example_main.c").read_text()
+    )
+    out = subprocess.run(["make", "-n", "-C", str(res.folder), "example"], capture_output=True, text=True)
+    assert out.returncode == 0 and "_qp" not in out.stdout, out.stdout
 
 
 def _relative(a, b):

@@ -150,7 +150,7 @@ def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
     import ctypes
 
     arr = np.asfortranarray(bad)
-    fn = getattr(lib._lib, "mpci_ur5_joint_mpci_qp_set_limits")
+    fn = lib._lib.mpci_ur5_joint_mpci_qp_set_limits
     status = fn(ctypes.byref(ctrl.struct), arr.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
     assert status == CODES["ERR_BAD_LIMIT"]
     np.testing.assert_array_equal(ctrl.limits, before)  # the configuration's, from the URDF and [limits]

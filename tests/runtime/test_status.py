@@ -374,3 +374,31 @@ def test_init_over_garbage_is_the_documented_initial_state(request, build, ref, 
         a, b = clean.step(inputs), dirty.step(inputs)
         assert a[0] == b[0] and np.array_equal(a[1], b[1])
         assert _after_first_step(dirty) == _after_first_step(clean)
+
+
+@pytest.mark.parametrize("law", ["task_nik", "task_ik"])
+def test_init_refuses_a_non_finite_start_and_changes_nothing(lib, law):
+    c = _CState(lib, law)
+    qd0 = np.zeros(lib.n)
+    assert c.init(qd0) == CODES["OK"]
+    before = bytes(c.struct)
+    bad = qd0.copy()
+    bad[2] = np.nan  # straight to C: the Python binding refuses it before
+    status = c._init(ctypes.byref(c.struct), bad.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+    assert status == CODES["ERR_NONFINITE_INPUT"]
+    assert bytes(c.struct) == before
+
+
+def test_constrained_init_refuses_a_non_finite_start_and_changes_nothing(lib):
+    from mpci_codegen.runtime.constrained import ConstrainedController
+
+    ctrl = ConstrainedController(lib, "task_nik_qp")
+    before = bytes(ctrl.struct)
+    bad = np.zeros(lib.n)
+    bad[0] = np.inf
+    fn = lib._lib.mpci_ur5_task_nik_qp_init
+    assert (
+        fn(ctypes.byref(ctrl.struct), bad.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        == CODES["ERR_NONFINITE_INPUT"]
+    )
+    assert bytes(ctrl.struct) == before
