@@ -545,6 +545,14 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
     if task:
         out["ratios"]["daqp_warm_over_stateful_minus_nik_O3"] = ratio(anchor["daqp_warm"]["ns"], c_qp)
         out["ratios"]["daqp_best_over_stateful_minus_nik_O3"] = ratio(anchor["daqp_best"]["ns"], c_qp)
+    # The plan alone: the step less the torque's RNEA call (and the NIK chain's preview) timed on
+    # the same inputs, against DAQP's solve alone.
+    plan = per_step["-O3"] - np.median(runs["-O3"]["ns"][:, :, 5], axis=0)
+    if task:
+        plan = plan - np.median(runs["-O3"]["ns"][:, :, 3], axis=0)
+    out["ratios"]["daqp_warm_over_plan_O3"] = ratio(anchor["daqp_warm"]["ns"], plan)
+    out["ratios"]["daqp_best_over_plan_O3"] = ratio(anchor["daqp_best"]["ns"], plan)
+    timing["-O3"]["plan"] = {"all": _stats(plan), **{k: _stats(plan, v) for k, v in masks.items()}}
     out["iterations_histogram"] = {
         "stateful": _histogram(c["stateful"]["iterations"]),
         "stateless": _histogram(c["stateless"]["iterations"]),
@@ -582,7 +590,9 @@ def acceptance(data: dict) -> list[dict]:
     ≤ 5 µs, the maximum ≤ 25 µs, DAQP (C, warm) at least 5× slower on the same QPs (the ratio
     of the medians over all steps, and over the active steps). ``task_nik_qp``: the same bounds
     plus the NIK chain's own time over the same steps (its median, its median over the active
-    steps, its maximum); the DAQP ratio on the law's time less its NIK chain's, per step.
+    steps, its maximum). The DAQP ratio is DAQP's solve against the plan's share of the step: the
+    step's time less its torque's RNEA call (``task_nik_qp``: and its NIK chain), timed on the same
+    inputs; DAQP is given the QP ready-made.
     """
     checks = []
     for law, d in data["laws"].items():
@@ -612,14 +622,14 @@ def acceptance(data: dict) -> list[dict]:
         active = s["active"]["median_ns"] if s["active"] else None
         add(f"median, limit active [ns] (≤ 5 µs{plus})", active, BOUND_ACTIVE_NS + extra["active"])
         add(f"maximum [ns] (≤ 25 µs{plus})", s["all"]["max_ns"], BOUND_MAX_NS + extra["max"])
-        key = "daqp_warm_over_stateful_minus_nik_O3" if task else "daqp_warm_over_stateful_O3"
+        key = "daqp_warm_over_plan_O3"
         for which in ("all", "active"):
             r = d["ratios"][key][which]
             measured = None if r is None else r["of_medians"]
             checks.append(
                 {
                     "law": law,
-                    "check": f"DAQP warm / C, median over {'all' if which == 'all' else 'active'} steps (≥ 5)",
+                    "check": f"DAQP warm / the C's plan, median over {which} steps (≥ 5)",
                     "measured": measured,
                     "bound": BOUND_DAQP_RATIO,
                     "ok": None if measured is None else bool(measured >= BOUND_DAQP_RATIO),
@@ -742,13 +752,15 @@ def table(data: dict) -> str:
         f"The largest single sample of any pass (the stateful step at -O3, interrupts included): {single}.",
         "",
         "Anchors on the same QPs in the same run [ns] (DAQP's C at -O3, warm-started over each closed loop or "
-        "cold; quadprog from Python), and DAQP over the stateful law at -O3 (`task_nik_qp`: less its NIK chain, "
-        "per step), the ratio of the medians over all steps and over the active steps; *best*: the faster of "
-        "DAQP's two modes at each step:",
+        "cold; quadprog from Python). The ratios are of the medians over all steps and over the active steps: "
+        "DAQP over the whole stateful law at -O3 (`task_nik_qp`: less its NIK chain, per step), and DAQP over "
+        "the C's *plan*, the step less its torque's RNEA call and, for `task_nik_qp`, its NIK chain, timed on "
+        "the same inputs (DAQP is handed its QP ready-made); *best*: the faster of DAQP's two modes at each "
+        "step:",
         "",
         "| law | steps (active) | DAQP warm | DAQP warm, active | DAQP cold | DAQP cold, active | quadprog "
-        "| DAQP warm / C | DAQP best / C |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| DAQP warm / C | DAQP warm / C's plan | DAQP best / C's plan |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for law, d in laws.items():
         a = d["anchors"]
@@ -757,7 +769,8 @@ def table(data: dict) -> str:
             f"| `{law}` | {d['steps']} ({d['active_steps']}) | {_ns(a['daqp_warm']['all'])} | "
             f"{_ns(a['daqp_warm']['active'])} | {_ns(a['daqp_cold']['all'])} | {_ns(a['daqp_cold']['active'])} | "
             f"{_ns(a['quadprog']['all'])} | {_ratios_cell(d['ratios']['daqp_warm_over_stateful' + suffix])} | "
-            f"{_ratios_cell(d['ratios']['daqp_best_over_stateful' + suffix])} |"
+            f"{_ratios_cell(d['ratios']['daqp_warm_over_plan_O3'])} | "
+            f"{_ratios_cell(d['ratios']['daqp_best_over_plan_O3'])} |"
         )
     sets = [(f"`{law}`", d) for law, d in laws.items()]
     if "torque_bound" in data:

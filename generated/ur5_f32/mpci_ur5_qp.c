@@ -385,13 +385,16 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
 }
 
 /* The plan of one step: x (joint-major W, then the slacks) and info. warm: rows tried first (may
- * be NULL); warm_out: receives this step's active rows (may be NULL); w: the solver's work space. */
-static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
-                              const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
-                              mpci_ur5_qp_info* info, const unsigned char* warm, unsigned char* warm_out,
-                              mpci_ur5_qp_work* w) {
+ * be NULL); warm_out: receives this step's active rows (may be NULL); w: the solver's work space.
+ * The torque rows are linearised at the half-step state of the unconstrained command a0 (the
+ * state the unconstrained law's torque is computed at). Returns 1 if the plan is the unconstrained
+ * one, and then tau0 holds its torque, RNEA at that state: the law's torque. */
+static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
+                             const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
+                             mpci_ur5_qp_info* info, const unsigned char* warm, unsigned char* warm_out,
+                             mpci_ur5_qp_work* w, casadi_real* tau0) {
   mpci_ur5_qp_problem pr;
-  casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], mass[Q_N * Q_N], bias[Q_N];
+  casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], mass[Q_N * Q_N], bias[Q_N], ql[Q_N], dql[Q_N];
   int i, j, k, l, st, torque_ok = 1;
   unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in pr; solved alone */
   int resumable = 1;                    /* every joint solved alone without relaxing or failing */
@@ -411,6 +414,11 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
     }
   }
   for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
+  for (j = 0; j < Q_N; ++j) { /* the linearisation point: the half step of a0 = w_1 + kappa z+ */
+    casadi_real a0 = x0[j * Q_M] + Q_KAPPA * zplus[j];
+    ql[j] = q[j] + dq[j] * Q_HALF + 5.0e-01f * a0 * Q_HALF * Q_HALF;
+    dql[j] = dq[j] + a0 * Q_HALF;
+  }
   /* Each joint alone: its rows are its own while the torque rows hold. */
   for (j = 0; j < Q_N; ++j) {
     mpci_ur5_qp_problem pj;
@@ -464,16 +472,20 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
   }
   /* The torque rows at that plan: RNEA is linear in the acceleration, so this is M a + h. */
   for (j = 0; j < Q_N; ++j) acc[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
-  mpci_ur5_qp_call_rnea(q, dq, acc, tau);
+  mpci_ur5_qp_call_rnea(ql, dql, acc, tau);
   for (j = 0; j < Q_N; ++j) {
     casadi_real tm = lim[j + 4 * Q_N];
     if (fabsf(tau[j]) - tm > Q_EPS * (1 + tm)) torque_ok = 0;
   }
-  if (torque_ok) return;
+  if (torque_ok) {
+    if (solved) return 0;
+    for (j = 0; j < Q_N; ++j) tau0[j] = tau[j];
+    return 1;
+  }
   /* The coupled problem of every joint with the torque rows. */
   for (j = 0; j < Q_N; ++j)
     if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr.lo, pr.hi);
-  mpci_ur5_qp_call_dynamics(q, dq, mass, bias);
+  mpci_ur5_qp_call_dynamics(ql, dql, mass, bias);
   pr.joint = -1;
   pr.mass = mass;
   for (i = 0; i < Q_N; ++i) {
@@ -527,7 +539,7 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
   }
   if (st < 0) { /* iteration limit (or, never expected, the torque rows alone infeasible) */
     info->iter_limit = 1;
-    return;
+    return 0;
   }
   info->limited = info->relaxed = 0;
   info->active = 0;
@@ -537,6 +549,7 @@ static void mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const 
   if (pr.relaxed == 2)
     for (i = Q_N * Q_M; i < Q_NX; ++i)
       if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
+  return 0;
 }
 
 /* A limits array the laws accept (see mpci_ur5_qp.h). */
@@ -578,14 +591,14 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
                             mpci_ur5_qp_work* w) {
   casadi_real x[Q_NX], cmd[Q_N], qh[Q_N], dqh[Q_N];
   int j, l, status = MPCI_OK;
-  mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, w);
+  int unchanged = mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, w, tau);
   for (j = 0; j < Q_N; ++j) {
     cmd[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
     qh[j] = q[j] + dq[j] * Q_HALF + 5.0e-01f * cmd[j] * Q_HALF * Q_HALF;
     dqh[j] = dq[j] + cmd[j] * Q_HALF;
     for (l = 0; l < Q_M; ++l) w_plan[j + l * Q_N] = x[j * Q_M + l];
   }
-  mpci_ur5_qp_call_rnea(qh, dqh, cmd, tau);
+  if (!unchanged) mpci_ur5_qp_call_rnea(qh, dqh, cmd, tau); /* else: the plan's check computed it */
   rep->saturated = rep->outside = 0;
   if (!mpci_ur5_qp_finite(tau, Q_N) || !mpci_ur5_qp_finite(w_plan, Q_N * Q_M)) {
     mpci_ur5_qp_fill(tau, Q_N, 0);

@@ -6,12 +6,15 @@
  * for i = 1..p, l = 1..m:
  *
  *   q_min <= theta_hat(k+i) <= q_max,   |theta_hat_dot(k+i)| <= v_max,   |w_l| <= a_max,
- *   |M (w_1 + kappa z+) + h| <= tau_max          (M, h at the measured state; hard),
+ *   |M (w_1 + kappa z+) + h| <= tau_max          (hard),
  *
  * with theta_hat = theta + i dt theta_dot + A W and theta_hat_dot = theta_dot + V W (A, V: the
  * prediction of the unconstrained laws). The command is w_1 + kappa z+ and the torque is RNEA at
- * the half-step state (as joint_mpci), clamped to tau_max (WARN_SATURATED: the linearisation
- * point differs from the half step by dt/2). With no limit active the law equals joint_mpci.
+ * the half-step state (as joint_mpci), clamped to tau_max. M and h are taken at the half-step
+ * state of the unconstrained command (joint_mpc's w_1 + kappa z+), where the unconstrained law's
+ * torque is computed; when limits change the command, the applied torque's state moves by
+ * (w - w_unconstrained) dt/2 from it, and the clamp (WARN_SATURATED) takes up the difference.
+ * With no limit active the law equals joint_mpci.
  * When the position, velocity and acceleration rows cannot all hold, they are relaxed by an
  * exact penalty (one slack per joint and kind of limit, weight 1e+06 per unit, WARN_RELAXED);
  * the torque rows are never relaxed.

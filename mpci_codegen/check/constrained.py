@@ -15,8 +15,9 @@ so that with no limit active ``w_j,1`` is ``joint_mpc``'s acceleration, subject 
 * ``q_min ≤ θ̂(k+i) ≤ q_max`` and ``|θ̂̇(k+i)| ≤ v_max``, ``i = 1…p``; ``|w_l| ≤ a_max``, ``l = 1…m``;
 * ``|M (w_1 + κ z⁺) + h| ≤ τ_max``: the commanded acceleration is the plan's first step plus
   MPC-I's compensation ``κ z⁺``; ``M`` and ``h`` are Pinocchio's mass matrix and bias forces at
-  the measured state (the applied torque is RNEA at the half-step state, as in the
-  unconstrained laws, clamped to ``τ_max``).
+  the half-step state of the unconstrained command (:meth:`ConstrainedReference.linearisation`),
+  where the unconstrained law computes its torque (the applied torque is RNEA at the half-step
+  state of the command, as in the unconstrained laws, clamped to ``τ_max``).
 
 Every limit may be ``inf`` (none). The torque rows are hard; the position, velocity and
 acceleration rows are relaxed only when they cannot all hold, by an exact (L1) penalty on
@@ -138,8 +139,25 @@ class ConstrainedReference:
                 v[i, col] = vel
         return v
 
-    def _dynamics(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
-        return self.ref.dynamics(q, dq)
+    def linearisation(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
+        """The state the torque rows are linearised at: the half step of the unconstrained command.
+
+        ``a0 = w_1 + κz⁺`` with ``w_1`` the unconstrained plan's (``joint_mpc``'s); the half-step
+        state of (63)-(64), ``θ + θ̇Δt/2 + a0(Δt/2)²/2`` and ``θ̇ + a0Δt/2``, where the unconstrained
+        law computes its torque (the measured state if ``half_step`` is off) [rad, rad/s].
+        """
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        theta_d = np.asarray(qd_preview, float)
+        w1 = np.array(
+            [-np.linalg.solve(self.H1, self._grad @ (theta_d[j] - q[j] - self.I_b * dq[j]))[0] for j in range(self.n)]
+        )
+        a0 = w1 + self.kappa * np.asarray(z_next, float)
+        h = self.ref.cfg.dt / 2 if self.ref.cfg.half_step else 0.0
+        return q + dq * h + 0.5 * a0 * h * h, dq + a0 * h
+
+    def torque_rows(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, h)`` of the torque rows: Pinocchio's, at :meth:`linearisation`'s state."""
+        return self.ref.dynamics(*self.linearisation(q, dq, qd_preview, z_next))
 
     def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, limits):
         """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], W [rad/s²], relaxed)``.
@@ -184,7 +202,7 @@ class ConstrainedReference:
             add(self.A @ sel, lim[j, 0] - free, lim[j, 1] - free, "position", j)
             add(self.V @ sel, np.full(p, -lim[j, 2] - dq[j]), np.full(p, lim[j, 2] - dq[j]), "velocity", j)
             add(sel, np.full(m, -lim[j, 3]), np.full(m, lim[j, 3]), "acceleration", j)
-        mass, bias = self._dynamics(q, dq)
+        mass, bias = self.torque_rows(q, dq, theta_d, z_next)
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
         offset = bias + mass @ (self.kappa * np.asarray(z_next, float))

@@ -107,7 +107,7 @@ def test_the_torque_rows_hold_when_they_bind(ref, cref, law):
         q, dq, qd_now, preview, z, lim = _case(rng, "torque")
         got = law(q, dq, qd_now, preview, z, lim)
         zp = _z_plus(ref, q, qd_now, z)
-        mass, bias = cref._dynamics(q, dq)
+        mass, bias = cref.torque_rows(q, dq, preview, zp)
         tau_lin = mass @ (got.w_plan[:, 0] + cref.kappa * zp) + bias
         assert np.all(np.abs(tau_lin) <= lim[:, 4] * (1 + 1e-9))
         assert np.all(np.abs(got.tau) <= lim[:, 4])
