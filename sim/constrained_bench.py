@@ -482,7 +482,9 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
     agreement["daqp_exitflags"] = _histogram(anchor["daqp_warm"]["exitflag"])
 
     phase, alone = phases_of(qps, counted["dynamics_calls"])
-    plans = counted["rnea_calls"] // 2  # two rnea calls per plan: the stateful step may solve twice
+    # rnea calls: one for an unconstrained plan (its torque check is the torque), two for a plan
+    # that solved a joint (the check at the plan, then the torque); a third or fourth: a second plan
+    plans = np.where(counted["rnea_calls"] <= 2, 1, 2)
     active = c["stateful"]["active"] != 0
     masks = {"active": active, "coupled": phase >= 2}
     out: dict = {

@@ -14,8 +14,9 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     assert "operations: rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    assert "all 6 functions (double) agree with the reference on 20 random inputs each" in out
-    assert out.splitlines()[0].startswith("rnea        max |C - reference|: tau ")
+    assert "all 10 functions (double) agree with the reference on 20 random inputs each" in out
+    assert "relaxed: joint_mpci_qp" in out  # the constrained laws, per kind of limit
+    assert out.splitlines()[0].startswith("rnea          max |C - reference|: tau ")
 
 
 def test_bad_config_is_a_message_not_a_traceback(tmp_path):

@@ -70,10 +70,13 @@ def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_retur
             assert np.array_equal(got["qd_next"][k], want.qd_next), k
     # z_in makes the stateless law's z+ the stateful step's: the same QP, so the same torque
     np.testing.assert_allclose(out["stateless"]["tau"], seq.tau, rtol=0, atol=1e-9)
-    # the counting build: two rnea calls per plan, and no coupled phase while the torque holds
+    # the counting build: one rnea call for an unconstrained plan (its check is the torque), two for
+    # a plan that solved a joint (up to four: the onset rule plans twice), no coupled phase here
     counted = cb.replay(counting, [seq], passes=1, build=build)
     assert np.array_equal(counted["stateful"]["tau"], seq.tau)
-    assert np.all(counted["rnea_calls"] >= 2) and np.all(counted["rnea_calls"] % 2 == 0)
+    calls = counted["rnea_calls"]
+    assert np.all((calls >= 1) & (calls <= 4))
+    assert np.all(calls[seq.active != 0] >= 2) and np.all(seq.active[calls == 1] == 0)
     assert np.all(counted["dynamics_calls"] == 0)  # measured: the torque limits never bind here
     phase, alone = cb.phases_of(cb.qps_of(ctx, seq), counted["dynamics_calls"])
     assert set(phase.tolist()) == {0, 1} and np.array_equal(alone > 0, seq.active != 0)  # the C's own report
