@@ -41,15 +41,6 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718, 
 #define Q_TINY 1e-14
 
 typedef struct {
-  int joint;                       /* >= 0: that joint's rows alone; -1: every joint and the torque rows */
-  int relaxed;                     /* the slacks (and their bound rows) are in the problem */
-  int nx, nc;
-  const casadi_real* mass;         /* M (n x n, column-major) for the torque rows */
-  casadi_real lo[Q_NC], hi[Q_NC];  /* row bounds, in the problem's own row numbering */
-  unsigned char prefer[2 * Q_NC];  /* rows (2 row + side) tried first: the warm start */
-} mpci_ur5_qp_problem;
-
-typedef struct {
   int nnz, slack;                  /* slack: index of the row's slack variable, -1 if none */
   int idx[Q_NNZ];
   casadi_real val[Q_NNZ];
@@ -64,12 +55,6 @@ typedef struct {
   int iter_limit;
 } mpci_ur5_qp_info;
 
-/* A joint solved alone: its factors and active set (local row ids), for the coupled problem. */
-typedef struct {
-  casadi_real J[Q_M * Q_M], R[Q_M * Q_M], u[Q_M];
-  int act[Q_M];
-  int q;
-} mpci_ur5_qp_alone;
 
 static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P ? 1 : 2); }
 
@@ -393,12 +378,12 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
                              const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
                              mpci_ur5_qp_info* info, const unsigned char* warm, unsigned char* warm_out,
                              mpci_ur5_qp_work* w, casadi_real* tau0) {
-  mpci_ur5_qp_problem pr;
-  casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], mass[Q_N * Q_N], bias[Q_N], ql[Q_N], dql[Q_N];
+  mpci_ur5_qp_problem* pr_ = &w->pr; /* the problems live in the work space, not on the stack */
+  mpci_ur5_qp_alone* alone = w->alone;
+  casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], bias[Q_N], ql[Q_N], dql[Q_N];
   int i, j, k, l, st, torque_ok = 1;
   unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in pr; solved alone */
   int resumable = 1;                    /* every joint solved alone without relaxing or failing */
-  mpci_ur5_qp_alone alone[Q_N];
   info->limited = info->relaxed = 0;
   info->active = info->iterations = info->iter_limit = 0;
   for (j = 0; j < Q_N; ++j) info->side[j] = 0;
@@ -421,24 +406,23 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   }
   /* Each joint alone: its rows are its own while the torque rows hold. */
   for (j = 0; j < Q_N; ++j) {
-    mpci_ur5_qp_problem pj;
+    mpci_ur5_qp_problem* pj_ = &w->pj;
     if (mpci_ur5_qp_free(q[j], dq[j], lim, j, x0 + j * Q_M)) continue;
-    mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr.lo, pr.hi);
+    mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
     bounded |= 1ul << j;
-    pj.joint = j;
-    pj.mass = 0;
+    pj_->joint = j;
     for (k = 0; k < Q_R1 + 3; ++k) {
       int g = mpci_ur5_qp_global(j, k);
-      pj.lo[k] = k < Q_R1 ? pr.lo[g] : 0;
-      pj.hi[k] = k < Q_R1 ? pr.hi[g] : INFINITY;
-      pj.prefer[2 * k] = warm ? warm[2 * g] : 0;
-      pj.prefer[2 * k + 1] = warm ? warm[2 * g + 1] : 0;
+      pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
+      pj_->hi[k] = k < Q_R1 ? pr_->hi[g] : INFINITY;
+      pj_->prefer[2 * k] = warm ? warm[2 * g] : 0;
+      pj_->prefer[2 * k + 1] = warm ? warm[2 * g + 1] : 0;
     }
-    for (st = Q_INFEASIBLE, pj.relaxed = 0; pj.relaxed < 2 && st == Q_INFEASIBLE; ++pj.relaxed) {
-      pj.nx = pj.relaxed ? Q_M + 3 : Q_M;
-      pj.nc = pj.relaxed ? Q_R1 + 3 : Q_R1;
+    for (st = Q_INFEASIBLE, pj_->relaxed = 0; pj_->relaxed < 2 && st == Q_INFEASIBLE; ++pj_->relaxed) {
+      pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
+      pj_->nc = pj_->relaxed ? Q_R1 + 3 : Q_R1;
       for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
-      st = mpci_ur5_qp_solve(&pj, xj, w, 0);
+      st = mpci_ur5_qp_solve(pj_, xj, w, 0);
       info->iterations += st > 0 ? st : 0;
     }
     if (st == Q_ITER_LIMIT) {
@@ -448,7 +432,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
       resumable = 0;
       continue; /* the unconstrained plan stays for this joint; the torque is clamped */
     }
-    if (pj.relaxed == 1) { /* solved without relaxing: keep its factors */
+    if (pj_->relaxed == 1) { /* solved without relaxing: keep its factors */
       int c;
       alone[j].q = w->q;
       for (c = 0; c < Q_M; ++c)
@@ -463,7 +447,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     }
     solved |= 1ul << j;
     for (l = 0; l < Q_M; ++l) x[j * Q_M + l] = xj[l];
-    if (pj.relaxed == 2)
+    if (pj_->relaxed == 2)
       for (k = 0; k < 3; ++k) {
         x[Q_N * Q_M + 3 * j + k] = xj[Q_M + k];
         if (xj[Q_M + k] > 0) info->relaxed |= 1ul << j;
@@ -484,30 +468,29 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   }
   /* The coupled problem of every joint with the torque rows. */
   for (j = 0; j < Q_N; ++j)
-    if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr.lo, pr.hi);
-  mpci_ur5_qp_call_dynamics(ql, dql, mass, bias);
-  pr.joint = -1;
-  pr.mass = mass;
+    if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
+  mpci_ur5_qp_call_dynamics(ql, dql, pr_->mass, bias);
+  pr_->joint = -1;
   for (i = 0; i < Q_N; ++i) {
     casadi_real off = bias[i], tm = lim[i + 4 * Q_N];
-    for (j = 0; j < Q_N; ++j) off += mass[i + j * Q_N] * Q_KAPPA * zplus[j];
-    pr.lo[Q_N * Q_R1 + i] = -tm - off;
-    pr.hi[Q_N * Q_R1 + i] = tm - off;
+    for (j = 0; j < Q_N; ++j) off += pr_->mass[i + j * Q_N] * Q_KAPPA * zplus[j];
+    pr_->lo[Q_N * Q_R1 + i] = -tm - off;
+    pr_->hi[Q_N * Q_R1 + i] = tm - off;
   }
   for (i = Q_N * Q_R1 + Q_N; i < Q_NC; ++i) {
-    pr.lo[i] = 0;
-    pr.hi[i] = INFINITY;
+    pr_->lo[i] = 0;
+    pr_->hi[i] = INFINITY;
   }
-  for (i = 0; i < 2 * Q_NC; ++i) pr.prefer[i] = (unsigned char)((warm && warm[i]) || (warm_out && warm_out[i]));
+  for (i = 0; i < 2 * Q_NC; ++i) pr_->prefer[i] = (unsigned char)((warm && warm[i]) || (warm_out && warm_out[i]));
   st = Q_INFEASIBLE;
-  pr.relaxed = 0;
+  pr_->relaxed = 0;
   if (resumable) { /* resume from the joints solved alone: their optimum, factors and active rows */
     casadi_real xs[Q_NX];
     int col = 0, c;
-    pr.nx = Q_N * Q_M;
-    pr.nc = Q_N * Q_R1 + Q_N;
-    for (c = 0; c < pr.nx; ++c)
-      for (i = 0; i < pr.nx; ++i) w->J[i + c * Q_NX] = w->R[i + c * Q_NX] = 0;
+    pr_->nx = Q_N * Q_M;
+    pr_->nc = Q_N * Q_R1 + Q_N;
+    for (c = 0; c < pr_->nx; ++c)
+      for (i = 0; i < pr_->nx; ++i) w->J[i + c * Q_NX] = w->R[i + c * Q_NX] = 0;
     for (k = 0; k < 2; ++k) /* the active columns first, then the others */
       for (j = 0; j < Q_N; ++j) {
         int qj = solved >> j & 1ul ? alone[j].q : 0;
@@ -523,18 +506,18 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
         if (!k) w->q = col;
       }
     for (i = 0; i < Q_NX; ++i) xs[i] = x[i];
-    st = mpci_ur5_qp_solve(&pr, x, w, 1);
+    st = mpci_ur5_qp_solve(pr_, x, w, 1);
     info->iterations += st > 0 ? st : 0;
     if (st < 0)
       for (i = 0; i < Q_NX; ++i) x[i] = xs[i];
-    pr.relaxed = 1; /* tried without relaxing */
+    pr_->relaxed = 1; /* tried without relaxing */
   }
-  for (; pr.relaxed < 2 && st == Q_INFEASIBLE; ++pr.relaxed) {
-    if (!pr.relaxed && info->relaxed) continue;
-    pr.nx = pr.relaxed ? Q_NX : Q_N * Q_M;
-    pr.nc = pr.relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
+  for (; pr_->relaxed < 2 && st == Q_INFEASIBLE; ++pr_->relaxed) {
+    if (!pr_->relaxed && info->relaxed) continue;
+    pr_->nx = pr_->relaxed ? Q_NX : Q_N * Q_M;
+    pr_->nc = pr_->relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
     for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
-    st = mpci_ur5_qp_solve(&pr, x, w, 0);
+    st = mpci_ur5_qp_solve(pr_, x, w, 0);
     info->iterations += st > 0 ? st : 0;
   }
   if (st < 0) { /* iteration limit (or, never expected, the torque rows alone infeasible) */
@@ -546,7 +529,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   if (warm_out)
     for (i = 0; i < 2 * Q_NC; ++i) warm_out[i] = 0;
   mpci_ur5_qp_record(w, -1, info, warm_out);
-  if (pr.relaxed == 2)
+  if (pr_->relaxed == 2)
     for (i = Q_N * Q_M; i < Q_NX; ++i)
       if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
   return 0;

@@ -96,13 +96,30 @@ extern "C" {
 #define MPCI_UR5_ACTIVE_ACCELERATION 4
 #define MPCI_UR5_ACTIVE_TORQUE 8
 
-/* The solver's work space (J = L^-T Q, R, multipliers, active set). */
+/* The solver's work space: internal, declared here for its size. */
 typedef struct {
-  casadi_real J[MPCI_UR5_QP_NX * MPCI_UR5_QP_NX];
-  casadi_real R[MPCI_UR5_QP_NX * MPCI_UR5_QP_NX];
-  casadi_real u[MPCI_UR5_QP_NX + 1];
-  int act[MPCI_UR5_QP_NX];
+  int joint;                                  /* >= 0: that joint's rows alone; -1: every joint and the torque rows */
+  int relaxed;                                /* the slacks (and their bound rows) are in the problem */
+  int nx, nc;
+  casadi_real mass[MPCI_UR5_N * MPCI_UR5_N]; /* M (n x n, column-major) for the torque rows */
+  casadi_real lo[MPCI_UR5_QP_NC], hi[MPCI_UR5_QP_NC]; /* row bounds, in the problem's own numbering */
+  unsigned char prefer[2 * MPCI_UR5_QP_NC];  /* rows (2 row + side) tried first: the warm start */
+} mpci_ur5_qp_problem;
+
+typedef struct { /* a joint solved alone: its factors and active set, for the coupled problem */
+  casadi_real J[MPCI_UR5_M * MPCI_UR5_M], R[MPCI_UR5_M * MPCI_UR5_M], u[MPCI_UR5_M];
+  int act[MPCI_UR5_M];
   int q;
+} mpci_ur5_qp_alone;
+
+typedef struct {
+  casadi_real J[MPCI_UR5_QP_NX * MPCI_UR5_QP_NX]; /* J = L^-T Q */
+  casadi_real R[MPCI_UR5_QP_NX * MPCI_UR5_QP_NX];
+  casadi_real u[MPCI_UR5_QP_NX + 1];               /* multipliers */
+  int act[MPCI_UR5_QP_NX];                         /* active rows */
+  int q;
+  mpci_ur5_qp_problem pr, pj;                      /* the coupled problem, a joint's problem */
+  mpci_ur5_qp_alone alone[MPCI_UR5_N];
 } mpci_ur5_qp_work;
 
 /* mpci_ur5_joint_mpci_qp: constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits.

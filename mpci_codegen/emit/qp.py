@@ -35,7 +35,7 @@ def plan_sizes(n: int, p: int, m: int) -> tuple[int, int]:
 def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "double") -> list[Field]:
     """The fields of ``<prefix>_<law>_ctrl``, in order; the last, ``work``, is a ``<prefix>_qp_work``.
 
-    The ctypes mirror reads ``work`` as an array of reals of the same size and alignment.
+    Its layout is internal (``"opaque"``): the ctypes mirror sizes it from ``_ctrl_size()``.
     """
     up = prefix.upper()
     N = f"{up}_N"  # noqa: N806 - the C macro
@@ -58,16 +58,8 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "do
         Field("saturated", "ulong", 0, "", "bit j: tau_j was clamped by the last step (0 after an error)"),
         Field("outside", "ulong", 0, "", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
         Field("warm", "uchar", 2 * plan_sizes(n, p, m)[1], f"2 * {up}_QP_NC", "the last step's active rows"),
-        Field("work", "real", _work_reals(n, p, m, real), "", f"the solver's work space ({prefix}_qp_work)"),
+        Field("work", "opaque", 0, "", f"the solver's work space ({prefix}_qp_work), to the struct's end"),
     ]
-
-
-def _work_reals(n: int, p: int, m: int, real: str) -> int:
-    """``sizeof(<prefix>_qp_work)`` in reals: ``J``, ``R``, ``u``, then ``NX + 1`` ints, padded."""
-    nx = plan_sizes(n, p, m)[0]
-    size = 8 if real == "double" else 4
-    nbytes = size * (2 * nx * nx + nx + 1) + 4 * (nx + 1)
-    return -(-nbytes // size)
 
 
 def _arr(values, real: str) -> str:

@@ -159,17 +159,27 @@ class ConstrainedController(_Base):
 
     def __init__(self, lib: GeneratedLibrary, law: str, limits=None):
         self._setup(lib, law)
-        types = {"real": ctypes.c_float if self.dtype == np.float32 else ctypes.c_double}
-        types.update(int=ctypes.c_int, ulong=ctypes.c_ulong, uchar=ctypes.c_ubyte)
+        real = ctypes.c_float if self.dtype == np.float32 else ctypes.c_double
+        types = {"real": real, "int": ctypes.c_int, "ulong": ctypes.c_ulong, "uchar": ctypes.c_ubyte}
         fields = [
             (f["name"], types[f["ctype"]] * f["count"] if f["count"] else types[f["ctype"]])
             for f in self.meta["fields"]
+            if f["ctype"] != "opaque"
         ]
-        self._struct_type = type(f"{law}_ctrl", (ctypes.Structure,), {"_fields_": fields})
         size_fn = getattr(lib._lib, f"{self.symbol}_ctrl_size")
         size_fn.restype = ctypes.c_size_t
-        if size_fn() != ctypes.sizeof(self._struct_type):  # pragma: no cover - a layout the generator did not write
-            raise CodegenError(f"{self.symbol}_ctrl is {size_fn()} bytes in C, {ctypes.sizeof(self._struct_type)} here")
+        size = size_fn()
+        head = type("head", (ctypes.Structure,), {"_fields_": fields})
+        start = -(-ctypes.sizeof(head) // ctypes.sizeof(real)) * ctypes.sizeof(real)  # aligned as its reals
+        # the opaque tail (the solver's work space), as reals of the struct's alignment
+        fields += [
+            (f["name"], real * ((size - start) // ctypes.sizeof(real)))
+            for f in self.meta["fields"]
+            if f["ctype"] == "opaque"
+        ]
+        self._struct_type = type(f"{law}_ctrl", (ctypes.Structure,), {"_fields_": fields})
+        if size != ctypes.sizeof(self._struct_type):  # pragma: no cover - a layout the generator did not write
+            raise CodegenError(f"{self.symbol}_ctrl is {size} bytes in C, {ctypes.sizeof(self._struct_type)} here")
         self.struct = self._struct_type()
         for name in ("init", "step", "set_limits"):
             getattr(lib._lib, f"{self.symbol}_{name}").restype = ctypes.c_int

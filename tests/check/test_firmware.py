@@ -272,8 +272,9 @@ def test_firmware_sizes_are_measured(qemu_runs):
         work = 2 * 48 * 48 * (4 if folder.endswith("f32") else 8)  # the QP solver's J and R
         for law, v in info["laws"].items():
             assert v["text"] > 1000 and 0 < v["stack"] < 16384 and v["struct"] > 0, (law, v)
-            if law in QP:  # the work space: in the controller struct, on the stack of the stateless function
-                assert work < v["struct"] < work + 4096 and work < v["stack_raw"] < work + 16384, (law, v)
+            if law in QP:  # the work space (J, R and the problems): in the struct, on the stateless function's stack
+                assert work < v["struct"] < work + 12288 and work < v["stack_raw"] < work + 16384, (law, v)
+                assert v["stack"] < 6144, (law, v)  # the stateful step: measured 4,456 (double) and 2,744 (float)
             else:
                 assert v["stack_raw"] <= v["stack"] and v["struct"] < 1024, (law, v)
 
