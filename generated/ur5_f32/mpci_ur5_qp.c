@@ -190,7 +190,8 @@ static void mpci_ur5_qp_add(mpci_ur5_qp_work* w, int nx, casadi_real* d, int id)
  * active with the multiplier rho). Resume: from x, the active set and the factors in w, which
  * must be an optimum of the rows in w->act (the joints solved alone, for the coupled problem).
  * Returns the iterations, Q_INFEASIBLE or Q_ITER_LIMIT; the active rows are w->act[0 .. w->q). */
-static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci_ur5_qp_work* w, int resume) {
+static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci_ur5_qp_work* w, int resume,
+                              int budget) {
   casadi_real d[Q_NX], z[Q_NX], r[Q_NX];
   unsigned char on[2 * Q_NC];
   mpci_ur5_qp_row row;
@@ -242,14 +243,20 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
       }
     }
     if (pp >= 0) p = pp;
-    if (p < 0) return iter;
+    if (p < 0) {
+      w->used = iter;
+      return iter;
+    }
     mpci_ur5_qp_get(pr, p >> 1, &row);
     sp = mpci_ur5_qp_side(&row, p & 1, x) - ((p & 1) ? -pr->hi[p >> 1] : pr->lo[p >> 1]);
     w->u[w->q] = 0;
     for (;;) { /* step 2: move in primal and dual space until row p holds */
       casadi_real t1 = INFINITY, t2 = INFINITY, t, zn;
       int k = -1, q = w->q;
-      if (++iter > MPCI_UR5_QP_MAX_ITER) return Q_ITER_LIMIT;
+      if (++iter > budget) {
+        w->used = iter - 1;
+        return Q_ITER_LIMIT;
+      }
       mpci_ur5_qp_jtn(w, nx, &row, p & 1, d);
       for (i = 0; i < nx; ++i) {
         casadi_real acc = 0;
@@ -269,7 +276,10 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
       zn = mpci_ur5_qp_side(&row, p & 1, z); /* n'z */
       if (fabsf(zn) > Q_TINY) t2 = -sp / zn;
       t = t1 < t2 ? t1 : t2;
-      if (!(t < INFINITY)) return Q_INFEASIBLE;
+      if (!(t < INFINITY)) {
+        w->used = iter;
+        return Q_INFEASIBLE;
+      }
       for (i = 0; i < q; ++i) w->u[i] -= t * r[i];
       w->u[q] += t;
       if (t2 < INFINITY) {
@@ -422,8 +432,8 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
       pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
       pj_->nc = pj_->relaxed ? Q_R1 + 3 : Q_R1;
       for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
-      st = mpci_ur5_qp_solve(pj_, xj, w, 0);
-      info->iterations += st > 0 ? st : 0;
+      st = mpci_ur5_qp_solve(pj_, xj, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
+      info->iterations += w->used;
     }
     if (st == Q_ITER_LIMIT) {
       info->iter_limit = 1;
@@ -506,8 +516,8 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
         if (!k) w->q = col;
       }
     for (i = 0; i < Q_NX; ++i) xs[i] = x[i];
-    st = mpci_ur5_qp_solve(pr_, x, w, 1);
-    info->iterations += st > 0 ? st : 0;
+    st = mpci_ur5_qp_solve(pr_, x, w, 1, MPCI_UR5_QP_MAX_ITER - info->iterations);
+    info->iterations += w->used;
     if (st < 0)
       for (i = 0; i < Q_NX; ++i) x[i] = xs[i];
     pr_->relaxed = 1; /* tried without relaxing */
@@ -517,8 +527,8 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     pr_->nx = pr_->relaxed ? Q_NX : Q_N * Q_M;
     pr_->nc = pr_->relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
     for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
-    st = mpci_ur5_qp_solve(pr_, x, w, 0);
-    info->iterations += st > 0 ? st : 0;
+    st = mpci_ur5_qp_solve(pr_, x, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
+    info->iterations += w->used;
   }
   if (st < 0) { /* iteration limit (or, never expected, the torque rows alone infeasible) */
     info->iter_limit = 1;

@@ -22,8 +22,9 @@
  * The solver is a dual active-set method (Goldfarb-Idnani) on the problem's structure: the
  * unconstrained optimum (joint_mpc's plan) is checked first; then each joint whose own rows
  * are violated is solved alone (m variables); only if the torque rows are then violated is the
- * coupled problem of all joints solved. At most MPCI_UR5_QP_MAX_ITER iterations per solve
- * (WARN_ITER_LIMIT: the last iterate is used, the torque still clamped). No malloc, no static
+ * coupled problem of all joints solved. At most MPCI_UR5_QP_MAX_ITER iterations per plan, over
+ * all its solves, which bounds the time of a step (WARN_ITER_LIMIT: the plan of the joints solved
+ * so far is used, the torque still clamped). No malloc, no static
  * state, no stdio. The solver's work space (mpci_ur5_qp_work) is in the controller struct of
  * the stateful API, and on the stack of the stateless functions.
  *
@@ -88,7 +89,7 @@ extern "C" {
 #define MPCI_UR5_M 5
 #define MPCI_UR5_QP_NX 48         /* largest problem: n*m plan variables + 3n slacks */
 #define MPCI_UR5_QP_NC 114         /* its two-sided rows: n(2p+m) plan rows, n torque rows, 3n slack bounds */
-#define MPCI_UR5_QP_MAX_ITER 100   /* iterations per solve */
+#define MPCI_UR5_QP_MAX_ITER 200   /* iterations per plan, over all its solves (a step plans at most twice) */
 
 /* Bits of the active kinds of limit (c->active). */
 #define MPCI_UR5_ACTIVE_POSITION 1
@@ -117,7 +118,7 @@ typedef struct {
   casadi_real R[MPCI_UR5_QP_NX * MPCI_UR5_QP_NX];
   casadi_real u[MPCI_UR5_QP_NX + 1];               /* multipliers */
   int act[MPCI_UR5_QP_NX];                         /* active rows */
-  int q;
+  int q, used;                                      /* rows active; iterations of the last solve */
   mpci_ur5_qp_problem pr, pj;                      /* the coupled problem, a joint's problem */
   mpci_ur5_qp_alone alone[MPCI_UR5_N];
 } mpci_ur5_qp_work;

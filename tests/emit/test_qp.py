@@ -155,3 +155,22 @@ def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
     assert status == CODES["ERR_BAD_LIMIT"]
     np.testing.assert_array_equal(ctrl.limits, before)  # the configuration's, from the URDF and [limits]
     np.testing.assert_array_equal(before, ctrl.default_limits)
+
+
+@pytest.mark.parametrize("name", ["joint_mpci_qp", "task_nik_qp"])
+def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
+    """The random states of verify, each kind of limit and all together: no plan reaches the bound."""
+    from mpci_codegen.check import verify as V
+    from mpci_codegen.emit.qp import MAX_ITER
+    from mpci_codegen.laws import QP_LAWS
+
+    entry, c_law, rng = QP_LAWS[name], ConstrainedLaw(lib, name), np.random.default_rng(0)
+    most = 0
+    for kind in V.LIMIT_KINDS:
+        for _ in range(60):
+            pool = V._POOLS[entry.samples](ref, rng)
+            args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+            got = c_law(*args, V._limits(kind, ref, pool, rng))
+            assert not got.status & CODES["WARN_ITER_LIMIT"]
+            most = max(most, got.iterations)
+    assert 0 < most < MAX_ITER
