@@ -44,6 +44,7 @@ check:
 experiments: $(STAMP)
 	$(PY) -m mpci_codegen.sim.experiments --out results
 	$(PY) -m mpci_codegen.sim.constrained_study --out results
+	$(PY) -m mpci_codegen.sim.constrained_experiments --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md
