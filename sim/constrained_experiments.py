@@ -71,6 +71,7 @@ from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
 from .constrained_study import STOP_BEYOND, STOP_JOINT, STOP_MARGIN, StepScenario
+from .experiments import in_order
 from .metrics import exp_coords
 from .plant import MISMATCH, NOMINAL, Plant
 from .scenarios import JointScenario, scenario_f, scenario_j
@@ -485,8 +486,8 @@ def acceptance(runs: dict) -> list[dict]:
             {"check": check, "scenario": sname, "plant": pname, "measured": measured, "bound": bound, "ok": ok}
         )
 
-    for sname in _ordered(runs, SCENARIOS):
-        for pname in _ordered(runs[sname], tuple(PLANTS)):
+    for sname in in_order(runs, SCENARIOS):
+        for pname in in_order(runs[sname], tuple(PLANTS)):
             f = runs[sname][pname]["constrained"]
             o = f["overshoot_pct"]
             nominal = pname == "nominal"
@@ -683,10 +684,6 @@ def figures(traces: dict, out: Path) -> list[Path]:
 # -- the docs table ---------------------------------------------------------------------------
 
 
-def _ordered(keys, order: tuple) -> list:
-    return [k for k in order if k in keys] + sorted(set(keys) - set(order))
-
-
 def _num(x, fmt: str = ".2f") -> str:
     return "—" if x is None else format(x, fmt)
 
@@ -707,9 +704,9 @@ def table(data: dict) -> str:
         "| beyond q [deg] | final error | steps over 1 % (v, a, q, τ) | active steps | relaxed | max iterations |"
     )
     lines = [head, "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
-    for sname in _ordered(data["runs"], SCENARIOS):
-        for pname in _ordered(data["runs"][sname], tuple(PLANTS)):
-            for cname in _ordered(data["runs"][sname][pname], CONTROLLERS):
+    for sname in in_order(data["runs"], SCENARIOS):
+        for pname in in_order(data["runs"][sname], tuple(PLANTS)):
+            for cname in in_order(data["runs"][sname][pname], CONTROLLERS):
                 f = data["runs"][sname][pname][cname]
                 o, s = f["overshoot_pct"], f["steps_over_1pct"]
                 if "final_error_max_deg" in f:
@@ -747,8 +744,8 @@ def summary_table(data: dict) -> str:
         "| constrained | final error, constrained |"
     )
     lines = [head, "|---|---|---:|---:|---:|---:|---:|"]
-    for sname in _ordered(data["runs"], SCENARIOS):
-        for pname in _ordered(data["runs"][sname], tuple(PLANTS)):
+    for sname in in_order(data["runs"], SCENARIOS):
+        for pname in in_order(data["runs"][sname], tuple(PLANTS)):
             runs = data["runs"][sname][pname]
             c = runs["constrained"]
             if "final_error_max_deg" in c:

@@ -29,6 +29,7 @@ from mpci_codegen.control.constrained import BETA
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
 
+from .experiments import in_order
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
 from .scenarios import JointScenario, scenario_j
 
@@ -157,10 +158,6 @@ def study() -> dict:
 SCENARIOS = ("fast J", "step", "joint stop")
 
 
-def _ordered(keys, order: tuple) -> list:
-    return [k for k in order if k in keys] + sorted(set(keys) - set(order))
-
-
 def table(data: dict) -> str:
     """The study as a Markdown table: per scenario, plant and design, the error 10 s after the start.
 
@@ -172,9 +169,9 @@ def table(data: dict) -> str:
         "| scenario | plant | design | final error [deg] | speed over v_max [%] | beyond q_max [deg] | limited steps |"
     )
     lines = [head, "|---|---|---|---:|---:|---:|---:|"]
-    for sname in _ordered(data["runs"], SCENARIOS):
+    for sname in in_order(data["runs"], SCENARIOS):
         plants = data["runs"][sname]
-        for pname in _ordered(plants, tuple(PLANTS)):
+        for pname in in_order(plants, tuple(PLANTS)):
             designs = plants[pname]
             for design in DESIGNS:
                 f = designs[design]
@@ -187,7 +184,7 @@ def table(data: dict) -> str:
 def beta_table(data: dict) -> str:
     """The prediction design's rate ``β`` against the error and the velocity overshoot, 1 kg mismatch."""
     lines = ["| scenario | β | final error [deg] | speed over v_max [%] |", "|---|---:|---:|---:|"]
-    for sname in _ordered(data["beta_sweep"], SCENARIOS):
+    for sname in in_order(data["beta_sweep"], SCENARIOS):
         betas = data["beta_sweep"][sname]
         for beta in sorted(betas, key=float):
             f = betas[beta]

@@ -123,7 +123,8 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 _RUN_ORDER = ("J/MPC", "J/MPC-I", "F/MPC-I_NIK", "F/MPC-I_IK")
 
 
-def _in_order(keys, order) -> list:
+def in_order(keys, order) -> list:
+    """``keys`` in the order of ``order``, then any others sorted (the JSON keeps its keys sorted)."""
     return [k for k in order if k in keys] + sorted(set(keys) - set(order))
 
 
@@ -196,7 +197,7 @@ def agreement_line(metrics: dict) -> str:
     a = metrics["agreement_rad"]
     return (
         "Largest joint difference over the whole run [rad]: "
-        + ", ".join(f"{k} {a[k]:.1e}" for k in _in_order(a, _RUN_ORDER))
+        + ", ".join(f"{k} {a[k]:.1e}" for k in in_order(a, _RUN_ORDER))
         + "\n"
     )
 
