@@ -338,11 +338,12 @@ static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* 
 }
 
 /* Record the active set of a solve (joint j, or -1 for the full problem) in info and warm_out. */
-static void mpci_ur5_qp_record(const mpci_ur5_qp_work* w, int j, mpci_ur5_qp_info* info, unsigned char* warm_out) {
+static void mpci_ur5_qp_record(const mpci_ur5_qp_work* w, int j, mpci_ur5_qp_info* info, int* warm_out,
+                               int* warm_out_n) {
   int a;
   for (a = 0; a < w->q; ++a) {
     int id = w->act[a], r = id >> 1, g = j >= 0 ? mpci_ur5_qp_global(j, r) : r;
-    if (warm_out) warm_out[2 * g + (id & 1)] = 1;
+    if (warm_out && *warm_out_n < Q_NX) warm_out[(*warm_out_n)++] = 2 * g + (id & 1);
     if (g < Q_N * Q_R1) {
       info->limited |= 1ul << (g / Q_R1);
       info->active |= 1 << mpci_ur5_qp_kind(g % Q_R1);
@@ -379,15 +380,16 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
   mpci_ur5_dynamics(arg, res, iw, w, 0);
 }
 
-/* The plan of one step: x (joint-major W, then the slacks) and info. warm: rows tried first (may
- * be NULL); warm_out: receives this step's active rows (may be NULL); w: the solver's work space.
+/* The plan of one step: x (joint-major W, then the slacks) and info. warm: the rows tried first,
+ * warm_n of them (global 2 row + side); warm_out: receives this step's active rows, their count in
+ * *warm_out_n (both may be NULL); w: the solver's work space.
  * The torque rows are linearised at the half-step state of the unconstrained command a0 (the
  * state the unconstrained law's torque is computed at). Returns 1 if the plan is the unconstrained
  * one, and then tau0 holds its torque, RNEA at that state: the law's torque. */
 static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                              const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
-                             mpci_ur5_qp_info* info, const unsigned char* warm, unsigned char* warm_out,
-                             mpci_ur5_qp_work* w, casadi_real* tau0) {
+                             mpci_ur5_qp_info* info, const int* warm, int warm_n, int* warm_out,
+                             int* warm_out_n, mpci_ur5_qp_work* w, casadi_real* tau0) {
   mpci_ur5_qp_problem* pr_ = &w->pr; /* the problems live in the work space, not on the stack */
   mpci_ur5_qp_alone* alone = w->alone;
   casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], bias[Q_N], ql[Q_N], dql[Q_N];
@@ -397,8 +399,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   info->limited = info->relaxed = 0;
   info->active = info->iterations = info->iter_limit = 0;
   for (j = 0; j < Q_N; ++j) info->side[j] = 0;
-  if (warm_out)
-    for (i = 0; i < 2 * Q_NC; ++i) warm_out[i] = 0;
+  if (warm_out_n) *warm_out_n = 0;
   for (j = 0; j < Q_N; ++j) { /* the unconstrained plan (joint_mpc's) */
     casadi_real e[Q_P];
     for (i = 0; i < Q_P; ++i) e[i] = qd_preview[j + i * Q_N] - q[j] - mpci_ur5_qp_ib[i] * dq[j];
@@ -425,8 +426,12 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
       int g = mpci_ur5_qp_global(j, k);
       pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
       pj_->hi[k] = k < Q_R1 ? pr_->hi[g] : INFINITY;
-      pj_->prefer[2 * k] = warm ? warm[2 * g] : 0;
-      pj_->prefer[2 * k + 1] = warm ? warm[2 * g + 1] : 0;
+      pj_->prefer[2 * k] = pj_->prefer[2 * k + 1] = 0;
+    }
+    for (i = 0; i < warm_n; ++i) { /* the last step's active rows of this joint, in local numbering */
+      int g = warm[i] >> 1, slack0 = Q_N * Q_R1 + Q_N + 3 * j;
+      if (g >= j * Q_R1 && g < (j + 1) * Q_R1) pj_->prefer[2 * (g - j * Q_R1) + (warm[i] & 1)] = 1;
+      if (g >= slack0 && g < slack0 + 3) pj_->prefer[2 * (Q_R1 + g - slack0) + (warm[i] & 1)] = 1;
     }
     for (st = Q_INFEASIBLE, pj_->relaxed = 0; pj_->relaxed < 2 && st == Q_INFEASIBLE; ++pj_->relaxed) {
       pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
@@ -462,7 +467,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
         x[Q_N * Q_M + 3 * j + k] = xj[Q_M + k];
         if (xj[Q_M + k] > 0) info->relaxed |= 1ul << j;
       }
-    mpci_ur5_qp_record(w, j, info, warm_out);
+    mpci_ur5_qp_record(w, j, info, warm_out, warm_out_n);
   }
   /* The torque rows at that plan: RNEA is linear in the acceleration, so this is M a + h. */
   for (j = 0; j < Q_N; ++j) acc[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
@@ -491,7 +496,10 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     pr_->lo[i] = 0;
     pr_->hi[i] = INFINITY;
   }
-  for (i = 0; i < 2 * Q_NC; ++i) pr_->prefer[i] = (unsigned char)((warm && warm[i]) || (warm_out && warm_out[i]));
+  for (i = 0; i < 2 * Q_NC; ++i) pr_->prefer[i] = 0; /* the last step's and this step's active rows */
+  for (i = 0; i < warm_n; ++i) pr_->prefer[warm[i]] = 1;
+  if (warm_out_n)
+    for (i = 0; i < *warm_out_n; ++i) pr_->prefer[warm_out[i]] = 1;
   st = Q_INFEASIBLE;
   pr_->relaxed = 0;
   if (resumable) { /* resume from the joints solved alone: their optimum, factors and active rows */
@@ -536,9 +544,8 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   }
   info->limited = info->relaxed = 0;
   info->active = 0;
-  if (warm_out)
-    for (i = 0; i < 2 * Q_NC; ++i) warm_out[i] = 0;
-  mpci_ur5_qp_record(w, -1, info, warm_out);
+  if (warm_out_n) *warm_out_n = 0;
+  mpci_ur5_qp_record(w, -1, info, warm_out, warm_out_n);
   if (pr_->relaxed == 2)
     for (i = Q_N * Q_M; i < Q_NX; ++i)
       if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
@@ -580,11 +587,12 @@ typedef struct {
  * to tau_max, w_plan; the status (warning bits) or MPCI_ERR_NONFINITE_OUTPUT (tau zeroed). */
 static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                             const casadi_real* zplus, const casadi_real* lim, casadi_real* tau, casadi_real* w_plan,
-                            mpci_ur5_qp_report* rep, const unsigned char* warm, unsigned char* warm_out,
+                            mpci_ur5_qp_report* rep, const int* warm, int warm_n, int* warm_out, int* warm_out_n,
                             mpci_ur5_qp_work* w) {
   casadi_real x[Q_NX], cmd[Q_N], qh[Q_N], dqh[Q_N];
   int j, l, status = MPCI_OK;
-  int unchanged = mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, w, tau);
+  int unchanged =
+      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_n, warm_out, warm_out_n, w, tau);
   for (j = 0; j < Q_N; ++j) {
     cmd[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
     qh[j] = q[j] + dq[j] * Q_HALF + 5.0e-01f * cmd[j] * Q_HALF * Q_HALF;
@@ -707,7 +715,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     return MPCI_ERR_BAD_LIMIT;
   }
   for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, limits, tau, w_plan, &rep, 0, 0, &work);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, limits, tau, w_plan, &rep, 0, 0, 0, 0, &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) z_next[j] = zplus[j];
@@ -724,7 +732,7 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
     c->side[i] = 0;
   }
   for (i = 0; i < Q_N * 5; ++i) c->limits[i] = mpci_ur5_qp_limits_default[i];
-  for (i = 0; i < 2 * Q_NC; ++i) c->warm[i] = 0;
+  c->warm_n = 0;
   c->has_predicted = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
@@ -745,7 +753,7 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
                                  const casadi_real qd_now[Q_N], const casadi_real qd_preview[Q_N * Q_P],
                                  casadi_real tau[Q_N]) {
   casadi_real zplus[Q_N], w_plan[Q_N * Q_M], d_hat[Q_N];
-  unsigned char warm[2 * Q_NC];
+  int warm[Q_NX], warm_n = 0;
   mpci_ur5_qp_report rep;
   int i, status, first;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
@@ -761,10 +769,10 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
   }
   mpci_ur5_qp_integral(c->z, q, qd_now, c->predicted, c->has_predicted, c->limited, c->side, c->d_hat, d_hat,
                         zplus);
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
     rep.info.iterations += first;
   }
   c->iterations = rep.info.iterations;
@@ -775,7 +783,8 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     c->side[i] = rep.side[i];
   }
   mpci_ur5_qp_predict(q, dq, w_plan, c->predicted);
-  for (i = 0; i < 2 * Q_NC; ++i) c->warm[i] = warm[i];
+  for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
+  c->warm_n = warm_n;
   c->has_predicted = 1;
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
@@ -827,7 +836,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_prev[j] - q[j]) * Q_DT; /* theta_d(k): last theta_d(k+1) */
-  status = mpci_ur5_qp_law(q, dq, preview, zplus, limits, tau, w_plan, &rep, 0, 0, &work);
+  status = mpci_ur5_qp_law(q, dq, preview, zplus, limits, tau, w_plan, &rep, 0, 0, 0, 0, &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) {
@@ -850,7 +859,7 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
   }
   c->has_qd_prev = qd0 ? 1 : 0;
   for (i = 0; i < Q_N * 5; ++i) c->limits[i] = mpci_ur5_qp_limits_default[i];
-  for (i = 0; i < 2 * Q_NC; ++i) c->warm[i] = 0;
+  c->warm_n = 0;
   c->has_predicted = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
@@ -870,7 +879,7 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
   casadi_real zplus[Q_N], w_plan[Q_N * Q_M], preview[Q_N * Q_P], d_hat[Q_N];
-  unsigned char warm[2 * Q_NC];
+  int warm[Q_NX], warm_n = 0;
   mpci_ur5_qp_report rep;
   int i, status, first;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
@@ -894,10 +903,10 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   }
   mpci_ur5_qp_integral(c->z, q, c->has_qd_prev ? c->qd_prev : q, c->predicted, c->has_predicted, c->limited, c->side,
                         c->d_hat, d_hat, zplus);
-  status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
+  status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, warm, &c->work);
+    status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
     rep.info.iterations += first;
   }
   c->iterations = rep.info.iterations;
@@ -909,7 +918,8 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     c->qd_prev[i] = preview[i];
   }
   mpci_ur5_qp_predict(q, dq, w_plan, c->predicted);
-  for (i = 0; i < 2 * Q_NC; ++i) c->warm[i] = warm[i];
+  for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
+  c->warm_n = warm_n;
   c->has_qd_prev = 1;
   c->has_predicted = 1;
   c->limited = rep.info.limited;

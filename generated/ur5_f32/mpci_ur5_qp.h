@@ -149,19 +149,20 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
 
 /* joint_mpci_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
-  casadi_real z[MPCI_UR5_N];              /* integral state z [rad*s] */
-  casadi_real limits[MPCI_UR5_N * 5];     /* limits, n x 5 column-major; see _set_limits */
-  casadi_real predicted[MPCI_UR5_N];      /* the last plan's one-step prediction [rad] */
-  casadi_real d_hat[MPCI_UR5_N];          /* the acceleration disturbance estimate [rad/s^2] */
-  int has_predicted;                      /* 0 until the first step */
-  int side[MPCI_UR5_N];                   /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
-  unsigned long limited;                  /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
-  unsigned long relaxed;                  /* bit j: joint j's limits were relaxed at the last step */
-  int active;                             /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
-  int iterations;                         /* QP iterations of the last step */
-  unsigned long saturated;                /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;                  /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
-  unsigned char warm[2 * MPCI_UR5_QP_NC]; /* the last step's active rows */
+  casadi_real z[MPCI_UR5_N];          /* integral state z [rad*s] */
+  casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
+  casadi_real predicted[MPCI_UR5_N];  /* the last plan's one-step prediction [rad] */
+  casadi_real d_hat[MPCI_UR5_N];      /* the acceleration disturbance estimate [rad/s^2] */
+  int has_predicted;                  /* 0 until the first step */
+  int side[MPCI_UR5_N];               /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
+  unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
+  unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
+  int active;                         /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
+  int iterations;                     /* QP iterations of the last step */
+  unsigned long saturated;            /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;              /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
+  int warm_n;                         /* how many rows were active at the last step: the warm start */
+  int warm[MPCI_UR5_QP_NX];           /* those rows (2 row + side) */
   mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_joint_mpci_qp_ctrl;
 
@@ -207,21 +208,22 @@ int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
 
 /* task_nik_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
-  casadi_real z[MPCI_UR5_N];              /* integral state z [rad*s] */
-  casadi_real qd_prev[MPCI_UR5_N];        /* previous theta_d(k+1) [rad] (valid when has_qd_prev) */
-  int has_qd_prev;                        /* 0 until the first step: then theta_d starts at q */
-  casadi_real limits[MPCI_UR5_N * 5];     /* limits, n x 5 column-major; see _set_limits */
-  casadi_real predicted[MPCI_UR5_N];      /* the last plan's one-step prediction [rad] */
-  casadi_real d_hat[MPCI_UR5_N];          /* the acceleration disturbance estimate [rad/s^2] */
-  int has_predicted;                      /* 0 until the first step */
-  int side[MPCI_UR5_N];                   /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
-  unsigned long limited;                  /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
-  unsigned long relaxed;                  /* bit j: joint j's limits were relaxed at the last step */
-  int active;                             /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
-  int iterations;                         /* QP iterations of the last step */
-  unsigned long saturated;                /* bit j: tau_j was clamped by the last step (0 after an error) */
-  unsigned long outside;                  /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
-  unsigned char warm[2 * MPCI_UR5_QP_NC]; /* the last step's active rows */
+  casadi_real z[MPCI_UR5_N];          /* integral state z [rad*s] */
+  casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d(k+1) [rad] (valid when has_qd_prev) */
+  int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
+  casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
+  casadi_real predicted[MPCI_UR5_N];  /* the last plan's one-step prediction [rad] */
+  casadi_real d_hat[MPCI_UR5_N];      /* the acceleration disturbance estimate [rad/s^2] */
+  int has_predicted;                  /* 0 until the first step */
+  int side[MPCI_UR5_N];               /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
+  unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
+  unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
+  int active;                         /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
+  int iterations;                     /* QP iterations of the last step */
+  unsigned long saturated;            /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;              /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
+  int warm_n;                         /* how many rows were active at the last step: the warm start */
+  int warm[MPCI_UR5_QP_NX];           /* those rows (2 row + side) */
   mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_task_nik_qp_ctrl;
 

@@ -59,7 +59,8 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "do
         Field("iterations", "int", 0, "", "QP iterations of the last step"),
         Field("saturated", "ulong", 0, "", "bit j: tau_j was clamped by the last step (0 after an error)"),
         Field("outside", "ulong", 0, "", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
-        Field("warm", "uchar", 2 * plan_sizes(n, p, m)[1], f"2 * {up}_QP_NC", "the last step's active rows"),
+        Field("warm_n", "int", 0, "", "how many rows were active at the last step: the warm start"),
+        Field("warm", "int", plan_sizes(n, p, m)[0], f"{up}_QP_NX", "those rows (2 row + side)"),
         Field("work", "opaque", 0, "", f"the solver's work space ({prefix}_qp_work), to the struct's end"),
     ]
 
