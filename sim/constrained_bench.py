@@ -38,7 +38,7 @@
 
 Writes ``results/constrained_bench.json`` (with the SHA-256 of the generated sources timed);
 :func:`table` renders it in docs/performance.md.
-The acceptance of the issue is checked on ``-O3`` (:func:`acceptance`). No test asserts a time.
+The constrained laws' speed targets are checked on ``-O3`` (:func:`acceptance`). No test asserts a time.
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ PHASES = ("unconstrained", "per-joint", "coupled", "per-joint + coupled")
 #: the URDF's alone (``True``: ``v_max`` from the URDF, no ``a_max``; at 0.3 the mismatch plant
 #: cannot hold its own weight), ``{label: (urdf, scale)}``.
 TORQUE_BOUND = {"step, τ_max × 0.3": (False, 0.3), "step, URDF v_max, no a_max, τ_max × 0.35": (True, 0.35)}
-#: The issue's bounds for joint_mpci_qp [ns]; task_nik_qp: the NIK chain's time plus these.
+#: The speed targets of joint_mpci_qp [ns]; task_nik_qp: the NIK chain's time plus these.
 BOUND_MEDIAN_NS, BOUND_ACTIVE_NS, BOUND_MAX_NS, BOUND_DAQP_RATIO = 1000.0, 5000.0, 25000.0, 5.0
 _VIOLATED = 1e-12  # the C's test of a violated row: beyond 1e-12 (1 + |bound|)
 
@@ -586,7 +586,7 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
 
 
 def acceptance(data: dict) -> list[dict]:
-    """The issue's bounds, on ``-O3``: ``[{law, check, measured, bound, ok}]`` (times in ns).
+    """The speed targets, on ``-O3``: ``[{law, check, measured, bound, ok}]`` (times in ns).
 
     ``joint_mpci_qp``: the median over all steps ≤ 1 µs, over the steps with a limit active
     ≤ 5 µs, the maximum ≤ 25 µs, DAQP (C, warm) at least 5× slower on the same QPs (the ratio
@@ -813,7 +813,7 @@ def table(data: dict) -> str:
         ):
             counts = " | ".join(str(c) for c in _binned(d["iterations_histogram"][key]))
             lines.append(f"| {label} | {solver} | {counts} |")
-    lines += ["", "The issue's bounds (-O3, the closed loops only):", ""]
+    lines += ["", "The speed targets (-O3, the closed loops only):", ""]
     for c in data["acceptance"]:
         measured = "—" if c["measured"] is None else f"{c['measured']:,.1f}"
         lines.append(f"- `{c['law']}`, {c['check']}: {measured} against {c['bound']:,.1f}: {_verdict(c)}")

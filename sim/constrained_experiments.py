@@ -107,9 +107,9 @@ FAST_J_DURATION, FAST_F_DURATION = 1.5, 5.0
 #: The limits besides the URDF's: ``[limits]`` values given to :func:`~mpci_codegen.limits.plan_limits`.
 JOINT_LIMITS = {"v_max": 1.0, "a_max": 8.0}
 TASK_LIMITS = {"v_max": 0.8}
-#: An overshoot above this [%] counts as a violation (the issue's acceptance on the nominal plant).
+#: An overshoot above this [%] counts as a violation (the target on the nominal plant).
 VIOLATION_PCT = 1.0
-#: The issue's acceptance: nominal, every kind ≤ 1 %; mismatch, velocity ≤ 3 %; fast J and step ≤ 0.05°.
+#: The targets: nominal, every kind ≤ 1 %; mismatch, velocity ≤ 3 %; fast J and step ≤ 0.05°.
 ACCEPT_NOMINAL_PCT, ACCEPT_MISMATCH_VELOCITY_PCT, ACCEPT_FINAL_DEG = 1.0, 3.0, 0.05
 _AT_LIMIT = 1e-9  # relative: a torque this close to τ_max is at its limit
 
@@ -468,11 +468,11 @@ def metrics(trace: dict, limits: np.ndarray, scenario) -> dict:
     return out
 
 
-# -- the acceptance of the issue --------------------------------------------------------------
+# -- the targets -----------------------------------------------------------------------------
 
 
 def acceptance(runs: dict) -> list[dict]:
-    """The issue's checks on the constrained law: ``[{check, scenario, plant, measured, bound, ok}]``.
+    """The targets' checks on the constrained law: ``[{check, scenario, plant, measured, bound, ok}]``.
 
     Nominal plant: no velocity, acceleration (measured), torque or position limit exceeded by
     more than 1 %. Mismatch plant: velocity within 3 %, the other overshoots stated with no
