@@ -6,6 +6,25 @@
 
 #include "mpci_ur5_qp.h"
 
+static int mpci_ur5_all_finite(const casadi_real* x, int count) {
+  int i;
+  for (i = 0; i < count; ++i) {
+    if (!isfinite(x[i])) return 0;
+  }
+  return 1;
+}
+
+static void mpci_ur5_copy(casadi_real* dst, const casadi_real* src, int count) {
+  int i;
+  for (i = 0; i < count; ++i) dst[i] = src[i];
+}
+
+static void mpci_ur5_zero(casadi_real* dst, int count) {
+  int i;
+  for (i = 0; i < count; ++i) dst[i] = 0;
+}
+
+
 #define Q_N MPCI_UR5_N
 #define Q_P MPCI_UR5_P
 #define Q_M MPCI_UR5_M
@@ -102,16 +121,6 @@ static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const
   } else {
     v = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N)];
   }
-  return v;
-}
-
-/* n'x of side `side` (0: row >= lo, 1: -row >= -hi); the slack enters both sides with +1.f */
-static casadi_real mpci_ur5_qp_side(const mpci_ur5_qp_row* row, int side, const casadi_real* x) {
-  casadi_real v = 0;
-  int k;
-  for (k = 0; k < row->nnz; ++k) v += row->val[k] * x[row->idx[k]];
-  if (side) v = -v;
-  if (row->slack >= 0) v += x[row->slack];
   return v;
 }
 
@@ -220,7 +229,7 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
   }
   for (;;) {
     int p = -1, pp = -1;
-    casadi_real worst = 0, worst_p = 0, sp;
+    casadi_real worst = 0, worst_p = 0, sp, sl;
     for (j = 0; j < nc; ++j) { /* step 1: the most violated row, preferring the warm ones */
       casadi_real lo = pr->lo[j], hi = pr->hi[j], v, sl;
       int side;
@@ -248,7 +257,8 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
       return iter;
     }
     mpci_ur5_qp_get(pr, p >> 1, &row);
-    sp = mpci_ur5_qp_side(&row, p & 1, x) - ((p & 1) ? -pr->hi[p >> 1] : pr->lo[p >> 1]);
+    sp = mpci_ur5_qp_value(pr, p >> 1, x, &sl);
+    sp = ((p & 1) ? -sp : sp) + sl - ((p & 1) ? -pr->hi[p >> 1] : pr->lo[p >> 1]);
     w->u[w->q] = 0;
     for (;;) { /* step 2: move in primal and dual space until row p holds */
       casadi_real t1 = INFINITY, t2 = INFINITY, t, zn;
@@ -273,7 +283,8 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
           t1 = w->u[i] / r[i];
           k = i;
         }
-      zn = mpci_ur5_qp_side(&row, p & 1, z); /* n'z */
+      zn = mpci_ur5_qp_value(pr, p >> 1, z, &sl); /* n'z: the row's sign by side, the slack's +1 */
+      zn = ((p & 1) ? -zn : zn) + sl;
       if (fabsf(zn) > Q_TINY) t2 = -sp / zn;
       t = t1 < t2 ? t1 : t2;
       if (!(t < INFINITY)) {
@@ -563,18 +574,6 @@ static int mpci_ur5_qp_limits_ok(const casadi_real* lim) {
   return 1;
 }
 
-static int mpci_ur5_qp_finite(const casadi_real* x, int count) {
-  int i;
-  for (i = 0; i < count; ++i)
-    if (!isfinite(x[i])) return 0;
-  return 1;
-}
-
-static void mpci_ur5_qp_fill(casadi_real* x, int count, casadi_real value) {
-  int i;
-  for (i = 0; i < count; ++i) x[i] = value;
-}
-
 /* What one step reports besides the torque. */
 typedef struct {
   mpci_ur5_qp_info info;
@@ -601,8 +600,8 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
   }
   if (!unchanged) mpci_ur5_qp_call_rnea(qh, dqh, cmd, tau); /* else: the plan's check computed it */
   rep->saturated = rep->outside = 0;
-  if (!mpci_ur5_qp_finite(tau, Q_N) || !mpci_ur5_qp_finite(w_plan, Q_N * Q_M)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(tau, Q_N) || !mpci_ur5_all_finite(w_plan, Q_N * Q_M)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   for (j = 0; j < Q_N; ++j) {
@@ -705,13 +704,13 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
   int j, status;
   if (!q || !dq || !qd_now || !qd_preview || !z || !limits || !tau || !z_next || !w_plan || !iterations)
     return MPCI_ERR_NULL;
-  if (!mpci_ur5_qp_finite(q, Q_N) || !mpci_ur5_qp_finite(dq, Q_N) || !mpci_ur5_qp_finite(qd_now, Q_N) ||
-      !mpci_ur5_qp_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_qp_finite(z, Q_N)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
+      !mpci_ur5_all_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_all_finite(z, Q_N)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_qp_limits_ok(limits)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
   for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
@@ -731,7 +730,7 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
     c->d_hat[i] = 0;
     c->side[i] = 0;
   }
-  for (i = 0; i < Q_N * 5; ++i) c->limits[i] = mpci_ur5_qp_limits_default[i];
+  mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
   c->warm_n = 0;
   c->has_predicted = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
@@ -740,10 +739,9 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
 }
 
 int mpci_ur5_joint_mpci_qp_set_limits(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real limits[Q_N * 5]) {
-  int i;
   if (!c || !limits) return MPCI_ERR_NULL;
   if (!mpci_ur5_qp_limits_ok(limits)) return MPCI_ERR_BAD_LIMIT;
-  for (i = 0; i < Q_N * 5; ++i) c->limits[i] = limits[i];
+  mpci_ur5_copy(c->limits, limits, Q_N * 5);
   return MPCI_OK;
 }
 
@@ -758,13 +756,13 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
   int i, status, first;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
   c->saturated = c->outside = 0; /* the flags describe this call, also when it fails */
-  if (!mpci_ur5_qp_finite(q, Q_N) || !mpci_ur5_qp_finite(dq, Q_N) || !mpci_ur5_qp_finite(qd_now, Q_N) ||
-      !mpci_ur5_qp_finite(qd_preview, Q_N * Q_P)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
+      !mpci_ur5_all_finite(qd_preview, Q_N * Q_P)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_qp_limits_ok(c->limits)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
   mpci_ur5_qp_integral(c->z, q, qd_now, c->predicted, c->has_predicted, c->limited, c->side, c->d_hat, d_hat,
@@ -817,22 +815,22 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
   int j, status;
   if (!q || !dq || !T_preview || !qd_prev || !z || !limits || !tau || !z_next || !qd_next || !w_plan || !iterations)
     return MPCI_ERR_NULL;
-  if (!mpci_ur5_qp_finite(q, Q_N) || !mpci_ur5_qp_finite(dq, Q_N) || !mpci_ur5_qp_finite(T_preview, 16 * Q_P) ||
-      !mpci_ur5_qp_finite(qd_prev, Q_N) || !mpci_ur5_qp_finite(z, Q_N)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P) ||
+      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_rigid(T_preview, Q_P)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_POSE;
   }
   if (!mpci_ur5_qp_limits_ok(limits)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
   mpci_ur5_qp_call_preview(q, T_preview, preview);
-  if (!mpci_ur5_qp_finite(preview, Q_N * Q_P)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(preview, Q_N * Q_P)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_prev[j] - q[j]) * Q_DT; /* theta_d(k): last theta_d(k+1) */
@@ -849,7 +847,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
 int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd0[Q_N]) {
   int i;
   if (!c) return MPCI_ERR_NULL;
-  if (qd0 && !mpci_ur5_qp_finite(qd0, Q_N)) return MPCI_ERR_NONFINITE_INPUT; /* nothing changed */
+  if (qd0 && !mpci_ur5_all_finite(qd0, Q_N)) return MPCI_ERR_NONFINITE_INPUT; /* nothing changed */
   for (i = 0; i < Q_N; ++i) {
     c->z[i] = 0;
     c->qd_prev[i] = qd0 ? qd0[i] : 0;
@@ -858,7 +856,7 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
     c->side[i] = 0;
   }
   c->has_qd_prev = qd0 ? 1 : 0;
-  for (i = 0; i < Q_N * 5; ++i) c->limits[i] = mpci_ur5_qp_limits_default[i];
+  mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
   c->warm_n = 0;
   c->has_predicted = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
@@ -867,10 +865,9 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
 }
 
 int mpci_ur5_task_nik_qp_set_limits(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real limits[Q_N * 5]) {
-  int i;
   if (!c || !limits) return MPCI_ERR_NULL;
   if (!mpci_ur5_qp_limits_ok(limits)) return MPCI_ERR_BAD_LIMIT;
-  for (i = 0; i < Q_N * 5; ++i) c->limits[i] = limits[i];
+  mpci_ur5_copy(c->limits, limits, Q_N * 5);
   return MPCI_OK;
 }
 
@@ -884,21 +881,21 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   int i, status, first;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
   c->saturated = c->outside = 0; /* the flags describe this call, also when it fails */
-  if (!mpci_ur5_qp_finite(q, Q_N) || !mpci_ur5_qp_finite(dq, Q_N) || !mpci_ur5_qp_finite(T_preview, 16 * Q_P)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
   if (!mpci_ur5_rigid(T_preview, Q_P)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_POSE;
   }
   if (!mpci_ur5_qp_limits_ok(c->limits)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
   mpci_ur5_qp_call_preview(q, T_preview, preview);
-  if (!mpci_ur5_qp_finite(preview, Q_N * Q_P)) {
-    mpci_ur5_qp_fill(tau, Q_N, 0);
+  if (!mpci_ur5_all_finite(preview, Q_N * Q_P)) {
+    mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   mpci_ur5_qp_integral(c->z, q, c->has_qd_prev ? c->qd_prev : q, c->predicted, c->has_predicted, c->limited, c->side,

@@ -183,6 +183,7 @@ def _stateful_files(
         helpers = render(
             "ctrl_helpers.c.in",
             prefix=cfg.prefix,
+            arrays=render("array_helpers.c.in", prefix=cfg.prefix),
             n=f"{cfg.prefix.upper()}_N",
             constants=stateful.constants(cfg.prefix, safety, cfg.precision),
             rigid=stateful.rigid_check(laws, cfg.prefix, safety, cfg.precision),

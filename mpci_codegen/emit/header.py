@@ -15,7 +15,7 @@ import re
 from ..errors import CodegenError
 from ..laws import LAWS
 
-__all__ = ["public_header"]
+__all__ = ["public_header", "doc_block"]
 
 _LAW = re.compile(
     r"^int (\w+)\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, casadi_real\* w, int mem\);$"
@@ -25,16 +25,21 @@ _OPEN = '#ifdef __cplusplus\nextern "C" {\n#endif\n'
 _CLOSE = '#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
 
 
+def doc_block(title: str, cells: list[tuple[str, ...]], tail: tuple[str, ...] = ()) -> str:
+    """A C comment: ``title``, then one line per cell row, every column but the last aligned."""
+    widths = [max(len(c[k]) for c in cells) for k in range(len(cells[0]) - 1)]
+    lines = [f"/* {title}"]
+    lines += [" *   " + "  ".join(c[k].ljust(w) for k, w in enumerate(widths)) + "  " + c[-1] for c in cells]
+    lines += [f" * {t}" for t in tail]
+    return "\n".join(lines) + "\n */\n"
+
+
 def _law_doc(prefix: str, law: str, operations: int) -> str:
     entry = LAWS[law]
     rows = [(f"arg[{i}]", a) for i, a in enumerate(entry.inputs)]
     rows += [(f"res[{i}]", a) for i, a in enumerate(entry.outputs)]
     cells = [(slot, a.name, f"[{a.c_size(prefix)}]", a.unit, a.doc) for slot, a in rows]
-    widths = [max(len(c[k]) for c in cells) for k in range(4)]
-    lines = [f"/* {prefix}_{law}: {entry.meaning}; {operations} operations."]
-    for c in cells:
-        lines.append(" *   " + "  ".join(c[k].ljust(widths[k]) for k in range(4)) + "  " + c[4])
-    return "\n".join(lines) + "\n */\n"
+    return doc_block(f"{prefix}_{law}: {entry.meaning}; {operations} operations.", cells)
 
 
 def public_header(doc: str, casadi_header: str, prefix: str, n: int, p: int, operations: dict[str, int]) -> str:

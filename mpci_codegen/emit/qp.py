@@ -18,6 +18,7 @@ from ..control.joint import joint_gains
 from ..laws import QP_LAWS, Law
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
+from .header import doc_block
 from .stateful import Field, struct_body
 
 __all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata", "MAX_ITER"]
@@ -70,13 +71,9 @@ def _arr(values, real: str) -> str:
 
 
 def _law_doc(prefix: str, law: Law) -> str:
-    rows = [(a.name, a) for a in law.inputs + law.outputs]
-    cells = [(name, f"[{a.c_size(prefix)}]", a.unit, a.doc) for name, a in rows]
-    widths = [max(len(c[k]) for c in cells) for k in range(3)]
-    lines = [f"/* {prefix}_{law.name}: {law.meaning}."]
-    lines += [" *   " + "  ".join(c[k].ljust(widths[k]) for k in range(3)) + "  " + c[3] for c in cells]
-    lines.append(" * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).")
-    return "\n".join(lines) + "\n */\n"
+    cells = [(a.name, f"[{a.c_size(prefix)}]", a.unit, a.doc) for a in law.inputs + law.outputs]
+    tail = ("Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).",)
+    return doc_block(f"{prefix}_{law.name}: {law.meaning}.", cells, tail)
 
 
 def _struct(law: Law, prefix: str, n: int, p: int, m: int) -> str:
@@ -174,6 +171,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         if "task_nik_qp" not in cfg.qp_laws
         else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
         laws="".join(render(_FRAGMENTS[law.name], prefix=prefix) for law in laws),
+        arrays=render("array_helpers.c.in", prefix=prefix),
     )
     source = render("qp_plan.c.in", **values)
     if single:

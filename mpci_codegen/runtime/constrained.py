@@ -31,6 +31,7 @@ from ..status import CODES, meaning
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
 from .safety import check_poses
+from .stateful import ctypes_fields
 
 __all__ = ["KIND_BITS", "QPResult", "ConstrainedLaw", "ConstrainedController", "kinds"]
 
@@ -160,12 +161,7 @@ class ConstrainedController(_Base):
     def __init__(self, lib: GeneratedLibrary, law: str, limits=None):
         self._setup(lib, law)
         real = ctypes.c_float if self.dtype == np.float32 else ctypes.c_double
-        types = {"real": real, "int": ctypes.c_int, "ulong": ctypes.c_ulong, "uchar": ctypes.c_ubyte}
-        fields = [
-            (f["name"], types[f["ctype"]] * f["count"] if f["count"] else types[f["ctype"]])
-            for f in self.meta["fields"]
-            if f["ctype"] != "opaque"
-        ]
+        fields = ctypes_fields([f for f in self.meta["fields"] if f["ctype"] != "opaque"], real)
         size_fn = getattr(lib._lib, f"{self.symbol}_ctrl_size")
         size_fn.restype = ctypes.c_size_t
         size = size_fn()

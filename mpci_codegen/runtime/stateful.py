@@ -40,6 +40,18 @@ __all__ = [
 STATUS = CODES
 
 
+def ctypes_fields(fields: list[dict], c_real) -> list[tuple]:
+    """``_fields_`` of a ``ctypes.Structure`` from the JSON field list of a C struct (``emit``'s ``Field``)."""
+    types = {
+        "real": c_real,
+        "int": ctypes.c_int,
+        "ulong": ctypes.c_ulong,
+        "uchar": ctypes.c_ubyte,
+        "casadi_int": ctypes.c_longlong,
+    }
+    return [(f["name"], types[f["ctype"]] * f["count"] if f["count"] else types[f["ctype"]]) for f in fields]
+
+
 class _CState:
     """One C controller struct and its init/step functions."""
 
@@ -49,10 +61,7 @@ class _CState:
         layout = lib.metadata["stateful"].get(law)
         if layout is None:
             raise CodegenError(f"{lib.folder} has no stateful controller for {law!r}: add it to output.laws")
-        types = {"real": c_real, "int": ctypes.c_int, "ulong": ctypes.c_ulong, "casadi_int": ctypes.c_longlong}
-        fields = [
-            (f["name"], types[f["ctype"]] * f["count"] if f["count"] else types[f["ctype"]]) for f in layout["fields"]
-        ]
+        fields = ctypes_fields(layout["fields"], c_real)
         struct = type(f"{law}_ctrl", (ctypes.Structure,), {"_fields_": fields})
         sym = f"{lib.prefix}_{law}"
         size_fn = getattr(lib._lib, f"{sym}_ctrl_size")
