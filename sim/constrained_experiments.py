@@ -93,6 +93,7 @@ __all__ = [
     "figures",
     "table",
     "summary_table",
+    "acceptance_table",
     "main",
 ]
 
@@ -523,7 +524,7 @@ def experiments(
     data: dict = {
         "controller": {
             "clamp": "JointMPCI / TaskNIK over the generated C, torque clamped to the URDF effort limits",
-            "constrained": "the generated joint_mpci_qp / task_nik_qp through their stateful C API (onset rule)",
+            "constrained": "the generated joint_mpci_qp / task_nik_qp through their stateful C API (the past rule of the integral)",
         },
         "dt": dt,
         "plant_timestep": 0.001,
@@ -755,6 +756,27 @@ def summary_table(data: dict) -> str:
             cells = [_num(runs[k]["overshoot_pct"]["velocity"]) for k in ("clamp", "constrained")]
             cells += [f"{runs[k]['position_beyond_deg']:.3f}" for k in ("clamp", "constrained")]
             lines.append(f"| {sname} | {pname} | " + " | ".join(cells) + f" | {final} |")
+    return "\n".join(lines) + "\n"
+
+
+def acceptance_table(data: dict) -> str:
+    """The targets as a Markdown table: per plant and check, the largest measured over the scenarios.
+
+    Checks without a bound (the mismatch plant's overshoots other than the speed's) are stated
+    too; a limit no scenario sets (``a_max`` in fast F) is left out of its row.
+    """
+    lines = ["| plant | check | largest | in | target | met |", "|---|---|---:|---|---:|---|"]
+    rows: dict = {}
+    for c in data["acceptance"]:
+        if c["measured"] is not None:
+            rows.setdefault((c["plant"], c["check"]), []).append(c)
+    for (pname, check), cs in rows.items():
+        worst = max(cs, key=lambda c: c["measured"])
+        bound = "—" if worst["bound"] is None else f"≤ {worst['bound']:g}"
+        oks = [c["ok"] for c in cs if c["ok"] is not None]
+        met = "—" if not oks else ("yes" if all(oks) else "**no**")
+        where = ", ".join(sorted({c["scenario"] for c in cs if c["measured"] == worst["measured"]}))
+        lines.append(f"| {pname} | {check} | {_num(worst['measured'], '.3g')} | {where} | {bound} | {met} |")
     return "\n".join(lines) + "\n"
 
 

@@ -1,11 +1,11 @@
-"""How the integral of MPC-I should evolve while limits shape the plan: five designs, simulated.
+"""How the integral of MPC-I should evolve while limits shape the plan: six designs, simulated.
 
 The constrained plan (:mod:`mpci_codegen.check.constrained`, NumPy + DAQP) keeps MPC-I's
 compensation ``κ z⁺`` outside the plan: the commanded acceleration is ``w_1 + κ z⁺``. With no
 limit active the law is MPC-I, ``z⁺ = z + (θd − θ)Δt``. Where a limit shapes joint ``j``'s plan
 the reference error ``θd − θ`` no longer says what the model got wrong (the arm is held back on
 purpose), so the rules of :class:`~mpci_codegen.check.constrained.ConstrainedMPCI`
-(``integral``, ``freeze``, ``prediction``, ``observer`` and ``onset``, the generated C's) are
+(``integral``, ``freeze``, ``prediction``, ``observer``, ``onset`` and ``past``, the generated C's) are
 compared on the plants and scenarios below, and the prediction rule's rate ``β`` is swept.
 
 ``python -m mpci_codegen.sim.constrained_study --out results`` writes

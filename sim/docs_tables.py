@@ -150,6 +150,12 @@ TABLES: tuple[Table, ...] = (
         constrained_experiments.table,
         "results/constrained_experiments.json",
     ),
+    Table(
+        "docs/constrained.md",
+        "constrained.acceptance",
+        constrained_experiments.acceptance_table,
+        "results/constrained_experiments.json",
+    ),
     Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
     Table(
         "README.md",

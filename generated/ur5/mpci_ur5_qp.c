@@ -51,6 +51,7 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718, 
 #define Q_DT 0.025                  /* dt [s] */
 #define Q_HALF 0.0125              /* the half step dt/2 [s] (0: torque at the measured state) */
 #define Q_GAIN 6.701125787218915              /* the prediction-error gain of the integral while limited [s] */
+#define Q_GAIN_PAST 33.505628936094574    /* the same with beta = 1, where the state is past a limit [s] */
 #define Q_GAMMA 0.2            /* the disturbance estimate's filter rate per period */
 #define Q_TWO_DT2 3199.9999999999995        /* 2 / dt^2 [1/s^2] */
 #define Q_INV_KAPPA 0.010470509042529556    /* 1 / kappa [s^3] */
@@ -620,13 +621,15 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
   return status;
 }
 
-/* The integral of the stateful step (the "onset" rule of docs/constrained.md): MPC-I's
+/* The integral of the stateful step (the "past" rule of docs/constrained.md): MPC-I's
  * z + (qd_now - q) dt; where the last plan of joint j was limited, z + gain (predicted - q)
- * instead (the one-step prediction error); frozen where the torque was at its limit and the
- * step would push it further. d_out: the disturbance estimate after this step's measurement. */
-static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, const casadi_real* qd_now,
-                                  const casadi_real* predicted, int has_predicted, unsigned long limited,
-                                  const int* side, const casadi_real* d_in, casadi_real* d_out, casadi_real* zplus) {
+ * instead (the one-step prediction error), with beta = 1 where the measured state of joint j is
+ * past its speed or position limit; frozen where the torque was at its limit and the step would
+ * push it further. d_out: the disturbance estimate after this step's measurement. */
+static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, const casadi_real* dq,
+                                  const casadi_real* qd_now, const casadi_real* lim, const casadi_real* predicted,
+                                  int has_predicted, unsigned long limited, const int* side, const casadi_real* d_in,
+                                  casadi_real* d_out, casadi_real* zplus) {
   int j;
   for (j = 0; j < Q_N; ++j) {
     zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
@@ -634,7 +637,10 @@ static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, con
     if (has_predicted) {
       casadi_real measured = -Q_TWO_DT2 * (predicted[j] - q[j]) - Q_KAPPA * z[j];
       d_out[j] = (1 - Q_GAMMA) * d_in[j] + Q_GAMMA * measured;
-      if (limited >> j & 1ul) zplus[j] = z[j] + Q_GAIN * (predicted[j] - q[j]);
+      if (limited >> j & 1ul) {
+        int past = fabs(dq[j]) > lim[j + 2 * Q_N] || q[j] > lim[j + Q_N] || q[j] < lim[j];
+        zplus[j] = z[j] + (past ? Q_GAIN_PAST : Q_GAIN) * (predicted[j] - q[j]);
+      }
     }
     if ((casadi_real)side[j] * (zplus[j] - z[j]) > 0) zplus[j] = z[j];
   }
@@ -765,8 +771,8 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  mpci_ur5_qp_integral(c->z, q, qd_now, c->predicted, c->has_predicted, c->limited, c->side, c->d_hat, d_hat,
-                        zplus);
+  mpci_ur5_qp_integral(c->z, q, dq, qd_now, c->limits, c->predicted, c->has_predicted, c->limited, c->side,
+                        c->d_hat, d_hat, zplus);
   status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
@@ -898,8 +904,8 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
-  mpci_ur5_qp_integral(c->z, q, c->has_qd_prev ? c->qd_prev : q, c->predicted, c->has_predicted, c->limited, c->side,
-                        c->d_hat, d_hat, zplus);
+  mpci_ur5_qp_integral(c->z, q, dq, c->has_qd_prev ? c->qd_prev : q, c->limits, c->predicted, c->has_predicted,
+                        c->limited, c->side, c->d_hat, d_hat, zplus);
   status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */

@@ -271,8 +271,8 @@ class ConstrainedReference:
         return x[:nx], iterations
 
 
-#: The integral rules under limits (``docs/constrained.md``); ``"onset"`` is the generated C's.
-DESIGNS = ("integral", "freeze", "prediction", "observer", "onset")
+#: The integral rules under limits (``docs/constrained.md``); ``"past"`` is the generated C's.
+DESIGNS = ("integral", "freeze", "prediction", "observer", "onset", "past")
 
 
 class ConstrainedMPCI:
@@ -287,17 +287,22 @@ class ConstrainedMPCI:
       acceleration disturbance ``d`` gives ``e = −Δt²/2 (κz + d)``, so ``κz`` converges to ``−d``
       at the rate ``β`` per period;
     * ``observer``: ``z⁺_j = −d̂_j/κ``, with ``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)`` every period;
-    * ``onset`` (the generated C's): ``prediction``, and at the step where a limit engages on
-      joint ``j`` (limited in this step's plan, not in the last one's) ``z⁺_j = −d̂_j/κ`` and
-      the plan is solved again: the compensation starts from the disturbance estimate
-      instead of the integral of the tracking lag, which would otherwise push past the limit.
+    * ``onset``: ``prediction``, and at the step where a limit engages on joint ``j`` (limited
+      in this step's plan, not in the last one's) ``z⁺_j = −d̂_j/κ`` and the plan is solved
+      again: the compensation starts from the disturbance estimate instead of the integral of
+      the tracking lag, which would otherwise push past the limit;
+    * ``past`` (the generated C's): ``onset``, and where joint ``j`` was limited and its
+      measured state is past a speed or position limit (``|θ̇_j| > v_max`` or ``θ_j`` outside
+      ``[q_min, q_max]``), the prediction step with ``β = 1``: ``κz⁺_j`` is the opposite of the
+      last period's disturbance at once. The compensation's lag is what carried the joint
+      past its limit, so there the latest measurement replaces the converging estimate.
 
     Every design freezes ``z_j`` where the last step's torque of joint ``j`` was at its limit
     and the new value would push further. The torque is RNEA at the half-step state of the
     command ``w_1 + κz⁺``, clamped to ``τ_max``.
     """
 
-    def __init__(self, cref: ConstrainedReference, limits, design: str = "onset", beta: float = BETA):
+    def __init__(self, cref: ConstrainedReference, limits, design: str = "past", beta: float = BETA):
         if design not in DESIGNS:
             raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
         self.cref, self.limits, self.design, self.beta = cref, check_limits(limits, cref.n), design, beta
@@ -319,7 +324,12 @@ class ConstrainedMPCI:
         push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
         return np.where(push, self.z, z_next)
 
-    def _z_next(self, q, qd_now) -> np.ndarray:
+    def _past(self, q, dq) -> np.ndarray:
+        """Joints limited at the last step whose measured state is past a speed or position limit."""
+        q_min, q_max, v_max = self.limits[:, 0], self.limits[:, 1], self.limits[:, 2]
+        return self._limited & ((np.abs(dq) > v_max) | (q > q_max) | (q < q_min))
+
+    def _z_next(self, q, dq, qd_now) -> np.ndarray:
         kappa, dt = self.cref.kappa, self.dt
         z_ref = self.z + (qd_now - q) * dt  # MPC-I, Algorithm 1 line 7
         if self._predicted is None:
@@ -335,14 +345,16 @@ class ConstrainedMPCI:
         else:
             gain = self.beta * 2.0 / (kappa * dt**2)
             z_next = np.where(self._limited, self.z + gain * (self._predicted - q), z_ref)
+            if self.design == "past":
+                z_next = np.where(self._past(q, dq), self.z + 2.0 / (kappa * dt**2) * (self._predicted - q), z_next)
         return self._freeze(z_next)
 
     def step(self, q, dq, qd_now, preview) -> np.ndarray:
         """Torque [N·m], clamped to ``τ_max``."""
-        z_next = self._z_next(q, qd_now)
+        z_next = self._z_next(q, dq, qd_now)
         plan = self.cref.plan(q, dq, preview, z_next, self.limits)
         onset = plan.limited & ~self._limited
-        if self.design == "onset" and self._predicted is not None and onset.any():
+        if self.design in ("onset", "past") and self._predicted is not None and onset.any():
             z_next = self._freeze(np.where(onset, -self.d_hat / self.cref.kappa, z_next))
             plan = self.cref.plan(q, dq, preview, z_next, self.limits)
         tau = self.ref._torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws

@@ -159,6 +159,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         dt=literal(cfg.dt, real),
         half=literal(cfg.dt / 2 if cfg.half_step else 0.0, real),
         gain=literal(BETA * 2.0 / (kappa * cfg.dt**2), real),
+        gain_past=literal(2.0 / (kappa * cfg.dt**2), real),
         gamma=literal(GAMMA, real),
         two_dt2=literal(2.0 / cfg.dt**2, real),
         inv_kappa=literal(1.0 / kappa, real),
