@@ -524,7 +524,9 @@ def experiments(
     data: dict = {
         "controller": {
             "clamp": "JointMPCI / TaskNIK over the generated C, torque clamped to the URDF effort limits",
-            "constrained": "the generated joint_mpci_qp / task_nik_qp through their stateful C API (the past rule of the integral)",
+            "constrained": (
+                "the generated joint_mpci_qp / task_nik_qp through their stateful C API (the past rule of the integral)"
+            ),
         },
         "dt": dt,
         "plant_timestep": 0.001,

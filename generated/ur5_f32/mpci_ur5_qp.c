@@ -52,6 +52,7 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718f,
 #define Q_HALF 0.0125f              /* the half step dt/2 [s] (0: torque at the measured state) */
 #define Q_GAIN 6.701125787218915f              /* the prediction-error gain of the integral while limited [s] */
 #define Q_GAIN_PAST 33.505628936094574f    /* the same with beta = 1, where the state is past a limit [s] */
+#define Q_REACH 0.0078125f            /* max_i sum_l |A_il|: the farthest a unit plan moves a prediction [s^2] */
 #define Q_GAMMA 0.2f            /* the disturbance estimate's filter rate per period */
 #define Q_TWO_DT2 3199.9999999999995f        /* 2 / dt^2 [1/s^2] */
 #define Q_INV_KAPPA 0.010470509042529556f    /* 1 / kappa [s^3] */
@@ -331,20 +332,32 @@ static void mpci_ur5_qp_bounds(casadi_real qj, casadi_real dqj, const casadi_rea
   }
 }
 
-/* Does joint j's plan W_j hold all its rows (within the solver's tolerance)? The predictions are
- * stepped (theta += dt theta_dot + dt^2/2 w, theta_dot += dt w) instead of formed from A and V. */
+/* Does joint j's plan W_j hold all its rows (within the solver's tolerance, eps (1 + |bound|))?
+ * The predictions are stepped (theta += dt theta_dot + dt^2/2 w, theta_dot += dt w) instead of
+ * formed from A and V; the speed and acceleration bounds, the same at every step, are widened by
+ * their tolerance once. The position rows are skipped where they cannot bind: every prediction
+ * lies within p dt |theta_dot| + Q_REACH max_l |w_l| of theta (Q_REACH = max_i sum_l |A_il|). */
 static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* lim, int j, const casadi_real* wj) {
   casadi_real th = 0, v = 0, qmin = lim[j], qmax = lim[j + Q_N], vmax = lim[j + 2 * Q_N], amax = lim[j + 3 * Q_N];
-  int i, l;
-  for (l = 0; l < Q_M; ++l)
-    if (fabsf(wj[l]) - amax > Q_EPS * (1 + amax)) return 0;
+  casadi_real c = vmax - dqj, d = -vmax - dqj, a_hi = amax + Q_EPS * (1 + amax), w_max = 0, reach;
+  casadi_real v_hi = c + Q_EPS * (1 + fabsf(c)), v_lo = d - Q_EPS * (1 + fabsf(d));
+  int positioned, i, l;
+  for (l = 0; l < Q_M; ++l) {
+    casadi_real wl = fabsf(wj[l]);
+    if (wl > a_hi) return 0;
+    if (wl > w_max) w_max = wl;
+  }
+  reach = mpci_ur5_qp_ib[Q_P - 1] * fabsf(dqj) + Q_REACH * w_max;
+  positioned = !(qj - reach > qmin && qj + reach < qmax);
   for (i = 0; i < Q_P; ++i) { /* th, v: the plan's part of the prediction, A W_j and V W_j */
-    casadi_real wl = wj[i < Q_M ? i : Q_M - 1], free_i = qj + mpci_ur5_qp_ib[i] * dqj, a = qmin - free_i,
-                b = qmax - free_i, c = vmax - dqj, d = -vmax - dqj;
+    casadi_real wl = wj[i < Q_M ? i : Q_M - 1];
     th += Q_DT * v + 5.0e-01f * Q_DT * Q_DT * wl;
     v += Q_DT * wl;
-    if (th - a < -Q_EPS * (1 + fabsf(a)) || b - th < -Q_EPS * (1 + fabsf(b))) return 0;
-    if (v - d < -Q_EPS * (1 + fabsf(d)) || c - v < -Q_EPS * (1 + fabsf(c))) return 0;
+    if (v > v_hi || v < v_lo) return 0;
+    if (positioned) {
+      casadi_real free_i = qj + mpci_ur5_qp_ib[i] * dqj, a = qmin - free_i, b = qmax - free_i;
+      if (th < a - Q_EPS * (1 + fabsf(a)) || th > b + Q_EPS * (1 + fabsf(b))) return 0;
+    }
   }
   return 1;
 }

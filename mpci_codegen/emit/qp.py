@@ -160,6 +160,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         half=literal(cfg.dt / 2 if cfg.half_step else 0.0, real),
         gain=literal(BETA * 2.0 / (kappa * cfg.dt**2), real),
         gain_past=literal(2.0 / (kappa * cfg.dt**2), real),
+        reach=literal(float(np.abs(mats.A).sum(axis=1).max()), real),
         gamma=literal(GAMMA, real),
         two_dt2=literal(2.0 / cfg.dt**2, real),
         inv_kappa=literal(1.0 / kappa, real),
