@@ -16,7 +16,9 @@
    a warm start), and through the unconstrained law (``joint_mpci``, ``task_nik``), the NIK
    chain (``nik_preview``), ``dynamics`` and ``rnea`` on the same inputs. Every call is timed
    alone with ``clock_gettime(CLOCK_MONOTONIC)``; one untimed pass, then :data:`PASSES` passes,
-   in :data:`ROUNDS` rounds of ``-O2`` then ``-O3`` so that both see the machine's load alike.
+   in :data:`ROUNDS` rounds of ``-O2``, ``-O3`` and the anchors (3.) so that all see the
+   machine's load alike: a ratio of two figures timed minutes apart on a shared machine drifts.
+   The whole run is pinned to one CPU (:func:`_pin`), the harness's process and DAQP's alike.
    **A step's time is the median over the passes** (the minimum and the largest single
    sample are kept besides). The clock's own cost (an empty interval, about 20 ns here) is in
    every figure, not subtracted. The caches are warm: the sequence runs back to back, unlike a
@@ -26,7 +28,11 @@
    inputs, the joint preview the C used (for the task law, the generated ``nik_preview``) and
    the ``z⁺`` the stateful step produced (``ctrl.z`` after it), and timed with
    :func:`~mpci_codegen.check.anchors.time_daqp` (DAQP's C, warm-started over each sequence,
-   and cold) and :func:`~mpci_codegen.check.anchors.time_quadprog` (from Python).
+   and cold; :data:`ANCHOR_REPEATS` passes, a share in every round, a step's time the median
+   over all of them) and :func:`~mpci_codegen.check.anchors.time_quadprog` (from Python, once).
+   The ratio to DAQP is taken against the C's plan: the step less its torque's RNEA call; for
+   ``task_nik_qp`` the step of its plan timed alone (the harness's function 7: the joint law's
+   step on the NIK chain's preview, which is the computation the task step makes after it).
 4. **Phases.** A third build counts the calls of ``<prefix>_dynamics``, which the law makes
    only when the torque rows are violated at the per-joint plan and it solves the coupled
    problem, and of ``<prefix>_rnea`` (two per plan: a step that solved its plan twice makes
@@ -46,6 +52,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -91,12 +98,13 @@ LAWS = {"joint_mpci_qp": ("joint", ("fast J", "step", "joint stop")), "task_nik_
 PLANTS = tuple(ce.PLANTS)
 #: Timed passes over every sequence (after one untimed pass).
 PASSES = 51
-#: The passes are run in this many rounds, each of -O2 then -O3.
-ROUNDS = 3
-ANCHOR_REPEATS = 21
+#: The passes are run in this many rounds, each of -O2, -O3, then the DAQP anchors.
+ROUNDS = 5
+#: DAQP's passes over every sequence, split over the rounds.
+ANCHOR_REPEATS = 25
 OPTS = ("-O2", "-O3")
 #: What the harness times, in its order (``templates/bench_qp.c.in``).
-FUNCTIONS = ("stateful", "stateless", "unconstrained", "nik_preview", "dynamics", "rnea", "clock")
+FUNCTIONS = ("stateful", "stateless", "unconstrained", "nik_preview", "dynamics", "rnea", "clock", "task_plan")
 #: The phases of a step (see the module docstring).
 PHASES = ("unconstrained", "per-joint", "coupled", "per-joint + coupled")
 #: Extra runs of joint_mpci_qp (not in the acceptance) where the torque limits bind, so that the
@@ -302,8 +310,9 @@ def replay(exe: Path, sequences: list[Sequence], passes: int = PASSES, build: Pa
     Returns ``ns`` (passes × steps × :data:`FUNCTIONS`) [ns] and, per step (all sequences in
     order): ``stateful`` (``tau``, ``z``, ``active``, ``iterations``, ``limited``, ``relaxed``,
     ``saturated``, ``status``), ``stateless`` (``tau``, ``z_next``, ``w_plan`` n × m,
-    ``qd_next``, ``iterations``, ``status``), and the stateful step's ``dynamics_calls`` and
-    ``rnea_calls`` (-1 unless a count build).
+    ``qd_next``, ``iterations``, ``status``), ``task_plan`` (``tau``: the joint law's step on
+    the NIK chain's preview, the task law only; else zeros), and the stateful step's
+    ``dynamics_calls`` and ``rnea_calls`` (-1 unless a count build).
     """
     if not sequences or len({s.law for s in sequences}) != 1:
         raise InputError("give the sequences of one law")
@@ -328,8 +337,8 @@ def replay(exe: Path, sequences: list[Sequence], passes: int = PASSES, build: Pa
     ns = raw[: passes * total * k_t].reshape(passes, total, k_t)
     check = raw[passes * total * k_t :]
     width_check = check.size // total
-    m = (width_check - 5 * n - 9) // n  # the folder's m, from the size of what the harness wrote
-    if m * n + 5 * n + 9 != width_check:
+    m = (width_check - 6 * n - 9) // n  # the folder's m, from the size of what the harness wrote
+    if m * n + 6 * n + 9 != width_check:
         raise RuntimeError(f"the harness wrote {check.size} check values for {total} steps")
     check = check.reshape(total, width_check)
     calls = check[:, -1].astype(int)
@@ -354,6 +363,7 @@ def replay(exe: Path, sequences: list[Sequence], passes: int = PASSES, build: Pa
             "iterations": check[:, o + 3 * n + n * m].astype(int),
             "status": check[:, o + 3 * n + n * m + 1].astype(int),
         },
+        "task_plan": {"tau": check[:, o + 3 * n + n * m + 2 : o + 4 * n + n * m + 2]},
         "dynamics_calls": np.where(calls >= 0, calls % 1000, -1),
         "rnea_calls": np.where(calls >= 0, calls // 1000, -1),
     }
@@ -435,15 +445,29 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
     folder = ctx.lib.folder
     task = LAWS[law][0] == "task"
     exes = {opt: build_harness(folder, build, opt) for opt in OPTS}
+    qps = [qp for s in sequences for qp in qps_of(ctx, s)]
+    log(f"{law}: {len(qps)} QPs built")
+    starts = np.cumsum([0] + [x.steps for x in sequences])[:-1]
+    parts = [qps[start : start + s.steps] for s, start in zip(sequences, starts, strict=True)]
+    daqp_modes = {"daqp_warm": {}, "daqp_cold": {"warm": False}, "daqp_warm_O2": {"opt": "-O2"}}
     runs: dict = {}
-    per_round = [len(x) for x in np.array_split(np.arange(passes), min(ROUNDS, passes))]
-    for count in per_round:  # -O2 and -O3 in turn, so that both see the machine's load alike
+    samples: dict = {k: [] for k in daqp_modes}
+    quadprog = [anchors.time_quadprog(part, repeats=11) for part in parts]
+    rounds = min(ROUNDS, passes)
+    per_round = [len(x) for x in np.array_split(np.arange(passes), rounds)]
+    anchor_round = [len(x) for x in np.array_split(np.arange(ANCHOR_REPEATS), rounds)]
+    # In each round: the C at -O2 and -O3, then DAQP in each of its modes on the same QPs, so
+    # that the C and its anchor see the machine's load alike and their ratio does not drift.
+    for count, repeats in zip(per_round, anchor_round, strict=True):
         for opt, exe in exes.items():
             r = replay(exe, sequences, count, build)
             if opt in runs:
                 r["ns"] = np.concatenate([runs[opt]["ns"], r["ns"]])
             runs[opt] = r
-    log(f"{law}: C timed ({passes} passes at {', '.join(OPTS)})")
+        for name, kw in daqp_modes.items():
+            timed = [anchors.time_daqp(part, repeats=repeats, **kw) for part in parts]
+            samples[name].append(timed)
+    log(f"{law}: C and DAQP timed in {rounds} rounds ({passes} and {ANCHOR_REPEATS} passes)")
     counted = replay(build_harness(folder, build, "-O2", count=True), sequences, 1, build)
     rec = {k: np.concatenate([s.rows[k] for s in sequences]) for k in sequences[0].rows}
     c = runs["-O3"]
@@ -460,17 +484,25 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
         ),
         "stateless_vs_stateful_tau_max_abs": float(np.abs(c["stateless"]["tau"] - c["stateful"]["tau"]).max()),
     }
-    qps = [qp for s in sequences for qp in qps_of(ctx, s)]
-    log(f"{law}: {len(qps)} QPs built")
-    anchor: dict = {"daqp_warm": [], "daqp_cold": [], "daqp_warm_O2": [], "quadprog": []}
-    for s, start in zip(sequences, np.cumsum([0] + [x.steps for x in sequences])[:-1], strict=True):
-        part = qps[start : start + s.steps]
-        anchor["daqp_warm"].append(anchors.time_daqp(part, repeats=ANCHOR_REPEATS))
-        anchor["daqp_cold"].append(anchors.time_daqp(part, repeats=ANCHOR_REPEATS, warm=False))
-        anchor["daqp_warm_O2"].append(anchors.time_daqp(part, repeats=ANCHOR_REPEATS, opt="-O2"))
-        anchor["quadprog"].append(anchors.time_quadprog(part, repeats=11))
-    keep = ("ns", "ns_min", "iterations", "exitflag", "x")  # not lam: its rows differ with the limits
-    anchor = {k: {f: np.concatenate([r[f] for r in v]) for f in keep} for k, v in anchor.items()}
+    if task:  # the task law's plan timed alone is the same computation as the task step's
+        plan_tau = c["task_plan"]["tau"]
+        agreement["task_plan_vs_stateful_tau_max_abs"] = float(np.abs(plan_tau - c["stateful"]["tau"]).max())
+
+    def pooled(rounds_of_parts, field):
+        # per step, over every pass of every round (the median of the pooled passes)
+        per_round = [np.concatenate([t[field] for t in timed], axis=-1) for timed in rounds_of_parts]
+        return np.concatenate(per_round, axis=0)
+
+    anchor: dict = {}
+    for name, rounds_of_parts in samples.items():
+        passes_ns = pooled(rounds_of_parts, "ns_passes")
+        last = rounds_of_parts[-1]
+        anchor[name] = {
+            "ns": np.median(passes_ns, axis=0),
+            "ns_min": passes_ns.min(axis=0),
+            **{f: np.concatenate([t[f] for t in last]) for f in ("iterations", "exitflag", "x")},
+        }
+    anchor["quadprog"] = {f: np.concatenate([t[f] for t in quadprog]) for f in ("ns", "ns_min")}
     # the faster of DAQP's two modes at each step (its warm mode skips the unconstrained check)
     anchor["daqp_best"] = {"ns": np.minimum(anchor["daqp_warm"]["ns"], anchor["daqp_cold"]["ns"])}
     log(f"{law}: anchors timed")
@@ -517,6 +549,7 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
     names = {"stateful": 0, "stateless": 1, "unconstrained": 2, "dynamics": 4, "rnea": 5, "clock": 6}
     if task:
         names["nik_preview"] = 3
+        names["task_plan"] = 7
     timing = {}
     for opt, r in runs.items():
         timing[opt] = {name: _function_figures(r["ns"][:, :, i], masks) for name, i in names.items()}
@@ -547,11 +580,13 @@ def _law_figures(ctx: ce.Context, law: str, sequences: list[Sequence], build: Pa
     if task:
         out["ratios"]["daqp_warm_over_stateful_minus_nik_O3"] = ratio(anchor["daqp_warm"]["ns"], c_qp)
         out["ratios"]["daqp_best_over_stateful_minus_nik_O3"] = ratio(anchor["daqp_best"]["ns"], c_qp)
-    # The plan alone: the step less the torque's RNEA call (and the NIK chain's preview) timed on
-    # the same inputs, against DAQP's solve alone.
-    plan = per_step["-O3"] - np.median(runs["-O3"]["ns"][:, :, 5], axis=0)
-    if task:
-        plan = plan - np.median(runs["-O3"]["ns"][:, :, 3], axis=0)
+    # The plan alone: the step less the torque's RNEA call timed on the same inputs, against
+    # DAQP's solve alone. For the task law the step is its plan timed alone (the joint law's
+    # step on the NIK chain's preview, function 7), not the task step less the chain's time:
+    # the difference of two medians of a microsecond each would carry both their noises.
+    ns3 = runs["-O3"]["ns"]
+    planned = np.median(ns3[:, :, 7], axis=0) if task else per_step["-O3"]
+    plan = planned - np.median(ns3[:, :, 5], axis=0)
     out["ratios"]["daqp_warm_over_plan_O3"] = ratio(anchor["daqp_warm"]["ns"], plan)
     out["ratios"]["daqp_best_over_plan_O3"] = ratio(anchor["daqp_best"]["ns"], plan)
     timing["-O3"]["plan"] = {"all": _stats(plan), **{k: _stats(plan, v) for k, v in masks.items()}}
@@ -643,6 +678,21 @@ def acceptance(data: dict) -> list[dict]:
 # -- everything -------------------------------------------------------------------------------
 
 
+def _pin() -> int | None:
+    """Run this process, and the harnesses it starts, on one CPU (the last this process may use).
+
+    The C harness is a process of its own and DAQP runs in this one; on a machine shared with
+    others, two CPUs can be loaded differently, and a ratio of two timings taken on different
+    CPUs then measures that. Returns the CPU, or ``None`` where affinity cannot be set.
+    """
+    try:
+        cpu = max(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+    except (AttributeError, OSError):
+        return None
+    return cpu
+
+
 def run_bench(
     out: str | Path = "results",
     generated: str | Path = "generated",
@@ -652,12 +702,14 @@ def run_bench(
 ) -> dict:
     """Record, time and compare (see the module docstring); writes ``constrained_bench.json`` into ``out``."""
     t_all = time.perf_counter()
+    cpu = _pin()
     ctx = ce.Context.build(generated)
     sequences = record_all(ctx, duration, log)
     data: dict = {
         "machine": _machine(),
         "passes": passes,
         "anchor_repeats": ANCHOR_REPEATS,
+        "cpu": cpu,
         "daqp_version": anchors.DAQP_VERSION,
         "method": {
             "per_step": f"median over {passes} passes of each call's clock_gettime interval [ns]",
@@ -703,6 +755,7 @@ _LABELS = {
         "stateful": "`task_nik_qp_step` (warm)",
         "stateless": "`task_nik_qp` (cold)",
         "stateful_minus_nik": "`task_nik_qp_step` − NIK chain",
+        "task_plan": "its plan alone: `joint_mpci_qp_step` on the NIK chain's preview",
         "unconstrained": "`task_nik`",
         "nik_preview": "NIK chain (`nik_preview`)",
     },
@@ -756,9 +809,9 @@ def table(data: dict) -> str:
         "Anchors on the same QPs in the same run [ns] (DAQP's C at -O3, warm-started over each closed loop or "
         "cold; quadprog from Python). The ratios are of the medians over all steps and over the active steps: "
         "DAQP over the whole stateful law at -O3 (`task_nik_qp`: less its NIK chain, per step), and DAQP over "
-        "the C's *plan*, the step less its torque's RNEA call and, for `task_nik_qp`, its NIK chain, timed on "
+        "the C's *plan*, the step (for `task_nik_qp`: its plan alone) less its torque's RNEA call, timed on "
         "the same inputs (DAQP is handed its QP ready-made); *best*: the faster of DAQP's two modes at each "
-        "step:",
+        "step. The C and DAQP are timed in the same rounds:",
         "",
         "| law | steps (active) | DAQP warm | DAQP warm, active | DAQP cold | DAQP cold, active | quadprog "
         "| DAQP warm / C | DAQP warm / C's plan | DAQP best / C's plan |",

@@ -318,6 +318,7 @@ def time_daqp(qps, repeats: int = 11, warm: bool = True, cache=None, opt: str = 
     Returns:
         ``ns``: per QP, the median over the passes of its solve's time [ns] (warm: update of
         the workspace and solve, for QP 0 set-up and solve; cold: set-up, solve and free); ``ns_min``: the minimum [ns];
+        ``ns_passes``: every pass's times (repeats × QPs) [ns];
         ``iterations``, ``exitflag`` (DAQP's: 1 optimal, -1 infeasible, ...); ``x`` (one row
         per QP, in the QP's units, rad/s²); ``lam`` (DAQP's multipliers, one row per QP).
 
@@ -358,6 +359,7 @@ def time_daqp(qps, repeats: int = 11, warm: bool = True, cache=None, opt: str = 
     return {
         "ns": np.median(ns, axis=0),
         "ns_min": ns.min(axis=0),
+        "ns_passes": ns,
         "iterations": iters.astype(int),
         "exitflag": flags.astype(int),
         "x": x,

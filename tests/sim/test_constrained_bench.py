@@ -49,8 +49,10 @@ def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_retur
     assert out["ns"].shape == (2, seq.steps, len(cb.FUNCTIONS))
     used = [cb.FUNCTIONS.index(f) for f in ("stateful", "stateless", "unconstrained", "dynamics", "rnea")]
     if seq.task:
-        used.append(cb.FUNCTIONS.index("nik_preview"))
+        used += [cb.FUNCTIONS.index("nik_preview"), cb.FUNCTIONS.index("task_plan")]
     assert np.all(out["ns"][:, :, used] > 0)
+    if seq.task:  # the task law's plan timed alone is the computation the task step makes after its preview
+        assert np.array_equal(out["task_plan"]["tau"], seq.tau)
     # the stateful step from _init and _set_limits replays the closed loop the binding ran
     assert np.array_equal(out["stateful"]["tau"], seq.tau)
     assert np.array_equal(out["stateful"]["z"], seq.z_after)
@@ -71,7 +73,7 @@ def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_retur
     # z_in makes the stateless law's z+ the stateful step's: the same QP, so the same torque
     np.testing.assert_allclose(out["stateless"]["tau"], seq.tau, rtol=0, atol=1e-9)
     # the counting build: one rnea call for an unconstrained plan (its check is the torque), two for
-    # a plan that solved a joint (up to four: the onset rule plans twice), no coupled phase here
+    # a plan that solved a joint (up to four: a limit's onset plans twice), no coupled phase here
     counted = cb.replay(counting, [seq], passes=1, build=build)
     assert np.array_equal(counted["stateful"]["tau"], seq.tau)
     calls = counted["rnea_calls"]
