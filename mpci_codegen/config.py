@@ -38,7 +38,18 @@ DEFAULT_CONFIG = "ur5.toml"
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 _SCHEMA: dict[str, dict[str, str]] = {
-    "robot": {"name": "robot", "urdf": "urdf", "frame": "frame", "locked_joints": "locked_joints"},
+    "robot": {
+        "name": "robot",
+        "urdf": "urdf",
+        "mjcf": "mjcf",
+        "frame": "frame",
+        "frame_kind": "frame_kind",
+        "locked_joints": "locked_joints",
+        "armature": "joint_armature",
+        "damping": "joint_damping",
+        "friction": "joint_friction",
+        "friction_smoothing": "friction_smoothing",
+    },
     "controller": {
         "dt": "dt",
         "p": "p",
@@ -67,10 +78,19 @@ class ControllerConfig:
     """Everything code generation needs, validated.
 
     Attributes:
-        robot: ``example-robot-data`` name (``"ur5"``), or ``None`` with ``urdf``.
-        urdf: path of a URDF file, or ``None`` with ``robot``.
-        frame: end-effector frame name; ``None`` takes the named robot's default.
-        locked_joints: extra joints fixed at zero position.
+        robot: ``example-robot-data`` name (``"ur5"``), or ``None`` with ``urdf`` or ``mjcf``.
+        urdf: path of a URDF file, or ``None``.
+        mjcf: path of a MuJoCo MJCF file (MuJoCo Menagerie's, say), or ``None``.
+        frame: end-effector frame name (a link, body, site or joint); ``None`` takes the
+            named robot's default.
+        frame_kind: which frame a name means when several different ones carry it
+            (``"body"``, ``"joint"``, ``"fixed"``, ``"site"``), or ``None``.
+        locked_joints: extra joints fixed at zero position (joints that do not move the
+            end-effector frame, a gripper's, are locked without being listed).
+        joint_armature, joint_damping, joint_friction: the known joint terms (``[robot]
+            armature``, ``damping``, ``friction``): one number or n values >= 0 [kg·m²,
+            N·m·s/rad, N·m]; ``None`` keeps the file's (:class:`~mpci_codegen.model.robot.JointTerms`).
+        friction_smoothing: ``v_s`` of the smoothed Coulomb friction ``f tanh(θ̇/v_s)`` [rad/s].
         dt: control period Δt [s].
         p: prediction horizon [steps]; ``m``: control horizon [steps], ``p ≥ m ≥ 1``.
         gamma_theta: Γθ,i, one weight per prediction step (p values, ≥ 0) [1/rad].
@@ -101,8 +121,14 @@ class ControllerConfig:
 
     robot: str | None = "ur5"
     urdf: str | None = None
+    mjcf: str | None = None
     frame: str | None = None
+    frame_kind: str | None = None
     locked_joints: tuple[str, ...] = ()
+    joint_armature: float | tuple[float, ...] | None = None
+    joint_damping: float | tuple[float, ...] | None = None
+    joint_friction: float | tuple[float, ...] | None = None
+    friction_smoothing: float = 0.01
     dt: float = 0.025
     p: int = 5
     m: int = 5
@@ -123,14 +149,37 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         f = _FIELD_NAME
-        if (self.robot is None) == (self.urdf is None):
-            raise ConfigError("robot", "give exactly one of robot.name (a known robot) and robot.urdf (a file)")
-        for attr in ("robot", "urdf", "frame"):
+        if sum(x is not None for x in (self.robot, self.urdf, self.mjcf)) != 1:
+            raise ConfigError(
+                "robot",
+                "give exactly one of robot.name (a known robot), robot.urdf (a URDF file) "
+                "and robot.mjcf (an MJCF file)",
+            )
+        for attr in ("robot", "urdf", "mjcf", "frame", "frame_kind"):
             val = getattr(self, attr)
             if val is not None and (not isinstance(val, str) or not val):
                 raise ConfigError(f[attr], f"must be a non-empty string, got {val!r}")
-        if self.urdf is not None and self.frame is None:
-            raise ConfigError("robot.frame", "a URDF robot needs its end-effector frame name")
+        if (self.urdf is not None or self.mjcf is not None) and self.frame is None:
+            fmt = "URDF" if self.urdf is not None else "MJCF"
+            raise ConfigError("robot.frame", f"a robot from a {fmt} file needs its end-effector frame name")
+        if self.frame_kind is not None and self.frame_kind not in ("body", "joint", "fixed", "site"):
+            raise ConfigError(f["frame_kind"], f'must be "body", "joint", "fixed" or "site", got {self.frame_kind!r}')
+        for attr in ("joint_armature", "joint_damping", "joint_friction"):
+            val = getattr(self, attr)
+            if val is None:
+                continue
+            vals = list(val) if isinstance(val, (list, tuple)) else [val]
+            if not vals or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 for v in vals
+            ):
+                raise ConfigError(f[attr], f"must be a number >= 0 or a list of them, one per joint; got {val!r}")
+            object.__setattr__(
+                self, attr, tuple(float(v) for v in vals) if isinstance(val, (list, tuple)) else float(val)
+            )
+        vs = self.friction_smoothing
+        if isinstance(vs, bool) or not isinstance(vs, (int, float)) or not math.isfinite(vs) or vs <= 0:
+            raise ConfigError(f["friction_smoothing"], f"must be a finite number > 0 [rad/s], got {vs!r}")
+        object.__setattr__(self, "friction_smoothing", float(vs))
         locked = self.locked_joints
         if not isinstance(locked, (list, tuple)) or not all(isinstance(x, str) for x in locked):
             raise ConfigError(f["locked_joints"], f"must be a list of joint names, got {locked!r}")
@@ -174,7 +223,9 @@ class ControllerConfig:
                 f["torque_limit"], f'a float build holds limits up to {big:.3g} N·m; use "none" for no limit'
             )
 
-        prefix = self.prefix or (f"mpci_{self.robot}" if self.robot else f"mpci_{Path(self.urdf or '').stem}")
+        prefix = self.prefix or (
+            f"mpci_{self.robot}" if self.robot else f"mpci_{Path(self.urdf or self.mjcf or '').stem}"
+        )
         if not isinstance(prefix, str) or not _C_IDENT.match(prefix):
             raise ConfigError(
                 f["prefix"], f"must be a C identifier (letters, digits, '_', not starting with a digit), got {prefix!r}"
@@ -260,7 +311,7 @@ class ControllerConfig:
                         f"{table}.{key}", f"unknown key: valid keys of [{table}] are {', '.join(_SCHEMA[table])}"
                     )
                 kwargs[_SCHEMA[table][key]] = val
-        if "urdf" in kwargs and "robot" not in kwargs:
+        if ("urdf" in kwargs or "mjcf" in kwargs) and "robot" not in kwargs:
             kwargs["robot"] = None
         return cls(**kwargs)
 
@@ -332,7 +383,7 @@ def _check_hessian(cfg: ControllerConfig) -> None:
 def load_config(path: str | Path) -> ControllerConfig:
     """Read and validate a TOML configuration file.
 
-    A relative ``robot.urdf`` is taken relative to the file's folder.
+    A relative ``robot.urdf`` or ``robot.mjcf`` is taken relative to the file's folder.
     """
     path = Path(path)
     try:
@@ -343,9 +394,10 @@ def load_config(path: str | Path) -> ControllerConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("", f"{path} is not valid TOML: {exc}") from exc
-    urdf = data.get("robot", {}).get("urdf") if isinstance(data.get("robot"), dict) else None
-    if isinstance(urdf, str) and urdf and not Path(urdf).is_absolute():
-        data["robot"]["urdf"] = str((path.parent / urdf).resolve())
+    for key in ("urdf", "mjcf"):
+        file = data.get("robot", {}).get(key) if isinstance(data.get("robot"), dict) else None
+        if isinstance(file, str) and file and not Path(file).is_absolute():
+            data["robot"][key] = str((path.parent / file).resolve())
     return ControllerConfig.from_dict(data, where=str(path))
 
 

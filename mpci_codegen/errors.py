@@ -13,6 +13,7 @@ __all__ = [
     "RobotModelError",
     "UnknownRobotError",
     "FrameNotFoundError",
+    "AmbiguousFrameError",
     "UnsupportedJointError",
     "CodegenError",
     "CompileError",
@@ -20,6 +21,7 @@ __all__ = [
     "UnreachablePoseError",
     "UnreachablePoseWarning",
     "JointLimitWarning",
+    "PlantDivergedError",
 ]
 
 
@@ -64,6 +66,18 @@ class FrameNotFoundError(RobotModelError):
         super().__init__(f"robot {robot!r} has no frame {frame!r}; its frames are: {', '.join(frames)}")
 
 
+class AmbiguousFrameError(RobotModelError):
+    """A frame name that several different frames of the model carry."""
+
+    def __init__(self, frame: str, robot: str, candidates: list[str], kinds: list[str]):
+        self.frame = frame
+        self.candidates = candidates
+        super().__init__(
+            f"robot {robot!r} has {len(candidates)} different frames named {frame!r}: {'; '.join(candidates)}; "
+            f"say which one with [robot] frame_kind = one of {', '.join(repr(k) for k in kinds)}"
+        )
+
+
 class UnsupportedJointError(RobotModelError):
     """A joint whose type the symbolic dynamics cannot represent."""
 
@@ -72,9 +86,9 @@ class UnsupportedJointError(RobotModelError):
         self.kind = kind
         super().__init__(
             f"joint {joint!r} is of type {kind}, which mpci-codegen does not support: "
-            "only single-axis revolute joints (URDF 'revolute') and prismatic joints "
-            "(URDF 'prismatic') are; a URDF 'continuous' joint can be written as "
-            "'revolute' with limits, and joints can be locked (fixed) before loading"
+            "only single-axis revolute joints (URDF 'revolute' and 'continuous', MJCF 'hinge') and "
+            "prismatic joints (URDF 'prismatic', MJCF 'slide') are; other joints can be locked "
+            "([robot] locked_joints) to fix them"
         )
 
 
@@ -109,3 +123,19 @@ class UnreachablePoseWarning(UserWarning):
 
 class JointLimitWarning(UserWarning):
     """A measured joint position outside the URDF limits (the torque is still computed)."""
+
+
+class PlantDivergedError(MpciError):
+    """The simulated plant's state is no longer meaningful (MuJoCo's warnings, or not finite).
+
+    Attributes:
+        joint: the joint whose state failed first (its name), or ``""`` if none is known.
+        time: simulated time [s] of the failure.
+        cause: what MuJoCo reported (``mjWARN_BADQACC`` ...) or what was not finite.
+
+    """
+
+    def __init__(self, joint: str, time: float, cause: str, hint: str = ""):
+        self.joint, self.time, self.cause = joint, time, cause
+        where = f"at joint {joint!r} " if joint else ""
+        super().__init__(f"the simulation diverged {where}at t = {time:.4f} s: {cause}" + (f"; {hint}" if hint else ""))

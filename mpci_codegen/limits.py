@@ -76,16 +76,18 @@ class Safety:
 def _per_joint(name: str, value, robot, urdf: np.ndarray | None, kind: str, give: str) -> np.ndarray:
     """One limit per joint from a configuration value: ``"none"`` (inf), ``"urdf"``, a number or a list.
 
-    ``urdf`` holds the URDF's ``kind`` limits; ``give`` says what to write instead when one is missing.
+    ``urdf`` holds the robot file's ``kind`` limits (``inf`` where the file states none, as an
+    MJCF's joints have no velocity limit: no limit then); ``give`` says what to write instead
+    when one is not a limit (0, negative, NaN: a URDF's ``velocity="0"``, say).
     """
     n = robot.n
     if value == "none":
         return np.full(n, np.inf)
     if value == "urdf":
-        bad = [robot.joint_names[j] for j in range(n) if not (urdf[j] > 0 and np.isfinite(urdf[j]))]
+        bad = [robot.joint_names[j] for j in range(n) if not urdf[j] > 0]
         if bad:
             raise ConfigError(
-                name, f'the URDF gives no positive {kind} limit for {", ".join(bad)}: give {give} or "none"'
+                name, f'the robot file gives no positive {kind} limit for {", ".join(bad)}: give {give} or "none"'
             )
         return np.array(urdf, dtype=float)
     if isinstance(value, tuple):

@@ -79,7 +79,9 @@ def test_bad_prefix_and_half_step():
 
 
 def test_robot_xor_urdf():
-    assert _err(robot=None) == "robot: give exactly one of robot.name (a known robot) and robot.urdf (a file)"
+    assert _err(robot=None) == (
+        "robot: give exactly one of robot.name (a known robot), robot.urdf (a URDF file) and robot.mjcf (an MJCF file)"
+    )
 
 
 def test_unknown_key_in_file(tmp_path):

@@ -46,6 +46,10 @@ __all__ = ["LIMIT_COLUMNS", "QP", "Plan", "ConstrainedReference", "ConstrainedMP
 
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
+#: DAQP's primal feasibility tolerance in the reference [the rows' units]. Its default, 1e-6,
+#: accepts a row violated by 1e-6 with a lower cost than the feasible optimum; the generated
+#: solver's rows hold to 1e-12 relative, so the reference must not be the looser of the two.
+PRIMAL_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -216,7 +220,7 @@ class ConstrainedReference:
         qp = self.problem(q, dq, qd_preview, z_next, limits)
         if self.solver is None:
             lo, hi = np.clip(qp.lower, -_INF, _INF), np.clip(qp.upper, -_INF, _INF)
-            x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo)
+            x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo, primal_tol=PRIMAL_TOL)
             iterations, dual = int(info["iterations"]), np.array(info["lam"])
         else:
             x, status = self.solver(qp)

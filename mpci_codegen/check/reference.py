@@ -95,18 +95,33 @@ class Reference:
 
     # -- dynamics -----------------------------------------------------------------
     def rnea(self, q, dq, ddq) -> np.ndarray:
-        """``tau = M(q) ddq + h(q, dq)`` [N·m] from Pinocchio's ``rnea``."""
+        """``tau = M(q) ddq + h(q, dq)`` [N·m].
+
+        Pinocchio's ``rnea`` (the armature included) plus the joints' damping and friction
+        (:meth:`~mpci_codegen.model.robot.JointTerms.torque`).
+        """
         n = self.n
         q, dq, ddq = (as_input(k, v, (n,)) for k, v in (("q", q), ("dq", dq), ("ddq", ddq)))
-        return np.array(pin.rnea(self._model, self._data, q, dq, ddq))
+        return self._rnea(q, dq, ddq)
+
+    def _rnea(self, q, dq, ddq) -> np.ndarray:
+        tau = np.array(pin.rnea(self._model, self._data, q, dq, ddq))
+        return tau + self.robot.terms.torque(dq) if self.robot.terms is not None else tau
 
     def dynamics(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
-        """``(M, h)``: Pinocchio's ``crba`` (symmetrised) [kg·m²] and ``nonLinearEffects`` [N·m]."""
+        """``(M, h)``: the mass matrix [kg·m²] and the bias torque [N·m].
+
+        Pinocchio's ``crba`` (symmetrised, the armature included) and ``nonLinearEffects``
+        plus the joints' damping and friction.
+        """
         n = self.n
         q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
         mass = pin.crba(self._model, self._data, q)
         mass = np.triu(mass) + np.triu(mass, 1).T
-        return np.array(mass), np.array(pin.nonLinearEffects(self._model, self._data, q, dq))
+        bias = np.array(pin.nonLinearEffects(self._model, self._data, q, dq))
+        if self.robot.terms is not None:
+            bias = bias + self.robot.terms.torque(dq)
+        return np.array(mass), bias
 
     def fk(self, q) -> np.ndarray:
         """Pose ``T`` (4×4) of the end-effector frame in the base frame."""
@@ -119,7 +134,7 @@ class Reference:
         if self.cfg.half_step:
             h = self.cfg.dt / 2
             q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
-        return np.array(pin.rnea(self._model, self._data, q, dq, w))
+        return self._rnea(q, dq, w)
 
     def _error(self, q, dq, qd_preview):
         theta_d = qd_preview.reshape(-1, order="F")  # Θd(k+1) of (24): columns stacked

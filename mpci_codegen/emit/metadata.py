@@ -60,8 +60,8 @@ def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
 def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:
     if cfg.robot is not None:
         return f"example-robot-data:{ROBOTS[cfg.robot].urdf}"
-    digest = hashlib.sha256(Path(robot.urdf).read_bytes()).hexdigest()
-    return f"{Path(robot.urdf).name} (sha256 {digest})"
+    digest = hashlib.sha256(Path(robot.source).read_bytes()).hexdigest()
+    return f"{Path(robot.source).name} (sha256 {digest})"
 
 
 def metadata(

@@ -30,6 +30,7 @@ from .robot import RobotModel
 __all__ = [
     "SNAP",
     "rnea",
+    "joint_torque",
     "forward_kinematics",
     "body_jacobian",
     "local_jacobian",
@@ -133,8 +134,34 @@ def rnea(robot: RobotModel, q, dq, ddq, trig=None) -> ca.SX:
         trig: optional ``(cos q_i, sin q_i)`` per joint (see :func:`joint_trig`).
 
     Returns:
-        SX column ``tau`` [N·m], gravity included (the model's ``gravity``).
+        SX column ``tau`` [N·m], gravity included (the model's ``gravity``), plus the known
+        joint terms (:class:`~mpci_codegen.model.robot.JointTerms`): ``a_j q̈_j + d_j q̇_j +
+        f_j tanh(q̇_j / v_s)``, each only where its coefficient is non-zero.
     """
+    return ca.vertcat(*_rigid_rnea(robot, q, dq, ddq, trig)) + joint_torque(robot, dq, ddq)
+
+
+def joint_torque(robot: RobotModel, dq, ddq) -> ca.SX:
+    """The joint terms' torque ``a q̈ + d q̇ + f tanh(q̇/v_s)`` (SX column, exact zeros where none) [N·m]."""
+    terms = robot.terms
+    dq, ddq = _elems(dq), _elems(ddq)
+    out = []
+    for j in range(robot.n):
+        t = ca.SX(0)
+        if terms is not None:
+            a, d, f = (float(x) for x in (terms.armature[j], terms.damping[j], terms.friction[j]))
+            if a:
+                t = t + a * ddq[j]
+            if d:
+                t = t + d * dq[j]
+            if f:
+                t = t + f * ca.tanh(dq[j] / terms.smoothing)
+        out.append(t)
+    return ca.vertcat(*out)
+
+
+def _rigid_rnea(robot: RobotModel, q, dq, ddq, trig=None) -> list:
+    """The rigid bodies' part of :func:`rnea`: a list of ``n`` SX scalars."""
     joints = _joints(robot)
     trig = trig or [None] * len(joints)
     q, dq, ddq = _elems(q), _elems(dq), _elems(ddq)
@@ -169,7 +196,7 @@ def rnea(robot: RobotModel, q, dq, ddq, trig=None) -> ca.SX:
             f_parent = v3.mul(R, force)
             wrenches[i - 1][0] = v3.add(wrenches[i - 1][0], f_parent)
             wrenches[i - 1][1] = v3.add(wrenches[i - 1][1], v3.add(v3.mul(R, moment), v3.cross(p, f_parent)))
-    return ca.vertcat(*tau)
+    return tau
 
 
 def joint_trig(robot: RobotModel, q) -> list:

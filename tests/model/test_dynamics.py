@@ -4,13 +4,14 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import MIXED_ARM
+from helpers import MIXED_ARM, ROOT
 
 from mpci_codegen.control.functions import n_operations
 from mpci_codegen.model.dynamics import body_jacobian, dynamics_functions, local_jacobian, rnea
-from mpci_codegen.model.robot import load_robot
+from mpci_codegen.model.robot import load_robot, robots_dir
 
 TOL = 1e-10
+GEN3 = ROOT / "mpci_codegen" / "configs" / "models" / "kinova_gen3" / "gen3.xml"
 
 
 def _states(robot, seed, count=200):
@@ -21,7 +22,7 @@ def _states(robot, seed, count=200):
         yield rng.uniform(lo, hi), rng.uniform(-3, 3, robot.n), rng.uniform(-10, 10, robot.n)
 
 
-@pytest.fixture(scope="module", params=["ur5", "panda", "ur10", "mixed"])
+@pytest.fixture(scope="module", params=["ur5", "panda", "ur10", "mixed", "kinova", "xarm7", "gen3-terms"])
 def robot_fns(request, tmp_path_factory):
     if request.param == "mixed":  # unaligned revolute and prismatic joints
         path = tmp_path_factory.mktemp("urdf") / "mixed.urdf"
@@ -33,6 +34,14 @@ def robot_fns(request, tmp_path_factory):
             "JointModelPrismaticUnaligned",
             "JointModelPX",
         )
+    elif request.param == "kinova":  # three continuous joints
+        robot = load_robot(urdf=robots_dir() / "kinova_description/robots/kinova.urdf", frame="j2s6s200_end_effector")
+        assert len(robot.continuous) == 3
+    elif request.param == "xarm7":  # the URDF's <dynamics damping friction>
+        robot = load_robot(urdf=robots_dir() / "xarm_description/urdf/xarm7.urdf", frame="link_eef")
+        assert robot.terms.source == {"armature": "none", "damping": "urdf", "friction": "urdf"}
+    elif request.param == "gen3-terms":  # an MJCF, with armature, damping and friction from the configuration
+        robot = load_robot(mjcf=GEN3, frame="pinch_site", armature=0.1, damping=200.0, friction=1.5)
     else:
         robot = load_robot(request.param)
     q, ddq = ca.SX.sym("q", robot.n), ca.SX.sym("ddq", robot.n)
@@ -44,8 +53,10 @@ def robot_fns(request, tmp_path_factory):
 def test_rnea_matches_pinocchio(robot_fns):
     robot, fns, _ = robot_fns
     data = robot.model.createData()
-    worst = max(
-        np.abs(np.array(fns["rnea"](q, dq, ddq)).ravel() - pin.rnea(robot.model, data, q, dq, ddq)).max()
+    worst = max(  # Pinocchio's rnea includes the armature; damping and friction are the joint terms'
+        np.abs(
+            np.array(fns["rnea"](q, dq, ddq)).ravel() - pin.rnea(robot.model, data, q, dq, ddq) - robot.terms.torque(dq)
+        ).max()
         for q, dq, ddq in _states(robot, 1)
     )
     assert worst <= TOL
