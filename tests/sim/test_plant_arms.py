@@ -9,10 +9,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from helpers import ROOT
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant, flange_frame
 
 from mpci_codegen.errors import PlantDivergedError
 from mpci_codegen.model.robot import load_robot, robots_dir
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant, flange_frame
 
 GEN3 = ROOT / "mpci_codegen" / "configs" / "models" / "kinova_gen3" / "gen3.xml"
 ARMS = {
