@@ -1,8 +1,10 @@
-"""Command line: ``mpci-codegen codegen`` and ``mpci-codegen verify``.
+"""Command line: ``mpci-codegen codegen``, ``verify`` and ``simulate``.
 
 mpci-codegen codegen [--config FILE] [--out DIR]     emit the C into DIR/<robot>/
 mpci-codegen verify  [--config FILE] [--out DIR] [--samples N] [--results DIR]
 compile it, compare with the reference
+mpci-codegen simulate --config FILE [--scenario joint|J|F] [--plant nominal|mismatch|FILE] ...
+run the generated laws in MuJoCo (:mod:`mpci_codegen.sim.simulate`)
 """
 
 from __future__ import annotations
@@ -55,6 +57,11 @@ def _write_report(path: Path, data: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for a user error)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["simulate"]:  # its own parser (mpci_codegen.sim.simulate)
+        from .sim.simulate import main as simulate_main
+
+        return simulate_main(argv[1:], prog="mpci-codegen simulate")
     parser = argparse.ArgumentParser(prog="mpci-codegen", description="MPC-I controllers compiled to standalone C.")
     sub = parser.add_subparsers(dest="command", required=True)
     commands = (("codegen", "emit the C controller"), ("verify", "compile the C and compare it with the reference"))
@@ -65,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         if name == "verify":
             cmd.add_argument("--samples", type=int, default=200, help="random inputs per function (default 200)")
             cmd.add_argument("--results", help="also write the figures to RESULTS/verify_<robot>.json")
+    sub.add_parser("simulate", help="run a configuration's generated laws in MuJoCo on a scenario (--help)")
     args = parser.parse_args(argv)
     try:
         cfg = _config(args.config)
