@@ -59,7 +59,8 @@ def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
 
 def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:
     if cfg.robot is not None:
-        return f"example-robot-data:{ROBOTS[cfg.robot].urdf}"
+        spec = ROBOTS[cfg.robot]
+        return f"mpci_codegen/configs/models/{spec.urdf}" if spec.mjcf else f"example-robot-data:{spec.urdf}"
     digest = hashlib.sha256(Path(robot.source).read_bytes()).hexdigest()
     return f"{Path(robot.source).name} (sha256 {digest})"
 

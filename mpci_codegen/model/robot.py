@@ -61,18 +61,30 @@ class RobotSpec:
     """Where a named robot lives in ``example-robot-data`` and how to use it.
 
     Attributes:
-        urdf: path of the URDF below the package's ``robots/`` folder.
+        urdf: path of the file below ``example-robot-data``'s ``robots/`` folder (a URDF),
+            or below this package's ``configs/models/`` (an MJCF, with ``mjcf``).
         frame: default end-effector frame.
         locked_joints: joints fixed at zero position (a gripper's fingers, say).
+        mjcf: the file is an MJCF vendored with this package.
 
     """
 
     urdf: str
     frame: str
     locked_joints: tuple[str, ...] = ()
+    mjcf: bool = False
+
+    @property
+    def path(self) -> Path:
+        """The file."""
+        if self.mjcf:
+            return Path(__file__).resolve().parent.parent / "configs" / "models" / self.urdf
+        return robots_dir() / self.urdf
 
 
-#: Robots known by name. The Panda's fingers are locked: the arm has 7 joints.
+#: Robots known by name: example-robot-data's arms, and MuJoCo Menagerie's Kinova Gen3 (vendored,
+#: BSD-3-Clause). The Panda's fingers are locked: the arm has 7 joints; the grippers of z1, kinova
+#: and so101 do not move their end-effector frames and are locked too.
 ROBOTS: dict[str, RobotSpec] = {
     "ur3": RobotSpec("ur_description/urdf/ur3_robot.urdf", "tool0"),
     "ur5": RobotSpec("ur_description/urdf/ur5_robot.urdf", "tool0"),
@@ -82,6 +94,11 @@ ROBOTS: dict[str, RobotSpec] = {
         "panda_hand_tcp",
         ("panda_finger_joint1", "panda_finger_joint2"),
     ),
+    "xarm7": RobotSpec("xarm_description/urdf/xarm7.urdf", "link_eef"),
+    "z1": RobotSpec("z1_description/urdf/z1.urdf", "gripperStator"),
+    "kinova": RobotSpec("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    "so101": RobotSpec("so_arm_description/urdf/so101.urdf", "gripper_frame_link"),
+    "gen3": RobotSpec("kinova_gen3/gen3.xml", "pinch_site", mjcf=True),
 }
 
 #: Pinocchio's unbounded revolute joints (URDF ``continuous``), rebuilt as bounded ones without limits.
@@ -381,7 +398,7 @@ def load_robot(
     """Load a serial arm by name, from a URDF file or from an MJCF file.
 
     Args:
-        robot: a name from :data:`ROBOTS` (``"ur5"``, ``"ur3"``, ``"ur10"``, ``"panda"``).
+        robot: a name from :data:`ROBOTS` (``"ur5"``, ``"panda"``, ``"xarm7"``, ``"gen3"``...).
         urdf, mjcf: a file path instead of a name. Mesh references are not needed.
         frame: end-effector frame name (a link, body, site or joint); defaults to the named
             robot's (``tool0``). Required with a file.
@@ -404,7 +421,7 @@ def load_robot(
         if key not in ROBOTS:
             raise UnknownRobotError(key, sorted(ROBOTS))
         spec = ROBOTS[key]
-        path, fmt = robots_dir() / spec.urdf, "urdf"
+        path, fmt = spec.path, ("mjcf" if spec.mjcf else "urdf")
         frame = frame or spec.frame
         configured = spec.locked_joints + tuple(locked_joints)
         name = key

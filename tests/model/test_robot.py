@@ -27,7 +27,18 @@ TWO_LINK = """<?xml version="1.0"?>
 
 
 @pytest.mark.parametrize(
-    "name, n, frame", [("ur5", 6, "tool0"), ("ur3", 6, "tool0"), ("ur10", 6, "tool0"), ("panda", 7, "panda_hand_tcp")]
+    "name, n, frame",
+    [
+        ("ur5", 6, "tool0"),
+        ("ur3", 6, "tool0"),
+        ("ur10", 6, "tool0"),
+        ("panda", 7, "panda_hand_tcp"),
+        ("xarm7", 7, "link_eef"),
+        ("z1", 6, "gripperStator"),
+        ("kinova", 6, "j2s6s200_end_effector"),
+        ("so101", 5, "gripper_frame_link"),
+        ("gen3", 7, "pinch_site"),
+    ],
 )
 def test_named_robots_load(name, n, frame):
     robot = load_robot(name)
@@ -56,7 +67,7 @@ def test_unknown_robot():
     with pytest.raises(UnknownRobotError) as exc:
         load_robot("ur6")
     assert str(exc.value) == (
-        "unknown robot 'ur6': known robots are panda, ur10, ur3, ur5; or give the path of a URDF file instead"
+        "unknown robot 'ur6': known robots are gen3, kinova, panda, so101, ur10, ur3, ur5, xarm7, z1; or give the path of a URDF file instead"
     )
 
 
