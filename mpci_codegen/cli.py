@@ -1,10 +1,12 @@
-"""Command line: ``mpci-codegen codegen``, ``verify`` and ``simulate``.
+"""Command line: ``mpci-codegen codegen``, ``verify``, ``simulate`` and ``gains``.
 
 mpci-codegen codegen [--config FILE] [--out DIR]     emit the C into DIR/<robot>/
 mpci-codegen verify  [--config FILE] [--out DIR] [--samples N] [--results DIR]
 compile it, compare with the reference
 mpci-codegen simulate --config FILE [--scenario joint|J|F] [--plant nominal|mismatch|FILE] ...
 run the generated laws in MuJoCo (:mod:`mpci_codegen.sim.simulate`)
+mpci-codegen gains   [--config FILE] [--settling-time S | --bandwidth HZ] [--alpha-min A --alpha-max B]
+analyse the configuration's gains of one joint and propose others (docs/gains.md)
 """
 
 from __future__ import annotations
@@ -55,6 +57,28 @@ def _write_report(path: Path, data: dict) -> None:
         raise CodegenError(f"cannot write {path}: {exc.strerror}") from exc
 
 
+def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None:
+    """``mpci-codegen gains``: the analysis of ``cfg``'s gains, the proposed ones and their TOML lines."""
+    from .control.gains import GainSpec, LoopGains, analyse, propose, settling_time
+
+    current = LoopGains.from_config(cfg)
+    want = {"settling_time": args.settling_time} if args.bandwidth is None else {"bandwidth": args.bandwidth}
+    if args.settling_time is None and args.bandwidth is None:
+        want = {"settling_time": settling_time(current)}  # as fast as today's gains
+    spec = GainSpec.for_config(cfg, alpha_min=args.alpha_min, alpha_max=args.alpha_max, margin=args.margin, **want)
+    print(f"{source}: robot {cfg.robot or cfg.urdf}, dt = {cfg.dt:g} s, p = {cfg.p}, m = {cfg.m}")
+    print(f"current gains: gamma_theta {list(cfg.gamma_theta)}, gamma_w {list(cfg.gamma_w)}, k_i {list(cfg.k_i)}")
+    print("\n".join(analyse(current, (spec.alpha_min, spec.alpha_max)).lines()))
+    print(f"asked: {spec.describe()}")
+    proposal = propose(spec)
+    print("proposed gains:")
+    print("\n".join(proposal.analysis.lines()))
+    for note in proposal.notes:
+        print(f"  note: {note}")
+    print("paste into [controller]:")
+    print("\n".join(proposal.toml_lines()))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for a user error)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -73,9 +97,20 @@ def main(argv: list[str] | None = None) -> int:
             cmd.add_argument("--samples", type=int, default=200, help="random inputs per function (default 200)")
             cmd.add_argument("--results", help="also write the figures to RESULTS/verify_<robot>.json")
     sub.add_parser("simulate", help="run a configuration's generated laws in MuJoCo on a scenario (--help)")
+    cmd = sub.add_parser("gains", help="analyse one joint's loop under the gains and propose others (docs/gains.md)")
+    cmd.add_argument("--config", help="TOML configuration (default: the shipped UR5 file)")
+    want = cmd.add_mutually_exclusive_group()
+    want.add_argument("--settling-time", type=float, help="2 %% settling time at alpha = 1 [s] (default: today's)")
+    want.add_argument("--bandwidth", type=float, help="set-point bandwidth at alpha = 1 [Hz], instead")
+    cmd.add_argument("--alpha-min", type=float, default=0.5, help="smallest mass error factor (default 0.5)")
+    cmd.add_argument("--alpha-max", type=float, default=1.5, help="largest mass error factor (default 1.5)")
+    cmd.add_argument("--margin", type=float, default=2.0, help="stable over [alpha_min/M, alpha_max*M] (default 2)")
     args = parser.parse_args(argv)
     try:
         cfg = _config(args.config)
+        if args.command == "gains":
+            _gains(cfg, args, args.config or "the shipped UR5 configuration")
+            return 0
         out = Path(args.out)
         if args.command == "codegen":
             t0 = time.perf_counter()
