@@ -12,7 +12,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test test-fast lint experiments demo firmware-report bench soak docs clean distclean
+.PHONY: all install codegen check test test-fast lint experiments arms demo firmware-report bench soak docs clean distclean
 
 all: codegen
 
@@ -45,6 +45,12 @@ experiments: $(STAMP)
 	$(PY) -m mpci_codegen.sim.experiments --out results
 	$(PY) -m mpci_codegen.sim.constrained_study --out results
 	$(PY) -m mpci_codegen.sim.constrained_experiments --out results
+	@$(MAKE) --no-print-directory docs
+
+## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the joint terms' study
+arms: $(STAMP)
+	$(PY) -m mpci_codegen.sim.arms --out results
+	$(PY) -m mpci_codegen.sim.friction_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md

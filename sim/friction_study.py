@@ -1,0 +1,144 @@
+"""How the laws should meet a joint's known damping and Coulomb friction: the variants, simulated.
+
+``python -m mpci_codegen.sim.friction_study --out results`` runs the ``joint`` scenario of
+:mod:`.simulate` (a quintic +0.3 rad on every joint over 4 s, 8 s simulated) on the xarm7
+(its URDF gives damping of 2–10 N·m·s/rad and friction of 1 N·m on every joint) with MPC and
+MPC-I over the NumPy reference, whose torque is varied:
+
+* ``terms``: which known terms the model and the plant both carry (none, damping, friction,
+  or both as the URDF gives them);
+* ``torque at``: the joint terms evaluated at the half-step velocity ``θ̇ + wΔt/2`` (the
+  generated laws'), at the measured state (``half_step = false``), or, for the friction
+  alone, at the reference's velocity ``(θd(k+1) − θd(k))/Δt`` (a feedforward), or not at all;
+* ``v_s``: the friction's smoothing [rad/s].
+
+It writes ``results/friction_study.json``; :func:`table` renders it in ``docs/arms.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.config import ControllerConfig
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
+
+from .closed_loop import run
+from .plant import MISMATCH, NOMINAL, Plant
+from .simulate import joint_move
+
+__all__ = ["VARIANTS", "FrictionReference", "study", "table", "main"]
+
+ROBOT = "xarm7"
+#: ``(label, terms kept, torque at, v_s)``.
+VARIANTS = (
+    ("none", "none", "half step", 0.01),
+    ("damping", "damping", "half step", 0.01),
+    ("damping", "damping", "measured state", 0.01),
+    ("friction", "friction", "half step", 0.01),
+    ("friction", "friction", "half step", 0.1),
+    ("friction", "friction", "half step", 10.0),
+    ("friction", "friction", "not compensated", 0.1),
+    ("friction", "friction", "reference velocity", 0.1),
+    ("both", "both", "half step", 0.01),
+    ("both", "both", "half step", 0.1),
+    ("both", "both", "not compensated", 0.1),
+    ("both", "both", "reference velocity", 0.01),
+    ("both", "both", "reference velocity", 0.1),
+)
+
+
+class FrictionReference(Reference):
+    """The reference with its friction torque evaluated where ``mode`` says (see the module)."""
+
+    def __init__(self, robot, cfg, mode: str):
+        super().__init__(robot, cfg)
+        self.mode = mode
+
+    def _friction_torque(self, q, dq, w, v_ref):
+        if self.cfg.half_step:
+            h = self.cfg.dt / 2
+            q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
+        terms = self.robot.terms
+        tau = np.array(pin.rnea(self._model, self._data, q, dq, w)) + terms.damping * dq
+        v = {"half step": dq, "measured state": dq, "reference velocity": v_ref}.get(self.mode)
+        return tau if v is None else tau + terms.friction * np.tanh(v / terms.smoothing)
+
+    def joint_mpc(self, q, dq, qd_preview):
+        """MPC's torque, its friction from the preview's first velocity ``(θd(k+2) − θd(k+1))/Δt``."""
+        w = self.K @ self._error(q, dq, qd_preview)
+        return self._friction_torque(q, dq, w, (qd_preview[:, 1] - qd_preview[:, 0]) / self.cfg.dt)
+
+    def joint_mpci(self, q, dq, qd_now, qd_preview, z):
+        """MPC-I's torque and ``z_next``, its friction from ``(θd(k+1) − θd(k))/Δt``."""
+        z_next = z + (qd_now - q) * self.cfg.dt
+        w = self.K @ (self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next))
+        return self._friction_torque(q, dq, w, (qd_preview[:, 0] - qd_now) / self.cfg.dt), z_next
+
+
+def _config(terms: str, mode: str, vs: float) -> ControllerConfig:
+    keep = {"none": dict(joint_damping=0.0, joint_friction=0.0), "damping": dict(joint_friction=0.0)}
+    keep["friction"] = dict(joint_damping=0.0)
+    keep["both"] = {}  # the URDF's damping and friction
+    return ControllerConfig(robot=ROBOT, half_step=mode != "measured state", friction_smoothing=vs, **keep[terms])
+
+
+def study(log=print) -> dict:
+    """Every variant on the nominal and the mismatch plant: final and largest errors [deg]."""
+    out: dict = {"robot": ROBOT, "scenario": "joint", "runs": []}
+    for label, terms, mode, vs in VARIANTS:
+        cfg = _config(terms, mode, vs)
+        robot = robot_for(cfg)
+        ref = FrictionReference(robot, cfg, mode)
+        scenario = joint_move(robot)
+        row = {"label": label, "terms": terms, "torque_at": mode, "v_s": vs}
+        for pname, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
+            for law, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI)):
+                trace = run(cls(ref), Plant(robot, mismatch), scenario, cfg.dt, cfg.p)
+                err = np.degrees(np.array([scenario.at(t) for t in trace.t]) - trace.q)
+                final, largest = float(np.abs(err[-1]).max()), float(np.abs(err).max())
+                row[f"{pname} {law}"] = {"final_deg": final, "max_deg": largest}
+        log(f"{label}, {mode}, v_s {vs}: done")
+        out["runs"].append(row)
+    return out
+
+
+def table(data: dict) -> str:
+    """The study as Markdown: the largest final error over the joints [deg] per variant and plant."""
+    lines = [
+        "| terms | torque at | v_s [rad/s] | nominal: MPC | MPC-I | mismatch: MPC | MPC-I |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in data["runs"]:
+        vs = f"{r['v_s']:g}" if r["terms"] in ("friction", "both") else "—"
+        keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
+        cells = " | ".join(f"{r[k]['final_deg']:.3g}" for k in keys)
+        lines.append(f"| {r['terms']} | {r['torque_at']} | {vs} | {cells} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mpci_codegen.sim.friction_study [--out results]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.friction_study")
+    parser.add_argument("--out", default="results")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    data = study()
+    data["wall_s"] = time.perf_counter() - t0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "friction_study.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    print(table(data))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
