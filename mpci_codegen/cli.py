@@ -59,12 +59,18 @@ def _write_report(path: Path, data: dict) -> None:
 
 def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None:
     """``mpci-codegen gains``: the analysis of ``cfg``'s gains, the proposed ones and their TOML lines."""
-    from .control.gains import GainSpec, LoopGains, analyse, propose, settling_time
+    from .control.gains import GainsError, GainSpec, LoopGains, analyse, propose, settling_time
 
     current = LoopGains.from_config(cfg)
     want = {"settling_time": args.settling_time} if args.bandwidth is None else {"bandwidth": args.bandwidth}
     if args.settling_time is None and args.bandwidth is None:
         want = {"settling_time": settling_time(current)}  # as fast as today's gains
+        if want["settling_time"] == float("inf"):
+            raise GainsError(
+                "settling_time",
+                f"the gains of {source} are unstable at alpha = 1, so there is no settling time to keep: "
+                "give --settling-time S or --bandwidth HZ",
+            )
     spec = GainSpec.for_config(cfg, alpha_min=args.alpha_min, alpha_max=args.alpha_max, margin=args.margin, **want)
     print(f"{source}: robot {cfg.robot or cfg.urdf}, dt = {cfg.dt:g} s, p = {cfg.p}, m = {cfg.m}")
     print(f"current gains: gamma_theta {list(cfg.gamma_theta)}, gamma_w {list(cfg.gamma_w)}, k_i {list(cfg.k_i)}")

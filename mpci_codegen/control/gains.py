@@ -768,7 +768,9 @@ class _Rule:
 
     def meets(self, value: float) -> bool:
         s = self.spec
-        return value <= s.settling_time if s.settling_time is not None else value >= s.bandwidth
+        if s.settling_time is not None:  # settling times are whole periods: compare with a rounding tolerance
+            return value <= s.settling_time * (1 + 1e-9)
+        return value >= s.bandwidth
 
     def largest_beta(self, unit: LoopGains) -> float | None:
         """The largest β up to :data:`BETA_MAX` keeping the loop robust (bisection; α_lo grows with β), or ``None``."""

@@ -381,3 +381,19 @@ def test_command_bad_input_is_a_message(capsys):
     assert err == "mpci-codegen: error: settling_time: must be a finite number > 0 [s], got -2.0\n"
     assert main(["gains", "--settling-time", "0.3"]) == 2
     assert "the fastest such gains settle in" in capsys.readouterr().err
+
+
+def test_command_with_unstable_gains_asks_for_a_spec(tmp_path, capsys):
+    """The paper's weights at a 2 ms period are unstable: the command says so and proposes when asked."""
+    path = tmp_path / "fast.toml"
+    path.write_text('[robot]\nname = "ur5"\n\n[controller]\ndt = 0.002\n')
+    assert G.spectral_radius(G.LoopGains.from_config(default_config().replace(dt=0.002))) > 1
+    assert main(["gains", "--config", str(path)]) == 2
+    assert "unstable at alpha = 1, so there is no settling time to keep" in capsys.readouterr().err
+    assert main(["gains", "--config", str(path), "--settling-time", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert (
+        "UNSTABLE at alpha = 1" in out
+        and "gain margin x" in out
+        and out.rstrip().splitlines()[-1].startswith("k_i = [")
+    )
