@@ -5,7 +5,7 @@ IV-A values)::
 
     [robot]       name = "ur5"  (or urdf = "arm.urdf"),  frame = "tool0"
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step
-    [task]        damping = 1e-4
+    [task]        damping = 1e-4, nullspace_gain, rest_posture  (the latter two: arms with a null space)
     [safety]      torque_limit = "urdf", anti_windup = true, joint_limits = "urdf", pose_tolerance
     [limits]      v_max = "urdf", a_max = "none"   (of the constrained plan)
     [output]      prefix = "mpci_ur5",  laws = [...]
@@ -30,7 +30,17 @@ import numpy as np
 from .errors import ConfigError
 from .laws import LAW_NAMES, QP_LAW_NAMES, QP_LAWS
 
-__all__ = ["ControllerConfig", "load_config", "default_config", "DEFAULT_CONFIG", "LAW_NAMES"]
+__all__ = [
+    "ControllerConfig",
+    "load_config",
+    "default_config",
+    "DEFAULT_CONFIG",
+    "LAW_NAMES",
+    "NULLSPACE_GAIN",
+    "task_rows",
+    "rest_posture",
+    "nullspace_for",
+]
 
 #: The default configuration file shipped with the package (UR5, Section IV-A).
 DEFAULT_CONFIG = "ur5.toml"
@@ -59,7 +69,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "k_i": "k_i",
         "half_step": "half_step",
     },
-    "task": {"damping": "damping"},
+    "task": {"damping": "damping", "nullspace_gain": "nullspace_gain", "rest_posture": "rest_posture"},
     "safety": {
         "torque_limit": "torque_limit",
         "anti_windup": "anti_windup",
@@ -102,6 +112,14 @@ class ControllerConfig:
             of MPC-I_NIK (69), > 0 [same units as J_b's singular values: m and rad mixed].
             Away from singularities it moves a joint step by a relative ``(λ/σ_min)²``;
             at a singularity it bounds the step by ``‖V_b‖/(2λ)``.
+        nullspace_gain: ``k_ns`` of the posture objective of an arm with more joints than its
+            task law has rows (n > 6; 3 < n < 6 for the position-only law, :func:`task_rows`):
+            each step of the chain adds ``s0 = k_ns Δt (q_rest − θd)`` projected on the damped
+            null space of the task, ``k_ns Δt`` per control period, ≥ 0 [1/s]; ``0`` turns it
+            off; ``None`` (unset): :data:`NULLSPACE_GAIN`. Ignored where there is no null space.
+            ``docs/arms.md``.
+        rest_posture: ``q_rest`` of that objective: ``None`` or ``"middle"`` (unset: the middle
+            of each joint's range, 0 for a joint without limits) or n values [rad or m].
         torque_limit: ``"urdf"`` (the effort limits, default), ``"none"``, or n values > 0
             [N·m]: the stateful step clamps ``|τ_j|`` to it (:mod:`mpci_codegen.runtime.safety`).
         anti_windup: freeze the integral of a saturated joint (conditional integration).
@@ -137,6 +155,8 @@ class ControllerConfig:
     k_i: tuple[float, ...] = (0.003,) * 5
     half_step: bool = True
     damping: float = 1e-4
+    nullspace_gain: float | None = None
+    rest_posture: str | tuple[float, ...] | None = None
     torque_limit: str | tuple[float, ...] = "urdf"
     anti_windup: bool = True
     joint_limits: str = "urdf"
@@ -206,6 +226,7 @@ class ControllerConfig:
         if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam) or lam <= 0:
             raise ConfigError(f["damping"], f"must be a finite number > 0, got {lam!r}")
         object.__setattr__(self, "damping", float(lam))
+        self._check_nullspace()
         self._check_safety()
         for attr, words in (("v_max", ("urdf", "none")), ("a_max", ("none",))):
             object.__setattr__(self, attr, _limit(f[attr], getattr(self, attr), words))
@@ -231,6 +252,26 @@ class ControllerConfig:
                 f["prefix"], f"must be a C identifier (letters, digits, '_', not starting with a digit), got {prefix!r}"
             )
         object.__setattr__(self, "prefix", prefix)
+
+    def _check_nullspace(self) -> None:
+        f = _FIELD_NAME
+        k = self.nullspace_gain
+        if k is not None:
+            if isinstance(k, bool) or not isinstance(k, (int, float)) or not math.isfinite(k) or k < 0:
+                raise ConfigError(f["nullspace_gain"], f"must be a finite number >= 0 [1/s] (0: off), got {k!r}")
+            object.__setattr__(self, "nullspace_gain", float(k))
+        rest = self.rest_posture
+        if rest is None or rest == "middle":
+            return
+        if isinstance(rest, (list, tuple)) and rest:
+            for i, v in enumerate(rest):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ConfigError(f["rest_posture"], f"value {i + 1} is {v!r}: positions must be finite numbers")
+            object.__setattr__(self, "rest_posture", tuple(float(v) for v in rest))
+            return
+        raise ConfigError(
+            f["rest_posture"], f'must be "middle" or a list of one position per joint [rad], got {rest!r}'
+        )
 
     def _check_safety(self) -> None:
         f = _FIELD_NAME
@@ -378,6 +419,69 @@ def _check_hessian(cfg: ControllerConfig) -> None:
             f"H = AᵀΓθᵀΓθA + ΓwᵀΓw (eq 26) is singular (eigenvalues {eig[0]:.3g} to {eig[-1]:.3g}): "
             "give every gamma_w a positive weight, or gamma_theta positive weights on the last steps",
         )
+
+
+#: ``[task] nullspace_gain`` when unset [1/s]: the posture error closes by 2.5 % per 25 ms period.
+NULLSPACE_GAIN = 1.0
+#: A joint limit this large or larger, or not finite, is no limit for the rest posture [rad or m].
+_NO_LIMIT = 1e10
+
+
+def task_rows(n: int) -> int:
+    """The rows of the task-space law of an ``n``-joint arm: 6 (the pose) for n ≥ 6, 3 (the position) below.
+
+    Raises:
+        ConfigError: ``n < 3``: no task-space law (not even a position) is built.
+
+    """
+    if n < 3:
+        raise ConfigError(
+            "output.laws",
+            f"the robot has {n} joints: a task-space law needs 6 joints (the pose) or 3 to 5 (the position "
+            'only), and none is built for fewer; remove "nik_preview", "task_nik" and "task_nik_qp"',
+        )
+    return 6 if n >= 6 else 3
+
+
+def rest_posture(cfg: ControllerConfig, robot) -> np.ndarray:
+    """``q_rest`` of ``[task] rest_posture`` for ``robot``: its values, or the middle of each joint's range.
+
+    A joint without limits (infinite, or beyond 1e10) rests at 0. ``robot`` needs ``n``,
+    ``lower``, ``upper`` and ``joint_names``.
+
+    Raises:
+        ConfigError: ``task.rest_posture`` does not have one value per joint.
+
+    """
+    n = robot.n
+    rest = cfg.rest_posture
+    if isinstance(rest, tuple):
+        if len(rest) != n:
+            raise ConfigError(
+                "task.rest_posture",
+                f"has {len(rest)} values, the robot has {n} joints ({', '.join(robot.joint_names)})",
+            )
+        return np.array(rest, dtype=float)
+    lo, hi = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
+    limited = np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo) < _NO_LIMIT) & (np.abs(hi) < _NO_LIMIT)
+    return np.where(limited, (np.where(limited, lo, 0.0) + np.where(limited, hi, 0.0)) / 2, 0.0)
+
+
+def nullspace_for(cfg: ControllerConfig, robot) -> tuple[float, np.ndarray] | None:
+    """``(k_ns Δt, q_rest)`` of the task law's posture objective for ``robot``, or ``None`` if it has none.
+
+    ``None`` when the arm has no joint to spare (``n ≤`` :func:`task_rows`) or the gain is 0.
+
+    Raises:
+        ConfigError: ``task.rest_posture`` does not have one value per joint (checked for any
+            arm), or the arm has fewer than 3 joints (:func:`task_rows`).
+
+    """
+    q_rest = rest_posture(cfg, robot)
+    gain = NULLSPACE_GAIN if cfg.nullspace_gain is None else cfg.nullspace_gain
+    if robot.n <= task_rows(robot.n) or gain == 0.0:
+        return None
+    return gain * cfg.dt, q_rest
 
 
 def load_config(path: str | Path) -> ControllerConfig:

@@ -25,7 +25,7 @@ import functools
 import numpy as np
 import pinocchio as pin
 
-from ..config import ControllerConfig
+from ..config import ControllerConfig, nullspace_for, task_rows
 from ..limits import safety_for
 from ..model.robot import RobotModel
 from ..runtime.inputs import as_input
@@ -183,24 +183,55 @@ class Reference:
         jac = pin.getFrameJacobian(self._model, self._data, self.robot.frame_id, pin.LOCAL)
         return np.vstack([jac[3:], jac[:3]])
 
-    def _dls(self, jac, twist):
+    def position_jacobian(self, q) -> np.ndarray:
+        """The 3×n Jacobian of the end-effector frame's origin in base axes (Pinocchio's LOCAL_WORLD_ALIGNED) [m]."""
+        q = as_input("q", q, (self.n,))
+        pin.computeJointJacobians(self._model, self._data, q)
+        pin.framesForwardKinematics(self._model, self._data, q)
+        return np.array(pin.getFrameJacobian(self._model, self._data, self.robot.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3])
+
+    @functools.cached_property
+    def task_rows(self) -> int:
+        """The rows of the task law: 6 (the pose) for n ≥ 6 joints, 3 (the position only) for 3 to 5."""
+        return task_rows(self.n)
+
+    @functools.cached_property
+    def posture(self) -> tuple[float, np.ndarray] | None:
+        """``(k_ns Δt, q_rest)`` of the null-space posture objective, or ``None`` (no joint to spare)."""
+        return nullspace_for(self.cfg, self.robot)
+
+    def _dls(self, jac, twist, s0=None):
+        """The damped least-squares step ``J†V``; with ``s0``, ``s0 + J†(V − J s0)``."""
+        if s0 is not None:
+            return s0 + self._dls(jac, twist - jac @ s0)
         lam2 = self.cfg.damping**2
         if jac.shape[1] >= jac.shape[0]:
             return jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(jac.shape[0]), twist)
         return np.linalg.solve(jac.T @ jac + lam2 * np.eye(jac.shape[1]), jac.T @ twist)
 
     def nik_preview(self, q, T_preview) -> np.ndarray:
-        """``θd(k+1) … θd(k+p)`` (columns of an ``n × p`` array) of Algorithm 2, eqs (68)-(69)."""
+        """``θd(k+1) … θd(k+p)`` (columns of an ``n × p`` array) of Algorithm 2, eqs (68)-(69).
+
+        For fewer than 6 joints the position-only chain: ``J_p(θ)† (p_d(k+i) − p_d(k+i-1))``,
+        the rotations ignored. With joints to spare (:attr:`posture`), each step is
+        ``s0 + J†(V − J s0)``, ``s0 = k_ns Δt (q_rest − θ)`` (``docs/arms.md``).
+        """
         q = as_input("q", q, (self.n,))
         T_preview = as_input("T_preview", T_preview, (4, 4 * self.p))
         check_poses("T_preview", T_preview, self.safety.pose_tolerance)
+        rows, posture = self.task_rows, self.posture
         pin.framesForwardKinematics(self._model, self._data, q)
         T_prev = pin.SE3(self._data.oMf[self.robot.frame_id])  # T_d(k) = T_h(k)
         theta, columns = q.copy(), []
         for i in range(self.p):
             T_i = pin.SE3(T_preview[:, 4 * i : 4 * i + 4])
-            log = pin.log6(T_prev.inverse() * T_i)  # (68), Pinocchio orders [v; ω]
-            theta = theta + self._dls(self.body_jacobian(theta), np.r_[log.angular, log.linear])  # (69)
+            if rows == 6:
+                log = pin.log6(T_prev.inverse() * T_i)  # (68), Pinocchio orders [v; ω]
+                jac, task = self.body_jacobian(theta), np.r_[log.angular, log.linear]
+            else:  # the position only, in base axes
+                jac, task = self.position_jacobian(theta), T_i.translation - T_prev.translation
+            s0 = None if posture is None else posture[0] * (posture[1] - theta)
+            theta = theta + self._dls(jac, task, s0)  # (69)
             columns.append(theta)
             T_prev = T_i
         return np.column_stack(columns)

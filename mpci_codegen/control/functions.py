@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..config import ControllerConfig
+from ..config import ControllerConfig, nullspace_for
 from ..errors import CodegenError
 from ..laws import LAWS
 from ..model.dynamics import forward_kinematics, joint_trig, rnea
@@ -43,7 +43,8 @@ def _dynamics(robot, cfg, gains, x):
 
 def _nik_preview(robot, cfg, gains, x):
     q = x["q"]
-    return [ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, joint_trig(robot, q)))]
+    posture = nullspace_for(cfg, robot)
+    return [ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, joint_trig(robot, q), posture))]
 
 
 def _joint_mpc(robot, cfg, gains, x):
@@ -57,7 +58,7 @@ def _joint_mpci(robot, cfg, gains, x):
 def _task_nik(robot, cfg, gains, x):
     q = x["q"]
     trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
-    preview = ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, trig))
+    preview = ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, trig, nullspace_for(cfg, robot)))
     tau, z_next = mpci(robot, cfg, gains, q, x["dq"], x["qd_prev"], preview, x["z"], trig)  # θd(k): last θd(k+1)
     return [tau, z_next, preview[:, 0]]
 

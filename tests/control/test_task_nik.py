@@ -190,3 +190,191 @@ def test_other_joint_counts(robot, tmp_path, monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert over_tolerance(compare(lib, ref, laws, samples=30, seed=0)) == {}
+
+
+# -- redundant (n > 6) and short (n < 6) arms: docs/arms.md ------------------------------------------
+
+ARMS = {
+    "xarm7": dict(urdf="xarm_description/urdf/xarm7.urdf", frame="link_eef", locked_joints=()),
+    "so101": dict(urdf="so_arm_description/urdf/so101.urdf", frame="gripper_frame_link", locked_joints=("gripper",)),
+}
+
+
+def _arm(name, **changes):
+    from mpci_codegen.model.robot import robots_dir
+
+    spec = ARMS[name]
+    cfg = default_config().replace(
+        robot=None,
+        urdf=str(robots_dir() / spec["urdf"]),
+        frame=spec["frame"],
+        locked_joints=spec["locked_joints"],
+        prefix=f"mpci_{name}",
+        laws=["fk", "nik_preview", "task_nik"],
+        **changes,
+    )
+    return cfg, robot_for(cfg)
+
+
+@pytest.fixture(scope="module", params=sorted(ARMS))
+def arm(request):
+    """``(name, cfg, robot, reference, CasADi functions)`` of xarm7 (n = 7) and so101 (n = 5)."""
+    from mpci_codegen.control.functions import build_functions
+
+    cfg, robot = _arm(request.param)
+    return request.param, cfg, robot, Reference(robot, cfg), build_functions(robot, cfg)
+
+
+def _task_inputs(ref, seed, count):
+    from mpci_codegen.check.verify import sample
+
+    rng = np.random.default_rng(seed)
+    return [sample("task_nik", ref, rng) for _ in range(count)]
+
+
+def test_symbolic_chain_matches_the_reference_on_redundant_and_short_arms(arm):
+    """The SX chain (what the C is generated from) against the NumPy reference, verify's task inputs."""
+    name, cfg, robot, ref, fns = arm
+    assert robot.n == {"xarm7": 7, "so101": 5}[name]
+    assert ref.task_rows == (6 if name == "xarm7" else 3) and ref.posture is not None
+    worst = np.zeros(3)
+    for q, dq, T_preview, qd_prev, z in _task_inputs(ref, 7, 60):
+        got = np.array(fns["nik_preview"](q, T_preview))
+        want = ref.nik_preview(q, T_preview)
+        worst[0] = max(worst[0], np.abs(got - want).max())
+        tau, z_next, qd_next = (np.array(x).ravel() for x in fns["task_nik"](q, dq, T_preview, qd_prev, z))
+        tau_r, z_r, qd_r = ref.task_nik(q, dq, T_preview, qd_prev, z)
+        worst[1] = max(worst[1], np.abs(tau - tau_r).max())
+        worst[2] = max(worst[2], np.abs(qd_next - qd_r).max())
+    assert worst[0] <= 1e-10 and worst[2] <= 1e-10  # [rad]; measured below 2e-13
+    assert worst[1] <= 1e-8  # [N·m]
+
+
+def test_null_space_step_leaves_the_task_step(arm):
+    """``s0 + J†(V − J s0)`` differs from ``J†V`` only in the task's null space, and not at all for s0 = 0.
+
+    At ``θ = q_rest`` the posture's ``s0`` is 0: the first step is the task step bit for bit (C and
+    reference). Away from it, the two first steps differ (by ~k_ns Δt |q_rest − θ|) while the task
+    Jacobian maps their difference to ~0 (the damping's λ²/σ² residue).
+    """
+    name, cfg, robot, ref, fns = arm
+    from mpci_codegen.config import rest_posture
+    from mpci_codegen.control.functions import build_functions
+
+    off = build_functions(robot, cfg.replace(nullspace_gain=0.0))
+    ref_off = Reference(robot, cfg.replace(nullspace_gain=0.0))
+    assert ref_off.posture is None
+    rest = rest_posture(cfg, robot)
+    rng = np.random.default_rng(3)
+    step = rng.normal(scale=2e-3, size=robot.n)
+    T_preview = path_preview(ref, rest, step, cfg.p)
+    with_s0 = np.array(fns["nik_preview"](rest, T_preview))[:, 0]
+    without = np.array(off["nik_preview"](rest, T_preview))[:, 0]
+    assert np.array_equal(with_s0, without)
+    assert np.array_equal(ref.nik_preview(rest, T_preview)[:, 0], ref_off.nik_preview(rest, T_preview)[:, 0])
+    jac = ref.body_jacobian if ref.task_rows == 6 else ref.position_jacobian
+    for q, _, T_preview, _, _ in _task_inputs(ref, 11, 20):
+        a = ref.nik_preview(q, T_preview)[:, 0] - q
+        b = ref_off.nik_preview(q, T_preview)[:, 0] - q
+        s0 = ref.posture[0] * (ref.posture[1] - q)
+        assert np.linalg.norm(a - b) >= 1e-3 * np.linalg.norm(s0)  # the posture moves the step
+        assert np.linalg.norm(jac(q) @ (a - b)) <= 1e-6 * np.linalg.norm(s0)  # … in the null space only
+        c = np.array(fns["nik_preview"](q, T_preview))[:, 0] - q
+        assert np.abs(c - a).max() <= 1e-12
+
+
+def test_position_only_chain_ignores_the_rotation_and_follows_the_position():
+    """so101 (5 joints): the desired rotations do not enter the chain; fk(θd(k+1)) is at p_d(k+1)."""
+    import pinocchio as pin
+
+    from mpci_codegen.control.functions import build_functions
+
+    cfg, robot = _arm("so101")
+    ref, fns = Reference(robot, cfg), build_functions(robot, cfg)
+    plain = Reference(robot, cfg.replace(nullspace_gain=0.0))  # the task step alone, for its order
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for q, _, T_preview, _, _ in _task_inputs(ref, 5, 20):
+        spun = T_preview.copy()
+        for i in range(cfg.p):
+            R = pin.exp3(rng.normal(size=3))
+            spun[:3, 4 * i : 4 * i + 3] = R @ spun[:3, 4 * i : 4 * i + 3]
+        for f in (lambda q, T: np.array(fns["nik_preview"](q, T)), ref.nik_preview):
+            assert np.abs(f(q, spun) - f(q, T_preview)).max() <= 1e-13
+        theta1 = plain.nik_preview(q, T_preview)[:, 0]
+        first = np.linalg.norm(T_preview[:3, 3] - ref.fk(q)[:3, 3])
+        worst = max(worst, np.linalg.norm(ref.fk(theta1)[:3, 3] - T_preview[:3, 3]) / first**2)
+    assert worst <= 20.0  # [1/m]: a first-order step, its error second order in the step; measured 7.0
+
+
+def test_ur5_law_ignores_the_null_space_keys(cfg, ur5, ref):
+    """n = 6 has no null space: [task] nullspace_gain and rest_posture leave the UR5's chain as it is."""
+    from mpci_codegen.config import nullspace_for
+    from mpci_codegen.control.functions import build_functions, n_operations
+
+    assert nullspace_for(cfg, ur5) is None and ref.task_rows == 6
+    changed = cfg.replace(nullspace_gain=5.0, rest_posture=(0.1,) * 6, laws=["nik_preview", "task_nik"])
+    assert nullspace_for(changed, ur5) is None
+    a, b = build_functions(ur5, cfg.replace(laws=["nik_preview", "task_nik"])), build_functions(ur5, changed)
+    for law in ("nik_preview", "task_nik"):
+        assert n_operations(a[law]) == n_operations(b[law])
+        assert a[law].serialize() == b[law].serialize()
+    q = np.array([0.3, -1.2, 1.4, -0.4, 1.2, 0.2])
+    T_preview = path_preview(ref, q, np.full(6, 1e-3), 5)
+    assert np.array_equal(Reference(ur5, changed).nik_preview(q, T_preview), ref.nik_preview(q, T_preview))
+
+
+def test_null_space_keys_are_checked(tmp_path):
+    from mpci_codegen.config import ControllerConfig, nullspace_for
+    from mpci_codegen.errors import ConfigError
+
+    for table, msg in (
+        ({"nullspace_gain": -1}, "task.nullspace_gain: must be a finite number >= 0 [1/s] (0: off), got -1"),
+        ({"nullspace_gain": "fast"}, "task.nullspace_gain: must be a finite number >= 0 [1/s] (0: off), got 'fast'"),
+        (
+            {"rest_posture": "zero"},
+            'task.rest_posture: must be "middle" or a list of one position per joint [rad], got',
+        ),
+        ({"rest_posture": [0.0, float("nan")]}, "task.rest_posture: value 2 is nan: positions must be finite numbers"),
+    ):
+        with pytest.raises(ConfigError) as err:
+            ControllerConfig.from_dict({"task": table})
+        assert str(err.value).startswith(msg)
+    cfg, robot = _arm("xarm7", rest_posture=(0.0,) * 6)
+    with pytest.raises(ConfigError, match=r"task.rest_posture: has 6 values, the robot has 7 joints \(joint1, "):
+        nullspace_for(cfg, robot)
+    cfg = ControllerConfig.from_dict({"task": {"nullspace_gain": 2, "rest_posture": "middle"}})
+    assert cfg.nullspace_gain == 2.0 and ControllerConfig.from_dict(cfg.to_dict()) == cfg
+    assert "nullspace_gain" not in default_config().to_dict()["task"]  # unset: the UR5's metadata is as before
+
+
+TWO_LINK = """<?xml version="1.0"?>
+<robot name="two">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.3 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <joint name="jt" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+
+
+def test_fewer_than_three_joints_get_no_task_law(tmp_path):
+    """A 2-joint arm: the task laws are refused at generation (the project's ConfigError), the joint laws are not."""
+    from mpci_codegen.errors import ConfigError
+
+    (tmp_path / "two.urdf").write_text(TWO_LINK)
+    base = default_config().replace(robot=None, urdf=str(tmp_path / "two.urdf"), frame="tip", prefix="")
+    with pytest.raises(ConfigError) as err:
+        emit(base.replace(laws=["fk", "task_nik"]), tmp_path / "out")
+    assert str(err.value) == (
+        "output.laws: the robot has 2 joints: a task-space law needs 6 joints (the pose) or 3 to 5 (the position "
+        'only), and none is built for fewer; remove "nik_preview", "task_nik" and "task_nik_qp"'
+    )
+    with pytest.raises(ConfigError):
+        Reference(robot_for(base), base).nik_preview(np.zeros(2), np.hstack([np.eye(4)] * 5))
+    assert emit(base.replace(laws=["fk", "joint_mpci"]), tmp_path / "out").folder.is_dir()
