@@ -7,11 +7,11 @@ left out of model and plant alike here (``[robot] friction = 0``), see docs/arms
 
 import numpy as np
 import pytest
+from mpci_codegen.sim.task_line import default_direction, line_scenario, run_line
 
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config, rest_posture
 from mpci_codegen.model.robot import robot_for, robots_dir
-from mpci_codegen.sim.task_line import default_direction, line_scenario, run_line
 
 pytestmark = pytest.mark.slow
 
