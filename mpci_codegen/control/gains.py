@@ -840,14 +840,15 @@ class _Rule:
         if s.settling_time is not None:
             return InfeasibleGainsError(
                 "settling_time",
-                f"{s.settling_time:g} s is out of reach {where}: the fastest such gains settle in "
+                f"{s.settling_time:g} s is out of reach {where}: the fastest gains of this rule settle in "
                 f"{self.fastest[0]:.3g} s; ask for at least that, a narrower alpha range, a smaller margin or a "
                 "shorter period",
             )
         return InfeasibleGainsError(
             "bandwidth",
-            f"{s.bandwidth:g} Hz is out of reach {where}: the widest such gains reach {self.fastest[0]:.3g} Hz; "
-            "ask for at most that, a narrower alpha range, a smaller margin or a shorter period",
+            f"{s.bandwidth:g} Hz is out of reach {where}: the widest-band gains of this rule reach "
+            f"{self.fastest[0]:.3g} Hz; ask for at most that, a narrower alpha range, a smaller margin or a "
+            "shorter period",
         )
 
 

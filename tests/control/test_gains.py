@@ -342,7 +342,7 @@ def test_infeasible_settling_says_what_is_reachable():
         G.propose(spec)
     msg = str(err.value)
     assert err.value.field == "settling_time" and "0.3 s is out of reach" in msg
-    reachable = float(msg.split("the fastest such gains settle in ")[1].split(" s")[0])
+    reachable = float(msg.split("the fastest gains of this rule settle in ")[1].split(" s")[0])
     assert reachable > 0.3
     prop = G.propose(G.GainSpec(dt=DT, p=5, m=5, settling_time=reachable * 1.05))  # what it says is reachable is
     assert prop.analysis.settling_time <= reachable * 1.05
@@ -351,7 +351,7 @@ def test_infeasible_settling_says_what_is_reachable():
 def test_infeasible_range_and_bandwidth():
     with pytest.raises(G.InfeasibleGainsError, match="out of reach") as err:
         G.propose(G.GainSpec(dt=DT, p=5, m=5, bandwidth=15.0))
-    assert err.value.field == "bandwidth" and "the widest such gains reach" in str(err.value)
+    assert err.value.field == "bandwidth" and "the widest-band gains of this rule reach" in str(err.value)
     with pytest.raises(G.InfeasibleGainsError) as err:
         G.propose(G.GainSpec(dt=DT, p=5, m=5, settling_time=1.0, alpha_min=0.01, alpha_max=100.0, margin=3))
     assert err.value.field in ("settling_time", "alpha_max")
@@ -380,7 +380,7 @@ def test_command_bad_input_is_a_message(capsys):
     err = capsys.readouterr().err
     assert err == "mpci-codegen: error: settling_time: must be a finite number > 0 [s], got -2.0\n"
     assert main(["gains", "--settling-time", "0.3"]) == 2
-    assert "the fastest such gains settle in" in capsys.readouterr().err
+    assert "the fastest gains of this rule settle in" in capsys.readouterr().err
 
 
 def test_command_with_unstable_gains_asks_for_a_spec(tmp_path, capsys):
