@@ -19,7 +19,6 @@ from pathlib import Path
 from .config import ControllerConfig, default_config, load_config
 from .emit.generate import emit
 from .errors import CodegenError, MpciError
-from .model.robot import robot_for
 
 __all__ = ["main", "verify"]
 
@@ -34,17 +33,10 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
     The constrained laws are compared on states with each kind of limit active; the relaxed
     instances among them are counted in ``verify.relaxed`` (law → count).
     """
-    from .check.reference import Reference
-    from .check.verify import compare, compare_constrained
-    from .runtime.library import GeneratedLibrary
+    from .check.verify import verify_folder
 
-    lib = GeneratedLibrary(out / cfg.name)
-    ref = Reference(robot_for(cfg), cfg)
-    worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed)
-    qp_laws = list(lib.metadata.get("constrained", {}).get("laws", {}))
-    constrained, relaxed = compare_constrained(lib, ref, qp_laws, samples=samples, seed=seed)
-    verify.relaxed = relaxed
-    return {**worst, **constrained}
+    worst, verify.relaxed = verify_folder(cfg, out, samples, seed)
+    return worst
 
 
 def _write_report(path: Path, data: dict) -> None:

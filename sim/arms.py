@@ -54,8 +54,7 @@ def _final(result, law) -> float:
 
 def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     """Everything the table says of one arm (see the module docstring)."""
-    from mpci_codegen.check.verify import tolerances
-    from mpci_codegen.cli import verify
+    from mpci_codegen.check.verify import tolerances, verify_folder
     from mpci_codegen.emit.generate import emit
 
     t0 = time.perf_counter()
@@ -71,7 +70,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     }
     try:
         emit(cfg, generated)
-        worst = verify(cfg, generated, samples=samples)
+        worst, _ = verify_folder(cfg, generated, samples=samples)
         bounds = tolerances(cfg.precision)
         pairs = [(err, bounds[law][o]) for law, outs in worst.items() for o, err in outs.items()]
         ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound in pairs)

@@ -211,3 +211,24 @@ def markdown(reports: list[dict]) -> str:
                 lines.append(f"| `{law}` | `{out}` | " + " | ".join(cells) + " |")
     samples = {r["samples"] for r in reports}
     return "\n".join(lines) + f"\n\nMax over {', '.join(map(str, sorted(samples)))} random inputs per law.\n"
+
+
+def verify_folder(cfg, out, samples: int = 200, seed: int = 0) -> tuple[dict[str, dict[str, float]], dict]:
+    """Compile ``out/<cfg.name>`` and compare every emitted function with the reference.
+
+    The constrained laws are compared on states with each kind of limit active
+    (:func:`compare_constrained`). Returns ``({law: {output: max |C − reference|}},
+    {constrained law: relaxed instances})``.
+    """
+    from pathlib import Path
+
+    from ..model.robot import robot_for
+    from ..runtime.library import GeneratedLibrary
+    from .reference import Reference
+
+    lib = GeneratedLibrary(Path(out) / cfg.name)
+    ref = Reference(robot_for(cfg), cfg)
+    worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed)
+    qp_laws = list(lib.metadata.get("constrained", {}).get("laws", {}))
+    constrained, relaxed = compare_constrained(lib, ref, qp_laws, samples=samples, seed=seed)
+    return {**worst, **constrained}, relaxed
