@@ -40,7 +40,7 @@ from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
-from . import constrained_bench, constrained_experiments, constrained_study, experiments, soak
+from . import arms, constrained_bench, constrained_experiments, constrained_study, experiments, friction_study, soak
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -157,6 +157,8 @@ TABLES: tuple[Table, ...] = (
         "results/constrained_experiments.json",
     ),
     Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
+    Table("docs/arms.md", "arms.table", arms.table, "results/arms.json"),
+    Table("docs/arms.md", "friction.study", friction_study.table, "results/friction_study.json"),
     Table(
         "README.md",
         "constrained.summary",
