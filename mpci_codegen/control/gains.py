@@ -33,7 +33,8 @@ slowest pole.
 only on ``Gw/Gθ``). It writes the integral gain as ``κ = β σ₀ σ₁``: for the continuous-time
 loop ``s³ + α(σ₁s² + σ₀s + κ)``, Routh's condition is ``α > κ/(σ₀σ₁) = β``, so ``β`` is the
 smallest tolerable ``α``. It then searches ``Gw`` from soft to stiff and takes the softest
-whose loop, with the largest ``β`` that keeps ``α_lo`` below ``α_min / margin``, is stable
+whose loop, with the largest ``β`` (at most :data:`BETA_MAX` = 0.25) that keeps ``α_lo``
+below ``α_min / margin``, is stable
 up to ``α_max · margin`` and settles within the settling time (or reaches the bandwidth)
 at ``α = 1``. See ``docs/gains.md`` for the alternatives tried.
 
@@ -544,7 +545,10 @@ class Analysis:
             if self.delay_alpha_range
             else "unstable"
         )
-        at = ", ".join(f"{ts:.3g} s at {a:g}" for a, ts in zip(self.alpha_checked, self.settling_at, strict=True))
+        at = ", ".join(
+            f"{ts:.3g} s at {a:g}" if math.isfinite(ts) else f"unstable at {a:g}"
+            for a, ts in zip(self.alpha_checked, self.settling_at, strict=True)
+        )
         out += [
             f"  stable for alpha in [{_num(lo)}, {_num(hi)}]: gain margin x{_num(up)} up, /{_num(down)} down; "
             f"one period of delay: {delay}",

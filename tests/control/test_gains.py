@@ -212,6 +212,8 @@ def test_paper_gains_analysis(paper):
     assert lo > paper.beta  # the sampled loop needs more than Routh's continuous-time bound
     text = "\n".join(a.lines())
     assert f"[{lo:.3g}, {hi:.3g}]" in text and f"{a.settling_time:.3g} s" in text
+    wide = "\n".join(G.analyse(paper, (0.01, 100.0)).lines())
+    assert "unstable at 0.01, unstable at 100" in wide  # outside [α_lo, α_hi]
 
 
 def test_bandwidth_is_the_minus_3_db_point(paper):
