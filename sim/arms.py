@@ -8,7 +8,9 @@
 2. joint-space MPC and MPC-I on the nominal and the mismatch plant along the ``joint``
    scenario of :mod:`.simulate` (a quintic +0.3 rad on every joint over 4 s, 8 s simulated):
    the largest final error over the joints, and whether the simulation diverged;
-3. where :mod:`.task_line` is present, the 10 cm task-space line with MPC-I_NIK.
+3. the 10 cm task-space line of :mod:`.task_line` with MPC-I_NIK (position-only below 6
+   joints), on both plants: the largest and final position error, and the joint drift (the
+   self-motion accumulated in the null space of the task) on the arms with joints to spare.
 
 It writes ``results/arms.json``; :func:`table` renders it in ``docs/arms.md``.
 """
@@ -30,22 +32,85 @@ from mpci_codegen.laws import LAW_NAMES, QP_LAW_NAMES
 from mpci_codegen.model.robot import robot_for
 
 from .experiments import in_order
+from .plant import MISMATCH, NOMINAL, Plant
 from .simulate import simulate
 
-__all__ = ["ARMS", "UR_FAMILY", "GAINS", "arm_config", "run_arm", "run_all", "table", "main"]
+__all__ = [
+    "ARMS",
+    "UR_FAMILY",
+    "PAPER_GAINS",
+    "GAINS",
+    "alpha_range",
+    "rule_gains",
+    "arm_config",
+    "run_arm",
+    "run_all",
+    "table",
+    "line_table",
+    "main",
+]
 
 ARMS = ("ur3", "ur5", "ur10", "panda", "xarm7", "z1", "kinova", "so101", "gen3")
 UR_FAMILY = ("ur3", "ur5", "ur10")
-#: Gains other than the paper's, per arm (``[controller]`` values), where the paper's do not suit.
+#: The arms that keep the paper's gains (its own arm); the others get :func:`rule_gains`.
+PAPER_GAINS = ("ur5",)
+#: The settling times asked of the gains rule, fastest first [s]: the first it reaches is taken.
+SETTLING_TIMES = (0.55, 0.6, 0.65, 0.7, 0.8, 1.0, 1.25, 1.525)
+#: Gains given by hand, per arm (``[controller]`` values), over the rule's.
 GAINS: dict[str, dict] = {}
 #: The targets of the table, on arms with at least 6 joints: MPC-I's final error [deg] and its ratio to MPC's.
 TARGET_MPCI_DEG, TARGET_RATIO = 0.05, 10.0
 
 
-def arm_config(name: str) -> ControllerConfig:
-    """The configuration of arm ``name``: the paper's controller (or :data:`GAINS`), every law that applies."""
+def alpha_range(robot, mismatch=MISMATCH) -> tuple[float, float]:
+    """The mass error factors ``α = M_jj(model) / M_jj(plant)`` of ``mismatch`` along the joint move.
+
+    Taken at the start, the middle and the end of the ``joint`` scenario; the range is widened
+    to contain 1 (the rule's requirement).
+    """
+    import mujoco
+    import pinocchio as pin
+
+    from .simulate import joint_move
+
+    scenario, plant, data = joint_move(robot), Plant(robot, mismatch), robot.model.createData()
+    ratios = []
+    for t in (0.0, scenario.duration / 2, scenario.duration):
+        q = scenario.at(t)
+        plant.reset(q)
+        true = np.zeros((robot.n, robot.n))
+        mujoco.mj_fullM(plant.model, plant.data, true)
+        ratios.append(np.diag(pin.crba(robot.model, data, q)) / np.diag(true))
+    ratios = np.concatenate(ratios)
+    return float(min(ratios.min(), 1.0)), float(max(ratios.max(), 1.0))
+
+
+def rule_gains(cfg: ControllerConfig, robot) -> dict:
+    """The gains rule's weights for an arm (:mod:`mpci_codegen.control.gains`), and what was asked.
+
+    The α range is the standard mismatch's (:func:`alpha_range`), margin 2; the settling time
+    the fastest of :data:`SETTLING_TIMES` the rule reaches for it. The paper's 1.525 s leaves
+    the joints whose α is far below 1 poorly damped (see ``docs/arms.md``).
+    """
+    from mpci_codegen.control.gains import GainSpec, InfeasibleGainsError, propose
+
+    lo, hi = alpha_range(robot)
+    for ts in SETTLING_TIMES:
+        try:
+            prop = propose(GainSpec.for_config(cfg, settling_time=ts, alpha_min=lo, alpha_max=hi))
+        except InfeasibleGainsError:
+            continue
+        weights = {"gamma_theta": prop.gamma_theta, "gamma_w": prop.gamma_w, "k_i": prop.k_i}
+        return {"weights": weights, "settling_time": ts, "alpha": [lo, hi]}
+    raise InfeasibleGainsError(
+        "settling_time", f"no settling time of {SETTLING_TIMES} is reached for alpha in [{lo:.3g}, {hi:.3g}]"
+    )
+
+
+def arm_config(name: str, gains: dict | None = None) -> ControllerConfig:
+    """The configuration of arm ``name``: every law that applies, with ``gains`` (``[controller]`` values)."""
     laws = tuple(law for law in LAW_NAMES + QP_LAW_NAMES if law != "task_ik" or name in UR_FAMILY)
-    return ControllerConfig(robot=name, laws=laws, prefix=f"mpci_{name}", **GAINS.get(name, {}))
+    return ControllerConfig(robot=name, laws=laws, prefix=f"mpci_{name}", **(gains or {}))
 
 
 def _final(result, law) -> float:
@@ -60,25 +125,33 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     t0 = time.perf_counter()
     cfg = arm_config(name)
     robot = robot_for(cfg)
+    chosen = None
+    if name in GAINS:
+        cfg, source = arm_config(name, GAINS[name]), "by hand"
+    elif name not in PAPER_GAINS:
+        chosen = rule_gains(cfg, robot)
+        cfg, source = arm_config(name, chosen["weights"]), "rule"
+    else:
+        source = "paper"
     out: dict = {
         "n": robot.n,
         "source": robot.source_format,
         "locked": sorted(robot.locked),
         "continuous": list(robot.continuous),
         "terms": {k: v for k, v in robot.terms.source.items() if v != "none"},
-        "gains": "table" if name in GAINS else "paper",
+        "gains": source,
+        "controller": {"gamma_theta": list(cfg.gamma_theta), "gamma_w": list(cfg.gamma_w), "k_i": list(cfg.k_i)},
     }
+    if chosen is not None:
+        out["rule"] = {"settling_time": chosen["settling_time"], "alpha": chosen["alpha"]}
     try:
         emit(cfg, generated)
         worst, _ = verify_folder(cfg, generated, samples=samples)
         bounds = tolerances(cfg.precision)
-        pairs = [(err, bounds[law][o]) for law, outs in worst.items() for o, err in outs.items()]
-        ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound in pairs)
-        out["verify"] = {
-            "passed": bool(all(e <= b for e, b in pairs)),
-            "worst_over_bound": float(ratio),
-            "laws": len(worst),
-        }
+        pairs = [(err, bounds[law][o], f"{law}.{o}") for law, outs in worst.items() for o, err in outs.items()]
+        ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound, _ in pairs)
+        failed = [name for err, bound, name in pairs if err > bound]
+        out["verify"] = {"passed": not failed, "failed": failed, "worst_over_bound": float(ratio), "laws": len(worst)}
     except MpciError as exc:
         out["verify"] = {"passed": False, "error": str(exc)}
         log(f"{name}: {exc}")
@@ -91,6 +164,26 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
             out["joint"][plant]["notes"] = [n for n in res.notes if n.startswith("integrator")]
         except PlantDivergedError as exc:
             out["joint"][plant] = {"diverged": str(exc)}
+    out["line"] = {}
+    if "task_nik" in cfg.laws:
+        from mpci_codegen.runtime.library import GeneratedLibrary
+
+        from .task_line import run_line
+
+        lib = GeneratedLibrary(generated / cfg.name)
+        for plant, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
+            try:
+                res = run_line(robot, cfg, lib, Plant(robot, mismatch))
+                out["line"][plant] = {
+                    "max_mm": res.max_position_error * 1e3,
+                    "final_mm": res.final_position_error * 1e3,
+                    "drift_rad": res.drift,
+                    "sigma_min": res.sigma_min,
+                }
+            except PlantDivergedError as exc:
+                out["line"][plant] = {"diverged": str(exc)}
+            except MpciError as exc:
+                out["line"][plant] = {"error": str(exc)}
     out["wall_s"] = time.perf_counter() - t0
     log(f"{name}: {out['wall_s']:.1f} s")
     return out
@@ -114,16 +207,40 @@ def _cell(x) -> str:
     return "—" if x is None else f"{x:.3g}"
 
 
+def line_table(data: dict) -> str:
+    """The task-space line per arm and plant: largest and final position error [mm], drift [rad]."""
+    lines = [
+        "| arm | n | law | nominal: largest | final | drift | mismatch: largest | final | drift |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in in_order(data["arms"], ARMS):
+        a = data["arms"][name]
+        cells = []
+        for plant in ("nominal", "mismatch"):
+            r = a.get("line", {}).get(plant)
+            if r is None:
+                cells += ["—"] * 3
+            elif "max_mm" not in r:
+                cells += ["diverged" if "diverged" in r else "error", "", ""]
+            else:
+                drift = _cell(r["drift_rad"]) if a["n"] > (6 if a["n"] >= 6 else 3) else "—"
+                cells += [_cell(r["max_mm"]), _cell(r["final_mm"]), drift]
+        law = "pose" if a["n"] >= 6 else "position only"
+        lines.append(f"| {name} | {a['n']} | {law} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def table(data: dict) -> str:
     """The table of ``docs/arms.md``: per arm, verify and the joint-space final errors [deg]."""
     head = (
-        "| arm | n | from | verify | nominal: MPC | MPC-I | mismatch: MPC | MPC-I | MPC / MPC-I | MPC-I within target |"
+        "| arm | n | from | gains | verify | nominal: MPC | MPC-I | mismatch: MPC | MPC-I | MPC / MPC-I "
+        "| MPC-I within target |"
     )
-    lines = [head, "|---|---:|---|---|---:|---:|---:|---:|---:|---|"]
+    lines = [head, "|---|---:|---|---|---|---:|---:|---:|---:|---:|---|"]
     for name in in_order(data["arms"], ARMS):
         a = data["arms"][name]
         v = a.get("verify", {})
-        verdict = "pass" if v.get("passed") else "**fail**"
+        verdict = "pass" if v.get("passed") else "**fail**: " + ", ".join(f"`{f}`" for f in v.get("failed", []))
         cells = []
         ok = None
         for plant in ("nominal", "mismatch"):
@@ -140,8 +257,14 @@ def table(data: dict) -> str:
             ok = mpci < TARGET_MPCI_DEG and ratio >= TARGET_RATIO
         target = "—" if a["n"] < 6 else ("yes" if ok else "**no**")
         src = a["source"].upper() + (f", locked {', '.join(a['locked'])}" if a["locked"] else "")
+        gains = a.get("gains", "paper")
+        if "rule" in a:
+            lo, hi = a["rule"]["alpha"]
+            gains = f"rule: {a['rule']['settling_time']:g} s, α {lo:.2f}–{hi:.2f}"
         lines.append(
-            f"| {name} | {a['n']} | {src} | {verdict} | " + " | ".join(cells) + f" | {_cell(ratio)} | {target} |"
+            f"| {name} | {a['n']} | {src} | {gains} | {verdict} | "
+            + " | ".join(cells)
+            + f" | {_cell(ratio)} | {target} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -154,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--samples", type=int, default=200, help="verify's random inputs per law")
     args = parser.parse_args(argv)
     data = run_all(args.out, tuple(a for a in args.arms.split(",") if a), args.samples)
-    print(table(data))
+    print(table(data) + "\n" + line_table(data))
     print(f"{Path(args.out) / 'arms.json'} in {data['wall_s']:.0f} s")
     return 0
 

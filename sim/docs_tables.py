@@ -158,6 +158,7 @@ TABLES: tuple[Table, ...] = (
     ),
     Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
     Table("docs/arms.md", "arms.table", arms.table, "results/arms.json"),
+    Table("docs/arms.md", "arms.lines", arms.line_table, "results/arms.json"),
     Table("docs/arms.md", "friction.study", friction_study.table, "results/friction_study.json"),
     Table(
         "README.md",

@@ -1,0 +1,34 @@
+"""The table of every arm (sim/arms.py): its configurations, the gains it picks, one arm end to end."""
+
+import pytest
+
+from mpci_codegen.model.robot import load_robot
+from mpci_codegen.sim import arms
+
+
+def test_every_arm_gets_the_laws_that_apply():
+    assert "task_ik" in arms.arm_config("ur3").laws
+    for name in ("panda", "gen3", "so101"):
+        cfg = arms.arm_config(name)
+        assert "task_ik" not in cfg.laws and "task_nik" in cfg.laws and "joint_mpci_qp" in cfg.laws
+
+
+def test_the_mismatch_makes_the_model_lighter_than_the_plant():
+    lo, hi = arms.alpha_range(load_robot("ur3"))
+    assert 0.1 < lo < 0.9 and hi == 1.0  # links x1.1 and a payload: every joint is heavier than modelled
+
+
+def test_the_rule_reaches_a_settling_time_for_a_light_arm():
+    robot = load_robot("ur3")
+    chosen = arms.rule_gains(arms.arm_config("ur3"), robot)
+    assert chosen["settling_time"] in arms.SETTLING_TIMES
+    assert len(chosen["weights"]["gamma_theta"]) == 5 and chosen["alpha"][0] < 1.0
+
+
+@pytest.mark.slow
+def test_the_ur5_row(tmp_path):
+    row = arms.run_arm("ur5", tmp_path, samples=20, log=lambda message: None)
+    assert row["verify"]["passed"] and row["gains"] == "paper"
+    mismatch = row["joint"]["mismatch"]
+    assert mismatch["MPC-I"] < arms.TARGET_MPCI_DEG and mismatch["MPC"] / mismatch["MPC-I"] >= arms.TARGET_RATIO
+    assert row["line"]["nominal"]["final_mm"] < 0.1
