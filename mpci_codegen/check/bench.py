@@ -246,6 +246,10 @@ def _bench_folder(
     return out
 
 
+#: The 7-joint arms of the scaling table (their task law holds a posture in the null space).
+SEVEN_JOINTS = ("panda", "xarm7", "gen3")
+
+
 def _scaling_config(cfg: ControllerConfig, p: int, robot: str | None = None) -> ControllerConfig:
     m = min(cfg.m, p)
     changes = dict(
@@ -305,7 +309,7 @@ def run_bench(
         log("conversion done")
         if scaling:
             rows = []
-            for robot, p in [(None, 1), (None, 2), (None, 5), (None, 10), (None, 20), ("panda", 5)]:
+            for robot, p in [(None, 1), (None, 2), (None, 5), (None, 10), (None, 20)] + [(r, 5) for r in SEVEN_JOINTS]:
                 scfg = _scaling_config(cfg, p, robot)
                 res = emit(scfg, build / "scaling")
                 data = _bench_folder(res.folder, scfg, ("joint_mpci", "task_nik"), build, opts=("-O3",), python=False)
@@ -416,16 +420,15 @@ def _plot(r: dict, path: Path) -> None:
         axes[0].plot(ps, [row[law]["operations"] for row in rows], "o-", color=color, label=law)
         axes[1].plot(ps, [row[law]["instructions"] or np.nan for row in rows], "o-", color=color, label=law)
         axes[2].plot(ps, [row[law]["c-O3"]["median_ns"] for row in rows], "o-", color=color, label=law)
-        panda = [row for row in r["scaling"] if row["robot"] == "panda"]
-        if panda:
-            axes[0].plot([5], [panda[0][law]["operations"]], "s", color=color, mfc="none")
-            axes[1].plot([5], [panda[0][law]["instructions"] or np.nan], "s", color=color, mfc="none")
-            axes[2].plot([5], [panda[0][law]["c-O3"]["median_ns"]], "s", color=color, mfc="none")
+        for row, marker in zip([row for row in r["scaling"] if row["robot"] != "ur5"], "sD^v", strict=False):
+            axes[0].plot([5], [row[law]["operations"]], marker, color=color, mfc="none")
+            axes[1].plot([5], [row[law]["instructions"] or np.nan], marker, color=color, mfc="none")
+            axes[2].plot([5], [row[law]["c-O3"]["median_ns"]], marker, color=color, mfc="none")
     for ax, label in zip(axes, ("CasADi operations", "instructions per step", "ns per step (-O3)"), strict=True):
         ax.set_xlabel("prediction horizon p")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(title="UR5 (circles), Panda p=5 (squares)", fontsize=8)
+    axes[0].legend(title="UR5 (circles); p=5: Panda (squares), xarm7 (diamonds), Gen3 (triangles)", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90, metadata={"Software": None})
     plt.close(fig)
