@@ -56,6 +56,16 @@ UR_FAMILY = ("ur3", "ur5", "ur10")
 PAPER_GAINS = ("ur5",)
 #: The settling times asked of the gains rule, fastest first [s]: the first it reaches is taken.
 SETTLING_TIMES = (0.55, 0.6, 0.65, 0.7, 0.8, 1.0, 1.25, 1.525)
+#: Where the task-space line starts, where the arm's makers give a posture [rad]: the UR arms at the
+#: paper's Scenario J start; the Panda at Franka's "ready" posture; the Gen3 at its MJCF's "home"
+#: keyframe. The others start at the best-conditioned of :func:`line_start`'s candidates.
+HOME = {
+    **{ur: (0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0) for ur in ("ur3", "ur5", "ur10")},
+    "panda": (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4),
+    "gen3": (0.0, 0.26179939, 3.14159265, -2.26892803, 0.0, 0.95993109, 1.57079633),
+}
+#: A start whose Jacobian's smallest singular value is below this is not taken (near a singularity).
+SIGMA_MIN = 0.05
 #: Gains given by hand, per arm (``[controller]`` values), over the rule's.
 GAINS: dict[str, dict] = {}
 #: The targets of the table, on arms with at least 6 joints: MPC-I's final error [deg] and its ratio to MPC's.
@@ -105,6 +115,36 @@ def rule_gains(cfg: ControllerConfig, robot) -> dict:
     raise InfeasibleGainsError(
         "settling_time", f"no settling time of {SETTLING_TIMES} is reached for alpha in [{lo:.3g}, {hi:.3g}]"
     )
+
+
+def line_start(name: str, cfg: ControllerConfig, robot) -> tuple[np.ndarray, float]:
+    """The task-space line's start, away from singularities.
+
+    :data:`HOME`'s posture, else the middle of the ranges, whichever first has a smallest
+    singular value of the task Jacobian of at least :data:`SIGMA_MIN`; else the best conditioned
+    of 200 seeded postures within the ranges (±π where a joint has none). At the middle of its
+    ranges the UR is stretched out and singular, and so are the kinova and the Gen3. Returns
+    the posture and that singular value.
+    """
+    from mpci_codegen.check.reference import Reference
+
+    ref = Reference(robot, cfg)
+    jac = ref.body_jacobian if ref.task_rows == 6 else ref.position_jacobian
+
+    def sigma(q):
+        return float(np.linalg.svd(jac(q), compute_uv=False)[-1])
+
+    from .simulate import rest_posture
+
+    for q in ([np.array(HOME[name])] if name in HOME else []) + [rest_posture(robot)]:
+        if sigma(q) >= SIGMA_MIN:
+            return q, sigma(q)
+    lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    hi = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    rng = np.random.default_rng(0)
+    samples = rng.uniform(lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo), size=(200, robot.n))
+    best = max(samples, key=sigma)
+    return best, sigma(best)
 
 
 def arm_config(name: str, gains: dict | None = None) -> ControllerConfig:
@@ -170,10 +210,18 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
 
         from .task_line import run_line
 
-        lib = GeneratedLibrary(generated / cfg.name)
+        start, sigma = line_start(name, cfg, robot)
+        out["line_start"] = {"q": start.tolist(), "sigma_min": sigma}
+        # the posture objective rests where the line starts, so that it does not pull the arm away
+        line_cfg = cfg.replace(rest_posture=tuple(float(x) for x in start)) if robot.n > 6 else cfg
+        lib = GeneratedLibrary(generated / cfg.name) if line_cfg is cfg else None
+        if lib is None:
+            emit(line_cfg.replace(prefix=f"{cfg.prefix}_line"), generated)
+            line_cfg = line_cfg.replace(prefix=f"{cfg.prefix}_line")
+            lib = GeneratedLibrary(generated / line_cfg.name)
         for plant, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
             try:
-                res = run_line(robot, cfg, lib, Plant(robot, mismatch))
+                res = run_line(robot, line_cfg, lib, Plant(robot, mismatch), start=start)
                 out["line"][plant] = {
                     "max_mm": res.max_position_error * 1e3,
                     "final_mm": res.final_position_error * 1e3,
