@@ -55,7 +55,11 @@ UR_FAMILY = ("ur3", "ur5", "ur10")
 #: The arms that keep the paper's gains (its own arm); the others get :func:`rule_gains`.
 PAPER_GAINS = ("ur5",)
 #: The settling times asked of the gains rule, fastest first [s]: the first it reaches is taken.
-SETTLING_TIMES = (0.55, 0.6, 0.65, 0.7, 0.8, 1.0, 1.25, 1.525)
+SETTLING_TIMES = (0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 1.0, 1.25, 1.525)
+#: The rule's margin on the α range: the range is measured on the plant the gains are for, so
+#: less than the rule's default 2 (which, asked of the same arms, leaves the kinova 0.13°, the
+#: Gen3 0.34° and the UR10 1.3° off at its fastest, 0.55 s).
+MARGIN = 1.25
 #: Where the task-space line starts, where the arm's makers give a posture [rad]: the UR arms at the
 #: paper's Scenario J start; the Panda at Franka's "ready" posture; the Gen3 at its MJCF's "home"
 #: keyframe. The others start at the best-conditioned of :func:`line_start`'s candidates.
@@ -98,8 +102,8 @@ def alpha_range(robot, mismatch=MISMATCH) -> tuple[float, float]:
 def rule_gains(cfg: ControllerConfig, robot) -> dict:
     """The gains rule's weights for an arm (:mod:`mpci_codegen.control.gains`), and what was asked.
 
-    The α range is the standard mismatch's (:func:`alpha_range`), margin 2; the settling time
-    the fastest of :data:`SETTLING_TIMES` the rule reaches for it. The paper's 1.525 s leaves
+    The α range is the standard mismatch's (:func:`alpha_range`), the margin :data:`MARGIN`;
+    the settling time the fastest of :data:`SETTLING_TIMES` the rule reaches for it. The paper's 1.525 s leaves
     the joints whose α is far below 1 poorly damped (see ``docs/arms.md``).
     """
     from mpci_codegen.control.gains import GainSpec, InfeasibleGainsError, propose
@@ -107,11 +111,11 @@ def rule_gains(cfg: ControllerConfig, robot) -> dict:
     lo, hi = alpha_range(robot)
     for ts in SETTLING_TIMES:
         try:
-            prop = propose(GainSpec.for_config(cfg, settling_time=ts, alpha_min=lo, alpha_max=hi))
+            prop = propose(GainSpec.for_config(cfg, settling_time=ts, alpha_min=lo, alpha_max=hi, margin=MARGIN))
         except InfeasibleGainsError:
             continue
         weights = {"gamma_theta": prop.gamma_theta, "gamma_w": prop.gamma_w, "k_i": prop.k_i}
-        return {"weights": weights, "settling_time": ts, "alpha": [lo, hi]}
+        return {"weights": weights, "settling_time": ts, "alpha": [lo, hi], "margin": MARGIN}
     raise InfeasibleGainsError(
         "settling_time", f"no settling time of {SETTLING_TIMES} is reached for alpha in [{lo:.3g}, {hi:.3g}]"
     )
