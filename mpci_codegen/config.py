@@ -59,6 +59,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
         "damping": "joint_damping",
         "friction": "joint_friction",
         "friction_smoothing": "friction_smoothing",
+        "friction_compensation": "friction_compensation",
     },
     "controller": {
         "dt": "dt",
@@ -101,6 +102,8 @@ class ControllerConfig:
             armature``, ``damping``, ``friction``): one number or n values >= 0 [kg·m²,
             N·m·s/rad, N·m]; ``None`` keeps the file's (:class:`~mpci_codegen.model.robot.JointTerms`).
         friction_smoothing: ``v_s`` of the smoothed Coulomb friction ``f tanh(θ̇/v_s)`` [rad/s].
+        friction_compensation: include the Coulomb friction in the laws' model (default
+            ``False``: at a 25 ms period it destabilises light joints; ``docs/arms.md``).
         dt: control period Δt [s].
         p: prediction horizon [steps]; ``m``: control horizon [steps], ``p ≥ m ≥ 1``.
         gamma_theta: Γθ,i, one weight per prediction step (p values, ≥ 0) [1/rad].
@@ -147,6 +150,7 @@ class ControllerConfig:
     joint_damping: float | tuple[float, ...] | None = None
     joint_friction: float | tuple[float, ...] | None = None
     friction_smoothing: float = 0.01
+    friction_compensation: bool = False
     dt: float = 0.025
     p: int = 5
     m: int = 5
@@ -200,6 +204,8 @@ class ControllerConfig:
         if isinstance(vs, bool) or not isinstance(vs, (int, float)) or not math.isfinite(vs) or vs <= 0:
             raise ConfigError(f["friction_smoothing"], f"must be a finite number > 0 [rad/s], got {vs!r}")
         object.__setattr__(self, "friction_smoothing", float(vs))
+        if not isinstance(self.friction_compensation, bool):
+            raise ConfigError(f["friction_compensation"], f"must be true or false, got {self.friction_compensation!r}")
         locked = self.locked_joints
         if not isinstance(locked, (list, tuple)) or not all(isinstance(x, str) for x in locked):
             raise ConfigError(f["locked_joints"], f"must be a list of joint names, got {locked!r}")

@@ -135,8 +135,8 @@ def rnea(robot: RobotModel, q, dq, ddq, trig=None) -> ca.SX:
 
     Returns:
         SX column ``tau`` [N·m], gravity included (the model's ``gravity``), plus the known
-        joint terms (:class:`~mpci_codegen.model.robot.JointTerms`): ``a_j q̈_j + d_j q̇_j +
-        f_j tanh(q̇_j / v_s)``, each only where its coefficient is non-zero.
+        joint terms (:class:`~mpci_codegen.model.robot.JointTerms`): ``a_j q̈_j + d_j q̇_j``, and
+        ``f_j tanh(q̇_j / v_s)`` when the friction is compensated, each only where non-zero.
     """
     return ca.vertcat(*_rigid_rnea(robot, q, dq, ddq, trig)) + joint_torque(robot, dq, ddq)
 
@@ -149,7 +149,7 @@ def joint_torque(robot: RobotModel, dq, ddq) -> ca.SX:
     for j in range(robot.n):
         t = ca.SX(0)
         if terms is not None:
-            a, d, f = (float(x) for x in (terms.armature[j], terms.damping[j], terms.friction[j]))
+            a, d, f = (float(x) for x in (terms.armature[j], terms.damping[j], terms.model_friction[j]))
             if a:
                 t = t + a * ddq[j]
             if d:

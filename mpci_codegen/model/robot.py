@@ -15,7 +15,10 @@ How users' models are taken:
 * the known joint terms (:class:`JointTerms`): rotor inertia (armature), viscous damping
   and Coulomb friction, from the URDF's ``<dynamics>``, the MJCF's joint attributes, or
   the configuration, which overrides the file. Pinocchio's ``rnea`` and ``crba`` include
-  the armature; damping and friction are added by :meth:`JointTerms.torque`;
+  the armature; damping is added by :meth:`JointTerms.torque`, and so is the friction,
+  smoothed, when ``friction_compensation`` is asked for (off by default: compensating it
+  at a 25 ms period destabilises light joints, ``docs/arms.md``). The friction is the
+  robot's all the same, and the simulated plant has it;
 * an MJCF's torque limits are its actuators' ``forcerange`` times their gear (Pinocchio's
   MJCF parser leaves the effort limits infinite), read through MuJoCo's compiler.
 
@@ -151,7 +154,9 @@ class JointTerms:
         armature: rotor inertia reflected at each joint [kg·m²] (added to ``M``'s diagonal;
             Pinocchio's model carries it, so ``rnea`` and ``crba`` include it).
         damping: viscous damping [N·m·s/rad]: ``d_j θ̇_j``.
-        friction: Coulomb friction [N·m], smoothed: ``f_j tanh(θ̇_j / v_s)``.
+        friction: the joints' Coulomb friction [N·m] (the robot's: the plant has it).
+        compensated: whether the laws' model includes the friction, smoothed:
+            ``f_j tanh(θ̇_j / v_s)`` (``[robot] friction_compensation``; default ``False``).
         smoothing: ``v_s`` [rad/s], the speed over which the friction reaches 76 % of ``f_j``.
         source: where the values come from, per kind (``"urdf"``, ``"mjcf"``, ``"config"``).
     """
@@ -159,18 +164,24 @@ class JointTerms:
     armature: np.ndarray
     damping: np.ndarray
     friction: np.ndarray
+    compensated: bool = False
     smoothing: float = FRICTION_SMOOTHING
     source: dict = field(default_factory=dict)
 
     @property
     def any(self) -> bool:
         """Whether any term is non-zero."""
-        return bool(np.any(self.armature) or np.any(self.damping) or np.any(self.friction))
+        return bool(np.any(self.armature) or np.any(self.damping) or np.any(self.model_friction))
+
+    @property
+    def model_friction(self) -> np.ndarray:
+        """The friction the laws' model includes [N·m]: :attr:`friction` if compensated, else zeros."""
+        return self.friction if self.compensated else np.zeros_like(self.friction)
 
     def torque(self, dq) -> np.ndarray:
-        """Damping and friction torque at joint velocity ``dq`` [rad/s] (the armature is in ``M``) [N·m]."""
+        """The model's damping and (compensated) friction torque at ``dq`` [rad/s] (the armature is in ``M``) [N·m]."""
         dq = np.asarray(dq, dtype=float)
-        return self.damping * dq + self.friction * np.tanh(dq / self.smoothing)
+        return self.damping * dq + self.model_friction * np.tanh(dq / self.smoothing)
 
 
 @dataclass(frozen=True, eq=False)
@@ -394,6 +405,7 @@ def load_robot(
     damping=None,
     friction=None,
     friction_smoothing: float = FRICTION_SMOOTHING,
+    friction_compensation: bool = False,
 ) -> RobotModel:
     """Load a serial arm by name, from a URDF file or from an MJCF file.
 
@@ -408,6 +420,7 @@ def load_robot(
         armature, damping, friction: the joint terms (:class:`JointTerms`), one number or one
             per joint [kg·m², N·m·s/rad, N·m]; ``None`` keeps the file's (0 where it has none).
         friction_smoothing: ``v_s`` of the friction model [rad/s], > 0.
+        friction_compensation: include the Coulomb friction in the laws' model (off by default).
 
     Raises:
         UnknownRobotError, FrameNotFoundError, AmbiguousFrameError, UnsupportedJointError,
@@ -476,7 +489,9 @@ def load_robot(
             values[key] = _per_joint(key, given, n, joint_names)
             source[key] = "config"
     model.armature = values["armature"]  # Pinocchio's rnea and crba add it to M
-    terms = JointTerms(**values, smoothing=float(friction_smoothing), source=source)
+    terms = JointTerms(
+        **values, compensated=bool(friction_compensation), smoothing=float(friction_smoothing), source=source
+    )
     return RobotModel(
         name=name,
         source=path,
@@ -513,4 +528,5 @@ def robot_for(cfg) -> RobotModel:
         damping=cfg.joint_damping,
         friction=cfg.joint_friction,
         friction_smoothing=cfg.friction_smoothing,
+        friction_compensation=cfg.friction_compensation,
     )

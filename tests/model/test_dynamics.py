@@ -41,7 +41,9 @@ def robot_fns(request, tmp_path_factory):
         robot = load_robot(urdf=robots_dir() / "xarm_description/urdf/xarm7.urdf", frame="link_eef")
         assert robot.terms.source == {"armature": "none", "damping": "urdf", "friction": "urdf"}
     elif request.param == "gen3-terms":  # an MJCF, with armature, damping and friction from the configuration
-        robot = load_robot(mjcf=GEN3, frame="pinch_site", armature=0.1, damping=200.0, friction=1.5)
+        robot = load_robot(
+            mjcf=GEN3, frame="pinch_site", armature=0.1, damping=200.0, friction=1.5, friction_compensation=True
+        )
     else:
         robot = load_robot(request.param)
     q, ddq = ca.SX.sym("q", robot.n), ca.SX.sym("ddq", robot.n)

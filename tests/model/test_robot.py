@@ -145,7 +145,10 @@ def test_joint_terms_from_the_file_or_the_configuration(tmp_path):
     assert np.all(robot.model.armature == 0.1)  # Pinocchio's rnea and crba include it
     given = load_robot(mjcf=damped, frame="pinch_site", damping=[1, 2, 3, 4, 5, 6, 7], friction=0.5)
     assert list(given.terms.damping) == [1, 2, 3, 4, 5, 6, 7] and given.terms.source["damping"] == "config"
-    np.testing.assert_allclose(given.terms.torque(np.full(7, 1.0)), given.terms.damping + 0.5 * np.tanh(100.0))
+    # the friction is the robot's (the plant has it); the laws compensate it only when asked
+    np.testing.assert_array_equal(given.terms.torque(np.full(7, 1.0)), given.terms.damping)
+    compensated = load_robot(mjcf=damped, frame="pinch_site", friction=0.5, friction_compensation=True)
+    np.testing.assert_allclose(compensated.terms.torque(np.full(7, 1.0)), 200 + 0.5 * np.tanh(100.0))
     with pytest.raises(RobotModelError, match=r"^\[robot\] damping must be one number or 7 numbers >= 0"):
         load_robot(mjcf=damped, frame="pinch_site", damping=[1, 2])
     with pytest.raises(RobotModelError, match=r"^\[robot\] friction_smoothing must be a number > 0"):
