@@ -89,7 +89,7 @@ extern "C" {
 #define MPCI_UR5_M 5
 #define MPCI_UR5_QP_NX 48         /* largest problem: n*m plan variables + 3n slacks */
 #define MPCI_UR5_QP_NC 114         /* its two-sided rows: n(2p+m) plan rows, n torque rows, 3n slack bounds */
-#define MPCI_UR5_QP_MAX_ITER 200   /* iterations per plan, over all its solves (a step plans at most twice) */
+#define MPCI_UR5_QP_MAX_ITER 500   /* iterations per plan, over all its solves (a step plans at most twice) */
 
 /* Bits of the active kinds of limit (c->active). */
 #define MPCI_UR5_ACTIVE_POSITION 1

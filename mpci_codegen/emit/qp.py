@@ -24,9 +24,11 @@ from .stateful import Field, struct_body
 __all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata", "MAX_ITER"]
 
 #: Iterations per plan, over all its solves, before it stops with ``MPCI_WARN_ITER_LIMIT``: a bound
-#: on a step's time. Random states with every kind of limit need at most 128 (``make codegen``'s
-#: draws, 2,400 per law); the closed loops at most 60.
-MAX_ITER = 200
+#: on a step's time. Random states with every kind of limit need at most 128 on the UR5 with the
+#: paper's gains (``make codegen``'s draws, 2,400 per law), 246 on the UR10 with the gains rule's
+#: stiffer ones (``make arms``), where 200 stopped 19 of 1,000 relaxed plans short of their
+#: optimum; the closed loops at most 60.
+MAX_ITER = 500
 _FRAGMENTS = {"joint_mpci_qp": "qp_joint.c.in", "task_nik_qp": "qp_task.c.in"}
 
 
