@@ -3,7 +3,8 @@
 ``python -m mpci_codegen.sim.friction_study --out results`` runs the ``joint`` scenario of
 :mod:`.simulate` (a quintic +0.3 rad on every joint over 4 s, 8 s simulated) on the xarm7
 (its URDF gives damping of 2–10 N·m·s/rad and friction of 1 N·m on every joint) with MPC and
-MPC-I over the NumPy reference, whose torque is varied:
+MPC-I over the NumPy reference (the paper's gains, and for two rows the gains :mod:`.arms`
+gives the arm), whose torque is varied:
 
 * ``terms``: which known terms the model and the plant both carry (none, damping, friction,
   or both as the URDF gives them);
@@ -53,6 +54,8 @@ VARIANTS = (
     ("both", "both", "not compensated", 0.1),
     ("both", "both", "reference velocity", 0.01),
     ("both", "both", "reference velocity", 0.1),
+    ("both, the rule's gains", "both", "half step", 0.01),
+    ("both, the rule's gains", "both", "not compensated", 0.01),
 )
 
 
@@ -84,22 +87,40 @@ class FrictionReference(Reference):
         return self._friction_torque(q, dq, w, (qd_preview[:, 0] - qd_now) / self.cfg.dt), z_next
 
 
-def _config(terms: str, mode: str, vs: float) -> ControllerConfig:
+def _config(terms: str, mode: str, vs: float, gains: dict | None = None) -> ControllerConfig:
     keep = {"none": dict(joint_damping=0.0, joint_friction=0.0), "damping": dict(joint_friction=0.0)}
     keep["friction"] = dict(joint_damping=0.0)
     keep["both"] = {}  # the URDF's damping and friction
-    return ControllerConfig(robot=ROBOT, half_step=mode != "measured state", friction_smoothing=vs, **keep[terms])
+    return ControllerConfig(
+        robot=ROBOT, half_step=mode != "measured state", friction_smoothing=vs, **keep[terms], **(gains or {})
+    )
+
+
+def _rule_gains() -> dict:
+    """The gains :mod:`.arms` gives the arm (the gains rule on its measured α range)."""
+    from .arms import arm_config, rule_gains
+
+    return rule_gains(arm_config(ROBOT), robot_for(arm_config(ROBOT)))["weights"]
 
 
 def study(log=print) -> dict:
     """Every variant on the nominal and the mismatch plant: final and largest errors [deg]."""
     out: dict = {"robot": ROBOT, "scenario": "joint", "runs": []}
+    rule = None
     for label, terms, mode, vs in VARIANTS:
-        cfg = _config(terms, mode, vs)
+        if "rule" in label and rule is None:
+            rule = _rule_gains()
+        cfg = _config(terms, mode, vs, rule if "rule" in label else None)
         robot = robot_for(cfg)
         ref = FrictionReference(robot, cfg, mode)
         scenario = joint_move(robot)
-        row = {"label": label, "terms": terms, "torque_at": mode, "v_s": vs}
+        row = {
+            "label": label,
+            "terms": terms,
+            "torque_at": mode,
+            "v_s": vs,
+            "gains": "rule" if "rule" in label else "paper",
+        }
         for pname, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
             for law, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI)):
                 trace = run(cls(ref), Plant(robot, mismatch), scenario, cfg.dt, cfg.p)
@@ -114,14 +135,14 @@ def study(log=print) -> dict:
 def table(data: dict) -> str:
     """The study as Markdown: the largest final error over the joints [deg] per variant and plant."""
     lines = [
-        "| terms | torque at | v_s [rad/s] | nominal: MPC | MPC-I | mismatch: MPC | MPC-I |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| terms | torque at | v_s [rad/s] | gains | nominal: MPC | MPC-I | mismatch: MPC | MPC-I |",
+        "|---|---|---:|---|---:|---:|---:|---:|",
     ]
     for r in data["runs"]:
         vs = f"{r['v_s']:g}" if r["terms"] in ("friction", "both") else "—"
         keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
         cells = " | ".join(f"{r[k]['final_deg']:.3g}" for k in keys)
-        lines.append(f"| {r['terms']} | {r['torque_at']} | {vs} | {cells} |")
+        lines.append(f"| {r['terms']} | {r['torque_at']} | {vs} | {r.get('gains', 'paper')} | {cells} |")
     return "\n".join(lines) + "\n"
 
 
