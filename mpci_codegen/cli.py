@@ -64,7 +64,7 @@ def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None
                 "give --settling-time S or --bandwidth HZ",
             )
     spec = GainSpec.for_config(cfg, alpha_min=args.alpha_min, alpha_max=args.alpha_max, margin=args.margin, **want)
-    print(f"{source}: robot {cfg.robot or cfg.urdf}, dt = {cfg.dt:g} s, p = {cfg.p}, m = {cfg.m}")
+    print(f"{source}: robot {cfg.robot or cfg.urdf or cfg.mjcf}, dt = {cfg.dt:g} s, p = {cfg.p}, m = {cfg.m}")
     print(f"current gains: gamma_theta {list(cfg.gamma_theta)}, gamma_w {list(cfg.gamma_w)}, k_i {list(cfg.k_i)}")
     print("\n".join(analyse(current, (spec.alpha_min, spec.alpha_max)).lines()))
     print(f"asked: {spec.describe()}")
