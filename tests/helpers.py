@@ -1,9 +1,11 @@
 """Helpers of the test suite: paths, random inputs, a copy of a generated folder, small URDF robots."""
 
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
@@ -20,6 +22,20 @@ def random_inputs(rng, n, p):
         "qd_preview": q[:, None] + rng.uniform(-0.1, 0.1, (n, p)),
         "z": rng.uniform(-0.01, 0.01, n),
     }
+
+
+def require_sanitizers(tmp_path) -> None:
+    """Skip unless ``cc`` builds and runs a program with ASan and UBSan."""
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    (tmp_path / "probe.c").write_text("int main(void) { return 0; }\n")
+    probe = subprocess.run(
+        ["cc", "-fsanitize=address,undefined", str(tmp_path / "probe.c"), "-o", str(tmp_path / "probe")],
+        capture_output=True,
+        text=True,
+    )
+    if probe.returncode != 0 or subprocess.run([str(tmp_path / "probe")]).returncode != 0:
+        pytest.skip(f"the compiler lacks the sanitizers: {probe.stderr[:200]}")
 
 
 def copy_generated(dst: Path, name: str = "ur5") -> Path:

@@ -5,11 +5,10 @@ element by element. Every step must return a defined result: a status ≥ 0 with
 torques, or an error status with the torques set to zero. Any sanitizer finding aborts.
 """
 
-import shutil
 import subprocess
 
 import pytest
-from helpers import GENERATED
+from helpers import GENERATED, require_sanitizers
 
 pytestmark = pytest.mark.sanitizer
 
@@ -84,22 +83,8 @@ int main(int argc, char** argv) {
 """
 
 
-def _require_sanitizers(tmp_path) -> None:
-    """Skip unless ``cc`` builds and runs a program with ASan and UBSan."""
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
-    (tmp_path / "probe.c").write_text("int main(void) { return 0; }\n")
-    probe = subprocess.run(
-        ["cc", "-fsanitize=address,undefined", str(tmp_path / "probe.c"), "-o", str(tmp_path / "probe")],
-        capture_output=True,
-        text=True,
-    )
-    if probe.returncode != 0 or subprocess.run([str(tmp_path / "probe")]).returncode != 0:
-        pytest.skip(f"the compiler lacks the sanitizers: {probe.stderr[:200]}")
-
-
 def test_sanitized_fuzz_of_the_stateful_api(tmp_path):
-    _require_sanitizers(tmp_path)
+    require_sanitizers(tmp_path)
     folder = GENERATED / "ur5"
     (tmp_path / "fuzz.c").write_text(DRIVER.replace("#include <stdio.h>", "#include <stdio.h>\n#include <stdlib.h>"))
     exe = tmp_path / "fuzz"
@@ -172,7 +157,7 @@ def test_sanitized_fuzz_of_the_raw_functions(tmp_path):
     """Every raw function, 1e5 calls in all: no sanitizer finding; ordinary inputs give finite outputs."""
     import json
 
-    _require_sanitizers(tmp_path)
+    require_sanitizers(tmp_path)
     folder = GENERATED / "ur5"
     meta = json.loads((folder / "mpci_ur5.json").read_text())
     (tmp_path / "raw.c").write_text(_raw_driver(meta))

@@ -15,12 +15,11 @@ controllers' state stay finite. Any sanitizer finding aborts the run.
 """
 
 import os
-import shutil
 import subprocess
 import time
 
 import pytest
-from helpers import GENERATED
+from helpers import GENERATED, require_sanitizers
 
 pytestmark = pytest.mark.sanitizer
 
@@ -238,20 +237,6 @@ FLAGS = [
 ]
 
 
-def _require_sanitizers(tmp_path) -> None:
-    """Skip unless ``cc`` builds and runs a program with ASan and UBSan."""
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
-    (tmp_path / "probe.c").write_text("int main(void) { return 0; }\n")
-    probe = subprocess.run(
-        ["cc", "-fsanitize=address,undefined", str(tmp_path / "probe.c"), "-o", str(tmp_path / "probe")],
-        capture_output=True,
-        text=True,
-    )
-    if probe.returncode != 0 or subprocess.run([str(tmp_path / "probe")]).returncode != 0:
-        pytest.skip(f"the compiler lacks the sanitizers: {probe.stderr[:200]}")
-
-
 def build(folder, tmp_path, flags=FLAGS):
     """The harness against a generated folder's C, built with ``flags``: the executable."""
     (tmp_path / "fuzz_qp.c").write_text(DRIVER)
@@ -277,7 +262,7 @@ def run(exe, steps: int, seed: int) -> dict:
 @pytest.mark.parametrize("folder", ["ur5", "ur5_f32"])
 def test_sanitized_fuzz_of_the_constrained_laws(folder, tmp_path):
     """:data:`CALLS` calls per build: no finding, finite torques within tau_max, documented statuses."""
-    _require_sanitizers(tmp_path)
+    require_sanitizers(tmp_path)
     exe = build(GENERATED / folder, tmp_path)
     start = time.perf_counter()
     counts = run(exe, -(-CALLS // 4), seed=1 if folder == "ur5" else 2)
