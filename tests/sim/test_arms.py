@@ -1,9 +1,9 @@
 """The table of every arm (sim/arms.py): its configurations, the gains it picks, one arm end to end."""
 
 import pytest
+from mpci_codegen.sim import arms
 
 from mpci_codegen.model.robot import load_robot
-from mpci_codegen.sim import arms
 
 
 def test_every_arm_gets_the_laws_that_apply():
