@@ -39,6 +39,7 @@ __all__ = [
     "NULLSPACE_GAIN",
     "task_rows",
     "rest_posture",
+    "range_middle",
     "nullspace_for",
 ]
 
@@ -468,6 +469,14 @@ def rest_posture(cfg: ControllerConfig, robot) -> np.ndarray:
                 f"has {len(rest)} values, the robot has {n} joints ({', '.join(robot.joint_names)})",
             )
         return np.array(rest, dtype=float)
+    return range_middle(robot)
+
+
+def range_middle(robot) -> np.ndarray:
+    """The middle of each joint's range [rad or m]; 0 for a joint without limits (infinite, or beyond 1e10).
+
+    ``robot`` needs ``lower`` and ``upper``.
+    """
     lo, hi = np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float)
     limited = np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo) < _NO_LIMIT) & (np.abs(hi) < _NO_LIMIT)
     return np.where(limited, (np.where(limited, lo, 0.0) + np.where(limited, hi, 0.0)) / 2, 0.0)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.config import ControllerConfig
+from mpci_codegen.config import ControllerConfig, range_middle
 from mpci_codegen.errors import MpciError, PlantDivergedError
 from mpci_codegen.laws import LAW_NAMES, QP_LAW_NAMES
 from mpci_codegen.model.robot import robot_for
@@ -138,9 +138,7 @@ def line_start(name: str, cfg: ControllerConfig, robot) -> tuple[np.ndarray, flo
     def sigma(q):
         return float(np.linalg.svd(jac(q), compute_uv=False)[-1])
 
-    from .simulate import rest_posture
-
-    for q in ([np.array(HOME[name])] if name in HOME else []) + [rest_posture(robot)]:
+    for q in ([np.array(HOME[name])] if name in HOME else []) + [range_middle(robot)]:
         if sigma(q) >= SIGMA_MIN:
             return q, sigma(q)
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)

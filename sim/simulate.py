@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.config import ControllerConfig, load_config
+from mpci_codegen.config import ControllerConfig, load_config, range_middle
 from mpci_codegen.errors import ConfigError, MpciError
 from mpci_codegen.model.robot import RobotModel, robot_for
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskNIK
@@ -53,7 +53,7 @@ from .closed_loop import Trace, run
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
 from .scenarios import JointScenario, scenario_f, scenario_j
 
-__all__ = ["SCENARIOS", "PLANTS", "Result", "joint_move", "rest_posture", "mismatch_from", "simulate", "main"]
+__all__ = ["SCENARIOS", "PLANTS", "Result", "joint_move", "mismatch_from", "simulate", "main"]
 
 SCENARIOS = ("joint", "J", "F")
 PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
@@ -61,22 +61,15 @@ PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
 JOINT_MOVE = (0.3, 4.0, 8.0)
 
 
-def rest_posture(robot: RobotModel) -> np.ndarray:
-    """The middle of each joint's range [rad or m]; 0 for a joint without limits."""
-    lo, hi = robot.lower, robot.upper
-    both = np.isfinite(lo) & np.isfinite(hi)
-    return np.where(both, 0.5 * (np.where(both, lo, 0.0) + np.where(both, hi, 0.0)), 0.0)
-
-
 def joint_move(
     robot: RobotModel, amplitude: float = JOINT_MOVE[0], duration: float = JOINT_MOVE[1], horizon: float = JOINT_MOVE[2]
 ) -> JointScenario:
-    """A quintic move of ``amplitude`` [rad] on every joint over ``duration`` [s], from :func:`rest_posture`.
+    """A quintic move of ``amplitude`` [rad] on every joint over ``duration`` [s], from the middle of the ranges.
 
     Raises:
         ConfigError: the move would leave a joint's range.
     """
-    start = rest_posture(robot)
+    start = range_middle(robot)
     end = start + amplitude
     over = [robot.joint_names[j] for j in range(robot.n) if end[j] > robot.upper[j]]
     if over:
@@ -249,11 +242,11 @@ def simulate(
             ) from exc
         laws = {"MPC-I_NIK": TaskNIK}
     traces, metrics = {}, {}
+    plant_ = Plant(robot, mismatch)  # one model for every law: the closed loop resets its state
+    notes += plant_.notes
+    steps = int(round((scen.horizon if duration is None else duration) / cfg.dt))
+    marks = {int(steps * f) for f in (0.25, 0.5, 0.75)}
     for law, cls in laws.items():
-        plant_ = Plant(robot, mismatch)
-        notes += [n for n in plant_.notes if n not in notes]
-        steps = int(round((scen.horizon if duration is None else duration) / cfg.dt))
-        marks = {int(steps * f) for f in (0.25, 0.5, 0.75)}
 
         def progress(t, _plant, law=law, marks=marks, steps=steps):
             k = int(round(t / cfg.dt))

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from helpers import ROOT
 from mpci_codegen.sim.plant import MISMATCH
-from mpci_codegen.sim.simulate import joint_move, mismatch_from, rest_posture, simulate
+from mpci_codegen.sim.simulate import joint_move, mismatch_from, simulate
 
 from mpci_codegen.cli import main as cli_main
-from mpci_codegen.config import load_config
+from mpci_codegen.config import load_config, range_middle
 from mpci_codegen.errors import ConfigError
 from mpci_codegen.model.robot import load_robot
 
@@ -32,7 +32,7 @@ def test_plants_by_name_or_from_a_toml_table(tmp_path):
 
 def test_the_joint_move_starts_in_the_middle_of_the_ranges():
     robot = load_robot(mjcf=ROOT / "mpci_codegen/configs/models/kinova_gen3/gen3.xml", frame="pinch_site")
-    start = rest_posture(robot)
+    start = range_middle(robot)
     assert start[0] == 0.0 and start[1] == 0.0  # no limit; a symmetric range
     scen = joint_move(robot)
     np.testing.assert_allclose(scen.at(4.0) - scen.at(0.0), 0.3)
