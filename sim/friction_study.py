@@ -34,7 +34,7 @@ from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .closed_loop import run
 from .plant import MISMATCH, NOMINAL, Plant
-from .simulate import joint_move
+from .simulate import joint_errors, joint_move
 
 __all__ = ["VARIANTS", "FrictionReference", "study", "table", "main"]
 
@@ -122,9 +122,9 @@ def study(log=print) -> dict:
             "gains": "rule" if "rule" in label else "paper",
         }
         for pname, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
+            plant = Plant(robot, mismatch)  # the closed loop resets it for each law
             for law, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI)):
-                trace = run(cls(ref), Plant(robot, mismatch), scenario, cfg.dt, cfg.p)
-                err = np.degrees(np.array([scenario.at(t) for t in trace.t]) - trace.q)
+                err = joint_errors(run(cls(ref), plant, scenario, cfg.dt, cfg.p), scenario)
                 final, largest = float(np.abs(err[-1]).max()), float(np.abs(err).max())
                 row[f"{pname} {law}"] = {"final_deg": final, "max_deg": largest}
         log(f"{label}, {mode}, v_s {vs}: done")

@@ -53,7 +53,7 @@ from .closed_loop import Trace, run
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
 from .scenarios import JointScenario, scenario_f, scenario_j
 
-__all__ = ["SCENARIOS", "PLANTS", "Result", "joint_move", "mismatch_from", "simulate", "main"]
+__all__ = ["SCENARIOS", "PLANTS", "Result", "joint_move", "joint_errors", "mismatch_from", "simulate", "main"]
 
 SCENARIOS = ("joint", "J", "F")
 PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
@@ -134,9 +134,13 @@ class Result:
         return "\n".join(lines)
 
 
+def joint_errors(trace: Trace, scenario) -> np.ndarray:
+    """``θd(t) − θ(t)`` [deg] at every sample of ``trace`` (rows) and joint (columns)."""
+    return np.degrees(np.array([scenario.at(t) for t in trace.t]) - trace.q)
+
+
 def _joint_metrics(trace: Trace, scenario) -> dict:
-    target = np.array([scenario.at(t) for t in trace.t])
-    err = np.degrees(target - trace.q)
+    err = joint_errors(trace, scenario)
     return {
         "final_error_deg": err[-1].tolist(),
         "max_error_deg": float(np.abs(err).max()),
@@ -169,8 +173,7 @@ def _figure(result: Result, scenario, path: Path) -> Path:
     for ax, law in zip(axes[0], laws, strict=True):
         tr = result.traces[law]
         if tr.law.startswith("joint"):
-            target = np.array([scenario.at(t) for t in tr.t])
-            ax.plot(tr.t, np.degrees(target - tr.q), lw=1)
+            ax.plot(tr.t, joint_errors(tr, scenario), lw=1)
             ax.set_ylabel("θd − θ [deg]")
         else:
             ax.plot(tr.t, np.linalg.norm(tr.T[:, :3, 3] - tr.T_d[:, :3, 3], axis=1) * 1e3, lw=1)
