@@ -215,12 +215,13 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
         start, sigma = line_start(name, cfg, robot)
         out["line_start"] = {"q": start.tolist(), "sigma_min": sigma}
         # the posture objective rests where the line starts, so that it does not pull the arm away
-        line_cfg = cfg.replace(rest_posture=tuple(float(x) for x in start)) if robot.n > 6 else cfg
-        lib = GeneratedLibrary(generated / cfg.name) if line_cfg is cfg else None
-        if lib is None:
-            emit(line_cfg.replace(prefix=f"{cfg.prefix}_line"), generated)
-            line_cfg = line_cfg.replace(prefix=f"{cfg.prefix}_line")
-            lib = GeneratedLibrary(generated / line_cfg.name)
+        line_cfg = cfg
+        if robot.n > 6:  # a folder of its own with the task law alone, resting at the start
+            rest = tuple(float(x) for x in start)
+            laws = ("rnea", "fk", "nik_preview", "task_nik")
+            line_cfg = cfg.replace(rest_posture=rest, laws=laws, prefix=f"{cfg.prefix}_line")
+            emit(line_cfg, generated)
+        lib = GeneratedLibrary(generated / line_cfg.name)
         for plant, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
             try:
                 res = run_line(robot, line_cfg, lib, Plant(robot, mismatch), start=start)
