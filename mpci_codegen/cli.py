@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                 parts = []
                 for name, err in outputs.items():
                     tol = bounds[law][name]
-                    parts.append(f"{name} {err:.2e} (<= {tol:g})")
+                    parts.append(f"{name} {err:.2e} ({'<= ' + format(tol, 'g') if tol < float('inf') else 'no bound'})")
                     if err > tol:
                         failed.append(f"{law}.{name}")
                 print(f"{law:13s} max |C - reference|: " + ", ".join(parts))

@@ -310,13 +310,13 @@ LAWS: dict[str, Law] = {
 }
 
 
-def _qp_outputs(tol):
+def _qp_outputs(tol, plan_tol):
     # float: the position rows' bounds are differences of angles up to pi (float's 2.4e-7 rad),
     # divided by A's Δt²/2 = 3e-4 s²: a plan of tens of rad/s² moves by 1e-2 (docs/constrained.md)
     return (
         _tau(tol),
         _z_next((1e-12, 1e-7)),
-        _a("w_plan", "n", "m", "rad/s^2", "the plan W: column l is w(k+l-1), l = 1..m", (1e-9, 5e-2)),
+        _a("w_plan", "n", "m", "rad/s^2", "the plan W: column l is w(k+l-1), l = 1..m", (plan_tol, 5e-2)),
         _a("iterations", "1", "1", "1", "iterations of the QP solver (int)"),
     )
 
@@ -329,7 +329,7 @@ QP_LAWS: dict[str, Law] = {
             "joint_mpci_qp",
             "constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits",
             (Q, DQ, QD_NOW, QD_PREVIEW, Z, LIMITS),
-            _qp_outputs((1e-9, 5e-3)),
+            _qp_outputs((1e-9, 5e-3), 1e-9),
             carries=(Z_CARRY,),
             stateful=True,
             needs=("rnea", "dynamics"),
@@ -338,9 +338,11 @@ QP_LAWS: dict[str, Law] = {
             "task_nik_qp",
             "constrained task-space MPC-I_NIK: Algorithm 2's joint preview, then joint_mpci_qp's plan",
             (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, LIMITS),
-            _qp_outputs((1e-8, 5e-3))[:2]
+            # the plan, like the torque, 10x the joint law's: it is K_W times the NIK preview's
+            # error, and the gains rule's stiff K_W (up to 7,400 1/s^2) turns 3e-13 rad into 1e-9
+            _qp_outputs((1e-8, 5e-3), 1e-8)[:2]
             + (_a("qd_next", "n", "1", "rad", "this step's theta_d(k+1), the next step's qd_prev", (1e-10, 1e-5)),)
-            + _qp_outputs((1e-8, 5e-3))[2:],
+            + _qp_outputs((1e-8, 5e-3), 1e-8)[2:],
             carries=(Z_CARRY, QD_CARRY),
             stateful=True,
             samples="task",

@@ -42,8 +42,19 @@ from ..laws import LIMIT_COLUMNS
 from ..limits import check_limits
 from .reference import Reference, stepped_prediction
 
-__all__ = ["LIMIT_COLUMNS", "QP", "Plan", "ConstrainedReference", "ConstrainedMPCI", "DESIGNS", "check_limits"]
+__all__ = [
+    "LIMIT_COLUMNS",
+    "VIOLATION_KINDS",
+    "QP",
+    "Plan",
+    "ConstrainedReference",
+    "ConstrainedMPCI",
+    "DESIGNS",
+    "check_limits",
+]
 
+#: The kinds of limit of :meth:`QP.violation`: the relaxed ones, then the hard torque rows.
+VIOLATION_KINDS = (*KINDS, "torque")
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
 #: DAQP's primal feasibility tolerance in the reference [the rows' units]. Its default, 1e-6,
@@ -68,6 +79,24 @@ class QP:
     upper: np.ndarray
     kinds: np.ndarray
     joints: np.ndarray
+
+    def cost(self, x: np.ndarray) -> float:
+        """The paper's cost (26) of ``x`` less its constant: ``½ xᵀHx + fᵀx``."""
+        return float(0.5 * x @ self.H @ x + self.f @ x)
+
+    def violation(self, x: np.ndarray, n: int) -> np.ndarray:
+        """How far ``x`` is beyond each joint's limits of each kind, ``n × 4`` in :data:`VIOLATION_KINDS`' order.
+
+        Per joint and kind the largest ``lower − Cx`` or ``Cx − upper`` over its rows, 0 where
+        they hold [rad, rad/s, rad/s², N·m]: what a relaxed plan's slacks are at the optimum.
+        """
+        cx = self.C @ x
+        over = np.maximum(np.maximum(self.lower - cx, cx - self.upper), 0.0)
+        out = np.zeros((n, len(VIOLATION_KINDS)))
+        for kind_index, kind in enumerate(VIOLATION_KINDS):
+            rows = self.kinds == kind
+            np.maximum.at(out[:, kind_index], self.joints[rows], over[rows])
+        return out
 
     def at_bounds(self, x: np.ndarray, rel: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
         """Rows at their lower and at their upper bound at ``x`` (within ``rel`` relative)."""
@@ -180,6 +209,16 @@ class ConstrainedReference:
         preview = self.ref.nik_preview(q, T_preview)
         tau, z_next, W, relaxed = self.joint_mpci_qp(q, dq, qd_prev, preview, z, limits)
         return tau, z_next, preview[:, 0].copy(), W, relaxed
+
+    def stateless_problem(self, law: str, args, limits) -> QP:
+        """The QP that the stateless ``law`` (``"joint_mpci_qp"`` or ``"task_nik_qp"``) solves for ``args``."""
+        if law == "joint_mpci_qp":
+            q, dq, qd, preview, z = args
+        else:  # task_nik_qp: the joint law on the NIK preview, its qd_prev as theta_d(k)
+            q, dq, pose_preview, qd, z = args
+            preview = self.ref.nik_preview(q, pose_preview)
+        z_next = np.asarray(z, float) + (np.asarray(qd, float) - np.asarray(q, float)) * self.ref.cfg.dt
+        return self.problem(q, dq, preview, z_next, limits)
 
     def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
         """The QP of one step (see :class:`QP`)."""

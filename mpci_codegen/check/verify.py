@@ -17,8 +17,17 @@ The constrained laws (:func:`compare_constrained`) draw the same states and, per
 :data:`LIMIT_KINDS`, limits around them that are active: positions a few hundredths of a
 radian away, speeds and accelerations below what the unconstrained plan asks, torques a
 fraction of the URDF's; ``all`` together. Instances whose limits cannot all hold are
-compared separately (``w_plan relaxed``, :data:`RELAXED_TOLERANCE`): there the reference is
-quadprog's solution of the penalised problem.
+compared separately, by what defines their plan (:data:`RELAXED_TOLERANCE`): there the
+reference is quadprog's solution of the penalised problem, whose plan is not well determined.
+Its penalty (1e6 per unit) against the Hessian's smallest eigenvalue (1e-4 with the gains
+rule's stiff gains) leaves directions in which the plan moves by 1e-5 rad/s² while its cost
+changes by 1e-8: two correct solvers disagree there. So a relaxed plan is compared by
+
+* ``relaxed violation``: how far it is beyond each joint's limits of each kind (the slacks,
+  and the torque rows, which must hold) [rad, rad/s, rad/s², N·m];
+* ``relaxed cost``: the paper's cost (26) of the plan, relative to ``1 + |cost|``;
+
+and its ``max |ΔW|`` is reported beside them without a bound (``relaxed plan``).
 """
 
 from __future__ import annotations
@@ -31,6 +40,7 @@ __all__ = [
     "TOLERANCES",
     "FLOAT_TOLERANCES",
     "RELAXED_TOLERANCE",
+    "RELAXED_OUTPUTS",
     "LIMIT_KINDS",
     "tolerances",
     "sample",
@@ -52,13 +62,17 @@ TOLERANCES: dict[str, dict[str, float]] = {
 FLOAT_TOLERANCES: dict[str, dict[str, float]] = {
     name: {a.name: a.tol[1] for a in law.outputs if a.tol} for name, law in _ALL.items()
 }
-#: The relaxed plans' accepted |C − reference| [rad/s²] (double, float). The penalised problem's
-#: weights span 1e-6 to 1e6, so float's 6e-8 leaves about one digit of the relaxed plan:
-#: measured 1.8e-11 (double) and 0.72 (float) on the default configuration.
-RELAXED_TOLERANCE = (1e-9, 1.0)
+#: The relaxed plans' accepted differences (double, float): of ``relaxed violation`` [the
+#: limit's unit] and of ``relaxed cost`` [relative]. The penalised problem's weights span 1e-6
+#: to 1e6, so float's 6e-8 leaves about one digit of a relaxed plan (docs/constrained.md).
+RELAXED_TOLERANCE = {"relaxed violation": (1e-9, 1e-3), "relaxed cost": (1e-9, 1e-1)}
+#: What a relaxed instance reports: the two compared measures, then the plan's difference.
+RELAXED_OUTPUTS = (*RELAXED_TOLERANCE, "relaxed plan")
 for _name in QP_LAWS:
-    TOLERANCES[_name]["w_plan relaxed"] = RELAXED_TOLERANCE[0]
-    FLOAT_TOLERANCES[_name]["w_plan relaxed"] = RELAXED_TOLERANCE[1]
+    for _out, (_double, _single) in RELAXED_TOLERANCE.items():
+        TOLERANCES[_name][_out] = _double
+        FLOAT_TOLERANCES[_name][_out] = _single
+    TOLERANCES[_name]["relaxed plan"] = FLOAT_TOLERANCES[_name]["relaxed plan"] = float("inf")
 #: The kinds of limit the constrained laws are verified with, alone and together.
 LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all")
 
@@ -161,7 +175,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
     for law in laws:
         entry, c_law = QP_LAWS[law], ConstrainedLaw(lib, law)
         names = [a.name for a in entry.outputs if a.name != "iterations"]
-        worst[law] = dict.fromkeys([*names, "w_plan relaxed"], 0.0)
+        worst[law] = dict.fromkeys([*names, *RELAXED_OUTPUTS], 0.0)
         relaxed[law] = 0
         rng = np.random.default_rng(seed)
         for kind in LIMIT_KINDS:
@@ -174,8 +188,16 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
                 if was_relaxed:
                     relaxed[law] += 1
-                    d = float(np.max(np.abs(got.w_plan - want[-1])))
-                    worst[law]["w_plan relaxed"] = max(worst[law]["w_plan relaxed"], d)
+                    qp = cref.stateless_problem(law, args, lim)
+                    x_c, x_ref = np.asarray(got.w_plan).ravel(), np.asarray(want[-1]).ravel()  # joint-major
+                    cost = qp.cost(x_ref)
+                    diffs = {
+                        "relaxed violation": np.max(np.abs(qp.violation(x_c, ref.n) - qp.violation(x_ref, ref.n))),
+                        "relaxed cost": abs(qp.cost(x_c) - cost) / (1.0 + abs(cost)),
+                        "relaxed plan": np.max(np.abs(x_c - x_ref)),
+                    }
+                    for name, d in diffs.items():
+                        worst[law][name] = max(worst[law][name], float(d))
                     continue
                 for name, w in zip(names, want, strict=True):
                     worst[law][name] = max(worst[law][name], float(np.max(np.abs(outs[name] - w))))
@@ -191,10 +213,18 @@ def report(name: str, precision: str, worst: dict[str, dict[str, float]], sample
         "samples": samples,
         "seed": seed,
         "laws": {
-            law: {out: {"max": err, "bound": bounds[law][out]} for out, err in outputs.items()}
+            law: {out: {"max": err, "bound": _json_bound(bounds[law][out])} for out, err in outputs.items()}
             for law, outputs in worst.items()
         },
     }
+
+
+def _json_bound(bound: float) -> float | None:
+    return float(bound) if np.isfinite(bound) else None  # None: reported, not bounded
+
+
+def _bound_text(bound: float | None) -> str:
+    return "no bound" if bound is None or not np.isfinite(bound) else f"≤ {bound:g}"
 
 
 def markdown(reports: list[dict]) -> str:
@@ -202,11 +232,11 @@ def markdown(reports: list[dict]) -> str:
     head = "| law | output | " + " | ".join(f"{r['config']} ({r['precision']})" for r in reports) + " |"
     lines = [head, "|---|---|" + "---:|" * len(reports)]
     for law, entry in _ALL.items():
-        for out in [*entry.names_out, "w_plan relaxed"]:
+        for out in [*entry.names_out, *(RELAXED_OUTPUTS if law in QP_LAWS else ())]:
             cells = []
             for r in reports:
                 v = r["laws"].get(law, {}).get(out)
-                cells.append("" if v is None else f"{v['max']:.2e} (≤ {v['bound']:g})")
+                cells.append("" if v is None else f"{v['max']:.2e} ({_bound_text(v['bound'])})")
             if any(cells):
                 lines.append(f"| `{law}` | `{out}` | " + " | ".join(cells) + " |")
     samples = {r["samples"] for r in reports}

@@ -101,6 +101,56 @@ def test_penalised_only_when_the_hard_problem_is_infeasible(ref, cref):
     assert not cref.plan(q, dq, preview, z, lim).relaxed
 
 
+def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
+    """1 rad/s against v_max = 0.3 with a_max = 2: one step can slow a joint by 0.05 rad/s only.
+
+    The least violation is the first prediction's speed, 1 − 0.05 − 0.3 = 0.65 rad/s, with the
+    acceleration limits kept (a unit of speed at the first step costs 1/Δt = 40 units of
+    acceleration); no position limit, and the torque rows hold.
+    """
+    rng = np.random.default_rng(2)
+    q, dq, qd_now, preview, z = _state(rng)
+    dq[:] = 1.0
+    lim = _none()
+    lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
+    plan = cref.plan(q, dq, preview, z, lim)
+    qp = cref.problem(q, dq, preview, z, lim)
+    position, velocity, acceleration, torque = qp.violation(plan.W.reshape(-1), N).T
+    np.testing.assert_allclose(velocity, 1.0 - ref.cfg.dt * 2.0 - 0.3, rtol=0, atol=1e-5)
+    assert acceleration.max() <= 1e-5 and torque.max() == 0.0 and position.max() == 0.0
+    assert qp.cost(plan.W.reshape(-1)) == pytest.approx(
+        0.5 * plan.W.reshape(-1) @ qp.H @ plan.W.reshape(-1) + qp.f @ plan.W.reshape(-1)
+    )
+
+
+def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
+    """A relaxed plan 1e-3 rad/s² off in its first step fails ``relaxed violation``; the right one passes."""
+    import mpci_codegen.runtime.constrained as runtime
+    from mpci_codegen.check.verify import TOLERANCES, compare_constrained
+
+    class Stand:  # the reference in the place of the C, its relaxed plans moved by `offset`
+        offset = 0.0
+
+        def __init__(self, lib, law):
+            self.cref = ConstrainedReference(ref)
+
+        def __call__(self, *args):
+            tau, z_next, W, relaxed = self.cref.joint_mpci_qp(*args)
+            W = W.copy()
+            if relaxed:
+                W[:, 0] += self.offset
+            return type("R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None})()
+
+    monkeypatch.setattr(runtime, "ConstrainedLaw", Stand)
+    bound = TOLERANCES["joint_mpci_qp"]["relaxed violation"]
+    worst, relaxed = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
+    assert relaxed["joint_mpci_qp"] > 0 and worst["joint_mpci_qp"]["relaxed violation"] == 0.0
+    Stand.offset = 1e-3
+    worst, _ = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
+    assert worst["joint_mpci_qp"]["relaxed violation"] > 1000 * bound
+    assert worst["joint_mpci_qp"]["relaxed plan"] == pytest.approx(1e-3)
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
