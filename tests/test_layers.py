@@ -136,6 +136,7 @@ def test_each_stage_imports_with_the_later_ones_unimportable(stage):
     assert proc.returncode == 0, proc.stderr[-3000:]
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_runtime_runs_a_generated_folder_without_casadi_or_pinocchio(tmp_path):
     code = f"""
     import os, json, sys

@@ -338,6 +338,7 @@ def test_bad_horizons():
         G.GainSpec(dt=DT, p=0, m=0, settling_time=1.0)
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_infeasible_settling_says_what_is_reachable():
     spec = G.GainSpec(dt=DT, p=5, m=5, settling_time=0.3)
     with pytest.raises(G.InfeasibleGainsError) as err:

@@ -18,6 +18,7 @@ def test_the_mismatch_makes_the_model_lighter_than_the_plant():
     assert 0.1 < lo < 0.9 and hi == 1.0  # links x1.1 and a payload: every joint is heavier than modelled
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_the_rule_reaches_a_settling_time_for_a_light_arm():
     robot = load_robot("ur3")
     chosen = arms.rule_gains(arms.arm_config("ur3"), robot)

@@ -77,6 +77,7 @@ def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
     np.testing.assert_array_equal(ctrl.limits, slow)
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_the_float_build_moves_the_arm_as_the_double(ref, lib, lib_f32, ur5):
     """2 s of fast J on the mismatch plant: float against double C (measured 1.7e-6 rad over 10 s)."""
     sc, limits = cs.scenarios()["fast J"], cs._limits(ref, "fast J")
