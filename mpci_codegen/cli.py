@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {res.source}, {res.header}, {res.metadata_file} in {time.perf_counter() - t0:.2f} s")
             print(f"operations: {ops}")
         else:
-            from .check.verify import tolerances
+            from .check.verify import bound_text, tolerances
 
             bounds = tolerances(cfg.precision)
             worst = verify(cfg, out, samples=args.samples)
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                 parts = []
                 for name, err in outputs.items():
                     tol = bounds[law][name]
-                    parts.append(f"{name} {err:.2e} ({'<= ' + format(tol, 'g') if tol < float('inf') else 'no bound'})")
+                    parts.append(f"{name} {err:.2e} ({bound_text(tol, '<=')})")
                     if err > tol:
                         failed.append(f"{law}.{name}")
                 print(f"{law:13s} max |C - reference|: " + ", ".join(parts))

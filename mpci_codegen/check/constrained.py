@@ -121,6 +121,7 @@ class Plan:
         dual: the multipliers of the rows of :meth:`ConstrainedReference.problem` (negative at
             an active lower bound, positive at an active upper bound); ``None`` when relaxed
             or from another solver than DAQP.
+        qp: the problem this plan solves (:meth:`ConstrainedReference.problem`).
 
     """
 
@@ -132,6 +133,7 @@ class Plan:
     limited: np.ndarray
     torque_side: np.ndarray
     dual: np.ndarray | None
+    qp: QP
 
 
 class ConstrainedReference:
@@ -193,7 +195,7 @@ class ConstrainedReference:
         return self.ref.dynamics(*self.linearisation(q, dq, qd_preview, z_next))
 
     def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, limits):
-        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], W [rad/s²], relaxed)``.
+        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], W [rad/s²], plan)``.
 
         ``z⁺ = z + (θd(k) − θ)Δt`` (the stateless function has no memory of the last plan, so
         MPC-I's rule); the plan; the torque RNEA at the half-step state, clamped to ``τ_max``.
@@ -202,23 +204,13 @@ class ConstrainedReference:
         lim = check_limits(limits, self.n)
         plan = self.plan(q, dq, qd_preview, z_next, lim)
         tau = np.clip(self.ref._torque(np.asarray(q, float), np.asarray(dq, float), plan.w), -lim[:, 4], lim[:, 4])
-        return tau, z_next, plan.W, plan.relaxed
+        return tau, z_next, plan.W, plan
 
     def task_nik_qp(self, q, dq, T_preview, qd_prev, z, limits):
-        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], W, relaxed)``."""
+        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], W, plan)``."""
         preview = self.ref.nik_preview(q, T_preview)
-        tau, z_next, W, relaxed = self.joint_mpci_qp(q, dq, qd_prev, preview, z, limits)
-        return tau, z_next, preview[:, 0].copy(), W, relaxed
-
-    def stateless_problem(self, law: str, args, limits) -> QP:
-        """The QP that the stateless ``law`` (``"joint_mpci_qp"`` or ``"task_nik_qp"``) solves for ``args``."""
-        if law == "joint_mpci_qp":
-            q, dq, qd, preview, z = args
-        else:  # task_nik_qp: the joint law on the NIK preview, its qd_prev as theta_d(k)
-            q, dq, pose_preview, qd, z = args
-            preview = self.ref.nik_preview(q, pose_preview)
-        z_next = np.asarray(z, float) + (np.asarray(qd, float) - np.asarray(q, float)) * self.ref.cfg.dt
-        return self.problem(q, dq, preview, z_next, limits)
+        tau, z_next, W, plan = self.joint_mpci_qp(q, dq, qd_prev, preview, z, limits)
+        return tau, z_next, preview[:, 0].copy(), W, plan
 
     def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
         """The QP of one step (see :class:`QP`)."""
@@ -281,7 +273,7 @@ class ConstrainedReference:
         side[qp.joints[at_lo & torque]] = -1.0
         W = x.reshape(n, m)
         w = W[:, 0] + self.kappa * np.asarray(z_next, float)
-        return Plan(W, w, relaxed, frozenset(qp.kinds[hit].tolist()), iterations, limited, side, dual)
+        return Plan(W, w, relaxed, frozenset(qp.kinds[hit].tolist()), iterations, limited, side, dual, qp)
 
     def _relaxed(self, qp: QP, iterations: int):
         """The penalised problem, one slack ``s ≥ 0`` per joint and kind of limit, solved by quadprog.

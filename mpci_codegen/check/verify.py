@@ -43,6 +43,7 @@ __all__ = [
     "RELAXED_OUTPUTS",
     "LIMIT_KINDS",
     "tolerances",
+    "bound_text",
     "sample",
     "compare",
     "compare_constrained",
@@ -183,12 +184,12 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
                 pool = _POOLS[entry.samples](ref, rng)
                 args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
                 lim = _limits(kind, ref, pool, rng)
-                *want, was_relaxed = getattr(cref, law)(*args, lim)
+                *want, plan = getattr(cref, law)(*args, lim)
                 got = c_law(*args, lim)
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
-                if was_relaxed:
+                if plan.relaxed:
                     relaxed[law] += 1
-                    qp = cref.stateless_problem(law, args, lim)
+                    qp = plan.qp
                     x_c, x_ref = np.asarray(got.w_plan).ravel(), np.asarray(want[-1]).ravel()  # joint-major
                     cost = qp.cost(x_ref)
                     diffs = {
@@ -223,8 +224,9 @@ def _json_bound(bound: float) -> float | None:
     return float(bound) if np.isfinite(bound) else None  # None: reported, not bounded
 
 
-def _bound_text(bound: float | None) -> str:
-    return "no bound" if bound is None or not np.isfinite(bound) else f"≤ {bound:g}"
+def bound_text(bound: float | None, at_most: str = "≤") -> str:
+    """An output's bound as printed: ``≤ 1e-09``, or ``no bound`` for one that is only reported."""
+    return "no bound" if bound is None or not np.isfinite(bound) else f"{at_most} {bound:g}"
 
 
 def markdown(reports: list[dict]) -> str:
@@ -236,7 +238,7 @@ def markdown(reports: list[dict]) -> str:
             cells = []
             for r in reports:
                 v = r["laws"].get(law, {}).get(out)
-                cells.append("" if v is None else f"{v['max']:.2e} ({_bound_text(v['bound'])})")
+                cells.append("" if v is None else f"{v['max']:.2e} ({bound_text(v['bound'])})")
             if any(cells):
                 lines.append(f"| `{law}` | `{out}` | " + " | ".join(cells) + " |")
     samples = {r["samples"] for r in reports}

@@ -135,9 +135,9 @@ def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
             self.cref = ConstrainedReference(ref)
 
         def __call__(self, *args):
-            tau, z_next, W, relaxed = self.cref.joint_mpci_qp(*args)
+            tau, z_next, W, plan = self.cref.joint_mpci_qp(*args)
             W = W.copy()
-            if relaxed:
+            if plan.relaxed:
                 W[:, 0] += self.offset
             return type("R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None})()
 
