@@ -894,7 +894,8 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], preview[Q_N * Q_P], d_hat[Q_N];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], d_hat[Q_N];
+  const casadi_real* qd_now;
   int warm[Q_NX], warm_n = 0;
   mpci_ur5_qp_report rep;
   int i, status, first;
@@ -912,17 +913,18 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  mpci_ur5_qp_call_preview(q, T_preview, preview);
-  if (!mpci_ur5_all_finite(preview, Q_N * Q_P)) {
+  mpci_ur5_qp_call_preview(q, T_preview, qd_preview);
+  if (!mpci_ur5_all_finite(qd_preview, Q_N * Q_P)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
-  mpci_ur5_qp_integral(c->z, q, dq, c->has_qd_prev ? c->qd_prev : q, c->limits, c->predicted, c->has_predicted,
-                        c->limited, c->side, c->d_hat, d_hat, zplus);
-  status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
+  qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
+  mpci_ur5_qp_integral(c->z, q, dq, qd_now, c->limits, c->predicted, c->has_predicted, c->limited, c->side,
+                        c->d_hat, d_hat, zplus);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
   if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
     first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
     rep.info.iterations += first;
   }
   c->iterations = rep.info.iterations;
@@ -931,17 +933,17 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     c->z[i] = zplus[i];
     c->d_hat[i] = d_hat[i];
     c->side[i] = rep.side[i];
-    c->qd_prev[i] = preview[i];
   }
   mpci_ur5_qp_predict(q, dq, w_plan, c->predicted);
   for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
   c->warm_n = warm_n;
-  c->has_qd_prev = 1;
   c->has_predicted = 1;
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;
   c->saturated = rep.saturated;
   c->outside = rep.outside;
+  for (i = 0; i < Q_N; ++i) c->qd_prev[i] = qd_preview[i];
+  c->has_qd_prev = 1;
   return status;
 }

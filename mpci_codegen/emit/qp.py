@@ -1,7 +1,10 @@
 """The constrained laws' C: ``<prefix>_qp.h`` and ``<prefix>_qp.c`` (``docs/constrained.md``).
 
 Rendered from ``templates/qp_plan.{h,c}.in`` (the solver and the plan, shared) and one
-fragment per law (``qp_joint.c.in``, ``qp_task.c.in``), with the plan's constants of
+fragment per law (``qp_joint.c.in``, ``qp_task.c.in``). Each law's ``_step`` checks its inputs,
+sets ``qd_now`` and ``qd_preview`` (the task law from its NIK preview), and then runs
+``qp_step.c.in``, the same for every law: the integral's rule, the plan (solved again where a
+limit engages), the state. The constants are those of
 :mod:`mpci_codegen.control.constrained` written as literals. The laws call the CasADi
 functions of ``<prefix>.c`` they need (``Law.needs`` in :mod:`mpci_codegen.laws`). Each law's
 stateful struct is described by :func:`struct_fields`, which also goes into the JSON, from
@@ -137,6 +140,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     kappa = joint_gains(cfg).kappa
     nx, nc = plan_sizes(n, cfg.p, cfg.m)
     single = real == "float"
+    step = render("qp_step.c.in", prefix=prefix)  # every law's stateful step after its inputs are checked
     values = dict(
         fields,
         real=real,
@@ -174,7 +178,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rigid=""
         if "task_nik_qp" not in cfg.qp_laws
         else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
-        laws="".join(render(_FRAGMENTS[law.name], prefix=prefix) for law in laws),
+        laws="".join(render(_FRAGMENTS[law.name], prefix=prefix, step=step) for law in laws),
         arrays=render("array_helpers.c.in", prefix=prefix),
     )
     source = render("qp_plan.c.in", **values)
