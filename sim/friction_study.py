@@ -67,9 +67,7 @@ class FrictionReference(Reference):
         self.mode = mode
 
     def _friction_torque(self, q, dq, w, v_ref):
-        if self.cfg.half_step:
-            h = self.cfg.dt / 2
-            q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
+        q, dq = self.torque_state(q, dq, w)
         terms = self.robot.terms
         tau = np.array(pin.rnea(self._model, self._data, q, dq, w)) + terms.damping * dq
         v = {"half step": dq, "measured state": dq, "reference velocity": v_ref}.get(self.mode)

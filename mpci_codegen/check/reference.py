@@ -130,11 +130,19 @@ class Reference:
         return np.array(self._data.oMf[self.robot.frame_id].homogeneous)
 
     # -- laws ---------------------------------------------------------------------
-    def _torque(self, q, dq, w):
+    def torque_state(self, q, dq, w) -> tuple[np.ndarray, np.ndarray]:
+        """Where the laws compute the torque of the command ``w`` [rad/s²]: the half-step state.
+
+        ``θ + θ̇Δt/2 + w(Δt/2)²/2`` and ``θ̇ + wΔt/2``, or the measured state if ``half_step`` is
+        off [rad, rad/s].
+        """
         if self.cfg.half_step:
             h = self.cfg.dt / 2
             q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
-        return self._rnea(q, dq, w)
+        return q, dq
+
+    def _torque(self, q, dq, w):
+        return self._rnea(*self.torque_state(q, dq, w), w)
 
     def _error(self, q, dq, qd_preview):
         theta_d = qd_preview.reshape(-1, order="F")  # Θd(k+1) of (24): columns stacked
