@@ -458,11 +458,9 @@ def load_robot(
     locked = {j: "configured" for j in configured}
     for j in _off_chain(model, fid):
         locked.setdefault(j, f"does not move the end-effector frame {frame!r}")
-    if locked:
-        kind_of = model.frames[fid].type
+    if locked:  # the reduced model keeps the frames, in order: the same lookup finds the same frame
         model = _lock(model, list(locked))
-        ids = [i for i, f in enumerate(model.frames) if f.name == frame and f.type == kind_of]
-        fid = ids[0]
+        fid = _find_frame(model, frame, frame_kind, name)
     if model.njoints < 2:
         raise RobotModelError(f"the model from {path} has no movable joint")
     for jid in range(2, model.njoints):
