@@ -18,7 +18,8 @@ from pathlib import Path
 
 from .config import ControllerConfig, default_config, load_config
 from .emit.generate import emit
-from .errors import CodegenError, MpciError
+from .errors import MpciError
+from .reports import write_json
 
 __all__ = ["main", "verify"]
 
@@ -37,16 +38,6 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
 
     worst, verify.relaxed = verify_folder(cfg, out, samples, seed)
     return worst
-
-
-def _write_report(path: Path, data: dict) -> None:
-    import json
-
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    except OSError as exc:
-        raise CodegenError(f"cannot write {path}: {exc.strerror}") from exc
 
 
 def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None:
@@ -144,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.results:
                 from .check.verify import report
 
-                _write_report(
+                write_json(
                     Path(args.results) / f"verify_{cfg.name}.json",
                     report(cfg.name, cfg.precision, worst, args.samples, 0),
                 )

@@ -18,7 +18,6 @@ It writes ``results/arms.json``; :func:`table` renders it in ``docs/arms.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -30,6 +29,7 @@ from mpci_codegen.config import ControllerConfig, range_middle
 from mpci_codegen.errors import MpciError, PlantDivergedError
 from mpci_codegen.laws import LAW_NAMES, QP_LAW_NAMES
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.reports import write_json
 
 from .experiments import in_order
 from .plant import MISMATCH, NOMINAL, Plant
@@ -250,7 +250,7 @@ def run_all(out: str | Path = "results", arms=ARMS, samples: int = 200, log=prin
     data["wall_s"] = time.perf_counter() - t0
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "arms.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    write_json(out / "arms.json", data)
     return data
 
 

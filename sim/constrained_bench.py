@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import os
 import subprocess
 import sys
@@ -69,6 +68,7 @@ from mpci_codegen.check.bench import _machine
 from mpci_codegen.emit.c_text import render
 from mpci_codegen.errors import InputError, JointLimitWarning
 from mpci_codegen.limits import plan_limits
+from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.metadata import load_metadata
 
@@ -732,7 +732,7 @@ def run_bench(
     data["wall_s"] = time.perf_counter() - t_all
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "constrained_bench.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    write_json(out / "constrained_bench.json", data)
     return data
 
 

@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 import warnings
@@ -66,6 +65,7 @@ from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.errors import JointLimitWarning
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
@@ -809,7 +809,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "constrained_experiments.json"
-    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    write_json(path, data)
     if not args.no_figures:
         figures(traces, out)
     print(table(data) + "\n" + acceptance_lines(data))

@@ -15,7 +15,6 @@ compared on the plants and scenarios below, and the prediction rule's rate ``β`
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,7 @@ from mpci_codegen.config import default_config
 from mpci_codegen.control.constrained import BETA
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.reports import write_json
 
 from .experiments import in_order
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     data = study()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "constrained_study.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    write_json(out / "constrained_study.json", data)
     print(table(data) + "\n" + beta_table(data))
     return 0
 

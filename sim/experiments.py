@@ -14,7 +14,6 @@ and an animation of the UR5 drawing the F.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
@@ -299,7 +299,7 @@ def run_experiments(
         t0 = time.perf_counter()
         metrics["windup"] = windup_experiment(setup, out)
         log(f"hold and release (anti-windup): {time.perf_counter() - t0:.1f} s")
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    write_json(out / "metrics.json", metrics)
     (out / "summary.md").write_text(summary_markdown(metrics), encoding="utf-8")
     if animation:
         from .animation import animate_f

@@ -19,7 +19,6 @@ It writes ``results/friction_study.json``; :func:`table` renders it in ``docs/ar
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -30,6 +29,7 @@ import pinocchio as pin
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig
 from mpci_codegen.model.robot import robot_for
+from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .closed_loop import run
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     data["wall_s"] = time.perf_counter() - t0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "friction_study.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    write_json(out / "friction_study.json", data)
     print(table(data))
     return 0
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 import tomllib
@@ -46,6 +45,7 @@ import numpy as np
 from mpci_codegen.config import ControllerConfig, load_config, range_middle
 from mpci_codegen.errors import ConfigError, MpciError
 from mpci_codegen.model.robot import RobotModel, robot_for
+from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
@@ -273,7 +273,7 @@ def simulate(
             "laws": metrics,
         }
         out.mkdir(parents=True, exist_ok=True)
-        (out / f"{stem}.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        write_json(out / f"{stem}.json", data)
         result.files = [out / f"{stem}.json", _figure(result, scen, out / f"{stem}.png")]
     result.wall_s = time.perf_counter() - t_all
     return result

@@ -23,7 +23,6 @@ Medians and ratios are of one run on this machine; no test asserts a time.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import re
@@ -47,6 +46,7 @@ from ..emit.c_text import render
 from ..emit.generate import emit
 from ..laws import LAWS as REGISTRY
 from ..model.robot import robot_for
+from ..reports import write_json
 from ..runtime.library import GeneratedLibrary
 from ..runtime.metadata import load_metadata
 from .reference import Reference
@@ -316,7 +316,7 @@ def run_bench(
                 rows.append({"robot": robot or "ur5", "p": p, **{law: data[law] for law in data}})
                 log(f"scaling {robot or 'ur5'} p={p} done")
             results["scaling"] = rows
-    (out / "bench.json").write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    write_json(out / "bench.json", results)
     (out / "bench.md").write_text(markdown(results))
     if scaling:
         _plot(results, out / "bench_scaling.png")
