@@ -84,6 +84,15 @@ class QP:
         """The paper's cost (26) of ``x`` less its constant: ``½ xᵀHx + fᵀx``."""
         return float(0.5 * x @ self.H @ x + self.f @ x)
 
+    def penalised(self, x: np.ndarray, n: int) -> float:
+        """The relaxed problem's objective at ``x``: ``cost + ρ Σ s + ½ε‖s‖²``, ``s`` the slacks ``x`` needs.
+
+        ``s`` is :meth:`violation` of the kinds a slack widens (not the torque rows); ``ρ`` =
+        :data:`PENALTY`, ``ε`` = :data:`SLACK_WEIGHT` (:meth:`ConstrainedReference._relaxed`).
+        """
+        s = self.violation(x, n)[:, : len(KINDS)]
+        return self.cost(x) + PENALTY * float(s.sum()) + 0.5 * SLACK_WEIGHT * float((s * s).sum())
+
     def violation(self, x: np.ndarray, n: int) -> np.ndarray:
         """How far ``x`` is beyond each joint's limits of each kind, ``n × 4`` in :data:`VIOLATION_KINDS`' order.
 

@@ -20,14 +20,20 @@ fraction of the URDF's; ``all`` together. Instances whose limits cannot all hold
 compared separately, by what defines their plan (:data:`RELAXED_TOLERANCE`): there the
 reference is quadprog's solution of the penalised problem, whose plan is not well determined.
 Its penalty (1e6 per unit) against the Hessian's smallest eigenvalue (1e-4 with the gains
-rule's stiff gains) leaves directions in which the plan moves by 1e-5 rad/s² while its cost
-changes by 1e-8: two correct solvers disagree there. So a relaxed plan is compared by
+rule's stiff gains, 1.5e-6 with the z1's at 10 ms) leaves directions in which the plan moves by
+1e-5 rad/s² while its cost changes by 1e-8: two correct solvers disagree there, and quadprog's
+dual method is not always the closer to the optimum (on the z1 it stops up to 2.6e-9 beyond the
+C's violation, at a penalised objective 1e-3 above the C's). So a relaxed plan is checked by
+the problem it solves:
 
-* ``relaxed violation``: how far it is beyond each joint's limits of each kind (the slacks,
-  and the torque rows, which must hold) [rad, rad/s, rad/s², N·m];
+* ``relaxed objective``: how far the penalised objective of the C's plan is above the
+  reference's, over the penalty ``ρ`` [the limits' unit]; 0 where the C's is the lower;
+* ``relaxed torque``: how far the C's plan is beyond its torque rows, which must hold [N·m];
 * ``relaxed cost``: the paper's cost (26) of the plan, relative to ``1 + |cost|``;
 
-and its ``max |ΔW|`` is reported beside them without a bound (``relaxed plan``).
+and how far apart the two plans' violations (``relaxed violation``, per joint and kind of
+limit) and the plans themselves (``relaxed plan``, ``max |ΔW|``) are is reported beside them
+without a bound.
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ __all__ = [
     "TOLERANCES",
     "FLOAT_TOLERANCES",
     "RELAXED_TOLERANCE",
+    "RELAXED_REPORTED",
     "RELAXED_OUTPUTS",
     "LIMIT_KINDS",
     "tolerances",
@@ -63,17 +70,20 @@ TOLERANCES: dict[str, dict[str, float]] = {
 FLOAT_TOLERANCES: dict[str, dict[str, float]] = {
     name: {a.name: a.tol[1] for a in law.outputs if a.tol} for name, law in _ALL.items()
 }
-#: The relaxed plans' accepted differences (double, float): of ``relaxed violation`` [the
-#: limit's unit] and of ``relaxed cost`` [relative]. The penalised problem's weights span 1e-6
+#: The relaxed plans' accepted measures (double, float): ``relaxed objective`` and ``relaxed
+#: torque`` [the limits' unit], ``relaxed cost`` [relative]. The penalised problem's weights span 1e-6
 #: to 1e6, so float's 6e-8 leaves about one digit of a relaxed plan (docs/constrained.md).
-RELAXED_TOLERANCE = {"relaxed violation": (1e-9, 1e-3), "relaxed cost": (1e-9, 1e-1)}
-#: What a relaxed instance reports: the two compared measures, then the plan's difference.
-RELAXED_OUTPUTS = (*RELAXED_TOLERANCE, "relaxed plan")
+RELAXED_TOLERANCE = {"relaxed objective": (1e-9, 1e-3), "relaxed torque": (1e-9, 1e-3), "relaxed cost": (1e-9, 1e-1)}
+#: What a relaxed instance reports without a bound: how far apart the violations and the plans are.
+RELAXED_REPORTED = ("relaxed violation", "relaxed plan")
+#: What a relaxed instance reports: the bounded measures, then the reported ones.
+RELAXED_OUTPUTS = (*RELAXED_TOLERANCE, *RELAXED_REPORTED)
 for _name in QP_LAWS:
     for _out, (_double, _single) in RELAXED_TOLERANCE.items():
         TOLERANCES[_name][_out] = _double
         FLOAT_TOLERANCES[_name][_out] = _single
-    TOLERANCES[_name]["relaxed plan"] = FLOAT_TOLERANCES[_name]["relaxed plan"] = float("inf")
+    for _out in RELAXED_REPORTED:
+        TOLERANCES[_name][_out] = FLOAT_TOLERANCES[_name][_out] = float("inf")
 #: The kinds of limit the constrained laws are verified with, alone and together.
 LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all")
 
@@ -167,8 +177,9 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
     ``samples`` random states per kind of :data:`LIMIT_KINDS`; the reference is
     :class:`~mpci_codegen.check.constrained.ConstrainedReference`'s stateless law.
     """
+    from ..control.constrained import PENALTY
     from ..runtime.constrained import ConstrainedLaw
-    from .constrained import ConstrainedReference
+    from .constrained import VIOLATION_KINDS, ConstrainedReference
 
     cref = ConstrainedReference(ref)
     worst: dict[str, dict[str, float]] = {}
@@ -192,9 +203,13 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
                     qp = plan.qp
                     x_c, x_ref = np.asarray(got.w_plan).ravel(), np.asarray(want[-1]).ravel()  # joint-major
                     cost = qp.cost(x_ref)
+                    v_c, v_ref = qp.violation(x_c, ref.n), qp.violation(x_ref, ref.n)
+                    gap = (qp.penalised(x_c, ref.n) - qp.penalised(x_ref, ref.n)) / PENALTY
                     diffs = {
-                        "relaxed violation": np.max(np.abs(qp.violation(x_c, ref.n) - qp.violation(x_ref, ref.n))),
+                        "relaxed objective": max(gap, 0.0),
+                        "relaxed torque": np.max(v_c[:, VIOLATION_KINDS.index("torque")]),
                         "relaxed cost": abs(qp.cost(x_c) - cost) / (1.0 + abs(cost)),
+                        "relaxed violation": np.max(np.abs(v_c - v_ref)),
                         "relaxed plan": np.max(np.abs(x_c - x_ref)),
                     }
                     for name, d in diffs.items():

@@ -124,9 +124,9 @@ def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
 
 
 def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
-    """A relaxed plan 1e-3 rad/s² off in its first step fails ``relaxed violation``; the right one passes."""
+    """A relaxed plan 1e-3 rad/s² off in its first step fails verify's relaxed measures; the right one passes."""
     import mpci_codegen.runtime.constrained as runtime
-    from mpci_codegen.check.verify import TOLERANCES, compare_constrained
+    from mpci_codegen.check.verify import RELAXED_TOLERANCE, TOLERANCES, compare_constrained
 
     class Stand:  # the reference in the place of the C, its relaxed plans moved by `offset`
         offset = 0.0
@@ -142,13 +142,36 @@ def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
             return type("R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None})()
 
     monkeypatch.setattr(runtime, "ConstrainedLaw", Stand)
-    bound = TOLERANCES["joint_mpci_qp"]["relaxed violation"]
+    bounds = TOLERANCES["joint_mpci_qp"]
     worst, relaxed = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
-    assert relaxed["joint_mpci_qp"] > 0 and worst["joint_mpci_qp"]["relaxed violation"] == 0.0
+    assert relaxed["joint_mpci_qp"] > 0
+    assert worst["joint_mpci_qp"]["relaxed objective"] == 0.0 and worst["joint_mpci_qp"]["relaxed violation"] == 0.0
+    assert worst["joint_mpci_qp"]["relaxed torque"] <= bounds["relaxed torque"]
     Stand.offset = 1e-3
     worst, _ = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
-    assert worst["joint_mpci_qp"]["relaxed violation"] > 1000 * bound
+    assert max(worst["joint_mpci_qp"][m] / bounds[m] for m in RELAXED_TOLERANCE) > 1000
     assert worst["joint_mpci_qp"]["relaxed plan"] == pytest.approx(1e-3)
+
+
+def test_penalised_is_the_objective_of_the_relaxed_problem(cref):
+    """``QP.penalised`` is what the relaxed plan minimises: every plan nearby scores higher.
+
+    The relaxed instance of the test above (1 rad/s against v_max = 0.3); the nearby plans keep
+    its torque rows (no torque limit binds), so only the objective tells them apart.
+    """
+    rng = np.random.default_rng(2)
+    q, dq, qd_now, preview, z = _state(rng)
+    dq[:] = 1.0
+    lim = _none()
+    lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
+    plan = cref.plan(q, dq, preview, z, lim)
+    qp = cref.problem(q, dq, preview, z, lim)
+    assert plan.relaxed
+    x = plan.W.reshape(-1)
+    best = qp.penalised(x, N)
+    assert best > qp.cost(x)  # the violation is paid for
+    for _ in range(20):
+        assert qp.penalised(x + 1e-4 * rng.standard_normal(x.size), N) > best
 
 
 @pytest.mark.parametrize(
