@@ -47,10 +47,11 @@ experiments: $(STAMP)
 	$(PY) -m mpci_codegen.sim.constrained_experiments --out results
 	@$(MAKE) --no-print-directory docs
 
-## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the joint terms' study
+## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the joint terms' and the z1's period study
 arms: $(STAMP)
 	$(PY) -m mpci_codegen.sim.arms --out results
 	$(PY) -m mpci_codegen.sim.friction_study --out results
+	$(PY) -m mpci_codegen.sim.period_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md

@@ -55,7 +55,7 @@ UR_FAMILY = ("ur3", "ur5", "ur10")
 #: The arms that keep the paper's gains (its own arm); the others get :func:`rule_gains`.
 PAPER_GAINS = ("ur5",)
 #: The settling times asked of the gains rule, fastest first [s]: the first it reaches is taken.
-SETTLING_TIMES = (0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 1.0, 1.25, 1.525)
+SETTLING_TIMES = (0.1, 0.125, 0.15, 0.175, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 1.0, 1.25, 1.525)
 #: The rule's margin on the α range: the range is measured on the plant the gains are for, so
 #: less than the rule's default 2 (which, asked of the same arms, leaves the kinova 0.13°, the
 #: Gen3 0.34° and the UR10 1.3° off at its fastest, 0.55 s).
@@ -70,6 +70,11 @@ HOME = {
 }
 #: A start whose Jacobian's smallest singular value is below this is not taken (near a singularity).
 SIGMA_MIN = 0.05
+#: Control periods other than the configuration's default (the paper's 25 ms) [s], per arm. The
+#: z1's joints are light against their dry friction (1–2 N·m); the slow mode that friction leaves
+#: decays no faster than the loop's stiffness allows (``docs/arms.md``), which needs a shorter period.
+PERIODS: dict[str, float] = {"z1": 0.01}
+DEFAULT_DT = ControllerConfig().dt
 #: Gains given by hand, per arm (``[controller]`` values), over the rule's.
 GAINS: dict[str, dict] = {}
 #: The targets of the table, on arms with at least 6 joints: MPC-I's final error [deg] and its ratio to MPC's.
@@ -152,7 +157,8 @@ def line_start(name: str, cfg: ControllerConfig, robot) -> tuple[np.ndarray, flo
 def arm_config(name: str, gains: dict | None = None) -> ControllerConfig:
     """The configuration of arm ``name``: every law that applies, with ``gains`` (``[controller]`` values)."""
     laws = tuple(law for law in LAW_NAMES + QP_LAW_NAMES if law != "task_ik" or name in UR_FAMILY)
-    return ControllerConfig(robot=name, laws=laws, prefix=f"mpci_{name}", **(gains or {}))
+    period = {"dt": PERIODS[name]} if name in PERIODS else {}
+    return ControllerConfig(robot=name, laws=laws, prefix=f"mpci_{name}", **period, **(gains or {}))
 
 
 def _final(result, law) -> float:
@@ -182,6 +188,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
         "continuous": list(robot.continuous),
         "terms": {k: v for k, v in robot.terms.source.items() if v != "none"},
         "gains": source,
+        "dt": cfg.dt,
         "controller": {"gamma_theta": list(cfg.gamma_theta), "gamma_w": list(cfg.gamma_w), "k_i": list(cfg.k_i)},
     }
     if chosen is not None:
@@ -312,6 +319,8 @@ def table(data: dict) -> str:
         if "rule" in a:
             lo, hi = a["rule"]["alpha"]
             gains = f"rule: {a['rule']['settling_time']:g} s, α {lo:.2f}–{hi:.2f}"
+        if a.get("dt", DEFAULT_DT) != DEFAULT_DT:
+            gains += f", Δt {a['dt'] * 1e3:g} ms"
         lines.append(
             f"| {name} | {a['n']} | {src} | {gains} | {verdict} | "
             + " | ".join(cells)

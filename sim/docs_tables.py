@@ -40,7 +40,16 @@ from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
-from . import arms, constrained_bench, constrained_experiments, constrained_study, experiments, friction_study, soak
+from . import (
+    arms,
+    constrained_bench,
+    constrained_experiments,
+    constrained_study,
+    experiments,
+    friction_study,
+    period_study,
+    soak,
+)
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -160,6 +169,7 @@ TABLES: tuple[Table, ...] = (
     Table("docs/arms.md", "arms.table", arms.table, "results/arms.json"),
     Table("docs/arms.md", "arms.lines", arms.line_table, "results/arms.json"),
     Table("docs/arms.md", "friction.study", friction_study.table, "results/friction_study.json"),
+    Table("docs/arms.md", "friction.period", period_study.table, "results/period_study.json"),
     Table(
         "README.md",
         "constrained.summary",

@@ -33,3 +33,15 @@ def test_the_ur5_row(tmp_path):
     mismatch = row["joint"]["mismatch"]
     assert mismatch["MPC-I"] < arms.TARGET_MPCI_DEG and mismatch["MPC"] / mismatch["MPC-I"] >= arms.TARGET_RATIO
     assert row["line"]["nominal"]["final_mm"] < 0.1
+
+
+def test_an_arm_of_periods_runs_at_its_own_period_and_the_table_says_so():
+    assert arms.arm_config("z1").dt == arms.PERIODS["z1"] != arms.DEFAULT_DT
+    assert arms.arm_config("ur10").dt == arms.DEFAULT_DT
+    row = {"n": 6, "source": "urdf", "locked": [], "gains": "rule", "dt": 0.01, "verify": {"passed": True}}
+    row["rule"] = {"settling_time": 0.1, "alpha": [0.6, 1.0]}
+    row["joint"] = {p: {"MPC": 0.05, "MPC-I": 0.0004} for p in ("nominal", "mismatch")}
+    text = arms.table({"arms": {"z1": row, "ur10": {**row, "dt": arms.DEFAULT_DT}}})
+    rows = {line.split(" | ")[0][2:]: line for line in text.splitlines()}
+    z1, ur10 = rows["z1"], rows["ur10"]
+    assert "Δt 10 ms" in z1 and "Δt" not in ur10 and z1.endswith("| 125 | yes |")

@@ -1,0 +1,95 @@
+"""How the z1's dry friction is met: the control period against the integral gain, simulated.
+
+``python -m mpci_codegen.sim.period_study --out results`` (part of ``make arms``) runs the
+``joint`` scenario of :mod:`.simulate` (a quintic +0.3 rad on every joint over 4 s, 8 s
+simulated) on the z1, whose URDF gives every joint a Coulomb friction of 1–2 N·m that the
+plant has (MuJoCo's ``frictionloss``) and the laws do not. MPC and MPC-I run over the NumPy
+reference with the gains rule's weights (:func:`.arms.rule_gains`: the fastest settling time
+the rule reaches) at two control periods, the paper's 25 ms and :data:`.arms.PERIODS`' 10 ms,
+and with the rule's ``k_i`` scaled by :data:`K_I_SCALES`.
+
+It writes ``results/period_study.json``; :func:`table` renders it in ``docs/arms.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mpci_codegen.check.reference import Reference
+from mpci_codegen.model.robot import robot_for
+from mpci_codegen.reports import write_json
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
+
+from .arms import arm_config, rule_gains
+from .closed_loop import run
+from .plant import MISMATCH, NOMINAL, Plant
+from .simulate import joint_errors, joint_move
+
+__all__ = ["ROBOT", "PERIODS", "K_I_SCALES", "study", "table", "main"]
+
+ROBOT = "z1"
+#: The control periods compared [s].
+PERIODS = (0.025, 0.01)
+#: The factors on the rule's integral gain ``k_i``.
+K_I_SCALES = (1.0, 1.25, 1.5, 2.0)
+
+
+def study(log=print) -> dict:
+    """Every period and ``k_i`` factor on the nominal and the mismatch plant: final errors [deg]."""
+    out: dict = {"robot": ROBOT, "scenario": "joint", "runs": []}
+    for dt in PERIODS:
+        base = arm_config(ROBOT).replace(dt=dt)
+        robot = robot_for(base)
+        chosen = rule_gains(base, robot)
+        scenario = joint_move(robot)
+        for scale in K_I_SCALES:
+            weights = dict(chosen["weights"], k_i=tuple(scale * k for k in chosen["weights"]["k_i"]))
+            cfg = base.replace(**weights)
+            ref = Reference(robot, cfg)
+            row = {"dt": dt, "settling_time": chosen["settling_time"], "k_i_scale": scale}
+            for pname, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
+                plant = Plant(robot, mismatch)  # the closed loop resets it for each law
+                for law, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI)):
+                    err = joint_errors(run(cls(ref), plant, scenario, cfg.dt, cfg.p), scenario)
+                    row[f"{pname} {law}"] = float(np.abs(err[-1]).max())
+            log(f"dt {dt:g} s, k_i x{scale:g}: done")
+            out["runs"].append(row)
+    return out
+
+
+def table(data: dict) -> str:
+    """The study as Markdown: the largest final error over the joints [deg], and MPC's over MPC-I's."""
+    lines = [
+        "| Δt [ms] | rule's settling [s] | `k_i` × | nominal: MPC | MPC-I | mismatch: MPC | MPC-I | MPC / MPC-I |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in data["runs"]:
+        keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
+        cells = " | ".join(f"{r[k]:.3g}" for k in keys)
+        ratio = r["mismatch MPC"] / max(r["mismatch MPC-I"], 1e-12)
+        lines.append(f"| {r['dt'] * 1e3:g} | {r['settling_time']:g} | {r['k_i_scale']:g} | {cells} | {ratio:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mpci_codegen.sim.period_study [--out results]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.period_study")
+    parser.add_argument("--out", default="results")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    data = study()
+    data["wall_s"] = time.perf_counter() - t0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "period_study.json", data)
+    print(table(data))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
