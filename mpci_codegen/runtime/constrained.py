@@ -19,18 +19,17 @@ ones with ``MPCI_ERR_BAD_LIMIT``.
 from __future__ import annotations
 
 import ctypes
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import CodegenError, InputError, JointLimitWarning
+from ..errors import CodegenError, InputError
 from ..laws import QP_LAWS
 from ..limits import check_limits
 from ..status import CODES, meaning
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
-from .safety import check_poses
+from .safety import check_poses, warn_outside
 from .stateful import ctypes_fields
 
 __all__ = ["KIND_BITS", "QPResult", "ConstrainedLaw", "ConstrainedController", "kinds"]
@@ -194,6 +193,7 @@ class ConstrainedController(_Base):
         if self._initial_limits is not None:
             self.set_limits(self._initial_limits)
         self.status = 0
+        self._outside: list[int] = []  # the joints warned of at the last step
         self._record()
 
     def set_limits(self, limits) -> None:
@@ -246,11 +246,6 @@ class ConstrainedController(_Base):
         status, tau = self.step_raw(*arrays)
         if status < 0:
             raise _error(f"{self.symbol}_step", status)
-        if status & CODES["WARN_JOINT_LIMIT"]:
-            joints = self._bits("outside")
-            warnings.warn(
-                f"joint(s) {', '.join(str(j + 1) for j in joints)} outside [q_min, q_max]: the plan starts there",
-                JointLimitWarning,
-                stacklevel=2,
-            )
+        joints = self._bits("outside") if status & CODES["WARN_JOINT_LIMIT"] else []
+        self._outside = warn_outside(joints, self._outside, "[q_min, q_max]: the plan starts there", stacklevel=2)
         return tau

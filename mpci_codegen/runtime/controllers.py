@@ -27,10 +27,10 @@ import warnings
 
 import numpy as np
 
-from ..errors import InputError, JointLimitWarning, UnreachablePoseError, UnreachablePoseWarning
+from ..errors import InputError, UnreachablePoseError, UnreachablePoseWarning
 from ..limits import Safety
 from .inputs import as_input
-from .safety import outside_limits, saturate
+from .safety import outside_limits, saturate, warn_outside
 
 __all__ = ["JointMPC", "JointMPCI", "TaskNIK", "TaskIK"]
 
@@ -61,15 +61,10 @@ class _Limited:
         for name, value in (("tau", tau), ("z_next", z_next), *(("qd_next", x) for x in more)):
             if value is not None and not np.all(np.isfinite(value)):
                 raise InputError(f"the law produced NaN or Inf in {name} ({np.asarray(value)}): nothing was changed")
-        self.outside = outside_limits(np.asarray(q, dtype=float), self.safety)
-        if self.outside:
-            names = ", ".join(str(j + 1) for j in self.outside)
-            warnings.warn(
-                f"joint(s) {names} outside the URDF limits (q = {np.asarray(q)[self.outside]} rad): "
-                "the torque is computed as usual",
-                JointLimitWarning,
-                stacklevel=3,
-            )
+        q = np.asarray(q, dtype=float)
+        outside = outside_limits(q, self.safety)
+        what = f"the URDF limits (q = {q[outside]} rad): the torque is computed as usual"
+        self.outside = warn_outside(outside, self.outside, what, stacklevel=3)
         tau, z_next, self.saturated = saturate(tau, z, z_next, self.safety)
         return tau, z_next
 
@@ -81,7 +76,8 @@ class JointMPC(_Limited):
         self._setup(backend, safety)
 
     def reset(self) -> None:
-        """Nothing to reset; present for a uniform interface."""
+        """Forget the last step's safety flags (the law has no state)."""
+        self.saturated, self.outside = [], []
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m] for joint state ``q`` [rad], ``dq`` [rad/s] and preview ``(n, p)`` [rad]."""
@@ -96,8 +92,9 @@ class JointMPCI(_Limited):
         self.z = np.zeros(self.n)
 
     def reset(self, z=None) -> None:
-        """Set the integral state (default zero, Algorithm 1 line 1)."""
+        """Set the integral state (default zero, Algorithm 1 line 1); forget the safety flags."""
         self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
+        self.saturated, self.outside = [], []
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
@@ -114,8 +111,9 @@ class _TaskController(_Limited):
         self.reset()
 
     def reset(self, qd0=None, z=None) -> None:
-        """Zero the integral; ``qd0`` is the initial θd (default: the first measured ``q``)."""
+        """Zero the integral; ``qd0`` is the initial θd (default: the first measured ``q``); forget the flags."""
         self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
+        self.saturated, self.outside = [], []
         self.qd_prev = None if qd0 is None else as_input("qd0", qd0, (self.n,)).copy()
 
     def _prev(self, q):

@@ -13,8 +13,9 @@ twice (C and NumPy) so that one checks the other:
   its value: ``z_next_j = z_j``. The step's torque is the clamped one either way.
 * **Joint limits.** A measured ``q`` outside the URDF ``[lower, upper]``
   (``safety.joint_limits = "urdf"``) is reported (status bit ``MPCI_WARN_JOINT_LIMIT``,
-  :class:`~mpci_codegen.errors.JointLimitWarning`); the torque is computed as usual:
-  the arm is where it is, and refusing to control it would be worse.
+  :class:`~mpci_codegen.errors.JointLimitWarning`, once as the joints leave their limits
+  rather than at every step: :func:`warn_outside`); the torque is computed as usual: the arm
+  is where it is, and refusing to control it would be worse.
 * **Poses.** Every desired pose must be a rigid transform: ``max |RᵀR − I|`` and ``max
   |bottom row − [0 0 0 1]|`` at most ``safety.pose_tolerance`` (default 1e-6 for double,
   1e-5 for float) and ``det R > 0``. Otherwise the step is refused (``MPCI_ERR_BAD_POSE``,
@@ -23,12 +24,14 @@ twice (C and NumPy) so that one checks the other:
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, JointLimitWarning
 from ..limits import Safety
 
-__all__ = ["check_poses", "saturate", "outside_limits"]
+__all__ = ["check_poses", "saturate", "outside_limits", "warn_outside"]
 
 
 def _all_rigid(T: np.ndarray, tol: float) -> bool:
@@ -98,3 +101,20 @@ def saturate(tau: np.ndarray, z: np.ndarray | None, z_next: np.ndarray | None, s
     if z_next is not None and safety.anti_windup:
         z_next = np.where(hit & ((z_next - z) * raw > 0), z, z_next)
     return tau, z_next, np.flatnonzero(hit).tolist()
+
+
+def warn_outside(joints: list[int], before: list[int], what: str, stacklevel: int) -> list[int]:
+    """A :class:`~mpci_codegen.errors.JointLimitWarning` where ``joints`` (0-based) are outside and were not ``before``.
+
+    Warned once as a set of joints leaves its limits, not at every step it stays outside (a
+    long run beyond a limit would print one line per period). ``what`` ends the message:
+    the joints' ``q`` and what the law does there. Returns ``joints``, the next step's ``before``.
+    """
+    if joints and joints != before:
+        names = ", ".join(str(j + 1) for j in joints)
+        warnings.warn(
+            f"joint(s) {names} outside {what} (not repeated while the same joints stay outside)",
+            JointLimitWarning,
+            stacklevel=stacklevel + 1,
+        )
+    return joints

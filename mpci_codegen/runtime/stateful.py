@@ -13,18 +13,17 @@ closed loop exercises the API a firmware would embed. The struct is mirrored by 
 from __future__ import annotations
 
 import ctypes
-import warnings
 
 import numpy as np
 
-from ..errors import CodegenError, InputError, JointLimitWarning
+from ..errors import CodegenError, InputError
 from ..laws import LAWS
 from ..limits import Safety
 from ..status import CODES, meaning
 from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK, _Limited
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
-from .safety import check_poses
+from .safety import check_poses, warn_outside
 
 __all__ = [
     "STATUS",
@@ -57,6 +56,7 @@ class _CState:
 
     def __init__(self, lib: GeneratedLibrary, law: str):
         self.lib, self.law = lib, law
+        self.outside: list[int] = []  # the joints warned of at the last step (init clears it)
         c_real, self.dtype = real_types(lib.precision)
         layout = lib.metadata["stateful"].get(law)
         if layout is None:
@@ -78,6 +78,7 @@ class _CState:
 
     def init(self, *initial) -> int:
         """``<prefix>_<law>_init``; ``initial``: a value (or ``None``: NULL) per optional init argument."""
+        self.outside: list[int] = []  # the joints warned of at the last step
         args = [ctypes.byref(self.struct)]
         for name, value in zip(self.init_args, initial or [None] * len(self.init_args), strict=True):
             arr = None if value is None else to_c(as_input(name, value, (self.lib.n,)), self.dtype)
@@ -103,14 +104,9 @@ class _CState:
         status, tau = self.step_raw(*arrays)
         if status < 0:
             raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {meaning(status)}")
-        if status & STATUS["WARN_JOINT_LIMIT"]:
-            joints = self.bits("outside")
-            warnings.warn(
-                f"joint(s) {', '.join(str(j + 1) for j in joints)} outside the URDF limits "
-                f"(q = {arrays[0][joints]} rad): the torque is computed as usual",
-                JointLimitWarning,
-                stacklevel=4,
-            )
+        joints = self.bits("outside") if status & STATUS["WARN_JOINT_LIMIT"] else []
+        what = f"the URDF limits (q = {arrays[0][joints]} rad): the torque is computed as usual"
+        self.outside = warn_outside(joints, self.outside, what, stacklevel=3)
         return status, tau
 
     def bits(self, name: str) -> list[int]:

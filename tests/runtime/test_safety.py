@@ -129,6 +129,26 @@ def test_joint_outside_urdf_limits_is_flagged_and_still_controlled(lib, ref, ur5
         assert controller.outside == [2]
 
 
+def test_a_joint_outside_its_limits_is_warned_of_once_until_it_comes_back(lib, ref, ur5):
+    """Steps outside give one warning, pointing at the caller; back inside and out again, another."""
+    rng = np.random.default_rng(4)
+    q, dq, qd_now, qd_preview, _ = sample("joint_mpci", ref, rng)
+    inside = np.array(q)
+    outside = inside.copy()
+    outside[2] = ur5.upper[2] + 0.1
+    for controller in (StatefulJointMPCI(lib), JointMPCI(ref)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for q_now in (outside, outside, outside, inside, outside, outside):
+                controller.step(q_now, dq, q_now + 0.01, np.tile(q_now[:, None] + 0.01, (1, 5)))
+        limits = [w for w in caught if issubclass(w.category, JointLimitWarning)]
+        assert len(limits) == 2 and all(w.filename == __file__ for w in limits)
+        assert "not repeated while the same joints stay outside" in str(limits[0].message)
+        controller.reset()
+        with pytest.warns(JointLimitWarning):  # a new run warns again
+            controller.step(outside, dq, outside + 0.01, np.tile(outside[:, None] + 0.01, (1, 5)))
+
+
 def test_joint_limit_check_can_be_turned_off(tmp_path, cache, monkeypatch):
     from mpci_codegen.runtime.library import GeneratedLibrary
 
