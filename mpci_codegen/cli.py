@@ -40,6 +40,22 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
     return worst
 
 
+def _friction_notes(cfg: ControllerConfig) -> list[str]:
+    """What the one-joint analysis leaves out of the robot: Coulomb friction the laws do not model."""
+    from .model.robot import robot_for
+
+    terms = robot_for(cfg).terms
+    if terms is None or terms.compensated or not any(terms.friction):
+        return []
+    lo, hi = min(f for f in terms.friction if f), max(terms.friction)
+    size = f"{lo:g} N·m" if lo == hi else f"{lo:g}–{hi:g} N·m"
+    return [
+        f"the joints' Coulomb friction ({size}) is in the plant, not in the laws or this analysis: after "
+        "a move it leaves a slow oscillation that k_i does not damp; a stiffer loop (a shorter dt) does "
+        "(docs/arms.md, the z1's dry friction)"
+    ]
+
+
 def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None:
     """``mpci-codegen gains``: the analysis of ``cfg``'s gains, the proposed ones and their TOML lines."""
     from .control.gains import GainsError, GainSpec, LoopGains, analyse, propose, settling_time
@@ -62,7 +78,7 @@ def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None
     proposal = propose(spec)
     print("proposed gains:")
     print("\n".join(proposal.analysis.lines()))
-    for note in proposal.notes:
+    for note in [*proposal.notes, *_friction_notes(cfg)]:
         print(f"  note: {note}")
     print("paste into [controller]:")
     print("\n".join(proposal.toml_lines()))

@@ -400,3 +400,15 @@ def test_command_with_unstable_gains_asks_for_a_spec(tmp_path, capsys):
         and "gain margin x" in out
         and out.rstrip().splitlines()[-1].startswith("k_i = [")
     )
+
+
+def test_command_notes_a_friction_the_analysis_leaves_out(tmp_path, capsys):
+    """The z1's URDF friction is in the plant only: the command says what that does; the UR5 has none."""
+    path = tmp_path / "z1.toml"
+    path.write_text('[robot]\nname = "z1"\n')
+    assert (
+        main(["gains", "--config", str(path), "--settling-time", "0.5", "--alpha-min", "0.6", "--alpha-max", "1"]) == 0
+    )
+    assert "note: the joints' Coulomb friction (1–2 N·m) is in the plant, not in the laws" in capsys.readouterr().out
+    assert main(["gains"]) == 0
+    assert "Coulomb friction" not in capsys.readouterr().out
