@@ -197,6 +197,77 @@ static void mpci_ur5_qp_add(mpci_ur5_qp_work* w, int nx, casadi_real* d, int id)
   w->q = q + 1;
 }
 
+/* No active row: J = L^-T, the inverse transposed Cholesky factor of the Hessian (joint blocks
+ * L1^-T, the slacks' 1/sqrt(weight)). */
+static void mpci_ur5_qp_cold(const mpci_ur5_qp_problem* pr, mpci_ur5_qp_work* w) {
+  int nx = pr->nx, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M, blocks = pr->joint >= 0 ? 1 : Q_N, i, j, b;
+  for (j = 0; j < nx; ++j)
+    for (i = 0; i < nx; ++i) w->J[i + j * Q_NX] = 0;
+  for (b = 0; b < blocks; ++b)
+    for (i = 0; i < Q_M; ++i)
+      for (j = 0; j < Q_M; ++j) w->J[b * Q_M + i + (b * Q_M + j) * Q_NX] = mpci_ur5_qp_l1t[i * Q_M + j];
+  for (i = nw; i < nx; ++i) w->J[i + i * Q_NX] = Q_SLACK_J;
+  w->q = 0;
+}
+
+/* The optimum of a problem on the active rows the solver ended with, computed afresh: the
+ * factors rebuilt from J = L^-T, then x = x0 + J1 R^-T (b - N' x0) and u = R^-1 R^-T (b - N' x0),
+ * x0 the unconstrained optimum. The solver reaches x by many steps x += t z, each with the
+ * factors' rounding, and on the coupled problem with many active rows and a Hessian near
+ * singular (the gains rule's stiff gains) ended up to 1.6e-4 rad/s^2 from that optimum; a
+ * joint alone has a few rows, and its steps stay within 1e-9. Keeps the solver's x and
+ * u if the fresh ones break a row or a multiplier's sign (a near-dependent set). For a problem
+ * without slacks: pr->relaxed must be 0 here. */
+static void mpci_ur5_qp_refresh(const mpci_ur5_qp_problem* pr, const casadi_real* x0, casadi_real* x,
+                                mpci_ur5_qp_work* w) {
+  casadi_real d[Q_NX], y[Q_NX], sl; /* d: a row's J' n, then the fresh x; y: R^-T e, then the fresh u */
+  int q = w->q, nx = pr->nx, i, k;
+  mpci_ur5_qp_row row;
+  mpci_ur5_qp_cold(pr, w);
+  for (k = 0; k < q; ++k) { /* the rows again in their order: qp_add puts act[k] back at k */
+    int id = w->act[k];
+    mpci_ur5_qp_get(pr, id >> 1, &row);
+    mpci_ur5_qp_jtn(w, nx, &row, id & 1, d);
+    mpci_ur5_qp_add(w, nx, d, id);
+  }
+  for (k = 0; k < q; ++k) { /* R' y = b - N' x0 */
+    int p = w->act[k];
+    casadi_real v = mpci_ur5_qp_value(pr, p >> 1, x0, &sl), acc;
+    acc = ((p & 1) ? -pr->hi[p >> 1] : pr->lo[p >> 1]) - ((p & 1) ? -v : v);
+    for (i = 0; i < k; ++i) acc -= w->R[i + k * Q_NX] * y[i];
+    if (!(fabs(w->R[k + k * Q_NX]) > Q_TINY)) return; /* a dependent row: keep the solver's */
+    y[k] = acc / w->R[k + k * Q_NX];
+  }
+  for (i = 0; i < nx; ++i) {
+    casadi_real acc = x0[i];
+    for (k = 0; k < q; ++k) acc += w->J[i + k * Q_NX] * y[k];
+    d[i] = acc;
+  }
+  for (i = 0; i < pr->nc; ++i) { /* every row must still hold */
+    casadi_real lo = pr->lo[i], hi = pr->hi[i], v = mpci_ur5_qp_value(pr, i, d, &sl);
+    if ((fabs(lo) < INFINITY && v - lo < -Q_EPS * (1 + fabs(lo))) ||
+        (fabs(hi) < INFINITY && hi - v < -Q_EPS * (1 + fabs(hi))))
+      return;
+  }
+  for (k = q - 1; k >= 0; --k) { /* R u = y, in place; every multiplier >= 0 */
+    for (i = k + 1; i < q; ++i) y[k] -= w->R[k + i * Q_NX] * y[i];
+    y[k] /= w->R[k + k * Q_NX];
+    if (y[k] < 0) return;
+  }
+  for (i = 0; i < nx; ++i) x[i] = d[i];
+  for (k = 0; k < q; ++k) w->u[k] = y[k];
+}
+
+/* qp_refresh of a problem qp_plan solved without slacks: its relaxed field counts the tries
+ * there (1 after the first), and is 0 while the rows are read. */
+static void mpci_ur5_qp_polish(mpci_ur5_qp_problem* pr, const casadi_real* x0, casadi_real* x,
+                               mpci_ur5_qp_work* w) {
+  int tries = pr->relaxed;
+  pr->relaxed = 0;
+  mpci_ur5_qp_refresh(pr, x0, x, w);
+  pr->relaxed = tries;
+}
+
 /* Goldfarb-Idnani. Cold (resume = 0): from x = the unconstrained optimum (slacks 0, their bounds
  * active with the multiplier rho). Resume: from x, the active set and the factors in w, which
  * must be an optimum of the rows in w->act (the joints solved alone, for the coupled problem).
@@ -206,20 +277,14 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
   casadi_real d[Q_NX], z[Q_NX], r[Q_NX];
   unsigned char on[2 * Q_NC];
   mpci_ur5_qp_row row;
-  int nx = pr->nx, nc = pr->nc, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M, blocks = pr->joint >= 0 ? 1 : Q_N;
-  int i, j, b, iter = 0;
+  int nx = pr->nx, nc = pr->nc, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M;
+  int i, j, iter = 0;
   for (i = 0; i < 2 * nc; ++i) on[i] = 0;
   if (resume) {
     for (i = 0; i < w->q; ++i) on[w->act[i]] = 1;
     nw = nx; /* no slack bound to activate */
   } else {
-    for (j = 0; j < nx; ++j)
-      for (i = 0; i < nx; ++i) w->J[i + j * Q_NX] = 0;
-    for (b = 0; b < blocks; ++b)
-      for (i = 0; i < Q_M; ++i)
-        for (j = 0; j < Q_M; ++j) w->J[b * Q_M + i + (b * Q_M + j) * Q_NX] = mpci_ur5_qp_l1t[i * Q_M + j];
-    for (i = nw; i < nx; ++i) w->J[i + i * Q_NX] = Q_SLACK_J;
-    w->q = 0;
+    mpci_ur5_qp_cold(pr, w);
   }
   for (i = nw; i < nx; ++i) { /* the slacks' bounds s >= 0, active at s = 0 */
     int id = 2 * (nc - (nx - nw) + (i - nw));
@@ -567,6 +632,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     info->iter_limit = 1;
     return 0;
   }
+  if (pr_->relaxed == 1) mpci_ur5_qp_polish(pr_, x0, x, w); /* solved without relaxing */
   info->limited = info->relaxed = 0;
   info->active = 0;
   if (warm_out_n) *warm_out_n = 0;

@@ -16,7 +16,8 @@ The accepted differences are the registry's ``Arg.tol`` of each output (:func:`t
 The constrained laws (:func:`compare_constrained`) draw the same states and, per
 :data:`LIMIT_KINDS`, limits around them that are active: positions a few hundredths of a
 radian away, speeds and accelerations below what the unconstrained plan asks, torques a
-fraction of the URDF's; ``all`` together. Instances whose limits cannot all hold are
+fraction of the URDF's; ``all`` together; and ``all feasible``, every kind at once around
+a plan that holds them all (:func:`_feasible_limits`). Instances whose limits cannot all hold are
 compared separately, by what defines their plan (:data:`RELAXED_TOLERANCE`): there the
 reference is quadprog's solution of the penalised problem, whose plan is not well determined.
 Its penalty (1e6 per unit) against the Hessian's smallest eigenvalue (1e-4 with the gains
@@ -37,6 +38,8 @@ without a bound.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 import numpy as np
 
@@ -84,8 +87,12 @@ for _name in QP_LAWS:
         FLOAT_TOLERANCES[_name][_out] = _single
     for _out in RELAXED_REPORTED:
         TOLERANCES[_name][_out] = FLOAT_TOLERANCES[_name][_out] = float("inf")
-#: The kinds of limit the constrained laws are verified with, alone and together.
-LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all")
+#: Limits of every kind drawn so that they can all hold (:func:`_feasible_limits`).
+FEASIBLE = "all feasible"
+#: The kinds of limit the constrained laws are verified with, alone and together: ``all`` draws
+#: each kind as the single kinds do, and its limits can seldom all hold (most are relaxed);
+#: :data:`FEASIBLE` compares the problem with every kind active and no relaxation.
+LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE)
 
 
 def tolerances(precision: str) -> dict[str, dict[str, float]]:
@@ -156,7 +163,14 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict
     return worst
 
 
-def _limits(kind: str, ref, pool: dict, rng) -> np.ndarray:
+def _limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
+    """One draw of limits of ``kind`` (:data:`LIMIT_KINDS`) around the state of ``pool``.
+
+    ``probe(limits)``, the reference law at this state (its outputs, the :class:`Plan` last),
+    is needed for ``all feasible`` only (:func:`_feasible_limits`).
+    """
+    if kind == FEASIBLE:
+        return _feasible_limits(ref, pool["q"], probe, rng)
     n = ref.n
     lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
     q = pool["q"]
@@ -168,6 +182,38 @@ def _limits(kind: str, ref, pool: dict, rng) -> np.ndarray:
         lim[:, 3] = rng.uniform(2.0, 10.0, n)
     if kind in ("torque", "all"):
         lim[:, 4] = ref.robot.effort_limit * rng.uniform(0.2, 0.8, n)
+    return lim
+
+
+#: The column of ``limits`` that bounds each kind of row from above.
+_UPPER = {"position": 1, "velocity": 2, "acceleration": 3, "torque": 4}
+
+
+def _feasible_limits(ref, q, probe, rng) -> np.ndarray:
+    """Limits of every kind that a plan holds with a margin and the unconstrained plan does not.
+
+    The unconstrained plan ``W*`` is the plan under limits too wide to touch (``q ± 100`` rad,
+    1e3 rad/s, 1e4 rad/s², 1e6 N·m). ``W₀ = λW*`` (``λ`` in [0.3, 0.8]) is read off the QP's
+    rows: its predicted positions, speeds, accelerations and first torques. Each joint's limits
+    are those of ``W₀`` widened by a margin (0.01–1 mrad; 1–10 % and 1e-3 for the others). So
+    the problem is feasible (``W₀`` holds every row) and a limit is active (the joint whose
+    acceleration is the largest has ``|W*| = |W₀|/λ`` beyond its ``a_max``).
+    """
+    n = ref.n
+    wide = np.column_stack([q - 100.0, q + 100.0, np.full(n, 1e3), np.full(n, 1e4), np.full(n, 1e6)])
+    plan = probe(wide)[-1]
+    qp = plan.qp
+    x0 = rng.uniform(0.3, 0.8) * plan.W.reshape(-1)
+    columns = np.array([_UPPER[k] for k in qp.kinds])
+    value = qp.C @ x0 + wide[qp.joints, columns] - qp.upper  # each row's position, speed, acceleration or torque
+    lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
+    for j in range(n):
+        for kind, col in _UPPER.items():
+            v = value[(qp.joints == j) & (qp.kinds == kind)]
+            if kind == "position":
+                lim[j, 0], lim[j, 1] = v.min() - rng.uniform(1e-5, 1e-3), v.max() + rng.uniform(1e-5, 1e-3)
+            else:
+                lim[j, col] = np.abs(v).max() * (1.0 + rng.uniform(0.01, 0.1)) + 1e-3
     return lim
 
 
@@ -194,7 +240,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
             for _ in range(samples):
                 pool = _POOLS[entry.samples](ref, rng)
                 args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
-                lim = _limits(kind, ref, pool, rng)
+                lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
                 *want, plan = getattr(cref, law)(*args, lim)
                 got = c_law(*args, lim)
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}

@@ -173,7 +173,9 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rho_literal=literal(PENALTY, real),
         slack_j=literal(1.0 / np.sqrt(SLACK_WEIGHT), real),
         slack_weight=f"{SLACK_WEIGHT:g}",
-        eps=literal(1e-5 if single else 1e-12, real),
+        # a row holds within eps (1 + |bound|): for float five roundings; at 1e-5 float plans sat
+        # 1e-5 rad beyond a position limit, 2.8e-2 N·m from the double torque (docs/constrained.md)
+        eps=literal(3e-7 if single else 1e-12, real),
         tiny=literal(1e-8 if single else 1e-14, real),
         rigid=""
         if "task_nik_qp" not in cfg.qp_laws

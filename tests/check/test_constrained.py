@@ -5,6 +5,8 @@ With no limit active it is ``joint_mpc``'s acceleration and, with MPC-I's compen
 penalised problem is solved only when the hard one is infeasible, and keeps the torque rows.
 """
 
+from functools import partial
+
 import numpy as np
 import pytest
 
@@ -199,3 +201,22 @@ def test_limits_of_the_wrong_shape():
         InputError, match=r"limits must have shape \(6, 5\) \(columns q_min, q_max, v_max, a_max, tau_max\)"
     ):
         check_limits(np.zeros((5, 6)), N)
+
+
+@pytest.mark.parametrize("law", ["joint_mpci_qp", "task_nik_qp"])
+def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law):
+    """``all feasible``: never relaxed, always limited, and each kind of limit active in some draw."""
+    from mpci_codegen.check import verify as V
+    from mpci_codegen.laws import QP_LAWS
+
+    entry, rng = QP_LAWS[law], np.random.default_rng(0)
+    seen = set()
+    for _ in range(30):
+        pool = V._POOLS[entry.samples](ref, rng)
+        args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+        lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(getattr(cref, law), *args))
+        assert np.all(np.isfinite(lim))
+        plan = getattr(cref, law)(*args, lim)[-1]
+        assert not plan.relaxed and plan.active
+        seen |= set(plan.active)
+    assert seen == {"position", "velocity", "acceleration", "torque"}

@@ -1,5 +1,7 @@
 """The constrained laws' C (templates/qp_plan.c.in) against the NumPy + DAQP reference of the plan."""
 
+from functools import partial
+
 import numpy as np
 import pytest
 
@@ -161,16 +163,56 @@ def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
 def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
     """The random states of verify, each kind of limit and all together: no plan reaches the bound."""
     from mpci_codegen.check import verify as V
+    from mpci_codegen.check.constrained import ConstrainedReference
     from mpci_codegen.emit.qp import MAX_ITER
     from mpci_codegen.laws import QP_LAWS
 
     entry, c_law, rng = QP_LAWS[name], ConstrainedLaw(lib, name), np.random.default_rng(0)
+    cref = ConstrainedReference(ref)
     most = 0
     for kind in V.LIMIT_KINDS:
         for _ in range(60):
             pool = V._POOLS[entry.samples](ref, rng)
             args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
-            got = c_law(*args, V._limits(kind, ref, pool, rng))
+            got = c_law(*args, V._limits(kind, ref, pool, rng, partial(getattr(cref, name), *args)))
             assert not got.status & CODES["WARN_ITER_LIMIT"]
             most = max(most, got.iterations)
     assert 0 < most < MAX_ITER
+
+
+@pytest.mark.slow  # builds a library of its own
+def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_conditioned_hessian(tmp_path, cache):
+    """The UR10 with the gains rule's stiff gains (the Hessian's smallest eigenvalue 1e-4), every kind
+    of limit active and feasible: the C's plan is the reference's within 1e-9 rad/s².
+
+    Without the fresh solve on the final active rows (``qp_refresh``), the coupled plans of two of
+    these draws were 1.8e-5 and 1.6e-4 rad/s² away, while the reference matched an exact
+    (40-digit) solve of the same active rows to 5e-13.
+    """
+    from mpci_codegen.sim import arms
+
+    from mpci_codegen.check import verify as V
+    from mpci_codegen.check.reference import Reference
+    from mpci_codegen.emit.generate import emit
+    from mpci_codegen.laws import QP_LAWS
+    from mpci_codegen.model.robot import robot_for
+    from tests.conftest import _library
+
+    base = arms.arm_config("ur10")
+    robot = robot_for(base)
+    cfg = base.replace(laws=("joint_mpci_qp",), **arms.rule_gains(base, robot)["weights"])
+    emit(cfg, tmp_path)
+    c_law = ConstrainedLaw(_library(tmp_path / cfg.name, cache), "joint_mpci_qp")
+    ref = Reference(robot, cfg)
+    cref = ConstrainedReference(ref)
+    entry, rng = QP_LAWS["joint_mpci_qp"], np.random.default_rng(0)
+    worst, coupled = 0.0, 0
+    for _ in range(200):
+        pool = V._POOLS[entry.samples](ref, rng)
+        args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+        lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
+        *_, W, plan = cref.joint_mpci_qp(*args, lim)
+        got = c_law(*args, lim)
+        coupled += bool(plan.active & {"torque"})
+        worst = max(worst, float(np.abs(got.w_plan - W).max()))
+    assert coupled > 100 and worst <= 1e-9
