@@ -40,6 +40,8 @@ BETAS = (0.1, 0.2, 0.5, 1.0)
 #: The mismatch plant with the 1 kg payload of the constrained scenarios (else as MISMATCH).
 HEAVY = Mismatch(payload_mass=1.0, payload_offset=(0.0, 0.0, 0.05), mass_scale=1.1, damping=0.5)
 PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH, "mismatch 1 kg": HEAVY}
+#: How far past a limit a run has diverged rather than overshot [deg]: a quarter turn.
+DIVERGED_DEG = 90.0
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,10 @@ def table(data: dict) -> str:
 
     The final error is against the reachable target (the reference clipped to the position
     limits); ``speed over v_max`` is the largest sampled joint speed above ``v_max`` in percent
-    of it (negative: it stayed below); ``beyond q_max`` the largest position past a limit.
+    of it (negative: it stayed below); ``beyond q_max`` the largest position past a limit. A run
+    more than :data:`DIVERGED_DEG` past a limit is marked ``diverged``: it has wound on past the
+    stop, and its figures change with the last bit of any rounding (another CPU's BLAS kernel
+    moved the final error of the joint stop's nominal ``integral`` from 449° to 445°).
     """
     head = (
         "| scenario | plant | design | final error [deg] | speed over v_max [%] | beyond q_max [deg] | limited steps |"
@@ -177,6 +182,8 @@ def table(data: dict) -> str:
                 f = designs[design]
                 figures = f"{f['final_error_deg']:.3g} | {f['velocity_overshoot_pct']:.2f}"
                 figures += f" | {f['position_beyond_limit_deg']:.3f} | {f['limited_steps']}"
+                if f["position_beyond_limit_deg"] > DIVERGED_DEG:  # its figures are chaos, not measurements
+                    figures = f"diverged | diverged | > {DIVERGED_DEG:g} | {f['limited_steps']}"
                 lines.append(f"| {sname} | {pname} | {design} | {figures} |")
     return "\n".join(lines) + "\n"
 

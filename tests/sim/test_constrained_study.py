@@ -60,3 +60,12 @@ def test_joint_stop_integral_diverges_and_prediction_stops_at_the_limit(ref, cre
     assert got["prediction"]["final_error_deg"] <= 0.01  # measured 2.6e-8, against the stop
     assert got["prediction"]["position_beyond_limit_deg"] <= 0.05  # measured 0.001
     assert got["integral"]["position_beyond_limit_deg"] >= 10.0  # measured 450: wound up past the stop
+
+
+def test_the_table_marks_a_run_wound_past_its_stop_as_diverged():
+    row = {"final_error_deg": 449.0, "velocity_overshoot_pct": 8729.5, "limited_steps": 371}
+    runs = {"joint stop": {"nominal": {d: dict(row, position_beyond_limit_deg=0.001) for d in cs.DESIGNS}}}
+    runs["joint stop"]["nominal"]["integral"]["position_beyond_limit_deg"] = 452.5
+    lines = cs.table({"runs": runs}).splitlines()
+    assert "| joint stop | nominal | integral | diverged | diverged | > 90 | 371 |" in lines
+    assert "| joint stop | nominal | freeze | 449 | 8729.50 | 0.001 | 371 |" in lines
