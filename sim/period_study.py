@@ -5,7 +5,7 @@
 simulated) on the z1, whose URDF gives every joint a Coulomb friction of 1–2 N·m that the
 plant has (MuJoCo's ``frictionloss``) and the laws do not. MPC and MPC-I run over the NumPy
 reference with the gains rule's weights (:func:`.arms.rule_gains`: the fastest settling time
-the rule reaches) at two control periods, the paper's 25 ms and :data:`.arms.PERIODS`' 10 ms,
+the rule reaches) at two control periods, the default 25 ms (the paper's) and :data:`.arms.PERIODS`' 10 ms,
 and with the rule's ``k_i`` scaled by :data:`K_I_SCALES`.
 
 It writes ``results/period_study.json``; :func:`table` renders it in ``docs/arms.md``.
@@ -25,16 +25,17 @@ from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
-from .arms import arm_config, rule_gains
+from .arms import DEFAULT_DT, arm_config, rule_gains
+from .arms import PERIODS as ARM_PERIODS
 from .closed_loop import run
 from .plant import MISMATCH, NOMINAL, Plant
 from .simulate import joint_errors, joint_move
 
-__all__ = ["ROBOT", "PERIODS", "K_I_SCALES", "study", "table", "main"]
+__all__ = ["ROBOT", "DTS", "K_I_SCALES", "study", "table", "main"]
 
 ROBOT = "z1"
-#: The control periods compared [s].
-PERIODS = (0.025, 0.01)
+#: The control periods compared [s]: the default and the one :data:`.arms.PERIODS` gives the z1.
+DTS = (DEFAULT_DT, ARM_PERIODS[ROBOT])
 #: The factors on the rule's integral gain ``k_i``.
 K_I_SCALES = (1.0, 1.25, 1.5, 2.0)
 
@@ -42,7 +43,7 @@ K_I_SCALES = (1.0, 1.25, 1.5, 2.0)
 def study(log=print) -> dict:
     """Every period and ``k_i`` factor on the nominal and the mismatch plant: final errors [deg]."""
     out: dict = {"robot": ROBOT, "scenario": "joint", "runs": []}
-    for dt in PERIODS:
+    for dt in DTS:
         base = arm_config(ROBOT).replace(dt=dt)
         robot = robot_for(base)
         chosen = rule_gains(base, robot)

@@ -216,8 +216,9 @@ static void mpci_ur5_qp_cold(const mpci_ur5_qp_problem* pr, mpci_ur5_qp_work* w)
  * factors' rounding, and on the coupled problem with many active rows and a Hessian near
  * singular (the gains rule's stiff gains) ended up to 1.6e-4f rad/s^2 from that optimum; a
  * joint alone has a few rows, and its steps stay within 1e-9.f Keeps the solver's x and
- * u if the fresh ones break a row or a multiplier's sign (a near-dependent set). For a problem
- * without slacks: pr->relaxed must be 0 here. */
+ * u if the fresh ones break a row or a multiplier's sign (a near-dependent set); the factors are
+ * then the fresh ones of the same rows, which nothing reads after the coupled problem. For a
+ * problem without slacks: pr->relaxed must be 0 here. */
 static void mpci_ur5_qp_refresh(const mpci_ur5_qp_problem* pr, const casadi_real* x0, casadi_real* x,
                                 mpci_ur5_qp_work* w) {
   casadi_real d[Q_NX], y[Q_NX], sl; /* d: a row's J' n, then the fresh x; y: R^-T e, then the fresh u */
@@ -252,7 +253,7 @@ static void mpci_ur5_qp_refresh(const mpci_ur5_qp_problem* pr, const casadi_real
   for (k = q - 1; k >= 0; --k) { /* R u = y, in place; every multiplier >= 0 */
     for (i = k + 1; i < q; ++i) y[k] -= w->R[k + i * Q_NX] * y[i];
     y[k] /= w->R[k + k * Q_NX];
-    if (y[k] < 0) return;
+    if (y[k] < -Q_TINY) return;
   }
   for (i = 0; i < nx; ++i) x[i] = d[i];
   for (k = 0; k < q; ++k) w->u[k] = y[k];

@@ -16,15 +16,15 @@ The accepted differences are the registry's ``Arg.tol`` of each output (:func:`t
 The constrained laws (:func:`compare_constrained`) draw the same states and, per
 :data:`LIMIT_KINDS`, limits around them that are active: positions a few hundredths of a
 radian away, speeds and accelerations below what the unconstrained plan asks, torques a
-fraction of the URDF's; ``all`` together; and ``all feasible``, every kind at once around
-a plan that holds them all (:func:`_feasible_limits`). Instances whose limits cannot all hold are
-compared separately, by what defines their plan (:data:`RELAXED_TOLERANCE`): there the
+fraction of the URDF's; ``all`` together; and every kind at once around a plan that holds
+them all, with the state within them or past them (:func:`_feasible_limits`). Instances
+whose limits cannot all hold are compared separately, by what defines their plan (:data:`RELAXED_TOLERANCE`): there the
 reference is quadprog's solution of the penalised problem, whose plan is not well determined.
 Its penalty (1e6 per unit) against the Hessian's smallest eigenvalue (1e-4 with the gains
-rule's stiff gains, 1.5e-6 with the z1's at 10 ms) leaves directions in which the plan moves by
-1e-5 rad/s² while its cost changes by 1e-8: two correct solvers disagree there, and quadprog's
-dual method is not always the closer to the optimum (on the z1 it stops up to 2.6e-9 beyond the
-C's violation, at a penalised objective 1e-3 above the C's). So a relaxed plan is checked by
+rule's stiff gains on the UR10, 3.6e-6 with the z1's at 10 ms) leaves directions in which the
+plan moves by 1e-5 rad/s² while its cost changes by 1e-8: two correct solvers disagree there,
+and quadprog's dual method is not always the closer to the optimum (on the z1 at 10 ms it ends
+up to 3.3e-9 beyond the C's violation, at a penalised objective above the C's). So a relaxed plan is checked by
 the problem it solves:
 
 * ``relaxed objective``: how far the penalised objective of the C's plan is above the
@@ -87,12 +87,16 @@ for _name in QP_LAWS:
         FLOAT_TOLERANCES[_name][_out] = _single
     for _out in RELAXED_REPORTED:
         TOLERANCES[_name][_out] = FLOAT_TOLERANCES[_name][_out] = float("inf")
-#: Limits of every kind drawn so that they can all hold (:func:`_feasible_limits`).
+#: Limits of every kind drawn so that they can all hold, the state within them (:func:`_feasible_limits`).
 FEASIBLE = "all feasible"
+#: The same around the plan only: the measured state is mostly past them (a joint pushed beyond
+#: a limit, whose plan brings it back), the regime where float plans were furthest off.
+FEASIBLE_PAST = "all feasible from past"
 #: The kinds of limit the constrained laws are verified with, alone and together: ``all`` draws
 #: each kind as the single kinds do, and its limits can seldom all hold (most are relaxed);
-#: :data:`FEASIBLE` compares the problem with every kind active and no relaxation.
-LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE)
+#: :data:`FEASIBLE` and :data:`FEASIBLE_PAST` compare the problem with every kind active and no
+#: relaxation.
+LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE, FEASIBLE_PAST)
 
 
 def tolerances(precision: str) -> dict[str, dict[str, float]]:
@@ -167,10 +171,10 @@ def _limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
     """One draw of limits of ``kind`` (:data:`LIMIT_KINDS`) around the state of ``pool``.
 
     ``probe(limits)``, the reference law at this state (its outputs, the :class:`Plan` last),
-    is needed for ``all feasible`` only (:func:`_feasible_limits`).
+    is needed for the feasible kinds only (:func:`_feasible_limits`).
     """
-    if kind == FEASIBLE:
-        return _feasible_limits(ref, pool["q"], probe, rng)
+    if kind in (FEASIBLE, FEASIBLE_PAST):
+        return _feasible_limits(ref, pool, probe, rng, inside=kind == FEASIBLE)
     n = ref.n
     lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
     q = pool["q"]
@@ -189,17 +193,21 @@ def _limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
 _UPPER = {"position": 1, "velocity": 2, "acceleration": 3, "torque": 4}
 
 
-def _feasible_limits(ref, q, probe, rng) -> np.ndarray:
+def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.ndarray:
     """Limits of every kind that a plan holds with a margin and the unconstrained plan does not.
 
     The unconstrained plan ``W*`` is the plan under limits too wide to touch (``q ± 100`` rad,
     1e3 rad/s, 1e4 rad/s², 1e6 N·m). ``W₀ = λW*`` (``λ`` in [0.3, 0.8]) is read off the QP's
     rows: its predicted positions, speeds, accelerations and first torques. Each joint's limits
-    are those of ``W₀`` widened by a margin (0.01–1 mrad; 1–10 % and 1e-3 for the others). So
-    the problem is feasible (``W₀`` holds every row) and a limit is active (the joint whose
-    acceleration is the largest has ``|W*| = |W₀|/λ`` beyond its ``a_max``).
+    are those of ``W₀``, and if ``inside`` of the measured state too (``q`` within the positions,
+    ``|θ̇|`` within the speeds), widened by a margin (0.01–1 mrad; 1–10 % and 1e-3 for the
+    others). So the problem is feasible (``W₀`` holds every row: they are the predictions, not
+    the state), and a limit is active (the joint whose acceleration is the largest has
+    ``|W*| = |W₀|/λ`` beyond its ``a_max``). Without ``inside`` the state is mostly past them.
     """
-    n = ref.n
+    if probe is None:
+        raise ValueError("the feasible kinds of limit need probe, the reference law at this state")
+    n, q, dq = ref.n, np.asarray(pool["q"], float), np.asarray(pool["dq"], float)
     wide = np.column_stack([q - 100.0, q + 100.0, np.full(n, 1e3), np.full(n, 1e4), np.full(n, 1e6)])
     plan = probe(wide)[-1]
     qp = plan.qp
@@ -211,8 +219,10 @@ def _feasible_limits(ref, q, probe, rng) -> np.ndarray:
         for kind, col in _UPPER.items():
             v = value[(qp.joints == j) & (qp.kinds == kind)]
             if kind == "position":
+                v = np.append(v, q[j]) if inside else v
                 lim[j, 0], lim[j, 1] = v.min() - rng.uniform(1e-5, 1e-3), v.max() + rng.uniform(1e-5, 1e-3)
             else:
+                v = np.append(v, dq[j]) if kind == "velocity" and inside else v
                 lim[j, col] = np.abs(v).max() * (1.0 + rng.uniform(0.01, 0.1)) + 1e-3
     return lim
 
@@ -242,6 +252,8 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
                 args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
                 lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
                 *want, plan = getattr(cref, law)(*args, lim)
+                if kind in (FEASIBLE, FEASIBLE_PAST) and plan.relaxed:  # pragma: no cover - they hold together
+                    raise RuntimeError(f"verify drew {kind!r} limits that the reference had to relax: {lim.tolist()}")
                 got = c_law(*args, lim)
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
                 if plan.relaxed:

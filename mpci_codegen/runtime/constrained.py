@@ -247,5 +247,7 @@ class ConstrainedController(_Base):
         if status < 0:
             raise _error(f"{self.symbol}_step", status)
         joints = self._bits("outside") if status & CODES["WARN_JOINT_LIMIT"] else []
-        self._outside = warn_outside(joints, self._outside, "[q_min, q_max]: the plan starts there", stacklevel=2)
+        self._outside = warn_outside(
+            joints, self._outside, arrays[0], "[q_min, q_max]: the plan starts there", stacklevel=2
+        )
         return tau

@@ -61,10 +61,9 @@ class _Limited:
         for name, value in (("tau", tau), ("z_next", z_next), *(("qd_next", x) for x in more)):
             if value is not None and not np.all(np.isfinite(value)):
                 raise InputError(f"the law produced NaN or Inf in {name} ({np.asarray(value)}): nothing was changed")
-        q = np.asarray(q, dtype=float)
-        outside = outside_limits(q, self.safety)
-        what = f"the URDF limits (q = {q[outside]} rad): the torque is computed as usual"
-        self.outside = warn_outside(outside, self.outside, what, stacklevel=3)
+        outside = outside_limits(np.asarray(q, dtype=float), self.safety)
+        what = "the URDF limits: the torque is computed as usual"
+        self.outside = warn_outside(outside, self.outside, q, what, stacklevel=3)
         tau, z_next, self.saturated = saturate(tau, z, z_next, self.safety)
         return tau, z_next
 

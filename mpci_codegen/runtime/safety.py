@@ -103,17 +103,19 @@ def saturate(tau: np.ndarray, z: np.ndarray | None, z_next: np.ndarray | None, s
     return tau, z_next, np.flatnonzero(hit).tolist()
 
 
-def warn_outside(joints: list[int], before: list[int], what: str, stacklevel: int) -> list[int]:
-    """A :class:`~mpci_codegen.errors.JointLimitWarning` where ``joints`` (0-based) are outside and were not ``before``.
+def warn_outside(joints: list[int], before: list[int], q, what: str, stacklevel: int) -> list[int]:
+    """A :class:`~mpci_codegen.errors.JointLimitWarning` when the set of joints (0-based) outside changes.
 
-    Warned once as a set of joints leaves its limits, not at every step it stays outside (a
-    long run beyond a limit would print one line per period). ``what`` ends the message:
-    the joints' ``q`` and what the law does there. Returns ``joints``, the next step's ``before``.
+    Warned as joints leave their limits (or the set outside changes), not at every step it
+    stays the same: a long run beyond a limit would print one line per period. The message
+    names the joints, their ``q`` [rad] and ends with ``what`` (the limits, and what the law
+    does there); it is built only when warned. Returns ``joints``, the next step's ``before``.
     """
     if joints and joints != before:
         names = ", ".join(str(j + 1) for j in joints)
         warnings.warn(
-            f"joint(s) {names} outside {what} (not repeated while the same joints stay outside)",
+            f"joint(s) {names} outside {what} (q = {np.asarray(q, dtype=float)[joints]} rad; "
+            "not repeated while the same joints stay outside)",
             JointLimitWarning,
             stacklevel=stacklevel + 1,
         )

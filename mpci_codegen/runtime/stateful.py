@@ -78,7 +78,7 @@ class _CState:
 
     def init(self, *initial) -> int:
         """``<prefix>_<law>_init``; ``initial``: a value (or ``None``: NULL) per optional init argument."""
-        self.outside: list[int] = []  # the joints warned of at the last step
+        self.outside = []  # the joints warned of at the last step
         args = [ctypes.byref(self.struct)]
         for name, value in zip(self.init_args, initial or [None] * len(self.init_args), strict=True):
             arr = None if value is None else to_c(as_input(name, value, (self.lib.n,)), self.dtype)
@@ -105,8 +105,8 @@ class _CState:
         if status < 0:
             raise InputError(f"{self.lib.prefix}_{self.law}_step returned status {status}: {meaning(status)}")
         joints = self.bits("outside") if status & STATUS["WARN_JOINT_LIMIT"] else []
-        what = f"the URDF limits (q = {arrays[0][joints]} rad): the torque is computed as usual"
-        self.outside = warn_outside(joints, self.outside, what, stacklevel=3)
+        what = "the URDF limits: the torque is computed as usual"
+        self.outside = warn_outside(joints, self.outside, arrays[0], what, stacklevel=3)
         return status, tau
 
     def bits(self, name: str) -> list[int]:
@@ -172,9 +172,10 @@ class StatefulJointMPC(JointMPC):
         self.reset()
 
     def reset(self) -> None:
-        """Re-initialise the C struct."""
+        """Re-initialise the C struct; forget the safety flags."""
         self.c.init()
         _apply_safety(self)
+        self.saturated, self.outside = [], []
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`JointMPC.step`."""
@@ -204,6 +205,7 @@ class StatefulJointMPCI(JointMPCI):
             raise NotImplementedError("the C controller starts with z = 0")
         self.c.init()
         _apply_safety(self)
+        self.saturated, self.outside = [], []
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`JointMPCI.step`."""
@@ -235,6 +237,7 @@ class _StatefulTask:
             raise NotImplementedError("the C controller starts with z = 0")
         self.c.init(qd0)
         _apply_safety(self)
+        self.saturated, self.outside = [], []
 
 
 class StatefulTaskNIK(_StatefulTask, TaskNIK):
@@ -279,9 +282,10 @@ class StatefulController(_Limited):
         self.reset()
 
     def reset(self, *initial) -> None:
-        """Re-initialise the C struct."""
+        """Re-initialise the C struct; forget the safety flags."""
         self.c.init(*initial)
         _apply_safety(self)
+        self.saturated, self.outside = [], []
 
     def step(self, *inputs) -> np.ndarray:
         """Torque [N·m] for the law's user inputs."""

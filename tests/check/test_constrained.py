@@ -205,7 +205,7 @@ def test_limits_of_the_wrong_shape():
 
 @pytest.mark.parametrize("law", ["joint_mpci_qp", "task_nik_qp"])
 def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law):
-    """``all feasible``: never relaxed, always limited, and each kind of limit active in some draw."""
+    """``all feasible``: the state within the limits, never relaxed, always limited, each kind active in some draw."""
     from mpci_codegen.check import verify as V
     from mpci_codegen.laws import QP_LAWS
 
@@ -216,6 +216,8 @@ def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law)
         args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
         lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(getattr(cref, law), *args))
         assert np.all(np.isfinite(lim))
+        q, dq = pool["q"], pool["dq"]
+        assert np.all((lim[:, 0] < q) & (q < lim[:, 1]) & (np.abs(dq) < lim[:, 2]))  # the state within them
         plan = getattr(cref, law)(*args, lim)[-1]
         assert not plan.relaxed and plan.active
         seen |= set(plan.active)

@@ -251,7 +251,7 @@ def test_qemu_cortex_m4_float_constrained_laws_within_documented_bound(qemu_runs
     rows = _qp_rows(target, law)
     for name in (law, f"{law}_raw"):
         assert np.array_equal(rows[name][0], host_double[name][0]), name
-        assert _relative(rows[name][1], host_double[name][1]) <= 1e-5, name  # measured 7.6e-7 to 1.6e-6
+        assert _relative(rows[name][1], host_double[name][1]) <= 1e-5, name  # measured 7.6e-7 to 6.2e-6
         assert _relative(rows[name][1], host_float[name][1]) <= 1e-5, name  # measured 1.2e-7 to 1.3e-6
         assert _relative(rows[name][1], host_double[name][1]) > 1e-9, name  # it really is float
     for name in (f"{law}_info", f"{law}_raw_info"):

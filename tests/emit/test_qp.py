@@ -142,6 +142,28 @@ def test_a_nan_state_is_an_error_and_the_torque_zero(law):
     assert status == CODES["ERR_NONFINITE_INPUT"] and np.all(out["tau"] == 0)
 
 
+def test_a_joint_past_its_limit_is_warned_of_once_by_the_constrained_controller(lib, ur5):
+    """The stateful constrained step warns as a joint leaves [q_min, q_max], not at every step."""
+    import warnings
+
+    from mpci_codegen.errors import JointLimitWarning
+
+    ctrl = ConstrainedController(lib, "joint_mpci_qp")
+    q = np.zeros(6)
+    q[1] = ur5.upper[1] + 0.05  # past the URDF limit, which is the law's q_max
+    inside = np.zeros(6)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for q_now in (q, q, q, inside, q):
+            ctrl.step(q_now, np.zeros(6), q_now, np.tile(q_now[:, None], (1, 5)))
+    limits = [w for w in caught if issubclass(w.category, JointLimitWarning)]
+    assert len(limits) == 2 and all(w.filename == __file__ for w in limits)
+    assert str(limits[0].message).startswith("joint(s) 2 outside [q_min, q_max]: the plan starts there (q = [")
+    ctrl.reset()
+    with pytest.warns(JointLimitWarning):
+        ctrl.step(q, np.zeros(6), q, np.tile(q[:, None], (1, 5)))
+
+
 def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
     ctrl = ConstrainedController(lib, "joint_mpci_qp")
     before = ctrl.limits.copy()
@@ -181,7 +203,8 @@ def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
 
 
 @pytest.mark.slow  # builds a library of its own
-def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_conditioned_hessian(tmp_path, cache):
+@pytest.mark.parametrize("kind", ["all feasible", "all feasible from past"])
+def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_conditioned_hessian(tmp_path, cache, kind):
     """The UR10 with the gains rule's stiff gains (the Hessian's smallest eigenvalue 1e-4), every kind
     of limit active and feasible: the C's plan is the reference's within 1e-9 rad/s².
 
@@ -210,7 +233,7 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
     for _ in range(200):
         pool = V._POOLS[entry.samples](ref, rng)
         args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
-        lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
+        lim = V._limits(kind, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
         *_, W, plan = cref.joint_mpci_qp(*args, lim)
         got = c_law(*args, lim)
         coupled += bool(plan.active & {"torque"})
