@@ -55,6 +55,7 @@ __all__ = [
     "tolerances",
     "bound_text",
     "sample",
+    "constrained_sample",
     "compare",
     "compare_constrained",
     "max_difference",
@@ -139,11 +140,22 @@ def _task_pool(ref, rng) -> dict:
 _POOLS = {"joint": _joint_pool, "task": _task_pool}
 
 
+def _draw(pool: dict, args) -> tuple:
+    """The values of ``args`` (registry arguments) from a pool, drawing those that are drawn per call."""
+    return tuple(pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in args)
+
+
 def sample(law: str, ref, rng) -> tuple:
     """One random input tuple for ``law``, in the order of its arguments."""
     entry = LAWS[law]
+    return _draw(_POOLS[entry.samples](ref, rng), entry.inputs)
+
+
+def constrained_sample(law: str, ref, rng) -> tuple[dict, tuple]:
+    """One random state for constrained ``law``: ``(pool, its inputs but the limits)``; limits by :func:`_limits`."""
+    entry = QP_LAWS[law]
     pool = _POOLS[entry.samples](ref, rng)
-    return tuple(pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs)
+    return pool, _draw(pool, entry.inputs[:-1])
 
 
 def max_difference(got, want) -> list[float]:
@@ -248,8 +260,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
         rng = np.random.default_rng(seed)
         for kind in LIMIT_KINDS:
             for _ in range(samples):
-                pool = _POOLS[entry.samples](ref, rng)
-                args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+                pool, args = constrained_sample(law, ref, rng)
                 lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
                 *want, plan = getattr(cref, law)(*args, lim)
                 if kind in (FEASIBLE, FEASIBLE_PAST) and plan.relaxed:  # pragma: no cover - they hold together

@@ -103,6 +103,15 @@ def test_penalised_only_when_the_hard_problem_is_infeasible(ref, cref):
     assert not cref.plan(q, dq, preview, z, lim).relaxed
 
 
+def _speeding(cref):
+    """Every joint at 1 rad/s against v_max = 0.3 with a_max = 2 and τ_max = 100: ``(plan, QP)``, relaxed."""
+    q, dq, qd_now, preview, z = _state(np.random.default_rng(2))
+    dq[:] = 1.0
+    lim = _none()
+    lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
+    return cref.plan(q, dq, preview, z, lim), cref.problem(q, dq, preview, z, lim)
+
+
 def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
     """1 rad/s against v_max = 0.3 with a_max = 2: one step can slow a joint by 0.05 rad/s only.
 
@@ -110,13 +119,7 @@ def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
     acceleration limits kept (a unit of speed at the first step costs 1/Δt = 40 units of
     acceleration); no position limit, and the torque rows hold.
     """
-    rng = np.random.default_rng(2)
-    q, dq, qd_now, preview, z = _state(rng)
-    dq[:] = 1.0
-    lim = _none()
-    lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
-    plan = cref.plan(q, dq, preview, z, lim)
-    qp = cref.problem(q, dq, preview, z, lim)
+    plan, qp = _speeding(cref)
     position, velocity, acceleration, torque = qp.violation(plan.W.reshape(-1), N).T
     np.testing.assert_allclose(velocity, 1.0 - ref.cfg.dt * 2.0 - 0.3, rtol=0, atol=1e-5)
     assert acceleration.max() <= 1e-5 and torque.max() == 0.0 and position.max() == 0.0
@@ -161,16 +164,10 @@ def test_penalised_is_the_objective_of_the_relaxed_problem(cref):
     The relaxed instance of the test above (1 rad/s against v_max = 0.3); the nearby plans keep
     its torque rows (no torque limit binds), so only the objective tells them apart.
     """
-    rng = np.random.default_rng(2)
-    q, dq, qd_now, preview, z = _state(rng)
-    dq[:] = 1.0
-    lim = _none()
-    lim[:, 2], lim[:, 3], lim[:, 4] = 0.3, 2.0, 100.0
-    plan = cref.plan(q, dq, preview, z, lim)
-    qp = cref.problem(q, dq, preview, z, lim)
+    plan, qp = _speeding(cref)
     assert plan.relaxed
     x = plan.W.reshape(-1)
-    best = qp.penalised(x, N)
+    best, rng = qp.penalised(x, N), np.random.default_rng(2)
     assert best > qp.cost(x)  # the violation is paid for
     for _ in range(20):
         assert qp.penalised(x + 1e-4 * rng.standard_normal(x.size), N) > best
@@ -207,13 +204,11 @@ def test_limits_of_the_wrong_shape():
 def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law):
     """``all feasible``: the state within the limits, never relaxed, always limited, each kind active in some draw."""
     from mpci_codegen.check import verify as V
-    from mpci_codegen.laws import QP_LAWS
 
-    entry, rng = QP_LAWS[law], np.random.default_rng(0)
+    rng = np.random.default_rng(0)
     seen = set()
     for _ in range(30):
-        pool = V._POOLS[entry.samples](ref, rng)
-        args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+        pool, args = V.constrained_sample(law, ref, rng)
         lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(getattr(cref, law), *args))
         assert np.all(np.isfinite(lim))
         q, dq = pool["q"], pool["dq"]

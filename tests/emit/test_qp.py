@@ -187,15 +187,13 @@ def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
     from mpci_codegen.check import verify as V
     from mpci_codegen.check.constrained import ConstrainedReference
     from mpci_codegen.emit.qp import MAX_ITER
-    from mpci_codegen.laws import QP_LAWS
 
-    entry, c_law, rng = QP_LAWS[name], ConstrainedLaw(lib, name), np.random.default_rng(0)
+    c_law, rng = ConstrainedLaw(lib, name), np.random.default_rng(0)
     cref = ConstrainedReference(ref)
     most = 0
     for kind in V.LIMIT_KINDS:
         for _ in range(60):
-            pool = V._POOLS[entry.samples](ref, rng)
-            args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+            pool, args = V.constrained_sample(name, ref, rng)
             got = c_law(*args, V._limits(kind, ref, pool, rng, partial(getattr(cref, name), *args)))
             assert not got.status & CODES["WARN_ITER_LIMIT"]
             most = max(most, got.iterations)
@@ -217,7 +215,6 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
     from mpci_codegen.check import verify as V
     from mpci_codegen.check.reference import Reference
     from mpci_codegen.emit.generate import emit
-    from mpci_codegen.laws import QP_LAWS
     from mpci_codegen.model.robot import robot_for
     from tests.conftest import _library
 
@@ -228,11 +225,10 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
     c_law = ConstrainedLaw(_library(tmp_path / cfg.name, cache), "joint_mpci_qp")
     ref = Reference(robot, cfg)
     cref = ConstrainedReference(ref)
-    entry, rng = QP_LAWS["joint_mpci_qp"], np.random.default_rng(0)
+    rng = np.random.default_rng(0)
     worst, coupled = 0.0, 0
     for _ in range(200):
-        pool = V._POOLS[entry.samples](ref, rng)
-        args = [pool[a.name]() if callable(pool[a.name]) else pool[a.name] for a in entry.inputs[:-1]]
+        pool, args = V.constrained_sample("joint_mpci_qp", ref, rng)
         lim = V._limits(kind, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
         *_, W, plan = cref.joint_mpci_qp(*args, lim)
         got = c_law(*args, lim)
