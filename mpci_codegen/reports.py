@@ -6,12 +6,15 @@ and nothing else.
 
 from __future__ import annotations
 
+import argparse
 import json
+import time
 from pathlib import Path
+from typing import Callable
 
 from .errors import CodegenError
 
-__all__ = ["write_json"]
+__all__ = ["write_json", "study_main"]
 
 
 def write_json(path: str | Path, data) -> Path:
@@ -27,3 +30,19 @@ def write_json(path: str | Path, data) -> Path:
     except OSError as exc:
         raise CodegenError(f"cannot write {path}: {exc.strerror}") from exc
     return path
+
+
+def study_main(argv: list[str] | None, module: str, study: Callable[[], dict], render: Callable[[dict], str]) -> int:
+    """``python -m <module> [--out results]``: run ``study``, time it (``wall_s`` [s]), write and print it.
+
+    Writes ``<out>/<module's last name>.json`` (:func:`write_json`) and prints ``render`` of it.
+    """
+    parser = argparse.ArgumentParser(prog=f"python -m {module}")
+    parser.add_argument("--out", default="results")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    data = study()
+    data["wall_s"] = time.perf_counter() - t0
+    write_json(Path(args.out) / f"{module.rsplit('.', 1)[-1]}.json", data)
+    print(render(data))
+    return 0

@@ -18,10 +18,7 @@ It writes ``results/friction_study.json``; :func:`table` renders it in ``docs/ar
 
 from __future__ import annotations
 
-import argparse
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -29,7 +26,7 @@ import pinocchio as pin
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.reports import write_json
+from mpci_codegen.reports import study_main
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .closed_loop import run
@@ -146,17 +143,7 @@ def table(data: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m mpci_codegen.sim.friction_study [--out results]``."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.friction_study")
-    parser.add_argument("--out", default="results")
-    args = parser.parse_args(argv)
-    t0 = time.perf_counter()
-    data = study()
-    data["wall_s"] = time.perf_counter() - t0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "friction_study.json", data)
-    print(table(data))
-    return 0
+    return study_main(argv, "mpci_codegen.sim.friction_study", study, table)
 
 
 if __name__ == "__main__":  # pragma: no cover

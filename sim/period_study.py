@@ -13,16 +13,13 @@ It writes ``results/period_study.json``; :func:`table` renders it in ``docs/arms
 
 from __future__ import annotations
 
-import argparse
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.reports import write_json
+from mpci_codegen.reports import study_main
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .arms import DEFAULT_DT, arm_config, rule_gains
@@ -79,17 +76,7 @@ def table(data: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m mpci_codegen.sim.period_study [--out results]``."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.period_study")
-    parser.add_argument("--out", default="results")
-    args = parser.parse_args(argv)
-    t0 = time.perf_counter()
-    data = study()
-    data["wall_s"] = time.perf_counter() - t0
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "period_study.json", data)
-    print(table(data))
-    return 0
+    return study_main(argv, "mpci_codegen.sim.period_study", study, table)
 
 
 if __name__ == "__main__":  # pragma: no cover
