@@ -42,21 +42,21 @@ check:
 
 ## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
 experiments: $(STAMP)
-	$(PY) -m mpci_codegen.sim.experiments --out results
-	$(PY) -m mpci_codegen.sim.constrained_study --out results
-	$(PY) -m mpci_codegen.sim.constrained_experiments --out results
+	$(PY) -m mpci_codegen.experiments.paper --out results
+	$(PY) -m mpci_codegen.experiments.integral_study --out results
+	$(PY) -m mpci_codegen.experiments.constrained_runs --out results
 	@$(MAKE) --no-print-directory docs
 
 ## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the joint terms' and the z1's period study
 arms: $(STAMP)
-	$(PY) -m mpci_codegen.sim.arms --out results
-	$(PY) -m mpci_codegen.sim.friction_study --out results
-	$(PY) -m mpci_codegen.sim.period_study --out results
+	$(PY) -m mpci_codegen.experiments.arms --out results
+	$(PY) -m mpci_codegen.experiments.friction_study --out results
+	$(PY) -m mpci_codegen.experiments.period_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md
 soak: $(STAMP)
-	$(PY) -m mpci_codegen.sim.soak --minutes 30 --out results
+	$(PY) -m mpci_codegen.experiments.soak --minutes 30 --out results
 	@$(MAKE) --no-print-directory docs
 
 ## demo: the main job: emit and verify the C, then run the experiments
@@ -71,13 +71,13 @@ firmware-report: $(STAMP)
 ## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling
 bench: $(STAMP)
 	$(PY) -m mpci_codegen.check.bench --out results
-	$(PY) -m mpci_codegen.sim.constrained_bench --out results
+	$(PY) -m mpci_codegen.experiments.constrained_bench --out results
 	@$(MAKE) --no-print-directory docs
 
 ## docs: re-render the tables of README.md and docs/ and the results/*.md reports from results/*.json
 ## (after make bench, make experiments or make soak; tests/test_docs.py fails while they differ)
 docs: $(STAMP)
-	$(PY) -m mpci_codegen.sim.docs_tables
+	$(PY) -m mpci_codegen.docs_tables
 
 ## test: the whole test suite
 test: $(STAMP)

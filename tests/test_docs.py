@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 from helpers import ROOT
-from mpci_codegen.sim import docs_tables
-from mpci_codegen.sim.docs_tables import REPORTS, TABLES, blocks, render
+from mpci_codegen import docs_tables
+from mpci_codegen.docs_tables import REPORTS, TABLES, blocks, render
 
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "sim" / "README.md"]
 README_LIMIT = 12 * 1024  # bytes

@@ -21,9 +21,9 @@ from helpers import GENERATED, ROOT
 
 PACKAGE = ROOT / "mpci_codegen"
 #: Stages in pipeline order; a module of the package top is in "core" unless listed in "top".
-STAGES = ("core", "model", "control", "emit", "runtime", "check", "sim")
-TOP = {"cli", "__main__"}
-SOURCES = {"sim": ROOT / "sim"}  # installed as mpci_codegen.sim
+STAGES = ("core", "model", "control", "emit", "runtime", "check", "sim", "experiments")
+TOP = {"cli", "__main__", "docs_tables"}
+SOURCES = {"sim": ROOT / "sim", "experiments": ROOT / "experiments"}  # installed inside the package
 
 
 def _modules() -> dict[str, Path]:
@@ -32,8 +32,9 @@ def _modules() -> dict[str, Path]:
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).with_suffix("")
         out[".".join(("mpci_codegen", *rel.parts)).removesuffix(".__init__")] = path
-    for path in sorted(SOURCES["sim"].glob("*.py")):
-        out[f"mpci_codegen.sim.{path.stem}".removesuffix(".__init__")] = path
+    for stage, folder in SOURCES.items():
+        for path in sorted(folder.glob("*.py")):
+            out[f"mpci_codegen.{stage}.{path.stem}".removesuffix(".__init__")] = path
     return out
 
 

@@ -51,7 +51,7 @@ def test_wheel_holds_the_package_data_under_the_project_namespace(wheel):
         "mpci_codegen/templates/ctrl.c.in",
         "mpci_codegen/templates/header_doc.h.in",
         "mpci_codegen/templates/firmware/startup.c.in",
-        "mpci_codegen/sim/experiments.py",
+        "mpci_codegen/experiments/paper.py",
     ):
         assert required in names, required
 

@@ -88,7 +88,7 @@ def test_two_controllers_interleaved_equal_each_alone(lib):
 
 @pytest.mark.slow
 def test_closed_loop_runs_on_the_stateful_api(lib):
-    from mpci_codegen.sim.experiments import Setup, run
+    from mpci_codegen.experiments.paper import Setup, run
     from mpci_codegen.sim.plant import Plant
 
     setup = Setup()

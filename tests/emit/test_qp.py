@@ -210,7 +210,7 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
     these draws were 1.8e-5 and 1.6e-4 rad/s² away, while the reference matched an exact
     (40-digit) solve of the same active rows to 5e-13.
     """
-    from mpci_codegen.sim import arms
+    from mpci_codegen.experiments import arms
 
     from mpci_codegen.check import verify as V
     from mpci_codegen.check.reference import Reference

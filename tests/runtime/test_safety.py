@@ -5,7 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
-from mpci_codegen.sim.windup import hold_and_release
+from mpci_codegen.experiments.windup import hold_and_release
 
 from mpci_codegen.check.verify import sample
 from mpci_codegen.config import ControllerConfig, default_config

@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from mpci_codegen.sim import constrained_study as cs
+from mpci_codegen.experiments import integral_study as cs
 from mpci_codegen.sim.plant import Plant
 
 from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference
@@ -90,7 +90,7 @@ def test_the_float_build_moves_the_arm_as_the_double(ref, lib, lib_f32, ur5):
 
 def test_task_nik_qp_moves_the_arm_as_its_reference(lib):
     """2 s of the fast F (v_max 0.8 rad/s) on the mismatch plant: the C against the NumPy chain and plan."""
-    from mpci_codegen.sim import constrained_experiments as ce
+    from mpci_codegen.experiments import constrained_runs as ce
 
     ctx = ce.Context.build(lib=lib)
     kind, scenario = ce.scenarios(ctx)["fast F"]

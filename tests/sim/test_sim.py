@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from mpci_codegen.sim.closed_loop import run
-from mpci_codegen.sim.experiments import PLANTS, Setup, run_f, run_j
+from mpci_codegen.experiments.paper import PLANTS, Setup, run_f, run_j
 from mpci_codegen.sim.metrics import conversion_errors, joint_metrics, task_errors
 from mpci_codegen.sim.plant import MISMATCH, Mismatch, Plant
 from mpci_codegen.sim.scenarios import T_END, T_INIT, quintic, scenario_j
@@ -162,7 +162,7 @@ def test_closed_loop_records_everything(setup):
 
 @pytest.mark.slow
 def test_experiments_write_metrics_figures_and_summary(tmp_path):
-    from mpci_codegen.sim.experiments import run_experiments, summary_markdown
+    from mpci_codegen.experiments.paper import run_experiments, summary_markdown
 
     metrics = run_experiments(tmp_path, duration_j=0.5, duration_f=0.5, animation=False, log=lambda *_: None)
     names = sorted(p.name for p in tmp_path.iterdir())

@@ -1,4 +1,4 @@
-"""The constrained benchmark's harness (sim/constrained_bench.py, templates/bench_qp.c.in) on a few recorded steps.
+"""The constrained benchmark's harness (experiments/constrained_bench.py, templates/bench_qp.c.in) on a few recorded steps.
 
 The harness must replay what the Python binding ran: the stateful step gives the recorded torques
 and states, the stateless law the binding's outputs for the same inputs. Times are only checked
@@ -7,8 +7,8 @@ to be positive: no wall-clock bound is asserted.
 
 import numpy as np
 import pytest
-from mpci_codegen.sim import constrained_bench as cb
-from mpci_codegen.sim import constrained_experiments as ce
+from mpci_codegen.experiments import constrained_bench as cb
+from mpci_codegen.experiments import constrained_runs as ce
 
 from mpci_codegen.runtime.constrained import ConstrainedLaw
 

@@ -21,9 +21,9 @@ import numpy as np
 
 from mpci_codegen.runtime.controllers import JointMPCI
 
-from .closed_loop import Trace, run
-from .plant import NOMINAL, Plant
-from .scenarios import JointScenario, scenario_j
+from mpci_codegen.sim.closed_loop import Trace, run
+from mpci_codegen.sim.plant import NOMINAL, Plant
+from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
 __all__ = ["HoldResult", "hold_and_release", "windup_experiment"]
 

@@ -20,7 +20,7 @@ the comparison shows how far the one-joint figures carry over.
 The robot is a parameter (a :class:`~mpci_codegen.model.robot.RobotModel`, by default the
 configuration's); only the UR5 is exercised today.
 
-Run ``python -m mpci_codegen.sim.gains_check [--config FILE] [--propose]``: the
+Run ``python -m mpci_codegen.experiments.gains_check [--config FILE] [--propose]``: the
 configuration's gains, or (``--propose``) the rule's for the same settling time.
 
 Units: s, rad, N·m.
@@ -41,10 +41,10 @@ from mpci_codegen.errors import MpciError
 from mpci_codegen.model.robot import RobotModel, robot_for
 from mpci_codegen.runtime.controllers import JointMPCI
 
-from .closed_loop import Trace, run
-from .plant import MISMATCH, Mismatch, Plant
-from .scenarios import JointScenario
-from .simulate import JOINT_MOVE, joint_move
+from mpci_codegen.sim.closed_loop import Trace, run
+from mpci_codegen.sim.plant import MISMATCH, Mismatch, Plant
+from mpci_codegen.sim.scenarios import JointScenario
+from mpci_codegen.sim.simulate import JOINT_MOVE, joint_move
 
 __all__ = ["GainsCheck", "check_gains", "plant_alpha", "joint_settling", "main"]
 
@@ -185,8 +185,8 @@ def check_gains(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.gains_check``: print the check of a configuration's gains."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.gains_check", description=__doc__.split("\n")[0])
+    """``python -m mpci_codegen.experiments.gains_check``: print the check of a configuration's gains."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.gains_check", description=__doc__.split("\n")[0])
     parser.add_argument("--config", help="TOML configuration (default: the shipped UR5 file)")
     parser.add_argument("--propose", action="store_true", help="check the rule's gains for the same settling time")
     args = parser.parse_args(argv)

@@ -1,6 +1,6 @@
 """The constrained laws' benchmark: per-step time over the closed loops, with DAQP and quadprog beside them.
 
-``python -m mpci_codegen.sim.constrained_bench --out results`` (part of ``make bench``):
+``python -m mpci_codegen.experiments.constrained_bench --out results`` (part of ``make bench``):
 
 1. **Record.** The closed loops of :mod:`.constrained_experiments` (fast J, step and joint stop
    for ``joint_mpci_qp``; fast F for ``task_nik_qp``; each on the nominal and the mismatch
@@ -72,8 +72,8 @@ from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.metadata import load_metadata
 
-from . import constrained_experiments as ce
-from .plant import Plant
+from . import constrained_runs as ce
+from mpci_codegen.sim.plant import Plant
 
 __all__ = [
     "LAWS",
@@ -874,9 +874,9 @@ def table(data: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.constrained_bench [--out results] [--generated generated]``."""
+    """``python -m mpci_codegen.experiments.constrained_bench [--out results] [--generated generated]``."""
     parser = argparse.ArgumentParser(
-        prog="python -m mpci_codegen.sim.constrained_bench", description=__doc__.split("\n")[0]
+        prog="python -m mpci_codegen.experiments.constrained_bench", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--out", default="results", help="output folder (default: results)")
     parser.add_argument("--generated", default="generated", help="generated C root (default: generated)")

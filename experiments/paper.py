@@ -1,6 +1,6 @@
 """The paper's Section IV experiments: scenario J (MPC vs MPC-I) and scenario F (NIK vs IK).
 
-``python -m mpci_codegen.sim.experiments [--out results]`` (``make experiments``) runs, with the
+``python -m mpci_codegen.experiments.paper [--out results]`` (``make experiments``) runs, with the
 generated C through the runtime:
 
 * J with MPC and MPC-I on the nominal and the mismatch plant (Figs 2-5);
@@ -27,10 +27,10 @@ from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
-from .closed_loop import Trace, run
-from .metrics import conversion_errors, exp_coords, joint_metrics, objective_values, task_errors, task_metrics
-from .plant import MISMATCH, NOMINAL, Plant
-from .scenarios import scenario_f, scenario_j
+from mpci_codegen.sim.closed_loop import Trace, run
+from mpci_codegen.sim.metrics import conversion_errors, exp_coords, joint_metrics, objective_values, task_errors, task_metrics
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.scenarios import scenario_f, scenario_j
 
 __all__ = ["PAPER", "Setup", "run_j", "run_f", "run_experiments", "main"]
 
@@ -252,7 +252,7 @@ def run_experiments(
     log=print,
 ) -> dict:
     """Run everything, write ``metrics.json``, ``summary.md``, figures and animation into ``out``."""
-    from .figures import joint_figures, task_figures
+    from mpci_codegen.sim.figures import joint_figures, task_figures
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -302,7 +302,7 @@ def run_experiments(
     write_json(out / "metrics.json", metrics)
     (out / "summary.md").write_text(summary_markdown(metrics), encoding="utf-8")
     if animation:
-        from .animation import animate_f
+        from mpci_codegen.sim.animation import animate_f
 
         t0 = time.perf_counter()
         path = animate_f(setup, kept["MPC-I_NIK"], out / "ur5_letter_f.gif")

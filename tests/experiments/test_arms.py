@@ -1,7 +1,7 @@
-"""The table of every arm (sim/arms.py): its configurations, the gains it picks, one arm end to end."""
+"""The table of every arm (experiments/arms.py): its configurations, the gains it picks, one arm end to end."""
 
 import pytest
-from mpci_codegen.sim import arms
+from mpci_codegen.experiments import arms
 
 from mpci_codegen.model.robot import load_robot
 

@@ -10,7 +10,7 @@ the measured q and dq.
 largest ``|z|`` and the saturated steps; the checks are that nothing is NaN, the integral
 stays bounded, the error of the last passes stays within the first pass's bound (no
 drift), and a rerun with the same seed, in a new process, gives the same bits.
-``python -m mpci_codegen.sim.soak`` (``make soak``) runs 30 minutes of simulated time and
+``python -m mpci_codegen.experiments.soak`` (``make soak``) runs 30 minutes of simulated time and
 writes ``results/soak.{json,md,png}``.
 
 Units: s, rad, m, rad·s.
@@ -32,9 +32,9 @@ import numpy as np
 
 from mpci_codegen.runtime.stateful import StatefulTaskNIK
 
-from .closed_loop import run
-from .metrics import task_errors
-from .plant import MISMATCH, Plant
+from mpci_codegen.sim.closed_loop import run
+from mpci_codegen.sim.metrics import task_errors
+from mpci_codegen.sim.plant import MISMATCH, Plant
 
 __all__ = ["BackAndForth", "SOAK_PLANT", "SoakResult", "soak", "soak_json", "summary_markdown", "main"]
 
@@ -199,7 +199,7 @@ def rerun_digest(duration: float, generated: str = "generated") -> str:
     cmd = [
         sys.executable,
         "-m",
-        "mpci_codegen.sim.soak",
+        "mpci_codegen.experiments.soak",
         "--seconds",
         repr(duration),
         "--generated",
@@ -211,10 +211,10 @@ def rerun_digest(duration: float, generated: str = "generated") -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.soak [--minutes 30] [--out results]``: the long soak and its rerun."""
-    from .experiments import Setup
+    """``python -m mpci_codegen.experiments.soak [--minutes 30] [--out results]``: the long soak and its rerun."""
+    from .paper import Setup
 
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.soak", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.soak", description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0, help="simulated time [min] (default 30)")
     parser.add_argument("--seconds", type=float, help="simulated time [s], instead of --minutes")
     parser.add_argument("--out", default="results")

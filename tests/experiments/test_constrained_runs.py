@@ -1,8 +1,8 @@
-"""The closed-loop experiments of constrained MPC-I (sim/constrained_experiments.py), on a short window."""
+"""The closed-loop experiments of constrained MPC-I (experiments/constrained_runs.py), on a short window."""
 
 import numpy as np
 import pytest
-from mpci_codegen.sim import constrained_experiments as ce
+from mpci_codegen.experiments import constrained_runs as ce
 from mpci_codegen.sim.scenarios import scenario_j
 
 from mpci_codegen.runtime.controllers import TaskNIK

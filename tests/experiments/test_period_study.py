@@ -1,6 +1,6 @@
-"""The z1's period study (sim/period_study.py): its table, from the JSON it writes."""
+"""The z1's period study (experiments/period_study.py): its table, from the JSON it writes."""
 
-from mpci_codegen.sim import period_study
+from mpci_codegen.experiments import period_study
 
 
 def test_the_table_gives_every_run_and_its_ratio():

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from mpci_codegen.sim.experiments import Setup
-from mpci_codegen.sim.soak import rerun_digest, soak
+from mpci_codegen.experiments.paper import Setup
+from mpci_codegen.experiments.soak import rerun_digest, soak
 
 pytestmark = pytest.mark.slow
 

@@ -1,8 +1,8 @@
-"""The integral designs of the constrained plan, on the plant (the design study of sim/constrained_study.py)."""
+"""The integral designs of the constrained plan, on the plant (the design study of experiments/integral_study.py)."""
 
 import numpy as np
 import pytest
-from mpci_codegen.sim import constrained_study as cs
+from mpci_codegen.experiments import integral_study as cs
 from mpci_codegen.sim.plant import Plant
 
 from mpci_codegen.check.constrained import ConstrainedReference

@@ -1,6 +1,6 @@
 """The closed-loop experiments of constrained MPC-I: the constrained law beside today's clamp.
 
-``python -m mpci_codegen.sim.constrained_experiments --out results`` runs four scenarios on the
+``python -m mpci_codegen.experiments.constrained_runs --out results`` runs four scenarios on the
 nominal and the mismatch plant (:data:`~.plant.NOMINAL`, :data:`~.plant.MISMATCH`), each with
 two controllers side by side:
 
@@ -70,11 +70,11 @@ from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 
-from .constrained_study import STOP_BEYOND, STOP_JOINT, STOP_MARGIN, StepScenario
-from .experiments import in_order
-from .metrics import exp_coords
-from .plant import MISMATCH, NOMINAL, Plant
-from .scenarios import JointScenario, scenario_f, scenario_j
+from .integral_study import STOP_BEYOND, STOP_JOINT, STOP_MARGIN, StepScenario
+from .paper import in_order
+from mpci_codegen.sim.metrics import exp_coords
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.scenarios import JointScenario, scenario_f, scenario_j
 
 __all__ = [
     "KINDS",
@@ -797,8 +797,8 @@ def acceptance_lines(data: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.constrained_experiments [--out results] [--generated generated]``."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.constrained_experiments")
+    """``python -m mpci_codegen.experiments.constrained_runs [--out results] [--generated generated]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.constrained_runs")
     parser.add_argument("--out", default="results", help="output folder (default: results)")
     parser.add_argument("--generated", default="generated", help="generated C root (default: generated)")
     parser.add_argument("--no-figures", action="store_true", help="the JSON only")

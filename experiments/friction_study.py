@@ -1,6 +1,6 @@
 """How the laws should meet a joint's known damping and Coulomb friction: the variants, simulated.
 
-``python -m mpci_codegen.sim.friction_study --out results`` runs the ``joint`` scenario of
+``python -m mpci_codegen.experiments.friction_study --out results`` runs the ``joint`` scenario of
 :mod:`.simulate` (a quintic +0.3 rad on every joint over 4 s, 8 s simulated) on the xarm7
 (its URDF gives damping of 2–10 N·m·s/rad and friction of 1 N·m on every joint) with MPC and
 MPC-I over the NumPy reference (the paper's gains, and for two rows the gains :mod:`.arms`
@@ -29,9 +29,9 @@ from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import study_main
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
-from .closed_loop import run
-from .plant import MISMATCH, NOMINAL, Plant
-from .simulate import joint_errors, joint_move
+from mpci_codegen.sim.closed_loop import run
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 __all__ = ["VARIANTS", "FrictionReference", "study", "table", "main"]
 
@@ -142,8 +142,8 @@ def table(data: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.friction_study [--out results]``."""
-    return study_main(argv, "mpci_codegen.sim.friction_study", study, table)
+    """``python -m mpci_codegen.experiments.friction_study [--out results]``."""
+    return study_main(argv, "mpci_codegen.experiments.friction_study", study, table)
 
 
 if __name__ == "__main__":  # pragma: no cover

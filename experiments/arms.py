@@ -1,6 +1,6 @@
 """Every arm of the table: code generation, verify and closed loops, one command.
 
-``python -m mpci_codegen.sim.arms --out results`` (``make arms``) runs, for each arm of
+``python -m mpci_codegen.experiments.arms --out results`` (``make arms``) runs, for each arm of
 :data:`ARMS` (the UR3, UR5 and UR10, the Panda, xarm7, z1, kinova, so101 from
 ``example-robot-data``, and MuJoCo Menagerie's Kinova Gen3 MJCF):
 
@@ -31,9 +31,9 @@ from mpci_codegen.laws import LAW_NAMES, QP_LAW_NAMES
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 
-from .experiments import in_order
-from .plant import MISMATCH, NOMINAL, Plant
-from .simulate import simulate
+from .paper import in_order
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.simulate import simulate
 
 __all__ = [
     "ARMS",
@@ -90,7 +90,7 @@ def alpha_range(robot, mismatch=MISMATCH) -> tuple[float, float]:
     import mujoco
     import pinocchio as pin
 
-    from .simulate import joint_move
+    from mpci_codegen.sim.simulate import joint_move
 
     scenario, plant, data = joint_move(robot), Plant(robot, mismatch), robot.model.createData()
     ratios = []
@@ -217,7 +217,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     if "task_nik" in cfg.laws:
         from mpci_codegen.runtime.library import GeneratedLibrary
 
-        from .task_line import run_line
+        from mpci_codegen.sim.task_line import run_line
 
         start, sigma = line_start(name, cfg, robot)
         out["line_start"] = {"q": start.tolist(), "sigma_min": sigma}
@@ -330,8 +330,8 @@ def table(data: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.arms [--out results] [--arms ur5,gen3] [--samples N]``."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.arms", description=__doc__.split("\n")[0])
+    """``python -m mpci_codegen.experiments.arms [--out results] [--arms ur5,gen3] [--samples N]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.arms", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="results")
     parser.add_argument("--arms", default=",".join(ARMS), help="comma-separated names (default: all)")
     parser.add_argument("--samples", type=int, default=200, help="verify's random inputs per law")

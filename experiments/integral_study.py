@@ -8,7 +8,7 @@ purpose), so the rules of :class:`~mpci_codegen.check.constrained.ConstrainedMPC
 (``integral``, ``freeze``, ``prediction``, ``observer``, ``onset`` and ``past``, the generated C's) are
 compared on the plants and scenarios below, and the prediction rule's rate ``β`` is swept.
 
-``python -m mpci_codegen.sim.constrained_study --out results`` writes
+``python -m mpci_codegen.experiments.integral_study --out results`` writes
 ``results/constrained_study.json``; :func:`table` renders it.
 """
 
@@ -29,9 +29,9 @@ from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 
-from .experiments import in_order
-from .plant import MISMATCH, NOMINAL, Mismatch, Plant
-from .scenarios import JointScenario, scenario_j
+from .paper import in_order
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant
+from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
 __all__ = ["DESIGNS", "BETA", "BETAS", "ConstrainedMPCI", "run", "study", "table", "beta_table", "main"]
 
@@ -200,8 +200,8 @@ def beta_table(data: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.constrained_study [--out results]``."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.constrained_study")
+    """``python -m mpci_codegen.experiments.integral_study [--out results]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.integral_study")
     parser.add_argument("--out", default="results")
     args = parser.parse_args(argv)
     data = study()

@@ -16,7 +16,7 @@ the script that measured them (:mod:`mpci_codegen.check.bench`, :mod:`.experimen
 (the status codes, the laws' arguments and bounds, the shipped configuration file) are
 rendered from the code itself.
 
-``python -m mpci_codegen.sim.docs_tables`` (``make docs``) rewrites every table and report
+``python -m mpci_codegen.docs_tables`` (``make docs``) rewrites every table and report
 in place from the committed JSON; ``--check`` only lists what differs (exit status 1).
 ``tests/test_docs.py`` fails when a committed table differs from its rendering.
 
@@ -40,16 +40,16 @@ from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
-from . import (
+from .experiments import (
     arms,
     constrained_bench,
-    constrained_experiments,
-    constrained_study,
-    experiments,
     friction_study,
     period_study,
     soak,
 )
+from .experiments import constrained_runs as constrained_experiments
+from .experiments import integral_study as constrained_study
+from .experiments import paper as experiments
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -243,7 +243,7 @@ def _rendered(root: Path) -> tuple[dict[str, str], dict[str, str], list[str]]:
         )
     for doc, text in current.items():
         for name in set(blocks(text)) - registered.get(doc, set()):
-            problems.append(f"{doc}: table {name} is not registered in mpci_codegen.sim.docs_tables.TABLES")
+            problems.append(f"{doc}: table {name} is not registered in mpci_codegen.docs_tables.TABLES")
     return current, new, problems
 
 
@@ -283,8 +283,8 @@ def update(root: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.docs_tables [--check] [--root DIR]``."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.docs_tables", description=__doc__.splitlines()[0])
+    """``python -m mpci_codegen.docs_tables [--check] [--root DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.docs_tables", description=__doc__.splitlines()[0])
     parser.add_argument("--root", default=".", help="repository root (default: the current folder)")
     parser.add_argument("--check", action="store_true", help="only list what differs; exit 1 if anything does")
     args = parser.parse_args(argv)

@@ -1,8 +1,8 @@
-"""The gain rule's result in MuJoCo: the UR5 on the mismatch plant (sim/gains_check.py)."""
+"""The gain rule's result in MuJoCo: the UR5 on the mismatch plant (experiments/gains_check.py)."""
 
 import numpy as np
 import pytest
-from mpci_codegen.sim.gains_check import check_gains
+from mpci_codegen.experiments.gains_check import check_gains
 
 from mpci_codegen.control.gains import GainSpec, LoopGains, propose, settling_time
 

@@ -1,6 +1,6 @@
 """How the z1's dry friction is met: the control period against the integral gain, simulated.
 
-``python -m mpci_codegen.sim.period_study --out results`` (part of ``make arms``) runs the
+``python -m mpci_codegen.experiments.period_study --out results`` (part of ``make arms``) runs the
 ``joint`` scenario of :mod:`.simulate` (a quintic +0.3 rad on every joint over 4 s, 8 s
 simulated) on the z1, whose URDF gives every joint a Coulomb friction of 1–2 N·m that the
 plant has (MuJoCo's ``frictionloss``) and the laws do not. MPC and MPC-I run over the NumPy
@@ -24,9 +24,9 @@ from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .arms import DEFAULT_DT, arm_config, rule_gains
 from .arms import PERIODS as ARM_PERIODS
-from .closed_loop import run
-from .plant import MISMATCH, NOMINAL, Plant
-from .simulate import joint_errors, joint_move
+from mpci_codegen.sim.closed_loop import run
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 __all__ = ["ROBOT", "DTS", "K_I_SCALES", "study", "table", "main"]
 
@@ -75,8 +75,8 @@ def table(data: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m mpci_codegen.sim.period_study [--out results]``."""
-    return study_main(argv, "mpci_codegen.sim.period_study", study, table)
+    """``python -m mpci_codegen.experiments.period_study [--out results]``."""
+    return study_main(argv, "mpci_codegen.experiments.period_study", study, table)
 
 
 if __name__ == "__main__":  # pragma: no cover
