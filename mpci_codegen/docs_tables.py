@@ -10,8 +10,8 @@ A rendered table sits in its Markdown file between two markers::
 
 :data:`TABLES` lists every one: the file, the marker, the render function and the JSON it
 renders. Tables of measured figures are rendered from ``results/*.json`` by a function of
-the script that measured them (:mod:`mpci_codegen.check.bench`, :mod:`.experiments`,
-:mod:`.soak`), the same function that script's own report in ``results/*.md`` is made of
+the script that measured them (:mod:`mpci_codegen.check.bench`, :mod:`mpci_codegen.experiments.paper`,
+:mod:`mpci_codegen.experiments.soak`, …), the same function that script's own report in ``results/*.md`` is made of
 (:data:`REPORTS`), so the reports and the docs cannot disagree. Tables of facts of the code
 (the status codes, the laws' arguments and bounds, the shipped configuration file) are
 rendered from the code itself.
@@ -20,7 +20,7 @@ rendered from the code itself.
 in place from the committed JSON; ``--check`` only lists what differs (exit status 1).
 ``tests/test_docs.py`` fails when a committed table differs from its rendering.
 
-This module sits in the simulation stage, the last of the pipeline, because it imports the
+This module sits at the top of the pipeline, beside the command line, because it imports the
 renderers of every stage; it runs nothing but the renderers: no simulation, no compiler.
 """
 
@@ -43,13 +43,13 @@ from mpci_codegen.laws import LAWS
 from .experiments import (
     arms,
     constrained_bench,
+    constrained_runs,
     friction_study,
+    integral_study,
+    paper,
     period_study,
     soak,
 )
-from .experiments import constrained_runs as constrained_experiments
-from .experiments import integral_study as constrained_study
-from .experiments import paper as experiments
 
 __all__ = ["Table", "Report", "TABLES", "REPORTS", "render", "blocks", "stale", "update", "main"]
 
@@ -130,15 +130,15 @@ _FIRMWARE = "results/firmware.json"
 _CONSTRAINED = "results/constrained_study.json"
 _VERIFY = ("results/verify_ur5.json", "results/verify_ur5_f32.json")
 
-#: Every rendered table of README.md and docs/*.md.
+#: Every rendered table of README.md and docs/**/*.md (the design records of docs/design/ included).
 TABLES: tuple[Table, ...] = (
-    Table("README.md", "experiments.j_final", experiments.j_final_table, _METRICS),
-    Table("docs/results.md", "experiments.j_final", experiments.j_final_table, _METRICS),
-    Table("docs/results.md", "experiments.j_max", experiments.j_max_error_line, _METRICS),
-    Table("docs/results.md", "experiments.f", experiments.f_table, _METRICS),
-    Table("docs/results.md", "experiments.conversion_time", experiments.conversion_time_table, _METRICS),
-    Table("docs/results.md", "experiments.agreement", experiments.agreement_line, _METRICS),
-    Table("docs/results.md", "experiments.windup", experiments.windup_table, _METRICS),
+    Table("README.md", "experiments.j_final", paper.j_final_table, _METRICS),
+    Table("docs/results.md", "experiments.j_final", paper.j_final_table, _METRICS),
+    Table("docs/results.md", "experiments.j_max", paper.j_max_error_line, _METRICS),
+    Table("docs/results.md", "experiments.f", paper.f_table, _METRICS),
+    Table("docs/results.md", "experiments.conversion_time", paper.conversion_time_table, _METRICS),
+    Table("docs/results.md", "experiments.agreement", paper.agreement_line, _METRICS),
+    Table("docs/results.md", "experiments.windup", paper.windup_table, _METRICS),
     Table("docs/results.md", "soak.line", soak.soak_line, _SOAK),
     Table("docs/results.md", "soak.table", soak.soak_table, _SOAK),
     Table("docs/results.md", "laws.bounds", bounds_table, None),
@@ -148,32 +148,36 @@ TABLES: tuple[Table, ...] = (
     Table("docs/performance.md", "bench.scaling", bench.scaling_table, _BENCH),
     Table("docs/results.md", "verify", verify.markdown, _VERIFY),
     Table("docs/firmware.md", "firmware.sizes", firmware.markdown, _FIRMWARE),
-    Table("docs/constrained.md", "constrained.designs", constrained_study.table, _CONSTRAINED),
-    Table("docs/constrained.md", "constrained.beta", constrained_study.beta_table, _CONSTRAINED),
+    Table("docs/design/integral-under-limits.md", "constrained.designs", integral_study.table, _CONSTRAINED),
+    Table("docs/design/integral-under-limits.md", "constrained.beta", integral_study.beta_table, _CONSTRAINED),
     Table("docs/config.md", "config.ur5", shipped_config, None),
     Table("docs/c-api.md", "laws.functions", laws_table, None),
     Table("docs/c-api.md", "status.codes", _status, None),
     Table(
         "docs/constrained.md",
         "constrained.experiments",
-        constrained_experiments.table,
+        constrained_runs.table,
         "results/constrained_experiments.json",
     ),
     Table(
         "docs/constrained.md",
         "constrained.acceptance",
-        constrained_experiments.acceptance_table,
+        constrained_runs.acceptance_table,
         "results/constrained_experiments.json",
     ),
     Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
     Table("docs/arms.md", "arms.table", arms.table, "results/arms.json"),
     Table("docs/arms.md", "arms.lines", arms.line_table, "results/arms.json"),
-    Table("docs/arms.md", "friction.study", friction_study.table, "results/friction_study.json"),
-    Table("docs/arms.md", "friction.period", period_study.table, "results/period_study.json"),
+    Table(
+        "docs/design/arms-friction-and-period.md", "friction.study", friction_study.table, "results/friction_study.json"
+    ),
+    Table(
+        "docs/design/arms-friction-and-period.md", "friction.period", period_study.table, "results/period_study.json"
+    ),
     Table(
         "README.md",
         "constrained.summary",
-        constrained_experiments.summary_table,
+        constrained_runs.summary_table,
         "results/constrained_experiments.json",
     ),
 )
@@ -181,7 +185,7 @@ TABLES: tuple[Table, ...] = (
 #: The reports the measuring scripts write, from the same render functions.
 REPORTS: tuple[Report, ...] = (
     Report("results/bench.md", bench.markdown, _BENCH),
-    Report("results/summary.md", experiments.summary_markdown, _METRICS),
+    Report("results/summary.md", paper.summary_markdown, _METRICS),
     Report("results/soak.md", soak.summary_markdown, _SOAK),
     Report("results/firmware.md", firmware.markdown, _FIRMWARE),
 )
@@ -215,8 +219,8 @@ def blocks(text: str) -> dict[str, str]:
 
 
 def _docs(root: Path) -> dict[str, str]:
-    """Every Markdown file that may hold tables: README.md and docs/*.md, by relative path."""
-    paths = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    """Every Markdown file that may hold tables: README.md and docs/**/*.md, by relative path."""
+    paths = [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
     return {p.relative_to(root).as_posix(): p.read_text(encoding="utf-8") for p in paths if p.exists()}
 
 
