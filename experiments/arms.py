@@ -105,13 +105,14 @@ def alpha_range(robot, mismatch=MISMATCH) -> tuple[float, float]:
 
 
 def rule_gains(cfg: ControllerConfig, robot) -> dict:
-    """The gains rule's weights for an arm (:mod:`mpci_codegen.control.gains`), and what was asked.
+    """The gains rule's weights for an arm (:mod:`mpci_codegen.design`), and what was asked.
 
     The α range is the standard mismatch's (:func:`alpha_range`), the margin :data:`MARGIN`;
     the settling time the fastest of :data:`SETTLING_TIMES` the rule reaches for it. The paper's 1.525 s leaves
     the joints whose α is far below 1 poorly damped (see ``docs/arms.md``).
     """
-    from mpci_codegen.control.gains import GainSpec, InfeasibleGainsError, propose
+    from mpci_codegen.design import GainSpec, propose
+    from mpci_codegen.errors import InfeasibleGainsError
 
     lo, hi = alpha_range(robot)
     for ts in SETTLING_TIMES:

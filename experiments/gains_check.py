@@ -9,9 +9,9 @@ over the NumPy reference, or over a generated library if given) on the plant of
   the final and the largest error;
 * a set-point step of 0.05 rad on every joint from the same posture, 8 s: each joint's 2 %
   settling time, sampled at the control period as
-  :func:`~mpci_codegen.control.gains.settling_time` samples it.
+  :func:`~mpci_codegen.design.settling_time` samples it.
 
-Beside them stands the analysis of :mod:`mpci_codegen.control.gains`: the settling time at
+Beside them stands the analysis of :mod:`mpci_codegen.design`: the settling time at
 α = 1 and at each joint's own α, the ratio of the controller's inertia to the plant's at the
 start (``M_model[j, j] / M_plant[j, j]``, MuJoCo's ``qM``). The arm is not one joint: the
 joints are coupled, gravity and damping act as the disturbance ``d``, and torques saturate;
@@ -34,17 +34,16 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-
-from mpci_codegen.config import ControllerConfig, default_config, load_config
-from mpci_codegen.control.gains import SETTLING_BAND, Analysis, LoopGains, analyse, settling_time
-from mpci_codegen.errors import MpciError
-from mpci_codegen.model.robot import RobotModel, robot_for
-from mpci_codegen.runtime.controllers import JointMPCI
-
 from mpci_codegen.sim.closed_loop import Trace, run
 from mpci_codegen.sim.plant import MISMATCH, Mismatch, Plant
 from mpci_codegen.sim.scenarios import JointScenario
 from mpci_codegen.sim.simulate import JOINT_MOVE, joint_move
+
+from mpci_codegen.config import ControllerConfig, default_config, load_config
+from mpci_codegen.design import SETTLING_BAND, Analysis, LoopGains, analyse, settling_time
+from mpci_codegen.errors import MpciError
+from mpci_codegen.model.robot import RobotModel, robot_for
+from mpci_codegen.runtime.controllers import JointMPCI
 
 __all__ = ["GainsCheck", "check_gains", "plant_alpha", "joint_settling", "main"]
 
@@ -186,14 +185,16 @@ def check_gains(
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m mpci_codegen.experiments.gains_check``: print the check of a configuration's gains."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.gains_check", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m mpci_codegen.experiments.gains_check", description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--config", help="TOML configuration (default: the shipped UR5 file)")
     parser.add_argument("--propose", action="store_true", help="check the rule's gains for the same settling time")
     args = parser.parse_args(argv)
     try:
         cfg = load_config(args.config) if args.config else default_config()
         if args.propose:
-            from mpci_codegen.control.gains import GainSpec, propose
+            from mpci_codegen.design import GainSpec, propose
 
             spec = GainSpec.for_config(cfg, settling_time=settling_time(LoopGains.from_config(cfg)))
             cfg = propose(spec).config(cfg)

@@ -4,9 +4,21 @@ The constrained plan (:mod:`mpci_codegen.check.constrained`, NumPy + DAQP) keeps
 compensation ``κ z⁺`` outside the plan: the commanded acceleration is ``w_1 + κ z⁺``. With no
 limit active the law is MPC-I, ``z⁺ = z + (θd − θ)Δt``. Where a limit shapes joint ``j``'s plan
 the reference error ``θd − θ`` no longer says what the model got wrong (the arm is held back on
-purpose), so the rules of :class:`~mpci_codegen.check.constrained.ConstrainedMPCI`
-(``integral``, ``freeze``, ``prediction``, ``observer``, ``onset`` and ``past``, the generated C's) are
-compared on the plants and scenarios below, and the prediction rule's rate ``β`` is swept.
+purpose), so the rules of :data:`DESIGNS` are compared on the plants and scenarios below, and
+the prediction rule's rate ``β`` is swept. Each is a rule of
+:class:`~mpci_codegen.check.constrained.ConstrainedMPCI` (its ``rule`` argument); where joint
+``j``'s plan was limited at the last step:
+
+* ``integral``: MPC-I's integral regardless; ``freeze``: ``z⁺_j = z_j``;
+* ``prediction``: ``κz⁺_j`` moves at the rate ``β`` toward the opposite of the last period's
+  disturbance (:meth:`~mpci_codegen.check.constrained.IntegralRule.toward`);
+* ``observer``: ``z⁺_j = −d̂_j/κ``, the controller's disturbance estimate;
+* ``onset``: ``prediction``, and at the step where a limit engages, ``z⁺_j = −d̂_j/κ`` and the
+  plan again (:meth:`~mpci_codegen.check.constrained.IntegralRule.at_onset`);
+* ``past``: ``onset``, and at once (``β = 1``) where the joint is past a speed or position
+  limit: :class:`~mpci_codegen.check.constrained.IntegralRule`, the generated C's.
+
+Every design freezes ``z_j`` where the last step's torque was at its limit (the controller does).
 
 ``python -m mpci_codegen.experiments.integral_study --out results`` writes
 ``results/constrained_study.json``; :func:`table` renders it.
@@ -20,20 +32,86 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant
+from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
-from mpci_codegen.check.constrained import DESIGNS, ConstrainedMPCI, ConstrainedReference
+from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference, IntegralRule
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config
 from mpci_codegen.control.constrained import BETA
+from mpci_codegen.errors import InputError
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 
 from .paper import in_order
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant
-from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
-__all__ = ["DESIGNS", "BETA", "BETAS", "ConstrainedMPCI", "run", "study", "table", "beta_table", "main"]
+__all__ = ["DESIGNS", "BETA", "BETAS", "ConstrainedMPCI", "controller", "run", "study", "table", "beta_table", "main"]
+
+
+class _OnePlan(IntegralRule):
+    """A study's rule that keeps the first plan where a limit engages (its :meth:`before_plan` its own)."""
+
+    def at_onset(self, ctrl, onset, z_next):
+        """No second plan."""
+        return None
+
+
+class Prediction(_OnePlan):
+    """``prediction``: where limited, :meth:`~IntegralRule.toward` at ``β``."""
+
+    def before_plan(self, ctrl, q, dq, z_ref):
+        """``z⁺`` before the plan: toward the opposite of the disturbance where limited, else MPC-I's."""
+        return np.where(ctrl.limited, self.toward(ctrl, q, self.beta), z_ref)
+
+
+class Onset(Prediction):
+    """``onset``: ``prediction``, and the shipped rule's ``z⁺_j = −d̂_j/κ`` where a limit engages."""
+
+    at_onset = IntegralRule.at_onset
+
+
+class Integral(_OnePlan):
+    """``integral``: MPC-I's ``z⁺`` regardless of the limits."""
+
+    def before_plan(self, ctrl, q, dq, z_ref):
+        """MPC-I's ``z_ref``."""
+        return z_ref
+
+
+class Freeze(_OnePlan):
+    """``freeze``: ``z⁺_j = z_j`` where limited."""
+
+    def before_plan(self, ctrl, q, dq, z_ref):
+        """The last ``z`` where limited, else MPC-I's."""
+        return np.where(ctrl.limited, ctrl.z, z_ref)
+
+
+class Observer(_OnePlan):
+    """``observer``: ``z⁺_j = −d̂_j/κ`` where limited."""
+
+    def before_plan(self, ctrl, q, dq, z_ref):
+        """The opposite of the disturbance estimate where limited, else MPC-I's."""
+        return np.where(ctrl.limited, -ctrl.d_hat / ctrl.cref.kappa, z_ref)
+
+
+#: The rules the study compares, by name, in the tables' order; ``"past"`` is the generated C's.
+DESIGNS = {
+    "integral": Integral,
+    "freeze": Freeze,
+    "prediction": Prediction,
+    "observer": Observer,
+    "onset": Onset,
+    "past": IntegralRule,
+}
+
+
+def controller(cref: ConstrainedReference, limits, design: str, beta: float = BETA) -> ConstrainedMPCI:
+    """The reference controller with the rule of :data:`DESIGNS` named ``design`` at the rate ``beta``."""
+    if design not in DESIGNS:
+        raise InputError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
+    return ConstrainedMPCI(cref, limits, DESIGNS[design](beta))
+
 
 #: The rates the study sweeps for the prediction design.
 BETAS = (0.1, 0.2, 0.5, 1.0)
@@ -145,11 +223,11 @@ def study() -> dict:
         for pname, mismatch in PLANTS.items():
             for design in DESIGNS:
                 t0 = time.perf_counter()
-                fig = run(ConstrainedMPCI(cref, limits, design), Plant(robot, mismatch), scenario, scenario.horizon)
+                fig = run(controller(cref, limits, design), Plant(robot, mismatch), scenario, scenario.horizon)
                 fig["wall_s"] = time.perf_counter() - t0
                 out["runs"].setdefault(sname, {}).setdefault(pname, {})[design] = fig
         for beta in BETAS:
-            ctrl = ConstrainedMPCI(cref, limits, "prediction", beta)
+            ctrl = controller(cref, limits, "prediction", beta)
             out["beta_sweep"].setdefault(sname, {})[repr(beta)] = run(
                 ctrl, Plant(robot, HEAVY), scenario, scenario.horizon
             )

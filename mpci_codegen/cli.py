@@ -58,7 +58,8 @@ def _friction_notes(cfg: ControllerConfig) -> list[str]:
 
 def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None:
     """``mpci-codegen gains``: the analysis of ``cfg``'s gains, the proposed ones and their TOML lines."""
-    from .control.gains import GainsError, GainSpec, LoopGains, analyse, propose, settling_time
+    from .design import GainSpec, LoopGains, analyse, propose, settling_time
+    from .errors import GainsError
 
     current = LoopGains.from_config(cfg)
     want = {"settling_time": args.settling_time} if args.bandwidth is None else {"bandwidth": args.bandwidth}

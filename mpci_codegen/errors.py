@@ -7,9 +7,15 @@ right, not a backend traceback.
 
 from __future__ import annotations
 
+import math
+from typing import Callable
+
 __all__ = [
     "MpciError",
     "ConfigError",
+    "GainsError",
+    "InfeasibleGainsError",
+    "positive_number",
     "RobotModelError",
     "UnknownRobotError",
     "FrameNotFoundError",
@@ -40,6 +46,47 @@ class ConfigError(MpciError, ValueError):
     def __init__(self, field: str, message: str):
         self.field = field
         super().__init__(f"{field}: {message}" if field else message)
+
+
+class GainsError(MpciError, ValueError):
+    """A gain specification that is out of range, or a configuration the analysis cannot use.
+
+    Attributes:
+        field: the offending input (``settling_time``, ``alpha_min``), or ``""``.
+
+    """
+
+    def __init__(self, field: str, message: str):
+        self.field = field
+        super().__init__(f"{field}: {message}" if field else message)
+
+
+class InfeasibleGainsError(GainsError):
+    """No gains of the paper's shapes meet the specification; the message says what would."""
+
+
+def positive_number(
+    field: str,
+    value: object,
+    unit: str = "",
+    *,
+    zero: bool = False,
+    error: Callable[[str, str], MpciError] = ConfigError,
+) -> float:
+    """``value`` as a float if it is a finite number > 0 (>= 0 with ``zero``), else raise ``error(field, message)``.
+
+    ``unit`` follows the bound in the message: a unit (``"[s]"``), a description in
+    parentheses, or both (``"[1/s] (0: off)"``); ``""`` for none. A bool is not a number here.
+    """
+    bound = ">= 0" if zero else "> 0"
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or (value < 0 if zero else value <= 0)
+    ):
+        raise error(field, f"must be a finite number {bound}" + (f" {unit}" if unit else "") + f", got {value!r}")
+    return float(value)
 
 
 class RobotModelError(MpciError):

@@ -21,7 +21,7 @@ from helpers import GENERATED, ROOT
 
 PACKAGE = ROOT / "mpci_codegen"
 #: Stages in pipeline order; a module of the package top is in "core" unless listed in "top".
-STAGES = ("core", "model", "control", "emit", "runtime", "check", "sim", "experiments")
+STAGES = ("core", "model", "control", "design", "emit", "runtime", "check", "sim", "experiments")
 TOP = {"cli", "__main__", "docs_tables"}
 SOURCES = {"sim": ROOT / "sim", "experiments": ROOT / "experiments"}  # installed inside the package
 

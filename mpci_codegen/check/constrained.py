@@ -6,7 +6,8 @@ held beyond ``m`` (as in ``A``). With ``θ, θ̇`` measured, the predictions ove
     θ̂_j = I_a θ_j + I_b θ̇_j + A W_j,      θ̂̇_j = θ̇_j + V W_j,
 
 ``I_a, I_b, A`` from :func:`~mpci_codegen.check.reference.stepped_prediction` and ``V`` the
-velocity the same stepping gives. The plan minimises the paper's cost (26) on the reference,
+velocity the same stepping gives (:func:`~mpci_codegen.check.reference.stepped_velocity`). The
+plan minimises the paper's cost (26) on the reference,
 
     Σ_i Γθ,i² (θd_j(k+i) − θ̂_j(k+i))² + Σ_l Γw,l² w_j,l²,
 
@@ -36,11 +37,13 @@ import daqp
 import numpy as np
 import quadprog
 
+# Shared on purpose, not derived here: the rule's rates, the penalty's weights and the names of the
+# kinds of row are definitions of the problem (what both must solve), not parts of an algorithm.
 from ..control.constrained import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
 from ..errors import InputError
 from ..laws import LIMIT_COLUMNS
 from ..limits import check_limits
-from .reference import Reference, stepped_prediction
+from .reference import Reference, stepped_prediction, stepped_velocity
 
 __all__ = [
     "LIMIT_COLUMNS",
@@ -49,7 +52,7 @@ __all__ = [
     "Plan",
     "ConstrainedReference",
     "ConstrainedMPCI",
-    "DESIGNS",
+    "IntegralRule",
     "check_limits",
 ]
 
@@ -164,24 +167,13 @@ class ConstrainedReference:
         self.n, self.p, self.m = ref.n, cfg.p, cfg.m
         _, i_b, a = stepped_prediction(1, self.p, self.m, cfg.dt)
         self.A, self.I_b = a, i_b[:, 0]
-        self.V = self._velocity_rows()
+        self.V = stepped_velocity(self.p, self.m, cfg.dt)
         g_theta2 = np.diag(np.square(cfg.gamma_theta))
         self.H1 = a.T @ g_theta2 @ a + np.diag(np.square(cfg.gamma_w))  # one joint's Hessian (26), m × m
         self._grad = -a.T @ g_theta2  # g_j = _grad @ e_j
         k = ref.K[0, :: self.n]  # the scalar row of the reference's gain K = k ⊗ I
         c = np.array([2.0 * i + 1.0 for i in range(1, self.p + 1)])  # (55)
         self.kappa = float(np.sum(k * np.asarray(cfg.k_i) * c) / cfg.dt)  # κ: w_I = w + κ z⁺ [1/s³]
-
-    def _velocity_rows(self) -> np.ndarray:
-        """``V``: ``θ̂̇(k+i) − θ̇`` for a unit ``w_l``, stepped as the prediction is [s]."""
-        dt, p, m = self.ref.cfg.dt, self.p, self.m
-        v = np.zeros((p, m))
-        for col in range(m):
-            vel = 0.0
-            for i in range(p):
-                vel += dt * (1.0 if min(i, m - 1) == col else 0.0)
-                v[i, col] = vel
-        return v
 
     def linearisation(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
         """The state the torque rows are linearised at: the half step of the unconstrained command.
@@ -212,7 +204,7 @@ class ConstrainedReference:
         z_next = np.asarray(z, float) + (np.asarray(qd_now, float) - np.asarray(q, float)) * self.ref.cfg.dt
         lim = check_limits(limits, self.n)
         plan = self.plan(q, dq, qd_preview, z_next, lim)
-        tau = np.clip(self.ref._torque(np.asarray(q, float), np.asarray(dq, float), plan.w), -lim[:, 4], lim[:, 4])
+        tau = np.clip(self.ref.torque(q, dq, plan.w), -lim[:, 4], lim[:, 4])
         return tau, z_next, plan.W, plan
 
     def task_nik_qp(self, q, dq, T_preview, qd_prev, z, limits):
@@ -315,41 +307,82 @@ class ConstrainedReference:
         return x[:nx], iterations
 
 
-#: The integral rules under limits (``docs/constrained.md``); ``"past"`` is the generated C's.
-DESIGNS = ("integral", "freeze", "prediction", "observer", "onset", "past")
+class IntegralRule:
+    """The integral's rule while limits shape the plan: the generated C's (``docs/constrained.md``).
+
+    With no limit active the rule is MPC-I's, ``z⁺ = z + (θd(k) − θ)Δt``. Where joint ``j``'s plan
+    was limited at the last step (a position, velocity or acceleration row active), ``κz⁺_j``
+    moves at the rate ``β`` toward the opposite of the last period's acceleration disturbance
+    (:meth:`toward`); where joint ``j`` is besides past a speed or position limit, at once
+    (``β = 1``). At the step where a limit engages on joint ``j`` (limited in this step's plan,
+    not in the last one's), ``z⁺_j = −d̂_j/κ`` and the plan is solved again (:meth:`at_onset`).
+
+    The extension point of the study of other rules (``experiments/integral_study.py``): a rule
+    is an object with :meth:`before_plan` and :meth:`at_onset`; it reads the controller's
+    ``z``, ``predicted``, ``limited``, ``d_hat``, ``limits``, ``dt`` and ``cref.kappa``.
+
+    Args:
+        beta: the rate ``β`` per period, in ``(0, 1]``.
+
+    """
+
+    def __init__(self, beta: float = BETA):
+        self.beta = beta
+
+    @staticmethod
+    def toward(ctrl: ConstrainedMPCI, q, beta: float) -> np.ndarray:
+        """``z + β·2/(κΔt²)·e`` [rad·s], ``e = θ̂(k|k−1) − θ(k)`` the last plan's one-step prediction error.
+
+        ``θ̂ = θ + Δtθ̇ + Δt²/2 w_1`` is without the compensation, so an acceleration disturbance
+        ``d`` gives ``e = −Δt²/2 (κz + d)``: ``κz`` moves by ``β`` of the way to ``−d``.
+        """
+        return ctrl.z + beta * 2.0 / (ctrl.cref.kappa * ctrl.dt**2) * (ctrl.predicted - q)
+
+    @staticmethod
+    def past(ctrl: ConstrainedMPCI, q, dq) -> np.ndarray:
+        """Joints limited at the last step whose measured state is past a speed or position limit."""
+        q_min, q_max, v_max = ctrl.limits[:, 0], ctrl.limits[:, 1], ctrl.limits[:, 2]
+        return ctrl.limited & ((np.abs(dq) > v_max) | (q > q_max) | (q < q_min))
+
+    def before_plan(self, ctrl: ConstrainedMPCI, q, dq, z_ref) -> np.ndarray:
+        """``z⁺`` before the plan, from MPC-I's ``z_ref`` (the controller freezes it at a torque limit after).
+
+        Where the last plan was limited :meth:`toward` at ``β``; where the joint is :meth:`past`
+        a limit besides, at ``β = 1``: the compensation's lag is what carried it there, so the
+        latest measurement replaces the converging estimate.
+        """
+        z_next = np.where(ctrl.limited, self.toward(ctrl, q, self.beta), z_ref)
+        return np.where(self.past(ctrl, q, dq), self.toward(ctrl, q, 1.0), z_next)
+
+    def at_onset(self, ctrl: ConstrainedMPCI, onset, z_next) -> np.ndarray | None:
+        """``z⁺`` to solve the plan again with where a limit engages (``onset``), or ``None`` to keep the plan.
+
+        ``−d̂_j/κ``: the compensation starts from the disturbance estimate instead of the integral
+        of the tracking lag, which would otherwise push past the limit.
+        """
+        return np.where(onset, -ctrl.d_hat / ctrl.cref.kappa, z_next)
 
 
 class ConstrainedMPCI:
-    """MPC-I over the constrained plan, stateful, with one of :data:`DESIGNS` for its integral.
+    """MPC-I over the constrained plan, stateful, its integral by :class:`IntegralRule` (the generated C's).
 
-    With no limit active every design is MPC-I: ``z⁺ = z + (θd(k) − θ)Δt``. Where joint ``j``'s
-    plan was limited at the last step (a position, velocity or acceleration row active):
+    Every step: ``z_ref = z + (θd(k) − θ)Δt`` (MPC-I); the disturbance estimate
+    ``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)`` (``e`` as in :meth:`IntegralRule.toward`, ``γ`` =
+    :data:`~mpci_codegen.control.constrained.GAMMA`); ``z⁺`` by the rule; the plan; the rule's
+    ``z⁺`` at the onset of a limit and the plan again. ``z_j`` is frozen where the last step's
+    torque of joint ``j`` was at its limit and the new value would push further. The torque is
+    RNEA at the half-step state of the command ``w_1 + κz⁺``, clamped to ``τ_max``.
 
-    * ``integral``: MPC-I's integral regardless; ``freeze``: ``z⁺_j = z_j``;
-    * ``prediction``: ``z⁺_j = z_j + β·2/(κΔt²)·e_j`` with ``e_j = θ̂_j(k|k−1) − θ_j(k)`` the last
-      plan's one-step prediction error (``θ + Δtθ̇ + Δt²/2 w_1``, without the compensation): an
-      acceleration disturbance ``d`` gives ``e = −Δt²/2 (κz + d)``, so ``κz`` converges to ``−d``
-      at the rate ``β`` per period;
-    * ``observer``: ``z⁺_j = −d̂_j/κ``, with ``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)`` every period;
-    * ``onset``: ``prediction``, and at the step where a limit engages on joint ``j`` (limited
-      in this step's plan, not in the last one's) ``z⁺_j = −d̂_j/κ`` and the plan is solved
-      again: the compensation starts from the disturbance estimate instead of the integral of
-      the tracking lag, which would otherwise push past the limit;
-    * ``past`` (the generated C's): ``onset``, and where joint ``j`` was limited and its
-      measured state is past a speed or position limit (``|θ̇_j| > v_max`` or ``θ_j`` outside
-      ``[q_min, q_max]``), the prediction step with ``β = 1``: ``κz⁺_j`` is the opposite of the
-      last period's disturbance at once. The compensation's lag is what carried the joint
-      past its limit, so there the latest measurement replaces the converging estimate.
+    Args:
+        cref: the constrained plan.
+        limits: the ``n × 5`` limits (:func:`~mpci_codegen.limits.check_limits`).
+        rule: the integral's rule under limits; default the generated C's, :class:`IntegralRule`.
 
-    Every design freezes ``z_j`` where the last step's torque of joint ``j`` was at its limit
-    and the new value would push further. The torque is RNEA at the half-step state of the
-    command ``w_1 + κz⁺``, clamped to ``τ_max``.
     """
 
-    def __init__(self, cref: ConstrainedReference, limits, design: str = "past", beta: float = BETA):
-        if design not in DESIGNS:
-            raise ValueError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
-        self.cref, self.limits, self.design, self.beta = cref, check_limits(limits, cref.n), design, beta
+    def __init__(self, cref: ConstrainedReference, limits, rule: IntegralRule | None = None):
+        self.cref, self.limits = cref, check_limits(limits, cref.n)
+        self.rule = IntegralRule() if rule is None else rule
         self.ref = cref.ref
         self.dt = self.ref.cfg.dt
         self.reset()
@@ -358,8 +391,8 @@ class ConstrainedMPCI:
         """``z = 0``, no previous plan, no disturbance estimate."""
         n = self.cref.n
         self.z = np.zeros(n)
-        self._predicted = None  # θ̂(k|k−1) of the last plan's first step
-        self._limited = np.zeros(n, bool)
+        self.predicted = None  # θ̂(k|k−1) of the last plan's first step [rad]
+        self.limited = np.zeros(n, bool)  # the joints the last plan limited
         self._side = np.zeros(n)
         self.d_hat = np.zeros(n)  # the acceleration disturbance estimate [rad/s²]
         self.plan = None
@@ -368,44 +401,29 @@ class ConstrainedMPCI:
         push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
         return np.where(push, self.z, z_next)
 
-    def _past(self, q, dq) -> np.ndarray:
-        """Joints limited at the last step whose measured state is past a speed or position limit."""
-        q_min, q_max, v_max = self.limits[:, 0], self.limits[:, 1], self.limits[:, 2]
-        return self._limited & ((np.abs(dq) > v_max) | (q > q_max) | (q < q_min))
-
     def _z_next(self, q, dq, qd_now) -> np.ndarray:
-        kappa, dt = self.cref.kappa, self.dt
-        z_ref = self.z + (qd_now - q) * dt  # MPC-I, Algorithm 1 line 7
-        if self._predicted is None:
+        z_ref = self.z + (qd_now - q) * self.dt  # MPC-I, Algorithm 1 line 7
+        if self.predicted is None:
             return self._freeze(z_ref)
-        measured = -2.0 * (self._predicted - q) / dt**2 - kappa * self.z  # d of the last period
+        measured = -2.0 * (self.predicted - q) / self.dt**2 - self.cref.kappa * self.z  # d of the last period
         self.d_hat = (1.0 - GAMMA) * self.d_hat + GAMMA * measured
-        if self.design == "integral":
-            z_next = z_ref
-        elif self.design == "freeze":
-            z_next = np.where(self._limited, self.z, z_ref)
-        elif self.design == "observer":
-            z_next = np.where(self._limited, -self.d_hat / kappa, z_ref)
-        else:
-            gain = self.beta * 2.0 / (kappa * dt**2)
-            z_next = np.where(self._limited, self.z + gain * (self._predicted - q), z_ref)
-            if self.design == "past":
-                z_next = np.where(self._past(q, dq), self.z + 2.0 / (kappa * dt**2) * (self._predicted - q), z_next)
-        return self._freeze(z_next)
+        return self._freeze(self.rule.before_plan(self, q, dq, z_ref))
 
     def step(self, q, dq, qd_now, preview) -> np.ndarray:
         """Torque [N·m], clamped to ``τ_max``."""
         z_next = self._z_next(q, dq, qd_now)
         plan = self.cref.plan(q, dq, preview, z_next, self.limits)
-        onset = plan.limited & ~self._limited
-        if self.design in ("onset", "past") and self._predicted is not None and onset.any():
-            z_next = self._freeze(np.where(onset, -self.d_hat / self.cref.kappa, z_next))
-            plan = self.cref.plan(q, dq, preview, z_next, self.limits)
-        tau = self.ref._torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
+        onset = plan.limited & ~self.limited
+        if self.predicted is not None and onset.any():
+            again = self.rule.at_onset(self, onset, z_next)
+            if again is not None:
+                z_next = self._freeze(again)
+                plan = self.cref.plan(q, dq, preview, z_next, self.limits)
+        tau = self.ref.torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
         tau_max = self.limits[:, 4]
         self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
         tau = np.clip(tau, -tau_max, tau_max)
-        self._predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
-        self._limited = plan.limited
+        self.predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
+        self.limited = plan.limited
         self.z, self.plan = z_next, plan
         return tau

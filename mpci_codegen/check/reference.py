@@ -7,7 +7,8 @@ nothing of :mod:`mpci_codegen.control` but the UR inverse kinematics on floats:
 * the prediction matrices ``I_a``, ``I_b`` and ``A`` (10)-(15) are not the generator's
   closed form but built by stepping the prediction itself: each column is the predicted
   ``Θ(k+1|k)`` of a unit input, the acceleration constant over each period and the last
-  one held beyond ``m`` (assumptions 2 and 3);
+  one held beyond ``m`` (assumptions 2 and 3); the constrained plan's velocity rows ``V``
+  (:mod:`.constrained`) are the same stepping's predicted velocities;
 * the optimum is the weighted least-squares solution of (21), ``[ΓθA; Γw] W ≈ [Γθ E; 0]``,
   through the SVD pseudo-inverse of the stacked matrix (formed once), not ``H⁻¹AᵀΓθᵀΓθ`` (34);
 * the integral term is written as the paper writes it, (53)-(55), (62):
@@ -31,24 +32,33 @@ from ..model.robot import RobotModel
 from ..runtime.inputs import as_input
 from ..runtime.safety import check_poses
 
-__all__ = ["Reference", "stepped_prediction"]
+__all__ = ["Reference", "stepped_prediction", "stepped_velocity"]
+
+
+def _stepped(p: int, m: int, dt: float, theta, dtheta, W) -> tuple[np.ndarray, np.ndarray]:
+    """The predicted positions and velocities over ``i = 1…p``, stacked, by stepping the prediction.
+
+    Each period ``i = 0…p-1`` applies the acceleration ``w_min(i, m-1)`` (a column of ``W``,
+    ``n × m``) for ``dt``: ``θ ← θ + dt θ̇ + dt²/2 w``, ``θ̇ ← θ̇ + dt w`` [rad, rad/s].
+    """
+    thetas, dthetas = [], []
+    for i in range(p):
+        w = W[:, min(i, m - 1)]
+        theta, dtheta = theta + dt * dtheta + 0.5 * dt * dt * w, dtheta + dt * w
+        thetas.append(theta)
+        dthetas.append(dtheta)
+    return np.concatenate(thetas), np.concatenate(dthetas)
 
 
 def stepped_prediction(n: int, p: int, m: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(I_a, I_b, A)`` of ``Θ(k+1|k) = I_a θ + I_b θ̇ + A W`` by stepping the prediction.
 
-    Each period ``i = 0…p-1`` applies the acceleration ``w_min(i, m-1)`` for ``dt``:
-    ``θ ← θ + dt θ̇ + dt²/2 w``, ``θ̇ ← θ̇ + dt w``. The map is linear, so the matrices are
-    the predictions of unit inputs, one column at a time [1, s, s²].
+    The stepping is :func:`_stepped`'s. The map is linear, so the matrices are the predictions
+    of unit inputs, one column at a time [1, s, s²].
     """
 
     def predict(theta, dtheta, W):  # W: n × m
-        out = []
-        for i in range(p):
-            w = W[:, min(i, m - 1)]
-            theta, dtheta = theta + dt * dtheta + 0.5 * dt * dt * w, dtheta + dt * w
-            out.append(theta)
-        return np.concatenate(out)
+        return _stepped(p, m, dt, theta, dtheta, W)[0]
 
     zero_n, zero_w = np.zeros(n), np.zeros((n, m))
     eye = np.eye(n)
@@ -60,6 +70,15 @@ def stepped_prediction(n: int, p: int, m: int, dt: float) -> tuple[np.ndarray, n
         W[col] = 1.0
         cols.append(predict(zero_n, zero_n, W.reshape(m, n).T))
     return i_a, i_b, np.column_stack(cols)
+
+
+def stepped_velocity(p: int, m: int, dt: float) -> np.ndarray:
+    """``V`` of one joint's ``θ̂̇(k+i) = θ̇ + V W``, ``i = 1…p``, by stepping the prediction (``p × m``) [s].
+
+    Column ``l`` is the predicted velocity of a unit ``w_l`` from rest (:func:`_stepped`).
+    """
+    zero = np.zeros(1)
+    return np.column_stack([_stepped(p, m, dt, zero, zero, np.eye(m)[col : col + 1])[1] for col in range(m)])
 
 
 class Reference:
@@ -141,7 +160,10 @@ class Reference:
             q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
         return q, dq
 
-    def _torque(self, q, dq, w):
+    def torque(self, q, dq, w) -> np.ndarray:
+        """The torque the laws apply for the command ``w`` [rad/s²]: RNEA at :meth:`torque_state` [N·m]."""
+        n = self.n
+        q, dq, w = (as_input(k, v, (n,)) for k, v in (("q", q), ("dq", dq), ("w", w)))
         return self._rnea(*self.torque_state(q, dq, w), w)
 
     def _error(self, q, dq, qd_preview):
@@ -154,7 +176,7 @@ class Reference:
         q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
         w = self.K @ self._error(q, dq, qd_preview)  # (33)
-        return self._torque(q, dq, w)
+        return self.torque(q, dq, w)
 
     def objective(self, q, dq, qd_preview, z_next=None) -> float:
         """The objective (21) at the law's optimum ``W*`` (32).
@@ -180,7 +202,7 @@ class Reference:
         z_next = z + (qd_now - q) * self.cfg.dt  # lines 5-7: θe = θd − θ, integrated
         e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
         w = self.K @ e_star  # (62)
-        return self._torque(q, dq, w), z_next  # (61), (63)-(64)
+        return self.torque(q, dq, w), z_next  # (61), (63)-(64)
 
     # -- task space ---------------------------------------------------------------
     def body_jacobian(self, q) -> np.ndarray:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from mpci_codegen.check.constrained import ConstrainedReference, check_limits
+from mpci_codegen.config import default_config
 from mpci_codegen.errors import InputError
 
 N, P = 6, 5
@@ -43,9 +44,19 @@ def test_with_no_limit_the_plan_is_joint_mpc_and_the_law_joint_mpci(ref, cref):
         z_next = z + (qd_now - q) * ref.cfg.dt
         plan = cref.plan(q, dq, preview, z_next, _none())
         assert not plan.relaxed and plan.active == frozenset()
-        assert np.abs(ref._torque(q, dq, plan.W[:, 0]) - ref.joint_mpc(q, dq, preview)).max() <= 1e-12
+        assert np.abs(ref.torque(q, dq, plan.W[:, 0]) - ref.joint_mpc(q, dq, preview)).max() <= 1e-12
         tau, want_z = ref.joint_mpci(q, dq, qd_now, preview, z)
-        assert np.abs(ref._torque(q, dq, plan.w) - tau).max() <= 1e-12 and np.array_equal(z_next, want_z)
+        assert np.abs(ref.torque(q, dq, plan.w) - tau).max() <= 1e-12 and np.array_equal(z_next, want_z)
+
+
+@pytest.mark.parametrize(("p", "m"), [(5, 5), (10, 3), (7, 1), (3, 3)])
+def test_the_stepped_velocity_rows_are_the_generators(p, m):
+    """The reference steps the prediction; the generator's ``V`` (control/constrained.py) is its own: they agree."""
+    from mpci_codegen.check.reference import stepped_velocity
+    from mpci_codegen.control.constrained import plan_matrices
+
+    cfg = default_config().replace(p=p, m=m, gamma_theta=(1.0,) * p, gamma_w=(0.01,) * m, k_i=(1.0,) * p)
+    np.testing.assert_array_equal(stepped_velocity(p, m, cfg.dt), plan_matrices(cfg).V)
 
 
 def _limits(kind, q):
@@ -131,7 +142,7 @@ def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
 def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
     """A relaxed plan 1e-3 rad/s² off in its first step fails verify's relaxed measures; the right one passes."""
     import mpci_codegen.runtime.constrained as runtime
-    from mpci_codegen.check.verify import RELAXED_TOLERANCE, TOLERANCES, compare_constrained
+    from mpci_codegen.check.verify import RELAXED_TOLERANCE, compare_constrained, tolerances
 
     class Stand:  # the reference in the place of the C, its relaxed plans moved by `offset`
         offset = 0.0
@@ -144,10 +155,10 @@ def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
             W = W.copy()
             if plan.relaxed:
                 W[:, 0] += self.offset
-            return type("R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None})()
+            return type("R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None, "iterations": 0})()
 
     monkeypatch.setattr(runtime, "ConstrainedLaw", Stand)
-    bounds = TOLERANCES["joint_mpci_qp"]
+    bounds = tolerances("double")["joint_mpci_qp"]
     worst, relaxed = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
     assert relaxed["joint_mpci_qp"] > 0
     assert worst["joint_mpci_qp"]["relaxed objective"] == 0.0 and worst["joint_mpci_qp"]["relaxed violation"] == 0.0

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from mpci_codegen.experiments.gains_check import check_gains
 
-from mpci_codegen.control.gains import GainSpec, LoopGains, propose, settling_time
+from mpci_codegen.design import GainSpec, LoopGains, propose, settling_time
 
 
 @pytest.mark.slow

@@ -5,7 +5,8 @@ import pytest
 from mpci_codegen.experiments import integral_study as cs
 from mpci_codegen.sim.plant import Plant
 
-from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.constrained import ConstrainedReference, IntegralRule
+from mpci_codegen.errors import InputError
 from mpci_codegen.runtime.controllers import JointMPCI
 
 
@@ -23,7 +24,7 @@ def _no_limits(n):
 @pytest.mark.parametrize("design", cs.DESIGNS)
 def test_with_no_limit_every_design_is_mpci(ref, cref, design):
     rng = np.random.default_rng(3)
-    ctrl, mpci = cs.ConstrainedMPCI(cref, _no_limits(ref.n), design), JointMPCI(ref)
+    ctrl, mpci = cs.controller(cref, _no_limits(ref.n), design), JointMPCI(ref)
     ctrl.reset()
     mpci.reset()
     for _ in range(10):
@@ -39,7 +40,7 @@ def test_step_on_the_heavy_plant_prediction_is_offset_free_and_freeze_deadlocks(
     scenario = cs.scenarios()["step"]
     limits = cs._limits(ref)
     got = {
-        design: cs.run(cs.ConstrainedMPCI(cref, limits, design), Plant(ur5, cs.HEAVY), scenario, 10.0)
+        design: cs.run(cs.controller(cref, limits, design), Plant(ur5, cs.HEAVY), scenario, 10.0)
         for design in ("freeze", "prediction")
     }
     assert got["prediction"]["final_error_deg"] <= 0.01  # measured 0.0012
@@ -54,12 +55,23 @@ def test_joint_stop_integral_diverges_and_prediction_stops_at_the_limit(ref, cre
     limits = cs._limits(ref, "joint stop")
     assert limits[cs.STOP_JOINT, 1] == pytest.approx(scenario.start[cs.STOP_JOINT] + cs.STOP_MARGIN)
     got = {
-        design: cs.run(cs.ConstrainedMPCI(cref, limits, design), Plant(ur5, cs.NOMINAL), scenario, 10.0)
+        design: cs.run(cs.controller(cref, limits, design), Plant(ur5, cs.NOMINAL), scenario, 10.0)
         for design in ("integral", "prediction")
     }
     assert got["prediction"]["final_error_deg"] <= 0.01  # measured 2.6e-8, against the stop
     assert got["prediction"]["position_beyond_limit_deg"] <= 0.05  # measured 0.001
     assert got["integral"]["position_beyond_limit_deg"] >= 10.0  # measured 450: wound up past the stop
+
+
+def test_past_is_the_references_own_rule_and_an_unknown_design_is_refused(ref, cref):
+    """The study's ``past`` is the reference's default rule (the generated C's); a misspelt design names the six."""
+    lim = _no_limits(ref.n)
+    assert type(cs.controller(cref, lim, "past").rule) is type(cs.ConstrainedMPCI(cref, lim).rule) is IntegralRule
+    assert cs.controller(cref, lim, "prediction", 0.5).rule.beta == 0.5
+    with pytest.raises(
+        InputError, match=r"^design must be one of integral, freeze, prediction, observer, onset, past, got 'pst'$"
+    ):
+        cs.controller(cref, lim, "pst")
 
 
 def test_the_table_marks_a_run_wound_past_its_stop_as_diverged():
