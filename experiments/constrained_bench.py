@@ -69,6 +69,7 @@ from mpci_codegen.emit.c_text import render
 from mpci_codegen.errors import InputError, JointLimitWarning
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.reports import write_json
+from mpci_codegen.runtime.build import compiler, flags
 from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.metadata import load_metadata
 
@@ -276,9 +277,10 @@ def record_all(ctx: ce.Context, duration: float | None = None, log=print) -> dic
 
 
 def _cc(*args) -> None:
-    proc = subprocess.run(["cc", "-std=c99", *map(str, args)], capture_output=True, text=True)
+    cmd = [*compiler(), *flags("-std=c99", *map(str, args))]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise RuntimeError(f"cc {' '.join(map(str, args))} failed:\n{proc.stderr}")
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
 
 
 def build_harness(folder: Path, build: Path, opt: str = "-O3", count: bool = False) -> Path:

@@ -1,5 +1,6 @@
 """Helpers of the test suite: paths, random inputs, a copy of a generated folder, small URDF robots."""
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -7,8 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mpci_codegen.errors import CompileError
+from mpci_codegen.runtime.build import compiler, flags
+
 ROOT = Path(__file__).resolve().parent.parent
-GENERATED = ROOT / "generated"
+#: The generated folders the tests load: the committed ones, or $MPCI_TEST_GENERATED (a fresh emission).
+GENERATED = Path(os.environ.get("MPCI_TEST_GENERATED", ROOT / "generated"))
 
 
 def random_inputs(rng, n, p):
@@ -24,13 +29,20 @@ def random_inputs(rng, n, p):
     }
 
 
+def cc(*project_flags: str) -> list[str]:
+    """The host compiler's command with ``project_flags`` then ``$CFLAGS`` (``$CC``, else ``cc``), as the project's builds."""
+    return [*compiler(), *flags(*project_flags)]
+
+
 def require_sanitizers(tmp_path) -> None:
-    """Skip unless ``cc`` builds and runs a program with ASan and UBSan."""
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
+    """Skip unless the host compiler (:func:`cc`) builds and runs a program with ASan and UBSan."""
+    try:
+        command = cc("-fsanitize=address,undefined")
+    except CompileError as exc:
+        pytest.skip(str(exc))
     (tmp_path / "probe.c").write_text("int main(void) { return 0; }\n")
     probe = subprocess.run(
-        ["cc", "-fsanitize=address,undefined", str(tmp_path / "probe.c"), "-o", str(tmp_path / "probe")],
+        [*command, str(tmp_path / "probe.c"), "-o", str(tmp_path / "probe")],
         capture_output=True,
         text=True,
     )

@@ -43,7 +43,6 @@ import ctypes
 import functools
 import hashlib
 import os
-import shutil
 import subprocess
 import sys
 import tarfile
@@ -55,7 +54,8 @@ import numpy as np
 import quadprog
 
 from ..errors import CompileError, InputError
-from ..runtime.build import cache_dir
+from ..runtime.build import cache_dir, compiler
+from ..runtime.build import flags as cflags
 from .constrained import QP
 
 __all__ = ["DAQP_VERSION", "daqp_sources", "daqp_c_library", "time_daqp", "time_quadprog", "quadprog_rows"]
@@ -257,11 +257,8 @@ def daqp_c_library(cache: str | os.PathLike | None = None, opt: str = "-O3") -> 
     src = daqp_sources(cache)
     sources = sorted((src / "csrc" / "src").glob("*.c"))
     headers = sorted((src / "csrc" / "include").glob("*.h"))
-    cc = os.environ.get("CC") or "cc"
-    if shutil.which(cc) is None:
-        raise CompileError(f"C compiler {cc!r} not found: install one (gcc or clang) or set CC to its name")
-    flags = (*_CFLAGS, opt)
-    parts = [p.read_bytes() for p in (*sources, *headers)] + [_HARNESS.encode(), cc.encode(), " ".join(flags).encode()]
+    cc, flags = compiler(), cflags(*_CFLAGS, opt)
+    parts = [p.read_bytes() for p in (*sources, *headers)] + [_HARNESS.encode(), " ".join([*cc, *flags]).encode()]
     key = hashlib.sha256(b"\0".join(parts)).hexdigest()[:20]
     folder = src.parent
     target = folder / f"daqp-anchor-{key}.so"
@@ -271,10 +268,10 @@ def daqp_c_library(cache: str | os.PathLike | None = None, opt: str = "-O3") -> 
         harness = Path(tmp) / "mpci_daqp_time.c"
         harness.write_text(_HARNESS)
         out = Path(tmp) / "lib.so"
-        cmd = [cc, *flags, f"-I{src / 'csrc' / 'include'}", "-o", str(out), str(harness), *map(str, sources), "-lm"]
+        cmd = [*cc, *flags, f"-I{src / 'csrc' / 'include'}", "-o", str(out), str(harness), *map(str, sources), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
-            raise CompileError(f"{cc} failed (exit {proc.returncode}) on DAQP's C", proc.stderr.strip())
+            raise CompileError(f"{' '.join(cc)} failed (exit {proc.returncode}) on DAQP's C", proc.stderr.strip())
         os.replace(out, target)
     return target
 

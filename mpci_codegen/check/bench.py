@@ -47,6 +47,7 @@ from ..emit.generate import emit
 from ..laws import LAWS as REGISTRY
 from ..model.robot import robot_for
 from ..reports import write_json
+from ..runtime.build import compiler, flags
 from ..runtime.library import GeneratedLibrary
 from ..runtime.metadata import load_metadata
 from .reference import Reference
@@ -77,7 +78,7 @@ def _machine() -> dict:
                 break
     except OSError:  # pragma: no cover
         pass
-    cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    cc = subprocess.run([*compiler(), "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     return {
         "cpu": cpu,
         "cores": os.cpu_count(),
@@ -121,7 +122,8 @@ def _harness(build: Path, header: Path, symbol: str, sig: dict, law: str, opt: s
     src.write_text(render("bench_main.c.in", **values))
     exe = build / f"bench_{symbol}{opt}"
     subprocess.run(
-        ["cc", "-std=c99", opt, f"-I{header.parent}", str(src), str(header.with_suffix(".c")), "-lm", "-o", str(exe)],
+        [*compiler(), *flags("-std=c99", opt), f"-I{header.parent}", str(src), str(header.with_suffix(".c")), "-lm"]
+        + ["-o", str(exe)],
         check=True,
         capture_output=True,
     )
@@ -283,7 +285,7 @@ def run_bench(
         results["c_file_bytes"] = src.stat().st_size
         for opt in ("-O2", "-O3"):
             t0 = time.perf_counter()
-            subprocess.run(["cc", "-std=c99", opt, "-c", str(src), "-o", str(build / "x.o")], check=True)
+            subprocess.run([*compiler(), *flags("-std=c99", opt), "-c", str(src), "-o", str(build / "x.o")], check=True)
             results[f"compile{opt}_s"] = time.perf_counter() - t0
         log(f"codegen {results['codegen_s']:.2f} s, compile -O2 {results['compile-O2_s']:.1f} s")
         results["laws"] = _bench_folder(Path(generated) / cfg.name, cfg, LAWS, build)

@@ -6,6 +6,11 @@ program, the controller and the start-up for QEMU's mps2 boards, with
 folder, runs ``make run-qemu``, parses the printed torques, and reads code size and stack use
 per law from the objects: their sections and relocations (``readelf``; the objects are built
 with ``-ffunction-sections -fdata-sections``), ``-fstack-usage``'s frames and ``size``.
+The cross compiler is the Makefile's (``$(CROSS)gcc``, ``arm-none-eabi-gcc``, with its
+``FW_CFLAGS``): ``$CC`` and ``$CFLAGS`` name the host compiler
+(:func:`mpci_codegen.runtime.build.compiler`) and do not reach it; the host example of
+:func:`run_host` (``make run``) takes them by make's rules (an environment ``CFLAGS`` replaces
+the Makefile's).
 
     python -m mpci_codegen.check.firmware [--out results] [generated/ur5 generated/ur5_f32]
 """
@@ -22,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CompileError
-from ..laws import LAW_NAMES, QP_LAW_NAMES, STATEFUL_LAWS
 from ..runtime.metadata import load_metadata
 
 __all__ = [
@@ -232,8 +236,7 @@ def sizes(folder: Path) -> dict:
     names = [f"{prefix}.o", f"{prefix}_ctrl.o", f"{prefix}_qp.o"]
     objects = [folder / f"fw_{name}" for name in names if (folder / f"fw_{name}").exists()]
     graph = _Graph(objects)
-    laws = [law for law in LAW_NAMES if law in meta["functions"] and law in STATEFUL_LAWS]
-    laws += [law for law in QP_LAW_NAMES if law in meta.get("constrained", {}).get("laws", {})]
+    laws = list(meta["stateful"])  # every stateful law of the folder, the constrained ones last
     structs = _struct_sizes(folder, prefix, laws)
     out = {"laws": {}}
     for law in laws:

@@ -5,7 +5,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from helpers import GENERATED, random_inputs
+from helpers import GENERATED, cc, random_inputs
 
 from mpci_codegen.check import firmware
 from mpci_codegen.check.verify import sample
@@ -104,7 +104,7 @@ def test_no_malloc_stdio_or_globals(folder, tmp_path):
     for src in (f"{prefix}.c", f"{prefix}_ctrl.c", f"{prefix}_qp.c"):
         obj = tmp_path / (src + ".o")
         subprocess.run(
-            ["cc", *STRICT, f"-I{GENERATED / folder}", str(GENERATED / folder / src), "-o", str(obj)], check=True
+            [*cc(*STRICT), f"-I{GENERATED / folder}", str(GENERATED / folder / src), "-o", str(obj)], check=True
         )
         symbols = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
         undefined = {line.split()[-1] for line in symbols.splitlines() if line.split()[0] == "U"}

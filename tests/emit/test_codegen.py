@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from helpers import GENERATED, ROOT
+from helpers import GENERATED, ROOT, cc
 
 from mpci_codegen.config import default_config
 from mpci_codegen.emit.generate import emit
@@ -93,11 +93,7 @@ def test_header_compiles_and_documents_api(fresh, tmp_path):
     exe = tmp_path / "main"
     proc = subprocess.run(
         [
-            "cc",
-            "-std=c99",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
+            *cc("-std=c99", "-Wall", "-Wextra", "-Werror"),
             f"-I{fresh.folder}",
             str(main),
             str(fresh.source),
@@ -151,7 +147,7 @@ def test_other_robot_emits_and_compiles(tmp_path):
     cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=["rnea", "fk", "joint_mpci", "task_nik"])
     res = emit(cfg, tmp_path)
     assert res.source == Path(tmp_path) / "panda" / "mpci_panda.c"
-    proc = subprocess.run(["cc", *STRICT, str(res.source), "-o", str(tmp_path / "p.o")], capture_output=True, text=True)
+    proc = subprocess.run([*cc(*STRICT), str(res.source), "-o", str(tmp_path / "p.o")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
 
 

@@ -7,7 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from helpers import GENERATED
+from helpers import GENERATED, cc
 
 from mpci_codegen.emit import trig
 from mpci_codegen.errors import CodegenError
@@ -37,15 +37,7 @@ def helpers(tmp_path_factory):
     so = tmp / "trig.so"
     subprocess.run(
         [
-            "cc",
-            "-std=c99",
-            "-Wall",
-            "-Wextra",
-            "-Wpedantic",
-            "-Werror",
-            "-O2",
-            "-shared",
-            "-fPIC",
+            *cc("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-shared", "-fPIC"),
             str(src),
             "-o",
             str(so),

@@ -8,7 +8,7 @@ torques, or an error status with the torques set to zero. Any sanitizer finding 
 import subprocess
 
 import pytest
-from helpers import GENERATED, require_sanitizers
+from helpers import GENERATED, cc, require_sanitizers
 
 pytestmark = pytest.mark.sanitizer
 
@@ -98,8 +98,7 @@ def test_sanitized_fuzz_of_the_stateful_api(tmp_path):
     ]
     build = subprocess.run(
         [
-            "cc",
-            *flags,
+            *cc(*flags),
             f"-I{folder}",
             str(tmp_path / "fuzz.c"),
             str(folder / "mpci_ur5.c"),
@@ -164,7 +163,7 @@ def test_sanitized_fuzz_of_the_raw_functions(tmp_path):
     exe = tmp_path / "raw"
     flags = ["-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
     build = subprocess.run(
-        ["cc", *flags, f"-I{folder}", str(tmp_path / "raw.c"), str(folder / "mpci_ur5.c"), "-lm", "-o", str(exe)],
+        [*cc(*flags), f"-I{folder}", str(tmp_path / "raw.c"), str(folder / "mpci_ur5.c"), "-lm", "-o", str(exe)],
         capture_output=True,
         text=True,
     )

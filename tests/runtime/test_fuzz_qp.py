@@ -19,7 +19,7 @@ import subprocess
 import time
 
 import pytest
-from helpers import GENERATED, require_sanitizers
+from helpers import GENERATED, cc, require_sanitizers
 
 pytestmark = pytest.mark.sanitizer
 
@@ -243,7 +243,7 @@ def build(folder, tmp_path, flags=FLAGS):
     exe = tmp_path / f"fuzz_qp_{folder.name}"
     sources = [str(folder / f"mpci_ur5{suffix}.c") for suffix in ("", "_qp")]
     proc = subprocess.run(
-        ["cc", *flags, f"-I{folder}", str(tmp_path / "fuzz_qp.c"), *sources, "-lm", "-o", str(exe)],
+        [*cc(*flags), f"-I{folder}", str(tmp_path / "fuzz_qp.c"), *sources, "-lm", "-o", str(exe)],
         capture_output=True,
         text=True,
     )
