@@ -27,7 +27,7 @@ import numpy as np
 
 from mpci_codegen.config import ControllerConfig, range_middle
 from mpci_codegen.errors import MpciError, PlantDivergedError
-from mpci_codegen.laws import LAW_NAMES, QP_LAW_NAMES
+from mpci_codegen.laws import law_names
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 
@@ -157,7 +157,7 @@ def line_start(name: str, cfg: ControllerConfig, robot) -> tuple[np.ndarray, flo
 
 def arm_config(name: str, gains: dict | None = None) -> ControllerConfig:
     """The configuration of arm ``name``: every law that applies, with ``gains`` (``[controller]`` values)."""
-    laws = tuple(law for law in LAW_NAMES + QP_LAW_NAMES if law != "task_ik" or name in UR_FAMILY)
+    laws = tuple(law for law in law_names() if law != "task_ik" or name in UR_FAMILY)
     period = {"dt": PERIODS[name]} if name in PERIODS else {}
     return ControllerConfig(robot=name, laws=laws, prefix=f"mpci_{name}", **period, **(gains or {}))
 

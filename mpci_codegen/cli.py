@@ -28,16 +28,16 @@ def _config(path: str | None) -> ControllerConfig:
     return load_config(path) if path else default_config()
 
 
-def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
+def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) -> tuple[dict, dict[str, int]]:
     """Compile ``out/<robot>`` and compare every emitted function with the reference (:mod:`.verify`).
 
-    The constrained laws are compared on states with each kind of limit active; the relaxed
-    instances among them are counted in ``verify.relaxed`` (law → count).
+    Returns ``({law: {output: max |C − reference|}}, {constrained law: relaxed instances})``: the
+    constrained laws are compared on states with each kind of limit active, and the relaxed
+    instances among them counted.
     """
     from .check.verify import verify_folder
 
-    worst, verify.relaxed = verify_folder(cfg, out, samples, seed)
-    return worst
+    return verify_folder(cfg, out, samples, seed)
 
 
 def _friction_notes(cfg: ControllerConfig) -> list[str]:
@@ -121,14 +121,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "codegen":
             t0 = time.perf_counter()
             res = emit(cfg, out)
-            ops = ", ".join(f"{k} {v['operations']}" for k, v in res.metadata["functions"].items())
+            ops = ", ".join(f"{k} {v['operations']}" for k, v in res.metadata["laws"].items() if "operations" in v)
             print(f"wrote {res.source}, {res.header}, {res.metadata_file} in {time.perf_counter() - t0:.2f} s")
             print(f"operations: {ops}")
         else:
             from .check.verify import bound_text, tolerances
 
             bounds = tolerances(cfg.precision)
-            worst = verify(cfg, out, samples=args.samples)
+            worst, relaxed = verify(cfg, out, samples=args.samples)
             failed = []
             for law, outputs in worst.items():
                 parts = []
@@ -143,11 +143,11 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
             count = f"{len(worst)} functions ({cfg.precision})"
             print(f"all {count} agree with the reference on {args.samples} random inputs each")
-            if verify.relaxed:
+            if relaxed:
                 from .check.verify import LIMIT_KINDS
 
                 kinds = ", ".join(LIMIT_KINDS)
-                counts = ", ".join(f"{law} {k}" for law, k in verify.relaxed.items())
+                counts = ", ".join(f"{law} {k}" for law, k in relaxed.items())
                 print(f"constrained laws: {args.samples} inputs per kind of limit ({kinds}); relaxed: {counts}")
             if args.results:
                 from .check.verify import report

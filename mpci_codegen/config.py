@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .laws import LAW_NAMES, QP_LAW_NAMES, QP_LAWS
+from .laws import LAWS, law_names
 
 __all__ = [
     "ControllerConfig",
@@ -45,6 +45,8 @@ __all__ = [
 
 #: The default configuration file shipped with the package (UR5, Section IV-A).
 DEFAULT_CONFIG = "ur5.toml"
+#: ``output.laws``' default: every built-in law of the registry, in emission order.
+LAW_NAMES: tuple[str, ...] = law_names()
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -135,7 +137,8 @@ class ControllerConfig:
             default), ``"none"``, one number for every joint or n values > 0 [rad/s].
         a_max: its acceleration limits: ``"none"`` (default), one number or n values > 0 [rad/s²].
         prefix: C symbol prefix (``mpci_ur5``); defaults to ``mpci_<robot>``.
-        laws: the functions to emit, from :data:`~mpci_codegen.laws.LAW_NAMES` (default all).
+        laws: the laws to emit, from the registry (:data:`~mpci_codegen.laws.LAWS`; default
+            every built-in law).
         precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``;
             a float build goes to the folder ``<robot>_f32`` and computes in float only.
 
@@ -169,7 +172,7 @@ class ControllerConfig:
     v_max: str | float | tuple[float, ...] = "urdf"
     a_max: str | float | tuple[float, ...] = "none"
     prefix: str = field(default="")
-    laws: tuple[str, ...] = LAW_NAMES + QP_LAW_NAMES
+    laws: tuple[str, ...] = LAW_NAMES
     precision: str = "double"
 
     def __post_init__(self) -> None:
@@ -237,7 +240,7 @@ class ControllerConfig:
         self._check_safety()
         for attr, words in (("v_max", ("urdf", "none")), ("a_max", ("none",))):
             object.__setattr__(self, attr, _limit(f[attr], getattr(self, attr), words))
-        laws, known = self.laws, LAW_NAMES + QP_LAW_NAMES
+        laws, known = self.laws, law_names()
         if not isinstance(laws, (list, tuple)) or not laws or any(law not in known for law in laws):
             raise ConfigError(f["laws"], f"must be a non-empty list from {', '.join(known)}; got {laws!r}")
         if len(set(laws)) != len(laws):
@@ -317,15 +320,15 @@ class ControllerConfig:
         return base + ("_f32" if self.precision == "float" else "")
 
     @property
-    def qp_laws(self) -> tuple[str, ...]:
-        """The constrained laws among :attr:`laws` (:data:`~mpci_codegen.laws.QP_LAWS`), in order."""
-        return tuple(law for law in self.laws if law in QP_LAWS)
+    def constrained_laws(self) -> tuple[str, ...]:
+        """The constrained laws among :attr:`laws` (kind ``"constrained"``), in order."""
+        return tuple(law for law in self.laws if LAWS[law].kind == "constrained")
 
     @property
     def casadi_laws(self) -> tuple[str, ...]:
         """The CasADi functions to emit: :attr:`laws` less the constrained ones, plus those they call."""
-        needed = set(self.laws) | {need for law in self.qp_laws for need in QP_LAWS[law].needs}
-        return tuple(law for law in LAW_NAMES if law in needed)
+        needed = set(self.laws) | {need for law in self.constrained_laws for need in LAWS[law].needs}
+        return tuple(law for law in law_names("casadi") if law in needed)
 
     def replace(self, **changes: Any) -> "ControllerConfig":
         """A validated copy with some fields changed."""

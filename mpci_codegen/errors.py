@@ -186,3 +186,7 @@ class PlantDivergedError(MpciError):
         self.joint, self.time, self.cause = joint, time, cause
         where = f"at joint {joint!r} " if joint else ""
         super().__init__(f"the simulation diverged {where}at t = {time:.4f} s: {cause}" + (f"; {hint}" if hint else ""))
+
+
+class RegistryError(MpciError):
+    """A law entry that the registry cannot take: a duplicate name, a missing math or bound."""

@@ -7,34 +7,51 @@ configuration's law names, the CasADi function signature (:mod:`mpci_codegen.con
 header documentation, the JSON metadata and the stateful C struct (:mod:`mpci_codegen.emit`),
 the struct's ctypes mirror and the input checks (:mod:`mpci_codegen.runtime`), the verify
 tolerances and the random inputs of verify and bench (:mod:`mpci_codegen.check`). Adding a
-law means adding an entry here and its math in :mod:`mpci_codegen.control.functions`.
+law means adding an entry here, its math (``Law.math``) and its reference (``Law.reference``);
+:func:`registered` adds one for a while, as a user's script or a test does.
 
 Shapes are written in the sizes of the configuration: ``n`` joints, ``p`` prediction
 steps and ``m`` control steps; matrices are column-major in C.
 
-The constrained laws (:data:`QP_LAWS`) are described the same way, but their C is a
-template (``templates/qp_plan.c.in``) that calls the CasADi functions they ``need``.
+Laws are of two kinds (:data:`KINDS`): ``"casadi"``, one CasADi function in ``<prefix>.c``
+whose math is a builder of SX expressions, and ``"constrained"``, a constrained MPC-I law in
+``<prefix>_qp.c`` whose C comes from templates (``templates/qp_*.c.in``) and calls the CasADi
+functions it ``needs``. Both are entries of the one table :data:`LAWS`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+from importlib import import_module
+
+from .errors import RegistryError
+from .limit_kinds import COLUMNS as LIMIT_COLUMNS
+from .limit_kinds import LIMIT_KINDS
 
 __all__ = [
     "Arg",
     "Carry",
     "Law",
+    "State",
+    "CONSTRAINED_STATE",
+    "KINDS",
     "LAWS",
-    "LAW_NAMES",
-    "STATEFUL_LAWS",
-    "QP_LAWS",
-    "QP_LAW_NAMES",
-    "UNITS",
     "LIMIT_COLUMNS",
     "law",
+    "law_names",
+    "stateful_laws",
+    "units",
+    "resolve",
+    "registered",
 ]
 
+#: The kinds of law: how its C is made (see the module docstring).
+KINDS = ("casadi", "constrained")
+
 _POSE = "m (position), 1 (rotation)"
+_FUNCTIONS = "mpci_codegen.control.functions"
 
 
 @dataclass(frozen=True)
@@ -50,6 +67,10 @@ class Arg:
         tol: for an output, the largest accepted |C − reference| of a double build and of
             a float build against the double reference [its unit].
         pose: homogeneous 4×4 poses side by side, each checked to be a rigid transform.
+        ctype: ``"real"`` (``casadi_real``) or ``"int"`` (a count).
+        at_most: for a count the reference does not share (the solver's iterations), the
+            name of the generated folder's value that bounds it (``max_iter``): verify checks
+            it instead of a difference.
 
     """
 
@@ -60,6 +81,8 @@ class Arg:
     doc: str
     tol: tuple[float, float] | None = None
     pose: bool = False
+    ctype: str = "real"
+    at_most: str | None = None
 
     def shape(self, n: int, p: int, m: int | None = None) -> tuple[int, int]:
         """``(rows, cols)`` for ``n`` joints, ``p`` prediction and ``m`` control steps."""
@@ -136,6 +159,43 @@ class Carry:
 
 
 @dataclass(frozen=True)
+class State:
+    """One field of a constrained law's controller beyond its carries: the state of its plan and rule.
+
+    Attributes:
+        name: the struct field's name.
+        ctype: ``"real"``, ``"int"`` or ``"ulong"`` (a joint bit mask).
+        size: ``"n"`` (one per joint), ``"1"`` (a scalar) or ``"nx"`` (one per plan variable).
+        doc: what it holds, with its unit.
+
+    """
+
+    name: str
+    ctype: str
+    size: str
+    doc: str
+
+
+#: The state of every constrained law's controller after its carries, in the struct's order; the
+#: solver's work space follows it (``templates/qp_plan.c.in``).
+CONSTRAINED_STATE: tuple[State, ...] = (
+    State("limits", "real", "limits", "limits, n x 5 column-major; see _set_limits"),
+    State("predicted", "real", "n", "the last plan's one-step prediction [rad]"),
+    State("d_hat", "real", "n", "the acceleration disturbance estimate [rad/s^2]"),
+    State("has_predicted", "int", "1", "0 until the first step"),
+    State("side", "int", "n", "+1 / -1: joint j's torque at its upper / lower limit at the last step"),
+    State("limited", "ulong", "1", "bit j: a position, velocity or acceleration limit shaped joint j's plan"),
+    State("relaxed", "ulong", "1", "bit j: joint j's limits were relaxed at the last step"),
+    State("active", "int", "1", "{PREFIX}_ACTIVE_* bits: the kinds of limit active at the last step"),
+    State("iterations", "int", "1", "QP iterations of the last step"),
+    State("saturated", "ulong", "1", "bit j: tau_j was clamped by the last step (0 after an error)"),
+    State("outside", "ulong", "1", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
+    State("warm_n", "int", "1", "how many rows were active at the last step: the warm start"),
+    State("warm", "int", "nx", "those rows (2 row + side)"),
+)
+
+
+@dataclass(frozen=True)
 class Law:
     """One emitted function (see the module docstring).
 
@@ -150,7 +210,14 @@ class Law:
         samples: which random inputs verify and bench draw: ``"joint"`` (independent
             joint states and previews) or ``"task"`` (reachable poses on a smooth path).
         sincos: the form of its emitted sine and cosine (:mod:`mpci_codegen.emit.trig`).
+        kind: ``"casadi"`` or ``"constrained"`` (:data:`KINDS`).
         needs: for a constrained law, the CasADi functions its C calls.
+        math: for a CasADi law, its builder ``(robot, cfg, gains, inputs by name) -> outputs``
+            in the registry's order, or its ``"module:name"``.
+        reference: the NumPy reference ``(reference, *inputs) -> outputs``, or its
+            ``"module:name"``; ``None``: the method of the law's name of
+            :class:`~mpci_codegen.check.reference.Reference` (of
+            :class:`~mpci_codegen.check.constrained.ConstrainedReference` for a constrained law).
 
     """
 
@@ -163,7 +230,19 @@ class Law:
     warns: tuple[tuple[str, str], ...] = ()
     samples: str = "joint"
     sincos: str = "inline"
+    kind: str = "casadi"
     needs: tuple[str, ...] = ()
+    math: Callable | str | None = None
+    reference: Callable | str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise RegistryError(f"law {self.name!r}: kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind == "casadi" and self.math is None:
+            raise RegistryError(f"law {self.name!r}: a CasADi law needs its math (a builder or 'module:name')")
+        for a in self.outputs:
+            if a.tol is None and a.at_most is None:
+                raise RegistryError(f"law {self.name!r}: output {a.name!r} needs a verify bound (tol or at_most)")
 
     @property
     def names_in(self) -> tuple[str, ...]:
@@ -205,14 +284,12 @@ QD_PREV_IK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k) (q(0) at the
 T_PREVIEW = _a("T_preview", "4", "4p", _POSE, "desired poses T_d(k+1) .. T_d(k+p) side by side, base frame")
 QD_PREVIEW = _a("qd_preview", "n", "p", "rad", "joint preview: column i is theta_d(k+i)")
 QD_NOW = _a("qd_now", "n", "1", "rad", "desired joint positions theta_d(k)")
-#: The columns of a constrained law's ``limits`` (``n × 5``, column-major), in order.
-LIMIT_COLUMNS = ("q_min", "q_max", "v_max", "a_max", "tau_max")
 LIMITS = _a(
     "limits",
     "n",
-    "5",
-    "rad, rad, rad/s, rad/s^2, N*m",
-    "limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)",
+    str(len(LIMIT_COLUMNS)),
+    ", ".join(k.unit for k in LIMIT_KINDS for _ in k.columns),
+    f"limits by column: {', '.join(LIMIT_COLUMNS)} (INFINITY: none)",
 )
 
 
@@ -228,23 +305,40 @@ def _z_next(tol):
     return _a("z_next", "n", "1", "rad*s", "integral state after this step", tol)
 
 
-#: Every law code generation can emit, in the order it emits them.
+def _casadi(*args, **kwargs) -> Law:
+    """A CasADi law whose math is :mod:`mpci_codegen.control.functions`' builder of its name."""
+    return Law(*args, math=f"{_FUNCTIONS}:build_{args[0]}", **kwargs)
+
+
+def _qp_outputs(tol, plan_tol):
+    # float: the position rows' bounds are differences of angles up to pi (float's 2.4e-7 rad),
+    # divided by A's Δt²/2 = 3e-4 s²: a plan of tens of rad/s² moves by 1e-2 (docs/constrained.md)
+    return (
+        _tau(tol),
+        _z_next((1e-12, 1e-7)),
+        _a("w_plan", "n", "m", "rad/s^2", "the plan W: column l is w(k+l-1), l = 1..m", (plan_tol, 5e-2)),
+        Arg("iterations", "1", "1", "1", "iterations of the QP solver", ctype="int", at_most="max_iter"),
+    )
+
+
+#: Every law code generation can emit, in the order it emits them: the CasADi laws, then the
+#: constrained laws (``docs/constrained.md``).
 LAWS: dict[str, Law] = {
     law.name: law
     for law in (
-        Law(
+        _casadi(
             "rnea",
             "inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler)",
             (Q, DQ, _a("ddq", "n", "1", "rad/s^2", "joint accelerations")),
             (_tau((1e-9, 1e-4)),),
         ),
-        Law(
+        _casadi(
             "fk",
             "homogeneous pose T of the end-effector frame in the base frame",
             (Q,),
             (_a("T", "4", "4", _POSE, "end-effector pose in the base frame", (1e-12, 1e-6)),),
         ),
-        Law(
+        _casadi(
             "dynamics",
             "mass matrix M(q) (RNEA's Jacobian in ddq) and bias torques h(q, dq) = RNEA(q, dq, 0)",
             (Q, DQ),
@@ -253,7 +347,7 @@ LAWS: dict[str, Law] = {
                 _a("h", "n", "1", "N*m", "Coriolis, centrifugal and gravity torques", (1e-9, 1e-4)),
             ),
         ),
-        Law(
+        _casadi(
             "nik_preview",
             "MPC-I_NIK's joint preview, Algorithm 2 (68)-(69), from the measured pose",
             (Q, T_PREVIEW),
@@ -261,14 +355,14 @@ LAWS: dict[str, Law] = {
             samples="task",
             sincos="compact",
         ),
-        Law(
+        _casadi(
             "joint_mpc",
             "joint-space MPC, eqs (29), (33), (36)",
             (Q, DQ, QD_PREVIEW),
             (_tau((1e-9, 1e-3)),),
             stateful=True,
         ),
-        Law(
+        _casadi(
             "joint_mpci",
             "joint-space MPC-I, Algorithm 1: z_next = z + (qd_now - q) dt, then (53), (62), (61)",
             (Q, DQ, QD_NOW, QD_PREVIEW, Z),
@@ -276,7 +370,7 @@ LAWS: dict[str, Law] = {
             carries=(Z_CARRY,),
             stateful=True,
         ),
-        Law(
+        _casadi(
             "task_nik",
             "task-space MPC-I_NIK, Algorithm 2: joint preview by (68)-(69) from the measured pose, then MPC-I",
             (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z),
@@ -290,7 +384,7 @@ LAWS: dict[str, Law] = {
             samples="task",
             sincos="compact",
         ),
-        Law(
+        _casadi(
             "task_ik",
             "task-space MPC-I_IK, eq (65): joint preview by closed-form UR inverse kinematics, then MPC-I",
             (Q, DQ, _a("T_now", "4", "4", _POSE, "desired pose T_d(k), base frame"), T_PREVIEW, QD_PREV_IK, Z),
@@ -306,25 +400,6 @@ LAWS: dict[str, Law] = {
             samples="task",
             sincos="libm",
         ),
-    )
-}
-
-
-def _qp_outputs(tol, plan_tol):
-    # float: the position rows' bounds are differences of angles up to pi (float's 2.4e-7 rad),
-    # divided by A's Δt²/2 = 3e-4 s²: a plan of tens of rad/s² moves by 1e-2 (docs/constrained.md)
-    return (
-        _tau(tol),
-        _z_next((1e-12, 1e-7)),
-        _a("w_plan", "n", "m", "rad/s^2", "the plan W: column l is w(k+l-1), l = 1..m", (plan_tol, 5e-2)),
-        _a("iterations", "1", "1", "1", "iterations of the QP solver (int)"),
-    )
-
-
-#: The constrained laws (``docs/constrained.md``): the C of ``templates/qp_plan.c.in``.
-QP_LAWS: dict[str, Law] = {
-    law.name: law
-    for law in (
         Law(
             "joint_mpci_qp",
             "constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits",
@@ -332,6 +407,7 @@ QP_LAWS: dict[str, Law] = {
             _qp_outputs((1e-9, 5e-3), 1e-9),
             carries=(Z_CARRY,),
             stateful=True,
+            kind="constrained",
             needs=("rnea", "dynamics"),
         ),
         Law(
@@ -346,27 +422,79 @@ QP_LAWS: dict[str, Law] = {
             carries=(Z_CARRY, QD_CARRY),
             stateful=True,
             samples="task",
+            kind="constrained",
             needs=("rnea", "dynamics", "nik_preview"),
         ),
     )
 }
-#: The constrained laws' names, in emission order.
-QP_LAW_NAMES: tuple[str, ...] = tuple(QP_LAWS)
-
-#: The law names, in emission order.
-LAW_NAMES: tuple[str, ...] = tuple(LAWS)
-#: The laws that get a stateful controller in ``<prefix>_ctrl.h``.
-STATEFUL_LAWS: tuple[str, ...] = tuple(name for name, lw in LAWS.items() if lw.stateful)
-#: Units of every argument by name (one name has one unit in every law).
-UNITS: dict[str, str] = {a.name: a.unit for lw in (*LAWS.values(), *QP_LAWS.values()) for a in lw.inputs + lw.outputs}
 
 
 def law(name: str) -> Law:
     """The registry entry of ``name`` (a ``KeyError`` lists the known laws)."""
-    if name in QP_LAWS:
-        return QP_LAWS[name]
     try:
         return LAWS[name]
     except KeyError:
-        known = ", ".join(LAW_NAMES + QP_LAW_NAMES)
-        raise KeyError(f"unknown law {name!r}: the laws are {known}") from None
+        raise KeyError(f"unknown law {name!r}: the laws are {', '.join(LAWS)}") from None
+
+
+def law_names(kind: str | None = None) -> tuple[str, ...]:
+    """The registered laws' names in emission order; of one :data:`KINDS` only if given."""
+    return tuple(name for name, lw in LAWS.items() if kind is None or lw.kind == kind)
+
+
+def stateful_laws() -> tuple[str, ...]:
+    """The laws that get a stateful controller (a struct with ``_init`` and ``_step``), in order."""
+    return tuple(name for name, lw in LAWS.items() if lw.stateful)
+
+
+def units() -> dict[str, str]:
+    """The unit of every argument by name (one name has one unit in every law)."""
+    return {a.name: a.unit for lw in LAWS.values() for a in lw.inputs + lw.outputs}
+
+
+def resolve(target: Callable | str) -> Callable:
+    """A law's ``math`` or ``reference``: the callable itself, or the one ``"module:name"`` names."""
+    if callable(target):
+        return target
+    module, _, attr = target.partition(":")
+    try:
+        return getattr(import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise RegistryError(f"cannot find {target!r} (give 'package.module:function'): {exc}") from exc
+
+
+@contextmanager
+def registered(*laws: Law) -> Iterator[None]:
+    """Add ``laws`` to :data:`LAWS` for the duration of a ``with`` block (after the built-in ones).
+
+    Every stage reads the registry when it runs, so a law added here is emitted, wrapped,
+    loaded and verified like the built-in ones.
+
+    Raises:
+        RegistryError: a name already registered, or an argument whose name has another
+            unit or shape in another law.
+
+    """
+    added = []
+    try:
+        for lw in laws:
+            if lw.name in LAWS:
+                raise RegistryError(f"a law named {lw.name!r} is already registered: choose another name")
+            _check_arguments(lw)
+            LAWS[lw.name] = lw
+            added.append(lw.name)
+        yield
+    finally:
+        for name in added:
+            LAWS.pop(name, None)
+
+
+def _check_arguments(new: Law) -> None:
+    seen = {a.name: (a.unit, a.rows, a.cols) for lw in LAWS.values() for a in lw.inputs + lw.outputs}
+    for a in new.inputs + new.outputs:
+        if seen.get(a.name, (a.unit, a.rows, a.cols)) != (a.unit, a.rows, a.cols):
+            unit, rows, cols = seen[a.name]
+            raise RegistryError(
+                f"law {new.name!r}: argument {a.name!r} is {a.unit} ({a.rows} x {a.cols}) but {unit} ({rows} x {cols}) "
+                "in the registered laws: one name has one unit and shape"
+            )

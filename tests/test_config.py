@@ -4,7 +4,7 @@ import pytest
 
 from mpci_codegen.config import ControllerConfig, default_config, load_config
 from mpci_codegen.errors import ConfigError
-from mpci_codegen.laws import LAW_NAMES, QP_LAW_NAMES
+from mpci_codegen.laws import law_names
 
 
 def test_default_is_the_papers_section_iv_a():
@@ -129,7 +129,7 @@ def test_relative_urdf_is_relative_to_the_file(tmp_path):
 
 def test_task_and_output_options():
     cfg = default_config()
-    assert cfg.laws == LAW_NAMES + QP_LAW_NAMES  # the default file emits every law of the registry
+    assert cfg.laws == law_names()  # the default file emits every law of the registry
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
         "output.laws: must be a non-empty list from rnea, fk, dynamics, nik_preview, joint_mpc, joint_mpci, "
@@ -138,5 +138,5 @@ def test_task_and_output_options():
     assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
     assert default_config().replace(laws=["task_ik", "rnea"]).laws == ("rnea", "task_ik")  # emitted in canonical order
     qp_only = default_config().replace(laws=["task_nik_qp"])
-    assert qp_only.qp_laws == ("task_nik_qp",)
+    assert qp_only.constrained_laws == ("task_nik_qp",)
     assert qp_only.casadi_laws == ("rnea", "dynamics", "nik_preview")  # the functions its C calls

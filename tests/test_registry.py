@@ -10,7 +10,8 @@ from helpers import GENERATED
 from mpci_codegen import status
 from mpci_codegen.config import default_config
 from mpci_codegen.control.functions import build_functions
-from mpci_codegen.laws import LAWS, STATEFUL_LAWS, law
+from mpci_codegen.errors import RegistryError
+from mpci_codegen.laws import KINDS, LAWS, Arg, Law, law, law_names, registered, stateful_laws
 
 META = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
 
@@ -22,12 +23,23 @@ def test_one_name_has_one_unit_and_shape_in_every_law():
             assert seen.setdefault(a.name, (a.unit, a.rows, a.cols)) == (a.unit, a.rows, a.cols), a.name
 
 
+def test_one_table_holds_every_law_of_every_kind():
+    assert {entry.kind for entry in LAWS.values()} == set(KINDS)
+    assert law_names() == tuple(LAWS)
+    assert set(law_names("constrained")) == {"joint_mpci_qp", "task_nik_qp"}
+    assert {"joint_mpci_qp", "task_nik_qp", "joint_mpci"} <= set(stateful_laws())
+    for entry in LAWS.values():
+        assert set(entry.needs) <= set(law_names("casadi")), entry.name
+        assert (entry.math is not None) == (entry.kind == "casadi"), entry.name
+
+
 def test_every_output_has_its_verify_bounds_and_every_carry_its_update():
     for entry in LAWS.values():
-        assert all(a.tol is not None and 0 <= a.tol[0] <= a.tol[1] for a in entry.outputs), entry.name
+        for a in entry.outputs:  # a difference bound, or a count bounded by a value of the folder
+            assert (a.tol is not None and 0 <= a.tol[0] <= a.tol[1]) or a.at_most, (entry.name, a.name)
         for carry in entry.carries:
             assert entry.arg(carry.name) in entry.inputs and entry.arg(carry.update) in entry.outputs
-            assert entry.arg(carry.name).shape(6, 5) == entry.arg(carry.update).shape(6, 5)
+            assert entry.arg(carry.name).shape(6, 5, 5) == entry.arg(carry.update).shape(6, 5, 5)
 
 
 def test_casadi_functions_have_the_registry_signature(ur5):
@@ -43,12 +55,13 @@ def test_casadi_functions_have_the_registry_signature(ur5):
 
 
 def test_metadata_follows_the_registry():
-    for name, sig in META["functions"].items():
+    assert set(META["laws"]) == set(LAWS)  # the default configuration emits every law
+    for name, sig in META["laws"].items():
         entry = LAWS[name]
         assert [(x["name"], x["unit"]) for x in sig["inputs"]] == [(a.name, a.unit) for a in entry.inputs]
         assert [(x["name"], x["unit"]) for x in sig["outputs"]] == [(a.name, a.unit) for a in entry.outputs]
-        assert sig["meaning"] == entry.meaning
-    assert sorted(META["stateful"]) == sorted(STATEFUL_LAWS)
+        assert sig["meaning"] == entry.meaning and sig["kind"] == entry.kind
+    assert sorted(META["stateful"]) == sorted(stateful_laws())
     for name, layout in META["stateful"].items():
         assert layout["user_inputs"] == [a.name for a in LAWS[name].user_inputs]
 
@@ -71,6 +84,22 @@ def test_sizes_as_macro_expressions(arg, size):
 def test_unknown_law_names_the_known_ones():
     with pytest.raises(KeyError, match="unknown law 'mpc_x': the laws are rnea, fk, dynamics"):
         law("mpc_x")
+
+
+def test_the_registry_refuses_an_entry_it_cannot_derive_from():
+    tau = law("rnea").arg("tau")
+    with pytest.raises(RegistryError, match="output 'tau2' needs a verify bound"):
+        Law("x", "x", (), (Arg("tau2", "n", "1", "N*m", "torques"),), math="m:f")
+    with pytest.raises(RegistryError, match="a CasADi law needs its math"):
+        Law("x", "x", (), (tau,))
+    with pytest.raises(RegistryError, match="kind must be one of casadi, constrained"):
+        Law("x", "x", (), (tau,), kind="qp")
+    with pytest.raises(RegistryError, match="a law named 'rnea' is already registered"), registered(LAWS["rnea"]):
+        pass
+    odd = Law("x", "x", (Arg("q", "n", "1", "deg", "positions"),), (tau,), math="m:f")
+    with pytest.raises(RegistryError, match="argument 'q' is deg"), registered(odd):
+        pass
+    assert "x" not in LAWS
 
 
 def test_the_generated_header_defines_the_status_codes_of_the_table():

@@ -164,7 +164,7 @@ def _instructions(exe: Path, inputs: Path, symbol: str, calls: int = 1000) -> fl
 def count_instructions(folder: Path, cfg: ControllerConfig, law: str, build: Path, opt: str = "-O3") -> float | None:
     """Instructions per call of ``law`` of a generated folder under callgrind (None without valgrind)."""
     meta = load_metadata(folder)
-    sig = meta["functions"][law]
+    sig = meta["laws"][law]
     inputs = build / f"inputs_{cfg.name}_{law}.bin"
     _input_file(inputs, law, Reference(robot_for(cfg), cfg), np.random.default_rng(0))
     exe = _harness(build, folder / f"{cfg.prefix}.h", sig["symbol"], sig, law, opt)
@@ -208,7 +208,7 @@ def _conversion_functions(cfg: ControllerConfig, build: Path) -> tuple[Path, dic
     gen.add(ik)
     gen.generate(str(build) + os.sep)
     source = build / "conversion.c"
-    forms = {"conv_nik": trig.FORMS["task_nik"], "conv_ik": trig.FORMS["task_ik"]}  # as in the emitted laws
+    forms = {"conv_nik": trig.forms()["task_nik"], "conv_ik": trig.forms()["task_ik"]}  # as in the emitted laws
     source.write_text(trig.use_own_trig(source.read_text(), forms))
     sigs = {}
     for f in (nik, ik):
@@ -230,7 +230,7 @@ def _bench_folder(
     rng = np.random.default_rng(0)
     out = {}
     for law in laws:
-        sig = meta["functions"][law]
+        sig = meta["laws"][law]
         symbol = sig["symbol"]
         inputs = build / f"inputs_{cfg.name}_{law}.bin"
         _input_file(inputs, law, ref, rng)

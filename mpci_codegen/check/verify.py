@@ -43,11 +43,9 @@ from functools import partial
 
 import numpy as np
 
-from ..laws import LAWS, QP_LAWS
+from ..laws import LAWS, resolve
 
 __all__ = [
-    "TOLERANCES",
-    "FLOAT_TOLERANCES",
     "RELAXED_TOLERANCE",
     "RELAXED_REPORTED",
     "RELAXED_OUTPUTS",
@@ -57,23 +55,13 @@ __all__ = [
     "sample",
     "constrained_sample",
     "compare",
+    "reference_law",
     "compare_constrained",
     "max_difference",
     "report",
     "markdown",
 ]
 
-_ALL = {**LAWS, **QP_LAWS}
-#: Largest accepted |C − reference| per (function, output) [the output's unit], double builds.
-TOLERANCES: dict[str, dict[str, float]] = {
-    name: {a.name: a.tol[0] for a in law.outputs if a.tol} for name, law in _ALL.items()
-}
-#: The same for a single-precision build (``precision = "float"``), against the double
-#: reference of the same configuration: float's 24-bit mantissa (relative 6e-8 per
-#: operation) through a few hundred to a few thousand operations, on torques up to 150 N·m.
-FLOAT_TOLERANCES: dict[str, dict[str, float]] = {
-    name: {a.name: a.tol[1] for a in law.outputs if a.tol} for name, law in _ALL.items()
-}
 #: The relaxed plans' accepted measures (double, float): ``relaxed objective`` and ``relaxed
 #: torque`` [the limits' unit], ``relaxed cost`` [relative]. The penalised problem's weights span 1e-6
 #: to 1e6, so float's 6e-8 leaves about one digit of a relaxed plan (docs/constrained.md).
@@ -82,12 +70,42 @@ RELAXED_TOLERANCE = {"relaxed objective": (1e-9, 1e-3), "relaxed torque": (1e-9,
 RELAXED_REPORTED = ("relaxed violation", "relaxed plan")
 #: What a relaxed instance reports: the bounded measures, then the reported ones.
 RELAXED_OUTPUTS = (*RELAXED_TOLERANCE, *RELAXED_REPORTED)
-for _name in QP_LAWS:
-    for _out, (_double, _single) in RELAXED_TOLERANCE.items():
-        TOLERANCES[_name][_out] = _double
-        FLOAT_TOLERANCES[_name][_out] = _single
-    for _out in RELAXED_REPORTED:
-        TOLERANCES[_name][_out] = FLOAT_TOLERANCES[_name][_out] = float("inf")
+
+
+def _measures(entry) -> tuple[str, ...]:
+    """What verify reports of a law: its outputs, and for a constrained law the relaxed plans' measures."""
+    return (*entry.names_out, *(RELAXED_OUTPUTS if entry.kind == "constrained" else ()))
+
+
+def tolerances(precision: str, budgets: dict | None = None) -> dict[str, dict[str, float]]:
+    """Largest accepted |C − reference| per (law, output) [the output's unit], for a build precision.
+
+    From the registry (``Arg.tol``: double, or a float build against the double reference:
+    float's 24-bit mantissa, relative 6e-8 per operation, through a few hundred to a few thousand
+    operations on torques up to 150 N·m), and :data:`RELAXED_TOLERANCE` for the constrained laws.
+    A count bounded ``at_most`` a folder's value (the solver's iterations) is bounded by
+    ``budgets[value]`` (the metadata's ``constrained`` section; default the generator's
+    :data:`~mpci_codegen.emit.qp.MAX_ITER`).
+    """
+    from ..emit.qp import MAX_ITER
+
+    budgets = {"max_iter": MAX_ITER} if budgets is None else budgets
+    col = 1 if precision == "float" else 0
+    out: dict[str, dict[str, float]] = {}
+    for name, entry in LAWS.items():
+        bounds = {}
+        for a in entry.outputs:
+            if a.tol is not None:
+                bounds[a.name] = a.tol[col]
+            else:
+                bounds[a.name] = float(budgets.get(a.at_most, np.inf))
+        if entry.kind == "constrained":
+            bounds.update({k: v[col] for k, v in RELAXED_TOLERANCE.items()})
+            bounds.update(dict.fromkeys(RELAXED_REPORTED, np.inf))
+        out[name] = bounds
+    return out
+
+
 #: Limits of every kind drawn so that they can all hold, the state within them (:func:`_feasible_limits`).
 FEASIBLE = "all feasible"
 #: The same around the plan only: the measured state is mostly past them (a joint pushed beyond
@@ -98,11 +116,6 @@ FEASIBLE_PAST = "all feasible from past"
 #: :data:`FEASIBLE` and :data:`FEASIBLE_PAST` compare the problem with every kind active and no
 #: relaxation.
 LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE, FEASIBLE_PAST)
-
-
-def tolerances(precision: str) -> dict[str, dict[str, float]]:
-    """:data:`TOLERANCES` or :data:`FLOAT_TOLERANCES` for a build precision."""
-    return FLOAT_TOLERANCES if precision == "float" else TOLERANCES
 
 
 def _generic_path(ref, rng, sigma_min: float = 0.05):
@@ -153,9 +166,17 @@ def sample(law: str, ref, rng) -> tuple:
 
 def constrained_sample(law: str, ref, rng) -> tuple[dict, tuple]:
     """One random state for constrained ``law``: ``(pool, its inputs but the limits)``; limits by :func:`_limits`."""
-    entry = QP_LAWS[law]
+    entry = LAWS[law]
     pool = _POOLS[entry.samples](ref, rng)
     return pool, _draw(pool, entry.inputs[:-1])
+
+
+def reference_law(ref, law: str):
+    """The NumPy reference of ``law`` over ``ref``: its entry's ``reference``, else ``ref``'s method of its name."""
+    entry = LAWS[law]
+    if entry.reference is None:
+        return getattr(ref, law)
+    return partial(resolve(entry.reference), ref)
 
 
 def max_difference(got, want) -> list[float]:
@@ -173,7 +194,7 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict
         worst[law] = dict.fromkeys(names, 0.0)
         for _ in range(samples):
             args = sample(law, ref, rng)
-            diffs = max_difference(getattr(lib, law)(*args), getattr(ref, law)(*args))
+            diffs = max_difference(getattr(lib, law)(*args), reference_law(ref, law)(*args))
             for name, d in zip(names, diffs, strict=True):
                 worst[law][name] = max(worst[law][name], d)
     return worst
@@ -253,9 +274,10 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
     worst: dict[str, dict[str, float]] = {}
     relaxed: dict[str, int] = {}
     for law in laws:
-        entry, c_law = QP_LAWS[law], ConstrainedLaw(lib, law)
-        names = [a.name for a in entry.outputs if a.name != "iterations"]
-        worst[law] = dict.fromkeys([*names, *RELAXED_OUTPUTS], 0.0)
+        entry, c_law = LAWS[law], ConstrainedLaw(lib, law)
+        names = [a.name for a in entry.outputs if a.tol is not None]
+        counts = [a.name for a in entry.outputs if a.at_most is not None]
+        worst[law] = dict.fromkeys([*names, *counts, *RELAXED_OUTPUTS], 0.0)
         relaxed[law] = 0
         rng = np.random.default_rng(seed)
         for kind in LIMIT_KINDS:
@@ -267,6 +289,8 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
                     raise RuntimeError(f"verify drew {kind!r} limits that the reference had to relax: {lim.tolist()}")
                 got = c_law(*args, lim)
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
+                for name in counts:  # the C's own count, bounded by the folder's budget (at_most)
+                    worst[law][name] = max(worst[law][name], float(getattr(got, name)))
                 if plan.relaxed:
                     relaxed[law] += 1
                     qp = plan.qp
@@ -317,8 +341,8 @@ def markdown(reports: list[dict]) -> str:
     """One table of verify reports (:func:`report`): per law and output, max |C − reference| beside its bound."""
     head = "| law | output | " + " | ".join(f"{r['config']} ({r['precision']})" for r in reports) + " |"
     lines = [head, "|---|---|" + "---:|" * len(reports)]
-    for law, entry in _ALL.items():
-        for out in [*entry.names_out, *(RELAXED_OUTPUTS if law in QP_LAWS else ())]:
+    for law, entry in LAWS.items():
+        for out in _measures(entry):
             cells = []
             for r in reports:
                 v = r["laws"].get(law, {}).get(out)
@@ -345,6 +369,6 @@ def verify_folder(cfg, out, samples: int = 200, seed: int = 0) -> tuple[dict[str
     lib = GeneratedLibrary(Path(out) / cfg.name)
     ref = Reference(robot_for(cfg), cfg)
     worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed)
-    qp_laws = list(lib.metadata.get("constrained", {}).get("laws", {}))
-    constrained, relaxed = compare_constrained(lib, ref, qp_laws, samples=samples, seed=seed)
+    laws = [law for law, sig in lib.metadata["laws"].items() if sig["kind"] == "constrained"]
+    constrained, relaxed = compare_constrained(lib, ref, laws, samples=samples, seed=seed)
     return {**worst, **constrained}, relaxed

@@ -1,8 +1,9 @@
-"""Stage 3 of the pipeline (:mod:`mpci_codegen.control`): each law of the registry as a CasADi function.
+"""The control stage of the pipeline (:mod:`mpci_codegen.control`): each law of the registry as a CasADi function.
 
 The registry (:data:`mpci_codegen.laws.LAWS`) gives every law's arguments, shapes and
-names; this module gives its math (:data:`_MATH`, one builder per law) and makes the
-``casadi.Function`` named ``<prefix>_<law>`` with exactly the registry's inputs and outputs.
+names; this module gives the math of the built-in CasADi laws (``build_<law>``, one builder per
+law, named by each entry's ``Law.math``) and makes the ``casadi.Function`` named
+``<prefix>_<law>`` with exactly the registry's inputs and outputs.
 
 Inputs and outputs are dense (``qd_preview`` is ``n × p``, column ``i`` is ``θd(k+i)``;
 ``T_preview`` is ``4 × 4p``, the poses ``T_d(k+1) … T_d(k+p)`` side by side; ``T`` and
@@ -15,24 +16,35 @@ import casadi as ca
 
 from ..config import ControllerConfig, nullspace_for
 from ..errors import CodegenError
-from ..laws import LAWS
+from ..laws import LAWS, resolve
 from ..model.dynamics import forward_kinematics, joint_trig, rnea
 from ..model.robot import RobotModel
 from .joint import acceleration, joint_gains, mpci, torque
 from .task import ik_chain, nik_chain
 
-__all__ = ["build_functions", "n_operations"]
+__all__ = [
+    "build_functions",
+    "n_operations",
+    "build_rnea",
+    "build_fk",
+    "build_dynamics",
+    "build_nik_preview",
+    "build_joint_mpc",
+    "build_joint_mpci",
+    "build_task_nik",
+    "build_task_ik",
+]
 
 
-def _rnea(robot, cfg, gains, x):
+def build_rnea(robot, cfg, gains, x):
     return [rnea(robot, x["q"], x["dq"], x["ddq"])]
 
 
-def _fk(robot, cfg, gains, x):
+def build_fk(robot, cfg, gains, x):
     return [forward_kinematics(robot, x["q"])]
 
 
-def _dynamics(robot, cfg, gains, x):
+def build_dynamics(robot, cfg, gains, x):
     n = robot.n
     ddq = ca.SX.sym("ddq", n)
     tau = rnea(robot, x["q"], x["dq"], ddq)  # linear in ddq: M is its Jacobian, h its value at 0
@@ -41,21 +53,21 @@ def _dynamics(robot, cfg, gains, x):
     return [mass, bias]
 
 
-def _nik_preview(robot, cfg, gains, x):
+def build_nik_preview(robot, cfg, gains, x):
     q = x["q"]
     posture = nullspace_for(cfg, robot)
     return [ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, joint_trig(robot, q), posture))]
 
 
-def _joint_mpc(robot, cfg, gains, x):
+def build_joint_mpc(robot, cfg, gains, x):
     return [torque(robot, cfg, x["q"], x["dq"], acceleration(gains, x["q"], x["dq"], x["qd_preview"]))]
 
 
-def _joint_mpci(robot, cfg, gains, x):
+def build_joint_mpci(robot, cfg, gains, x):
     return list(mpci(robot, cfg, gains, x["q"], x["dq"], x["qd_now"], x["qd_preview"], x["z"]))
 
 
-def _task_nik(robot, cfg, gains, x):
+def build_task_nik(robot, cfg, gains, x):
     q = x["q"]
     trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
     preview = ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, trig, nullspace_for(cfg, robot)))
@@ -63,7 +75,7 @@ def _task_nik(robot, cfg, gains, x):
     return [tau, z_next, preview[:, 0]]
 
 
-def _task_ik(robot, cfg, gains, x):
+def build_task_ik(robot, cfg, gains, x):
     from .ur_ik import NotURFamilyError, ur_geometry
 
     try:
@@ -73,21 +85,6 @@ def _task_ik(robot, cfg, gains, x):
     theta_now, columns, unreachable = ik_chain(geometry, x["T_now"], x["T_preview"], x["qd_prev"], cfg.p)
     tau, z_next = mpci(robot, cfg, gains, x["q"], x["dq"], theta_now, ca.horzcat(*columns), x["z"])
     return [tau, z_next, theta_now, unreachable]
-
-
-#: The math of each law: ``(robot, cfg, gains, inputs by name) -> outputs in the registry's order``.
-_MATH = {
-    "rnea": _rnea,
-    "fk": _fk,
-    "dynamics": _dynamics,
-    "nik_preview": _nik_preview,
-    "joint_mpc": _joint_mpc,
-    "joint_mpci": _joint_mpci,
-    "task_nik": _task_nik,
-    "task_ik": _task_ik,
-}
-if set(_MATH) != set(LAWS):  # pragma: no cover - a law added to one table and not the other
-    raise ImportError(f"control.functions has math for {sorted(_MATH)} but the registry lists {sorted(LAWS)}")
 
 
 def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
@@ -103,7 +100,7 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
     for name in cfg.casadi_laws:
         law = LAWS[name]
         inputs = {a.name: ca.SX.sym(a.name, *a.shape(n, p)) for a in law.inputs}
-        outputs = _MATH[name](robot, cfg, gains, inputs)
+        outputs = list(resolve(law.math)(robot, cfg, gains, inputs))
         out[name] = ca.Function(
             f"{cfg.prefix}_{name}",
             list(inputs.values()),

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..laws import QP_LAWS, Law
+from ..laws import LAWS, Law
 from ..model.robot import RobotModel
 from .c_text import literal
 
@@ -158,10 +158,10 @@ def _qp_block(law: Law, prefix: str) -> str:
   }}"""
 
 
-def example_main(laws: list[Law], prefix: str, inputs: dict, real: str, qp_laws=()) -> tuple[str, str]:
+def example_main(laws: list[Law], prefix: str, inputs: dict, real: str, constrained=()) -> tuple[str, str]:
     """``example_inputs.h`` (the recorded sequence and limits) and the body of ``example_main.c``.
 
-    ``laws``: the stateful laws; ``qp_laws``: the constrained laws (names), which follow them.
+    ``laws``: the stateful laws; ``constrained``: the constrained laws (names), which follow them.
     """
     data = [f"#define EXAMPLE_STEPS {STEPS}\n"]
     for name in (*_RECORDED, "limits"):
@@ -179,5 +179,5 @@ def example_main(laws: list[Law], prefix: str, inputs: dict, real: str, qp_laws=
       print_row("{law.name}", k, status, tau);
     }}
   }}""")
-    body.extend(_qp_block(QP_LAWS[name], prefix) for name in qp_laws)
+    body.extend(_qp_block(LAWS[name], prefix) for name in constrained)
     return "".join(data), "\n".join(body)

@@ -1,4 +1,4 @@
-"""Stage 4 of the pipeline (:mod:`mpci_codegen.emit`): write a generated folder.
+"""The emit stage of the pipeline (:mod:`mpci_codegen.emit`): write a generated folder.
 
 Code generation is four separate steps: validate (the configuration is a validated
 :class:`~mpci_codegen.config.ControllerConfig`) → build the CasADi functions
@@ -26,6 +26,7 @@ from ..config import ControllerConfig
 from ..control.functions import build_functions, n_operations
 from ..control.joint import joint_gains
 from ..errors import CodegenError
+from ..laws import LAWS
 from ..limits import Safety, plan_limits, safety_for
 from ..model.robot import RobotModel, robot_for
 from ..status import c_defines, c_doc
@@ -33,7 +34,7 @@ from . import qp, stateful, trig
 from .c_text import render, silence_unused, to_single_precision
 from .example import example_inputs, example_main
 from .header import public_header
-from .metadata import metadata, signature
+from .metadata import constrained_signature, metadata, signature
 
 __all__ = ["EmitResult", "emit", "FILE_TEMPLATES", "FIRMWARE"]
 
@@ -142,20 +143,22 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     operations = {law: sig["operations"] for law, sig in signatures.items()}
     header = public_header(rendered[".h"], h_text, base, robot.n, cfg.p, operations)
     source = rendered[".c"] + silence_unused(c_text)
-    forms = {f"{base}_{law}": form for law, form in trig.FORMS.items()}
+    forms = {f"{base}_{law}": form for law, form in trig.forms().items()}
     source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source, forms)
     files = {f"{base}.c": source, f"{base}.h": header}
     laws = stateful.stateful_laws(cfg.laws)
     # the limits of the stateful API, if there is one
-    safety = safety_for(cfg, robot) if laws or cfg.qp_laws else None
+    safety = safety_for(cfg, robot) if laws or cfg.constrained_laws else None
     work = {name: (sig["sz_iw"], sig["sz_w"]) for name, sig in signatures.items()}
     files.update(_stateful_files(robot, cfg, laws, safety, fields, work))
-    limits = plan_limits(cfg, robot) if cfg.qp_laws else None
-    if cfg.qp_laws:
+    limits = plan_limits(cfg, robot) if cfg.constrained_laws else None
+    if cfg.constrained_laws:
         files.update(qp.qp_files(cfg, robot.n, limits, fields, safety.pose_tolerance))
 
-    meta = metadata(cfg, robot, gains, safety, signatures, laws, files)
-    if cfg.qp_laws:
+    signatures.update({law: constrained_signature(law, cfg, robot.n) for law in cfg.constrained_laws})
+    every_stateful = laws + [LAWS[law] for law in cfg.constrained_laws if LAWS[law].stateful]
+    meta = metadata(cfg, robot, gains, safety, signatures, every_stateful, files)
+    if cfg.constrained_laws:
         meta["constrained"] = qp.qp_metadata(cfg, robot.n, limits)
     paths = (folder / f"{base}.c", folder / f"{base}.h", folder / f"{base}.json")
     try:
@@ -176,7 +179,7 @@ def _stateful_files(
     if laws and n > 32:
         raise CodegenError(f"robot {robot.name!r} has {n} joints: the stateful API's joint bit masks hold 32")
     inputs = example_inputs(robot, cfg.dt, cfg.p)
-    data, body = example_main(laws, cfg.prefix, inputs, cfg.precision, cfg.qp_laws)
+    data, body = example_main(laws, cfg.prefix, inputs, cfg.precision, cfg.constrained_laws)
     cpu, fpu, machine = FIRMWARE[cfg.precision]
     helpers = ""
     if laws:
@@ -205,9 +208,9 @@ def _stateful_files(
         machine=machine,
         float_flags="-Wdouble-promotion -Wfloat-conversion " if cfg.precision == "float" else "",
         float_flags_host=" -Wdouble-promotion -Wfloat-conversion" if cfg.precision == "float" else "",
-        qp_src=f"{cfg.prefix}_qp.c" if cfg.qp_laws else "",
-        qp_include=f'#include "{cfg.prefix}_qp.h"\n' if cfg.qp_laws else "",
-        qp_helpers=render("example_qp_helpers.c.in") if cfg.qp_laws else "",
+        qp_src=f"{cfg.prefix}_qp.c" if cfg.constrained_laws else "",
+        qp_include=f'#include "{cfg.prefix}_qp.h"\n' if cfg.constrained_laws else "",
+        qp_helpers=render("example_qp_helpers.c.in") if cfg.constrained_laws else "",
     )
     out = {target.format(prefix=cfg.prefix): render(name, **values) for name, target in FILE_TEMPLATES}
     inputs_h = f"/* The recorded input sequence of example_main.c (mpci-codegen {__version__}). */\n" + data

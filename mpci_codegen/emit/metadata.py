@@ -1,9 +1,10 @@
 """The ``<prefix>.json`` of a generated folder: what the runtime and the checks read.
 
-It holds the configuration, the robot data, the gains, the limits, each function's
-signature (inputs and outputs with shapes and units, from the registry; operation count;
-CasADi's work sizes), each stateful controller's struct layout, and SHA-256 digests of the
-generated files. The runtime (:mod:`mpci_codegen.runtime`) needs nothing else: it loads a
+It holds the configuration, the robot data, the gains, the limits, every law's signature
+(``laws``: its kind, symbol, inputs and outputs with shapes and units, from the registry; for a
+CasADi law its operation count and work sizes), every stateful controller's struct layout
+(``stateful``, the constrained laws' too), the constrained plan's constants (``constrained``)
+and SHA-256 digests of the generated files. The runtime (:mod:`mpci_codegen.runtime`) needs nothing else: it loads a
 folder with NumPy and a C compiler alone.
 """
 
@@ -23,9 +24,10 @@ from ..errors import CodegenError
 from ..laws import LAWS
 from ..limits import Safety, safety_metadata
 from ..model.robot import ROBOTS, RobotModel
+from . import qp
 from .stateful import struct_fields
 
-__all__ = ["signature", "metadata"]
+__all__ = ["signature", "constrained_signature", "metadata"]
 
 
 def _macro(header: str, name: str) -> int:
@@ -37,7 +39,7 @@ def _macro(header: str, name: str) -> int:
 
 
 def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
-    """One function's entry: symbol, inputs and outputs (name, shape, unit), operations, work sizes."""
+    """A CasADi law's entry: kind, symbol, inputs and outputs (name, shape, unit), operations, work sizes."""
     entry = LAWS[law]
 
     def side(args, sparsity):
@@ -47,6 +49,7 @@ def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
         ]
 
     return {
+        "kind": entry.kind,
         "symbol": f.name(),
         "meaning": entry.meaning,
         "inputs": side(entry.inputs, f.sparsity_in),
@@ -57,10 +60,33 @@ def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
     }
 
 
+def constrained_signature(law: str, cfg: ControllerConfig, n: int) -> dict:
+    """A constrained law's entry: kind, symbol, inputs and outputs (name, shape, unit), the functions it calls."""
+    entry = LAWS[law]
+
+    def side(args):
+        return [{"name": a.name, "shape": list(a.shape(n, cfg.p, cfg.m)), "unit": a.unit} for a in args]
+
+    return {
+        "kind": entry.kind,
+        "symbol": f"{cfg.prefix}_{law}",
+        "meaning": entry.meaning,
+        "inputs": side(entry.inputs),
+        "outputs": side(entry.outputs),
+        "needs": list(entry.needs),
+    }
+
+
+def _fields(law, cfg: ControllerConfig, n: int, signatures: dict) -> list:
+    if law.kind == "constrained":
+        return qp.struct_fields(law, cfg.prefix, n, cfg.p, cfg.m, cfg.precision)
+    return struct_fields(law, cfg.prefix, n, signatures[law.name]["sz_iw"], signatures[law.name]["sz_w"])
+
+
 def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:
     if cfg.robot is not None:
         spec = ROBOTS[cfg.robot]
-        return f"mpci_codegen/configs/models/{spec.urdf}" if spec.mjcf else f"example-robot-data:{spec.urdf}"
+        return f"mpci_codegen/configs/models/{spec.source}" if spec.mjcf else f"example-robot-data:{spec.source}"
     digest = hashlib.sha256(Path(robot.source).read_bytes()).hexdigest()
     return f"{Path(robot.source).name} (sha256 {digest})"
 
@@ -74,7 +100,11 @@ def metadata(
     stateful: list,
     files: dict[str, str],
 ) -> dict:
-    """The JSON document of a generated folder (``files``: name → text, digested)."""
+    """The JSON document of a generated folder (``files``: name → text, digested).
+
+    ``signatures``: every emitted law's entry (:func:`signature`, :func:`constrained_signature`);
+    ``stateful``: the registry entries of the stateful laws among them.
+    """
     return {
         "generator": f"mpci-codegen {__version__}",
         "casadi": ca.__version__,
@@ -92,17 +122,12 @@ def metadata(
         },
         "gains": asdict(gains),
         "safety": safety_metadata(safety) if safety else None,
-        "functions": signatures,
+        "laws": signatures,
         "stateful": {
             law.name: {
                 "user_inputs": [a.name for a in law.user_inputs],
                 "init_args": [c.init for c in law.carries if c.init],
-                "fields": [
-                    fld.as_json()
-                    for fld in struct_fields(
-                        law, cfg.prefix, robot.n, signatures[law.name]["sz_iw"], signatures[law.name]["sz_w"]
-                    )
-                ],
+                "fields": [fld.as_json() for fld in _fields(law, cfg, robot.n, signatures)],
             }
             for law in stateful
         },

@@ -18,7 +18,7 @@ import numpy as np
 from ..config import ControllerConfig
 from ..control.constrained import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
 from ..control.joint import joint_gains
-from ..laws import QP_LAWS, Law
+from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, Law
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
@@ -43,32 +43,26 @@ def plan_sizes(n: int, p: int, m: int) -> tuple[int, int]:
 def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "double") -> list[Field]:
     """The fields of ``<prefix>_<law>_ctrl``, in order; the last, ``work``, is a ``<prefix>_qp_work``.
 
-    Its layout is internal (``"opaque"``): the ctypes mirror sizes it from ``_ctrl_size()``.
+    Derived from the registry: the law's carries (each with its ``has_`` flag where ``_init``
+    may leave it unset), then :data:`~mpci_codegen.laws.CONSTRAINED_STATE`. The work space's
+    layout is internal (``"opaque"``): the ctypes mirror sizes it from ``_ctrl_size()``.
     """
     up = prefix.upper()
-    N = f"{up}_N"  # noqa: N806 - the C macro
-    fields = [Field("z", "real", n, N, "integral state z [rad*s]")]
-    if any(c.init for c in law.carries):
-        fields += [
-            Field("qd_prev", "real", n, N, "previous theta_d(k+1) [rad] (valid when has_qd_prev)"),
-            Field("has_qd_prev", "int", 0, "", "0 until the first step: then theta_d starts at q"),
-        ]
-    return fields + [
-        Field("limits", "real", 5 * n, f"{N} * 5", "limits, n x 5 column-major; see _set_limits"),
-        Field("predicted", "real", n, N, "the last plan's one-step prediction [rad]"),
-        Field("d_hat", "real", n, N, "the acceleration disturbance estimate [rad/s^2]"),
-        Field("has_predicted", "int", 0, "", "0 until the first step"),
-        Field("side", "int", n, N, "+1 / -1: joint j's torque at its upper / lower limit at the last step"),
-        Field("limited", "ulong", 0, "", "bit j: a position, velocity or acceleration limit shaped joint j's plan"),
-        Field("relaxed", "ulong", 0, "", "bit j: joint j's limits were relaxed at the last step"),
-        Field("active", "int", 0, "", f"{up}_ACTIVE_* bits: the kinds of limit active at the last step"),
-        Field("iterations", "int", 0, "", "QP iterations of the last step"),
-        Field("saturated", "ulong", 0, "", "bit j: tau_j was clamped by the last step (0 after an error)"),
-        Field("outside", "ulong", 0, "", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
-        Field("warm_n", "int", 0, "", "how many rows were active at the last step: the warm start"),
-        Field("warm", "int", plan_sizes(n, p, m)[0], f"{up}_QP_NX", "those rows (2 row + side)"),
-        Field("work", "opaque", 0, "", f"the solver's work space ({prefix}_qp_work), to the struct's end"),
-    ]
+    sizes = {"n": (n, f"{up}_N"), "1": (0, ""), "nx": (plan_sizes(n, p, m)[0], f"{up}_QP_NX")}
+    sizes["limits"] = (len(LIMIT_COLUMNS) * n, f"{up}_N * {len(LIMIT_COLUMNS)}")
+    fields = []
+    for carry in law.carries:
+        arg = law.arg(carry.name)
+        doc = f"{carry.doc} [{arg.unit}]"
+        if carry.init:
+            doc += f" (valid when has_{carry.name})"
+        fields.append(Field(carry.name, "real", n, f"{up}_N", doc))
+        if carry.init:
+            fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
+    for st in CONSTRAINED_STATE:
+        count, size = sizes[st.size]
+        fields.append(Field(st.name, st.ctype, count, size, st.doc.replace("{PREFIX}", up)))
+    return fields + [Field("work", "opaque", 0, "", f"the solver's work space ({prefix}_qp_work), to the struct's end")]
 
 
 def _arr(values, real: str) -> str:
@@ -76,7 +70,10 @@ def _arr(values, real: str) -> str:
 
 
 def _law_doc(prefix: str, law: Law) -> str:
-    cells = [(a.name, f"[{a.c_size(prefix)}]", a.unit, a.doc) for a in law.inputs + law.outputs]
+    cells = [
+        (a.name, f"[{a.c_size(prefix)}]", a.unit, a.doc + (f" ({a.ctype})" if a.ctype != "real" else ""))
+        for a in law.inputs + law.outputs
+    ]
     tail = ("Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).",)
     return doc_block(f"{prefix}_{law.name}: {law.meaning}.", cells, tail)
 
@@ -95,8 +92,7 @@ def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
         s = f"{prefix}_{law.name}"
         ins = ", ".join(f"const casadi_real {a.name}[{a.c_size(prefix)}]" for a in law.inputs)
         outs = ", ".join(
-            "int* iterations" if a.name == "iterations" else f"casadi_real {a.name}[{a.c_size(prefix)}]"
-            for a in law.outputs
+            f"int* {a.name}" if a.ctype == "int" else f"casadi_real {a.name}[{a.c_size(prefix)}]" for a in law.outputs
         )
         user = "".join(f",\n    const casadi_real {a.name}[{a.c_size(prefix)}]" for a in law.user_inputs)
         init = ", const casadi_real qd0[" + N + "]" if any(c.init for c in law.carries) else ""
@@ -127,12 +123,12 @@ def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
 
 
 def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, pose_tolerance: float) -> dict[str, str]:
-    """``{name: text}`` of ``<prefix>_qp.h`` and ``<prefix>_qp.c`` for ``cfg.qp_laws`` (empty if none).
+    """``{name: text}`` of ``<prefix>_qp.h`` and ``<prefix>_qp.c`` for ``cfg.constrained_laws`` (empty if none).
 
     ``limits``: the default ``n × 5`` limits (:func:`~mpci_codegen.limits.plan_limits`);
     ``fields``: the values of the generator's templates (prefix, version, ...).
     """
-    laws = [QP_LAWS[name] for name in cfg.qp_laws]
+    laws = [LAWS[name] for name in cfg.constrained_laws]
     if not laws:
         return {}
     real, prefix = cfg.precision, cfg.prefix
@@ -178,7 +174,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         eps=literal(3e-7 if single else 1e-12, real),
         tiny=literal(1e-8 if single else 1e-14, real),
         rigid=""
-        if "task_nik_qp" not in cfg.qp_laws
+        if "task_nik_qp" not in cfg.constrained_laws
         else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
         laws="".join(render(_FRAGMENTS[law.name], prefix=prefix, step=step) for law in laws),
         arrays=render("array_helpers.c.in", prefix=prefix),
@@ -190,26 +186,13 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
 
 
 def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
-    """The JSON's ``constrained`` section: each law's arguments and struct, the solver's sizes."""
+    """The JSON's ``constrained`` section: the plan's sizes, budget, design constants and default limits.
+
+    The constrained laws' signatures are in the ``laws`` section and their structs in
+    ``stateful``, with the other laws' (:mod:`mpci_codegen.emit.metadata`).
+    """
     nx, nc = plan_sizes(n, cfg.p, cfg.m)
-
-    def args(items):
-        return [{"name": a.name, "shape": list(a.shape(n, cfg.p, cfg.m)), "unit": a.unit} for a in items]
-
-    laws = {}
-    for name in cfg.qp_laws:
-        law = QP_LAWS[name]
-        laws[name] = {
-            "symbol": f"{cfg.prefix}_{name}",
-            "meaning": law.meaning,
-            "inputs": args(law.inputs),
-            "outputs": args(law.outputs),
-            "user_inputs": [a.name for a in law.user_inputs],
-            "init_args": [c.init for c in law.carries if c.init],
-            "fields": [f.as_json() for f in struct_fields(law, cfg.prefix, n, cfg.p, cfg.m, cfg.precision)],
-        }
     return {
-        "laws": laws,
         "m": cfg.m,
         "nx": nx,
         "nc": nc,
@@ -218,5 +201,6 @@ def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
         "gamma": GAMMA,
         "penalty": PENALTY,
         "slack_weight": SLACK_WEIGHT,
+        "limit_columns": list(LIMIT_COLUMNS),
         "limits": np.asarray(limits, float).tolist(),
     }

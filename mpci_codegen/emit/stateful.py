@@ -64,8 +64,8 @@ _C_TYPE = {
 
 
 def stateful_laws(laws) -> list[Law]:
-    """The stateful laws among ``laws`` (names), in registry order."""
-    return [LAWS[name] for name in LAWS if name in laws and LAWS[name].stateful]
+    """The stateful CasADi laws among ``laws`` (names), in registry order (the constrained ones: :mod:`.qp`)."""
+    return [LAWS[name] for name in LAWS if name in laws and LAWS[name].stateful and LAWS[name].kind == "casadi"]
 
 
 def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[Field]:

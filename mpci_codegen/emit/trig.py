@@ -1,4 +1,4 @@
-"""Stage 4 of the pipeline (:mod:`mpci_codegen.emit`): the trigonometry of the emitted double-precision C.
+"""The emit stage of the pipeline (:mod:`mpci_codegen.emit`): the trigonometry of the emitted double-precision C.
 
 CasADi prints ``sin(a)`` and ``cos(a)``, which become calls into libm. In the laws, sine
 and cosine come in pairs of one angle (a joint angle, or a step of the NIK chain), and
@@ -11,7 +11,7 @@ becomes ``mpci_atan2`` (``templates/atan2.c.in``): the angles of (68)'s logarith
 consecutive desired poses, are small, and there a division and fdlibm's polynomial
 replace libm's call.
 
-Each law has a form (``Law.sincos`` in :mod:`mpci_codegen.laws`, here :data:`FORMS`), chosen by
+Each law has a form (``Law.sincos`` in :mod:`mpci_codegen.laws`, here :func:`forms`), chosen by
 measurement (``make bench``):
 
 * ``inline`` (the joint-space laws, ``rnea``, ``fk``): every site inline;
@@ -36,11 +36,17 @@ from ..errors import CodegenError
 from ..laws import LAWS
 from .c_text import template
 
-__all__ = ["FORMS", "use_own_trig", "helpers"]
+__all__ = ["forms", "use_own_trig", "helpers"]
 
 #: The form of each law's sine and cosine (the registry's ``Law.sincos``); its atan2 is
 #: ours unless the form is ``libm``.
-FORMS = {name: law.sincos for name, law in LAWS.items()}
+
+
+def forms() -> dict[str, str]:
+    """Each registered law's form of sine and cosine (``Law.sincos``), by name."""
+    return {name: law.sincos for name, law in LAWS.items()}
+
+
 _FORMS = ("inline", "compact", "libm")
 
 _SITE = re.compile(r"(?<![\w.])(sin|cos)\(")

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CodegenError, InputError
-from ..laws import QP_LAWS
+from ..laws import LAWS
 from ..limits import check_limits
 from ..status import CODES, meaning
 from .inputs import as_input
@@ -66,10 +66,11 @@ class QPResult:
 
 
 def _section(lib: GeneratedLibrary, law: str) -> dict:
-    meta = lib.metadata.get("constrained", {}).get("laws", {}).get(law)
-    if meta is None:
+    """The law's signature and struct from the folder's metadata (``laws`` and ``stateful``)."""
+    sig = lib.metadata["laws"].get(law)
+    if sig is None:
         raise CodegenError(f"{lib.folder} has no constrained law {law!r}: add it to output.laws and run codegen")
-    return meta
+    return {**sig, **lib.metadata["stateful"][law]}
 
 
 def _error(symbol: str, status: int) -> InputError:
@@ -78,9 +79,10 @@ def _error(symbol: str, status: int) -> InputError:
 
 class _Base:
     def _setup(self, lib: GeneratedLibrary, law: str) -> None:
-        if law not in QP_LAWS:
-            raise InputError(f"{law!r} is not a constrained law: they are {', '.join(QP_LAWS)}")
-        self.lib, self.law, self.entry = lib, law, QP_LAWS[law]
+        known = [name for name, entry in LAWS.items() if entry.kind == "constrained"]
+        if law not in known:
+            raise InputError(f"{law!r} is not a constrained law: they are {', '.join(known)}")
+        self.lib, self.law, self.entry = lib, law, LAWS[law]
         self.meta = _section(lib, law)
         self.n, self.p = lib.n, lib.p
         self.m = int(lib.metadata["constrained"]["m"])

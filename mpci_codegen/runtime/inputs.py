@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..laws import UNITS
+from ..laws import units
 
 __all__ = ["as_input"]
 
@@ -29,6 +29,7 @@ def as_input(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         where = idx[0] if len(idx) == 1 else idx
-        unit_s = f" [{UNITS[name]}]" if name in UNITS else ""
+        unit = units().get(name)
+        unit_s = f" [{unit}]" if unit else ""
         raise InputError(f"{name}{unit_s} contains {arr[idx]} at index {where}: every entry must be finite")
     return np.ascontiguousarray(arr)

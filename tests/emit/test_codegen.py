@@ -51,7 +51,7 @@ def test_metadata_digests_match_files(fresh):
 
     for name, digest in meta["files"].items():
         assert hashlib.sha256((fresh.folder / name).read_bytes()).hexdigest() == digest
-    assert set(meta["functions"]) == {
+    assert set(meta["laws"]) == {
         "rnea",
         "fk",
         "dynamics",
@@ -60,9 +60,12 @@ def test_metadata_digests_match_files(fresh):
         "joint_mpci",
         "task_nik",
         "task_ik",
+        "joint_mpci_qp",
+        "task_nik_qp",
     }
-    assert set(meta["constrained"]["laws"]) == {"joint_mpci_qp", "task_nik_qp"}
-    assert meta["functions"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
+    assert {k for k, v in meta["laws"].items() if v["kind"] == "constrained"} == {"joint_mpci_qp", "task_nik_qp"}
+    assert set(meta["stateful"]) == {"joint_mpc", "joint_mpci", "task_nik", "task_ik", "joint_mpci_qp", "task_nik_qp"}
+    assert meta["laws"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
 
 
 @pytest.mark.slow
@@ -164,7 +167,7 @@ def test_task_ik_refused_for_a_robot_outside_the_ur_family(tmp_path):
 def test_operation_counts_of_the_default_laws():
     """CasADi operation counts cannot drift with machine load: the speed work's targets."""
     meta = json.loads((GENERATED / "ur5" / "mpci_ur5.json").read_text())
-    ops = {law: f["operations"] for law, f in meta["functions"].items()}
+    ops = {law: f["operations"] for law, f in meta["laws"].items() if f["kind"] == "casadi"}
     # 4,417 with the base-aligned Jacobian, 3,808 in the first joint's axes, 3,918 with the
     # 3×3-block solve (110 more operations for a dependency chain a third as long); target 4,500
     assert ops["task_nik"] <= 3950

@@ -176,7 +176,7 @@ def test_committed_c_calls_no_libm_sine_or_cosine_in_the_laws():
     )
     bodies = {k: b.split("\n}\n", 1)[0] for k, b in re.findall(r"(?ms)^static int (casadi_f\d+)\((.*?)^}$", double)}
     for law, kernel in kernels.items():
-        form = trig.FORMS.get(law, "inline")
+        form = trig.forms().get(law, "inline")
         libm = re.search(r"(?<![\w.])(sin|cos|atan2)\(", bodies[kernel])
         assert bool(libm) == (form == "libm"), law
         assert (f"mpci_sin{'_compact' if form == 'compact' else ''}(" in bodies[kernel]) == (form != "libm"), law

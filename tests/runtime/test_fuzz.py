@@ -137,7 +137,7 @@ def _raw_driver(meta) -> str:
         "    double p_bad = (k % 3 == 0) ? 0.05 : 0.0;",
         "    ordinary = p_bad == 0.0;",
     ]
-    for sig in meta["functions"].values():
+    for sig in (s for s in meta["laws"].values() if s["kind"] == "casadi"):
         sizes = [x["shape"][0] * x["shape"][1] for x in sig["inputs"]]
         outs = [x["shape"][0] * x["shape"][1] for x in sig["outputs"]]
         for i, (x, size) in enumerate(zip(sig["inputs"], sizes, strict=True)):
@@ -168,7 +168,7 @@ def test_sanitized_fuzz_of_the_raw_functions(tmp_path):
         text=True,
     )
     assert build.returncode == 0, build.stderr
-    steps = 100000 // len(meta["functions"]) + 1
+    steps = 100000 // sum(s["kind"] == "casadi" for s in meta["laws"].values()) + 1
     run = subprocess.run([str(exe), str(steps)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0 and run.stderr == "", run.stderr[-2000:]
     calls, bad = (int(x) for x in run.stdout.split())

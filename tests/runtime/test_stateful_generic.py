@@ -4,8 +4,12 @@ import numpy as np
 import pytest
 
 from mpci_codegen.check.verify import sample
-from mpci_codegen.laws import LAWS, STATEFUL_LAWS
+from mpci_codegen.laws import LAWS, stateful_laws
+
 from mpci_codegen.runtime.stateful import _CLASSES, StatefulController
+
+# the CasADi laws' stateful API (the constrained laws': tests/emit/test_qp.py, tests/sim/test_constrained_c.py)
+STATEFUL_LAWS = [law for law in stateful_laws() if LAWS[law].kind == "casadi"]
 
 
 @pytest.mark.parametrize("law", STATEFUL_LAWS)

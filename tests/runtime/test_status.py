@@ -22,10 +22,14 @@ import numpy as np
 import pytest
 
 from mpci_codegen.check.verify import sample
-from mpci_codegen.laws import LAWS, STATEFUL_LAWS
+from mpci_codegen.laws import LAWS, stateful_laws
+
 from mpci_codegen.runtime.library import to_c
 from mpci_codegen.runtime.stateful import _CState
 from mpci_codegen.status import CODES
+
+# the CasADi laws' stateful API (the constrained laws': tests/emit/test_qp.py, tests/sim/test_constrained_c.py)
+STATEFUL_LAWS = [law for law in stateful_laws() if LAWS[law].kind == "casadi"]
 
 #: The committed builds: the double one in the fast suite, the float one with the slow tests.
 BUILDS = ["lib", pytest.param("lib_f32", marks=pytest.mark.slow)]
