@@ -103,12 +103,20 @@ def laws_table(_: dict | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _bound(a, build: int) -> str:
+    """An output's verify bound in a build (0 double, 1 float): its ``tol``, or ``≤ at_most`` for a count."""
+    return f"≤ `{a.at_most}`" if a.tol is None else f"{a.tol[build]:g}"
+
+
 def bounds_table(_: dict | None = None) -> str:
-    """The largest accepted |C − reference| per output, double and float builds (the registry's ``tol``)."""
+    """The largest accepted |C − reference| per output, double and float builds (the registry's ``tol``).
+
+    A count the reference does not share (the solver's iterations) is bounded by its ``at_most`` instead.
+    """
     lines = ["| law | output | unit | bound, double | bound, float |", "|---|---|---|---:|---:|"]
     for name, law in LAWS.items():
         for a in law.outputs:
-            lines.append(f"| `{name}` | `{a.name}` | {_unit(a.unit)} | {a.tol[0]:g} | {a.tol[1]:g} |")
+            lines.append(f"| `{name}` | `{a.name}` | {_unit(a.unit)} | {_bound(a, 0)} | {_bound(a, 1)} |")
     return "\n".join(lines) + "\n"
 
 
