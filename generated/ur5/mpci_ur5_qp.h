@@ -149,7 +149,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
 
 /* joint_mpci_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
-  casadi_real z[MPCI_UR5_N];          /* integral state z [rad*s] */
+  casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
   casadi_real predicted[MPCI_UR5_N];  /* the last plan's one-step prediction [rad] */
   casadi_real d_hat[MPCI_UR5_N];      /* the acceleration disturbance estimate [rad/s^2] */
@@ -208,8 +208,8 @@ int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
 
 /* task_nik_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
-  casadi_real z[MPCI_UR5_N];          /* integral state z [rad*s] */
-  casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d(k+1) [rad] (valid when has_qd_prev) */
+  casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
   casadi_real predicted[MPCI_UR5_N];  /* the last plan's one-step prediction [rad] */
