@@ -27,11 +27,6 @@ class Status:
         """The C macro name (``MPCI_WARN_SATURATED``)."""
         return f"MPCI_{self.name}"
 
-    @property
-    def is_error(self) -> bool:
-        """Errors are negative; warnings are bits; 0 is success."""
-        return self.code < 0
-
 
 #: Every status a stateful function returns.
 STATUS: tuple[Status, ...] = (

@@ -1,4 +1,4 @@
-"""Stage 6 of the pipeline: the simulation library.
+"""The sim stage of the pipeline: the simulation library.
 
 A torque-driven MuJoCo model of the arm built from its URDF (:mod:`sim.plant`), the
 paper's scenarios as trajectory generators (:mod:`sim.scenarios`), the closed loop that

@@ -1,4 +1,4 @@
-"""Stage 3 of the pipeline: the control laws.
+"""The control stage of the pipeline: the control laws.
 
 :mod:`.mpc` computes the offline MPC matrices of Section III-A in NumPy (``A``, ``H``,
 ``K_mpc``); :mod:`.joint` writes joint-space MPC and MPC-I, :mod:`.task` the task-space

@@ -1,4 +1,4 @@
-"""Stage 4 of the pipeline: C emission.
+"""The emit stage of the pipeline: C emission.
 
 :func:`emit` writes a generated folder: CasADi's C for every law with our trigonometry
 (:mod:`.trig`), the stateful API (:mod:`.stateful`), the example program (:mod:`.example`),

@@ -1,4 +1,4 @@
-"""Stage 1 of the pipeline: the robot model and the symbolic algebra built on it.
+"""The model stage of the pipeline: the robot model and the symbolic algebra built on it.
 
 :mod:`.robot` loads a serial arm through Pinocchio (the numerical authority on its
 dynamics); :mod:`.dynamics` writes its inverse dynamics, kinematics and Jacobians in CasADi

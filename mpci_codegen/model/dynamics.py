@@ -1,4 +1,4 @@
-"""Stage 2 of the pipeline: symbolic dynamics and kinematics in CasADi SX.
+"""The model stage of the pipeline: symbolic dynamics and kinematics in CasADi SX.
 
 Everything here is built from the Pinocchio model's own data (joint placements, joint
 axes, link inertias, gravity) with 3-vector algebra, so that the expression graphs stay

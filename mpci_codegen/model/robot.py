@@ -1,4 +1,4 @@
-"""Stage 1 of the pipeline (:mod:`mpci_codegen.model`): the robot model.
+"""The model stage of the pipeline (:mod:`mpci_codegen.model`): the robot model.
 
 A robot is loaded through Pinocchio, by its ``example-robot-data`` name (:data:`ROBOTS`),
 from a URDF file or from a MuJoCo MJCF file, with the end-effector frame given by name (a
@@ -64,7 +64,7 @@ class RobotSpec:
     """Where a named robot lives in ``example-robot-data`` and how to use it.
 
     Attributes:
-        urdf: path of the file below ``example-robot-data``'s ``robots/`` folder (a URDF),
+        source: the model file's path below ``example-robot-data``'s ``robots/`` folder (a URDF),
             or below this package's ``configs/models/`` (an MJCF, with ``mjcf``).
         frame: default end-effector frame.
         locked_joints: joints fixed at zero position (a gripper's fingers, say).
@@ -72,7 +72,7 @@ class RobotSpec:
 
     """
 
-    urdf: str
+    source: str
     frame: str
     locked_joints: tuple[str, ...] = ()
     mjcf: bool = False
@@ -81,8 +81,8 @@ class RobotSpec:
     def path(self) -> Path:
         """The file."""
         if self.mjcf:
-            return Path(__file__).resolve().parent.parent / "configs" / "models" / self.urdf
-        return robots_dir() / self.urdf
+            return Path(__file__).resolve().parent.parent / "configs" / "models" / self.source
+        return robots_dir() / self.source
 
 
 #: Robots known by name: example-robot-data's arms, and MuJoCo Menagerie's Kinova Gen3 (vendored,
@@ -226,11 +226,6 @@ class RobotModel:
     def n(self) -> int:
         """Number of joints."""
         return self.model.nv
-
-    @property
-    def urdf(self) -> Path:
-        """The source file (kept for the URDF case's older name)."""
-        return self.source
 
     def pose(self, q) -> np.ndarray:
         """The 4×4 pose of the end-effector frame in the base frame at ``q`` [rad or m] (Pinocchio)."""

@@ -26,7 +26,7 @@ import casadi as ca
 
 from . import vec3 as v3
 
-__all__ = ["split", "inverse", "relative", "log6", "log3", "pose_of"]
+__all__ = ["split", "inverse", "relative", "log6", "pose_of"]
 
 SMALL_BETA = 1e-2  # rad: below, β(θ) by its series
 NEAR_PI = 3.0  # rad: above, the rotation axis from the symmetric part
@@ -55,13 +55,8 @@ def relative(Ra, pa, Rb, pb):
     return v3.matmul_t(Ra, Rb), v3.mul_t(Ra, v3.sub(pb, pa))
 
 
-def log3(R):
-    """Rotation logarithm: ``(ω, θ)`` with ``ω = θ ω̂`` [rad] and ``θ = ‖ω‖`` in [0, π]."""
-    omega, theta, _, _ = _log3(R)
-    return omega, theta
-
-
 def _log3(R, near_pi: bool = True):
+    """Rotation logarithm: ``(ω, θ, sin θ, cos θ)`` with ``ω = θ ω̂`` [rad] and ``θ = ‖ω‖`` in [0, π]."""
     vee = [R[2][1] - R[1][2], R[0][2] - R[2][0], R[1][0] - R[0][1]]  # 2 sin θ ω̂
     c = 0.5 * (R[0][0] + R[1][1] + R[2][2] - 1.0)
     s = 0.5 * ca.sqrt(v3.dot(vee, vee))

@@ -1,4 +1,4 @@
-"""Stage 5 of the pipeline: run a generated folder from Python (NumPy and a C compiler only).
+"""The runtime stage of the pipeline: run a generated folder from Python (NumPy and a C compiler only).
 
 :class:`GeneratedLibrary` compiles and loads a folder's C and calls its laws through
 ctypes with checked inputs; the controllers (:mod:`.controllers`) keep the state between
