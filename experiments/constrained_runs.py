@@ -58,12 +58,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mpci_codegen.sim import closed_loop
+from mpci_codegen.sim.metrics import exp_coords
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.scenarios import JointScenario, scenario_f, scenario_j
 
 from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.errors import JointLimitWarning
-from mpci_codegen.limits import plan_limits
+from mpci_codegen.laws import LAWS
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
+from mpci_codegen.limit_kinds import LIMIT_KINDS
+from mpci_codegen.limit_kinds import kind as limit_kind
+from mpci_codegen.limits import PlanLimits, plan_limits
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.constrained import ConstrainedController
@@ -72,9 +80,6 @@ from mpci_codegen.runtime.library import GeneratedLibrary
 
 from .integral_study import STOP_BEYOND, STOP_JOINT, STOP_MARGIN, StepScenario
 from .paper import in_order
-from mpci_codegen.sim.metrics import exp_coords
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.scenarios import JointScenario, scenario_f, scenario_j
 
 __all__ = [
     "KINDS",
@@ -97,8 +102,8 @@ __all__ = [
     "main",
 ]
 
-#: The kinds of limit, in the order of their bits (``1 << index``) and of the figures' rows.
-KINDS = ("position", "velocity", "acceleration", "torque")
+#: The kinds of limit, in the order of the figures' rows (:data:`~mpci_codegen.limit_kinds.LIMIT_KINDS`).
+KINDS = tuple(k.name for k in LIMIT_KINDS)
 CONTROLLERS = ("clamp", "constrained")
 SCENARIOS = ("fast J", "step", "joint stop", "fast F")
 PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
@@ -138,114 +143,22 @@ class Context:
         return cls(cfg, robot, ref, ConstrainedReference(ref), lib)
 
 
-class _ReferenceJointQP:
-    """The NumPy stand-in of the generated ``<prefix>_joint_mpci_qp`` controller.
-
-    :class:`~mpci_codegen.check.constrained.ConstrainedMPCI` (the generated C's integral
-    rule), with the attributes of :func:`constrained_controller` after each step.
-    """
-
-    def __init__(self, cref: ConstrainedReference, limits: np.ndarray):
-        self.law = ConstrainedMPCI(cref, limits)
-        self.limits = self.law.limits
-        self.n = cref.n
-        self.reset()
-
-    def reset(self) -> None:
-        """``z = 0``, no previous plan."""
-        self.law.reset()
-        self.z = self.law.z
-        self.limited = np.zeros(self.n, bool)
-        self.active: frozenset = frozenset()
-        self.relaxed, self.iterations = False, 0
-        self.plan_acceleration = np.zeros(self.n)
-
-    def step(self, q, dq, qd_now, preview) -> np.ndarray:
-        """Torque [N·m], clamped to ``τ_max``."""
-        tau = self.law.step(q, dq, qd_now, preview)
-        plan = self.law.plan
-        self.z = self.law.z
-        self.limited, self.active = plan.limited.copy(), plan.active
-        self.relaxed, self.iterations = bool(plan.relaxed), int(plan.iterations)
-        self.plan_acceleration = plan.W[:, 0].copy()
-        return tau
-
-
-class _ReferenceTaskQP(_ReferenceJointQP):
-    """The NumPy stand-in of ``<prefix>_task_nik_qp``: MPC-I_NIK's preview, then the constrained plan.
-
-    The preview ``θd(k+1) … θd(k+p)`` is the reference's Algorithm 2 chain
-    (:meth:`~mpci_codegen.check.reference.Reference.nik_preview`, from the measured pose); the
-    ``θd(k)`` of the integral is last step's ``θd(k+1)`` (``q`` at the first step), as
-    :meth:`~mpci_codegen.check.reference.Reference.task_nik`'s ``qd_prev``.
-    """
-
-    def __init__(self, cref: ConstrainedReference, limits: np.ndarray):
-        self.ref = cref.ref
-        super().__init__(cref, limits)
-
-    def reset(self) -> None:
-        """``z = 0``; ``θd(k)`` is the first measured ``q``."""
-        super().reset()
-        self.qd_prev = None
-
-    def step(self, q, dq, T_preview) -> np.ndarray:
-        """Torque [N·m] for the poses ``T_d(k+1) … T_d(k+p)`` (4 × 4p)."""
-        preview = self.ref.nik_preview(q, T_preview)
-        qd_now = np.asarray(q, float) if self.qd_prev is None else self.qd_prev
-        tau = super().step(q, dq, qd_now, preview)
-        self.qd_prev = preview[:, 0].copy()
-        return tau
-
-
-class _CQP:
-    """The generated constrained law's stateful C API, with the attributes of :func:`constrained_controller`."""
-
-    def __init__(self, lib: GeneratedLibrary, law: str, limits: np.ndarray):
-        self.c = ConstrainedController(lib, law, limits)
-        self.n = lib.n
-        self.reset()
-
-    def reset(self) -> None:
-        """``_init`` (``z = 0``; the task law's ``θd(k)`` is the first measured ``q``), then the limits."""
-        self.c.reset()
-        self._record()
-
-    def _record(self) -> None:
-        self.limited = np.isin(np.arange(self.n), self.c.limited)
-        self.active, self.relaxed, self.iterations = self.c.active, bool(self.c.relaxed), self.c.iterations
-        self.z = self.c.z
-
-    def step(self, *inputs) -> np.ndarray:
-        """Torque [N·m]: ``(q, dq, qd_now, preview)`` or ``(q, dq, T_preview)``."""
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", JointLimitWarning)  # the joint stop is reached on purpose
-            tau = self.c.step(*inputs)
-        self._record()
-        return tau
-
-
 def constrained_controller(kind: str, limits, ctx: Context, backend: str = "c"):
     """The constrained law of ``kind`` (``"joint"`` or ``"task"``) under ``limits`` (n × 5).
 
     ``backend``: ``"c"``, the generated law's stateful C API (``ctx.lib``), or
-    ``"reference"``, its NumPy reference. Whatever is returned has:
-
-    * ``reset()``: ``z = 0`` (the task law: ``θd(k)`` = the first measured ``q``);
-    * ``step(q, dq, qd_now, preview) -> tau`` (``"joint"``; ``preview`` n × p [rad]) or
-      ``step(q, dq, T_preview) -> tau`` (``"task"``; ``T_preview`` 4 × 4p), ``tau`` [N·m];
-    * after each step: ``limited`` (n booleans: the joints whose position, velocity or
-      acceleration rows were active), ``active`` (the kinds of limit active: a set of names of
-      :data:`KINDS`, or an int of their bits ``1 << KINDS.index(kind)``), ``relaxed`` (bool),
-      ``iterations`` (int);
-    * optionally ``plan_acceleration`` (n, the plan's ``w_1`` [rad/s²]), recorded when present.
+    ``"reference"``, its NumPy reference (:class:`~mpci_codegen.check.constrained.ConstrainedMPCI`,
+    the generated C's integral rule). Either is a
+    :class:`~mpci_codegen.runtime.protocol.Controller`: its report after each step holds the
+    kinds of limit active, the limited joints, whether the plan was relaxed, the iterations.
     """
     if kind not in ("joint", "task"):
         raise ValueError(f"kind must be 'joint' or 'task', got {kind!r}")
+    law = "joint_mpci_qp" if kind == "joint" else "task_nik_qp"
     if backend == "c":
-        return _CQP(ctx.lib, "joint_mpci_qp" if kind == "joint" else "task_nik_qp", limits)
+        return ConstrainedController(ctx.lib, law, limits)
     if backend == "reference":
-        return (_ReferenceJointQP if kind == "joint" else _ReferenceTaskQP)(ctx.cref, limits)
+        return ConstrainedMPCI(ctx.cref, limits, law=law)
     raise ValueError(f"backend must be 'c' or 'reference', got {backend!r}")
 
 
@@ -255,10 +168,8 @@ def clamp_controller(kind: str, ctx: Context):
 
 
 def _bits(active) -> int:
-    """The kinds of ``active`` (names or bits) as bits of :data:`KINDS`."""
-    if isinstance(active, (int, np.integer)):
-        return int(active)
-    return sum(1 << KINDS.index(k) for k in active)
+    """The kinds of limit named in ``active`` as their ``active`` bits (:mod:`mpci_codegen.limit_kinds`)."""
+    return sum(limit_kind(k).bit for k in active)
 
 
 # -- the scenarios ----------------------------------------------------------------------------
@@ -278,19 +189,19 @@ def scenarios(ctx: Context) -> dict:
     }
 
 
-def limits_for(ctx: Context, scenario: str) -> np.ndarray:
-    """The n × 5 limits of a scenario (columns ``q_min, q_max, v_max, a_max, τ_max``)."""
+def limits_for(ctx: Context, scenario: str) -> PlanLimits:
+    """A scenario's limits: the configuration's with the ``[limits]`` of :data:`JOINT_LIMITS` or :data:`TASK_LIMITS`."""
     given = TASK_LIMITS if scenario == "fast F" else JOINT_LIMITS
     lim = plan_limits(ctx.cfg.replace(**given), ctx.robot)
     if scenario == "joint stop":
-        lim[STOP_JOINT, 1] = scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN
+        lim = lim.replace(joint=STOP_JOINT, q_max=scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN)
     return lim
 
 
 # -- one run ----------------------------------------------------------------------------------
 
 
-def _hold(plant: Plant, tau, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _hold(plant: Plant, tau, dt: float) -> dict[str, np.ndarray]:
     """Hold ``tau`` for ``dt``, one physics step at a time: the peaks ``|q̇|``, ``max q``, ``min q`` in it."""
     h = plant.model.opt.timestep
     steps = int(round(dt / h))
@@ -300,60 +211,37 @@ def _hold(plant: Plant, tau, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndar
         plant.apply(tau, h)
         q, dq = plant.state()
         speed, hi, lo = np.maximum(speed, np.abs(dq)), np.maximum(hi, q), np.minimum(lo, q)
-    return speed, hi, lo
+    return {"peak_speed": speed, "peak_q": hi, "trough_q": lo}
 
 
 def run(ctrl, plant: Plant, kind: str, scenario, dt: float, p: int, duration: float | None = None) -> dict:
     """One closed loop of ``ctrl`` (joint or task ``kind``) on ``plant``: the recorded arrays.
 
-    Per control step ``k``: ``q``, ``dq`` at ``t = kΔt`` (one more row: the state at the end),
-    ``tau``, the peaks over the period at the physics rate (``peak_speed``, ``peak_q``,
-    ``trough_q``), ``active`` (bits of :data:`KINDS`; -1 for a controller that reports none),
-    ``relaxed``, ``iterations``, ``limited`` (n), ``plan_acceleration`` (NaN if not reported),
-    ``clipped`` (the safety rules clamped τ, for the clamp controller), ``compute`` [s]; for
-    the task law also the actual and desired poses ``T``, ``T_d`` (N+1 each).
+    The loop is :func:`mpci_codegen.sim.closed_loop.run`, its torque held one physics step at a
+    time (:func:`_hold`). Per control step ``k``: ``q``, ``dq`` at ``t = kΔt`` (one more row:
+    the state at the end), ``tau``, the peaks over the period at the physics rate
+    (``peak_speed``, ``peak_q``, ``trough_q``), from the controller's report ``active`` (bits of
+    :data:`KINDS`), ``relaxed``, ``iterations``, ``limited`` (n), ``plan_acceleration`` (NaN if
+    not reported), ``clipped`` (the controller clamped τ), ``compute`` [s]; for the task law
+    also the actual and desired poses ``T``, ``T_d`` (N+1 each).
     """
     if plant.mismatch.delay:
         raise ValueError("the physics-rate sampling holds the torque step by step: a delayed plant is not supported")
     duration = scenario.horizon if duration is None else duration
-    steps = int(round(duration / dt))
-    n = plant.robot.n
-    task = kind == "task"
-    plant.reset(scenario.start)
-    ctrl.reset()
-    keys = ("t", "q", "dq", "tau", "peak_speed", "peak_q", "trough_q", "active", "relaxed", "iterations")
-    rec: dict[str, list] = {k: [] for k in (*keys, "limited", "plan_acceleration", "clipped", "compute", "T", "T_d")}
-    for k in range(steps + 1):
-        t = k * dt
-        q_true, dq_true = plant.state()
-        rec["t"].append(t)
-        rec["q"].append(q_true)
-        rec["dq"].append(dq_true)
-        if task:
-            rec["T"].append(plant.pose())
-            rec["T_d"].append(scenario.at(t))
-        if k == steps:
-            break
-        q, dq = plant.measure()
-        preview = scenario.preview(t, dt, p)
-        t0 = time.perf_counter()
-        tau = ctrl.step(q, dq, preview) if task else ctrl.step(q, dq, scenario.at(t), preview)
-        rec["compute"].append(time.perf_counter() - t0)
-        rec["tau"].append(np.asarray(tau, float).copy())
-        reports = hasattr(ctrl, "active")
-        rec["active"].append(_bits(ctrl.active) if reports else -1)
-        rec["relaxed"].append(bool(getattr(ctrl, "relaxed", False)))
-        rec["iterations"].append(int(getattr(ctrl, "iterations", 0)))
-        rec["limited"].append(np.asarray(getattr(ctrl, "limited", np.zeros(n, bool)), bool).copy())
-        acc = getattr(ctrl, "plan_acceleration", None)
-        rec["plan_acceleration"].append(np.full(n, np.nan) if acc is None else np.asarray(acc, float).copy())
-        rec["clipped"].append(bool(getattr(ctrl, "saturated", [])))
-        speed, hi, lo = _hold(plant, tau, dt)
-        rec["peak_speed"].append(speed)
-        rec["peak_q"].append(hi)
-        rec["trough_q"].append(lo)
-    out = {k: np.array(v) for k, v in rec.items() if v}
-    out.update(kind=kind, dt=dt, duration=duration)
+    trace = closed_loop.run(ctrl, plant, scenario, dt, p, duration, hold=_hold)
+    n, reps = plant.robot.n, trace.reports
+    out = {"t": trace.t, "q": trace.q, "dq": trace.dq, "tau": trace.tau, "compute": trace.compute}
+    out.update({key: trace.held[key] for key in ("peak_speed", "peak_q", "trough_q")})
+    out["active"] = np.array([_bits(r.active) for r in reps])
+    out["relaxed"] = np.array([r.relaxed for r in reps])
+    out["iterations"] = np.array([r.iterations for r in reps])
+    out["limited"] = np.array([np.isin(np.arange(n), r.limited) for r in reps])
+    none = np.full(n, np.nan)
+    out["plan_acceleration"] = np.array([none if r.plan_acceleration is None else r.plan_acceleration for r in reps])
+    out["clipped"] = np.array([bool(r.saturated) for r in reps])
+    if kind == "task":
+        out.update(T=trace.T, T_d=trace.T_d)
+    out.update(kind=kind, dt=dt, duration=duration, plan=LAWS[ctrl.law].kind == "constrained")
     return out
 
 
@@ -373,7 +261,7 @@ def _ratio(x: np.ndarray, limit: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(limit), r, np.nan)
 
 
-def ratios(trace: dict, limits: np.ndarray) -> dict[str, np.ndarray]:
+def ratios(trace: dict, limits: PlanLimits) -> dict[str, np.ndarray]:
     """Per control step and joint, each measured quantity over its limit (1 = at the limit).
 
     ``velocity``: the peak speed over the period (physics rate); ``acceleration``: measured, the
@@ -381,7 +269,7 @@ def ratios(trace: dict, limits: np.ndarray) -> dict[str, np.ndarray]:
     ``torque``: the controller's output; ``position``: the excursion beyond the nearer limit
     over the period, in fractions of the range ``q_max − q_min`` (0 = at the limit).
     """
-    q_min, q_max, v_max, a_max, tau_max = (limits[:, c] for c in range(5))
+    q_min, q_max, v_max, a_max, tau_max = (getattr(limits, c) for c in LIMIT_COLUMNS)
     measured_acc = np.diff(trace["dq"], axis=0) / trace["dt"]
     beyond = np.maximum(trace["peak_q"] - q_max, q_min - trace["trough_q"])
     span = q_max - q_min
@@ -400,7 +288,7 @@ def _over(r: np.ndarray, threshold: float) -> np.ndarray:
     return np.any(np.nan_to_num(r, nan=-np.inf) > threshold, axis=1)
 
 
-def exceeded(trace: dict, limits: np.ndarray) -> dict[str, np.ndarray]:
+def exceeded(trace: dict, limits: PlanLimits) -> dict[str, np.ndarray]:
     """Per step and kind: exceeded by more than :data:`VIOLATION_PCT` (torque: clipped by the safety rules)."""
     r = ratios(trace, limits)
     over = 1.0 + VIOLATION_PCT / 100.0
@@ -426,12 +314,12 @@ def _task_errors(trace: dict) -> dict:
     }
 
 
-def metrics(trace: dict, limits: np.ndarray, scenario) -> dict:
+def metrics(trace: dict, limits: PlanLimits, scenario) -> dict:
     """The figures of one run (see the module docstring); JSON values."""
     r = ratios(trace, limits)
     over = exceeded(trace, limits)
-    q_min, q_max, tau_max = limits[:, 0], limits[:, 1], limits[:, 4]
-    reports = bool(np.all(trace["active"] >= 0))
+    q_min, q_max, tau_max = limits.q_min, limits.q_max, limits.tau_max
+    reports = trace["plan"]  # a constrained law: it reports its plan
     beyond = float(np.max(r["beyond_rad"]))
     position = r["position"][np.isfinite(r["position"])]
     out = {
@@ -453,7 +341,7 @@ def metrics(trace: dict, limits: np.ndarray, scenario) -> dict:
         hist = np.bincount(trace["iterations"])
         out.update(
             active_steps=int(np.count_nonzero(active)),
-            active_steps_by_kind={k: int(np.count_nonzero(active & (1 << i))) for i, k in enumerate(KINDS)},
+            active_steps_by_kind={k.name: int(np.count_nonzero(active & k.bit)) for k in LIMIT_KINDS},
             limited_steps=int(np.any(trace["limited"], axis=1).sum()),
             relaxed_steps=int(np.sum(trace["relaxed"])),
             iterations_max=int(trace["iterations"].max()),
@@ -551,7 +439,7 @@ def experiments(
         limits = limits_for(ctx, sname)
         data["scenarios"][sname] = {
             "law": kind,
-            "limits": {c: _vec(limits[:, i]) for i, c in enumerate(("q_min", "q_max", "v_max", "a_max", "tau_max"))},
+            "limits": {c: _vec(getattr(limits, c)) for c in LIMIT_COLUMNS},
             "motion_s": getattr(scenario, "duration", None),
         }
         for pname in plants:
@@ -630,10 +518,10 @@ def figures(traces: dict, out: Path) -> list[Path]:
                 ax["torque"].plot(t, np.nanmax(r["torque"], axis=1), color=color, lw=1, label=cname)
                 if stop:
                     ax["position"].plot(
-                        trace["t"], np.degrees(trace["q"][:, STOP_JOINT] - limits[STOP_JOINT, 1]), color=color
+                        trace["t"], np.degrees(trace["q"][:, STOP_JOINT] - limits.q_max[STOP_JOINT]), color=color
                     )
                 if cname == "constrained":
-                    raster += [np.where(trace["active"] & (1 << i), 1, 0) for i in range(len(KINDS))]
+                    raster += [np.where(trace["active"] & k.bit, 1, 0) for k in LIMIT_KINDS]
                 else:
                     over = exceeded(trace, limits)
                     raster += [np.where(over[k], 2, 0) for k in KINDS]

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from mpci_codegen.sim import closed_loop
 from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant
 from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
@@ -40,7 +41,7 @@ from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config
 from mpci_codegen.control.constrained import BETA
 from mpci_codegen.errors import InputError
-from mpci_codegen.limits import plan_limits
+from mpci_codegen.limits import PlanLimits, plan_limits
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 
@@ -166,7 +167,7 @@ def scenarios() -> dict:
     }
 
 
-def _limits(ref: Reference, scenario: str = "fast J") -> np.ndarray:
+def _limits(ref: Reference, scenario: str = "fast J") -> PlanLimits:
     """The limits of a scenario: URDF positions and torques, ``v_max`` 1.0 rad/s, ``a_max`` 8 rad/s².
 
     From the configuration's ``[limits]`` (:func:`~mpci_codegen.limits.plan_limits`); for the
@@ -174,39 +175,31 @@ def _limits(ref: Reference, scenario: str = "fast J") -> np.ndarray:
     """
     lim = plan_limits(ref.cfg.replace(v_max=1.0, a_max=8.0), ref.robot)
     if scenario == "joint stop":
-        lim[STOP_JOINT, 1] = scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN
+        lim = lim.replace(joint=STOP_JOINT, q_max=scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN)
     return lim
 
 
 def run(ctrl: ConstrainedMPCI, plant: Plant, scenario, duration: float) -> dict:
-    """One closed loop: the controller on the plant along the scenario; the figures of the study."""
-    dt, p = ctrl.dt, ctrl.ref.p
-    steps = int(round(duration / dt))
-    plant.reset(scenario.start)
-    ctrl.reset()
-    dq_max, tau_over, limited_steps, relaxed, beyond = 0.0, 0.0, 0, 0, 0.0
-    q_min, q_max = ctrl.limits[:, 0], ctrl.limits[:, 1]
-    for k in range(steps):
-        t = k * dt
-        q, dq = plant.measure()
-        tau = ctrl.step(q, dq, scenario.at(t), scenario.preview(t, dt, p))
-        limited_steps += bool(ctrl.plan.limited.any())
-        relaxed += ctrl.plan.relaxed
-        tau_over = max(tau_over, float(np.max(np.abs(tau) / ctrl.limits[:, 4])))
-        plant.apply(tau, dt)
-        q_now, dq_now = plant.state()
-        dq_max = max(dq_max, float(np.abs(dq_now).max()))
-        beyond = max(beyond, float(np.max(np.maximum(q_now - q_max, q_min - q_now))))
-    q, _ = plant.state()
-    error = np.degrees(q - np.clip(scenario.at(duration), q_min, q_max))  # against the reachable target
+    """One closed loop (:func:`mpci_codegen.sim.closed_loop.run`): the controller on the plant along the scenario.
+
+    The figures of the study: the final error against the reachable target [deg], the largest
+    excursion beyond a position limit [deg] and speed [rad/s] at the control steps, the steps
+    with a limited or relaxed plan, the largest ``|τ|/τ_max``, the final ``|κz|``.
+    """
+    lim = PlanLimits.from_array(ctrl.limits)
+    trace = closed_loop.run(ctrl, plant, scenario, ctrl.dt, ctrl.ref.p, duration)
+    q_after, dq_after = trace.q[1:], trace.dq[1:]
+    beyond = float(np.max(np.maximum(q_after - lim.q_max, lim.q_min - q_after)))
+    error = np.degrees(trace.q[-1] - np.clip(scenario.at(duration), lim.q_min, lim.q_max))  # the reachable target
+    dq_max = float(np.abs(dq_after).max())
     return {
         "final_error_deg": float(np.abs(error).max()),
         "position_beyond_limit_deg": float(np.degrees(max(beyond, 0.0))),
         "max_velocity": dq_max,
-        "velocity_overshoot_pct": 100.0 * (dq_max / float(ctrl.limits[:, 2].max()) - 1.0),
-        "limited_steps": limited_steps,
-        "relaxed_steps": relaxed,
-        "max_torque_ratio": tau_over,
+        "velocity_overshoot_pct": 100.0 * (dq_max / float(lim.v_max.max()) - 1.0),
+        "limited_steps": sum(bool(r.limited) for r in trace.reports),
+        "relaxed_steps": sum(r.relaxed for r in trace.reports),
+        "max_torque_ratio": float(np.max(np.abs(trace.tau) / lim.tau_max)),
         "final_abs_kappa_z": float(np.abs(ctrl.cref.kappa * ctrl.z).max()),
     }
 

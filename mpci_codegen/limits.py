@@ -13,13 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConfigError, InputError
-from .laws import LIMIT_COLUMNS
+from .limit_kinds import COLUMNS as LIMIT_COLUMNS
 
 __all__ = [
     "Safety",
     "safety_for",
     "safety_metadata",
     "safety_from_metadata",
+    "PlanLimits",
     "plan_limits",
     "check_limits",
     "POSE_TOLERANCE",
@@ -150,8 +151,86 @@ def safety_from_metadata(data: dict, precision: str = "double") -> Safety:
     )
 
 
-def plan_limits(cfg, robot) -> np.ndarray:
-    """The ``n × 5`` limits of the constrained plan: columns ``q_min, q_max, v_max, a_max, τ_max``.
+@dataclass(frozen=True, eq=False)
+class PlanLimits:
+    """The limits of a constrained plan, one value per joint for each column of :data:`LIMIT_COLUMNS`.
+
+    Attributes:
+        q_min, q_max: position limits [rad or m] (``-inf``, ``inf``: none).
+        v_max: speed limits [rad/s], > 0 (``inf``: none).
+        a_max: acceleration limits [rad/s²], > 0 (``inf``: none).
+        tau_max: torque limits [N·m], > 0 (``inf``: none).
+
+    Validated when built (:class:`~mpci_codegen.errors.InputError` naming the joint and the
+    column); it becomes the ``n × 5`` array of the C API only at its boundary (:meth:`as_array`).
+    """
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    v_max: np.ndarray
+    a_max: np.ndarray
+    tau_max: np.ndarray
+
+    def __post_init__(self) -> None:
+        cols = [np.array(getattr(self, c), dtype=float).reshape(-1) for c in LIMIT_COLUMNS]
+        n = cols[0].size
+        if any(c.size != n for c in cols):
+            sizes = ", ".join(f"{name} {c.size}" for name, c in zip(LIMIT_COLUMNS, cols, strict=True))
+            raise InputError(f"PlanLimits: every column needs one value per joint, got {sizes}")
+        _check(np.column_stack(cols))
+        for name, value in zip(LIMIT_COLUMNS, cols, strict=True):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def n(self) -> int:
+        """The number of joints."""
+        return self.q_min.size
+
+    @classmethod
+    def of(cls, limits, n: int | None = None) -> PlanLimits:
+        """``limits`` as :class:`PlanLimits`: itself, or an ``n × 5`` array (columns :data:`LIMIT_COLUMNS`).
+
+        Raises:
+            InputError: wrong shape, NaN, ``q_min > q_max``, ``±inf`` on the wrong side, or a
+                ``v_max``, ``a_max`` or ``tau_max`` that is not > 0.
+
+        """
+        if isinstance(limits, PlanLimits):
+            if n is not None and limits.n != n:
+                raise InputError(f"limits are for {limits.n} joints, the law has {n}")
+            return limits
+        arr = np.asarray(limits, dtype=float)
+        k = len(LIMIT_COLUMNS)
+        if arr.ndim != 2 or arr.shape[1] != k or (n is not None and arr.shape[0] != n):
+            rows = "n" if n is None else str(n)
+            raise InputError(
+                f"limits must have shape ({rows}, {k}) (columns {', '.join(LIMIT_COLUMNS)}), got {arr.shape}"
+            )
+        return cls(*(arr[:, i] for i in range(k)))
+
+    def as_array(self) -> np.ndarray:
+        """The ``n × 5`` array of the C API, columns :data:`LIMIT_COLUMNS` (a new, writable array)."""
+        return np.column_stack([getattr(self, c) for c in LIMIT_COLUMNS])
+
+    def replace(self, joint: int | None = None, **columns) -> PlanLimits:
+        """A copy with some columns changed: whole columns (arrays or one number), or one ``joint``'s values."""
+        unknown = set(columns) - set(LIMIT_COLUMNS)
+        if unknown:
+            raise InputError(
+                f"PlanLimits has no column {sorted(unknown)[0]!r}: the columns are {', '.join(LIMIT_COLUMNS)}"
+            )
+        new = {c: np.array(getattr(self, c), dtype=float) for c in LIMIT_COLUMNS}
+        for c, value in columns.items():
+            if joint is None:
+                new[c] = np.broadcast_to(np.asarray(value, dtype=float), (self.n,)).copy()
+            else:
+                new[c][joint] = float(value)
+        return PlanLimits(**new)
+
+
+def plan_limits(cfg, robot) -> PlanLimits:
+    """The :class:`PlanLimits` of a configuration for its robot.
 
     Positions and torques are those of :func:`safety_for` (``[safety] joint_limits`` and
     ``torque_limit``); speeds and accelerations those of ``[limits]``; ``inf`` for none.
@@ -164,37 +243,37 @@ def plan_limits(cfg, robot) -> np.ndarray:
     safety = safety_for(cfg, robot)
     v_max = _per_joint("limits.v_max", cfg.v_max, robot, robot.velocity_limit, "velocity", "a number, a list")
     a_max = _per_joint("limits.a_max", cfg.a_max, robot, None, "acceleration", "a number, a list")
-    return np.column_stack([safety.q_min, safety.q_max, v_max, a_max, safety.tau_max])
+    return PlanLimits(safety.q_min, safety.q_max, v_max, a_max, safety.tau_max)
 
 
 def check_limits(limits, n: int) -> np.ndarray:
-    """``limits`` as an ``n × 5`` float array (columns :data:`LIMIT_COLUMNS`), validated.
+    """``limits`` (:class:`PlanLimits` or an ``n × 5`` array) as the validated ``n × 5`` float array.
 
     Raises:
-        InputError: wrong shape, NaN, ``q_min > q_max``, or a ``v_max``, ``a_max`` or
-            ``tau_max`` that is not > 0 (``inf`` means no limit).
+        InputError: as :meth:`PlanLimits.of`.
 
     """
-    arr = np.asarray(limits, dtype=float)
-    if arr.shape != (n, 5):
-        raise InputError(f"limits must have shape ({n}, 5) (columns {', '.join(LIMIT_COLUMNS)}), got {arr.shape}")
+    return PlanLimits.of(limits, n).as_array()
+
+
+def _check(arr: np.ndarray) -> None:
+    """Refuse NaN, ``q_min > q_max``, an infinity on the wrong side, a speed, acceleration or torque not > 0."""
+    column = {c: i for i, c in enumerate(LIMIT_COLUMNS)}
     if np.isnan(arr).any():
         j, c = np.argwhere(np.isnan(arr))[0]
         raise InputError(f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is NaN: give a number, or inf for no limit")
-    for c, wrong, none in ((0, np.inf, "-inf"), (1, -np.inf, "inf")):
-        bad = np.flatnonzero(arr[:, c] == wrong)
+    for name, wrong, none in (("q_min", np.inf, "-inf"), ("q_max", -np.inf, "inf")):
+        bad = np.flatnonzero(arr[:, column[name]] == wrong)
         if bad.size:
-            j = int(bad[0])
-            raise InputError(f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is {wrong:g}: use {none} for no limit")
-    bad = np.flatnonzero(arr[:, 0] > arr[:, 1])
+            raise InputError(f"limits: {name} of joint {int(bad[0]) + 1} is {wrong:g}: use {none} for no limit")
+    lo, hi = arr[:, column["q_min"]], arr[:, column["q_max"]]
+    bad = np.flatnonzero(lo > hi)
     if bad.size:
         j = int(bad[0])
-        raise InputError(f"limits: joint {j + 1} has q_min {arr[j, 0]:g} > q_max {arr[j, 1]:g} [rad]")
-    for c in (2, 3, 4):
-        bad = np.flatnonzero(~(arr[:, c] > 0))
+        raise InputError(f"limits: joint {j + 1} has q_min {lo[j]:g} > q_max {hi[j]:g} [rad]")
+    for name in ("v_max", "a_max", "tau_max"):
+        col = arr[:, column[name]]
+        bad = np.flatnonzero(~(col > 0))
         if bad.size:
             j = int(bad[0])
-            raise InputError(
-                f"limits: {LIMIT_COLUMNS[c]} of joint {j + 1} is {arr[j, c]:g}: it must be > 0 (inf for none)"
-            )
-    return arr
+            raise InputError(f"limits: {name} of joint {j + 1} is {col[j]:g}: it must be > 0 (inf for none)")

@@ -1,9 +1,10 @@
 """The closed loop: any controller on a plant, sampled at the control period.
 
-At every control step ``k`` (time ``t = kΔt``) the loop measures the plant, builds the
-controller's inputs from the scenario (joint or pose preview), calls ``step``, times the
-call, and holds the torque for ``Δt``. The controllers are those of
-:mod:`mpci_codegen.runtime.controllers` over either backend (generated C or NumPy reference).
+At every control step ``k`` (time ``t = kΔt``) the loop measures the plant, gives the
+controller the inputs it names from the measurement and the scenario (joint or pose preview),
+calls ``step``, times the call, keeps its report, and holds the torque for ``Δt``. Any
+:class:`~mpci_codegen.runtime.protocol.Controller` runs in it: the controllers over the
+generated C or the NumPy reference, the stateful C structs, the constrained laws.
 
 Units: s, rad, N·m, m.
 """
@@ -15,7 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
+from mpci_codegen.errors import InputError
+from mpci_codegen.runtime.protocol import Controller, StepReport
 
 __all__ = ["Trace", "run"]
 
@@ -35,7 +37,10 @@ class Trace:
         z: integral state after each step [rad·s].
         T, T_d: actual and desired end-effector poses (4×4) at ``t`` (N+1 rows).
         compute: wall time of each ``step`` call [s].
-        saturated: control periods with a clipped torque; ``unreachable``: IK misses.
+        saturated: control periods in which the plant clipped a torque at its effort limits;
+            ``unreachable``: IK misses.
+        reports: the controller's :class:`~mpci_codegen.runtime.protocol.StepReport` of each step.
+        held: what the ``hold`` hook returned, stacked by key; ``records``: the ``record`` hook's values.
     """
 
     law: str
@@ -54,31 +59,76 @@ class Trace:
     previews: np.ndarray | None = field(default=None, repr=False)
     saturated: int = 0
     unreachable: int = 0
+    reports: list[StepReport] = field(default_factory=list, repr=False)
+    held: dict = field(default_factory=dict, repr=False)
+    records: list = field(default_factory=list, repr=False)
+
+    @property
+    def clamped(self) -> int:
+        """Control periods in which the controller clamped a torque (its own ``tau_max``)."""
+        return sum(bool(r.saturated) for r in self.reports)
 
 
-def _law(controller) -> str:
-    for cls, name in ((JointMPCI, "joint_mpci"), (JointMPC, "joint_mpc"), (TaskNIK, "task_nik"), (TaskIK, "task_ik")):
-        if isinstance(controller, cls):
-            return name
-    raise TypeError(f"unknown controller {type(controller).__name__}")
+def _inputs(scenario, t: float, dt: float, p: int, q, dq) -> dict:
+    """What the loop can give a controller at time ``t``, by input name: each a function, built when asked."""
+    return {
+        "q": lambda: q,
+        "dq": lambda: dq,
+        "qd_now": lambda: scenario.at(t),
+        "qd_preview": lambda: scenario.preview(t, dt, p),
+        "T_now": lambda: scenario.at(t),
+        "T_preview": lambda: scenario.preview(t, dt, p),
+    }
 
 
-def run(controller, plant, scenario, dt: float, p: int, duration: float | None = None, events=None) -> Trace:
+def _step(controller, available: dict) -> tuple[np.ndarray, dict, float]:
+    """One ``step`` on the inputs the controller names: ``(tau, those inputs by name, compute time [s])``."""
+    try:
+        args = {name: available[name]() for name in controller.inputs}
+    except KeyError as exc:
+        raise InputError(
+            f"the closed loop has no input {exc.args[0]!r} for {controller.law}: it gives {', '.join(available)}"
+        ) from None
+    t0 = time.perf_counter()
+    tau = controller.step(*args.values())
+    return np.asarray(tau, dtype=float), args, time.perf_counter() - t0
+
+
+def run(
+    controller: Controller,
+    plant,
+    scenario,
+    dt: float,
+    p: int,
+    duration: float | None = None,
+    events=None,
+    hold=None,
+    record=None,
+) -> Trace:
     """Run ``controller`` on ``plant`` along ``scenario`` for ``duration`` [s] (default its horizon).
 
     The plant starts at rest at ``scenario.start``; the controller is reset (integral zero,
-    task laws' θd starting at the first measured ``q``). ``events(t, plant)``, if given, is
-    called at every control step before the measurement (to hold or release a joint, say).
+    task laws' θd starting at the first measured ``q``). At every step the controller gets the
+    inputs it names (:class:`~mpci_codegen.runtime.protocol.Controller`) from the measurement
+    and the scenario, and its report is kept (``Trace.reports``). Hooks, each optional:
+
+    * ``events(t, plant)``: called at every control step before the measurement (to hold or
+      release a joint, say);
+    * ``hold(plant, tau, dt)``: applies the torque for the period and returns what it saw
+      (a dict of arrays, kept in ``Trace.held``); default ``plant.apply``;
+    * ``record(k, t, plant, inputs, report)``: called after every step with the inputs the
+      controller was given (by name) and its report, its return value kept in
+      ``Trace.records`` (``None`` is kept too).
     """
-    law = _law(controller)
+    law = controller.law
     duration = scenario.horizon if duration is None else duration
     steps = int(round(duration / dt))
     n = plant.robot.n
     plant.reset(scenario.start)
     controller.reset()
     rec = {k: [] for k in ("t", "q", "dq", "tau", "tau_applied", "qd", "z", "T", "T_d", "compute", "qd_next", "prev")}
-    joint = law.startswith("joint")
-    unreachable = 0
+    reports, held, records = [], [], []
+    joint = "T_preview" not in controller.inputs
     for k in range(steps + 1):
         t = k * dt
         q_true, dq_true = plant.state()
@@ -92,28 +142,23 @@ def run(controller, plant, scenario, dt: float, p: int, duration: float | None =
         if events is not None:
             events(t, plant)
         q, dq = plant.measure()
-        preview = scenario.preview(t, dt, p)
-        # θd(k): the scenario's for the joint laws, the θd the task laws carry for their integral
-        qd_now = scenario.at(t) if joint else (q if controller.qd_prev is None else controller.qd_prev)
-        t0 = time.perf_counter()
-        if law == "joint_mpc":
-            tau = controller.step(q, dq, preview)
-        elif law == "joint_mpci":
-            tau = controller.step(q, dq, qd_now, preview)
-        elif law == "task_nik":
-            tau = controller.step(q, dq, preview)
+        available = _inputs(scenario, t, dt, p, q, dq)
+        tau, given, compute = _step(controller, available)
+        report = controller.report
+        rec["compute"].append(compute)
+        rec["tau"].append(tau)
+        rec["qd"].append(np.zeros(n) if report.qd is None else report.qd)
+        rec["z"].append(np.zeros(n) if report.z is None else report.z)
+        rec["qd_next"].append(np.zeros(n) if report.qd_next is None else report.qd_next)
+        rec["prev"].append(available["qd_preview"]())
+        reports.append(report)
+        if record is not None:
+            records.append(record(k, t, plant, given, report))
+        if hold is None:
+            rec["tau_applied"].append(plant.apply(tau, dt))
         else:
-            tau = controller.step(q, dq, scenario.at(t), preview)
-        rec["compute"].append(time.perf_counter() - t0)
-        if law == "task_ik":
-            unreachable += controller.unreachable
-            qd_now = controller.qd_prev  # θd(k) of eq (65), this step's
-        rec["tau"].append(np.asarray(tau, dtype=float))
-        rec["qd"].append(np.asarray(qd_now, dtype=float))
-        rec["z"].append(np.asarray(getattr(controller, "z", np.zeros(n)), dtype=float).copy())
-        rec["qd_next"].append(np.asarray(getattr(controller, "qd_prev", None) if not joint else np.zeros(n)))
-        rec["prev"].append(preview)
-        rec["tau_applied"].append(plant.apply(tau, dt))
+            held.append(hold(plant, tau, dt))
+            rec["tau_applied"].append(tau)
     arr = {k: np.array(v) for k, v in rec.items()}
     return Trace(
         law=law,
@@ -131,5 +176,8 @@ def run(controller, plant, scenario, dt: float, p: int, duration: float | None =
         qd_next=None if joint else arr["qd_next"],
         previews=arr["prev"],
         saturated=plant.saturated,
-        unreachable=unreachable,
+        unreachable=sum(r.unreachable for r in reports),
+        reports=reports,
+        held={key: np.array([h[key] for h in held]) for key in (held[0] if held else {})},
+        records=records,
     )

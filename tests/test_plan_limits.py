@@ -4,24 +4,66 @@ import numpy as np
 import pytest
 
 from mpci_codegen.config import ControllerConfig, default_config
-from mpci_codegen.errors import ConfigError
-from mpci_codegen.limits import plan_limits
+from mpci_codegen.errors import ConfigError, InputError
+from mpci_codegen.limit_kinds import COLUMNS, LIMIT_KINDS, active_names, c_defines, column
+from mpci_codegen.limits import PlanLimits, plan_limits
 
 
 def test_defaults_come_from_the_urdf(ur5):
     lim = plan_limits(default_config(), ur5)
-    assert lim.shape == (6, 5)
-    assert np.array_equal(lim[:, 0], ur5.lower) and np.array_equal(lim[:, 1], ur5.upper)
-    assert np.array_equal(lim[:, 2], ur5.velocity_limit) and np.all(np.isinf(lim[:, 3]))
-    assert np.array_equal(lim[:, 4], ur5.effort_limit)
+    assert lim.n == 6 and lim.as_array().shape == (6, 5)
+    assert np.array_equal(lim.q_min, ur5.lower) and np.array_equal(lim.q_max, ur5.upper)
+    assert np.array_equal(lim.v_max, ur5.velocity_limit) and np.all(np.isinf(lim.a_max))
+    assert np.array_equal(lim.tau_max, ur5.effort_limit)
     assert np.all(ur5.velocity_limit > 3.0)  # the UR5's URDF gives 3.15 and 3.2 rad/s
 
 
 def test_numbers_lists_and_none(ur5):
     cfg = default_config().replace(v_max=1.0, a_max=[8.0, 8.0, 8.0, 4.0, 4.0, 4.0], joint_limits="none")
     lim = plan_limits(cfg, ur5)
-    assert np.all(lim[:, 2] == 1.0) and list(lim[:, 3]) == [8.0, 8.0, 8.0, 4.0, 4.0, 4.0]
-    assert np.all(np.isinf(lim[:, :2])) and np.all(np.isinf(plan_limits(cfg.replace(v_max="none"), ur5)[:, 2]))
+    assert np.all(lim.v_max == 1.0) and list(lim.a_max) == [8.0, 8.0, 8.0, 4.0, 4.0, 4.0]
+    assert np.all(np.isinf(lim.q_min)) and np.all(np.isinf(lim.q_max))
+    assert np.all(np.isinf(plan_limits(cfg.replace(v_max="none"), ur5).v_max))
+
+
+def test_the_limit_kinds_are_one_table():
+    assert COLUMNS == ("q_min", "q_max", "v_max", "a_max", "tau_max")
+    assert [k.bit for k in LIMIT_KINDS] == [1, 2, 4, 8] and column("v_max") == 2
+    assert active_names(1 | 8) == ("position", "torque")
+    defines = c_defines("mpci_ur5")
+    assert "#define MPCI_UR5_ACTIVE_ACCELERATION 4\n" in defines and defines.count("#define") == len(LIMIT_KINDS)
+    with pytest.raises(KeyError, match="no limit column 'j_max': the columns are q_min, q_max"):
+        column("j_max")
+
+
+def test_plan_limits_round_trip_and_replace(ur5):
+    lim = plan_limits(default_config().replace(v_max=1.0), ur5)
+    assert np.array_equal(PlanLimits.of(lim.as_array()).as_array(), lim.as_array()) and PlanLimits.of(lim) is lim
+    slower = lim.replace(v_max=0.5)
+    assert np.all(slower.v_max == 0.5) and np.all(lim.v_max == 1.0)  # a copy: the original is unchanged
+    one = lim.replace(joint=3, q_max=0.1)
+    assert one.q_max[3] == 0.1 and np.array_equal(np.delete(one.q_max, 3), np.delete(lim.q_max, 3))
+    with pytest.raises(ValueError):
+        lim.q_max[0] = 1.0  # read-only: the limits change only through a new PlanLimits
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"v_max": 0.0}, "limits: v_max of joint 1 is 0: it must be > 0 (inf for none)"),
+        ({"q_min": np.inf}, "limits: q_min of joint 1 is inf: use -inf for no limit"),
+        ({"a_max": np.nan}, "limits: a_max of joint 1 is NaN: give a number, or inf for no limit"),
+        ({"tau_max": -1.0}, "limits: tau_max of joint 1 is -1: it must be > 0 (inf for none)"),
+        ({"j_max": 1.0}, "PlanLimits has no column 'j_max': the columns are q_min, q_max, v_max, a_max, tau_max"),
+    ],
+)
+def test_bad_plan_limits_name_the_joint_and_column(ur5, change, message):
+    lim = plan_limits(default_config(), ur5)
+    with pytest.raises(InputError) as err:
+        lim.replace(**change)
+    assert str(err.value) == message
+    with pytest.raises(InputError, match=r"limits must have shape \(6, 5\)"):
+        PlanLimits.of(np.zeros((6, 4)), 6)
     assert ControllerConfig.from_dict({"limits": {"v_max": 0.5}}).v_max == 0.5
 
 

@@ -42,7 +42,9 @@ import quadprog
 from ..control.constrained import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
 from ..errors import InputError
 from ..laws import LIMIT_COLUMNS
-from ..limits import check_limits
+from ..limits import PlanLimits, check_limits
+from ..runtime.protocol import StepReport, user_inputs
+from ..status import CODES
 from .reference import Reference, stepped_prediction, stepped_velocity
 
 __all__ = [
@@ -202,9 +204,9 @@ class ConstrainedReference:
         MPC-I's rule); the plan; the torque RNEA at the half-step state, clamped to ``τ_max``.
         """
         z_next = np.asarray(z, float) + (np.asarray(qd_now, float) - np.asarray(q, float)) * self.ref.cfg.dt
-        lim = check_limits(limits, self.n)
+        lim = PlanLimits.of(limits, self.n)
         plan = self.plan(q, dq, qd_preview, z_next, lim)
-        tau = np.clip(self.ref.torque(q, dq, plan.w), -lim[:, 4], lim[:, 4])
+        tau = np.clip(self.ref.torque(q, dq, plan.w), -lim.tau_max, lim.tau_max)
         return tau, z_next, plan.W, plan
 
     def task_nik_qp(self, q, dq, T_preview, qd_prev, z, limits):
@@ -216,7 +218,7 @@ class ConstrainedReference:
     def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
         """The QP of one step (see :class:`QP`)."""
         n, p, m = self.n, self.p, self.m
-        lim = check_limits(limits, n)
+        lim = PlanLimits.of(limits, n)
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         theta_d = np.asarray(qd_preview, float)  # n × p
         H = np.kron(np.eye(n), self.H1)
@@ -235,14 +237,15 @@ class ConstrainedReference:
             sel = np.zeros((m, n * m))
             sel[:, j * m : (j + 1) * m] = np.eye(m)
             free = q[j] + self.I_b * dq[j]
-            add(self.A @ sel, lim[j, 0] - free, lim[j, 1] - free, "position", j)
-            add(self.V @ sel, np.full(p, -lim[j, 2] - dq[j]), np.full(p, lim[j, 2] - dq[j]), "velocity", j)
-            add(sel, np.full(m, -lim[j, 3]), np.full(m, lim[j, 3]), "acceleration", j)
+            add(self.A @ sel, lim.q_min[j] - free, lim.q_max[j] - free, "position", j)
+            v_max, a_max = lim.v_max[j], lim.a_max[j]
+            add(self.V @ sel, np.full(p, -v_max - dq[j]), np.full(p, v_max - dq[j]), "velocity", j)
+            add(sel, np.full(m, -a_max), np.full(m, a_max), "acceleration", j)
         mass, bias = self.torque_rows(q, dq, theta_d, z_next)
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
         offset = bias + mass @ (self.kappa * np.asarray(z_next, float))
-        add(mass @ first, -lim[:, 4] - offset, lim[:, 4] - offset, "torque", np.arange(n))
+        add(mass @ first, -lim.tau_max - offset, lim.tau_max - offset, "torque", np.arange(n))
         kinds_, joints_ = np.array(kinds, dtype=str), np.array(joints, dtype=int)
         return QP(H, f, np.vstack(rows), np.concatenate(lower), np.concatenate(upper), kinds_, joints_)
 
@@ -341,7 +344,8 @@ class IntegralRule:
     @staticmethod
     def past(ctrl: ConstrainedMPCI, q, dq) -> np.ndarray:
         """Joints limited at the last step whose measured state is past a speed or position limit."""
-        q_min, q_max, v_max = ctrl.limits[:, 0], ctrl.limits[:, 1], ctrl.limits[:, 2]
+        lim = PlanLimits.of(ctrl.limits)
+        q_min, q_max, v_max = lim.q_min, lim.q_max, lim.v_max
         return ctrl.limited & ((np.abs(dq) > v_max) | (q > q_max) | (q < q_min))
 
     def before_plan(self, ctrl: ConstrainedMPCI, q, dq, z_ref) -> np.ndarray:
@@ -373,19 +377,35 @@ class ConstrainedMPCI:
     torque of joint ``j`` was at its limit and the new value would push further. The torque is
     RNEA at the half-step state of the command ``w_1 + κz⁺``, clamped to ``τ_max``.
 
+    ``task_nik_qp``'s controller takes ``(q, dq, T_preview)``: its preview is the reference's
+    Algorithm 2 chain from the measured pose, and its ``θd(k)`` last step's ``θd(k+1)`` (the
+    first measured ``q``), as :meth:`~mpci_codegen.check.reference.Reference.task_nik`'s.
+    A :class:`~mpci_codegen.runtime.protocol.Controller`: ``law``, ``inputs`` and ``report``.
+
     Args:
         cref: the constrained plan.
         limits: the ``n × 5`` limits (:func:`~mpci_codegen.limits.check_limits`).
         rule: the integral's rule under limits; default the generated C's, :class:`IntegralRule`.
+        law: ``"joint_mpci_qp"`` (default) or ``"task_nik_qp"``.
 
     """
 
-    def __init__(self, cref: ConstrainedReference, limits, rule: IntegralRule | None = None):
+    def __init__(
+        self, cref: ConstrainedReference, limits, rule: IntegralRule | None = None, law: str = "joint_mpci_qp"
+    ):
+        if law not in ("joint_mpci_qp", "task_nik_qp"):
+            raise InputError(f"ConstrainedMPCI runs joint_mpci_qp or task_nik_qp, got {law!r}")
         self.cref, self.limits = cref, check_limits(limits, cref.n)
         self.rule = IntegralRule() if rule is None else rule
         self.ref = cref.ref
         self.dt = self.ref.cfg.dt
+        self.law = law
+        self.inputs = user_inputs(law)
         self.reset()
+
+    def set_limits(self, limits) -> None:
+        """New ``n × 5`` limits, in force from the next step (and across :meth:`reset`)."""
+        self.limits = check_limits(limits, self.cref.n)
 
     def reset(self) -> None:
         """``z = 0``, no previous plan, no disturbance estimate."""
@@ -396,6 +416,8 @@ class ConstrainedMPCI:
         self._side = np.zeros(n)
         self.d_hat = np.zeros(n)  # the acceleration disturbance estimate [rad/s²]
         self.plan = None
+        self.qd_prev = None  # task_nik_qp: last step's θd(k+1) [rad]
+        self.report = StepReport(np.zeros(n), z=self.z.copy())
 
     def _freeze(self, z_next):
         push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
@@ -409,8 +431,45 @@ class ConstrainedMPCI:
         self.d_hat = (1.0 - GAMMA) * self.d_hat + GAMMA * measured
         return self._freeze(self.rule.before_plan(self, q, dq, z_ref))
 
-    def step(self, q, dq, qd_now, preview) -> np.ndarray:
-        """Torque [N·m], clamped to ``τ_max``."""
+    def step(self, *inputs) -> np.ndarray:
+        """Torque [N·m], clamped to ``τ_max``: ``(q, dq, qd_now, qd_preview)``; the task law ``(q, dq, T_preview)``."""
+        if len(inputs) != len(self.inputs):
+            raise TypeError(f"{self.law} takes {len(self.inputs)} inputs ({', '.join(self.inputs)}), got {len(inputs)}")
+        q, dq = np.asarray(inputs[0], float), np.asarray(inputs[1], float)
+        if self.law == "joint_mpci_qp":
+            qd_now, preview = np.asarray(inputs[2], float), np.asarray(inputs[3], float)
+        else:
+            preview = self.ref.nik_preview(q, inputs[2])
+            qd_now = q if self.qd_prev is None else self.qd_prev
+        tau_raw, tau = self._plan_step(q, dq, qd_now, preview)
+        if self.law == "task_nik_qp":
+            self.qd_prev = preview[:, 0].copy()
+        self._record(q, qd_now, tau_raw, tau)
+        return tau
+
+    def _record(self, q, qd_now, tau_raw, tau) -> None:
+        plan, lim = self.plan, PlanLimits.of(self.limits)
+        clamped = tuple(int(j) for j in np.flatnonzero(np.abs(tau_raw) > lim.tau_max))
+        outside = tuple(int(j) for j in np.flatnonzero((q < lim.q_min) | (q > lim.q_max)))
+        status = (CODES["WARN_SATURATED"] if clamped else 0) | (CODES["WARN_JOINT_LIMIT"] if outside else 0)
+        status |= CODES["WARN_RELAXED"] if plan.relaxed else 0
+        self.report = StepReport(
+            tau.copy(),
+            status,
+            clamped,
+            outside,
+            frozenset(plan.active),
+            tuple(int(j) for j in np.flatnonzero(plan.limited)),
+            bool(plan.relaxed),
+            int(plan.iterations),
+            z=self.z.copy(),
+            qd=np.array(qd_now, dtype=float),
+            qd_next=None if self.qd_prev is None else self.qd_prev.copy(),
+            plan_acceleration=plan.W[:, 0].copy(),
+        )
+
+    def _plan_step(self, q, dq, qd_now, preview) -> tuple[np.ndarray, np.ndarray]:
+        """The step of the joint law: ``(τ before its clamp, τ)`` [N·m]; the state advanced."""
         z_next = self._z_next(q, dq, qd_now)
         plan = self.cref.plan(q, dq, preview, z_next, self.limits)
         onset = plan.limited & ~self.limited
@@ -420,10 +479,10 @@ class ConstrainedMPCI:
                 z_next = self._freeze(again)
                 plan = self.cref.plan(q, dq, preview, z_next, self.limits)
         tau = self.ref.torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
-        tau_max = self.limits[:, 4]
+        tau_max = PlanLimits.of(self.limits).tau_max
         self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
-        tau = np.clip(tau, -tau_max, tau_max)
+        clipped = np.clip(tau, -tau_max, tau_max)
         self.predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
         self.limited = plan.limited
         self.z, self.plan = z_next, plan
-        return tau
+        return tau, clipped

@@ -43,7 +43,10 @@ from functools import partial
 
 import numpy as np
 
+from .. import limit_kinds
 from ..laws import LAWS, resolve
+from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
+from ..limits import PlanLimits
 
 __all__ = [
     "RELAXED_TOLERANCE",
@@ -209,21 +212,27 @@ def _limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
     if kind in (FEASIBLE, FEASIBLE_PAST):
         return _feasible_limits(ref, pool, probe, rng, inside=kind == FEASIBLE)
     n = ref.n
-    lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
+    lim = _none(n)
     q = pool["q"]
     if kind in ("position", "all"):
-        lim[:, 0], lim[:, 1] = q - rng.uniform(0.02, 0.2, n), q + rng.uniform(0.01, 0.1, n)
+        lim["q_min"], lim["q_max"] = q - rng.uniform(0.02, 0.2, n), q + rng.uniform(0.01, 0.1, n)
     if kind in ("velocity", "all"):
-        lim[:, 2] = rng.uniform(0.5, 2.5, n)
+        lim["v_max"] = rng.uniform(0.5, 2.5, n)
     if kind in ("acceleration", "all"):
-        lim[:, 3] = rng.uniform(2.0, 10.0, n)
+        lim["a_max"] = rng.uniform(2.0, 10.0, n)
     if kind in ("torque", "all"):
-        lim[:, 4] = ref.robot.effort_limit * rng.uniform(0.2, 0.8, n)
-    return lim
+        lim["tau_max"] = ref.robot.effort_limit * rng.uniform(0.2, 0.8, n)
+    return PlanLimits(**lim).as_array()
 
 
-#: The column of ``limits`` that bounds each kind of row from above.
-_UPPER = {"position": 1, "velocity": 2, "acceleration": 3, "torque": 4}
+def _none(n: int) -> dict[str, np.ndarray]:
+    """No limit of any kind, by column of ``limits``."""
+    inf = np.full(n, np.inf)
+    return {c: -inf if c == "q_min" else inf.copy() for c in LIMIT_COLUMNS}
+
+
+#: The column of ``limits`` that bounds each kind of row from above (the last of its columns).
+_UPPER = {k.name: k.columns[-1] for k in limit_kinds.LIMIT_KINDS}
 
 
 def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.ndarray:
@@ -241,23 +250,23 @@ def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.nda
     if probe is None:
         raise ValueError("the feasible kinds of limit need probe, the reference law at this state")
     n, q, dq = ref.n, np.asarray(pool["q"], float), np.asarray(pool["dq"], float)
-    wide = np.column_stack([q - 100.0, q + 100.0, np.full(n, 1e3), np.full(n, 1e4), np.full(n, 1e6)])
-    plan = probe(wide)[-1]
+    wide = PlanLimits(q - 100.0, q + 100.0, np.full(n, 1e3), np.full(n, 1e4), np.full(n, 1e6))
+    plan = probe(wide.as_array())[-1]
     qp = plan.qp
     x0 = rng.uniform(0.3, 0.8) * plan.W.reshape(-1)
-    columns = np.array([_UPPER[k] for k in qp.kinds])
-    value = qp.C @ x0 + wide[qp.joints, columns] - qp.upper  # each row's position, speed, acceleration or torque
-    lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
+    upper = np.array([getattr(wide, _UPPER[k])[j] for k, j in zip(qp.kinds, qp.joints, strict=True)])
+    value = qp.C @ x0 + upper - qp.upper  # each row's position, speed, acceleration or torque
+    lim = _none(n)
     for j in range(n):
         for kind, col in _UPPER.items():
             v = value[(qp.joints == j) & (qp.kinds == kind)]
             if kind == "position":
                 v = np.append(v, q[j]) if inside else v
-                lim[j, 0], lim[j, 1] = v.min() - rng.uniform(1e-5, 1e-3), v.max() + rng.uniform(1e-5, 1e-3)
+                lim["q_min"][j], lim["q_max"][j] = v.min() - rng.uniform(1e-5, 1e-3), v.max() + rng.uniform(1e-5, 1e-3)
             else:
                 v = np.append(v, dq[j]) if kind == "velocity" and inside else v
-                lim[j, col] = np.abs(v).max() * (1.0 + rng.uniform(0.01, 0.1)) + 1e-3
-    return lim
+                lim[col][j] = np.abs(v).max() * (1.0 + rng.uniform(0.01, 0.1)) + 1e-3
+    return PlanLimits(**lim).as_array()
 
 
 def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tuple[dict, dict]:

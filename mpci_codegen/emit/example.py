@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..laws import LAWS, Law
+from ..limits import PlanLimits
 from ..model.robot import RobotModel
 from .c_text import literal
 
@@ -65,8 +66,9 @@ def example_limits(robot: RobotModel, dt: float, p: int, q: list, dq: list) -> n
     """
     n = robot.n
     q, dq = np.array(q), np.array(dq)
-    lim = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (n, 1))
-    lim[:, 4] = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
+    inf = np.full(n, np.inf)
+    lim = {"q_min": -inf, "q_max": inf.copy(), "v_max": inf.copy(), "a_max": inf.copy()}
+    lim["tau_max"] = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
     data = robot.model.createData()
     gravity = np.abs([pin.computeGeneralizedGravity(robot.model, data, qk) for qk in q])
     speed = np.abs(dq).max(axis=0)
@@ -74,20 +76,20 @@ def example_limits(robot: RobotModel, dt: float, p: int, q: list, dq: list) -> n
     for j in range(n):
         kind = j % 6
         if kind == 0:
-            lim[j, 2] = 1.005 * speed[j]
+            lim["v_max"][j] = 1.005 * speed[j]
         elif kind == 1:
-            lim[j, 4] = max(float(np.median(gravity[:, j])), 1e-3)
+            lim["tau_max"][j] = max(float(np.median(gravity[:, j])), 1e-3)
         elif kind == 2:
-            lim[j, 3] = 0.05
+            lim["a_max"][j] = 0.05
         elif kind == 3:
-            lim[j, 2:4] = 0.92 * speed[j], 0.1
+            lim["v_max"][j], lim["a_max"][j] = 0.92 * speed[j], 0.1
         elif kind == 4:
-            lim[j, 2] = 0.95 * speed[j]
+            lim["v_max"][j] = 0.95 * speed[j]
         elif dq[:, j].mean() >= 0:
-            lim[j, 1] = max(float(np.median(reach[:, j])), q[:, j].max())
+            lim["q_max"][j] = max(float(np.median(reach[:, j])), q[:, j].max())
         else:
-            lim[j, 0] = min(float(np.median(reach[:, j])), q[:, j].min())
-    return lim
+            lim["q_min"][j] = min(float(np.median(reach[:, j])), q[:, j].min())
+    return PlanLimits(**lim).as_array()  # the example's C array
 
 
 def _c_array(name: str, seq: list[np.ndarray], real: str) -> str:

@@ -29,6 +29,7 @@ from ..limits import check_limits
 from ..status import CODES, meaning
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
+from .protocol import StepReport
 from .safety import check_poses, warn_outside
 from .stateful import ctypes_fields
 
@@ -185,7 +186,7 @@ class ConstrainedController(_Base):
         self.reset()
 
     def reset(self, qd0=None) -> None:
-        """``_init``: ``z = 0``, the configuration's limits (or those given to the constructor)."""
+        """``_init``: ``z = 0``; the limits last set (or given to the constructor), else the configuration's."""
         args = [ctypes.byref(self.struct)]
         if self.meta["init_args"]:
             arr = None if qd0 is None else to_c(as_input("qd0", qd0, (self.n,)), self.dtype)
@@ -199,8 +200,14 @@ class ConstrainedController(_Base):
         self._record()
 
     def set_limits(self, limits) -> None:
-        """``_set_limits``: an ``n × 5`` array (columns q_min, q_max, v_max, a_max, tau_max; ``inf``: none)."""
-        arr = to_c(np.asfortranarray(self._limits(limits)), self.dtype)
+        """``_set_limits``: an ``n × 5`` array (columns q_min, q_max, v_max, a_max, tau_max; ``inf``: none).
+
+        The limits stay in force across :meth:`reset` (the C's ``_init`` restores the
+        configuration's, so ``reset`` sets them again).
+        """
+        checked = self._limits(limits)
+        self._initial_limits = checked
+        arr = to_c(np.asfortranarray(checked), self.dtype)
         status = getattr(self.lib._lib, f"{self.symbol}_set_limits")(
             ctypes.byref(self.struct), arr.ctypes.data_as(self.ptr)
         )
@@ -221,23 +228,58 @@ class ConstrainedController(_Base):
         mask = int(getattr(self.struct, name))
         return [j for j in range(self.n) if mask >> j & 1]
 
-    def _record(self) -> None:
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The names of :meth:`step`'s inputs, in order."""
+        return tuple(a.name for a in self.user_inputs)
+
+    def _record(self, tau=None, qd=None) -> None:
         self.active = kinds(int(self.struct.active))
         self.limited = self._bits("limited")
         self.relaxed = self._bits("relaxed")
         self.saturated = self._bits("saturated")
         self.iterations = int(self.struct.iterations)
+        self.report = StepReport(
+            np.zeros(self.n) if tau is None else np.asarray(tau, dtype=float).copy(),
+            int(self.status),
+            tuple(self.saturated),
+            tuple(self._bits("outside")),
+            self.active,
+            tuple(self.limited),
+            bool(self.relaxed),
+            self.iterations,
+            z=self.z,
+            qd=None if qd is None else np.array(qd, dtype=float),
+            qd_next=self._held() if tau is not None else None,
+        )
+
+    def _held(self) -> np.ndarray | None:
+        """The θd the struct carries to the next step (a task law after its first step), else ``None``."""
+        if self.meta["init_args"] and self.struct.has_qd_prev:
+            return np.array(self.struct.qd_prev[:], dtype=float)
+        return None
 
     def step_raw(self, *arrays) -> tuple[int, np.ndarray]:
         """``_step`` with arrays as given (no checks): ``(status, tau)``."""
         tau = np.zeros(self.n, dtype=self.dtype)
         keep = [to_c(np.asarray(a, dtype=float), self.dtype) for a in arrays]
+        qd = self._qd_now(arrays)
         status = getattr(self.lib._lib, f"{self.symbol}_step")(
             ctypes.byref(self.struct), *[k.ctypes.data_as(self.ptr) for k in keep], tau.ctypes.data_as(self.ptr)
         )
         self.status = status
-        self._record()
+        self._record(tau.astype(float), qd)
         return status, tau.astype(float)
+
+    def _qd_now(self, arrays) -> np.ndarray | None:
+        """The θd(k) the integral uses at this step: ``qd_now``, or the carried θd (the first ``q``)."""
+        names = [a.name for a in self.user_inputs]
+        if "qd_now" in names:
+            return np.asarray(arrays[names.index("qd_now")], dtype=float)
+        if self.meta["init_args"]:
+            held = bool(self.struct.has_qd_prev)
+            return np.array(self.struct.qd_prev[:], dtype=float) if held else np.asarray(arrays[0], dtype=float)
+        return None
 
     def step(self, *inputs) -> np.ndarray:
         """Torque [N·m] for the law's user inputs (``q, dq, qd_now, qd_preview`` or ``q, dq, T_preview``)."""

@@ -19,6 +19,10 @@ clamped at the last step are in ``saturated``), the integral is frozen by condit
 integration where that pushes further into the limit, and a measured ``q`` outside the
 URDF limits gives a :class:`~mpci_codegen.errors.JointLimitWarning`. The rules come from
 ``backend.safety`` unless a :class:`~mpci_codegen.limits.Safety` is given.
+
+Each is a :class:`~mpci_codegen.runtime.protocol.Controller`: it names its ``law`` and the
+``inputs`` of its ``step``, and keeps the last step's :class:`~.protocol.StepReport` in
+``report``.
 """
 
 from __future__ import annotations
@@ -29,14 +33,39 @@ import numpy as np
 
 from ..errors import InputError, UnreachablePoseError, UnreachablePoseWarning
 from ..limits import Safety
+from ..status import CODES
 from .inputs import as_input
+from .protocol import StepReport, user_inputs
 from .safety import outside_limits, saturate, warn_outside
 
 __all__ = ["JointMPC", "JointMPCI", "TaskNIK", "TaskIK"]
 
 
 class _Limited:
-    """The safety rules shared by the controllers (see the module docstring)."""
+    """The safety rules and the report shared by the controllers (see the module docstring)."""
+
+    law = ""
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The names of :meth:`step`'s inputs, in order (the law's user inputs)."""
+        return user_inputs(self.law)
+
+    def _report(self, tau, qd=None, unreachable: int = 0, qd_next=None) -> None:
+        """Record the last step's :class:`StepReport` (``tau`` [N·m]; ``qd``: θd(k) of the integral)."""
+        status = (CODES["WARN_SATURATED"] if self.saturated else 0) | (CODES["WARN_JOINT_LIMIT"] if self.outside else 0)
+        status |= CODES["WARN_UNREACHABLE"] if unreachable else 0
+        z = getattr(self, "z", None)
+        self.report = StepReport(
+            np.asarray(tau, dtype=float).copy(),
+            status,
+            tuple(self.saturated),
+            tuple(self.outside),
+            z=None if z is None else np.array(z, dtype=float),
+            qd=None if qd is None else np.array(qd, dtype=float),
+            qd_next=None if qd_next is None else np.array(qd_next, dtype=float),
+            unreachable=unreachable,
+        )
 
     def _setup(self, backend, safety: Safety | None) -> None:
         self.backend = backend
@@ -51,6 +80,7 @@ class _Limited:
             )
         self.saturated: list[int] = []  # joints whose torque was clamped at the last step
         self.outside: list[int] = []  # joints outside the URDF limits at the last step
+        self.report = StepReport(np.zeros(self.n))
 
     def _limit(self, q, tau, z=None, z_next=None, *more):
         """Refuse a non-finite result, clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``.
@@ -71,20 +101,27 @@ class _Limited:
 class JointMPC(_Limited):
     """Joint-space MPC, eqs (29), (33), (36): no state besides the safety flags."""
 
+    law = "joint_mpc"
+
     def __init__(self, backend, safety: Safety | None = None):
         self._setup(backend, safety)
 
     def reset(self) -> None:
         """Forget the last step's safety flags (the law has no state)."""
         self.saturated, self.outside = [], []
+        self.report = StepReport(np.zeros(self.n))
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m] for joint state ``q`` [rad], ``dq`` [rad/s] and preview ``(n, p)`` [rad]."""
-        return self._limit(q, self.backend.joint_mpc(q, dq, qd_preview))[0]
+        tau = self._limit(q, self.backend.joint_mpc(q, dq, qd_preview))[0]
+        self._report(tau)
+        return tau
 
 
 class JointMPCI(_Limited):
     """Joint-space MPC-I, Algorithm 1, with its integral state ``z`` [rad·s] kept inside."""
+
+    law = "joint_mpci"
 
     def __init__(self, backend, safety: Safety | None = None):
         self._setup(backend, safety)
@@ -94,11 +131,13 @@ class JointMPCI(_Limited):
         """Set the integral state (default zero, Algorithm 1 line 1); forget the safety flags."""
         self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
         self.saturated, self.outside = [], []
+        self.report = StepReport(np.zeros(self.n), z=self.z.copy())
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
         tau, z_next = self.backend.joint_mpci(q, dq, qd_now, qd_preview, self.z)
         tau, self.z = self._limit(q, tau, self.z, z_next)
+        self._report(tau, qd_now)
         return tau
 
 
@@ -114,6 +153,7 @@ class _TaskController(_Limited):
         self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
         self.saturated, self.outside = [], []
         self.qd_prev = None if qd0 is None else as_input("qd0", qd0, (self.n,)).copy()
+        self.report = StepReport(np.zeros(self.n), z=self.z.copy())
 
     def _prev(self, q):
         return as_input("q", q, (self.n,)) if self.qd_prev is None else self.qd_prev
@@ -125,11 +165,15 @@ class TaskNIK(_TaskController):
     The θd(k) of the integral is last step's θd(k+1) (eqs (70)-(71)), kept inside.
     """
 
+    law = "task_nik"
+
     def step(self, q, dq, T_preview) -> np.ndarray:
         """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
-        tau, z_next, qd_next = self.backend.task_nik(q, dq, T_preview, self._prev(q), self.z)
+        qd_now = self._prev(q)
+        tau, z_next, qd_next = self.backend.task_nik(q, dq, T_preview, qd_now, self.z)
         tau, self.z = self._limit(q, tau, self.z, z_next, qd_next)
         self.qd_prev = qd_next
+        self._report(tau, qd_now, qd_next=qd_next)
         return tau
 
 
@@ -144,6 +188,8 @@ class TaskIK(_TaskController):
             kept the previous θd for that pose, so the torque is defined.
     """
 
+    law = "task_ik"
+
     def __init__(self, backend, on_unreachable: str = "warn", safety: Safety | None = None):
         if on_unreachable not in ("warn", "raise", "ignore"):
             raise InputError(f"on_unreachable must be 'warn', 'raise' or 'ignore', got {on_unreachable!r}")
@@ -157,10 +203,11 @@ class TaskIK(_TaskController):
         tau, self.z = self._limit(q, tau, self.z, z, qd)
         self.qd_prev = qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
-        self._report(np.shape(T_preview)[1] // 4 + 1)
+        self._report(tau, qd, self.unreachable, qd)  # θd(k) of eq (65): this step's
+        self._tell(np.shape(T_preview)[1] // 4 + 1)
         return tau
 
-    def _report(self, poses: int) -> None:
+    def _tell(self, poses: int) -> None:
         if self.unreachable and self.on_unreachable != "ignore":
             msg = f"{self.unreachable} of the {poses} desired poses are out of reach: their θd is the previous one"
             if self.on_unreachable == "raise":

@@ -23,6 +23,7 @@ from ..status import CODES, meaning
 from .controllers import JointMPC, JointMPCI, TaskIK, TaskNIK, _Limited
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
+from .protocol import StepReport
 from .safety import check_poses, warn_outside
 
 __all__ = [
@@ -133,11 +134,32 @@ class _CState:
         return np.array(getattr(self.struct, name)[:], dtype=float)
 
 
-def _flags(ctrl, result) -> np.ndarray:
-    """Copy the struct's safety flags to the controller; return tau."""
+def _flags(ctrl, result, qd=None) -> np.ndarray:
+    """Copy the struct's safety flags to the controller, record its report (``qd``: θd(k) used); return tau."""
     ctrl.saturated = ctrl.c.bits("saturated")
     ctrl.outside = ctrl.c.bits("outside")
-    return result[1]
+    status, tau = result
+    z = ctrl.c.field("z") if any(c.name == "z" for c in LAWS[ctrl.law].carries) else None
+    unreachable = int(ctrl.c.struct.unreachable) if hasattr(ctrl.c.struct, "unreachable") else 0
+    held = hasattr(ctrl.c.struct, "has_qd_prev") and ctrl.c.struct.has_qd_prev
+    ctrl.report = StepReport(
+        np.asarray(tau, dtype=float).copy(),
+        int(status),
+        tuple(ctrl.saturated),
+        tuple(ctrl.outside),
+        z=z,
+        qd=None if qd is None else np.array(qd, dtype=float),
+        qd_next=ctrl.c.field("qd_prev") if held and status >= 0 else None,
+        unreachable=unreachable,
+    )
+    return tau
+
+
+def _cleared(ctrl) -> None:
+    """After ``_init``: no flags, and a report of a zero torque."""
+    ctrl.saturated, ctrl.outside = [], []
+    z = ctrl.c.field("z") if any(c.name == "z" for c in LAWS[ctrl.law].carries) else None
+    ctrl.report = StepReport(np.zeros(ctrl.n), z=z)
 
 
 def _apply_safety(ctrl) -> None:
@@ -175,7 +197,7 @@ class StatefulJointMPC(JointMPC):
         """Re-initialise the C struct; forget the safety flags."""
         self.c.init()
         _apply_safety(self)
-        self.saturated, self.outside = [], []
+        _cleared(self)
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`JointMPC.step`."""
@@ -205,11 +227,11 @@ class StatefulJointMPCI(JointMPCI):
             raise NotImplementedError("the C controller starts with z = 0")
         self.c.init()
         _apply_safety(self)
-        self.saturated, self.outside = [], []
+        _cleared(self)
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`JointMPCI.step`."""
-        return _flags(self, self.c.step(q, dq, qd_now, qd_preview))
+        return _flags(self, self.c.step(q, dq, qd_now, qd_preview), qd_now)
 
 
 class _StatefulTask:
@@ -237,7 +259,7 @@ class _StatefulTask:
             raise NotImplementedError("the C controller starts with z = 0")
         self.c.init(qd0)
         _apply_safety(self)
-        self.saturated, self.outside = [], []
+        _cleared(self)
 
 
 class StatefulTaskNIK(_StatefulTask, TaskNIK):
@@ -249,7 +271,8 @@ class StatefulTaskNIK(_StatefulTask, TaskNIK):
 
     def step(self, q, dq, T_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`TaskNIK.step`."""
-        return _flags(self, self.c.step(q, dq, T_preview))
+        qd_now = self.qd_prev if self.qd_prev is not None else np.asarray(q, dtype=float)
+        return _flags(self, self.c.step(q, dq, T_preview), qd_now)
 
 
 class StatefulTaskIK(_StatefulTask, TaskIK):
@@ -261,9 +284,10 @@ class StatefulTaskIK(_StatefulTask, TaskIK):
 
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m], see :meth:`TaskIK.step`."""
-        tau = _flags(self, self.c.step(q, dq, T_now, T_preview))
+        result = self.c.step(q, dq, T_now, T_preview)
+        tau = _flags(self, result, self.qd_prev)  # θd(k) of eq (65): this step's
         self.unreachable = int(self.c.struct.unreachable)
-        self._report(np.shape(T_preview)[1] // 4 + 1)
+        self._tell(np.shape(T_preview)[1] // 4 + 1)
         return tau
 
 
@@ -278,6 +302,7 @@ class StatefulController(_Limited):
 
     def __init__(self, lib: GeneratedLibrary, law: str, safety: Safety | None = None):
         self.c = _CState(lib, law)
+        self.law = law
         self._setup(lib, safety)
         self.reset()
 
@@ -285,7 +310,7 @@ class StatefulController(_Limited):
         """Re-initialise the C struct; forget the safety flags."""
         self.c.init(*initial)
         _apply_safety(self)
-        self.saturated, self.outside = [], []
+        _cleared(self)
 
     def step(self, *inputs) -> np.ndarray:
         """Torque [N·m] for the law's user inputs."""

@@ -80,7 +80,7 @@ def test_the_task_law_with_no_limit_is_mpci_nik(ctx):
 
 def test_the_joint_stop_limits_wrist_1_only(ctx):
     lim, base = ce.limits_for(ctx, "joint stop"), ce.limits_for(ctx, "fast J")
-    assert lim[:, 2:4].tolist() == [[1.0, 8.0]] * 6
-    assert lim[3, 1] == pytest.approx(scenario_j().theta_init[3] + 0.3)
-    assert np.array_equal(np.delete(lim, 3, axis=0), np.delete(base, 3, axis=0))
-    assert ce.limits_for(ctx, "fast F")[:, 2].tolist() == [0.8] * 6
+    assert lim.v_max.tolist() == [1.0] * 6 and lim.a_max.tolist() == [8.0] * 6
+    assert lim.q_max[3] == pytest.approx(scenario_j().theta_init[3] + 0.3)
+    assert np.array_equal(np.delete(lim.as_array(), 3, axis=0), np.delete(base.as_array(), 3, axis=0))
+    assert ce.limits_for(ctx, "fast F").v_max.tolist() == [0.8] * 6

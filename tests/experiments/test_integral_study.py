@@ -7,6 +7,7 @@ from mpci_codegen.sim.plant import Plant
 
 from mpci_codegen.check.constrained import ConstrainedReference, IntegralRule
 from mpci_codegen.errors import InputError
+from mpci_codegen.limits import PlanLimits
 from mpci_codegen.runtime.controllers import JointMPCI
 
 
@@ -16,9 +17,8 @@ def cref(ref):
 
 
 def _no_limits(n):
-    lim = np.full((n, 5), np.inf)
-    lim[:, 0] = -np.inf
-    return lim
+    inf = np.full(n, np.inf)
+    return PlanLimits(-inf, inf, inf, inf, inf)
 
 
 @pytest.mark.parametrize("design", cs.DESIGNS)
@@ -53,7 +53,7 @@ def test_step_on_the_heavy_plant_prediction_is_offset_free_and_freeze_deadlocks(
 def test_joint_stop_integral_diverges_and_prediction_stops_at_the_limit(ref, cref, ur5):
     scenario = cs.scenarios()["joint stop"]
     limits = cs._limits(ref, "joint stop")
-    assert limits[cs.STOP_JOINT, 1] == pytest.approx(scenario.start[cs.STOP_JOINT] + cs.STOP_MARGIN)
+    assert limits.q_max[cs.STOP_JOINT] == pytest.approx(scenario.start[cs.STOP_JOINT] + cs.STOP_MARGIN)
     got = {
         design: cs.run(cs.controller(cref, limits, design), Plant(ur5, cs.NOMINAL), scenario, 10.0)
         for design in ("integral", "prediction")

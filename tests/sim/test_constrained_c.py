@@ -43,7 +43,7 @@ def test_the_c_moves_the_arm_as_its_reference(ref, cref, lib, ur5, scenario):
     sc = cs.scenarios()["fast J" if scenario == "torque" else scenario]
     limits = cs._limits(ref, "fast J" if scenario == "torque" else scenario)
     if scenario == "torque":
-        limits[:, 4] *= 0.4
+        limits = limits.replace(tau_max=0.4 * limits.tau_max)
     dt, p = ref.cfg.dt, ref.p
     c = ConstrainedController(lib, "joint_mpci_qp", limits)
     got, _ = _loop(c, Plant(ur5, cs.HEAVY), sc, dt, p, 80)
@@ -67,14 +67,13 @@ def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
     """Halving v_max at 0.5 s of the fast J: from the next steps on the speed stays below the new limit."""
     sc = cs.scenarios()["fast J"]
     limits = cs._limits(ref, "fast J")
-    slow = limits.copy()
-    slow[:, 2] *= 0.5
+    slow = limits.replace(v_max=0.5 * limits.v_max)
     ctrl = ConstrainedController(lib, "joint_mpci_qp", limits)
     _, dqs = _loop(ctrl, Plant(ur5, cs.NOMINAL), sc, ref.cfg.dt, ref.p, 80, {20: slow})
     assert np.abs(dqs[:20]).max() > 0.6  # measured: the arm was faster than the new limit
     # a_max = 8 rad/s² takes the speed from 1.0 down to 0.5 rad/s in 0.0625 s: 3 periods
     assert np.abs(dqs[24:]).max() <= 0.5 * 1.01
-    np.testing.assert_array_equal(ctrl.limits, slow)
+    np.testing.assert_array_equal(ctrl.limits, slow.as_array())
 
 
 @pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
