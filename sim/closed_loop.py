@@ -159,6 +159,11 @@ def run(
         else:
             held.append(hold(plant, tau, dt))
             rec["tau_applied"].append(tau)
+    return _trace(law, dt, rec, reports, held, records, plant.saturated, joint)
+
+
+def _trace(law, dt, rec, reports, held, records, saturated: int, joint: bool) -> Trace:
+    """The :class:`Trace` of the recorded lists."""
     arr = {k: np.array(v) for k, v in rec.items()}
     return Trace(
         law=law,
@@ -175,7 +180,7 @@ def run(
         compute=arr["compute"],
         qd_next=None if joint else arr["qd_next"],
         previews=arr["prev"],
-        saturated=plant.saturated,
+        saturated=saturated,
         unreachable=sum(r.unreachable for r in reports),
         reports=reports,
         held={key: np.array([h[key] for h in held]) for key in (held[0] if held else {})},

@@ -422,6 +422,45 @@ def load_robot(
         RobotModelError.
 
     """
+    name, path, fmt, frame, configured = _which(robot, urdf, mjcf, frame, locked_joints)
+    if not (
+        isinstance(friction_smoothing, (int, float)) and np.isfinite(friction_smoothing) and friction_smoothing > 0
+    ):
+        raise RobotModelError(f"[robot] friction_smoothing must be a number > 0 [rad/s], got {friction_smoothing!r}")
+    model, fid, locked = _serial_chain(path, fmt, name, frame, frame_kind, configured)
+    joint_names = tuple(model.names[1:])
+    effort = np.array(model.effortLimit, dtype=float)
+    if fmt == "mjcf":
+        effort = _mjcf_facts(path, joint_names)["effort"]
+    values, source = _terms(model, fmt, joint_names, armature=armature, damping=damping, friction=friction)
+    model.armature = values["armature"]  # Pinocchio's rnea and crba add it to M
+    terms = JointTerms(
+        **values, compensated=bool(friction_compensation), smoothing=float(friction_smoothing), source=source
+    )
+    lower, upper = np.array(model.lowerPositionLimit, dtype=float), np.array(model.upperPositionLimit, dtype=float)
+    return RobotModel(
+        name=name,
+        source=path,
+        model=model,
+        frame=frame,
+        frame_id=fid,
+        joint_names=joint_names,
+        joint_kinds=tuple(model.joints[j].shortname() for j in range(1, model.njoints)),
+        effort_limit=effort,
+        velocity_limit=np.array(model.velocityLimit, dtype=float),
+        lower=lower,
+        upper=upper,
+        terms=terms,
+        locked=locked,
+        continuous=tuple(
+            j for j, lo, hi in zip(joint_names, lower, upper, strict=True) if not (np.isfinite(lo) or np.isfinite(hi))
+        ),
+        source_format=fmt,
+    )
+
+
+def _which(robot, urdf, mjcf, frame, locked_joints) -> tuple[str, Path, str, str, tuple[str, ...]]:
+    """``(name, path, format, frame, joints to lock)`` of a robot name or file."""
     if sum(x is not None for x in (robot, urdf, mjcf)) != 1:
         raise RobotModelError("give one of a robot name, a URDF path or an MJCF path")
     if robot is not None:
@@ -429,21 +468,21 @@ def load_robot(
         if key not in ROBOTS:
             raise UnknownRobotError(key, sorted(ROBOTS))
         spec = ROBOTS[key]
-        path, fmt = spec.path, ("mjcf" if spec.mjcf else "urdf")
-        frame = frame or spec.frame
-        configured = spec.locked_joints + tuple(locked_joints)
-        name = key
-    else:
-        path, fmt = (Path(urdf), "urdf") if urdf is not None else (Path(mjcf), "mjcf")  # type: ignore[arg-type]
-        if frame is None:
-            raise RobotModelError(f"give the end-effector frame name for the {fmt.upper()} {path}")
-        configured = tuple(locked_joints)
-        name = path.stem
-    if not (
-        isinstance(friction_smoothing, (int, float)) and np.isfinite(friction_smoothing) and friction_smoothing > 0
-    ):
-        raise RobotModelError(f"[robot] friction_smoothing must be a number > 0 [rad/s], got {friction_smoothing!r}")
+        return (
+            key,
+            spec.path,
+            ("mjcf" if spec.mjcf else "urdf"),
+            frame or spec.frame,
+            spec.locked_joints + tuple(locked_joints),
+        )
+    path, fmt = (Path(urdf), "urdf") if urdf is not None else (Path(mjcf), "mjcf")  # type: ignore[arg-type]
+    if frame is None:
+        raise RobotModelError(f"give the end-effector frame name for the {fmt.upper()} {path}")
+    return path.stem, path, fmt, frame, tuple(locked_joints)
 
+
+def _serial_chain(path: Path, fmt: str, name: str, frame: str, frame_kind, configured) -> tuple:
+    """``(model, frame id, locked joints with why)``: the file's serial chain to ``frame``, other joints locked."""
     model, _ = _bounded(_parse(path, fmt))
     for jid in range(1, model.njoints):
         kind = model.joints[jid].shortname()
@@ -463,49 +502,20 @@ def load_robot(
             raise RobotModelError(
                 f"joint {model.names[jid]!r} is not attached to the previous joint: only serial chains are supported"
             )
-    joint_names = tuple(model.names[1:])
-    n = model.nv
-    effort = np.array(model.effortLimit, dtype=float)
-    if fmt == "mjcf":
-        effort = _mjcf_facts(path, joint_names)["effort"]
-    source = {}
-    values = {}
-    for key, given, file_value in (
-        ("armature", armature, model.armature),
-        ("damping", damping, model.damping),
-        ("friction", friction, model.friction),
-    ):
-        if given is None:
-            values[key] = np.array(file_value, dtype=float)
+    return model, fid, locked
+
+
+def _terms(model, fmt: str, joint_names, **given) -> tuple[dict, dict]:
+    """The joint terms (armature, damping, friction) given, else the file's: ``(values, where each came from)``."""
+    values, source = {}, {}
+    for key, value in given.items():
+        if value is None:
+            values[key] = np.array(getattr(model, key), dtype=float)
             source[key] = fmt if np.any(values[key]) else "none"
         else:
-            values[key] = _per_joint(key, given, n, joint_names)
+            values[key] = _per_joint(key, value, model.nv, joint_names)
             source[key] = "config"
-    model.armature = values["armature"]  # Pinocchio's rnea and crba add it to M
-    terms = JointTerms(
-        **values, compensated=bool(friction_compensation), smoothing=float(friction_smoothing), source=source
-    )
-    return RobotModel(
-        name=name,
-        source=path,
-        model=model,
-        frame=frame,
-        frame_id=fid,
-        joint_names=joint_names,
-        joint_kinds=tuple(model.joints[j].shortname() for j in range(1, model.njoints)),
-        effort_limit=effort,
-        velocity_limit=np.array(model.velocityLimit, dtype=float),
-        lower=np.array(model.lowerPositionLimit, dtype=float),
-        upper=np.array(model.upperPositionLimit, dtype=float),
-        terms=terms,
-        locked=locked,
-        continuous=tuple(
-            j
-            for j, lo, hi in zip(joint_names, model.lowerPositionLimit, model.upperPositionLimit, strict=True)
-            if not (np.isfinite(lo) or np.isfinite(hi))
-        ),
-        source_format=fmt,
-    )
+    return values, source
 
 
 def robot_for(cfg) -> RobotModel:
