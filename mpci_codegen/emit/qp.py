@@ -22,7 +22,7 @@ from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, Law
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
-from .stateful import Field, struct_body
+from .stateful import Field, qp_checks, struct_body
 
 __all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata", "MAX_ITER"]
 
@@ -176,7 +176,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rigid=""
         if "task_nik_qp" not in cfg.constrained_laws
         else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
-        laws="".join(render(_FRAGMENTS[law.name], prefix=prefix, step=step) for law in laws),
+        laws="".join(render(_FRAGMENTS[law.name], step=step, **qp_checks(law, prefix)) for law in laws),
         arrays=render("array_helpers.c.in", prefix=prefix),
     )
     source = render("qp_plan.c.in", **values)

@@ -5,8 +5,18 @@ lives between steps (the law's carried state, its safety flags, CasADi's work ar
 by its ``*_SZ_*`` macros), with ``<prefix>_<law>_init``, ``_set_torque_limit``, ``_step``
 and ``_ctrl_size``. Everything here is derived from the law's entry: the struct's fields
 (:func:`struct_fields`, also written into the JSON metadata, from which the runtime builds
-its ctypes mirror), the step's arguments, its checks and its state updates. Rendered by
-:mod:`mpci_codegen.emit.generate` into ``templates/ctrl.h.in`` and ``ctrl.c.in``.
+its ctypes mirror), the step's arguments, its checks and its state updates: the values of
+``templates/ctrl_law.c.in``, rendered once per law into ``ctrl.c.in`` (the structs and
+prototypes into ``ctrl.h.in``) by :mod:`mpci_codegen.emit.generate`.
+
+The checks every controller's step makes are one set of fragments, for these laws and the
+constrained ones (``qp_joint.c.in``, ``qp_task.c.in`` through :func:`qp_checks`):
+``check_null.c.in`` (NULL pointers), ``check_refuse.c.in`` (non-finite inputs, invalid limits,
+non-rigid poses, non-finite outputs: ``tau`` zeroed and the status returned) and
+``ctrl_set.c.in`` (the limit setter and ``_ctrl_size``). The saturation, anti-windup and
+joint-limit bits are each kind's own: ``ctrl_helpers.c.in``'s ``_saturate`` and ``_outside``
+against the configuration's limits here, the plan's ``_qp_law`` and integral rule against the
+``limits`` argument there.
 """
 
 from __future__ import annotations
@@ -24,6 +34,9 @@ __all__ = [
     "constants",
     "rigid_check",
     "declarations",
+    "input_checks",
+    "setter",
+    "qp_checks",
     "implementations",
     "stateful_laws",
 ]
@@ -173,113 +186,133 @@ def declarations(laws: list[Law], prefix: str, n: int, work: dict[str, tuple[int
     return "\n".join(blocks)
 
 
+def _condition(items: list[str], one_per_line: bool) -> str:
+    """``items`` joined by ``||`` in an ``if``: one per line, or as many as fit in 120 columns."""
+    lines: list[list[str]] = [[]]
+    for k, item in enumerate(items):
+        trial = " || ".join([*lines[-1], item]) + (") {" if k == len(items) - 1 else " ||")
+        if lines[-1] and (one_per_line or len("  if (") + len(trial) > 120):
+            lines.append([])
+        lines[-1].append(item)
+    return " ||\n      ".join(" || ".join(line) for line in lines)
+
+
+def input_checks(
+    prefix: str, pointers: list[str], checked, limit: str, sizes: str, n: str, one_per_line: bool
+) -> dict[str, str]:
+    """The input checks every step shares, of either kind of law (``templates/check_*.c.in``).
+
+    ``pointers``: the arguments that must not be NULL; ``checked``: the :class:`~mpci_codegen.laws.Arg`
+    inputs that must be finite (and rigid, for poses), their sizes in the macros of ``sizes``
+    (``prefix`` for ``<prefix>_ctrl.c``, ``"Q"`` for the constrained file's); ``limit``: the
+    condition of invalid limits; ``n``: the joint count's macro (``tau`` is zeroed on refusal).
+    Returns the ``null``, ``finite``, ``limit`` and ``pose`` checks, each a C block.
+    """
+    null = " || ".join(f"!{p}" for p in pointers)
+    wrap = " " if len(f"  if ({null}) return MPCI_ERR_NULL;") <= 120 else "\n    "
+    finite = [f"!{prefix}_all_finite({a.name}, {a.c_size(sizes)})" for a in checked]
+    rigid = [f"!{prefix}_rigid({a.name}, {a.c_poses(sizes)})" for a in checked if a.pose]
+
+    def refuse(condition: str, status: str) -> str:
+        return render("check_refuse.c.in", prefix=prefix, n=n, condition=condition, status=f"MPCI_{status}")
+
+    return {
+        "null": render("check_null.c.in", pointers=null, wrap=wrap),
+        "finite": refuse(_condition(finite, one_per_line), "ERR_NONFINITE_INPUT"),
+        "limit": refuse(limit, "ERR_BAD_LIMIT"),
+        "pose": refuse(" || ".join(rigid), "ERR_BAD_POSE") if rigid else "",
+    }
+
+
+def setter(prefix: str, law: Law, setter_name: str, arg: str, size: str, valid: str) -> str:
+    """A controller's limit setter and ``_ctrl_size`` (``templates/ctrl_set.c.in``), of either kind of law."""
+    s = f"{prefix}_{law.name}"
+    return render("ctrl_set.c.in", prefix=prefix, s=s, setter=setter_name, arg=arg, size=size, valid=valid)
+
+
+def qp_checks(law: Law, prefix: str) -> dict[str, str]:
+    """The checks of a constrained law's function (``raw_*``) and step (``step_*``) and its setter.
+
+    The values of ``templates/qp_joint.c.in`` and ``qp_task.c.in``: the function takes every
+    input and output and its ``limits``, the step the caller's inputs and the struct's limits.
+    """
+    raw = [a for a in law.inputs if a.name != "limits"]
+    every = [a.name for a in law.inputs + law.outputs]
+    values = {}
+    for kind, pointers, checked, limits in (
+        ("raw", every, raw, "limits"),
+        ("step", ["c", "tau", *(a.name for a in law.user_inputs)], law.user_inputs, "c->limits"),
+    ):
+        checks = input_checks(prefix, pointers, checked, f"!{prefix}_qp_limits_ok({limits})", "Q", "Q_N", False)
+        values.update({f"{kind}_{key}": text for key, text in checks.items()})
+    values["set_limits"] = setter(prefix, law, "set_limits", "limits", "Q_N * 5", f"{prefix}_qp_limits_ok")
+    return dict(values, prefix=prefix)
+
+
+def _init_body(law: Law, pf: str, n: str) -> str:
+    """The resets of ``_init`` before the limits: the carried state and the warnings' last values."""
+    lines = [
+        f"  if ({c.init} && !{pf}_all_finite({c.init}, {n})) return MPCI_ERR_NONFINITE_INPUT;"
+        for c in law.carries  # a non-finite initial value is refused before anything changes
+        if c.init
+    ]
+    for c in law.carries:
+        if c.init:
+            lines.append(f"  if ({c.init}) {{ {pf}_copy(c->{c.name}, {c.init}, {n}); c->has_{c.name} = 1; }}")
+            lines.append(f"  else {{ {pf}_zero(c->{c.name}, {n}); c->has_{c.name} = 0; }}")
+        else:
+            lines.append(f"  {pf}_zero(c->{c.name}, {n});")
+    lines += [f"  c->{out} = 0;" for out, _ in law.warns]
+    return "".join(line + "\n" for line in lines)
+
+
+def _law_values(law: Law, prefix: str) -> dict[str, str]:
+    """The values of ``templates/ctrl_law.c.in`` for one law, derived from its registry entry."""
+    n = f"{prefix.upper()}_N"
+    size = _sizes(law, prefix)
+    carried = {c.name: c for c in law.carries}
+    updates = {c.update: c.name for c in law.carries}
+    outs = [(a.name, size[a.name], "tau" if a.name == "tau" else f"out_{a.name}") for a in law.outputs]
+    args = [
+        a.name
+        if a.name not in carried
+        else (f"c->has_{a.name} ? c->{a.name} : q" if carried[a.name].init else f"c->{a.name}")
+        for a in law.inputs
+    ]
+    flags = ["(c->saturated ? MPCI_WARN_SATURATED : 0)", "(outside ? MPCI_WARN_JOINT_LIMIT : 0)"]
+    for out, status in law.warns:
+        assert status in CODES, status
+        flags.insert(0, f"(c->{out} > 0 ? MPCI_{status} : 0)")
+    pointers = ["c", "tau", *(a.name for a in law.user_inputs)]
+    checks = input_checks(prefix, pointers, law.user_inputs, f"!{prefix}_limits_ok(c->tau_max)", prefix, n, True)
+    output = [f"!{prefix}_all_finite({var}, {sz})" for _, sz, var in outs]
+    return dict(
+        checks,
+        prefix=prefix,
+        s=f"{prefix}_{law.name}",
+        n=n,
+        init_params=_init_params(law, n),
+        init_body=_init_body(law, prefix, n),
+        set_limit=setter(prefix, law, "set_torque_limit", "tau_max", n, f"{prefix}_limits_ok"),
+        params="".join(f", const casadi_real {a.name}[{size[a.name]}]" for a in law.user_inputs),
+        locals="".join(f"  casadi_real out_{nm}[{sz}];\n" for nm, sz, _ in outs if nm != "tau"),
+        arguments="".join(f"  arg[{i}] = {a};\n" for i, a in enumerate(args))
+        + "".join(f"  res[{i}] = {var};\n" for i, (_, _, var) in enumerate(outs)),
+        output=render(
+            "check_refuse.c.in",
+            prefix=prefix,
+            n=n,
+            condition=_condition(output, True),
+            status="MPCI_ERR_NONFINITE_OUTPUT",
+        ),
+        integral="c->z, out_z_next" if "z" in carried else "NULL, NULL",
+        commits="".join(f"  {prefix}_copy(c->{updates[nm]}, {var}, {sz});\n" for nm, sz, var in outs if nm in updates)
+        + "".join(f"  c->has_{c.name} = 1;\n" for c in law.carries if c.init),
+        warnings="".join(f"  c->{out} = (int)out_{out}[0];\n" for out, _ in law.warns),
+        status=" | ".join(flags),
+    )
+
+
 def implementations(laws: list[Law], prefix: str) -> str:
-    """The function bodies of ``<prefix>_ctrl.c``."""
-    pf = prefix
-    n = f"{prefix.upper()}_N"  # the C macro of the joint count
-    blocks = []
-    for law in laws:
-        s = f"{prefix}_{law.name}"
-        size = _sizes(law, prefix)
-        carried = {c.name: c for c in law.carries}
-        updates = {c.update: c.name for c in law.carries}
-        init_body = []
-        for c in law.carries:  # a non-finite initial value is refused before anything changes
-            if c.init:
-                init_body.append(f"  if ({c.init} && !{pf}_all_finite({c.init}, {n})) return MPCI_ERR_NONFINITE_INPUT;")
-        for c in law.carries:
-            if c.init:
-                init = c.init
-                init_body.append(f"  if ({init}) {{ {pf}_copy(c->{c.name}, {init}, {n}); c->has_{c.name} = 1; }}")
-                init_body.append(f"  else {{ {pf}_zero(c->{c.name}, {n}); c->has_{c.name} = 0; }}")
-            else:
-                init_body.append(f"  {pf}_zero(c->{c.name}, {n});")
-        init_body += [f"  c->{out} = 0;" for out, _ in law.warns]
-        init_body.append(f"  {pf}_copy(c->tau_max, {pf}_tau_max_default, {n});")
-        init_body.append(f"  c->anti_windup = {pf}_anti_windup_default;")
-        init_body.append("  c->saturated = 0;")
-        init_body.append("  c->outside = 0;")
-        user = law.user_inputs
-        params = "".join(f", const casadi_real {a.name}[{size[a.name]}]" for a in user)
-        null_checks = " || ".join(["!c", "!tau"] + [f"!{a.name}" for a in user])
-        finite = " ||\n      ".join(f"!{pf}_all_finite({a.name}, {size[a.name]})" for a in user)
-        rigid = [f"!{pf}_rigid({a.name}, {a.c_poses(prefix)})" for a in user if a.pose]
-        pose_check = (
-            f"""  if ({" || ".join(rigid)}) {{
-    {pf}_zero(tau, {n});
-    return MPCI_ERR_BAD_POSE;
-  }}
-"""
-            if rigid
-            else ""
-        )
-        outs = [(a.name, size[a.name], "tau" if a.name == "tau" else f"out_{a.name}") for a in law.outputs]
-        locals_ = "".join(f"  casadi_real out_{nm}[{sz}];\n" for nm, sz, _ in outs if nm != "tau")
-        args = []
-        for a in law.inputs:
-            c = carried.get(a.name)
-            if c is None:
-                args.append(a.name)
-            elif c.init:
-                args.append(f"c->has_{c.name} ? c->{c.name} : q")
-            else:
-                args.append(f"c->{c.name}")
-        out_checks = " ||\n      ".join(f"!{pf}_all_finite({var}, {sz})" for nm, sz, var in outs)
-        z_args = "c->z, out_z_next" if "z" in carried else "NULL, NULL"
-        commits = [f"  c->saturated = {pf}_saturate(tau, c->tau_max, {z_args}, c->anti_windup);"]
-        for nm, sz, var in outs:
-            if nm in updates:
-                commits.append(f"  {pf}_copy(c->{updates[nm]}, {var}, {sz});")
-        commits += [f"  c->has_{c.name} = 1;" for c in law.carries if c.init]
-        commits.append("  c->outside = outside;")  # set only on success, like the state
-        flags = ["(c->saturated ? MPCI_WARN_SATURATED : 0)", "(outside ? MPCI_WARN_JOINT_LIMIT : 0)"]
-        for out, status in law.warns:
-            assert status in CODES, status
-            commits.append(f"  c->{out} = (int)out_{out}[0];")
-            flags.insert(0, f"(c->{out} > 0 ? MPCI_{status} : 0)")
-        ret = " | ".join(flags)
-        arg_lines = "".join(f"  arg[{i}] = {a};\n" for i, a in enumerate(args))
-        res_lines = "".join(f"  res[{i}] = {var};\n" for i, (_, _, var) in enumerate(outs))
-        init_params = _init_params(law, n)
-        blocks.append(f"""
-int {s}_init({s}_ctrl* c{init_params}) {{
-  if (!c) return MPCI_ERR_NULL;
-{chr(10).join(init_body)}
-  return MPCI_OK;
-}}
-
-int {s}_set_torque_limit({s}_ctrl* c, const casadi_real tau_max[{n}]) {{
-  if (!c || !tau_max) return MPCI_ERR_NULL;
-  if (!{pf}_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
-  {pf}_copy(c->tau_max, tau_max, {n});
-  return MPCI_OK;
-}}
-
-size_t {s}_ctrl_size(void) {{ return sizeof({s}_ctrl); }}
-
-int {s}_step({s}_ctrl* c{params}, casadi_real tau[{n}]) {{
-{locals_}  const casadi_real* arg[{s}_SZ_ARG];
-  casadi_real* res[{s}_SZ_RES];
-  unsigned long outside;
-  if ({null_checks}) return MPCI_ERR_NULL;
-  c->saturated = 0; /* the flags describe this call, also when it fails */
-  c->outside = 0;
-  if ({finite}) {{
-    {pf}_zero(tau, {n});
-    return MPCI_ERR_NONFINITE_INPUT;
-  }}
-  if (!{pf}_limits_ok(c->tau_max)) {{
-    {pf}_zero(tau, {n});
-    return MPCI_ERR_BAD_LIMIT;
-  }}
-{pose_check}  outside = {pf}_outside(q);
-{arg_lines}{res_lines}  {s}(arg, res, c->iw, c->w, 0);
-  if ({out_checks}) {{
-    {pf}_zero(tau, {n});
-    return MPCI_ERR_NONFINITE_OUTPUT;
-  }}
-{chr(10).join(commits)}
-  return {ret};
-}}
-""")
-    return "".join(blocks)
+    """The function bodies of ``<prefix>_ctrl.c``: ``templates/ctrl_law.c.in`` for each law."""
+    return "".join(render("ctrl_law.c.in", **_law_values(law, prefix)) for law in laws)
