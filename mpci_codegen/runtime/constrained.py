@@ -25,7 +25,8 @@ import numpy as np
 
 from ..errors import CodegenError, InputError
 from ..laws import LAWS
-from ..limits import check_limits
+from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
+from ..limits import PlanLimits, check_limits
 from ..status import CODES, meaning
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
@@ -90,8 +91,8 @@ class _Base:
         c_real, self.dtype = real_types(lib.precision)
         self.ptr = ctypes.POINTER(c_real)
         self.symbol = self.meta["symbol"]
-        #: The configuration's limits, ``n × 5``.
-        self.default_limits = np.array(lib.metadata["constrained"]["limits"], dtype=float)
+        #: The configuration's limits (:class:`~mpci_codegen.limits.PlanLimits`).
+        self.default_limits = PlanLimits.of(np.array(lib.metadata["constrained"]["limits"], dtype=float), self.n)
 
     def _checked(self, arg, value) -> np.ndarray:
         arr = as_input(arg.name, value, arg.array_shape(self.n, self.p, self.m))
@@ -215,9 +216,9 @@ class ConstrainedController(_Base):
             raise _error(f"{self.symbol}_set_limits", status)
 
     @property
-    def limits(self) -> np.ndarray:
-        """The limits in force, ``n × 5``."""
-        return np.array(self.struct.limits[:], dtype=float).reshape(5, self.n).T
+    def limits(self) -> PlanLimits:
+        """The limits in force (read back from the C struct, column-major ``n × 5``)."""
+        return PlanLimits.of(np.array(self.struct.limits[:], dtype=float).reshape(len(LIMIT_COLUMNS), self.n).T)
 
     @property
     def z(self) -> np.ndarray:

@@ -73,7 +73,7 @@ def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
     assert np.abs(dqs[:20]).max() > 0.6  # measured: the arm was faster than the new limit
     # a_max = 8 rad/s² takes the speed from 1.0 down to 0.5 rad/s in 0.0625 s: 3 periods
     assert np.abs(dqs[24:]).max() <= 0.5 * 1.01
-    np.testing.assert_array_equal(ctrl.limits, slow.as_array())
+    np.testing.assert_array_equal(ctrl.limits.as_array(), slow.as_array())
 
 
 @pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
