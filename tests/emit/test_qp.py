@@ -166,7 +166,7 @@ def test_a_joint_past_its_limit_is_warned_of_once_by_the_constrained_controller(
 
 def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
     ctrl = ConstrainedController(lib, "joint_mpci_qp")
-    before = ctrl.limits.copy()
+    before = ctrl.limits.as_array()
     bad = before.copy()
     bad[1, 0] = np.inf
     with pytest.raises(InputError, match="q_min of joint 2 is inf: use -inf for no limit"):
@@ -177,8 +177,8 @@ def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
     fn = lib._lib.mpci_ur5_joint_mpci_qp_set_limits
     status = fn(ctypes.byref(ctrl.struct), arr.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
     assert status == CODES["ERR_BAD_LIMIT"]
-    np.testing.assert_array_equal(ctrl.limits, before)  # the configuration's, from the URDF and [limits]
-    np.testing.assert_array_equal(before, ctrl.default_limits)
+    np.testing.assert_array_equal(ctrl.limits.as_array(), before)  # the configuration's, from the URDF and [limits]
+    np.testing.assert_array_equal(before, ctrl.default_limits.as_array())
 
 
 @pytest.mark.parametrize("name", ["joint_mpci_qp", "task_nik_qp"])
