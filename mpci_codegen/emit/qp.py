@@ -126,7 +126,9 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     """``{name: text}`` of ``<prefix>_qp.h`` and ``<prefix>_qp.c`` for ``cfg.constrained_laws`` (empty if none).
 
     ``limits``: the default ``n × 5`` limits (:func:`~mpci_codegen.limits.plan_limits`);
-    ``fields``: the values of the generator's templates (prefix, version, ...).
+    ``fields``: the values of the generator's templates (prefix, version, ...). The source is
+    ``qp_plan.c.in`` (sizes and constants) around the solver (``qp_solver.c.in``), the plan
+    (``qp_plan_build.c.in``), the integral's rule (``qp_integral.c.in``) and the laws' fragments.
     """
     laws = [LAWS[name] for name in cfg.constrained_laws]
     if not laws:
@@ -179,7 +181,13 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         laws="".join(render(_FRAGMENTS[law.name], step=step, **qp_checks(law, prefix)) for law in laws),
         arrays=render("array_helpers.c.in", prefix=prefix),
     )
-    source = render("qp_plan.c.in", **values)
+    source = render(
+        "qp_plan.c.in",
+        **values,
+        solver=render("qp_solver.c.in", prefix=prefix),
+        plan=render("qp_plan_build.c.in", **values),
+        integral=render("qp_integral.c.in", prefix=prefix),
+    )
     if single:
         source = to_single_precision(source)
     return {f"{prefix}_qp.h": render("qp_plan.h.in", **values), f"{prefix}_qp.c": source}
