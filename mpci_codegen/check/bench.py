@@ -3,7 +3,7 @@
 For ``rnea``, ``joint_mpc``, ``joint_mpci``, ``task_nik`` and ``task_ik`` of the default
 configuration:
 
-* a C harness (``templates/bench_main.c.in``) calls the generated function over 64 input
+* a C harness (``templates/bench/bench_main.c.in``) calls the generated function over 64 input
   sets in turn (read from a file: nothing can be constant-folded): 10,000 warm-up calls,
   then 21 batches of 5,000; the median, quartiles and minimum of the batches' ns per call,
   at ``-O2`` and ``-O3``;
@@ -55,6 +55,7 @@ from .verify import sample
 
 __all__ = [
     "run_bench",
+    "machine",
     "count_instructions",
     "markdown",
     "machine_markdown",
@@ -69,7 +70,8 @@ LAWS = tuple(name for name in REGISTRY if name != "fk")
 SETS = 64
 
 
-def _machine() -> dict:
+def machine() -> dict:
+    """The CPU, its cores, the C compiler's version and the platform, for a benchmark's report."""
     cpu = "unknown"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -119,7 +121,7 @@ def _harness(build: Path, header: Path, symbol: str, sig: dict, law: str, opt: s
         "out_offsets": ", ".join(str(x) for x in np.concatenate([[0], np.cumsum(sizes_out)[:-1]]).astype(int)),
     }
     src = build / f"bench_{symbol}.c"
-    src.write_text(render("bench_main.c.in", **values))
+    src.write_text(render("bench/bench_main.c.in", **values))
     exe = build / f"bench_{symbol}{opt}"
     subprocess.run(
         [*compiler(), *flags("-std=c99", opt), f"-I{header.parent}", str(src), str(header.with_suffix(".c")), "-lm"]
@@ -275,7 +277,7 @@ def run_bench(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = default_config()
-    results: dict = {"machine": _machine(), "config": cfg.to_dict()}
+    results: dict = {"machine": machine(), "config": cfg.to_dict()}
     with tempfile.TemporaryDirectory() as tmp:
         build = Path(tmp)
         t0 = time.perf_counter()

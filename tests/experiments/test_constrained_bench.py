@@ -1,4 +1,4 @@
-"""The constrained benchmark's harness (experiments/constrained_bench.py, templates/bench_qp.c.in) on a few recorded steps.
+"""The constrained benchmark's harness (check/qp_bench.py, templates/bench/bench_qp.c.in) on steps recorded by experiments/constrained_bench.py.
 
 The harness must replay what the Python binding ran: the stateful step gives the recorded torques
 and states, the stateless law the binding's outputs for the same inputs. Times are only checked
@@ -10,6 +10,7 @@ import pytest
 from mpci_codegen.experiments import constrained_bench as cb
 from mpci_codegen.experiments import constrained_runs as ce
 
+from mpci_codegen.check import qp_bench as qb
 from mpci_codegen.runtime.constrained import ConstrainedLaw
 
 
@@ -30,7 +31,7 @@ def recorded(ctx):
 @pytest.fixture(scope="module")
 def harness(ctx, tmp_path_factory):
     build = tmp_path_factory.mktemp("bench_qp")
-    return build, cb.build_harness(ctx.lib.folder, build, "-O2"), cb.build_harness(ctx.lib.folder, build, "-O2", True)
+    return build, qb.build_harness(ctx.lib.folder, build, "-O2"), qb.build_harness(ctx.lib.folder, build, "-O2", True)
 
 
 def _stateless_inputs(seq, k):
@@ -45,11 +46,11 @@ def _stateless_inputs(seq, k):
 def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_returns(ctx, recorded, harness, law):
     build, exe, counting = harness
     (seq,) = recorded[law]
-    out = cb.replay(exe, [seq], passes=2, build=build)
-    assert out["ns"].shape == (2, seq.steps, len(cb.FUNCTIONS))
-    used = [cb.FUNCTIONS.index(f) for f in ("stateful", "stateless", "unconstrained", "dynamics", "rnea")]
+    out = qb.replay(exe, [seq], passes=2, build=build)
+    assert out["ns"].shape == (2, seq.steps, len(qb.FUNCTIONS))
+    used = [qb.FUNCTIONS.index(f) for f in ("stateful", "stateless", "unconstrained", "dynamics", "rnea")]
     if seq.task:
-        used += [cb.FUNCTIONS.index("nik_preview"), cb.FUNCTIONS.index("task_plan")]
+        used += [qb.FUNCTIONS.index("nik_preview"), qb.FUNCTIONS.index("task_plan")]
     assert np.all(out["ns"][:, :, used] > 0)
     if seq.task:  # the task law's plan timed alone is the computation the task step makes after its preview
         assert np.array_equal(out["task_plan"]["tau"], seq.tau)
@@ -74,12 +75,12 @@ def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_retur
     np.testing.assert_allclose(out["stateless"]["tau"], seq.tau, rtol=0, atol=1e-9)
     # the counting build: one rnea call for an unconstrained plan (its check is the torque), two for
     # a plan that solved a joint (up to four: a limit's onset plans twice), no coupled phase here
-    counted = cb.replay(counting, [seq], passes=1, build=build)
+    counted = qb.replay(counting, [seq], passes=1, build=build)
     assert np.array_equal(counted["stateful"]["tau"], seq.tau)
     calls = counted["rnea_calls"]
     assert np.all((calls >= 1) & (calls <= 4))
     assert np.all(calls[seq.active != 0] >= 2) and np.all(seq.active[calls == 1] == 0)
     assert np.all(counted["dynamics_calls"] == 0)  # measured: the torque limits never bind here
-    phase, alone = cb.phases_of(cb.qps_of(ctx, seq), counted["dynamics_calls"])
+    phase, alone = qb.phases_of(qb.qps_of(ctx.lib, ctx.cref, seq), counted["dynamics_calls"])
     assert set(phase.tolist()) == {0, 1} and np.array_equal(alone > 0, seq.active != 0)  # the C's own report
     assert np.all(out["dynamics_calls"] == -1)  # the timed build does not count

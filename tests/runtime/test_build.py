@@ -11,9 +11,8 @@ import subprocess
 
 import pytest
 from helpers import cc
-from mpci_codegen.experiments import constrained_bench
 
-from mpci_codegen.check import bench
+from mpci_codegen.check import bench, qp_bench
 from mpci_codegen.errors import CompileError
 from mpci_codegen.runtime.build import CFLAGS, compile_shared, compiler, flags
 
@@ -99,11 +98,11 @@ def test_bench_harness_uses_cc_and_cflags(wrapped, tmp_path):
     (call,) = _calls(wrapped)
     assert call[:5] == ["--own-arg", "-std=c99", "-O1", "-DMPCI_WRAPPED=1", "-Wno-unused-parameter"]
     assert exe.is_file()
-    assert bench._machine()["cc"] and len(_calls(wrapped)) == 2  # the compiler's version: the same command
+    assert bench.machine()["cc"] and len(_calls(wrapped)) == 2  # the compiler's version: the same command
 
 
 def test_constrained_bench_compile_uses_cc_and_cflags(wrapped, tmp_path):
-    constrained_bench._cc("-O1", "-c", tmp_path / "tiny.c", "-o", tmp_path / "tiny.o")
+    qp_bench._cc("-O1", "-c", tmp_path / "tiny.c", "-o", tmp_path / "tiny.o")
     (call,) = _calls(wrapped)
     assert call[:3] == ["--own-arg", "-std=c99", "-O1"] and "-DMPCI_WRAPPED=1" in call
     assert (tmp_path / "tiny.o").is_file()
