@@ -24,16 +24,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.simulate import simulate
 
-from mpci_codegen.config import ControllerConfig, range_middle
+from mpci_codegen.config import ControllerConfig
+from mpci_codegen.control.posture import range_middle
 from mpci_codegen.errors import MpciError, PlantDivergedError
 from mpci_codegen.laws import law_names
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 
 from .paper import in_order
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.simulate import simulate
 
 __all__ = [
     "ARMS",
@@ -74,7 +75,7 @@ SIGMA_MIN = 0.05
 #: z1's joints are light against their dry friction (1–2 N·m); the slow mode that friction leaves
 #: decays no faster than the loop's stiffness allows (``docs/arms.md``), which needs a shorter period.
 PERIODS: dict[str, float] = {"z1": 0.01}
-DEFAULT_DT = ControllerConfig().dt
+DEFAULT_DT = ControllerConfig().controller.dt
 #: Gains given by hand, per arm (``[controller]`` values), over the rule's.
 GAINS: dict[str, dict] = {}
 #: The targets of the table, on arms with at least 6 joints: MPC-I's final error [deg] and its ratio to MPC's.
@@ -89,7 +90,6 @@ def alpha_range(robot, mismatch=MISMATCH) -> tuple[float, float]:
     """
     import mujoco
     import pinocchio as pin
-
     from mpci_codegen.sim.simulate import joint_move
 
     scenario, plant, data = joint_move(robot), Plant(robot, mismatch), robot.model.createData()
@@ -159,7 +159,13 @@ def arm_config(name: str, gains: dict | None = None) -> ControllerConfig:
     """The configuration of arm ``name``: every law that applies, with ``gains`` (``[controller]`` values)."""
     laws = tuple(law for law in law_names() if law != "task_ik" or name in UR_FAMILY)
     period = {"dt": PERIODS[name]} if name in PERIODS else {}
-    return ControllerConfig(robot=name, laws=laws, prefix=f"mpci_{name}", **period, **(gains or {}))
+    return ControllerConfig.from_dict(
+        {
+            "robot": {"name": name},
+            "controller": {**period, **(gains or {})},
+            "output": {"laws": laws, "prefix": f"mpci_{name}"},
+        }
+    )
 
 
 def _final(result, law) -> float:
@@ -189,15 +195,19 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
         "continuous": list(robot.continuous),
         "terms": {k: v for k, v in robot.terms.source.items() if v != "none"},
         "gains": source,
-        "dt": cfg.dt,
-        "controller": {"gamma_theta": list(cfg.gamma_theta), "gamma_w": list(cfg.gamma_w), "k_i": list(cfg.k_i)},
+        "dt": cfg.controller.dt,
+        "controller": {
+            "gamma_theta": list(cfg.controller.gamma_theta),
+            "gamma_w": list(cfg.controller.gamma_w),
+            "k_i": list(cfg.controller.k_i),
+        },
     }
     if chosen is not None:
         out["rule"] = {"settling_time": chosen["settling_time"], "alpha": chosen["alpha"]}
     try:
         emit(cfg, generated)
         worst, _ = verify_folder(cfg, generated, samples=samples)
-        bounds = tolerances(cfg.precision)
+        bounds = tolerances(cfg.output.precision)
         pairs = [(err, bounds[law][o], f"{law}.{o}") for law, outs in worst.items() for o, err in outs.items()]
         ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound, _ in pairs)
         failed = [name for err, bound, name in pairs if err > bound]
@@ -214,38 +224,48 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
             out["joint"][plant]["notes"] = [n for n in res.notes if n.startswith("integrator")]
         except PlantDivergedError as exc:
             out["joint"][plant] = {"diverged": str(exc)}
-    out["line"] = {}
-    if "task_nik" in cfg.laws:
-        from mpci_codegen.runtime.library import GeneratedLibrary
-
-        from mpci_codegen.sim.task_line import run_line
-
-        start, sigma = line_start(name, cfg, robot)
-        out["line_start"] = {"q": start.tolist(), "sigma_min": sigma}
-        # the posture objective rests where the line starts, so that it does not pull the arm away
-        line_cfg = cfg
-        if robot.n > 6:  # a folder of its own with the task law alone, resting at the start
-            rest = tuple(float(x) for x in start)
-            laws = ("rnea", "fk", "nik_preview", "task_nik")
-            line_cfg = cfg.replace(rest_posture=rest, laws=laws, prefix=f"{cfg.prefix}_line")
-            emit(line_cfg, generated)
-        lib = GeneratedLibrary(generated / line_cfg.name)
-        for plant, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
-            try:
-                res = run_line(robot, line_cfg, lib, Plant(robot, mismatch), start=start)
-                out["line"][plant] = {
-                    "max_mm": res.max_position_error * 1e3,
-                    "final_mm": res.final_position_error * 1e3,
-                    "drift_rad": res.drift,
-                    "sigma_min": res.sigma_min,
-                }
-            except PlantDivergedError as exc:
-                out["line"][plant] = {"diverged": str(exc)}
-            except MpciError as exc:
-                out["line"][plant] = {"error": str(exc)}
+    if "task_nik" in cfg.output.laws:
+        out["line_start"], out["line"] = _line(name, cfg, robot, generated)
+    else:
+        out["line"] = {}
     out["wall_s"] = time.perf_counter() - t0
     log(f"{name}: {out['wall_s']:.1f} s")
     return out
+
+
+def _line(name: str, cfg: ControllerConfig, robot, generated: Path) -> tuple[dict, dict]:
+    """The task line of an arm on both plants: ``(its start, {plant: errors and drift})``."""
+    from mpci_codegen.sim.task_line import run_line
+
+    from mpci_codegen.emit.generate import emit
+    from mpci_codegen.runtime.library import GeneratedLibrary
+
+    start, sigma = line_start(name, cfg, robot)
+    # the posture objective rests where the line starts, so that it does not pull the arm away
+    line_cfg = cfg
+    if robot.n > 6:  # a folder of its own with the task law alone, resting at the start
+        rest = tuple(float(x) for x in start)
+        laws = ("rnea", "fk", "nik_preview", "task_nik")
+        line_cfg = cfg.replace(
+            task={"rest_posture": rest}, output={"laws": laws, "prefix": f"{cfg.output.prefix}_line"}
+        )
+        emit(line_cfg, generated)
+    lib = GeneratedLibrary(generated / line_cfg.name)
+    line = {}
+    for plant, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
+        try:
+            res = run_line(robot, line_cfg, lib, Plant(robot, mismatch), start=start)
+            line[plant] = {
+                "max_mm": res.max_position_error * 1e3,
+                "final_mm": res.final_position_error * 1e3,
+                "drift_rad": res.drift,
+                "sigma_min": res.sigma_min,
+            }
+        except PlantDivergedError as exc:
+            line[plant] = {"diverged": str(exc)}
+        except MpciError as exc:
+            line[plant] = {"error": str(exc)}
+    return {"q": start.tolist(), "sigma_min": sigma}, line
 
 
 def run_all(out: str | Path = "results", arms=ARMS, samples: int = 200, log=print) -> dict:

@@ -146,12 +146,18 @@ def record(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", JointLimitWarning)
         ce.run(
-            rec, Plant(ctx.robot, ce.PLANTS[plant]), kind, all_scenarios[scenario][1], ctx.cfg.dt, ctx.cfg.p, duration
+            rec,
+            Plant(ctx.robot, ce.PLANTS[plant]),
+            kind,
+            all_scenarios[scenario][1],
+            ctx.cfg.controller.dt,
+            ctx.cfg.controller.p,
+            duration,
         )
     rows = {k: np.array(v) for k, v in rec.log.items()}
     for key in ("active", "iterations", "limited", "relaxed", "status"):
         rows[key] = rows[key].astype(int)
-    return Sequence(law, label or scenario, plant, limits.as_array(), ctx.cfg.dt, rows)
+    return Sequence(law, label or scenario, plant, limits.as_array(), ctx.cfg.controller.dt, rows)
 
 
 def torque_bound_limits(ctx: ce.Context, urdf: bool, scale: float) -> PlanLimits:
@@ -199,7 +205,7 @@ def run_bench(
     data["cpu"] = cpu
     data["generated"] = {
         p.name: hashlib.sha256(p.read_bytes()).hexdigest()
-        for p in sorted(Path(ctx.lib.folder).glob(f"{ctx.cfg.prefix}*.[ch]"))
+        for p in sorted(Path(ctx.lib.folder).glob(f"{ctx.cfg.output.prefix}*.[ch]"))
     }
     data["wall_s"] = time.perf_counter() - t_all
     out = Path(out)

@@ -184,7 +184,7 @@ def scenarios(ctx: Context) -> dict:
 def limits_for(ctx: Context, scenario: str) -> PlanLimits:
     """A scenario's limits: the configuration's with the ``[limits]`` of :data:`JOINT_LIMITS` or :data:`TASK_LIMITS`."""
     given = TASK_LIMITS if scenario == "fast F" else JOINT_LIMITS
-    lim = plan_limits(ctx.cfg.replace(**given), ctx.robot)
+    lim = plan_limits(ctx.cfg.replace(limits=given), ctx.robot)
     if scenario == "joint stop":
         lim = lim.replace(joint=STOP_JOINT, q_max=scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN)
     return lim
@@ -248,7 +248,7 @@ def experiments(
     ctx: Context, duration: float | None = None, names=SCENARIOS, plants=tuple(PLANTS), log=print
 ) -> tuple[dict, dict]:
     """Every scenario × plant × controller: ``(results JSON, {scenario: {plant: {controller: trace}}})``."""
-    dt, p = ctx.cfg.dt, ctx.cfg.p
+    dt, p = ctx.cfg.controller.dt, ctx.cfg.controller.p
     all_scenarios = scenarios(ctx)
     data: dict = {
         "controller": {

@@ -22,16 +22,15 @@ import sys
 
 import numpy as np
 import pinocchio as pin
+from mpci_codegen.sim.closed_loop import run
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import study_main
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
-
-from mpci_codegen.sim.closed_loop import run
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 __all__ = ["VARIANTS", "FrictionReference", "study", "table", "main"]
 
@@ -73,21 +72,23 @@ class FrictionReference(Reference):
     def joint_mpc(self, q, dq, qd_preview):
         """MPC's torque, its friction from the preview's first velocity ``(θd(k+2) − θd(k+1))/Δt``."""
         w = self.K @ self._error(q, dq, qd_preview)
-        return self._friction_torque(q, dq, w, (qd_preview[:, 1] - qd_preview[:, 0]) / self.cfg.dt)
+        return self._friction_torque(q, dq, w, (qd_preview[:, 1] - qd_preview[:, 0]) / self.cfg.controller.dt)
 
     def joint_mpci(self, q, dq, qd_now, qd_preview, z):
         """MPC-I's torque and ``z_next``, its friction from ``(θd(k+1) − θd(k))/Δt``."""
-        z_next = z + (qd_now - q) * self.cfg.dt
+        z_next = z + (qd_now - q) * self.cfg.controller.dt
         w = self.K @ (self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next))
-        return self._friction_torque(q, dq, w, (qd_preview[:, 0] - qd_now) / self.cfg.dt), z_next
+        return self._friction_torque(q, dq, w, (qd_preview[:, 0] - qd_now) / self.cfg.controller.dt), z_next
 
 
 def _config(terms: str, mode: str, vs: float, gains: dict | None = None) -> ControllerConfig:
-    keep = {"none": dict(joint_damping=0.0, joint_friction=0.0), "damping": dict(joint_friction=0.0)}
-    keep["friction"] = dict(joint_damping=0.0)
+    keep = {"none": {"damping": 0.0, "friction": 0.0}, "damping": {"friction": 0.0}, "friction": {"damping": 0.0}}
     keep["both"] = {}  # the URDF's damping and friction
-    return ControllerConfig(
-        robot=ROBOT, half_step=mode != "measured state", friction_smoothing=vs, **keep[terms], **(gains or {})
+    return ControllerConfig.from_dict(
+        {
+            "robot": {"name": ROBOT, "friction_smoothing": vs, **keep[terms]},
+            "controller": {"half_step": mode != "measured state", **(gains or {})},
+        }
     )
 
 
@@ -119,7 +120,7 @@ def study(log=print) -> dict:
         for pname, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
             plant = Plant(robot, mismatch)  # the closed loop resets it for each law
             for law, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI)):
-                err = joint_errors(run(cls(ref), plant, scenario, cfg.dt, cfg.p), scenario)
+                err = joint_errors(run(cls(ref), plant, scenario, cfg.controller.dt, cfg.controller.p), scenario)
                 final, largest = float(np.abs(err[-1]).max()), float(np.abs(err).max())
                 row[f"{pname} {law}"] = {"final_deg": final, "max_deg": largest}
         log(f"{label}, {mode}, v_s {vs}: done")

@@ -117,8 +117,8 @@ class GainsCheck:
         a = self.analysis
         amp, dur, horizon = JOINT_MOVE
         return [
-            f"{self.robot} on the {self.plant} plant, MPC-I with gamma_w {list(self.cfg.gamma_w)}, "
-            f"k_i {list(self.cfg.k_i)}",
+            f"{self.robot} on the {self.plant} plant, MPC-I with gamma_w {list(self.cfg.controller.gamma_w)}, "
+            f"k_i {list(self.cfg.controller.k_i)}",
             f"  analysis: settling (2 %) {a.settling_time:.3g} s at alpha = 1, stable for alpha in "
             f"[{a.alpha_range[0]:.3g}, {a.alpha_range[1]:.3g}]"
             if a.alpha_range
@@ -157,14 +157,14 @@ def check_gains(
     predicted = np.array([settling_time(gains, float(a)) for a in alpha])
 
     ctrl = JointMPCI(backend)
-    move_trace = run(ctrl, plant, move, cfg.dt, cfg.p)
+    move_trace = run(ctrl, plant, move, cfg.controller.dt, cfg.controller.p)
     move_sat = plant.saturated
     target = np.array([move.at(t) for t in move_trace.t])
     err = target - move_trace.q
     amp = JOINT_MOVE[0]
 
     step = JointScenario("step", move.start + STEP[0], move.start + STEP[0], 1.0, STEP[1], start_at=move.start)
-    step_trace = run(ctrl, plant, step, cfg.dt, cfg.p)
+    step_trace = run(ctrl, plant, step, cfg.controller.dt, cfg.controller.p)
     end = move.start + STEP[0]
     return GainsCheck(
         robot=robot.name,

@@ -173,7 +173,7 @@ def _limits(ref: Reference, scenario: str = "fast J") -> PlanLimits:
     From the configuration's ``[limits]`` (:func:`~mpci_codegen.limits.plan_limits`); for the
     joint stop, wrist 1's ``q_max`` is :data:`STOP_MARGIN` above its start.
     """
-    lim = plan_limits(ref.cfg.replace(v_max=1.0, a_max=8.0), ref.robot)
+    lim = plan_limits(ref.cfg.replace(limits={"v_max": 1.0, "a_max": 8.0}), ref.robot)
     if scenario == "joint stop":
         lim = lim.replace(joint=STOP_JOINT, q_max=scenario_j().theta_init[STOP_JOINT] + STOP_MARGIN)
     return lim

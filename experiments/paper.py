@@ -19,6 +19,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mpci_codegen.sim.closed_loop import Trace, run
+from mpci_codegen.sim.metrics import (
+    conversion_errors,
+    exp_coords,
+    joint_metrics,
+    objective_values,
+    task_errors,
+    task_metrics,
+)
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.scenarios import scenario_f, scenario_j
 
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig, default_config
@@ -26,11 +37,6 @@ from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
-
-from mpci_codegen.sim.closed_loop import Trace, run
-from mpci_codegen.sim.metrics import conversion_errors, exp_coords, joint_metrics, objective_values, task_errors, task_metrics
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.scenarios import scenario_f, scenario_j
 
 __all__ = ["PAPER", "Setup", "run_j", "run_f", "run_experiments", "main"]
 
@@ -66,7 +72,10 @@ class Setup:
 def _runs(setup: Setup, plant: str, backend: str, duration, scenario, controllers) -> dict[str, Trace]:
     laws = setup.lib if backend == "c" else setup.ref
     cfg = setup.cfg
-    return {name: run(cls(laws), setup.plant(plant), scenario, cfg.dt, cfg.p, duration) for name, cls in controllers}
+    return {
+        name: run(cls(laws), setup.plant(plant), scenario, cfg.controller.dt, cfg.controller.p, duration)
+        for name, cls in controllers
+    }
 
 
 def run_j(setup: Setup, plant: str, backend: str = "c", duration: float | None = None) -> dict[str, Trace]:

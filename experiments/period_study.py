@@ -16,6 +16,9 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+from mpci_codegen.sim.closed_loop import run
+from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
+from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.model.robot import robot_for
@@ -24,9 +27,6 @@ from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .arms import DEFAULT_DT, arm_config, rule_gains
 from .arms import PERIODS as ARM_PERIODS
-from mpci_codegen.sim.closed_loop import run
-from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 __all__ = ["ROBOT", "DTS", "K_I_SCALES", "study", "table", "main"]
 
@@ -41,19 +41,19 @@ def study(log=print) -> dict:
     """Every period and ``k_i`` factor on the nominal and the mismatch plant: final errors [deg]."""
     out: dict = {"robot": ROBOT, "scenario": "joint", "runs": []}
     for dt in DTS:
-        base = arm_config(ROBOT).replace(dt=dt)
+        base = arm_config(ROBOT).replace(controller={"dt": dt})
         robot = robot_for(base)
         chosen = rule_gains(base, robot)
         scenario = joint_move(robot)
         for scale in K_I_SCALES:
             weights = dict(chosen["weights"], k_i=tuple(scale * k for k in chosen["weights"]["k_i"]))
-            cfg = base.replace(**weights)
+            cfg = base.replace(controller=weights)
             ref = Reference(robot, cfg)
             row = {"dt": dt, "settling_time": chosen["settling_time"], "k_i_scale": scale}
             for pname, mismatch in (("nominal", NOMINAL), ("mismatch", MISMATCH)):
                 plant = Plant(robot, mismatch)  # the closed loop resets it for each law
                 for law, cls in (("MPC", JointMPC), ("MPC-I", JointMPCI)):
-                    err = joint_errors(run(cls(ref), plant, scenario, cfg.dt, cfg.p), scenario)
+                    err = joint_errors(run(cls(ref), plant, scenario, cfg.controller.dt, cfg.controller.p), scenario)
                     row[f"{pname} {law}"] = float(np.abs(err[-1]).max())
             log(f"dt {dt:g} s, k_i x{scale:g}: done")
             out["runs"].append(row)

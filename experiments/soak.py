@@ -29,12 +29,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-from mpci_codegen.runtime.stateful import StatefulTaskNIK
-
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.metrics import task_errors
 from mpci_codegen.sim.plant import MISMATCH, Plant
+
+from mpci_codegen.runtime.stateful import StatefulTaskNIK
 
 __all__ = ["BackAndForth", "SOAK_PLANT", "SoakResult", "soak", "soak_json", "summary_markdown", "main"]
 
@@ -100,10 +99,10 @@ def soak(setup, duration: float, plant=SOAK_PLANT) -> SoakResult:
     scenario = BackAndForth(setup.scenario_f, duration)
     controller = StatefulTaskNIK(setup.lib)
     t0 = time.perf_counter()
-    trace = run(controller, Plant(setup.robot, plant), scenario, cfg.dt, cfg.p)
+    trace = run(controller, Plant(setup.robot, plant), scenario, cfg.controller.dt, cfg.controller.p)
     wall = time.perf_counter() - t0
     rot, pos = (np.sqrt(e) for e in task_errors(trace))  # (79)-(80) are squared norms
-    per = int(round(scenario.base.duration / cfg.dt))
+    per = int(round(scenario.base.duration / cfg.controller.dt))
     passes = len(trace.tau) // per
     rows = [slice(i * per, (i + 1) * per) for i in range(passes)]
     sat = np.any(np.abs(trace.tau) >= setup.lib.safety.tau_max, axis=1)
@@ -214,7 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m mpci_codegen.experiments.soak [--minutes 30] [--out results]``: the long soak and its rerun."""
     from .paper import Setup
 
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.soak", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m mpci_codegen.experiments.soak", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--minutes", type=float, default=30.0, help="simulated time [min] (default 30)")
     parser.add_argument("--seconds", type=float, help="simulated time [s], instead of --minutes")
     parser.add_argument("--out", default="results")

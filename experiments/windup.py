@@ -18,12 +18,11 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-
-from mpci_codegen.runtime.controllers import JointMPCI
-
 from mpci_codegen.sim.closed_loop import Trace, run
 from mpci_codegen.sim.plant import NOMINAL, Plant
 from mpci_codegen.sim.scenarios import JointScenario, scenario_j
+
+from mpci_codegen.runtime.controllers import JointMPCI
 
 __all__ = ["HoldResult", "hold_and_release", "windup_experiment"]
 
@@ -97,7 +96,15 @@ def windup_experiment(setup, out, holds=(1.0, 3.0)) -> dict:
     results, metrics = {}, {}
     for hold in holds:
         for aw in (True, False):
-            res = hold_and_release(setup.lib, setup.robot, cfg.dt, cfg.p, hold, aw, controller_class=StatefulJointMPCI)
+            res = hold_and_release(
+                setup.lib,
+                setup.robot,
+                cfg.controller.dt,
+                cfg.controller.p,
+                hold,
+                aw,
+                controller_class=StatefulJointMPCI,
+            )
             results[hold, aw] = res
             metrics.setdefault(f"{hold:g}s", {})["anti_windup" if aw else "without"] = {
                 "overshoot_rad": res.overshoot,

@@ -72,8 +72,9 @@ def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None
                 "give --settling-time S or --bandwidth HZ",
             )
     spec = GainSpec.for_config(cfg, alpha_min=args.alpha_min, alpha_max=args.alpha_max, margin=args.margin, **want)
-    print(f"{source}: robot {cfg.robot or cfg.urdf or cfg.mjcf}, dt = {cfg.dt:g} s, p = {cfg.p}, m = {cfg.m}")
-    print(f"current gains: gamma_theta {list(cfg.gamma_theta)}, gamma_w {list(cfg.gamma_w)}, k_i {list(cfg.k_i)}")
+    r, c = cfg.robot, cfg.controller
+    print(f"{source}: robot {r.name or r.urdf or r.mjcf}, dt = {c.dt:g} s, p = {c.p}, m = {c.m}")
+    print(f"current gains: gamma_theta {list(c.gamma_theta)}, gamma_w {list(c.gamma_w)}, k_i {list(c.k_i)}")
     print("\n".join(analyse(current, (spec.alpha_min, spec.alpha_max)).lines()))
     print(f"asked: {spec.describe()}")
     proposal = propose(spec)
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from .check.verify import bound_text, tolerances
 
-            bounds = tolerances(cfg.precision)
+            bounds = tolerances(cfg.output.precision)
             worst, relaxed = verify(cfg, out, samples=args.samples)
             failed = []
             for law, outputs in worst.items():
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
             if failed:
                 print(f"FAILED: {', '.join(failed)} beyond tolerance", file=sys.stderr)
                 return 1
-            count = f"{len(worst)} functions ({cfg.precision})"
+            count = f"{len(worst)} functions ({cfg.output.precision})"
             print(f"all {count} agree with the reference on {args.samples} random inputs each")
             if relaxed:
                 from .check.verify import LIMIT_KINDS
@@ -154,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
 
                 write_json(
                     Path(args.results) / f"verify_{cfg.name}.json",
-                    report(cfg.name, cfg.precision, worst, args.samples, 0),
+                    report(cfg.name, cfg.output.precision, worst, args.samples, 0),
                 )
     except MpciError as exc:
         print(f"mpci-codegen: error: {exc}", file=sys.stderr)

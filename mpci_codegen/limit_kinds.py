@@ -91,7 +91,8 @@ def active_names(bits: int) -> tuple[str, ...]:
 
 def markdown_table() -> str:
     """The kinds of limit as a Markdown table (``docs/constrained.md``)."""
-    rows = ["| kind | columns of `limits` | unit | bounds | `active` bit | relaxed when infeasible |", "|---|---|---|---|---:|---|"]
+    head = "| kind | columns of `limits` | unit | bounds | `active` bit | relaxed when infeasible |"
+    rows = [head, "|---|---|---|---|---:|---|"]
     for k in LIMIT_KINDS:
         cols = ", ".join(f"`{c}`" for c in k.columns)
         rows.append(f"| {k.name} | {cols} | {k.unit} | {k.bounds} | {k.bit} | {'yes' if k.relaxable else 'never'} |")

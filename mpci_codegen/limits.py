@@ -110,14 +110,19 @@ def safety_for(cfg, robot) -> Safety:
     """
     n = robot.n
     tau_max = _per_joint(
-        "safety.torque_limit", cfg.torque_limit, robot, robot.effort_limit, "effort", f"a list of {n} limits [N·m]"
+        "safety.torque_limit",
+        cfg.safety.torque_limit,
+        robot,
+        robot.effort_limit,
+        "effort",
+        f"a list of {n} limits [N·m]",
     )
-    if cfg.joint_limits == "urdf":
+    if cfg.safety.joint_limits == "urdf":
         q_min, q_max = np.array(robot.lower, dtype=float), np.array(robot.upper, dtype=float)
     else:
         q_min, q_max = np.full(n, -np.inf), np.full(n, np.inf)
-    tol = cfg.pose_tolerance if cfg.pose_tolerance is not None else POSE_TOLERANCE[cfg.precision]
-    return Safety(tau_max, bool(cfg.anti_windup), q_min, q_max, float(tol))
+    tol = cfg.safety.pose_tolerance if cfg.safety.pose_tolerance is not None else POSE_TOLERANCE[cfg.output.precision]
+    return Safety(tau_max, bool(cfg.safety.anti_windup), q_min, q_max, float(tol))
 
 
 def safety_metadata(safety: Safety) -> dict:
@@ -241,8 +246,8 @@ def plan_limits(cfg, robot) -> PlanLimits:
 
     """
     safety = safety_for(cfg, robot)
-    v_max = _per_joint("limits.v_max", cfg.v_max, robot, robot.velocity_limit, "velocity", "a number, a list")
-    a_max = _per_joint("limits.a_max", cfg.a_max, robot, None, "acceleration", "a number, a list")
+    v_max = _per_joint("limits.v_max", cfg.limits.v_max, robot, robot.velocity_limit, "velocity", "a number, a list")
+    a_max = _per_joint("limits.a_max", cfg.limits.a_max, robot, None, "acceleration", "a number, a list")
     return PlanLimits(safety.q_min, safety.q_max, v_max, a_max, safety.tau_max)
 
 

@@ -42,7 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mpci_codegen.config import ControllerConfig, load_config, range_middle
+from mpci_codegen.config import ControllerConfig, load_config
+from mpci_codegen.control.posture import range_middle
 from mpci_codegen.errors import ConfigError, MpciError
 from mpci_codegen.model.robot import RobotModel, robot_for
 from mpci_codegen.reports import write_json
@@ -247,16 +248,16 @@ def simulate(
     traces, metrics = {}, {}
     plant_ = Plant(robot, mismatch)  # one model for every law: the closed loop resets its state
     notes += plant_.notes
-    steps = int(round((scen.horizon if duration is None else duration) / cfg.dt))
+    steps = int(round((scen.horizon if duration is None else duration) / cfg.controller.dt))
     marks = {int(steps * f) for f in (0.25, 0.5, 0.75)}
     for law, cls in laws.items():
 
         def progress(t, _plant, law=law, marks=marks, steps=steps):
-            k = int(round(t / cfg.dt))
+            k = int(round(t / cfg.controller.dt))
             if k in marks:
-                log(f"{law}: {t:.1f} s of {steps * cfg.dt:.1f} s")
+                log(f"{law}: {t:.1f} s of {steps * cfg.controller.dt:.1f} s")
 
-        traces[law] = run(cls(lib), plant_, scen, cfg.dt, cfg.p, duration, events=progress)
+        traces[law] = run(cls(lib), plant_, scen, cfg.controller.dt, cfg.controller.p, duration, events=progress)
         tr = traces[law]
         metrics[law] = _joint_metrics(tr, scen) if tr.law.startswith("joint") else _task_metrics(tr)
     result = Result(robot.name, scenario, pname, traces, metrics, notes)

@@ -1,7 +1,7 @@
 """A straight line of the end effector, orientation held: MPC-I_NIK on any arm, closed loop.
 
 The scenario (``docs/arms.md``): the arm starts at rest at ``start`` (default its rest posture,
-:func:`~mpci_codegen.config.rest_posture`); the end effector moves ``length`` (10 cm) along
+:func:`~mpci_codegen.config.task.rest_posture`); the end effector moves ``length`` (10 cm) along
 ``direction`` in ``duration`` (4 s, a fifth-order time scaling) with its orientation held, and
 the pose is then held until ``horizon`` (8 s). ``legs > 1`` goes back and forth: ``legs``
 segments of ``length``, each in ``duration``.
@@ -39,7 +39,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mpci_codegen.check.reference import Reference
-from mpci_codegen.config import ControllerConfig, load_config, rest_posture
+from mpci_codegen.config import ControllerConfig, load_config
+from mpci_codegen.control.posture import rest_posture
 from mpci_codegen.model.robot import RobotModel, robot_for
 from mpci_codegen.runtime.controllers import TaskNIK
 
@@ -169,19 +170,19 @@ def run_line(
     ref = reference or Reference(robot, cfg)
     backend = ref if backend is None else backend
     sc = line_scenario(robot, cfg, **scenario)
-    trace = run(TaskNIK(backend), plant or Plant(robot), sc, cfg.dt, cfg.p)
+    trace = run(TaskNIK(backend), plant or Plant(robot), sc, cfg.controller.dt, cfg.controller.p)
     T, T_d = trace.T, trace.T_d
     e_p = np.linalg.norm(T[:, :3, 3] - T_d[:, :3, 3], axis=1)
     e_r = np.array([_rotation_error(b[:3, :3], a[:3, :3]) for a, b in zip(T, T_d, strict=True)])
     d = self_motion(ref, trace.q)
-    k_end = int(round(sc.duration / cfg.dt))
+    k_end = int(round(sc.duration / cfg.controller.dt))
     jac = ref.body_jacobian if ref.task_rows == 6 else ref.position_jacobian
     sigma = min(float(np.linalg.svd(jac(q), compute_uv=False)[-1]) for q in trace.q[::4])
     legs = len(sc.waypoints) - 1
     repeat = None
     if legs >= 4:
         leg = sc.duration / legs
-        returns = [trace.q[int(round(2 * r * leg / cfg.dt))] for r in range(1, legs // 2 + 1)]
+        returns = [trace.q[int(round(2 * r * leg / cfg.controller.dt))] for r in range(1, legs // 2 + 1)]
         repeat = max(float(np.abs(x - returns[0]).max()) for x in returns)
     return LineResult(
         trace=trace,
@@ -216,7 +217,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     cfg = load_config(args.config)
     if args.nullspace_gain is not None:
-        cfg = cfg.replace(nullspace_gain=args.nullspace_gain)
+        cfg = cfg.replace(task={"nullspace_gain": args.nullspace_gain})
     robot = robot_for(cfg)
     backend = None
     if args.generated:

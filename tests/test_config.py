@@ -1,19 +1,27 @@
 """Configuration: the default file reproduces Section IV-A; every bad value is refused by name."""
 
+from dataclasses import fields
+
 import pytest
 
-from mpci_codegen.config import ControllerConfig, default_config, load_config
+from mpci_codegen.config import SECTIONS, ControllerConfig, default_config, load_config
 from mpci_codegen.errors import ConfigError
 from mpci_codegen.laws import law_names
 
 
 def test_default_is_the_papers_section_iv_a():
     cfg = default_config()
-    assert (cfg.robot, cfg.frame, cfg.dt, cfg.p, cfg.m) == ("ur5", "tool0", 0.025, 5, 5)
-    assert cfg.gamma_theta == (150, 120, 90, 60, 30)
-    assert cfg.gamma_w == (0.5, 0.4, 0.3, 0.2, 0.1)
-    assert cfg.k_i == (0.003,) * 5
-    assert cfg.half_step is True
+    assert (cfg.robot.name, cfg.robot.frame, cfg.controller.dt, cfg.controller.p, cfg.controller.m) == (
+        "ur5",
+        "tool0",
+        0.025,
+        5,
+        5,
+    )
+    assert cfg.controller.gamma_theta == (150, 120, 90, 60, 30)
+    assert cfg.controller.gamma_w == (0.5, 0.4, 0.3, 0.2, 0.1)
+    assert cfg.controller.k_i == (0.003,) * 5
+    assert cfg.controller.half_step is True
 
 
 def test_round_trip_through_dict():
@@ -21,9 +29,17 @@ def test_round_trip_through_dict():
     assert ControllerConfig.from_dict(cfg.to_dict()) == cfg
 
 
+#: The table of each key these tests change (``damping``: the task's λ, the robot's is ``[robot] damping``).
+_TABLE = {f.name: table for table, cls in SECTIONS.items() for f in fields(cls)} | {"damping": "task"}
+
+
 def _err(**changes):
+    """The message of the ConfigError that changing these keys (each in its table) raises."""
+    tables: dict = {}
+    for key, value in changes.items():
+        tables.setdefault(_TABLE[key], {})[key] = value
     with pytest.raises(ConfigError) as exc:
-        default_config().replace(**changes)
+        default_config().replace(**tables)
     return str(exc.value)
 
 
@@ -62,13 +78,18 @@ def test_all_zero_gamma_theta():
 
 
 def test_singular_h():
-    msg = _err(p=2, m=2, gamma_theta=[1, 0], gamma_w=[0, 0], k_i=[0, 0])
+    from mpci_codegen.control.joint import joint_gains
+
+    cfg = default_config().replace(controller={"p": 2, "m": 2, "gamma_theta": [1, 0], "gamma_w": [0, 0], "k_i": [0, 0]})
+    with pytest.raises(ConfigError) as exc:  # refused where H is built: by every law and the gains' analysis
+        joint_gains(cfg)
+    msg = str(exc.value)
     assert msg.startswith("controller.gamma_theta, controller.gamma_w: H = AᵀΓθᵀΓθA + ΓwᵀΓw (eq 26) is singular")
     assert msg.endswith("give every gamma_w a positive weight, or gamma_theta positive weights on the last steps")
 
 
 def test_gamma_w_zero_is_fine_when_h_is_regular():
-    assert default_config().replace(gamma_w=[0] * 5).gamma_w == (0.0,) * 5
+    assert default_config().replace(controller={"gamma_w": [0] * 5}).controller.gamma_w == (0.0,) * 5
 
 
 def test_bad_prefix_and_half_step():
@@ -79,7 +100,7 @@ def test_bad_prefix_and_half_step():
 
 
 def test_robot_xor_urdf():
-    assert _err(robot=None) == (
+    assert _err(name=None) == (
         "robot: give exactly one of robot.name (a known robot), robot.urdf (a URDF file) and robot.mjcf (an MJCF file)"
     )
 
@@ -123,20 +144,23 @@ def test_relative_urdf_is_relative_to_the_file(tmp_path):
     path = tmp_path / "sub" / "c.toml"
     path.write_text('[robot]\nurdf = "arm.urdf"\nframe = "tool0"\n')
     cfg = load_config(path)
-    assert cfg.urdf == str((tmp_path / "sub" / "arm.urdf").resolve()) and cfg.robot is None
-    assert cfg.prefix == "mpci_arm"
+    assert cfg.robot.urdf == str((tmp_path / "sub" / "arm.urdf").resolve()) and cfg.robot.name is None
+    assert cfg.output.prefix == "mpci_arm"
 
 
 def test_task_and_output_options():
     cfg = default_config()
-    assert cfg.laws == law_names()  # the default file emits every law of the registry
+    assert cfg.output.laws == law_names()  # the default file emits every law of the registry
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
         "output.laws: must be a non-empty list from rnea, fk, dynamics, nik_preview, joint_mpc, joint_mpci, "
         "task_nik, task_ik, joint_mpci_qp, task_nik_qp; got ['rnea', 'ik']"
     )
     assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
-    assert default_config().replace(laws=["task_ik", "rnea"]).laws == ("rnea", "task_ik")  # emitted in canonical order
-    qp_only = default_config().replace(laws=["task_nik_qp"])
+    assert default_config().replace(output={"laws": ["task_ik", "rnea"]}).output.laws == (
+        "rnea",
+        "task_ik",
+    )  # emitted in canonical order
+    qp_only = default_config().replace(output={"laws": ["task_nik_qp"]})
     assert qp_only.constrained_laws == ("task_nik_qp",)
     assert qp_only.casadi_laws == ("rnea", "dynamics", "nik_preview")  # the functions its C calls

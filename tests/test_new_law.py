@@ -46,7 +46,7 @@ JOINT_PD = Law(
 @pytest.fixture(scope="module")
 def pd_folder(tmp_path_factory):
     with registered(JOINT_PD):
-        cfg = default_config().replace(laws=("joint_pd",))
+        cfg = default_config().replace(output={"laws": ("joint_pd",)})
         res = emit(cfg, tmp_path_factory.mktemp("pd"))
     return cfg, res
 
@@ -54,9 +54,9 @@ def pd_folder(tmp_path_factory):
 def test_codegen_emits_the_new_law_and_documents_it(pd_folder):
     cfg, res = pd_folder
     header = res.header.read_text()
-    ctrl_h = (res.folder / f"{cfg.prefix}_ctrl.h").read_text()
-    assert f"int {cfg.prefix}_joint_pd(" in header and "computed-torque PD" in header
-    assert f"{cfg.prefix}_joint_pd_ctrl;" in ctrl_h and f"int {cfg.prefix}_joint_pd_step(" in ctrl_h
+    ctrl_h = (res.folder / f"{cfg.output.prefix}_ctrl.h").read_text()
+    assert f"int {cfg.output.prefix}_joint_pd(" in header and "computed-torque PD" in header
+    assert f"{cfg.output.prefix}_joint_pd_ctrl;" in ctrl_h and f"int {cfg.output.prefix}_joint_pd_step(" in ctrl_h
     meta = res.metadata
     assert list(meta["laws"]) == ["joint_pd"] and meta["laws"]["joint_pd"]["kind"] == "casadi"
     assert meta["stateful"]["joint_pd"]["user_inputs"] == ["q", "dq", "qd_now"]

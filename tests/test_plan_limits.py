@@ -19,11 +19,13 @@ def test_defaults_come_from_the_urdf(ur5):
 
 
 def test_numbers_lists_and_none(ur5):
-    cfg = default_config().replace(v_max=1.0, a_max=[8.0, 8.0, 8.0, 4.0, 4.0, 4.0], joint_limits="none")
+    cfg = default_config().replace(
+        limits={"v_max": 1.0, "a_max": [8.0, 8.0, 8.0, 4.0, 4.0, 4.0]}, safety={"joint_limits": "none"}
+    )
     lim = plan_limits(cfg, ur5)
     assert np.all(lim.v_max == 1.0) and list(lim.a_max) == [8.0, 8.0, 8.0, 4.0, 4.0, 4.0]
     assert np.all(np.isinf(lim.q_min)) and np.all(np.isinf(lim.q_max))
-    assert np.all(np.isinf(plan_limits(cfg.replace(v_max="none"), ur5).v_max))
+    assert np.all(np.isinf(plan_limits(cfg.replace(limits={"v_max": "none"}), ur5).v_max))
 
 
 def test_the_limit_kinds_are_one_table():
@@ -37,7 +39,7 @@ def test_the_limit_kinds_are_one_table():
 
 
 def test_plan_limits_round_trip_and_replace(ur5):
-    lim = plan_limits(default_config().replace(v_max=1.0), ur5)
+    lim = plan_limits(default_config().replace(limits={"v_max": 1.0}), ur5)
     assert np.array_equal(PlanLimits.of(lim.as_array()).as_array(), lim.as_array()) and PlanLimits.of(lim) is lim
     slower = lim.replace(v_max=0.5)
     assert np.all(slower.v_max == 0.5) and np.all(lim.v_max == 1.0)  # a copy: the original is unchanged
@@ -64,7 +66,7 @@ def test_bad_plan_limits_name_the_joint_and_column(ur5, change, message):
     assert str(err.value) == message
     with pytest.raises(InputError, match=r"limits must have shape \(6, 5\)"):
         PlanLimits.of(np.zeros((6, 4)), 6)
-    assert ControllerConfig.from_dict({"limits": {"v_max": 0.5}}).v_max == 0.5
+    assert ControllerConfig.from_dict({"limits": {"v_max": 0.5}}).limits.v_max == 0.5
 
 
 @pytest.mark.parametrize(
@@ -95,5 +97,5 @@ def test_bad_limits_table(table, message):
 
 def test_a_list_of_the_wrong_length_is_refused_for_the_robot(ur5):
     with pytest.raises(ConfigError) as err:
-        plan_limits(default_config().replace(a_max=[1.0, 2.0]), ur5)
+        plan_limits(default_config().replace(limits={"a_max": [1.0, 2.0]}), ur5)
     assert str(err.value).startswith("limits.a_max: has 2 values, the robot has 6 joints (shoulder_pan_joint,")

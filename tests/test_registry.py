@@ -46,12 +46,12 @@ def test_casadi_functions_have_the_registry_signature(ur5):
     cfg = default_config()
     for name, f in build_functions(ur5, cfg).items():
         entry = LAWS[name]
-        assert f.name() == f"{cfg.prefix}_{name}"
+        assert f.name() == f"{cfg.output.prefix}_{name}"
         assert tuple(f.name_in()) == entry.names_in and tuple(f.name_out()) == entry.names_out
         for i, a in enumerate(entry.inputs):
-            assert (f.sparsity_in(i).size1(), f.sparsity_in(i).size2()) == a.shape(ur5.n, cfg.p), a.name
+            assert (f.sparsity_in(i).size1(), f.sparsity_in(i).size2()) == a.shape(ur5.n, cfg.controller.p), a.name
         for i, a in enumerate(entry.outputs):
-            assert (f.sparsity_out(i).size1(), f.sparsity_out(i).size2()) == a.shape(ur5.n, cfg.p), a.name
+            assert (f.sparsity_out(i).size1(), f.sparsity_out(i).size2()) == a.shape(ur5.n, cfg.controller.p), a.name
 
 
 def test_metadata_follows_the_registry():

@@ -32,8 +32,6 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_NX MPCI_UR5_QP_NX
 #define Q_NC MPCI_UR5_QP_NC
 #define Q_NNZ 6                /* largest number of nonzeros in a row */
-#define Q_INFEASIBLE (-1)
-#define Q_ITER_LIMIT (-2)
 
 /* The plan's constants: rows of A [s^2], V [s] and I of one joint (Q_R1 x m, row-major), the free
  * response's i dt [s], the unconstrained gain W_j = KW e_j (m x p, row-major, [1/s^2]) and
@@ -61,70 +59,60 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718, 
 #define Q_EPS 1e-12                /* a row is violated beyond eps (1 + |bound|) */
 #define Q_TINY 1e-14
 
+
+/*
+ * The dense dual active-set solver (Goldfarb-Idnani) of the constrained laws.
+ *
+ * It solves   min 1/2 x'Hx + f'x   subject to   lo_r <= n_r'x <= hi_r   (r < nc), where a row relaxed by
+ * a slack s >= 0 (one of the last variables, whose f is Q_RHO) holds as n_r'x + s >= lo_r and
+ * n_r'x - s <= hi_r. It starts from the unconstrained optimum x0 = -H^-1 f with the slacks 0 (the
+ * caller's x on a cold start) and keeps the factors J = L^-T Q and R, J' N = [R; 0] for the
+ * active normals N (H = L L'), updated by Givens rotations as rows are added and dropped. The
+ * rows are never formed as a matrix: each is read through the includer's hooks below. Sizes are
+ * fixed when it is rendered; no malloc, no static state.
+ *
+ * What the includer defines before this text:
+ *   casadi_real                 the real type (double or float)
+ *   Q_NX, Q_NC, Q_NNZ           the largest problem's variables, two-sided rows, nonzeros of a row
+ *   Q_EPS                       a row is violated beyond Q_EPS (1 + |bound|)
+ *   Q_TINY                      pivots and steps below it are zero
+ *   Q_RHO                       the exact penalty's weight per unit of a slack (the slacks' f)
+ *   mpci_ur5_qp_problem         with int nx, nc (this problem's sizes, <= Q_NX, Q_NC), casadi_real
+ *                               lo[Q_NC], hi[Q_NC] (+/-INFINITY: no bound) and unsigned char
+ *                               prefer[2 Q_NC] (the warm start: rows, numbered 2 r + side with side 0 the
+ *                               lower bound, tried first among the violated rows)
+ *   mpci_ur5_qp_work            with casadi_real J[Q_NX * Q_NX], R[Q_NX * Q_NX] (column-major, leading
+ *                               dimension Q_NX), u[Q_NX + 1] (the multipliers), int act[Q_NX] (the
+ *                               active rows, 2 r + side), int q (their count), int used (the
+ *                               iterations of the last solve)
+ * and, anywhere in the same file, the hooks declared below: mpci_ur5_qp_get (row r),
+ * mpci_ur5_qp_value (row r at x without forming it), mpci_ur5_qp_nw (the variables before the
+ * slacks: the last nx - nw variables are slacks, each relaxing the rows whose row.slack names it,
+ * and the last nx - nw rows are their bounds s >= 0, unit rows of lo 0, hi INFINITY) and
+ * mpci_ur5_qp_cold (J = L^-T with no row active, q = 0).
+ *
+ * What it gives:
+ *   mpci_ur5_qp_solve(pr, x, w, resume, budget)   the optimum into x; returns the iterations (>= 0),
+ *       Q_INFEASIBLE (no x holds every row) or Q_ITER_LIMIT (more than budget); w->used the
+ *       iterations, w->act[0 .. w->q) the active rows and w->u their multipliers. Cold
+ *       (resume = 0) or resumed from the optimum, active set and factors already in w.
+ *   mpci_ur5_qp_refresh(pr, x0, x, w)             that optimum again from fresh factors of the same
+ *       active rows (a problem without slacks).
+ */
+#define Q_INFEASIBLE (-1)
+#define Q_ITER_LIMIT (-2)
+
 typedef struct {
   int nnz, slack;                  /* slack: index of the row's slack variable, -1 if none */
   int idx[Q_NNZ];
   casadi_real val[Q_NNZ];
 } mpci_ur5_qp_row;
 
-typedef struct {
-  unsigned long limited;           /* bit j: a position, velocity or acceleration row of joint j is active */
-  unsigned long relaxed;           /* bit j: some limit of joint j was relaxed */
-  int side[Q_N];                   /* +1 / -1: joint j's torque row is active at its upper / lower bound */
-  int active;                      /* MPCI_UR5_ACTIVE_* bits */
-  int iterations;
-  int iter_limit;
-} mpci_ur5_qp_info;
-
-
-static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P ? 1 : 2); }
-
-/* Row r of a problem: its coefficients (the lower side, + row) and its slack. */
-static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_row* row) {
-  int nsoft = pr->joint >= 0 ? Q_R1 : Q_N * Q_R1, l;
-  row->slack = -1;
-  if (r < nsoft) {
-    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1, c0 = mpci_ur5_qp_c0[k];
-    row->nnz = mpci_ur5_qp_c1[k] - c0;
-    for (l = 0; l < row->nnz; ++l) {
-      row->idx[l] = j * Q_M + c0 + l;
-      row->val[l] = mpci_ur5_qp_coef[k * Q_M + c0 + l];
-    }
-    if (pr->relaxed) row->slack = (pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k);
-  } else if (pr->joint < 0 && r < nsoft + Q_N) {
-    int t = r - nsoft;
-    row->nnz = Q_N;
-    for (l = 0; l < Q_N; ++l) {
-      row->idx[l] = l * Q_M;
-      row->val[l] = pr->mass[t + l * Q_N];
-    }
-  } else {
-    row->nnz = 1;
-    row->idx[0] = (pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N);
-    row->val[0] = 1;
-  }
-}
-
-/* Row r's value at x (the lower side's sign) and its slack's value (0 if none), without
- * forming the row. */
-static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const casadi_real* x, casadi_real* slack) {
-  int nsoft = pr->joint >= 0 ? Q_R1 : Q_N * Q_R1, l;
-  casadi_real v = 0;
-  *slack = 0;
-  if (r < nsoft) {
-    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1;
-    const casadi_real* c = mpci_ur5_qp_coef + k * Q_M;
-    const casadi_real* w = x + j * Q_M;
-    for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += c[l] * w[l];
-    if (pr->relaxed) *slack = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k)];
-  } else if (pr->joint < 0 && r < nsoft + Q_N) {
-    int t = r - nsoft;
-    for (l = 0; l < Q_N; ++l) v += pr->mass[t + l * Q_N] * x[l * Q_M];
-  } else {
-    v = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N)];
-  }
-  return v;
-}
+/* The hooks: the problem's rows and Hessian, defined by the includer. */
+static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_row* row);
+static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const casadi_real* x, casadi_real* slack);
+static int mpci_ur5_qp_nw(const mpci_ur5_qp_problem* pr);
+static void mpci_ur5_qp_cold(const mpci_ur5_qp_problem* pr, mpci_ur5_qp_work* w);
 
 /* d = J' n for the normal of (row, side). */
 static void mpci_ur5_qp_jtn(const mpci_ur5_qp_work* w, int nx, const mpci_ur5_qp_row* row, int side,
@@ -197,19 +185,6 @@ static void mpci_ur5_qp_add(mpci_ur5_qp_work* w, int nx, casadi_real* d, int id)
   w->q = q + 1;
 }
 
-/* No active row: J = L^-T, the inverse transposed Cholesky factor of the Hessian (joint blocks
- * L1^-T, the slacks' 1/sqrt(weight)). */
-static void mpci_ur5_qp_cold(const mpci_ur5_qp_problem* pr, mpci_ur5_qp_work* w) {
-  int nx = pr->nx, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M, blocks = pr->joint >= 0 ? 1 : Q_N, i, j, b;
-  for (j = 0; j < nx; ++j)
-    for (i = 0; i < nx; ++i) w->J[i + j * Q_NX] = 0;
-  for (b = 0; b < blocks; ++b)
-    for (i = 0; i < Q_M; ++i)
-      for (j = 0; j < Q_M; ++j) w->J[b * Q_M + i + (b * Q_M + j) * Q_NX] = mpci_ur5_qp_l1t[i * Q_M + j];
-  for (i = nw; i < nx; ++i) w->J[i + i * Q_NX] = Q_SLACK_J;
-  w->q = 0;
-}
-
 /* The optimum of a problem on the active rows the solver ended with, computed afresh: the
  * factors rebuilt from J = L^-T, then x = x0 + J1 R^-T (b - N' x0) and u = R^-1 R^-T (b - N' x0),
  * x0 the unconstrained optimum. The solver reaches x by many steps x += t z, each with the
@@ -259,14 +234,87 @@ static void mpci_ur5_qp_refresh(const mpci_ur5_qp_problem* pr, const casadi_real
   for (k = 0; k < q; ++k) w->u[k] = y[k];
 }
 
-/* qp_refresh of a problem qp_plan solved without slacks: its relaxed field counts the tries
- * there (1 after the first), and is 0 while the rows are read. */
-static void mpci_ur5_qp_polish(mpci_ur5_qp_problem* pr, const casadi_real* x0, casadi_real* x,
-                               mpci_ur5_qp_work* w) {
-  int tries = pr->relaxed;
-  pr->relaxed = 0;
-  mpci_ur5_qp_refresh(pr, x0, x, w);
-  pr->relaxed = tries;
+/* Step 1: the most violated row (2 r + side) that is not active, preferring the warm ones
+ * (pr->prefer); -1 if every row holds. */
+static int mpci_ur5_qp_worst(const mpci_ur5_qp_problem* pr, const casadi_real* x, const unsigned char* on) {
+  int p = -1, pp = -1, i, j;
+  casadi_real worst = 0, worst_p = 0;
+  for (j = 0; j < pr->nc; ++j) {
+    casadi_real lo = pr->lo[j], hi = pr->hi[j], v, sl;
+    int side;
+    if (!(fabs(lo) < INFINITY) && !(fabs(hi) < INFINITY)) continue;
+    v = mpci_ur5_qp_value(pr, j, x, &sl);
+    for (side = 0; side < 2; ++side) {
+      casadi_real bnd = side ? -hi : lo, s;
+      i = 2 * j + side;
+      if (!(fabs(bnd) < INFINITY) || on[i]) continue;
+      s = ((side ? -v : v) + sl - bnd) / (1 + fabs(bnd));
+      if (s >= -Q_EPS) continue;
+      if (s < worst) {
+        worst = s;
+        p = i;
+      }
+      if (pr->prefer[i] && s < worst_p) {
+        worst_p = s;
+        pp = i;
+      }
+    }
+  }
+  return pp >= 0 ? pp : p;
+}
+
+/* Step 2: move in primal and dual space until row p (2 r + side) holds, dropping the active rows
+ * whose multiplier reaches 0 on the way. Returns 0 (p added), Q_INFEASIBLE or Q_ITER_LIMIT;
+ * *iter counts the iterations (one per move), at most budget. */
+static int mpci_ur5_qp_enforce(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci_ur5_qp_work* w,
+                                unsigned char* on, int p, int* iter, int budget) {
+  casadi_real d[Q_NX], z[Q_NX], r[Q_NX], sp, sl;
+  mpci_ur5_qp_row row;
+  int nx = pr->nx, i, j;
+  mpci_ur5_qp_get(pr, p >> 1, &row);
+  sp = mpci_ur5_qp_value(pr, p >> 1, x, &sl);
+  sp = ((p & 1) ? -sp : sp) + sl - ((p & 1) ? -pr->hi[p >> 1] : pr->lo[p >> 1]);
+  w->u[w->q] = 0;
+  for (;;) {
+    casadi_real t1 = INFINITY, t2 = INFINITY, t, zn;
+    int k = -1, q = w->q;
+    if (*iter >= budget) return Q_ITER_LIMIT;
+    ++*iter;
+    mpci_ur5_qp_jtn(w, nx, &row, p & 1, d);
+    for (i = 0; i < nx; ++i) { /* z = J2 d2: the primal step */
+      casadi_real acc = 0;
+      for (j = q; j < nx; ++j) acc += w->J[i + j * Q_NX] * d[j];
+      z[i] = acc;
+    }
+    for (i = q - 1; i >= 0; --i) { /* r = R^-1 d1: the dual step */
+      casadi_real acc = d[i];
+      for (j = i + 1; j < q; ++j) acc -= w->R[i + j * Q_NX] * r[j];
+      r[i] = acc / w->R[i + i * Q_NX];
+    }
+    for (i = 0; i < q; ++i)
+      if (r[i] > 0 && w->u[i] / r[i] < t1) {
+        t1 = w->u[i] / r[i];
+        k = i;
+      }
+    zn = mpci_ur5_qp_value(pr, p >> 1, z, &sl); /* n'z: the row's sign by side, the slack's +1 */
+    zn = ((p & 1) ? -zn : zn) + sl;
+    if (fabs(zn) > Q_TINY) t2 = -sp / zn;
+    t = t1 < t2 ? t1 : t2;
+    if (!(t < INFINITY)) return Q_INFEASIBLE;
+    for (i = 0; i < q; ++i) w->u[i] -= t * r[i];
+    w->u[q] += t;
+    if (t2 < INFINITY) {
+      for (i = 0; i < nx; ++i) x[i] += t * z[i];
+      sp += t * zn;
+    }
+    if (t == t2) {
+      mpci_ur5_qp_add(w, nx, d, p);
+      on[p] = 1;
+      return 0;
+    }
+    on[w->act[k]] = 0;
+    mpci_ur5_qp_drop(w, nx, k);
+  }
 }
 
 /* Goldfarb-Idnani. Cold (resume = 0): from x = the unconstrained optimum (slacks 0, their bounds
@@ -275,11 +323,11 @@ static void mpci_ur5_qp_polish(mpci_ur5_qp_problem* pr, const casadi_real* x0, c
  * Returns the iterations, Q_INFEASIBLE or Q_ITER_LIMIT; the active rows are w->act[0 .. w->q). */
 static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci_ur5_qp_work* w, int resume,
                               int budget) {
-  casadi_real d[Q_NX], z[Q_NX], r[Q_NX];
+  casadi_real d[Q_NX];
   unsigned char on[2 * Q_NC];
   mpci_ur5_qp_row row;
-  int nx = pr->nx, nc = pr->nc, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M;
-  int i, j, iter = 0;
+  int nx = pr->nx, nc = pr->nc, nw = mpci_ur5_qp_nw(pr);
+  int i, p, st = 0, iter = 0;
   for (i = 0; i < 2 * nc; ++i) on[i] = 0;
   if (resume) {
     for (i = 0; i < w->q; ++i) on[w->act[i]] = 1;
@@ -295,85 +343,96 @@ static int mpci_ur5_qp_solve(const mpci_ur5_qp_problem* pr, casadi_real* x, mpci
     w->u[w->q - 1] = Q_RHO;
     on[id] = 1;
   }
-  for (;;) {
-    int p = -1, pp = -1;
-    casadi_real worst = 0, worst_p = 0, sp, sl;
-    for (j = 0; j < nc; ++j) { /* step 1: the most violated row, preferring the warm ones */
-      casadi_real lo = pr->lo[j], hi = pr->hi[j], v, sl;
-      int side;
-      if (!(fabs(lo) < INFINITY) && !(fabs(hi) < INFINITY)) continue;
-      v = mpci_ur5_qp_value(pr, j, x, &sl);
-      for (side = 0; side < 2; ++side) {
-        casadi_real bnd = side ? -hi : lo, s;
-        i = 2 * j + side;
-        if (!(fabs(bnd) < INFINITY) || on[i]) continue;
-        s = ((side ? -v : v) + sl - bnd) / (1 + fabs(bnd));
-        if (s >= -Q_EPS) continue;
-        if (s < worst) {
-          worst = s;
-          p = i;
-        }
-        if (pr->prefer[i] && s < worst_p) {
-          worst_p = s;
-          pp = i;
-        }
-      }
+  while (st == 0 && (p = mpci_ur5_qp_worst(pr, x, on)) >= 0)
+    st = mpci_ur5_qp_enforce(pr, x, w, on, p, &iter, budget);
+  w->used = iter;
+  return st < 0 ? st : iter;
+}
+
+/* The plan of one step: its problems as the solver reads them (qp_solver.c.in's hooks), each joint
+ * alone, then every joint with the torque rows; the law's torque from it (docs/constrained.md). */
+typedef struct {
+  unsigned long limited;           /* bit j: a position, velocity or acceleration row of joint j is active */
+  unsigned long relaxed;           /* bit j: some limit of joint j was relaxed */
+  int side[Q_N];                   /* +1 / -1: joint j's torque row is active at its upper / lower bound */
+  int active;                      /* MPCI_UR5_ACTIVE_* bits */
+  int iterations;
+  int iter_limit;
+} mpci_ur5_qp_info;
+
+static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P ? 1 : 2); }
+
+/* Row r of a problem: its coefficients (the lower side, + row) and its slack. */
+static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_row* row) {
+  int nsoft = pr->joint >= 0 ? Q_R1 : Q_N * Q_R1, l;
+  row->slack = -1;
+  if (r < nsoft) {
+    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1, c0 = mpci_ur5_qp_c0[k];
+    row->nnz = mpci_ur5_qp_c1[k] - c0;
+    for (l = 0; l < row->nnz; ++l) {
+      row->idx[l] = j * Q_M + c0 + l;
+      row->val[l] = mpci_ur5_qp_coef[k * Q_M + c0 + l];
     }
-    if (pp >= 0) p = pp;
-    if (p < 0) {
-      w->used = iter;
-      return iter;
+    if (pr->relaxed) row->slack = (pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k);
+  } else if (pr->joint < 0 && r < nsoft + Q_N) {
+    int t = r - nsoft;
+    row->nnz = Q_N;
+    for (l = 0; l < Q_N; ++l) {
+      row->idx[l] = l * Q_M;
+      row->val[l] = pr->mass[t + l * Q_N];
     }
-    mpci_ur5_qp_get(pr, p >> 1, &row);
-    sp = mpci_ur5_qp_value(pr, p >> 1, x, &sl);
-    sp = ((p & 1) ? -sp : sp) + sl - ((p & 1) ? -pr->hi[p >> 1] : pr->lo[p >> 1]);
-    w->u[w->q] = 0;
-    for (;;) { /* step 2: move in primal and dual space until row p holds */
-      casadi_real t1 = INFINITY, t2 = INFINITY, t, zn;
-      int k = -1, q = w->q;
-      if (++iter > budget) {
-        w->used = iter - 1;
-        return Q_ITER_LIMIT;
-      }
-      mpci_ur5_qp_jtn(w, nx, &row, p & 1, d);
-      for (i = 0; i < nx; ++i) {
-        casadi_real acc = 0;
-        for (j = q; j < nx; ++j) acc += w->J[i + j * Q_NX] * d[j];
-        z[i] = acc;
-      }
-      for (i = q - 1; i >= 0; --i) { /* r = R^-1 d1 */
-        casadi_real acc = d[i];
-        for (j = i + 1; j < q; ++j) acc -= w->R[i + j * Q_NX] * r[j];
-        r[i] = acc / w->R[i + i * Q_NX];
-      }
-      for (i = 0; i < q; ++i)
-        if (r[i] > 0 && w->u[i] / r[i] < t1) {
-          t1 = w->u[i] / r[i];
-          k = i;
-        }
-      zn = mpci_ur5_qp_value(pr, p >> 1, z, &sl); /* n'z: the row's sign by side, the slack's +1 */
-      zn = ((p & 1) ? -zn : zn) + sl;
-      if (fabs(zn) > Q_TINY) t2 = -sp / zn;
-      t = t1 < t2 ? t1 : t2;
-      if (!(t < INFINITY)) {
-        w->used = iter;
-        return Q_INFEASIBLE;
-      }
-      for (i = 0; i < q; ++i) w->u[i] -= t * r[i];
-      w->u[q] += t;
-      if (t2 < INFINITY) {
-        for (i = 0; i < nx; ++i) x[i] += t * z[i];
-        sp += t * zn;
-      }
-      if (t == t2) {
-        mpci_ur5_qp_add(w, nx, d, p);
-        on[p] = 1;
-        break;
-      }
-      on[w->act[k]] = 0;
-      mpci_ur5_qp_drop(w, nx, k);
-    }
+  } else {
+    row->nnz = 1;
+    row->idx[0] = (pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N);
+    row->val[0] = 1;
   }
+}
+
+/* Row r's value at x (the lower side's sign) and its slack's value (0 if none), without
+ * forming the row. */
+static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const casadi_real* x, casadi_real* slack) {
+  int nsoft = pr->joint >= 0 ? Q_R1 : Q_N * Q_R1, l;
+  casadi_real v = 0;
+  *slack = 0;
+  if (r < nsoft) {
+    int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1;
+    const casadi_real* c = mpci_ur5_qp_coef + k * Q_M;
+    const casadi_real* w = x + j * Q_M;
+    for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += c[l] * w[l];
+    if (pr->relaxed) *slack = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k)];
+  } else if (pr->joint < 0 && r < nsoft + Q_N) {
+    int t = r - nsoft;
+    for (l = 0; l < Q_N; ++l) v += pr->mass[t + l * Q_N] * x[l * Q_M];
+  } else {
+    v = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M) + r - (pr->joint >= 0 ? Q_R1 : nsoft + Q_N)];
+  }
+  return v;
+}
+
+/* The variables before the slacks (qp_solver's hook): W of one joint or of every joint. */
+static int mpci_ur5_qp_nw(const mpci_ur5_qp_problem* pr) { return pr->joint >= 0 ? Q_M : Q_N * Q_M; }
+
+/* No active row: J = L^-T, the inverse transposed Cholesky factor of the Hessian (joint blocks
+ * L1^-T, the slacks' 1/sqrt(weight)). */
+static void mpci_ur5_qp_cold(const mpci_ur5_qp_problem* pr, mpci_ur5_qp_work* w) {
+  int nx = pr->nx, nw = pr->joint >= 0 ? Q_M : Q_N * Q_M, blocks = pr->joint >= 0 ? 1 : Q_N, i, j, b;
+  for (j = 0; j < nx; ++j)
+    for (i = 0; i < nx; ++i) w->J[i + j * Q_NX] = 0;
+  for (b = 0; b < blocks; ++b)
+    for (i = 0; i < Q_M; ++i)
+      for (j = 0; j < Q_M; ++j) w->J[b * Q_M + i + (b * Q_M + j) * Q_NX] = mpci_ur5_qp_l1t[i * Q_M + j];
+  for (i = nw; i < nx; ++i) w->J[i + i * Q_NX] = Q_SLACK_J;
+  w->q = 0;
+}
+
+/* qp_refresh of a problem qp_plan solved without slacks: its relaxed field counts the tries
+ * there (1 after the first), and is 0 while the rows are read. */
+static void mpci_ur5_qp_polish(mpci_ur5_qp_problem* pr, const casadi_real* x0, casadi_real* x,
+                               mpci_ur5_qp_work* w) {
+  int tries = pr->relaxed;
+  pr->relaxed = 0;
+  mpci_ur5_qp_refresh(pr, x0, x, w);
+  pr->relaxed = tries;
 }
 
 /* Global row number (full problem) of row r of joint j's problem. */
@@ -471,27 +530,19 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
   mpci_ur5_dynamics(arg, res, iw, w, 0);
 }
 
-/* The plan of one step: x (joint-major W, then the slacks) and info. warm: the rows tried first,
- * warm_n of them (global 2 row + side); warm_out: receives this step's active rows, their count in
- * *warm_out_n (both may be NULL); w: the solver's work space.
- * The torque rows are linearised at the half-step state of the unconstrained command a0 (the
- * state the unconstrained law's torque is computed at). Returns 1 if the plan is the unconstrained
- * one, and then tau0 holds its torque, RNEA at that state: the law's torque. */
-static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
-                             const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
-                             mpci_ur5_qp_info* info, const int* warm, int warm_n, int* warm_out,
-                             int* warm_out_n, mpci_ur5_qp_work* w, casadi_real* tau0) {
-  mpci_ur5_qp_problem* pr_ = &w->pr; /* the problems live in the work space, not on the stack */
-  mpci_ur5_qp_alone* alone = w->alone;
-  casadi_real x0[Q_NX], xj[Q_M + 3], acc[Q_N], tau[Q_N], bias[Q_N], ql[Q_N], dql[Q_N];
-  int i, j, k, l, st, torque_ok = 1;
-  unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in pr; solved alone */
-  int resumable = 1;                    /* every joint solved alone without relaxing or failing */
-  info->limited = info->relaxed = 0;
-  info->active = info->iterations = info->iter_limit = 0;
-  for (j = 0; j < Q_N; ++j) info->side[j] = 0;
-  if (warm_out_n) *warm_out_n = 0;
-  for (j = 0; j < Q_N; ++j) { /* the unconstrained plan (joint_mpc's) */
+/* What qp_joint_alone did with a joint. */
+#define Q_ALONE_FREE 0
+#define Q_ALONE_FAILED 1
+#define Q_ALONE_RELAXED 2
+#define Q_ALONE_SOLVED 3
+
+/* The unconstrained plan x0 (joint_mpc's, joint-major, as is x with the slacks 0) and the
+ * linearisation point ql, dql: the half step of a0 = w_1 + kappa z+. */
+static void mpci_ur5_qp_unconstrained(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
+                                       const casadi_real* zplus, casadi_real* x0, casadi_real* x, casadi_real* ql,
+                                       casadi_real* dql) {
+  int i, j, l;
+  for (j = 0; j < Q_N; ++j) {
     casadi_real e[Q_P];
     for (i = 0; i < Q_P; ++i) e[i] = qd_preview[j + i * Q_N] - q[j] - mpci_ur5_qp_ib[i] * dq[j];
     for (l = 0; l < Q_M; ++l) {
@@ -501,78 +552,82 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     }
   }
   for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
-  for (j = 0; j < Q_N; ++j) { /* the linearisation point: the half step of a0 = w_1 + kappa z+ */
+  for (j = 0; j < Q_N; ++j) {
     casadi_real a0 = x0[j * Q_M] + Q_KAPPA * zplus[j];
     ql[j] = q[j] + dq[j] * Q_HALF + 5.0e-01 * a0 * Q_HALF * Q_HALF;
     dql[j] = dq[j] + a0 * Q_HALF;
   }
-  /* Each joint alone: its rows are its own while the torque rows hold. */
-  for (j = 0; j < Q_N; ++j) {
-    mpci_ur5_qp_problem* pj_ = &w->pj;
-    if (mpci_ur5_qp_free(q[j], dq[j], lim, j, x0 + j * Q_M)) continue;
-    mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
-    bounded |= 1ul << j;
-    pj_->joint = j;
-    for (k = 0; k < Q_R1 + 3; ++k) {
-      int g = mpci_ur5_qp_global(j, k);
-      pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
-      pj_->hi[k] = k < Q_R1 ? pr_->hi[g] : INFINITY;
-      pj_->prefer[2 * k] = pj_->prefer[2 * k + 1] = 0;
-    }
-    for (i = 0; i < warm_n; ++i) { /* the last step's active rows of this joint, in local numbering */
-      int g = warm[i] >> 1, slack0 = Q_N * Q_R1 + Q_N + 3 * j;
-      if (g >= j * Q_R1 && g < (j + 1) * Q_R1) pj_->prefer[2 * (g - j * Q_R1) + (warm[i] & 1)] = 1;
-      if (g >= slack0 && g < slack0 + 3) pj_->prefer[2 * (Q_R1 + g - slack0) + (warm[i] & 1)] = 1;
-    }
-    for (st = Q_INFEASIBLE, pj_->relaxed = 0; pj_->relaxed < 2 && st == Q_INFEASIBLE; ++pj_->relaxed) {
-      pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
-      pj_->nc = pj_->relaxed ? Q_R1 + 3 : Q_R1;
-      for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
-      st = mpci_ur5_qp_solve(pj_, xj, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
-      info->iterations += w->used;
-    }
-    if (st == Q_ITER_LIMIT) {
-      info->iter_limit = 1;
-    }
-    if (st < 0) {
-      resumable = 0;
-      continue; /* the unconstrained plan stays for this joint; the torque is clamped */
-    }
-    if (pj_->relaxed == 1) { /* solved without relaxing: keep its factors */
-      int c;
-      alone[j].q = w->q;
-      for (c = 0; c < Q_M; ++c)
-        for (i = 0; i < Q_M; ++i) alone[j].J[i + c * Q_M] = w->J[i + c * Q_NX];
-      for (c = 0; c < w->q; ++c) {
-        for (i = 0; i <= c; ++i) alone[j].R[i + c * Q_M] = w->R[i + c * Q_NX];
-        alone[j].u[c] = w->u[c];
-        alone[j].act[c] = w->act[c];
-      }
-    } else {
-      resumable = 0;
-    }
-    solved |= 1ul << j;
-    for (l = 0; l < Q_M; ++l) x[j * Q_M + l] = xj[l];
-    if (pj_->relaxed == 2)
-      for (k = 0; k < 3; ++k) {
-        x[Q_N * Q_M + 3 * j + k] = xj[Q_M + k];
-        if (xj[Q_M + k] > 0) info->relaxed |= 1ul << j;
-      }
-    mpci_ur5_qp_record(w, j, info, warm_out, warm_out_n);
+}
+
+/* Joint j alone: its rows are its own while the torque rows hold. Its bounds go into w->pr (global
+ * numbering), its plan into x, its active rows into info and warm_out. Returns Q_ALONE_FREE (the
+ * unconstrained plan holds its rows), Q_ALONE_FAILED (the iteration limit: the unconstrained plan
+ * stays, the torque is clamped), Q_ALONE_RELAXED, or Q_ALONE_SOLVED (solved without relaxing, its
+ * factors kept in w->alone[j] for the coupled problem). */
+static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_real* dq, const casadi_real* lim,
+                                    const casadi_real* x0, casadi_real* x, mpci_ur5_qp_info* info, const int* warm,
+                                    int warm_n, int* warm_out, int* warm_out_n, mpci_ur5_qp_work* w) {
+  mpci_ur5_qp_problem* pr_ = &w->pr;
+  mpci_ur5_qp_problem* pj_ = &w->pj;
+  mpci_ur5_qp_alone* alone = w->alone;
+  casadi_real xj[Q_M + 3];
+  int i, k, l, st;
+  if (mpci_ur5_qp_free(q[j], dq[j], lim, j, x0 + j * Q_M)) return Q_ALONE_FREE;
+  mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
+  pj_->joint = j;
+  for (k = 0; k < Q_R1 + 3; ++k) {
+    int g = mpci_ur5_qp_global(j, k);
+    pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
+    pj_->hi[k] = k < Q_R1 ? pr_->hi[g] : INFINITY;
+    pj_->prefer[2 * k] = pj_->prefer[2 * k + 1] = 0;
   }
-  /* The torque rows at that plan: RNEA is linear in the acceleration, so this is M a + h. */
-  for (j = 0; j < Q_N; ++j) acc[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
-  mpci_ur5_qp_call_rnea(ql, dql, acc, tau);
-  for (j = 0; j < Q_N; ++j) {
-    casadi_real tm = lim[j + 4 * Q_N];
-    if (fabs(tau[j]) - tm > Q_EPS * (1 + tm)) torque_ok = 0;
+  for (i = 0; i < warm_n; ++i) { /* the last step's active rows of this joint, in local numbering */
+    int g = warm[i] >> 1, slack0 = Q_N * Q_R1 + Q_N + 3 * j;
+    if (g >= j * Q_R1 && g < (j + 1) * Q_R1) pj_->prefer[2 * (g - j * Q_R1) + (warm[i] & 1)] = 1;
+    if (g >= slack0 && g < slack0 + 3) pj_->prefer[2 * (Q_R1 + g - slack0) + (warm[i] & 1)] = 1;
   }
-  if (torque_ok) {
-    if (solved) return 0;
-    for (j = 0; j < Q_N; ++j) tau0[j] = tau[j];
-    return 1;
+  for (st = Q_INFEASIBLE, pj_->relaxed = 0; pj_->relaxed < 2 && st == Q_INFEASIBLE; ++pj_->relaxed) {
+    pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
+    pj_->nc = pj_->relaxed ? Q_R1 + 3 : Q_R1;
+    for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
+    st = mpci_ur5_qp_solve(pj_, xj, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
+    info->iterations += w->used;
   }
-  /* The coupled problem of every joint with the torque rows. */
+  if (st == Q_ITER_LIMIT) {
+    info->iter_limit = 1;
+  }
+  if (st < 0) return Q_ALONE_FAILED;
+  if (pj_->relaxed == 1) { /* solved without relaxing: keep its factors */
+    int c;
+    alone[j].q = w->q;
+    for (c = 0; c < Q_M; ++c)
+      for (i = 0; i < Q_M; ++i) alone[j].J[i + c * Q_M] = w->J[i + c * Q_NX];
+    for (c = 0; c < w->q; ++c) {
+      for (i = 0; i <= c; ++i) alone[j].R[i + c * Q_M] = w->R[i + c * Q_NX];
+      alone[j].u[c] = w->u[c];
+      alone[j].act[c] = w->act[c];
+    }
+  }
+  for (l = 0; l < Q_M; ++l) x[j * Q_M + l] = xj[l];
+  if (pj_->relaxed == 2)
+    for (k = 0; k < 3; ++k) {
+      x[Q_N * Q_M + 3 * j + k] = xj[Q_M + k];
+      if (xj[Q_M + k] > 0) info->relaxed |= 1ul << j;
+    }
+  mpci_ur5_qp_record(w, j, info, warm_out, warm_out_n);
+  return pj_->relaxed == 1 ? Q_ALONE_SOLVED : Q_ALONE_RELAXED;
+}
+
+/* The coupled problem's rows in w->pr: the bounds of the joints not yet bounded, the torque rows
+ * from M and h at the linearisation point (ql, dql), the slacks' bounds, and the rows tried
+ * first: the last step's and this step's active rows. */
+static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq, const casadi_real* ql,
+                                      const casadi_real* dql, const casadi_real* zplus, const casadi_real* lim,
+                                      unsigned long bounded, const int* warm, int warm_n, const int* warm_out,
+                                      const int* warm_out_n, mpci_ur5_qp_work* w) {
+  mpci_ur5_qp_problem* pr_ = &w->pr;
+  casadi_real bias[Q_N];
+  int i, j;
   for (j = 0; j < Q_N; ++j)
     if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
   mpci_ur5_qp_call_dynamics(ql, dql, pr_->mass, bias);
@@ -591,34 +646,52 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   for (i = 0; i < warm_n; ++i) pr_->prefer[warm[i]] = 1;
   if (warm_out_n)
     for (i = 0; i < *warm_out_n; ++i) pr_->prefer[warm_out[i]] = 1;
-  st = Q_INFEASIBLE;
-  pr_->relaxed = 0;
-  if (resumable) { /* resume from the joints solved alone: their optimum, factors and active rows */
-    casadi_real xs[Q_NX];
-    int col = 0, c;
-    pr_->nx = Q_N * Q_M;
-    pr_->nc = Q_N * Q_R1 + Q_N;
-    for (c = 0; c < pr_->nx; ++c)
-      for (i = 0; i < pr_->nx; ++i) w->J[i + c * Q_NX] = w->R[i + c * Q_NX] = 0;
-    for (k = 0; k < 2; ++k) /* the active columns first, then the others */
-      for (j = 0; j < Q_N; ++j) {
-        int qj = solved >> j & 1ul ? alone[j].q : 0;
-        for (c = k ? qj : 0; c < (k ? Q_M : qj); ++c, ++col) {
-          for (i = 0; i < Q_M; ++i)
-            w->J[j * Q_M + i + col * Q_NX] =
-                solved >> j & 1ul ? alone[j].J[i + c * Q_M] : mpci_ur5_qp_l1t[i * Q_M + c];
-          if (k) continue;
-          for (i = 0; i <= c; ++i) w->R[col - c + i + col * Q_NX] = alone[j].R[i + c * Q_M];
-          w->u[col] = alone[j].u[c];
-          w->act[col] = 2 * (j * Q_R1 + (alone[j].act[c] >> 1)) + (alone[j].act[c] & 1);
-        }
-        if (!k) w->q = col;
+}
+
+/* The coupled problem without slacks resumed from the joints solved alone (solved: their bits):
+ * their optimum (in x), factors and active rows (w->alone) assembled into w. Returns what
+ * qp_solve returns; x is restored if it fails. */
+static int mpci_ur5_qp_resume(unsigned long solved, casadi_real* x, mpci_ur5_qp_info* info, mpci_ur5_qp_work* w) {
+  mpci_ur5_qp_problem* pr_ = &w->pr;
+  mpci_ur5_qp_alone* alone = w->alone;
+  casadi_real xs[Q_NX];
+  int col = 0, c, i, j, k, st;
+  pr_->nx = Q_N * Q_M;
+  pr_->nc = Q_N * Q_R1 + Q_N;
+  for (c = 0; c < pr_->nx; ++c)
+    for (i = 0; i < pr_->nx; ++i) w->J[i + c * Q_NX] = w->R[i + c * Q_NX] = 0;
+  for (k = 0; k < 2; ++k) /* the active columns first, then the others */
+    for (j = 0; j < Q_N; ++j) {
+      int qj = solved >> j & 1ul ? alone[j].q : 0;
+      for (c = k ? qj : 0; c < (k ? Q_M : qj); ++c, ++col) {
+        for (i = 0; i < Q_M; ++i)
+          w->J[j * Q_M + i + col * Q_NX] =
+              solved >> j & 1ul ? alone[j].J[i + c * Q_M] : mpci_ur5_qp_l1t[i * Q_M + c];
+        if (k) continue;
+        for (i = 0; i <= c; ++i) w->R[col - c + i + col * Q_NX] = alone[j].R[i + c * Q_M];
+        w->u[col] = alone[j].u[c];
+        w->act[col] = 2 * (j * Q_R1 + (alone[j].act[c] >> 1)) + (alone[j].act[c] & 1);
       }
-    for (i = 0; i < Q_NX; ++i) xs[i] = x[i];
-    st = mpci_ur5_qp_solve(pr_, x, w, 1, MPCI_UR5_QP_MAX_ITER - info->iterations);
-    info->iterations += w->used;
-    if (st < 0)
-      for (i = 0; i < Q_NX; ++i) x[i] = xs[i];
+      if (!k) w->q = col;
+    }
+  for (i = 0; i < Q_NX; ++i) xs[i] = x[i];
+  st = mpci_ur5_qp_solve(pr_, x, w, 1, MPCI_UR5_QP_MAX_ITER - info->iterations);
+  info->iterations += w->used;
+  if (st < 0)
+    for (i = 0; i < Q_NX; ++i) x[i] = xs[i];
+  return st;
+}
+
+/* The coupled problem of every joint with the torque rows (its rows already in w->pr): resumed
+ * from the joints solved alone if every one of them was (resumable), else afresh from x0; relaxed
+ * if its rows cannot all hold (not tried without relaxing if a joint alone was relaxed). */
+static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned long solved, int resumable,
+                                 mpci_ur5_qp_info* info, int* warm_out, int* warm_out_n, mpci_ur5_qp_work* w) {
+  mpci_ur5_qp_problem* pr_ = &w->pr;
+  int i, st = Q_INFEASIBLE;
+  pr_->relaxed = 0;
+  if (resumable) {
+    st = mpci_ur5_qp_resume(solved, x, info, w);
     pr_->relaxed = 1; /* tried without relaxing */
   }
   for (; pr_->relaxed < 2 && st == Q_INFEASIBLE; ++pr_->relaxed) {
@@ -631,7 +704,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   }
   if (st < 0) { /* iteration limit (or, never expected, the torque rows alone infeasible) */
     info->iter_limit = 1;
-    return 0;
+    return;
   }
   if (pr_->relaxed == 1) mpci_ur5_qp_polish(pr_, x0, x, w); /* solved without relaxing */
   info->limited = info->relaxed = 0;
@@ -641,6 +714,48 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   if (pr_->relaxed == 2)
     for (i = Q_N * Q_M; i < Q_NX; ++i)
       if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
+}
+
+/* The plan of one step: x (joint-major W, then the slacks) and info. warm: the rows tried first,
+ * warm_n of them (global 2 row + side); warm_out: receives this step's active rows, their count in
+ * *warm_out_n (both may be NULL); w: the solver's work space.
+ * The torque rows are linearised at the half-step state of the unconstrained command a0 (the
+ * state the unconstrained law's torque is computed at). Returns 1 if the plan is the unconstrained
+ * one, and then tau0 holds its torque, RNEA at that state: the law's torque. */
+static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
+                             const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
+                             mpci_ur5_qp_info* info, const int* warm, int warm_n, int* warm_out,
+                             int* warm_out_n, mpci_ur5_qp_work* w, casadi_real* tau0) {
+  casadi_real x0[Q_NX], acc[Q_N], tau[Q_N], ql[Q_N], dql[Q_N];
+  int j, torque_ok = 1;
+  unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in w->pr; solved alone */
+  int resumable = 1;                    /* every joint solved alone without relaxing or failing */
+  info->limited = info->relaxed = 0;
+  info->active = info->iterations = info->iter_limit = 0;
+  for (j = 0; j < Q_N; ++j) info->side[j] = 0;
+  if (warm_out_n) *warm_out_n = 0;
+  mpci_ur5_qp_unconstrained(q, dq, qd_preview, zplus, x0, x, ql, dql);
+  for (j = 0; j < Q_N; ++j) {
+    int got = mpci_ur5_qp_joint_alone(j, q, dq, lim, x0, x, info, warm, warm_n, warm_out, warm_out_n, w);
+    if (got == Q_ALONE_FREE) continue;
+    bounded |= 1ul << j;
+    if (got != Q_ALONE_SOLVED) resumable = 0;
+    if (got != Q_ALONE_FAILED) solved |= 1ul << j;
+  }
+  /* The torque rows at that plan: RNEA is linear in the acceleration, so this is M a + h. */
+  for (j = 0; j < Q_N; ++j) acc[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
+  mpci_ur5_qp_call_rnea(ql, dql, acc, tau);
+  for (j = 0; j < Q_N; ++j) {
+    casadi_real tm = lim[j + 4 * Q_N];
+    if (fabs(tau[j]) - tm > Q_EPS * (1 + tm)) torque_ok = 0;
+  }
+  if (torque_ok) {
+    if (solved) return 0;
+    for (j = 0; j < Q_N; ++j) tau0[j] = tau[j];
+    return 1;
+  }
+  mpci_ur5_qp_coupled_rows(q, dq, ql, dql, zplus, lim, bounded, warm, warm_n, warm_out, warm_out_n, w);
+  mpci_ur5_qp_coupled(x0, x, solved, resumable, info, warm_out, warm_out_n, w);
   return 0;
 }
 

@@ -169,7 +169,7 @@ def count_instructions(folder: Path, cfg: ControllerConfig, law: str, build: Pat
     sig = meta["laws"][law]
     inputs = build / f"inputs_{cfg.name}_{law}.bin"
     _input_file(inputs, law, Reference(robot_for(cfg), cfg), np.random.default_rng(0))
-    exe = _harness(build, folder / f"{cfg.prefix}.h", sig["symbol"], sig, law, opt)
+    exe = _harness(build, folder / f"{cfg.output.prefix}.h", sig["symbol"], sig, law, opt)
     return _instructions(exe, inputs, sig["symbol"])
 
 
@@ -185,13 +185,13 @@ def _conversion_functions(cfg: ControllerConfig, build: Path) -> tuple[Path, dic
     from ..control.ur_ik import ur_geometry
 
     robot = robot_for(cfg)
-    n, p = robot.n, cfg.p
+    n, p = robot.n, cfg.controller.p
     q, qd_prev = ca.SX.sym("q", n), ca.SX.sym("qd_prev", n)
     T_now, T_preview = ca.SX.sym("T_now", 4, 4), ca.SX.sym("T_preview", 4, 4 * p)
     nik = ca.Function(
         "conv_nik",
         [q, T_preview],
-        [ca.horzcat(*nik_chain(robot, q, T_preview, p, cfg.damping))],
+        [ca.horzcat(*nik_chain(robot, q, T_preview, p, cfg.task.damping))],
         ["q", "T_preview"],
         ["preview"],
         {"cse": True},
@@ -228,7 +228,7 @@ def _bench_folder(
     lib = GeneratedLibrary(folder) if python else None
     ref = Reference(robot_for(cfg), cfg)
     meta = load_metadata(folder)
-    header = folder / f"{cfg.prefix}.h"
+    header = folder / f"{cfg.output.prefix}.h"
     rng = np.random.default_rng(0)
     out = {}
     for law in laws:
@@ -255,19 +255,17 @@ SEVEN_JOINTS = ("panda", "xarm7", "gen3")
 
 
 def _scaling_config(cfg: ControllerConfig, p: int, robot: str | None = None) -> ControllerConfig:
-    m = min(cfg.m, p)
-    changes = dict(
-        p=p,
-        m=m,
-        gamma_theta=list(np.linspace(150.0, 30.0, p)) if p > 1 else [150.0],
-        gamma_w=list(np.linspace(0.5, 0.1, m)) if m > 1 else [0.5],
-        k_i=[0.003] * p,
-        laws=["joint_mpci", "task_nik"],
-        prefix=f"mpci_{robot or 'ur5'}_p{p}",
-    )
-    if robot:
-        changes.update(robot=robot, frame=None)
-    return cfg.replace(**changes)
+    m = min(cfg.controller.m, p)
+    controller = {
+        "p": p,
+        "m": m,
+        "gamma_theta": list(np.linspace(150.0, 30.0, p)) if p > 1 else [150.0],
+        "gamma_w": list(np.linspace(0.5, 0.1, m)) if m > 1 else [0.5],
+        "k_i": [0.003] * p,
+    }
+    output = {"laws": ["joint_mpci", "task_nik"], "prefix": f"mpci_{robot or 'ur5'}_p{p}"}
+    changes = {"robot": {"name": robot, "frame": None}} if robot else {}
+    return cfg.replace(controller=controller, output=output, **changes)
 
 
 def run_bench(

@@ -166,16 +166,18 @@ class ConstrainedReference:
         self.ref = ref = reference
         self.solver = solver
         cfg = ref.cfg
-        self.n, self.p, self.m = ref.n, cfg.p, cfg.m
-        _, i_b, a = stepped_prediction(1, self.p, self.m, cfg.dt)
+        self.n, self.p, self.m = ref.n, cfg.controller.p, cfg.controller.m
+        _, i_b, a = stepped_prediction(1, self.p, self.m, cfg.controller.dt)
         self.A, self.I_b = a, i_b[:, 0]
-        self.V = stepped_velocity(self.p, self.m, cfg.dt)
-        g_theta2 = np.diag(np.square(cfg.gamma_theta))
-        self.H1 = a.T @ g_theta2 @ a + np.diag(np.square(cfg.gamma_w))  # one joint's Hessian (26), m × m
+        self.V = stepped_velocity(self.p, self.m, cfg.controller.dt)
+        g_theta2 = np.diag(np.square(cfg.controller.gamma_theta))
+        self.H1 = a.T @ g_theta2 @ a + np.diag(np.square(cfg.controller.gamma_w))  # one joint's Hessian (26), m × m
         self._grad = -a.T @ g_theta2  # g_j = _grad @ e_j
         k = ref.K[0, :: self.n]  # the scalar row of the reference's gain K = k ⊗ I
         c = np.array([2.0 * i + 1.0 for i in range(1, self.p + 1)])  # (55)
-        self.kappa = float(np.sum(k * np.asarray(cfg.k_i) * c) / cfg.dt)  # κ: w_I = w + κ z⁺ [1/s³]
+        self.kappa = float(
+            np.sum(k * np.asarray(cfg.controller.k_i) * c) / cfg.controller.dt
+        )  # κ: w_I = w + κ z⁺ [1/s³]
 
     def linearisation(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
         """The state the torque rows are linearised at: the half step of the unconstrained command.
@@ -190,7 +192,7 @@ class ConstrainedReference:
             [-np.linalg.solve(self.H1, self._grad @ (theta_d[j] - q[j] - self.I_b * dq[j]))[0] for j in range(self.n)]
         )
         a0 = w1 + self.kappa * np.asarray(z_next, float)
-        h = self.ref.cfg.dt / 2 if self.ref.cfg.half_step else 0.0
+        h = self.ref.cfg.controller.dt / 2 if self.ref.cfg.controller.half_step else 0.0
         return q + dq * h + 0.5 * a0 * h * h, dq + a0 * h
 
     def torque_rows(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
@@ -203,7 +205,7 @@ class ConstrainedReference:
         ``z⁺ = z + (θd(k) − θ)Δt`` (the stateless function has no memory of the last plan, so
         MPC-I's rule); the plan; the torque RNEA at the half-step state, clamped to ``τ_max``.
         """
-        z_next = np.asarray(z, float) + (np.asarray(qd_now, float) - np.asarray(q, float)) * self.ref.cfg.dt
+        z_next = np.asarray(z, float) + (np.asarray(qd_now, float) - np.asarray(q, float)) * self.ref.cfg.controller.dt
         lim = PlanLimits.of(limits, self.n)
         plan = self.plan(q, dq, qd_preview, z_next, lim)
         tau = np.clip(self.ref.torque(q, dq, plan.w), -lim.tau_max, lim.tau_max)
@@ -398,7 +400,7 @@ class ConstrainedMPCI:
         self.cref, self.limits = cref, check_limits(limits, cref.n)
         self.rule = IntegralRule() if rule is None else rule
         self.ref = cref.ref
-        self.dt = self.ref.cfg.dt
+        self.dt = self.ref.cfg.controller.dt
         self.law = law
         self.inputs = user_inputs(law)
         self.reset()

@@ -26,7 +26,8 @@ import functools
 import numpy as np
 import pinocchio as pin
 
-from ..config import ControllerConfig, nullspace_for, task_rows
+from ..config import ControllerConfig
+from ..control.posture import nullspace_for, task_rows
 from ..limits import safety_for
 from ..model.robot import RobotModel
 from ..runtime.inputs import as_input
@@ -93,15 +94,15 @@ class Reference:
 
     def __init__(self, robot: RobotModel, cfg: ControllerConfig):
         self.robot, self.cfg = robot, cfg
-        self.n, self.p = robot.n, cfg.p
+        self.n, self.p = robot.n, cfg.controller.p
         self._model = robot.model
         self._data = robot.model.createData()
         n, p = self.n, self.p
         eye = np.eye(n)
-        self.I_a, self.I_b, self.A = stepped_prediction(n, p, cfg.m, cfg.dt)
-        self.G_theta = np.kron(np.diag(cfg.gamma_theta), eye)  # Γθ (22)
-        self.G_w = np.kron(np.diag(cfg.gamma_w), eye)  # Γw (23)
-        self.K_I = np.kron(np.diag(cfg.k_i), eye) / cfg.dt  # (54) with (74)'s K_I,i
+        self.I_a, self.I_b, self.A = stepped_prediction(n, p, cfg.controller.m, cfg.controller.dt)
+        self.G_theta = np.kron(np.diag(cfg.controller.gamma_theta), eye)  # Γθ (22)
+        self.G_w = np.kron(np.diag(cfg.controller.gamma_w), eye)  # Γw (23)
+        self.K_I = np.kron(np.diag(cfg.controller.k_i), eye) / cfg.controller.dt  # (54) with (74)'s K_I,i
         self.C = np.kron(np.array([[2.0 * i + 1.0] for i in range(1, p + 1)]), eye)  # Θe(i) = [3θe; 5θe; …] (55)
         stacked = np.vstack([self.G_theta @ self.A, self.G_w])  # [ΓθA; Γw]
         self.W_of_E = np.linalg.pinv(stacked)[:, : n * p] @ self.G_theta  # W* = W_of_E @ E (32), nm × np
@@ -155,8 +156,8 @@ class Reference:
         ``θ + θ̇Δt/2 + w(Δt/2)²/2`` and ``θ̇ + wΔt/2``, or the measured state if ``half_step`` is
         off [rad, rad/s].
         """
-        if self.cfg.half_step:
-            h = self.cfg.dt / 2
+        if self.cfg.controller.half_step:
+            h = self.cfg.controller.dt / 2
             q, dq = q + dq * h + 0.5 * w * h**2, dq + w * h
         return q, dq
 
@@ -199,7 +200,7 @@ class Reference:
         qd_now = as_input("qd_now", qd_now, (n,))
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
         z = as_input("z", z, (n,))
-        z_next = z + (qd_now - q) * self.cfg.dt  # lines 5-7: θe = θd − θ, integrated
+        z_next = z + (qd_now - q) * self.cfg.controller.dt  # lines 5-7: θe = θd − θ, integrated
         e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
         w = self.K @ e_star  # (62)
         return self.torque(q, dq, w), z_next  # (61), (63)-(64)
@@ -234,7 +235,7 @@ class Reference:
         """The damped least-squares step ``J†V``; with ``s0``, ``s0 + J†(V − J s0)``."""
         if s0 is not None:
             return s0 + self._dls(jac, twist - jac @ s0)
-        lam2 = self.cfg.damping**2
+        lam2 = self.cfg.task.damping**2
         if jac.shape[1] >= jac.shape[0]:
             return jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(jac.shape[0]), twist)
         return np.linalg.solve(jac.T @ jac + lam2 * np.eye(jac.shape[1]), jac.T @ twist)

@@ -96,12 +96,12 @@ def _chol_inv_t(h: list[list[float]]) -> list[list[float]]:
 
 def plan_matrices(cfg: ControllerConfig) -> PlanMatrices:
     """The :class:`PlanMatrices` of a configuration."""
-    p, m, dt = cfg.p, cfg.m, cfg.dt
+    p, m, dt = cfg.controller.p, cfg.controller.m, cfg.controller.dt
     a_s = a_scalar(p, m)
     d2 = Fraction(dt) ** 2
     a = [[Fraction(a_s[i, j]) * d2 for j in range(m)] for i in range(p)]
-    gt2 = [Fraction(float(g)) ** 2 for g in cfg.gamma_theta]
-    gw2 = [Fraction(float(g)) ** 2 for g in cfg.gamma_w]
+    gt2 = [Fraction(float(g)) ** 2 for g in cfg.controller.gamma_theta]
+    gw2 = [Fraction(float(g)) ** 2 for g in cfg.controller.gamma_w]
     at_q = [[a[i][j] * gt2[i] for i in range(p)] for j in range(m)]  # AᵀΓθ², m × p
     h = [[sum(at_q[r][i] * a[i][c] for i in range(p)) + (gw2[r] if r == c else 0) for c in range(m)] for r in range(m)]
     kw = _solve_exact(h, at_q)

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..config import ControllerConfig, nullspace_for
+from ..config import ControllerConfig
 from ..errors import CodegenError
 from ..laws import LAWS, resolve
 from ..model.dynamics import forward_kinematics, joint_trig, rnea
 from ..model.robot import RobotModel
 from .joint import acceleration, joint_gains, mpci, torque
+from .posture import nullspace_for
 from .task import ik_chain, nik_chain
 
 __all__ = [
@@ -37,14 +38,17 @@ __all__ = [
 
 
 def build_rnea(robot, cfg, gains, x):
+    """RNEA ``τ = M(q)q̈ + h(q, q̇)`` [N·m]."""
     return [rnea(robot, x["q"], x["dq"], x["ddq"])]
 
 
 def build_fk(robot, cfg, gains, x):
+    """The end-effector pose ``T(q)``."""
     return [forward_kinematics(robot, x["q"])]
 
 
 def build_dynamics(robot, cfg, gains, x):
+    """``M(q)`` (RNEA's Jacobian in q̈) and ``h(q, q̇) = RNEA(q, q̇, 0)``."""
     n = robot.n
     ddq = ca.SX.sym("ddq", n)
     tau = rnea(robot, x["q"], x["dq"], ddq)  # linear in ddq: M is its Jacobian, h its value at 0
@@ -54,35 +58,46 @@ def build_dynamics(robot, cfg, gains, x):
 
 
 def build_nik_preview(robot, cfg, gains, x):
+    """Algorithm 2's joint preview from the measured pose (68)-(69) [rad]."""
     q = x["q"]
     posture = nullspace_for(cfg, robot)
-    return [ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, joint_trig(robot, q), posture))]
+    return [
+        ca.horzcat(
+            *nik_chain(robot, q, x["T_preview"], cfg.controller.p, cfg.task.damping, joint_trig(robot, q), posture)
+        )
+    ]
 
 
 def build_joint_mpc(robot, cfg, gains, x):
+    """Joint-space MPC's torque (29), (33), (36) [N·m]."""
     return [torque(robot, cfg, x["q"], x["dq"], acceleration(gains, x["q"], x["dq"], x["qd_preview"]))]
 
 
 def build_joint_mpci(robot, cfg, gains, x):
+    """Joint-space MPC-I, Algorithm 1: ``(τ, z_next)``."""
     return list(mpci(robot, cfg, gains, x["q"], x["dq"], x["qd_now"], x["qd_preview"], x["z"]))
 
 
 def build_task_nik(robot, cfg, gains, x):
+    """MPC-I_NIK, Algorithm 2: ``(τ, z_next, θd(k+1))``."""
     q = x["q"]
     trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
-    preview = ca.horzcat(*nik_chain(robot, q, x["T_preview"], cfg.p, cfg.damping, trig, nullspace_for(cfg, robot)))
+    preview = ca.horzcat(
+        *nik_chain(robot, q, x["T_preview"], cfg.controller.p, cfg.task.damping, trig, nullspace_for(cfg, robot))
+    )
     tau, z_next = mpci(robot, cfg, gains, q, x["dq"], x["qd_prev"], preview, x["z"], trig)  # θd(k): last θd(k+1)
     return [tau, z_next, preview[:, 0]]
 
 
 def build_task_ik(robot, cfg, gains, x):
+    """MPC-I_IK, eq (65): ``(τ, z_next, θd(k), unreachable)``."""
     from .ur_ik import NotURFamilyError, ur_geometry
 
     try:
         geometry = ur_geometry(robot)
     except NotURFamilyError as exc:
         raise CodegenError(f'{exc}; remove "task_ik" from output.laws to emit the other functions') from exc
-    theta_now, columns, unreachable = ik_chain(geometry, x["T_now"], x["T_preview"], x["qd_prev"], cfg.p)
+    theta_now, columns, unreachable = ik_chain(geometry, x["T_now"], x["T_preview"], x["qd_prev"], cfg.controller.p)
     tau, z_next = mpci(robot, cfg, gains, x["q"], x["dq"], theta_now, ca.horzcat(*columns), x["z"])
     return [tau, z_next, theta_now, unreachable]
 
@@ -94,7 +109,7 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
         CodegenError: ``task_ik`` for a robot that is not of the UR family.
 
     """
-    n, p = robot.n, cfg.p
+    n, p = robot.n, cfg.controller.p
     gains = joint_gains(cfg)
     out = {}
     for name in cfg.casadi_laws:
@@ -102,7 +117,7 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
         inputs = {a.name: ca.SX.sym(a.name, *a.shape(n, p)) for a in law.inputs}
         outputs = list(resolve(law.math)(robot, cfg, gains, inputs))
         out[name] = ca.Function(
-            f"{cfg.prefix}_{name}",
+            f"{cfg.output.prefix}_{name}",
             list(inputs.values()),
             outputs,
             list(law.names_in),

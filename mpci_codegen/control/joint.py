@@ -50,20 +50,22 @@ class JointGains:
 
 def joint_gains(cfg: ControllerConfig) -> JointGains:
     """The constants of :class:`JointGains` for a configuration."""
-    k = k_mpc_row(cfg.p, cfg.m, cfg.dt, cfg.gamma_theta, cfg.gamma_w)
-    c = integral_coefficients(cfg.p)
+    k = k_mpc_row(
+        cfg.controller.p, cfg.controller.m, cfg.controller.dt, cfg.controller.gamma_theta, cfg.controller.gamma_w
+    )
+    c = integral_coefficients(cfg.controller.p)
     return JointGains(
         k=tuple(float(x) for x in k),
         sigma0=math.fsum(k),
-        sigma1=cfg.dt * math.fsum((i + 1) * k[i] for i in range(cfg.p)),
-        kappa=math.fsum(k[i] * cfg.k_i[i] * c[i] for i in range(cfg.p)) / cfg.dt,
+        sigma1=cfg.controller.dt * math.fsum((i + 1) * k[i] for i in range(cfg.controller.p)),
+        kappa=math.fsum(k[i] * cfg.controller.k_i[i] * c[i] for i in range(cfg.controller.p)) / cfg.controller.dt,
     )
 
 
 def torque(robot: RobotModel, cfg: ControllerConfig, q, dq, w, trig=None):
     """(36)/(61): RNEA with acceleration ``w`` [N·m]; ``trig`` = (cos, sin) of ``q`` if at hand (task laws)."""
-    if cfg.half_step:
-        h = cfg.dt / 2
+    if cfg.controller.half_step:
+        h = cfg.controller.dt / 2
         shift = dq * h + 0.5 * w * h * h
         return rnea(robot, q + shift, dq + w * h, w, None if trig is None else shift_trig(trig, shift))
     return rnea(robot, q, dq, w, trig)
@@ -79,6 +81,6 @@ def acceleration(gains: JointGains, q, dq, qd_preview):
 
 def mpci(robot: RobotModel, cfg: ControllerConfig, gains: JointGains, q, dq, qd_now, qd_preview, z, trig=None):
     """Algorithm 1 lines 5-12: ``(tau [N·m], z_next [rad·s])`` of MPC-I for an ``n × p`` SX preview."""
-    z_next = z + (qd_now - q) * cfg.dt
+    z_next = z + (qd_now - q) * cfg.controller.dt
     w_i = acceleration(gains, q, dq, qd_preview) + gains.kappa * z_next
     return torque(robot, cfg, q, dq, w_i, trig), z_next

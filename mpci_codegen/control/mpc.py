@@ -32,6 +32,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import ConfigError
+
 __all__ = [
     "a_scalar",
     "a_matrix_printed",
@@ -40,6 +42,7 @@ __all__ = [
     "hessian",
     "k_mpc",
     "k_mpc_row",
+    "check_hessian",
     "integral_coefficients",
 ]
 
@@ -120,13 +123,36 @@ def _solve_exact(h: list[list[Fraction]], b: list[list[Fraction]]) -> list[list[
     return [row[size:] for row in aug]
 
 
+def check_hessian(p: int, m: int, dt: float, gamma_theta: Sequence[float], gamma_w: Sequence[float]) -> None:
+    """Refuse a singular or nearly singular ``H`` (26) of the configuration's weights: its scalar m × m pattern decides.
+
+    Raises:
+        ConfigError: ``controller.gamma_theta, controller.gamma_w``, with the eigenvalues and the remedy.
+
+    """
+    a = a_scalar(p, m) * dt**2
+    h = a.T @ np.diag(np.square(gamma_theta)) @ a + np.diag(np.square(gamma_w))
+    eig = np.linalg.eigvalsh(h)
+    if eig[0] <= 1e-12 * eig[-1]:
+        raise ConfigError(
+            "controller.gamma_theta, controller.gamma_w",
+            f"H = AᵀΓθᵀΓθA + ΓwᵀΓw (eq 26) is singular (eigenvalues {eig[0]:.3g} to {eig[-1]:.3g}): "
+            "give every gamma_w a positive weight, or gamma_theta positive weights on the last steps",
+        )
+
+
 def k_mpc_row(p: int, m: int, dt: float, gamma_theta: Sequence[float], gamma_w: Sequence[float]) -> np.ndarray:
     """The scalar row ``k`` (length p) with ``K_mpc = k ⊗ I_n`` [1/s²].
 
     Computed exactly from the binary values of the inputs and rounded once, so the
     constants in the generated C do not depend on the machine's linear algebra.
+
+    Raises:
+        ConfigError: ``H`` is singular (:func:`check_hessian`).
+
     """
     _check(p, m)
+    check_hessian(p, m, dt, gamma_theta, gamma_w)
     a_s = a_scalar(p, m)
     d2 = Fraction(dt) ** 2
     a = [[Fraction(a_s[i, j]) * d2 for j in range(m)] for i in range(p)]

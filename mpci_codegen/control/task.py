@@ -47,12 +47,12 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..config import task_rows
 from ..model import se3
 from ..model import vec3 as v3
 from ..model.dynamics import forward_kinematics, joint_trig, local_jacobian, shift_trig
 from ..model.linalg import dls_step
 from ..model.robot import RobotModel
+from .posture import task_rows
 from .ur_ik import Ops, ik_nearest
 
 __all__ = ["nik_chain", "ik_chain", "preview_pose", "NEAR_PI_BRANCH", "CASADI_OPS"]

@@ -96,7 +96,14 @@ class LoopGains:
     @classmethod
     def from_config(cls, cfg: ControllerConfig) -> "LoopGains":
         """The loop of a configuration's controller (its ``dt``, ``p``, ``m``, weights, ``k_i``)."""
-        return loop_gains(cfg.dt, cfg.p, cfg.m, cfg.gamma_theta, cfg.gamma_w, cfg.k_i)
+        return loop_gains(
+            cfg.controller.dt,
+            cfg.controller.p,
+            cfg.controller.m,
+            cfg.controller.gamma_theta,
+            cfg.controller.gamma_w,
+            cfg.controller.k_i,
+        )
 
 
 def loop_gains(

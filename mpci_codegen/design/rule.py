@@ -128,7 +128,7 @@ class GainSpec:
     @classmethod
     def for_config(cls, cfg: ControllerConfig, **kwargs) -> "GainSpec":
         """A specification with a configuration's ``dt``, ``p`` and ``m``."""
-        return cls(dt=cfg.dt, p=cfg.p, m=cfg.m, **kwargs)
+        return cls(dt=cfg.controller.dt, p=cfg.controller.p, m=cfg.controller.m, **kwargs)
 
     @property
     def robust_range(self) -> tuple[float, float]:
@@ -182,7 +182,7 @@ class Proposal:
 
     def config(self, cfg: ControllerConfig) -> ControllerConfig:
         """``cfg`` with the proposed weights (validated)."""
-        return cfg.replace(gamma_theta=self.gamma_theta, gamma_w=self.gamma_w, k_i=self.k_i)
+        return cfg.replace(controller={"gamma_theta": self.gamma_theta, "gamma_w": self.gamma_w, "k_i": self.k_i})
 
 
 class _Rule:

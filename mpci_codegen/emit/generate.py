@@ -76,10 +76,10 @@ def _fmt_list(xs) -> str:
 
 def _casadi_c(cfg: ControllerConfig, functions: dict[str, ca.Function]) -> tuple[str, str]:
     """CasADi's ``.c`` and ``.h`` text for the functions."""
-    base = cfg.prefix
+    base = cfg.output.prefix
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            gen = ca.CodeGenerator(f"{base}.c", {"with_header": True, "casadi_real": cfg.precision, "indent": 2})
+            gen = ca.CodeGenerator(f"{base}.c", {"with_header": True, "casadi_real": cfg.output.precision, "indent": 2})
             for f in functions.values():
                 gen.add(f)
             gen.generate(tmp + os.sep)
@@ -110,7 +110,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     functions = build_functions(robot, cfg)
     folder = Path(out_root) / cfg.name
     _prepare(folder)
-    base = cfg.prefix
+    base = cfg.output.prefix
     c_text, h_text = _casadi_c(cfg, functions)
 
     gains = joint_gains(cfg)
@@ -122,31 +122,31 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "n": robot.n,
         "joints": ", ".join(robot.joint_names),
         "frame": robot.frame,
-        "dt": repr(cfg.dt),
-        "p": cfg.p,
-        "m": cfg.m,
-        "half_step": "yes" if cfg.half_step else "no",
-        "damping": repr(cfg.damping),
-        "gamma_theta": _fmt_list(cfg.gamma_theta),
-        "gamma_w": _fmt_list(cfg.gamma_w),
-        "k_i": _fmt_list(cfg.k_i),
+        "dt": repr(cfg.controller.dt),
+        "p": cfg.controller.p,
+        "m": cfg.controller.m,
+        "half_step": "yes" if cfg.controller.half_step else "no",
+        "damping": repr(cfg.task.damping),
+        "gamma_theta": _fmt_list(cfg.controller.gamma_theta),
+        "gamma_w": _fmt_list(cfg.controller.gamma_w),
+        "k_i": _fmt_list(cfg.controller.k_i),
         "k_row": "[" + ", ".join(f"{x:.17g}" for x in gains.k) + "]",
         "PREFIX": base.upper(),
         "math_note": (
             "Literals and math calls are in float (1.0e-01f, sinf), so that nothing computes in double"
-            if cfg.precision == "float"
+            if cfg.output.precision == "float"
             else "sin and cos are mpci_sin and mpci_cos, defined below: one shared reduction, the same\n"
             " * bits on every target"
         ),
     }
     rendered = {suffix: render(name, **fields) for name, suffix in DOC_TEMPLATES}
     operations = {law: sig["operations"] for law, sig in signatures.items()}
-    header = public_header(rendered[".h"], h_text, base, robot.n, cfg.p, operations)
+    header = public_header(rendered[".h"], h_text, base, robot.n, cfg.controller.p, operations)
     source = rendered[".c"] + silence_unused(c_text)
     forms = {f"{base}_{law}": form for law, form in trig.forms().items()}
-    source = to_single_precision(source) if cfg.precision == "float" else trig.use_own_trig(source, forms)
+    source = to_single_precision(source) if cfg.output.precision == "float" else trig.use_own_trig(source, forms)
     files = {f"{base}.c": source, f"{base}.h": header}
-    laws = stateful.stateful_laws(cfg.laws)
+    laws = stateful.stateful_laws(cfg.output.laws)
     # the limits of the stateful API, if there is one
     safety = safety_for(cfg, robot) if laws or cfg.constrained_laws else None
     work = {name: (sig["sz_iw"], sig["sz_w"]) for name, sig in signatures.items()}
@@ -178,26 +178,26 @@ def _stateful_files(
     n = robot.n
     if laws and n > 32:
         raise CodegenError(f"robot {robot.name!r} has {n} joints: the stateful API's joint bit masks hold 32")
-    inputs = example_inputs(robot, cfg.dt, cfg.p)
-    data, body = example_main(laws, cfg.prefix, inputs, cfg.precision, cfg.constrained_laws)
-    cpu, fpu, machine = FIRMWARE[cfg.precision]
+    inputs = example_inputs(robot, cfg.controller.dt, cfg.controller.p)
+    data, body = example_main(laws, cfg.output.prefix, inputs, cfg.output.precision, cfg.constrained_laws)
+    cpu, fpu, machine = FIRMWARE[cfg.output.precision]
     helpers = ""
     if laws:
         helpers = render(
             "ctrl_helpers.c.in",
-            prefix=cfg.prefix,
-            arrays=render("array_helpers.c.in", prefix=cfg.prefix),
-            n=f"{cfg.prefix.upper()}_N",
-            constants=stateful.constants(cfg.prefix, safety, cfg.precision),
-            rigid=stateful.rigid_check(laws, cfg.prefix, safety, cfg.precision),
+            prefix=cfg.output.prefix,
+            arrays=render("array_helpers.c.in", prefix=cfg.output.prefix),
+            n=f"{cfg.output.prefix.upper()}_N",
+            constants=stateful.constants(cfg.output.prefix, safety, cfg.output.precision),
+            rigid=stateful.rigid_check(laws, cfg.output.prefix, safety, cfg.output.precision),
         )
     values = dict(
         fields,
         helpers=helpers,
-        real=cfg.precision,
-        guard=f"{cfg.prefix.upper()}_CTRL_H",
-        declarations=stateful.declarations(laws, cfg.prefix, n, work),
-        implementations=stateful.implementations(laws, cfg.prefix),
+        real=cfg.output.precision,
+        guard=f"{cfg.output.prefix.upper()}_CTRL_H",
+        declarations=stateful.declarations(laws, cfg.output.prefix, n, work),
+        implementations=stateful.implementations(laws, cfg.output.prefix),
         status_defines=c_defines(),
         status_doc=c_doc(),
         pose_tol=f"{safety.pose_tolerance:g}" if safety else "-",
@@ -206,15 +206,15 @@ def _stateful_files(
         cpu=cpu,
         fpu=fpu,
         machine=machine,
-        float_flags="-Wdouble-promotion -Wfloat-conversion " if cfg.precision == "float" else "",
-        float_flags_host=" -Wdouble-promotion -Wfloat-conversion" if cfg.precision == "float" else "",
-        qp_src=f"{cfg.prefix}_qp.c" if cfg.constrained_laws else "",
-        qp_include=f'#include "{cfg.prefix}_qp.h"\n' if cfg.constrained_laws else "",
+        float_flags="-Wdouble-promotion -Wfloat-conversion " if cfg.output.precision == "float" else "",
+        float_flags_host=" -Wdouble-promotion -Wfloat-conversion" if cfg.output.precision == "float" else "",
+        qp_src=f"{cfg.output.prefix}_qp.c" if cfg.constrained_laws else "",
+        qp_include=f'#include "{cfg.output.prefix}_qp.h"\n' if cfg.constrained_laws else "",
         qp_helpers=render("example_qp_helpers.c.in") if cfg.constrained_laws else "",
     )
-    out = {target.format(prefix=cfg.prefix): render(name, **values) for name, target in FILE_TEMPLATES}
+    out = {target.format(prefix=cfg.output.prefix): render(name, **values) for name, target in FILE_TEMPLATES}
     inputs_h = f"/* The recorded input sequence of example_main.c (mpci-codegen {__version__}). */\n" + data
-    out["example_inputs.h"] = to_single_precision(inputs_h) if cfg.precision == "float" else inputs_h
+    out["example_inputs.h"] = to_single_precision(inputs_h) if cfg.output.precision == "float" else inputs_h
     return out
 
 
@@ -222,6 +222,6 @@ def _tau_limit_doc(cfg: ControllerConfig, safety) -> str:
     if safety is None:
         return "-"
     source = {"urdf": "the URDF effort limits", "none": "INFINITY (no limit)"}.get(
-        cfg.torque_limit, "the configured values"
+        cfg.safety.torque_limit, "the configured values"
     )
     return source + " (" + ", ".join(f"{x:g}" for x in safety.tau_max) + ")"

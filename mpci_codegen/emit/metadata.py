@@ -65,11 +65,14 @@ def constrained_signature(law: str, cfg: ControllerConfig, n: int) -> dict:
     entry = LAWS[law]
 
     def side(args):
-        return [{"name": a.name, "shape": list(a.shape(n, cfg.p, cfg.m)), "unit": a.unit} for a in args]
+        return [
+            {"name": a.name, "shape": list(a.shape(n, cfg.controller.p, cfg.controller.m)), "unit": a.unit}
+            for a in args
+        ]
 
     return {
         "kind": entry.kind,
-        "symbol": f"{cfg.prefix}_{law}",
+        "symbol": f"{cfg.output.prefix}_{law}",
         "meaning": entry.meaning,
         "inputs": side(entry.inputs),
         "outputs": side(entry.outputs),
@@ -79,13 +82,13 @@ def constrained_signature(law: str, cfg: ControllerConfig, n: int) -> dict:
 
 def _fields(law, cfg: ControllerConfig, n: int, signatures: dict) -> list:
     if law.kind == "constrained":
-        return qp.struct_fields(law, cfg.prefix, n, cfg.p, cfg.m, cfg.precision)
-    return struct_fields(law, cfg.prefix, n, signatures[law.name]["sz_iw"], signatures[law.name]["sz_w"])
+        return qp.struct_fields(law, cfg.output.prefix, n, cfg.controller.p, cfg.controller.m, cfg.output.precision)
+    return struct_fields(law, cfg.output.prefix, n, signatures[law.name]["sz_iw"], signatures[law.name]["sz_w"])
 
 
 def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:
-    if cfg.robot is not None:
-        spec = ROBOTS[cfg.robot]
+    if cfg.robot.name is not None:
+        spec = ROBOTS[cfg.robot.name]
         return f"mpci_codegen/configs/models/{spec.source}" if spec.mjcf else f"example-robot-data:{spec.source}"
     digest = hashlib.sha256(Path(robot.source).read_bytes()).hexdigest()
     return f"{Path(robot.source).name} (sha256 {digest})"

@@ -133,25 +133,25 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     laws = [LAWS[name] for name in cfg.constrained_laws]
     if not laws:
         return {}
-    real, prefix = cfg.precision, cfg.prefix
+    real, prefix = cfg.output.precision, cfg.output.prefix
     mats = plan_matrices(cfg)
     kappa = joint_gains(cfg).kappa
-    nx, nc = plan_sizes(n, cfg.p, cfg.m)
+    nx, nc = plan_sizes(n, cfg.controller.p, cfg.controller.m)
     single = real == "float"
     step = render("qp_step.c.in", prefix=prefix)  # every law's stateful step after its inputs are checked
     values = dict(
         fields,
         real=real,
-        m=cfg.m,
+        m=cfg.controller.m,
         nx=nx,
         nc=nc,
-        nnz=max(cfg.m, n, 1),
+        nnz=max(cfg.controller.m, n, 1),
         max_iter=MAX_ITER,
         rho=f"{PENALTY:g}",
         guard=f"{prefix.upper()}_QP_H",
         status_defines=c_defines(),
         status_doc=c_doc(),
-        declarations=_declarations(laws, prefix, n, cfg.p, cfg.m),
+        declarations=_declarations(laws, prefix, n, cfg.controller.p, cfg.controller.m),
         coef=_arr(mats.rows, real),
         c0=", ".join(str(int(np.flatnonzero(r)[0])) for r in mats.rows),
         c1=", ".join(str(int(np.flatnonzero(r)[-1]) + 1) for r in mats.rows),
@@ -160,13 +160,13 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         l1t=_arr(mats.L1T, real),
         limits=_arr(np.asarray(limits, float).T, real),  # column-major n × 5
         kappa=literal(kappa, real),
-        dt=literal(cfg.dt, real),
-        half=literal(cfg.dt / 2 if cfg.half_step else 0.0, real),
-        gain=literal(BETA * 2.0 / (kappa * cfg.dt**2), real),
-        gain_past=literal(2.0 / (kappa * cfg.dt**2), real),
+        dt=literal(cfg.controller.dt, real),
+        half=literal(cfg.controller.dt / 2 if cfg.controller.half_step else 0.0, real),
+        gain=literal(BETA * 2.0 / (kappa * cfg.controller.dt**2), real),
+        gain_past=literal(2.0 / (kappa * cfg.controller.dt**2), real),
         reach=literal(float(np.abs(mats.A).sum(axis=1).max()), real),
         gamma=literal(GAMMA, real),
-        two_dt2=literal(2.0 / cfg.dt**2, real),
+        two_dt2=literal(2.0 / cfg.controller.dt**2, real),
         inv_kappa=literal(1.0 / kappa, real),
         rho_literal=literal(PENALTY, real),
         slack_j=literal(1.0 / np.sqrt(SLACK_WEIGHT), real),
@@ -199,9 +199,9 @@ def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
     The constrained laws' signatures are in the ``laws`` section and their structs in
     ``stateful``, with the other laws' (:mod:`mpci_codegen.emit.metadata`).
     """
-    nx, nc = plan_sizes(n, cfg.p, cfg.m)
+    nx, nc = plan_sizes(n, cfg.controller.p, cfg.controller.m)
     return {
-        "m": cfg.m,
+        "m": cfg.controller.m,
         "nx": nx,
         "nc": nc,
         "max_iter": MAX_ITER,

@@ -521,15 +521,15 @@ def _terms(model, fmt: str, joint_names, **given) -> tuple[dict, dict]:
 def robot_for(cfg) -> RobotModel:
     """Load the robot a :class:`~mpci_codegen.config.ControllerConfig` names (``[robot]``)."""
     return load_robot(
-        cfg.robot,
-        urdf=cfg.urdf,
-        mjcf=cfg.mjcf,
-        frame=cfg.frame,
-        frame_kind=cfg.frame_kind,
-        locked_joints=cfg.locked_joints,
-        armature=cfg.joint_armature,
-        damping=cfg.joint_damping,
-        friction=cfg.joint_friction,
-        friction_smoothing=cfg.friction_smoothing,
-        friction_compensation=cfg.friction_compensation,
+        cfg.robot.name,
+        urdf=cfg.robot.urdf,
+        mjcf=cfg.robot.mjcf,
+        frame=cfg.robot.frame,
+        frame_kind=cfg.robot.frame_kind,
+        locked_joints=cfg.robot.locked_joints,
+        armature=cfg.robot.armature,
+        damping=cfg.robot.damping,
+        friction=cfg.robot.friction,
+        friction_smoothing=cfg.robot.friction_smoothing,
+        friction_compensation=cfg.robot.friction_compensation,
     )

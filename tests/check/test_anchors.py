@@ -26,7 +26,7 @@ N, STEPS = 6, 40
 def loop(ref):
     """The QPs of STEPS consecutive steps, and the kinds of limit active in them."""
     cref = ConstrainedReference(ref)
-    dt, p = ref.cfg.dt, ref.cfg.p
+    dt, p = ref.cfg.controller.dt, ref.cfg.controller.p
     q, dq = np.array([0.2, -1.2, 1.5, -0.5, 1.2, 0.3]), np.zeros(N)
     preview = np.repeat((q + 0.3)[:, None], p, axis=1)
     lim = np.tile([-np.inf, np.inf, 0.6, 3.0, np.inf], (N, 1))

@@ -41,7 +41,7 @@ def test_with_no_limit_the_plan_is_joint_mpc_and_the_law_joint_mpci(ref, cref):
     rng = np.random.default_rng(0)
     for _ in range(20):
         q, dq, qd_now, preview, z = _state(rng)
-        z_next = z + (qd_now - q) * ref.cfg.dt
+        z_next = z + (qd_now - q) * ref.cfg.controller.dt
         plan = cref.plan(q, dq, preview, z_next, _none())
         assert not plan.relaxed and plan.active == frozenset()
         assert np.abs(ref.torque(q, dq, plan.W[:, 0]) - ref.joint_mpc(q, dq, preview)).max() <= 1e-12
@@ -55,8 +55,10 @@ def test_the_stepped_velocity_rows_are_the_generators(p, m):
     from mpci_codegen.check.reference import stepped_velocity
     from mpci_codegen.control.constrained import plan_matrices
 
-    cfg = default_config().replace(p=p, m=m, gamma_theta=(1.0,) * p, gamma_w=(0.01,) * m, k_i=(1.0,) * p)
-    np.testing.assert_array_equal(stepped_velocity(p, m, cfg.dt), plan_matrices(cfg).V)
+    cfg = default_config().replace(
+        controller={"p": p, "m": m, "gamma_theta": (1.0,) * p, "gamma_w": (0.01,) * m, "k_i": (1.0,) * p}
+    )
+    np.testing.assert_array_equal(stepped_velocity(p, m, cfg.controller.dt), plan_matrices(cfg).V)
 
 
 def _limits(kind, q):
@@ -79,7 +81,7 @@ def test_limited_plans_satisfy_the_kkt_conditions(ref, cref, kind):
     for _ in range(20):
         q, dq, qd_now, preview, z = _state(rng)
         dq *= 0.2  # a state the limits can hold
-        z_next = z + (qd_now - q) * ref.cfg.dt
+        z_next = z + (qd_now - q) * ref.cfg.controller.dt
         lim = _limits(kind, q)
         plan = cref.plan(q, dq, preview, z_next, lim)
         qp = cref.problem(q, dq, preview, z_next, lim)
@@ -132,7 +134,7 @@ def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
     """
     plan, qp = _speeding(cref)
     position, velocity, acceleration, torque = qp.violation(plan.W.reshape(-1), N).T
-    np.testing.assert_allclose(velocity, 1.0 - ref.cfg.dt * 2.0 - 0.3, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(velocity, 1.0 - ref.cfg.controller.dt * 2.0 - 0.3, rtol=0, atol=1e-5)
     assert acceleration.max() <= 1e-5 and torque.max() == 0.0 and position.max() == 0.0
     assert qp.cost(plan.W.reshape(-1)) == pytest.approx(
         0.5 * plan.W.reshape(-1) @ qp.H @ plan.W.reshape(-1) + qp.f @ plan.W.reshape(-1)

@@ -150,7 +150,7 @@ def test_makefile_builds_the_constrained_laws_into_the_example(tmp_path):
     from mpci_codegen.config import default_config
     from mpci_codegen.emit.generate import emit
 
-    res = emit(default_config().replace(laws=["rnea", "joint_mpci"]), tmp_path)  # no constrained law
+    res = emit(default_config().replace(output={"laws": ["rnea", "joint_mpci"]}), tmp_path)  # no constrained law
     assert not (res.folder / "mpci_ur5_qp.c").exists()
     assert (
         "_qp(" not in (res.folder / "example_main.c").read_text()
@@ -213,7 +213,7 @@ def test_qemu_cortex_m7_constrained_laws_equal_host(qemu_runs, law, ur5, cfg):
         else:
             assert _relative(values, host[name][1]) <= 1e-9, name  # measured 0: the same bits
     # the limits bind: every kind active at some step, relaxed and saturated steps, the torque within tau_max
-    tau_max = example_inputs(ur5, cfg.dt, cfg.p)["limits"][0][:, 4]
+    tau_max = example_inputs(ur5, cfg.controller.dt, cfg.controller.p)["limits"][0][:, 4]
     active = np.bitwise_or.reduce(rows[f"{law}_info"][1][:, 0].astype(int))
     statuses = np.bitwise_or.reduce(rows[law][0])
     assert active == 15 and statuses & 8 and statuses & 2, (active, statuses)

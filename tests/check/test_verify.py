@@ -31,20 +31,21 @@ def test_control_horizon_shorter_than_prediction(tmp_path, monkeypatch, half_ste
     only a p > m build can tell the held acceleration from the printed column.
     """
     cfg = default_config().replace(
-        p=8,
-        m=3,
-        gamma_theta=[150, 120, 90, 60, 30, 20, 10, 5],
-        gamma_w=[0.5, 0.4, 0.3],
-        k_i=[0.003] * 8,
-        half_step=half_step,
-        laws=["joint_mpc", "joint_mpci", "task_nik"],
-        prefix="mpci_ur5_p8m3",
+        controller={
+            "p": 8,
+            "m": 3,
+            "gamma_theta": [150, 120, 90, 60, 30, 20, 10, 5],
+            "gamma_w": [0.5, 0.4, 0.3],
+            "k_i": [0.003] * 8,
+            "half_step": half_step,
+        },
+        output={"laws": ["joint_mpc", "joint_mpci", "task_nik"], "prefix": "mpci_ur5_p8m3"},
     )
     lib, ref = _emitted(cfg, tmp_path, monkeypatch)
     # the reference's stepped prediction: the held column (i − 2)²/2 Δt², not (15)'s (2(i − 3) + 1)/2 Δt²
-    last = ref.A[:: ref.n, 2 * ref.n] / cfg.dt**2  # joint 1 of each step against joint 1 of w_3
+    last = ref.A[:: ref.n, 2 * ref.n] / cfg.controller.dt**2  # joint 1 of each step against joint 1 of w_3
     assert np.allclose(last, [0, 0, 0.5, 2.0, 4.5, 8.0, 12.5, 18.0], rtol=0, atol=1e-12)
-    assert over_tolerance(compare(lib, ref, cfg.laws, samples=100, seed=8)) == {}
+    assert over_tolerance(compare(lib, ref, cfg.output.laws, samples=100, seed=8)) == {}
 
 
 @pytest.mark.parametrize("robot", ["ur3", "ur10"])
@@ -52,8 +53,9 @@ def test_task_ik_for_other_ur_arms(tmp_path, monkeypatch, robot):
     """The closed-form IK law of the other UR arms (their own link lengths and offsets), and the
     joint laws beside it, against the reference."""
     cfg = default_config().replace(
-        robot=robot, prefix=f"mpci_{robot}_ik", laws=["rnea", "fk", "joint_mpc", "joint_mpci", "task_ik"]
+        robot={"name": robot},
+        output={"prefix": f"mpci_{robot}_ik", "laws": ["rnea", "fk", "joint_mpc", "joint_mpci", "task_ik"]},
     )
     lib, ref = _emitted(cfg, tmp_path, monkeypatch)
     assert lib.prefix == f"mpci_{robot}_ik" and lib.metadata["robot"]["n"] == 6
-    assert over_tolerance(compare(lib, ref, cfg.laws, samples=100, seed=3)) == {}
+    assert over_tolerance(compare(lib, ref, cfg.output.laws, samples=100, seed=3)) == {}

@@ -75,7 +75,7 @@ def test_one_step_conversion_error_far_below_papers(ref):
 
 def test_wrist_singularity_gives_finite_bounded_steps(lib, ref):
     """θ5 = 0 aligns the axes of joints 4 and 6: J_b loses rank; DLS keeps ‖Δθ‖ ≤ ‖V_b‖/(2λ)."""
-    lam = default_config().damping
+    lam = default_config().task.damping
     for theta5 in (0.0, 1e-9, 1e-6):
         q = np.array([0.1, -1.3, 1.5, -0.3, theta5, 0.2])
         assert np.linalg.svd(ref.body_jacobian(q), compute_uv=False)[-1] < 1e-5
@@ -112,7 +112,7 @@ def test_nik_along_a_path_through_a_singularity(lib, ref, kind):
     """
     import pinocchio as pin
 
-    lam = default_config().damping
+    lam = default_config().task.damping
     start, end = SINGULAR_PATHS[kind]
     steps, p = 400, ref.p
     path = [start + (end - start) * s for s in np.linspace(0.0, 1.0, steps + p + 1)]
@@ -138,7 +138,7 @@ def test_steps_at_the_singular_pose_are_bounded_for_any_request(lib, ref, kind):
     """At the exact singular pose, random small twists (also along the lost direction): ‖Δθ‖ ≤ ‖V_b‖/(2λ)."""
     import pinocchio as pin
 
-    lam = default_config().damping
+    lam = default_config().task.damping
     start, end = SINGULAR_PATHS[kind]
     q = (start + end) / 2
     assert np.linalg.svd(ref.body_jacobian(q), compute_uv=False)[-1] < 1e-9
@@ -179,12 +179,15 @@ def test_other_joint_counts(robot, tmp_path, monkeypatch):
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
     laws = ["fk", "task_nik"]
     if robot == "panda":
-        cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=laws)
+        cfg = default_config().replace(robot={"name": "panda", "frame": None}, output={"prefix": "", "laws": laws})
     else:
         from helpers import MIXED_ARM
 
         (tmp_path / "mixed.urdf").write_text(MIXED_ARM)
-        cfg = default_config().replace(robot=None, urdf=str(tmp_path / "mixed.urdf"), frame="tip", prefix="", laws=laws)
+        cfg = default_config().replace(
+            robot={"name": None, "urdf": str(tmp_path / "mixed.urdf"), "frame": "tip"},
+            output={"prefix": "", "laws": laws},
+        )
     res = emit(cfg, tmp_path)
     lib, ref = GeneratedLibrary(res.folder), Reference(robot_for(cfg), cfg)
     with warnings.catch_warnings():
@@ -205,12 +208,13 @@ def _arm(name, **changes):
 
     spec = ARMS[name]
     cfg = default_config().replace(
-        robot=None,
-        urdf=str(robots_dir() / spec["urdf"]),
-        frame=spec["frame"],
-        locked_joints=spec["locked_joints"],
-        prefix=f"mpci_{name}",
-        laws=["fk", "nik_preview", "task_nik"],
+        robot={
+            "name": None,
+            "urdf": str(robots_dir() / spec["urdf"]),
+            "frame": spec["frame"],
+            "locked_joints": spec["locked_joints"],
+        },
+        output={"prefix": f"mpci_{name}", "laws": ["fk", "nik_preview", "task_nik"]},
         **changes,
     )
     return cfg, robot_for(cfg)
@@ -258,16 +262,16 @@ def test_null_space_step_leaves_the_task_step(arm):
     Jacobian maps their difference to ~0 (the damping's λ²/σ² residue).
     """
     name, cfg, robot, ref, fns = arm
-    from mpci_codegen.config import rest_posture
     from mpci_codegen.control.functions import build_functions
+    from mpci_codegen.control.posture import rest_posture
 
-    off = build_functions(robot, cfg.replace(nullspace_gain=0.0))
-    ref_off = Reference(robot, cfg.replace(nullspace_gain=0.0))
+    off = build_functions(robot, cfg.replace(task={"nullspace_gain": 0.0}))
+    ref_off = Reference(robot, cfg.replace(task={"nullspace_gain": 0.0}))
     assert ref_off.posture is None
     rest = rest_posture(cfg, robot)
     rng = np.random.default_rng(3)
     step = rng.normal(scale=2e-3, size=robot.n)
-    T_preview = path_preview(ref, rest, step, cfg.p)
+    T_preview = path_preview(ref, rest, step, cfg.controller.p)
     with_s0 = np.array(fns["nik_preview"](rest, T_preview))[:, 0]
     without = np.array(off["nik_preview"](rest, T_preview))[:, 0]
     assert np.array_equal(with_s0, without)
@@ -291,12 +295,12 @@ def test_position_only_chain_ignores_the_rotation_and_follows_the_position():
 
     cfg, robot = _arm("so101")
     ref, fns = Reference(robot, cfg), build_functions(robot, cfg)
-    plain = Reference(robot, cfg.replace(nullspace_gain=0.0))  # the task step alone, for its order
+    plain = Reference(robot, cfg.replace(task={"nullspace_gain": 0.0}))  # the task step alone, for its order
     rng = np.random.default_rng(5)
     worst = 0.0
     for q, _, T_preview, _, _ in _task_inputs(ref, 5, 20):
         spun = T_preview.copy()
-        for i in range(cfg.p):
+        for i in range(cfg.controller.p):
             R = pin.exp3(rng.normal(size=3))
             spun[:3, 4 * i : 4 * i + 3] = R @ spun[:3, 4 * i : 4 * i + 3]
         for f in (lambda q, T: np.array(fns["nik_preview"](q, T)), ref.nik_preview):
@@ -309,13 +313,18 @@ def test_position_only_chain_ignores_the_rotation_and_follows_the_position():
 
 def test_ur5_law_ignores_the_null_space_keys(cfg, ur5, ref):
     """n = 6 has no null space: [task] nullspace_gain and rest_posture leave the UR5's chain as it is."""
-    from mpci_codegen.config import nullspace_for
     from mpci_codegen.control.functions import build_functions, n_operations
+    from mpci_codegen.control.posture import nullspace_for
 
     assert nullspace_for(cfg, ur5) is None and ref.task_rows == 6
-    changed = cfg.replace(nullspace_gain=5.0, rest_posture=(0.1,) * 6, laws=["nik_preview", "task_nik"])
+    changed = cfg.replace(
+        task={"nullspace_gain": 5.0, "rest_posture": (0.1,) * 6}, output={"laws": ["nik_preview", "task_nik"]}
+    )
     assert nullspace_for(changed, ur5) is None
-    a, b = build_functions(ur5, cfg.replace(laws=["nik_preview", "task_nik"])), build_functions(ur5, changed)
+    a, b = (
+        build_functions(ur5, cfg.replace(output={"laws": ["nik_preview", "task_nik"]})),
+        build_functions(ur5, changed),
+    )
     for law in ("nik_preview", "task_nik"):
         assert n_operations(a[law]) == n_operations(b[law])
         assert a[law].serialize() == b[law].serialize()
@@ -325,7 +334,8 @@ def test_ur5_law_ignores_the_null_space_keys(cfg, ur5, ref):
 
 
 def test_null_space_keys_are_checked(tmp_path):
-    from mpci_codegen.config import ControllerConfig, nullspace_for
+    from mpci_codegen.config import ControllerConfig
+    from mpci_codegen.control.posture import nullspace_for
     from mpci_codegen.errors import ConfigError
 
     for table, msg in (
@@ -340,11 +350,11 @@ def test_null_space_keys_are_checked(tmp_path):
         with pytest.raises(ConfigError) as err:
             ControllerConfig.from_dict({"task": table})
         assert str(err.value).startswith(msg)
-    cfg, robot = _arm("xarm7", rest_posture=(0.0,) * 6)
+    cfg, robot = _arm("xarm7", task={"rest_posture": (0.0,) * 6})
     with pytest.raises(ConfigError, match=r"task.rest_posture: has 6 values, the robot has 7 joints \(joint1, "):
         nullspace_for(cfg, robot)
     cfg = ControllerConfig.from_dict({"task": {"nullspace_gain": 2, "rest_posture": "middle"}})
-    assert cfg.nullspace_gain == 2.0 and ControllerConfig.from_dict(cfg.to_dict()) == cfg
+    assert cfg.task.nullspace_gain == 2.0 and ControllerConfig.from_dict(cfg.to_dict()) == cfg
     assert "nullspace_gain" not in default_config().to_dict()["task"]  # unset: the UR5's metadata is as before
 
 
@@ -368,13 +378,15 @@ def test_fewer_than_three_joints_get_no_task_law(tmp_path):
     from mpci_codegen.errors import ConfigError
 
     (tmp_path / "two.urdf").write_text(TWO_LINK)
-    base = default_config().replace(robot=None, urdf=str(tmp_path / "two.urdf"), frame="tip", prefix="")
+    base = default_config().replace(
+        robot={"name": None, "urdf": str(tmp_path / "two.urdf"), "frame": "tip"}, output={"prefix": ""}
+    )
     with pytest.raises(ConfigError) as err:
-        emit(base.replace(laws=["fk", "task_nik"]), tmp_path / "out")
+        emit(base.replace(output={"laws": ["fk", "task_nik"]}), tmp_path / "out")
     assert str(err.value) == (
         "output.laws: the robot has 2 joints: a task-space law needs 6 joints (the pose) or 3 to 5 (the position "
         'only), and none is built for fewer; remove "nik_preview", "task_nik" and "task_nik_qp"'
     )
     with pytest.raises(ConfigError):
         Reference(robot_for(base), base).nik_preview(np.zeros(2), np.hstack([np.eye(4)] * 5))
-    assert emit(base.replace(laws=["fk", "joint_mpci"]), tmp_path / "out").folder.is_dir()
+    assert emit(base.replace(output={"laws": ["fk", "joint_mpci"]}), tmp_path / "out").folder.is_dir()

@@ -30,7 +30,15 @@ def test_loop_gains_are_the_laws(paper):
     law = joint_gains(cfg)
     assert paper.k == law.k
     assert (paper.sigma0, paper.sigma1, paper.kappa) == (law.sigma0, law.sigma1, law.kappa)
-    fast = G.loop_gains(cfg.dt, cfg.p, cfg.m, cfg.gamma_theta, cfg.gamma_w, cfg.k_i, exact=False)
+    fast = G.loop_gains(
+        cfg.controller.dt,
+        cfg.controller.p,
+        cfg.controller.m,
+        cfg.controller.gamma_theta,
+        cfg.controller.gamma_w,
+        cfg.controller.k_i,
+        exact=False,
+    )
     np.testing.assert_allclose(fast.k, law.k, rtol=1e-10)
 
 
@@ -112,7 +120,14 @@ def test_time_scaling():
     cfg = default_config()
     base = G.LoopGains.from_config(cfg)
     s = 0.2
-    scaled = G.loop_gains(cfg.dt * s, cfg.p, cfg.m, cfg.gamma_theta, [w * s * s for w in cfg.gamma_w], cfg.k_i)
+    scaled = G.loop_gains(
+        cfg.controller.dt * s,
+        cfg.controller.p,
+        cfg.controller.m,
+        cfg.controller.gamma_theta,
+        [w * s * s for w in cfg.controller.gamma_w],
+        cfg.controller.k_i,
+    )
     np.testing.assert_allclose(scaled.k, np.array(base.k) / s**2, rtol=1e-12)
     assert scaled.beta == pytest.approx(base.beta, rel=1e-12)
     np.testing.assert_allclose(G.stable_alpha_range(scaled), G.stable_alpha_range(base), rtol=1e-8)

@@ -23,9 +23,9 @@ DT = 0.025
 
 def _meets(prop, spec):
     """Check a proposal against its spec independently: the weights through the config and joint_gains."""
-    cfg = prop.config(default_config().replace(dt=spec.dt, p=spec.p, m=spec.m, **_shapes(spec)))
+    cfg = prop.config(default_config().replace(controller={"dt": spec.dt, "p": spec.p, "m": spec.m, **_shapes(spec)}))
     law = joint_gains(cfg)
-    g = G.LoopGains(cfg.dt, law.k, law.sigma0, law.sigma1, law.kappa)
+    g = G.LoopGains(cfg.controller.dt, law.k, law.sigma0, law.sigma1, law.kappa)
     lo, hi = spec.robust_range
     radii = [G.spectral_radius(g, a) for a in np.geomspace(lo, hi, 300)]
     assert max(radii) < 1
@@ -91,7 +91,7 @@ def test_toml_lines_load(proposal):
 
     table = tomllib.loads("\n".join(proposal.toml_lines()))
     assert tuple(table["gamma_w"]) == proposal.gamma_w and tuple(table["k_i"]) == proposal.k_i
-    cfg = default_config().replace(**table)
+    cfg = default_config().replace(controller=table)
     assert G.LoopGains.from_config(cfg) == proposal.gains
 
 
@@ -174,7 +174,7 @@ def test_command_with_unstable_gains_asks_for_a_spec(tmp_path, capsys):
     """The paper's weights at a 2 ms period are unstable: the command says so and proposes when asked."""
     path = tmp_path / "fast.toml"
     path.write_text('[robot]\nname = "ur5"\n\n[controller]\ndt = 0.002\n')
-    assert G.spectral_radius(G.LoopGains.from_config(default_config().replace(dt=0.002))) > 1
+    assert G.spectral_radius(G.LoopGains.from_config(default_config().replace(controller={"dt": 0.002}))) > 1
     assert main(["gains", "--config", str(path)]) == 2
     assert "unstable at alpha = 1, so there is no settling time to keep" in capsys.readouterr().err
     assert main(["gains", "--config", str(path), "--settling-time", "0.5"]) == 0

@@ -147,7 +147,9 @@ def test_output_under_a_file_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_other_robot_emits_and_compiles(tmp_path):
-    cfg = default_config().replace(robot="panda", frame=None, prefix="", laws=["rnea", "fk", "joint_mpci", "task_nik"])
+    cfg = default_config().replace(
+        robot={"name": "panda", "frame": None}, output={"prefix": "", "laws": ["rnea", "fk", "joint_mpci", "task_nik"]}
+    )
     res = emit(cfg, tmp_path)
     assert res.source == Path(tmp_path) / "panda" / "mpci_panda.c"
     proc = subprocess.run([*cc(*STRICT), str(res.source), "-o", str(tmp_path / "p.o")], capture_output=True, text=True)
@@ -155,7 +157,7 @@ def test_other_robot_emits_and_compiles(tmp_path):
 
 
 def test_task_ik_refused_for_a_robot_outside_the_ur_family(tmp_path):
-    cfg = default_config().replace(robot="panda", frame=None, prefix="")
+    cfg = default_config().replace(robot={"name": "panda", "frame": None}, output={"prefix": ""})
     with pytest.raises(CodegenError) as exc:
         emit(cfg, tmp_path)
     msg = str(exc.value)

@@ -43,7 +43,7 @@ def _case(rng, kind):
 
 
 def _z_plus(ref, q, qd_now, z):
-    return z + (qd_now - q) * ref.cfg.dt
+    return z + (qd_now - q) * ref.cfg.controller.dt
 
 
 @pytest.mark.parametrize("kind", ["none", "position", "velocity", "acceleration", "torque", "all"])
@@ -220,7 +220,7 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
 
     base = arms.arm_config("ur10")
     robot = robot_for(base)
-    cfg = base.replace(laws=("joint_mpci_qp",), **arms.rule_gains(base, robot)["weights"])
+    cfg = base.replace(output={"laws": ("joint_mpci_qp",)}, controller=arms.rule_gains(base, robot)["weights"])
     emit(cfg, tmp_path)
     c_law = ConstrainedLaw(_library(tmp_path / cfg.name, cache), "joint_mpci_qp")
     ref = Reference(robot, cfg)

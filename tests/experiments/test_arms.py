@@ -7,10 +7,10 @@ from mpci_codegen.model.robot import load_robot
 
 
 def test_every_arm_gets_the_laws_that_apply():
-    assert "task_ik" in arms.arm_config("ur3").laws
+    assert "task_ik" in arms.arm_config("ur3").output.laws
     for name in ("panda", "gen3", "so101"):
         cfg = arms.arm_config(name)
-        assert "task_ik" not in cfg.laws and "task_nik" in cfg.laws and "joint_mpci_qp" in cfg.laws
+        assert "task_ik" not in cfg.output.laws and "task_nik" in cfg.output.laws and "joint_mpci_qp" in cfg.output.laws
 
 
 def test_the_mismatch_makes_the_model_lighter_than_the_plant():
@@ -36,8 +36,8 @@ def test_the_ur5_row(tmp_path):
 
 
 def test_an_arm_of_periods_runs_at_its_own_period_and_the_table_says_so():
-    assert arms.arm_config("z1").dt == arms.PERIODS["z1"] != arms.DEFAULT_DT
-    assert arms.arm_config("ur10").dt == arms.DEFAULT_DT
+    assert arms.arm_config("z1").controller.dt == arms.PERIODS["z1"] != arms.DEFAULT_DT
+    assert arms.arm_config("ur10").controller.dt == arms.DEFAULT_DT
     row = {"n": 6, "source": "urdf", "locked": [], "gains": "rule", "dt": 0.01, "verify": {"passed": True}}
     row["rule"] = {"settling_time": 0.1, "alpha": [0.6, 1.0]}
     row["joint"] = {p: {"MPC": 0.05, "MPC-I": 0.0004} for p in ("nominal", "mismatch")}

@@ -12,7 +12,7 @@ import subprocess
 import pytest
 from helpers import cc
 
-from mpci_codegen.check import bench, qp_bench
+from mpci_codegen.check import bench, qp_harness
 from mpci_codegen.errors import CompileError
 from mpci_codegen.runtime.build import CFLAGS, compile_shared, compiler, flags
 
@@ -102,7 +102,7 @@ def test_bench_harness_uses_cc_and_cflags(wrapped, tmp_path):
 
 
 def test_constrained_bench_compile_uses_cc_and_cflags(wrapped, tmp_path):
-    qp_bench._cc("-O1", "-c", tmp_path / "tiny.c", "-o", tmp_path / "tiny.o")
+    qp_harness._cc("-O1", "-c", tmp_path / "tiny.c", "-o", tmp_path / "tiny.o")
     (call,) = _calls(wrapped)
     assert call[:3] == ["--own-arg", "-std=c99", "-O1"] and "-DMPCI_WRAPPED=1" in call
     assert (tmp_path / "tiny.o").is_file()

@@ -25,7 +25,7 @@ def test_c_matches_reference(lib, ref, law):
 
 def test_half_step_changes_the_torque(lib, ref):
     """The flag is not dead: at speed, τ at the half-step state differs from τ at (θ, θ̇)."""
-    cfg = default_config().replace(half_step=False)
+    cfg = default_config().replace(controller={"half_step": False})
     plain = Reference(ref.robot, cfg)
     x = random_inputs(np.random.default_rng(3), 6, 5)
     args = (x["q"], x["dq"], x["qd_preview"])
@@ -163,4 +163,4 @@ def test_urdf_arm_end_to_end(tmp_path, monkeypatch):
     res = emit(cfg, tmp_path / "out")
     assert res.metadata["robot"]["source"].startswith("mixed.urdf (sha256 ")
     lib, ref = GeneratedLibrary(res.folder), Reference(robot_for(cfg), cfg)
-    assert over_tolerance(compare(lib, ref, cfg.laws, samples=50, seed=5)) == {}
+    assert over_tolerance(compare(lib, ref, cfg.output.laws, samples=50, seed=5)) == {}

@@ -38,7 +38,7 @@ def test_bad_safety_table(table, message):
 
 
 def test_torque_limit_of_the_wrong_length_is_refused_at_emission(tmp_path):
-    cfg = default_config().replace(torque_limit=(10.0, 10.0))
+    cfg = default_config().replace(safety={"torque_limit": (10.0, 10.0)})
     with pytest.raises(
         ConfigError, match=r"^safety\.torque_limit: has 2 values, the robot has 6 joints \(shoulder_pan"
     ):
@@ -153,7 +153,9 @@ def test_joint_limit_check_can_be_turned_off(tmp_path, cache, monkeypatch):
     from mpci_codegen.runtime.library import GeneratedLibrary
 
     monkeypatch.setenv("MPCI_CACHE_DIR", str(cache))
-    cfg = default_config().replace(joint_limits="none", laws=("joint_mpci",), prefix="mpci_nolim")
+    cfg = default_config().replace(
+        safety={"joint_limits": "none"}, output={"laws": ("joint_mpci",), "prefix": "mpci_nolim"}
+    )
     lib = GeneratedLibrary(emit(cfg, tmp_path).folder)
     q = np.full(6, 7.0)  # beyond every ±2π limit
     ctrl = StatefulJointMPCI(lib)
@@ -284,7 +286,9 @@ def test_python_controller_over_the_reference_saturates_like_c(lib, ref):
 @pytest.fixture(scope="module")
 def holds(lib, ur5, cfg):
     return {
-        (hold, aw): hold_and_release(lib, ur5, cfg.dt, cfg.p, hold, aw, controller_class=StatefulJointMPCI)
+        (hold, aw): hold_and_release(
+            lib, ur5, cfg.controller.dt, cfg.controller.p, hold, aw, controller_class=StatefulJointMPCI
+        )
         for hold in (1.0, 3.0)
         for aw in (True, False)
     }

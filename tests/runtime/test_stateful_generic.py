@@ -5,7 +5,6 @@ import pytest
 
 from mpci_codegen.check.verify import sample
 from mpci_codegen.laws import LAWS, stateful_laws
-
 from mpci_codegen.runtime.stateful import _CLASSES, StatefulController
 
 # the CasADi laws' stateful API (the constrained laws': tests/emit/test_qp.py, tests/sim/test_constrained_c.py)

@@ -23,7 +23,6 @@ import pytest
 
 from mpci_codegen.check.verify import sample
 from mpci_codegen.laws import LAWS, stateful_laws
-
 from mpci_codegen.runtime.library import to_c
 from mpci_codegen.runtime.stateful import _CState
 from mpci_codegen.status import CODES
@@ -374,7 +373,7 @@ def test_init_over_garbage_is_the_documented_initial_state(request, build, ref, 
             assert dirty.struct.unreachable == 0
         assert dirty.struct.saturated == 0 and dirty.struct.outside == 0
         assert np.array_equal(dirty.value("tau_max"), ur5.effort_limit)  # [safety] torque_limit = "urdf"
-        assert dirty.struct.anti_windup == int(cfg.anti_windup)
+        assert dirty.struct.anti_windup == int(cfg.safety.anti_windup)
         a, b = clean.step(inputs), dirty.step(inputs)
         assert a[0] == b[0] and np.array_equal(a[1], b[1])
         assert _after_first_step(dirty) == _after_first_step(clean)

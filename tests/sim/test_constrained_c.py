@@ -44,7 +44,7 @@ def test_the_c_moves_the_arm_as_its_reference(ref, cref, lib, ur5, scenario):
     limits = cs._limits(ref, "fast J" if scenario == "torque" else scenario)
     if scenario == "torque":
         limits = limits.replace(tau_max=0.4 * limits.tau_max)
-    dt, p = ref.cfg.dt, ref.p
+    dt, p = ref.cfg.controller.dt, ref.p
     c = ConstrainedController(lib, "joint_mpci_qp", limits)
     got, _ = _loop(c, Plant(ur5, cs.HEAVY), sc, dt, p, 80)
     want, _ = _loop(ConstrainedMPCI(cref, limits), Plant(ur5, cs.HEAVY), sc, dt, p, 80)
@@ -56,10 +56,10 @@ def test_with_no_limit_the_controller_is_joint_mpci(ref, lib, ur5):
     sc = cs.scenarios()["fast J"]
     none = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (ref.n, 1))
     got, _ = _loop(
-        ConstrainedController(lib, "joint_mpci_qp", none), Plant(ur5, cs.MISMATCH), sc, ref.cfg.dt, ref.p, 80
+        ConstrainedController(lib, "joint_mpci_qp", none), Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80
     )
     mpci = StatefulJointMPCI(lib, replace(lib.safety, tau_max=np.full(ref.n, np.inf)))
-    want, _ = _loop(mpci, Plant(ur5, cs.MISMATCH), sc, ref.cfg.dt, ref.p, 80)
+    want, _ = _loop(mpci, Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80)
     assert np.abs(got - want).max() <= 1e-12
 
 
@@ -69,7 +69,7 @@ def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
     limits = cs._limits(ref, "fast J")
     slow = limits.replace(v_max=0.5 * limits.v_max)
     ctrl = ConstrainedController(lib, "joint_mpci_qp", limits)
-    _, dqs = _loop(ctrl, Plant(ur5, cs.NOMINAL), sc, ref.cfg.dt, ref.p, 80, {20: slow})
+    _, dqs = _loop(ctrl, Plant(ur5, cs.NOMINAL), sc, ref.cfg.controller.dt, ref.p, 80, {20: slow})
     assert np.abs(dqs[:20]).max() > 0.6  # measured: the arm was faster than the new limit
     # a_max = 8 rad/s² takes the speed from 1.0 down to 0.5 rad/s in 0.0625 s: 3 periods
     assert np.abs(dqs[24:]).max() <= 0.5 * 1.01
@@ -81,7 +81,14 @@ def test_the_float_build_moves_the_arm_as_the_double(ref, lib, lib_f32, ur5):
     """2 s of fast J on the mismatch plant: float against double C (measured 1.7e-6 rad over 10 s)."""
     sc, limits = cs.scenarios()["fast J"], cs._limits(ref, "fast J")
     runs = [
-        _loop(ConstrainedController(b, "joint_mpci_qp", limits), Plant(ur5, cs.MISMATCH), sc, ref.cfg.dt, ref.p, 80)[0]
+        _loop(
+            ConstrainedController(b, "joint_mpci_qp", limits),
+            Plant(ur5, cs.MISMATCH),
+            sc,
+            ref.cfg.controller.dt,
+            ref.p,
+            80,
+        )[0]
         for b in (lib, lib_f32)
     ]
     assert np.abs(runs[0] - runs[1]).max() <= 1e-5
@@ -100,8 +107,8 @@ def test_task_nik_qp_moves_the_arm_as_its_reference(lib):
             Plant(ctx.robot, ce.PLANTS["mismatch"]),
             kind,
             scenario,
-            ctx.cfg.dt,
-            ctx.cfg.p,
+            ctx.cfg.controller.dt,
+            ctx.cfg.controller.p,
             duration=2.0,
         )
         for backend in ("c", "reference")

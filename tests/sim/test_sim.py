@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.experiments.paper import PLANTS, Setup, run_f, run_j
+from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.metrics import conversion_errors, joint_metrics, task_errors
 from mpci_codegen.sim.plant import MISMATCH, Mismatch, Plant
 from mpci_codegen.sim.scenarios import T_END, T_INIT, quintic, scenario_j
@@ -116,10 +116,12 @@ def test_j_closed_loop_fails_without_the_half_step(setup):
     agreement sees M and h evaluated at (θ, θ̇) instead of the half-step state.
     """
     cfg = setup.cfg
-    assert cfg.half_step  # the configuration under test evaluates at the half-step state
-    skipped = Reference(setup.robot, cfg.replace(half_step=False))
+    assert cfg.controller.half_step  # the configuration under test evaluates at the half-step state
+    skipped = Reference(setup.robot, cfg.replace(controller={"half_step": False}))
     traces = {
-        name: run(JointMPCI(laws), setup.plant("nominal"), setup.scenario_j, cfg.dt, cfg.p, duration=2.0)
+        name: run(
+            JointMPCI(laws), setup.plant("nominal"), setup.scenario_j, cfg.controller.dt, cfg.controller.p, duration=2.0
+        )
         for name, laws in (("c", setup.lib), ("reference", setup.ref), ("skipped", skipped))
     }
     assert np.abs(traces["c"].q - traces["reference"].q).max() <= AGREEMENT

@@ -9,7 +9,8 @@ from mpci_codegen.sim.plant import MISMATCH
 from mpci_codegen.sim.simulate import joint_move, mismatch_from, simulate
 
 from mpci_codegen.cli import main as cli_main
-from mpci_codegen.config import load_config, range_middle
+from mpci_codegen.config import load_config
+from mpci_codegen.control.posture import range_middle
 from mpci_codegen.errors import ConfigError
 from mpci_codegen.model.robot import load_robot
 

@@ -10,7 +10,8 @@ import pytest
 from mpci_codegen.sim.task_line import default_direction, line_scenario, run_line
 
 from mpci_codegen.check.reference import Reference
-from mpci_codegen.config import default_config, rest_posture
+from mpci_codegen.config import default_config
+from mpci_codegen.control.posture import rest_posture
 from mpci_codegen.model.robot import robot_for, robots_dir
 
 pytestmark = pytest.mark.slow
@@ -23,11 +24,13 @@ ACROSS = np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0)
 
 def _arm(name, **changes):
     if name == "xarm7":
-        where = dict(urdf="xarm_description/urdf/xarm7.urdf", frame="link_eef", joint_friction=0.0)
+        where = dict(urdf="xarm_description/urdf/xarm7.urdf", frame="link_eef", friction=0.0)
     else:
         where = dict(urdf="so_arm_description/urdf/so101.urdf", frame="gripper_frame_link", locked_joints=("gripper",))
     where["urdf"] = str(robots_dir() / where["urdf"])
-    cfg = default_config().replace(robot=None, prefix=f"mpci_{name}", laws=["fk", "task_nik"], **where, **changes)
+    cfg = default_config().replace(
+        robot={"name": None, **where}, output={"prefix": f"mpci_{name}", "laws": ["fk", "task_nik"]}, **changes
+    )
     return robot_for(cfg), cfg
 
 
@@ -73,7 +76,7 @@ def test_xarm7_back_and_forth_repeats_with_the_posture_objective_and_drifts_with
     res = run_line(robot, cfg, reference=ref, start=start, legs=6)
     assert res.max_position_error <= 1e-3  # [m]; measured 2.5e-4
     assert res.repeatability <= 1e-3  # [rad]; measured 2.2e-5
-    off = cfg.replace(nullspace_gain=0.0)
+    off = cfg.replace(task={"nullspace_gain": 0.0})
     res_off = run_line(robot, off, start=start, legs=6)
     assert res_off.max_position_error <= 1e-3  # it tracks the line as well …
     assert res_off.repeatability >= 0.02  # … but the joints wander: measured 0.087 rad
