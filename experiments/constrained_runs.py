@@ -11,7 +11,7 @@ two controllers side by side:
   ``<prefix>_task_nik_qp`` through its stateful C API
   (:class:`~mpci_codegen.runtime.constrained.ConstrainedController`), from
   :func:`constrained_controller`; its NumPy reference
-  (:class:`~mpci_codegen.check.constrained.ConstrainedMPCI`, solved by DAQP) is the other
+  (:class:`~mpci_codegen.check.plan_reference.ConstrainedMPCI`, solved by DAQP) is the other
   backend there, and moves the arm the same (``tests/sim/test_constrained_c.py``).
 
 The scenarios (:func:`scenarios`), all 10 s simulated:
@@ -62,7 +62,7 @@ from mpci_codegen.sim import closed_loop
 from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
 from mpci_codegen.sim.scenarios import JointScenario, scenario_f, scenario_j
 
-from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference
+from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.errors import JointLimitWarning
@@ -139,7 +139,7 @@ def constrained_controller(kind: str, limits, ctx: Context, backend: str = "c"):
     """The constrained law of ``kind`` (``"joint"`` or ``"task"``) under ``limits`` (n × 5).
 
     ``backend``: ``"c"``, the generated law's stateful C API (``ctx.lib``), or
-    ``"reference"``, its NumPy reference (:class:`~mpci_codegen.check.constrained.ConstrainedMPCI`,
+    ``"reference"``, its NumPy reference (:class:`~mpci_codegen.check.plan_reference.ConstrainedMPCI`,
     the generated C's integral rule). Either is a
     :class:`~mpci_codegen.runtime.protocol.Controller`: its report after each step holds the
     kinds of limit active, the limited joints, whether the plan was relaxed, the iterations.

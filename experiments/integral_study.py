@@ -1,22 +1,22 @@
 """How the integral of MPC-I should evolve while limits shape the plan: six designs, simulated.
 
-The constrained plan (:mod:`mpci_codegen.check.constrained`, NumPy + DAQP) keeps MPC-I's
+The constrained plan (:mod:`mpci_codegen.check.plan_reference`, NumPy + DAQP) keeps MPC-I's
 compensation ``κ z⁺`` outside the plan: the commanded acceleration is ``w_1 + κ z⁺``. With no
 limit active the law is MPC-I, ``z⁺ = z + (θd − θ)Δt``. Where a limit shapes joint ``j``'s plan
 the reference error ``θd − θ`` no longer says what the model got wrong (the arm is held back on
 purpose), so the rules of :data:`DESIGNS` are compared on the plants and scenarios below, and
 the prediction rule's rate ``β`` is swept. Each is a rule of
-:class:`~mpci_codegen.check.constrained.ConstrainedMPCI` (its ``rule`` argument); where joint
+:class:`~mpci_codegen.check.plan_reference.ConstrainedMPCI` (its ``rule`` argument); where joint
 ``j``'s plan was limited at the last step:
 
 * ``integral``: MPC-I's integral regardless; ``freeze``: ``z⁺_j = z_j``;
 * ``prediction``: ``κz⁺_j`` moves at the rate ``β`` toward the opposite of the last period's
-  disturbance (:meth:`~mpci_codegen.check.constrained.IntegralRule.toward`);
+  disturbance (:meth:`~mpci_codegen.check.plan_reference.IntegralRule.toward`);
 * ``observer``: ``z⁺_j = −d̂_j/κ``, the controller's disturbance estimate;
 * ``onset``: ``prediction``, and at the step where a limit engages, ``z⁺_j = −d̂_j/κ`` and the
-  plan again (:meth:`~mpci_codegen.check.constrained.IntegralRule.at_onset`);
+  plan again (:meth:`~mpci_codegen.check.plan_reference.IntegralRule.at_onset`);
 * ``past``: ``onset``, and at once (``β = 1``) where the joint is past a speed or position
-  limit: :class:`~mpci_codegen.check.constrained.IntegralRule`, the generated C's.
+  limit: :class:`~mpci_codegen.check.plan_reference.IntegralRule`, the generated C's.
 
 Every design freezes ``z_j`` where the last step's torque was at its limit (the controller does).
 
@@ -36,10 +36,10 @@ from mpci_codegen.sim import closed_loop
 from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Mismatch, Plant
 from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
-from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference, IntegralRule
+from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference, IntegralRule
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config
-from mpci_codegen.control.constrained import BETA
+from mpci_codegen.control.plan import BETA
 from mpci_codegen.errors import InputError
 from mpci_codegen.limits import PlanLimits, plan_limits
 from mpci_codegen.model.robot import robot_for

@@ -145,9 +145,9 @@ def main(argv: list[str] | None = None) -> int:
             count = f"{len(worst)} functions ({cfg.output.precision})"
             print(f"all {count} agree with the reference on {args.samples} random inputs each")
             if relaxed:
-                from .check.verify import LIMIT_KINDS
+                from .check.verify import DRAWS
 
-                kinds = ", ".join(LIMIT_KINDS)
+                kinds = ", ".join(DRAWS)
                 counts = ", ".join(f"{law} {k}" for law, k in relaxed.items())
                 print(f"constrained laws: {args.samples} inputs per kind of limit ({kinds}); relaxed: {counts}")
             if args.results:

@@ -35,7 +35,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Callable
 
-from mpci_codegen import status
+from mpci_codegen import limit_kinds, status
 from mpci_codegen.check import bench, firmware, verify
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
@@ -131,6 +131,11 @@ def _status(_: dict | None = None) -> str:
     return status.markdown_table()
 
 
+def _limit_kinds(_: dict | None = None) -> str:
+    """:func:`mpci_codegen.limit_kinds.markdown_table` (it takes no JSON)."""
+    return limit_kinds.markdown_table()
+
+
 _METRICS = "results/metrics.json"
 _BENCH = "results/bench.json"
 _SOAK = "results/soak.json"
@@ -161,6 +166,7 @@ TABLES: tuple[Table, ...] = (
     Table("docs/config.md", "config.ur5", shipped_config, None),
     Table("docs/c-api.md", "laws.functions", laws_table, None),
     Table("docs/c-api.md", "status.codes", _status, None),
+    Table("docs/constrained.md", "constrained.limit_kinds", _limit_kinds, None),
     Table(
         "docs/constrained.md",
         "constrained.experiments",

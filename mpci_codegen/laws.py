@@ -177,7 +177,7 @@ class State:
 
 
 #: The state of every constrained law's controller after its carries, in the struct's order; the
-#: solver's work space follows it (``templates/qp_plan.c.in``).
+#: solver's work space follows it (``templates/qp_plan.h.in``).
 CONSTRAINED_STATE: tuple[State, ...] = (
     State("limits", "real", "limits", "limits, n x 5 column-major; see _set_limits"),
     State("predicted", "real", "n", "the last plan's one-step prediction [rad]"),
@@ -217,7 +217,7 @@ class Law:
         reference: the NumPy reference ``(reference, *inputs) -> outputs``, or its
             ``"module:name"``; ``None``: the method of the law's name of
             :class:`~mpci_codegen.check.reference.Reference` (of
-            :class:`~mpci_codegen.check.constrained.ConstrainedReference` for a constrained law).
+            :class:`~mpci_codegen.check.plan_reference.ConstrainedReference` for a constrained law).
 
     """
 

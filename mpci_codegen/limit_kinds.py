@@ -6,7 +6,7 @@ unit and what it bounds. The C header's ``<PREFIX>_ACTIVE_*`` lines (:func:`c_de
 registry's ``limits`` argument (:mod:`mpci_codegen.laws`), the validated
 :class:`~mpci_codegen.limits.PlanLimits`, the runtime's names of the active kinds and the
 docs' table (:func:`markdown_table`) all follow from it. Adding a kind is adding an entry
-here and its rows in the plan (``templates/qp_plan*.c.in``, ``check/constrained.py``).
+here and its rows in the plan (``templates/qp_plan*.c.in``, ``check/plan_reference.py``).
 """
 
 from __future__ import annotations
@@ -95,5 +95,6 @@ def markdown_table() -> str:
     rows = [head, "|---|---|---|---|---:|---|"]
     for k in LIMIT_KINDS:
         cols = ", ".join(f"`{c}`" for c in k.columns)
-        rows.append(f"| {k.name} | {cols} | {k.unit} | {k.bounds} | {k.bit} | {'yes' if k.relaxable else 'never'} |")
+        bounds = k.bounds.replace("|", "\\|")
+        rows.append(f"| {k.name} | {cols} | {k.unit} | {bounds} | {k.bit} | {'yes' if k.relaxable else 'never'} |")
     return "\n".join(rows) + "\n"

@@ -2,7 +2,7 @@
 
 The constrained benchmark times the generated QP solver per step of a closed loop; these
 functions time two established solvers on the same sequence of
-:class:`~mpci_codegen.check.constrained.QP` (consecutive steps of one closed loop):
+:class:`~mpci_codegen.check.plan_reference.QP` (consecutive steps of one closed loop):
 
 * :func:`time_daqp`: DAQP's own C, timed in C (``clock_gettime(CLOCK_MONOTONIC)`` around each
   solve, so no Python call overhead is in the figure). Warm-started (default): one workspace
@@ -56,7 +56,7 @@ import quadprog
 from ..errors import CompileError, InputError
 from ..runtime.build import cache_dir, compiler
 from ..runtime.build import flags as cflags
-from .constrained import QP
+from .plan_reference import QP
 
 __all__ = ["DAQP_VERSION", "daqp_sources", "daqp_c_library", "time_daqp", "time_quadprog", "quadprog_rows"]
 
@@ -304,7 +304,7 @@ def time_daqp(qps, repeats: int = 11, warm: bool = True, cache=None, opt: str = 
     """Time DAQP's C on ``qps`` in order, warm-started from the previous solve or cold.
 
     Args:
-        qps: :class:`~mpci_codegen.check.constrained.QP` of consecutive steps of one closed
+        qps: :class:`~mpci_codegen.check.plan_reference.QP` of consecutive steps of one closed
             loop, all with the same rows (``±inf`` bounds are passed as ``±1e30``).
         repeats: passes over the whole sequence (each from a fresh workspace).
         warm: keep one workspace and the previous solve's constraint states (see the module
@@ -367,7 +367,7 @@ def time_daqp(qps, repeats: int = 11, warm: bool = True, cache=None, opt: str = 
 def quadprog_rows(qp: QP) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(G, a, C, b)`` of ``quadprog.solve_qp``: ``G = H``, ``a = −f``, columns ``C`` with ``Cᵀx ≥ b``.
 
-    The rows as :meth:`~mpci_codegen.check.constrained.ConstrainedReference._relaxed` forms
+    The rows as :meth:`~mpci_codegen.check.plan_reference.ConstrainedReference._relaxed` forms
     them: ``−C x ≥ −upper`` for the finite upper bounds, ``C x ≥ lower`` for the finite lower ones.
     """
     up, down = np.isfinite(qp.upper), np.isfinite(qp.lower)
@@ -384,7 +384,7 @@ def time_quadprog(qps, repeats: int = 11) -> dict:
     """Time ``quadprog.solve_qp`` (from Python, its call's overhead included) on each of ``qps``.
 
     Args:
-        qps: :class:`~mpci_codegen.check.constrained.QP` (quadprog keeps no state between them).
+        qps: :class:`~mpci_codegen.check.plan_reference.QP` (quadprog keeps no state between them).
         repeats: calls per QP.
 
     Returns:

@@ -20,7 +20,7 @@ them to :func:`time_laws`, which:
    20 ns here) is in every figure, not subtracted. The caches are warm: the sequence runs back
    to back, unlike a controller called every 25 ms.
 2. **Anchors on the same QPs, in the same run.** Each step's QP is built by
-   :meth:`~mpci_codegen.check.constrained.ConstrainedReference.problem` from the step's
+   :meth:`~mpci_codegen.check.plan_reference.ConstrainedReference.problem` from the step's
    inputs, the joint preview the C used (for the task law, the generated ``nik_preview``) and
    the ``z⁺`` the stateful step produced (``ctrl.z`` after it), and timed with
    :func:`~mpci_codegen.check.anchors.time_daqp` (DAQP's C, warm-started over each sequence,
@@ -298,7 +298,7 @@ def law_figures(lib, cref, law: str, sequences: list[Sequence], build: Path, pas
     """Everything measured of one law over ``sequences``: times, anchors, phases, iterations, agreement.
 
     ``lib``: the generated double build (a :class:`~mpci_codegen.runtime.library.GeneratedLibrary`);
-    ``cref``: its :class:`~mpci_codegen.check.constrained.ConstrainedReference`, which builds the QPs.
+    ``cref``: its :class:`~mpci_codegen.check.plan_reference.ConstrainedReference`, which builds the QPs.
     """
     folder = lib.folder
     task = sequences[0].task

@@ -188,7 +188,7 @@ def qps_of(lib, cref, seq: Sequence) -> list:
     """Each step's QP, as the C solved it: its inputs, the C's joint preview, the stateful step's ``z⁺``.
 
     ``lib``: the generated library (its ``nik_preview`` for the task law); ``cref``: the
-    :class:`~mpci_codegen.check.constrained.ConstrainedReference` that builds the QPs.
+    :class:`~mpci_codegen.check.plan_reference.ConstrainedReference` that builds the QPs.
     """
     out = []
     for k in range(seq.steps):

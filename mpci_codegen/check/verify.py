@@ -14,7 +14,7 @@ The inputs of each law are drawn by the family its registry entry names
 The accepted differences are the registry's ``Arg.tol`` of each output (:func:`tolerances`).
 
 The constrained laws (:func:`compare_constrained`) draw the same states and, per
-:data:`LIMIT_KINDS`, limits around them that are active: positions a few hundredths of a
+:data:`DRAWS`, limits around them that are active: positions a few hundredths of a
 radian away, speeds and accelerations below what the unconstrained plan asks, torques a
 fraction of the URDF's; ``all`` together; and every kind at once around a plan that holds
 them all, with the state within them or past them (:func:`_feasible_limits`). Instances
@@ -52,7 +52,7 @@ __all__ = [
     "RELAXED_TOLERANCE",
     "RELAXED_REPORTED",
     "RELAXED_OUTPUTS",
-    "LIMIT_KINDS",
+    "DRAWS",
     "tolerances",
     "bound_text",
     "sample",
@@ -118,7 +118,7 @@ FEASIBLE_PAST = "all feasible from past"
 #: each kind as the single kinds do, and its limits can seldom all hold (most are relaxed);
 #: :data:`FEASIBLE` and :data:`FEASIBLE_PAST` compare the problem with every kind active and no
 #: relaxation.
-LIMIT_KINDS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE, FEASIBLE_PAST)
+DRAWS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE, FEASIBLE_PAST)
 
 
 def _generic_path(ref, rng, sigma_min: float = 0.05):
@@ -204,7 +204,7 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict
 
 
 def _limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
-    """One draw of limits of ``kind`` (:data:`LIMIT_KINDS`) around the state of ``pool``.
+    """One draw of limits of ``kind`` (:data:`DRAWS`) around the state of ``pool``.
 
     ``probe(limits)``, the reference law at this state (its outputs, the :class:`Plan` last),
     is needed for the feasible kinds only (:func:`_feasible_limits`).
@@ -272,12 +272,12 @@ def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.nda
 def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tuple[dict, dict]:
     """``({law: {output: max |C − reference|}}, {law: relaxed instances})`` for the constrained laws.
 
-    ``samples`` random states per kind of :data:`LIMIT_KINDS`; the reference is
-    :class:`~mpci_codegen.check.constrained.ConstrainedReference`'s stateless law.
+    ``samples`` random states per kind of :data:`DRAWS`; the reference is
+    :class:`~mpci_codegen.check.plan_reference.ConstrainedReference`'s stateless law.
     """
-    from ..control.constrained import PENALTY
+    from ..control.plan import PENALTY
     from ..runtime.constrained import ConstrainedLaw
-    from .constrained import VIOLATION_KINDS, ConstrainedReference
+    from .plan_reference import VIOLATION_KINDS, ConstrainedReference
 
     cref = ConstrainedReference(ref)
     worst: dict[str, dict[str, float]] = {}
@@ -289,7 +289,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
         worst[law] = dict.fromkeys([*names, *counts, *RELAXED_OUTPUTS], 0.0)
         relaxed[law] = 0
         rng = np.random.default_rng(seed)
-        for kind in LIMIT_KINDS:
+        for kind in DRAWS:
             for _ in range(samples):
                 pool, args = constrained_sample(law, ref, rng)
                 lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))

@@ -1,11 +1,12 @@
 """The constrained laws' C: ``<prefix>_qp.h`` and ``<prefix>_qp.c`` (``docs/constrained.md``).
 
-Rendered from ``templates/qp_plan.{h,c}.in`` (the solver and the plan, shared) and one
-fragment per law (``qp_joint.c.in``, ``qp_task.c.in``). Each law's ``_step`` checks its inputs,
+Rendered from ``templates/qp_plan.{h,c}.in`` (the sizes and constants) around the solver
+(``qp_solver.c.in``), the plan's construction (``qp_plan_build.c.in``) and the integral's rule
+(``qp_integral.c.in``), shared, and one fragment per law (``qp_joint.c.in``, ``qp_task.c.in``). Each law's ``_step`` checks its inputs,
 sets ``qd_now`` and ``qd_preview`` (the task law from its NIK preview), and then runs
 ``qp_step.c.in``, the same for every law: the integral's rule, the plan (solved again where a
 limit engages), the state. The constants are those of
-:mod:`mpci_codegen.control.constrained` written as literals. The laws call the CasADi
+:mod:`mpci_codegen.control.plan` written as literals. The laws call the CasADi
 functions of ``<prefix>.c`` they need (``Law.needs`` in :mod:`mpci_codegen.laws`). Each law's
 stateful struct is described by :func:`struct_fields`, which also goes into the JSON, from
 which the runtime builds its ctypes mirror.
@@ -15,9 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import limit_kinds
 from ..config import ControllerConfig
-from ..control.constrained import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
 from ..control.joint import joint_gains
+from ..control.plan import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
 from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, Law
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
@@ -150,6 +152,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rho=f"{PENALTY:g}",
         guard=f"{prefix.upper()}_QP_H",
         status_defines=c_defines(),
+        active_defines=limit_kinds.c_defines(prefix),
         status_doc=c_doc(),
         declarations=_declarations(laws, prefix, n, cfg.controller.p, cfg.controller.m),
         coef=_arr(mats.rows, real),

@@ -26,6 +26,7 @@ import numpy as np
 from ..errors import CodegenError, InputError
 from ..laws import LAWS
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
+from ..limit_kinds import active_names
 from ..limits import PlanLimits, check_limits
 from ..status import CODES, meaning
 from .inputs import as_input
@@ -34,15 +35,14 @@ from .protocol import StepReport
 from .safety import check_poses, warn_outside
 from .stateful import ctypes_fields
 
-__all__ = ["KIND_BITS", "QPResult", "ConstrainedLaw", "ConstrainedController", "kinds"]
+__all__ = ["QPResult", "ConstrainedLaw", "ConstrainedController", "kinds"]
 
 #: The ``<PREFIX>_ACTIVE_*`` bits of the kinds of limit.
-KIND_BITS = {"position": 1, "velocity": 2, "acceleration": 4, "torque": 8}
 
 
 def kinds(bits: int) -> frozenset:
     """The kinds of limit (``"position"``, …) set in an ``active`` bit mask."""
-    return frozenset(k for k, b in KIND_BITS.items() if bits & b)
+    return frozenset(active_names(bits))
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 A controller is the law's state between steps: the Python-state controllers over the
 generated C or the NumPy reference (:mod:`.controllers`), the stateful C structs
 (:mod:`.stateful`, :mod:`.constrained`) and the constrained reference
-(:class:`~mpci_codegen.check.constrained.ConstrainedMPCI`). Each names its law and the inputs
+(:class:`~mpci_codegen.check.plan_reference.ConstrainedMPCI`). Each names its law and the inputs
 its ``step`` takes (the law's user inputs in the registry, :mod:`mpci_codegen.laws`), is
 ``reset`` to its initial state, and after every ``step`` holds a :class:`StepReport` of what
 happened in ``report``. A closed loop (:func:`mpci_codegen.sim.closed_loop.run`) passes each

@@ -16,7 +16,7 @@ import pytest
 
 from mpci_codegen.check import anchors
 from mpci_codegen.check.anchors import time_daqp, time_quadprog
-from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.plan_reference import ConstrainedReference
 from mpci_codegen.errors import CompileError, InputError
 
 N, STEPS = 6, 40

@@ -5,7 +5,7 @@ from functools import partial
 import numpy as np
 import pytest
 
-from mpci_codegen.check.constrained import ConstrainedReference
+from mpci_codegen.check.plan_reference import ConstrainedReference
 from mpci_codegen.errors import InputError
 from mpci_codegen.runtime.constrained import ConstrainedController, ConstrainedLaw
 from mpci_codegen.status import CODES
@@ -185,13 +185,13 @@ def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
 def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
     """The random states of verify, each kind of limit and all together: no plan reaches the bound."""
     from mpci_codegen.check import verify as V
-    from mpci_codegen.check.constrained import ConstrainedReference
+    from mpci_codegen.check.plan_reference import ConstrainedReference
     from mpci_codegen.emit.qp import MAX_ITER
 
     c_law, rng = ConstrainedLaw(lib, name), np.random.default_rng(0)
     cref = ConstrainedReference(ref)
     most = 0
-    for kind in V.LIMIT_KINDS:
+    for kind in V.DRAWS:
         for _ in range(60):
             pool, args = V.constrained_sample(name, ref, rng)
             got = c_law(*args, V._limits(kind, ref, pool, rng, partial(getattr(cref, name), *args)))

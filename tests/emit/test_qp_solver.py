@@ -14,7 +14,7 @@ scaled copies of rows, dependent rows (sums of others), problems made infeasible
 contradicting row, warm starts (rows preferred, and a solve resumed from the factors of a
 subproblem's optimum, as the plan resumes the coupled problem from the joints solved alone),
 and problems with slacks (the exact penalty of the relaxed plan). DAQP solves the same QP
-(``daqp.solve`` with the reference's primal tolerance, as :mod:`mpci_codegen.check.constrained`
+(``daqp.solve`` with the reference's primal tolerance, as :mod:`mpci_codegen.check.plan_reference`
 calls it); the objectives agree within 1e-9 of ``max(1, |objective|)`` and the feasibility
 verdicts are the same. Seeded.
 """
@@ -26,12 +26,12 @@ import daqp
 import numpy as np
 import pytest
 
-from mpci_codegen.check.constrained import PRIMAL_TOL
+from mpci_codegen.check.plan_reference import PRIMAL_TOL
 from mpci_codegen.emit.c_text import render
 from mpci_codegen.runtime.build import compile_shared
 
 NX, NC = 64, 160  # the harness's largest problem
-RHO = 5.0  # the slacks' linear weight here (the law's is control.constrained.PENALTY)
+RHO = 5.0  # the slacks' linear weight here (the law's is control.plan.PENALTY)
 TOL = 1e-9  # objectives within TOL max(1, |objective|)
 _DAQP_INF = 1e30
 _INFEASIBLE, _ITER_LIMIT = -1, -2

@@ -5,7 +5,7 @@ import pytest
 from mpci_codegen.experiments import integral_study as cs
 from mpci_codegen.sim.plant import Plant
 
-from mpci_codegen.check.constrained import ConstrainedReference, IntegralRule
+from mpci_codegen.check.plan_reference import ConstrainedReference, IntegralRule
 from mpci_codegen.errors import InputError
 from mpci_codegen.limits import PlanLimits
 from mpci_codegen.runtime.controllers import JointMPCI

@@ -8,7 +8,7 @@ import pytest
 from mpci_codegen.experiments import integral_study as cs
 from mpci_codegen.sim.plant import Plant
 
-from mpci_codegen.check.constrained import ConstrainedMPCI, ConstrainedReference
+from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.errors import JointLimitWarning
 from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.stateful import StatefulJointMPCI

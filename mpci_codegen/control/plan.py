@@ -21,6 +21,7 @@ from fractions import Fraction
 import numpy as np
 
 from ..config import ControllerConfig
+from ..limit_kinds import LIMIT_KINDS
 from .mpc import _solve_exact, a_scalar
 
 __all__ = ["BETA", "GAMMA", "PENALTY", "SLACK_WEIGHT", "KINDS", "PlanMatrices", "plan_matrices"]
@@ -34,7 +35,7 @@ PENALTY = 1e6
 #: A quadratic weight on the slacks besides, so that the relaxed problem is strictly convex.
 SLACK_WEIGHT = 1e-6
 #: The kinds of row of one joint, in order, and the relaxed problem's slack per kind.
-KINDS = ("position", "velocity", "acceleration")
+KINDS = tuple(k.name for k in LIMIT_KINDS if k.relaxable)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from functools import partial
 import numpy as np
 import pytest
 
-from mpci_codegen.check.constrained import ConstrainedReference, check_limits
+from mpci_codegen.check.plan_reference import ConstrainedReference, check_limits
 from mpci_codegen.config import default_config
 from mpci_codegen.errors import InputError
 
@@ -51,9 +51,9 @@ def test_with_no_limit_the_plan_is_joint_mpc_and_the_law_joint_mpci(ref, cref):
 
 @pytest.mark.parametrize(("p", "m"), [(5, 5), (10, 3), (7, 1), (3, 3)])
 def test_the_stepped_velocity_rows_are_the_generators(p, m):
-    """The reference steps the prediction; the generator's ``V`` (control/constrained.py) is its own: they agree."""
+    """The reference steps the prediction; the generator's ``V`` (control/plan.py) is its own: they agree."""
     from mpci_codegen.check.reference import stepped_velocity
-    from mpci_codegen.control.constrained import plan_matrices
+    from mpci_codegen.control.plan import plan_matrices
 
     cfg = default_config().replace(
         controller={"p": p, "m": m, "gamma_theta": (1.0,) * p, "gamma_w": (0.01,) * m, "k_i": (1.0,) * p}

@@ -23,7 +23,7 @@ so that with no limit active ``w_j,1`` is ``joint_mpc``'s acceleration, subject 
 Every limit may be ``inf`` (none). The torque rows are hard; the position, velocity and
 acceleration rows are relaxed only when they cannot all hold, by an exact (L1) penalty on
 how far each kind of limit of each joint is widened (with a tiny quadratic weight besides,
-:data:`~mpci_codegen.control.constrained.SLACK_WEIGHT`, that keeps the problem strictly
+:data:`~mpci_codegen.control.plan.SLACK_WEIGHT`, that keeps the problem strictly
 convex): :meth:`ConstrainedReference.plan` first solves the hard problem
 with DAQP, and only if DAQP finds it infeasible solves the penalised one with quadprog, so
 the result is the hard optimum whenever one exists.
@@ -39,9 +39,10 @@ import quadprog
 
 # Shared on purpose, not derived here: the rule's rates, the penalty's weights and the names of the
 # kinds of row are definitions of the problem (what both must solve), not parts of an algorithm.
-from ..control.constrained import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
+from ..control.plan import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
 from ..errors import InputError
 from ..laws import LIMIT_COLUMNS
+from ..limit_kinds import LIMIT_KINDS
 from ..limits import PlanLimits, check_limits
 from ..runtime.protocol import StepReport, user_inputs
 from ..status import CODES
@@ -59,7 +60,7 @@ __all__ = [
 ]
 
 #: The kinds of limit of :meth:`QP.violation`: the relaxed ones, then the hard torque rows.
-VIOLATION_KINDS = (*KINDS, "torque")
+VIOLATION_KINDS = tuple(k.name for k in LIMIT_KINDS)  # the relaxable kinds (KINDS) first, then the torque
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
 #: DAQP's primal feasibility tolerance in the reference [the rows' units]. Its default, 1e-6,
@@ -374,7 +375,7 @@ class ConstrainedMPCI:
 
     Every step: ``z_ref = z + (θd(k) − θ)Δt`` (MPC-I); the disturbance estimate
     ``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)`` (``e`` as in :meth:`IntegralRule.toward`, ``γ`` =
-    :data:`~mpci_codegen.control.constrained.GAMMA`); ``z⁺`` by the rule; the plan; the rule's
+    :data:`~mpci_codegen.control.plan.GAMMA`); ``z⁺`` by the rule; the plan; the rule's
     ``z⁺`` at the onset of a limit and the plan again. ``z_j`` is frozen where the last step's
     torque of joint ``j`` was at its limit and the new value would push further. The torque is
     RNEA at the half-step state of the command ``w_1 + κz⁺``, clamped to ``τ_max``.
