@@ -25,6 +25,7 @@ import hashlib
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -62,63 +63,30 @@ TORQUE_BOUND = {"step, τ_max × 0.3": (False, 0.3), "step, URDF v_max, no a_max
 # -- recording the closed loops ---------------------------------------------------------------
 
 
-class _Recorder:
-    """The stateful C controller behind :func:`~.constrained_runs.run`'s interface, recording each step."""
+def _recording(ctrl: ConstrainedController, log: dict) -> Callable:
+    """A ``record`` hook of the closed loop: each step's inputs and the C struct before and after, into ``log``.
 
-    def __init__(self, ctrl: ConstrainedController, task: bool):
-        self.ctrl, self.task, self.n = ctrl, task, ctrl.n
-        self.reset()
+    The rows are the harness's (:class:`~mpci_codegen.check.qp_harness.Sequence`): the inputs
+    (``preview`` for ``qd_preview``; the task law's ``qd_prev``, the θd(k) its integral used),
+    ``z_before`` and ``z_after`` [rad·s], ``tau`` [N·m], and the struct's ``active``,
+    ``iterations``, ``limited``, ``relaxed`` and the step's status.
+    """
+    last = {"z": np.zeros(ctrl.n)}  # the integral before the first step: reset's
 
-    @property
-    def law(self) -> str:
-        """The recorded controller's law (the closed loop's :class:`~mpci_codegen.runtime.protocol.Controller`)."""
-        return self.ctrl.law
-
-    @property
-    def inputs(self) -> tuple[str, ...]:
-        """The names of :meth:`step`'s inputs, the recorded controller's."""
-        return self.ctrl.inputs
-
-    @property
-    def report(self):
-        """What the recorded controller's last step did."""
-        return self.ctrl.report
-
-    def reset(self) -> None:
-        self.ctrl.reset()
-        self.log: dict[str, list] = {}
-        self.active, self.iterations, self.relaxed = 0, 0, False
-        self.limited = np.zeros(self.n, bool)
-
-    def _add(self, **values) -> None:
+    def add(**values) -> None:
         for key, value in values.items():
-            self.log.setdefault(key, []).append(np.array(value, dtype=float, copy=True))
+            log.setdefault(key, []).append(np.array(value, dtype=float, copy=True))
 
-    def step(self, *inputs) -> np.ndarray:
-        s = self.ctrl.struct
-        before = self.ctrl.z
-        if self.task:
-            q, dq, T_preview = inputs
-            qd_prev = np.array(s.qd_prev[:]) if s.has_qd_prev else np.asarray(q, float)
-            self._add(q=q, dq=dq, T_preview=T_preview, qd_prev=qd_prev)
-        else:
-            q, dq, qd_now, preview = inputs
-            self._add(q=q, dq=dq, qd_now=qd_now, preview=preview)
-        tau = self.ctrl.step(*inputs)
-        self.active, self.iterations = int(s.active), int(s.iterations)
-        self.limited = np.array([j in self.ctrl.limited for j in range(self.n)])
-        self.relaxed = bool(self.ctrl.relaxed)
-        self._add(
-            z_before=before,
-            z_after=self.ctrl.z,
-            tau=tau,
-            active=s.active,
-            iterations=s.iterations,
-            limited=s.limited,
-            relaxed=s.relaxed,
-            status=self.ctrl.status,
-        )
-        return tau
+    def hook(k, t, plant, inputs, report) -> None:
+        rows = {("preview" if name == "qd_preview" else name): value for name, value in inputs.items()}
+        if "T_preview" in inputs:
+            rows["qd_prev"] = report.qd
+        s = ctrl.struct
+        add(**rows, z_before=last["z"], z_after=report.z, tau=report.tau, active=s.active)
+        add(iterations=s.iterations, limited=s.limited, relaxed=s.relaxed, status=report.status)
+        last["z"] = report.z
+
+    return hook
 
 
 def record(
@@ -142,19 +110,20 @@ def record(
     if scenario not in all_scenarios or all_scenarios[scenario][0] != kind:
         raise InputError(f"{law} does not run the scenario {scenario!r}: it runs {', '.join(LAWS[law][1])}")
     limits = ce.limits_for(ctx, scenario) if limits is None else PlanLimits.of(limits)
-    rec = _Recorder(ConstrainedController(ctx.lib, law, limits), kind == "task")
+    ctrl, log = ConstrainedController(ctx.lib, law, limits), {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", JointLimitWarning)
         ce.run(
-            rec,
+            ctrl,
             Plant(ctx.robot, ce.PLANTS[plant]),
             kind,
             all_scenarios[scenario][1],
             ctx.cfg.controller.dt,
             ctx.cfg.controller.p,
             duration,
+            record=_recording(ctrl, log),
         )
-    rows = {k: np.array(v) for k, v in rec.log.items()}
+    rows = {k: np.array(v) for k, v in log.items()}
     for key in ("active", "iterations", "limited", "relaxed", "status"):
         rows[key] = rows[key].astype(int)
     return Sequence(law, label or scenario, plant, limits.as_array(), ctx.cfg.controller.dt, rows)

@@ -206,7 +206,7 @@ def _hold(plant: Plant, tau, dt: float) -> dict[str, np.ndarray]:
     return {"peak_speed": speed, "peak_q": hi, "trough_q": lo}
 
 
-def run(ctrl, plant: Plant, kind: str, scenario, dt: float, p: int, duration: float | None = None) -> dict:
+def run(ctrl, plant: Plant, kind: str, scenario, dt: float, p: int, duration: float | None = None, record=None) -> dict:
     """One closed loop of ``ctrl`` (joint or task ``kind``) on ``plant``: the recorded arrays.
 
     The loop is :func:`mpci_codegen.sim.closed_loop.run`, its torque held one physics step at a
@@ -215,12 +215,13 @@ def run(ctrl, plant: Plant, kind: str, scenario, dt: float, p: int, duration: fl
     (``peak_speed``, ``peak_q``, ``trough_q``), from the controller's report ``active`` (bits of
     :data:`KINDS`), ``relaxed``, ``iterations``, ``limited`` (n), ``plan_acceleration`` (NaN if
     not reported), ``clipped`` (the controller clamped τ), ``compute`` [s]; for the task law
-    also the actual and desired poses ``T``, ``T_d`` (N+1 each).
+    also the actual and desired poses ``T``, ``T_d`` (N+1 each). ``record``: the closed loop's
+    hook of that name (:func:`mpci_codegen.sim.closed_loop.run`).
     """
     if plant.mismatch.delay:
         raise ValueError("the physics-rate sampling holds the torque step by step: a delayed plant is not supported")
     duration = scenario.horizon if duration is None else duration
-    trace = closed_loop.run(ctrl, plant, scenario, dt, p, duration, hold=_hold)
+    trace = closed_loop.run(ctrl, plant, scenario, dt, p, duration, hold=_hold, record=record)
     n, reps = plant.robot.n, trace.reports
     out = {"t": trace.t, "q": trace.q, "dq": trace.dq, "tau": trace.tau, "compute": trace.compute}
     out.update({key: trace.held[key] for key in ("peak_speed", "peak_q", "trough_q")})
