@@ -137,8 +137,9 @@ class GeneratedLibrary:
         if self.metadata["safety"] is not None:
             self.safety = safety_from_metadata(self.metadata["safety"], self.precision)
             tol = self.safety.pose_tolerance
-        #: The folder's CasADi functions by law name, in the order of its metadata.
-        self.functions = {law: _CFunction(self._lib, law, sig, self.precision, tol) for law, sig in sigs.items()}
+        #: The folder's CasADi functions by law name, in the registry's order.
+        order = [law for law in LAWS if law in sigs] + [law for law in sigs if law not in LAWS]
+        self.functions = {law: _CFunction(self._lib, law, sigs[law], self.precision, tol) for law in order}
 
     def __getattr__(self, law: str):
         functions = self.__dict__.get("functions", {})

@@ -140,8 +140,10 @@ def _flags(ctrl, result, qd=None) -> np.ndarray:
     ctrl.outside = ctrl.c.bits("outside")
     status, tau = result
     z = ctrl.c.field("z") if any(c.name == "z" for c in LAWS[ctrl.law].carries) else None
-    unreachable = int(ctrl.c.struct.unreachable) if hasattr(ctrl.c.struct, "unreachable") else 0
-    held = hasattr(ctrl.c.struct, "has_qd_prev") and ctrl.c.struct.has_qd_prev
+    law = LAWS[ctrl.law]
+    unreachable = int(ctrl.c.struct.unreachable) if ("unreachable", "WARN_UNREACHABLE") in law.warns else 0
+    carried = next((c.name for c in law.carries if c.init), None)  # the θd the struct carries, with its has_ flag
+    held = carried is not None and bool(getattr(ctrl.c.struct, f"has_{carried}"))
     ctrl.report = StepReport(
         np.asarray(tau, dtype=float).copy(),
         int(status),
@@ -149,7 +151,7 @@ def _flags(ctrl, result, qd=None) -> np.ndarray:
         tuple(ctrl.outside),
         z=z,
         qd=None if qd is None else np.array(qd, dtype=float),
-        qd_next=ctrl.c.field("qd_prev") if held and status >= 0 else None,
+        qd_next=ctrl.c.field(carried) if held and status >= 0 else None,
         unreachable=unreachable,
     )
     return tau
