@@ -3,7 +3,8 @@
 Rendered from ``templates/qp_plan.{h,c}.in`` (the sizes and constants) around the solver
 (``qp_solver.c.in``), the plan's construction (``qp_plan_build.c.in``) and the integral's rule
 (``qp_integral.c.in``), shared, and one fragment per law (``qp_joint.c.in``, ``qp_task.c.in``).
-Each law's ``_step`` checks its inputs, sets ``qd_now`` and ``qd_preview`` (the task law from its NIK preview), and then runs
+Each law's ``_step`` checks its inputs, sets ``qd_now`` and ``qd_preview`` (the task law from its NIK
+preview), and then runs
 ``qp_step.c.in``, the same for every law: the integral's rule, the plan (solved again where a
 limit engages), the state. The constants are those of
 :mod:`mpci_codegen.control.plan` written as literals. The laws call the CasADi
