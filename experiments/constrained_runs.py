@@ -72,7 +72,7 @@ from mpci_codegen.limit_kinds import LIMIT_KINDS
 from mpci_codegen.limit_kinds import kind as limit_kind
 from mpci_codegen.limits import PlanLimits, plan_limits
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.reports import write_json
+from mpci_codegen.reports import markdown_table, write_json
 from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.controllers import JointMPCI, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
@@ -483,11 +483,8 @@ def summary_table(data: dict) -> str:
     Their speed over ``v_max`` [%] and position past a limit [deg] (negative: within), and the
     constrained law's final error (the largest joint, or the F's position) 10 s after the start.
     """
-    head = (
-        "| scenario | plant | speed over v_max [%]: clamp | constrained | past a joint limit [deg]: clamp "
-        "| constrained | final error, constrained |"
-    )
-    lines = [head, "|---|---|---:|---:|---:|---:|---:|"]
+    columns = ("scenario", "plant", "speed over v_max [%]: clamp", "constrained", "past a joint limit [deg]: clamp")
+    rows = []
     for sname in in_order(data["runs"], SCENARIOS):
         for pname in in_order(data["runs"][sname], tuple(PLANTS)):
             runs = data["runs"][sname][pname]
@@ -498,8 +495,8 @@ def summary_table(data: dict) -> str:
                 final = f"{c['position_error_mm']['final']:.2g} mm"
             cells = [_num(runs[k]["overshoot_pct"]["velocity"]) for k in ("clamp", "constrained")]
             cells += [f"{runs[k]['position_beyond_deg']:.3f}" for k in ("clamp", "constrained")]
-            lines.append(f"| {sname} | {pname} | " + " | ".join(cells) + f" | {final} |")
-    return "\n".join(lines) + "\n"
+            rows.append((sname, pname, *cells, final))
+    return markdown_table((*columns, "constrained", "final error, constrained"), rows, "llrrrrr")
 
 
 def acceptance_table(data: dict) -> str:
@@ -508,8 +505,8 @@ def acceptance_table(data: dict) -> str:
     Checks without a bound (the mismatch plant's overshoots other than the speed's) are stated
     too; a limit no scenario sets (``a_max`` in fast F) is left out of its row.
     """
-    lines = ["| plant | check | largest | in | target | met |", "|---|---|---:|---|---:|---|"]
     rows: dict = {}
+    lines = []
     for c in data["acceptance"]:
         if c["measured"] is not None:
             rows.setdefault((c["plant"], c["check"]), []).append(c)
@@ -519,8 +516,8 @@ def acceptance_table(data: dict) -> str:
         oks = [c["ok"] for c in cs if c["ok"] is not None]
         met = "—" if not oks else ("yes" if all(oks) else "**no**")
         where = ", ".join(sorted({c["scenario"] for c in cs if c["measured"] == worst["measured"]}))
-        lines.append(f"| {pname} | {check} | {_num(worst['measured'], '.3g')} | {where} | {bound} | {met} |")
-    return "\n".join(lines) + "\n"
+        lines.append((pname, check, _num(worst["measured"], ".3g"), where, bound, met))
+    return markdown_table(("plant", "check", "largest", "in", "target", "met"), lines, "llrlrl")
 
 
 def acceptance_lines(data: dict) -> str:

@@ -29,7 +29,7 @@ from mpci_codegen.sim.simulate import joint_errors, joint_move
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import ControllerConfig
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.reports import study_main
+from mpci_codegen.reports import markdown_table, study_main
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 __all__ = ["VARIANTS", "FrictionReference", "study", "table", "main"]
@@ -130,16 +130,19 @@ def study(log=print) -> dict:
 
 def table(data: dict) -> str:
     """The study as Markdown: the largest final error over the joints [deg] per variant and plant."""
-    lines = [
-        "| terms | torque at | v_s [rad/s] | gains | nominal: MPC | MPC-I | mismatch: MPC | MPC-I |",
-        "|---|---|---:|---|---:|---:|---:|---:|",
+    columns = ("terms", "torque at", "v_s [rad/s]", "gains", "nominal: MPC", "MPC-I", "mismatch: MPC", "MPC-I")
+    keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
+    rows = [
+        (
+            r["terms"],
+            r["torque_at"],
+            f"{r['v_s']:g}" if r["terms"] in ("friction", "both") else "—",
+            r.get("gains", "paper"),
+            *(f"{r[k]['final_deg']:.3g}" for k in keys),
+        )
+        for r in data["runs"]
     ]
-    for r in data["runs"]:
-        vs = f"{r['v_s']:g}" if r["terms"] in ("friction", "both") else "—"
-        keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
-        cells = " | ".join(f"{r[k]['final_deg']:.3g}" for k in keys)
-        lines.append(f"| {r['terms']} | {r['torque_at']} | {vs} | {r.get('gains', 'paper')} | {cells} |")
-    return "\n".join(lines) + "\n"
+    return markdown_table(columns, rows, "llrlrrrr")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,7 +22,7 @@ from mpci_codegen.sim.simulate import joint_errors, joint_move
 
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.reports import study_main
+from mpci_codegen.reports import markdown_table, study_main
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI
 
 from .arms import DEFAULT_DT, arm_config, rule_gains
@@ -62,16 +62,19 @@ def study(log=print) -> dict:
 
 def table(data: dict) -> str:
     """The study as Markdown: the largest final error over the joints [deg], and MPC's over MPC-I's."""
-    lines = [
-        "| Δt [ms] | rule's settling [s] | `k_i` × | nominal: MPC | MPC-I | mismatch: MPC | MPC-I | MPC / MPC-I |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|",
+    columns = ("Δt [ms]", "rule's settling [s]", "`k_i` ×", "nominal: MPC", "MPC-I", "mismatch: MPC", "MPC-I")
+    keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
+    rows = [
+        (
+            f"{r['dt'] * 1e3:g}",
+            f"{r['settling_time']:g}",
+            f"{r['k_i_scale']:g}",
+            *(f"{r[k]:.3g}" for k in keys),
+            f"{r['mismatch MPC'] / max(r['mismatch MPC-I'], 1e-12):.3g}",
+        )
+        for r in data["runs"]
     ]
-    for r in data["runs"]:
-        keys = ("nominal MPC", "nominal MPC-I", "mismatch MPC", "mismatch MPC-I")
-        cells = " | ".join(f"{r[k]:.3g}" for k in keys)
-        ratio = r["mismatch MPC"] / max(r["mismatch MPC-I"], 1e-12)
-        lines.append(f"| {r['dt'] * 1e3:g} | {r['settling_time']:g} | {r['k_i_scale']:g} | {cells} | {ratio:.3g} |")
-    return "\n".join(lines) + "\n"
+    return markdown_table((*columns, "MPC / MPC-I"), rows, "r" * 8)
 
 
 def main(argv: list[str] | None = None) -> int:

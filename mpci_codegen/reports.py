@@ -10,11 +10,11 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterable, Sequence
 
 from .errors import CodegenError
 
-__all__ = ["write_json", "study_main"]
+__all__ = ["write_json", "study_main", "markdown_table"]
 
 
 def write_json(path: str | Path, data) -> Path:
@@ -46,3 +46,14 @@ def study_main(argv: list[str] | None, module: str, study: Callable[[], dict], r
     write_json(Path(args.out) / f"{module.rsplit('.', 1)[-1]}.json", data)
     print(render(data))
     return 0
+
+
+def markdown_table(columns: Sequence[str], rows: Iterable[Sequence], align: str = "") -> str:
+    """A Markdown table of ``columns`` (the header's cells) and ``rows`` (their cells, as text), with a final newline.
+
+    ``align``: one letter per column, ``l`` (left) or ``r`` (right); empty: every column left.
+    """
+    sep = ["---:" if a == "r" else "---" for a in (align or "l" * len(columns))]
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join(sep) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"

@@ -46,7 +46,7 @@ from ..emit.c_text import render
 from ..emit.generate import emit
 from ..laws import LAWS as REGISTRY
 from ..model.robot import robot_for
-from ..reports import write_json
+from ..reports import markdown_table, write_json
 from ..runtime.build import compiler, flags
 from ..runtime.library import GeneratedLibrary
 from ..runtime.metadata import load_metadata
@@ -366,33 +366,29 @@ def laws_table(r: dict) -> str:
 
 def conversion_table(r: dict) -> str:
     """The conversion part alone (task → joint preview) of NIK and IK: C at -O3 and the NumPy reference."""
-    lines = [
-        "| part | CasADi ops | C median [ns] | instructions | NumPy reference [ns] |",
-        "|---|---|---|---|---|",
-    ]
-    for name, label in (("conv_nik", "NIK chain (68)-(69)"), ("conv_ik", "IK chain, eq (65)")):
-        v = r["conversion"][name]
-        lines.append(
-            f"| {label} | {v['operations']:,} | {v['median_ns']:.0f} | {_f(v['instructions'])} | "
-            f"{v['numpy_reference_ns']:,.0f} |"
+    rows = [
+        (
+            label,
+            f"{v['operations']:,}",
+            f"{v['median_ns']:.0f}",
+            _f(v["instructions"]),
+            f"{v['numpy_reference_ns']:,.0f}",
         )
-    return "\n".join(lines) + "\n"
+        for name, label in (("conv_nik", "NIK chain (68)-(69)"), ("conv_ik", "IK chain, eq (65)"))
+        for v in (r["conversion"][name],)
+    ]
+    return markdown_table(("part", "CasADi ops", "C median [ns]", "instructions", "NumPy reference [ns]"), rows)
 
 
 def scaling_table(r: dict) -> str:
     """``joint_mpci`` and ``task_nik`` against the prediction horizon and the robot, C at -O3."""
-    lines = [
-        "| robot | p | `joint_mpci` ops | instructions | ns | `task_nik` ops | instructions | ns |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for row in r["scaling"]:
-        a, b = row["joint_mpci"], row["task_nik"]
-        lines.append(
-            f"| {row['robot']} | {row['p']} | {a['operations']:,} | {_f(a['instructions'])} | "
-            f"{a['c-O3']['median_ns']:.0f} | {b['operations']:,} | {_f(b['instructions'])} | "
-            f"{b['c-O3']['median_ns']:.0f} |"
-        )
-    return "\n".join(lines) + "\n"
+
+    def law(v):
+        return f"{v['operations']:,}", _f(v["instructions"]), f"{v['c-O3']['median_ns']:.0f}"
+
+    columns = ("robot", "p", "`joint_mpci` ops", "instructions", "ns", "`task_nik` ops", "instructions", "ns")
+    rows = [(row["robot"], row["p"], *law(row["joint_mpci"]), *law(row["task_nik"])) for row in r["scaling"]]
+    return markdown_table(columns, rows)
 
 
 def markdown(r: dict) -> str:

@@ -8,57 +8,9 @@ and the whole analysis; :mod:`.rule` the rule that proposes weights of the paper
 and :class:`InfeasibleGainsError`, are in :mod:`mpci_codegen.errors`.
 """
 
-from .loop import (
-    LoopGains,
-    Response,
-    closed_loop_matrix,
-    disturbance_vector,
-    eigenvalues,
-    loop_gains,
-    reference_matrix,
-    simulate,
-    spectral_radii,
-    spectral_radius,
-    stable_alpha_range,
-)
-from .response import (
-    SETTLING_BAND,
-    Analysis,
-    analyse,
-    bandwidth,
-    disturbance_recovery_time,
-    overshoot,
-    settling_time,
-    steady_state_error,
-    time_constant,
-)
-from .rule import BETA_MAX, THETA_SCALE, GainSpec, Proposal, propose, shaped_weights
+from . import loop, response, rule
+from .loop import *  # noqa: F403 - the stage's public names are its modules'
+from .response import *  # noqa: F403
+from .rule import *  # noqa: F403
 
-__all__ = [
-    "LoopGains",
-    "loop_gains",
-    "closed_loop_matrix",
-    "reference_matrix",
-    "disturbance_vector",
-    "eigenvalues",
-    "spectral_radius",
-    "spectral_radii",
-    "Response",
-    "simulate",
-    "stable_alpha_range",
-    "SETTLING_BAND",
-    "settling_time",
-    "overshoot",
-    "steady_state_error",
-    "disturbance_recovery_time",
-    "bandwidth",
-    "time_constant",
-    "Analysis",
-    "analyse",
-    "GainSpec",
-    "Proposal",
-    "propose",
-    "shaped_weights",
-    "THETA_SCALE",
-    "BETA_MAX",
-]
+__all__ = [*loop.__all__, *response.__all__, *rule.__all__]
