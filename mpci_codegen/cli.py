@@ -127,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"operations: {ops}")
         else:
             from .check.verify import bound_text, tolerances
+            from .laws import LAWS
 
             bounds = tolerances(cfg.output.precision)
             worst, relaxed = verify(cfg, out, samples=args.samples)
@@ -135,7 +136,9 @@ def main(argv: list[str] | None = None) -> int:
                 parts = []
                 for name, err in outputs.items():
                     tol = bounds[law][name]
-                    parts.append(f"{name} {err:.2e} ({bound_text(tol, '<=')})")
+                    count = name in LAWS[law].names_out and LAWS[law].arg(name).at_most is not None
+                    value = f"{err:.0f}" if count else f"{err:.2e}"  # a count (the iterations), else a difference
+                    parts.append(f"{name} {value} ({bound_text(tol, '<=')})")
                     if err > tol:
                         failed.append(f"{law}.{name}")
                 print(f"{law:13s} max |C - reference|: " + ", ".join(parts))

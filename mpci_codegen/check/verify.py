@@ -355,7 +355,9 @@ def markdown(reports: list[dict]) -> str:
             cells = []
             for r in reports:
                 v = r["laws"].get(law, {}).get(out)
-                cells.append("" if v is None else f"{v['max']:.2e} ({bound_text(v['bound'])})")
+                count = out in entry.names_out and entry.arg(out).at_most is not None  # the iterations
+                value = "" if v is None else (f"{v['max']:.0f}" if count else f"{v['max']:.2e}")
+                cells.append("" if v is None else f"{value} ({bound_text(v['bound'])})")
             if any(cells):
                 lines.append(f"| `{law}` | `{out}` | " + " | ".join(cells) + " |")
     samples = {r["samples"] for r in reports}
