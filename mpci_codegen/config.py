@@ -8,7 +8,7 @@ as its fields::
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step               cfg.controller.dt
     [task]        damping = 1e-4, nullspace_gain, rest_posture                 cfg.task.damping
     [safety]      torque_limit = "urdf", anti_windup, joint_limits, pose_tolerance
-    [limits]      v_max = "urdf", a_max = "none"   (of the constrained plan)
+    [limits]      v_max = "urdf", a_max = "none", max_iter   (of the constrained plan)
     [output]      prefix = "mpci_ur5",  laws = [...],  precision
 
 Every value is checked when its section is built; a bad one raises
@@ -19,6 +19,7 @@ be valid. Unknown tables and keys are errors, not ignored. A copy with changes i
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import tomllib
@@ -44,13 +45,22 @@ __all__ = [
     "load_config",
     "default_config",
     "DEFAULT_CONFIG",
-    "LAW_NAMES",
+    "DEFAULT_MAX_ITER",
+    "NOT_BY_DEFAULT",
+    "default_laws",
 ]
 
 #: The default configuration file shipped with the package (UR5, Section IV-A).
 DEFAULT_CONFIG = "ur5.toml"
-#: ``output.laws``' default: every built-in law of the registry, in emission order.
-LAW_NAMES: tuple[str, ...] = law_names()
+#: Laws that only some robots can have, left out of ``output.laws``' default: ``task_ik``, the UR
+#: family's closed-form inverse kinematics (the shipped UR files list it).
+NOT_BY_DEFAULT: tuple[str, ...] = ("task_ik",)
+
+
+def default_laws() -> tuple[str, ...]:
+    """``output.laws``' default: every law of the registry but :data:`NOT_BY_DEFAULT`, in emission order."""
+    return tuple(law for law in law_names() if law not in NOT_BY_DEFAULT)
+
 
 _C_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -276,23 +286,44 @@ class SafetySection:
             _set(self, "pose_tolerance", float(tol))
 
 
+#: The constrained laws' solver budget when ``[limits] max_iter`` is unset: iterations per plan,
+#: over all its solves, before it stops with ``MPCI_WARN_ITER_LIMIT`` (a bound on a step's time).
+#: Random states with every kind of limit need at most 128 on the UR5 with the paper's gains
+#: (``make codegen``'s draws, 2,400 per law), 246 on the UR10 with the gains rule's stiffer ones
+#: (``make arms``), where 200 stopped 19 of 1,000 relaxed plans short of their optimum; the closed
+#: loops at most 60.
+DEFAULT_MAX_ITER = 500
+
+
 @dataclass(frozen=True)
 class LimitsSection:
-    """``[limits]``: the constrained plan's speed and acceleration limits.
+    """``[limits]``: the constrained plan's speed and acceleration limits, and its solver's budget.
 
     Attributes:
         v_max: ``"urdf"`` (the URDF velocity limits, default), ``"none"``, one number for every
             joint or n values > 0 [rad/s].
         a_max: ``"none"`` (default), one number or n values > 0 [rad/s²].
+        max_iter: the solver's iterations per plan, over all its solves, an integer >= 1
+            [iterations]; a plan that needs more stops with ``MPCI_WARN_ITER_LIMIT``; ``None``
+            (unset): :data:`DEFAULT_MAX_ITER` (500). The value in force is :attr:`budget`.
 
     """
 
     v_max: str | float | tuple[float, ...] = "urdf"
     a_max: str | float | tuple[float, ...] = "none"
+    max_iter: int | None = None
 
     def __post_init__(self) -> None:
         _set(self, "v_max", _limit("limits.v_max", self.v_max, ("urdf", "none")))
         _set(self, "a_max", _limit("limits.a_max", self.a_max, ("none",)))
+        val = self.max_iter
+        if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 1):
+            raise ConfigError("limits.max_iter", f"must be an integer >= 1 [iterations], got {val!r}")
+
+    @property
+    def budget(self) -> int:
+        """The solver's iterations per plan in force: ``max_iter``, or :data:`DEFAULT_MAX_ITER` when unset."""
+        return DEFAULT_MAX_ITER if self.max_iter is None else self.max_iter
 
 
 @dataclass(frozen=True)
@@ -301,21 +332,27 @@ class OutputSection:
 
     Attributes:
         prefix: C symbol prefix (``mpci_ur5``); ``""``: ``mpci_<robot>`` (set by the configuration).
-        laws: the laws to emit, from the registry (:data:`~mpci_codegen.laws.LAWS`; default every
-            built-in law), kept in the registry's order.
+        laws: the laws to emit, from the registry (:data:`~mpci_codegen.laws.LAWS`), kept in the
+            registry's order; default every law but ``task_ik``, which only the UR family has
+            (:func:`default_laws`).
         precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``; a float
             build goes to the folder ``<robot>_f32`` and computes in float only.
 
     """
 
     prefix: str = ""
-    laws: tuple[str, ...] = LAW_NAMES
+    laws: tuple[str, ...] = field(default_factory=default_laws)
     precision: str = "double"
 
     def __post_init__(self) -> None:
         laws, known = self.laws, law_names()
-        if not isinstance(laws, (list, tuple)) or not laws or any(law not in known for law in laws):
+        if not isinstance(laws, (list, tuple)) or not laws:
             raise ConfigError("output.laws", f"must be a non-empty list from {', '.join(known)}; got {laws!r}")
+        for law in laws:
+            if law not in known:
+                close = difflib.get_close_matches(str(law), known, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ConfigError("output.laws", f"{law!r} is not a law{hint}: the laws are {', '.join(known)}")
         if len(set(laws)) != len(laws):
             raise ConfigError("output.laws", f"lists a function twice: {list(laws)!r}")
         _set(self, "laws", tuple(law for law in known if law in laws))

@@ -153,8 +153,8 @@ def test_task_and_output_options():
     assert cfg.output.laws == law_names()  # the default file emits every law of the registry
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
-        "output.laws: must be a non-empty list from rnea, fk, dynamics, nik_preview, joint_mpc, joint_mpci, "
-        "task_nik, task_ik, joint_mpci_qp, task_nik_qp; got ['rnea', 'ik']"
+        "output.laws: 'ik' is not a law: the laws are rnea, fk, dynamics, nik_preview, joint_mpc, joint_mpci, "
+        "task_nik, task_ik, joint_mpci_qp, task_nik_qp"
     )
     assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
     assert default_config().replace(output={"laws": ["task_ik", "rnea"]}).output.laws == (
