@@ -3,9 +3,11 @@
 It holds the configuration, the robot data, the gains, the limits, every law's signature
 (``laws``: its kind, symbol, inputs and outputs with shapes and units, from the registry; for a
 CasADi law its operation count and work sizes), every stateful controller's struct layout
-(``stateful``, the constrained laws' too), the constrained plan's constants (``constrained``)
-and SHA-256 digests of the generated files. The runtime (:mod:`mpci_codegen.runtime`) needs nothing else: it loads a
-folder with NumPy and a C compiler alone.
+(``stateful``, the constrained laws' too), the constrained plan's constants (``constrained``),
+SHA-256 digests of the generated files, and the configuration's digest (``config_digest``,
+:func:`mpci_codegen.digest.config_digest`: the configuration and the generator's version), by
+which the commands that load a folder for a configuration tell a stale one. The runtime
+(:mod:`mpci_codegen.runtime`) needs nothing else: it loads a folder with NumPy and a C compiler alone.
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ from pathlib import Path
 import casadi as ca
 import pinocchio as pin
 
-from .. import __version__
 from ..config import ControllerConfig
+from ..digest import GENERATOR, config_digest
 from ..errors import CodegenError
 from ..laws import LAWS
 from ..limits import Safety, safety_metadata
@@ -109,10 +111,11 @@ def metadata(
     ``stateful``: the registry entries of the stateful laws among them.
     """
     return {
-        "generator": f"mpci-codegen {__version__}",
+        "generator": GENERATOR,
         "casadi": ca.__version__,
         "pinocchio": pin.__version__,
         "config": cfg.to_dict(),
+        "config_digest": config_digest(cfg.to_dict()),
         "robot": {
             "name": robot.name,
             "source": _robot_source(robot, cfg),
