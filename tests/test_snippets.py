@@ -48,7 +48,7 @@ from pathlib import Path
 import pytest
 from helpers import ROOT
 
-from mpci_codegen.config import ControllerConfig
+from mpci_codegen.config import SECTIONS, ControllerConfig
 
 #: The pages whose blocks a reader runs.
 PAGES = [
@@ -278,9 +278,7 @@ def test_c_block(block, tmp_path):
 
 @pytest.mark.parametrize("block", _params("toml"))
 def test_toml_block(block, tmp_path):
-    from mpci_codegen.sim.simulate import mismatch_from
-
-    from mpci_codegen.config import SECTIONS
+    from mpci_codegen.sim.simulate import mismatch_from  # imports MuJoCo: only where a plant is read
 
     data = tomllib.loads(block.text)
     assert data, f"{block.id}: an empty TOML block"
@@ -299,8 +297,10 @@ def test_toml_block(block, tmp_path):
     for table, keys in data.items():  # what the block sets is what the configuration holds
         plain = cfg.to_dict()[table]
         for key, value in keys.items():
-            if key != "laws":  # laws are kept in the registry's order
-                assert plain[key] == (list(value) if isinstance(value, list) else value), f"{table}.{key}"
+            if key == "laws":  # kept in the registry's order
+                assert sorted(plain[key]) == sorted(value), f"{block.id}: {table}.{key}"
+            else:
+                assert plain[key] == value, f"{block.id}: {table}.{key}"
 
 
 # --- sh and console --------------------------------------------------------------------------------
