@@ -160,7 +160,7 @@ class ControllerSection:
 
     Attributes:
         dt: control period Δt [s].
-        p: prediction horizon [steps]; ``m``: control horizon [steps], ``p ≥ m ≥ 1``.
+        p, m: the prediction and control horizons [steps], ``p ≥ m ≥ 1``.
         gamma_theta: Γθ,i, one weight per prediction step (p values, ≥ 0) [1/rad].
         gamma_w: Γw,i, one weight per control step (m values, ≥ 0) [s²/rad].
         k_i: K_I,i of eq (74), one per prediction step (p values, ≥ 0) [1]; eq (54) divides

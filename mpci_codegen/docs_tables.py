@@ -126,6 +126,73 @@ def shipped_config(_: dict | None = None) -> str:
     return "```toml\n" + text.rstrip("\n") + "\n```\n"
 
 
+_ROLE = re.compile(r":\w+:`~?([\w.]+)`")
+
+
+def _markdown(text: str) -> str:
+    """A docstring's reStructuredText as Markdown: ````x```` → `` `x` ``, ``:role:`~a.b.c``` → `` `c` ``."""
+    text = _ROLE.sub(lambda m: f"`{m[1].rsplit('.', 1)[-1] if m[0].count('~') else m[1]}`", text)
+    return text.replace("``", "`").replace("|", "\\|")
+
+
+def _attributes(cls) -> dict[str, str]:
+    """``{"name, other": text}`` of a section's docstring's ``Attributes:`` entries, as Markdown."""
+    import inspect
+
+    lines = inspect.getdoc(cls).split("Attributes:\n", 1)[1].splitlines()
+    entries: dict[str, str] = {}
+    for line in lines:
+        head = re.match(r"^    ([\w, ]+): (.*)$", line)
+        if head:
+            key, entries[head[1]] = head[1], head[2]
+        elif line.startswith("        ") and entries:
+            entries[key] += " " + line.strip()
+        elif line.strip() or entries:
+            break
+    return {names: _markdown(text) for names, text in entries.items()}
+
+
+def _toml(value) -> str:
+    """A key's default as written in TOML: ``"urdf"``, ``true``, ``[0.5, 0.4]``; ``—`` for unset (``None``)."""
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def config_keys_table(_: dict | None = None) -> str:
+    """Every key of every table of the configuration file: its default and its meaning, from the sections.
+
+    The keys and defaults are the fields of :data:`mpci_codegen.config.SECTIONS`' dataclasses, the
+    meanings their docstrings' ``Attributes:`` entries; a key without an entry is an error.
+    """
+    from dataclasses import MISSING, fields
+
+    from mpci_codegen.config import SECTIONS
+    from mpci_codegen.model.robot import ROBOTS
+
+    extra = {"robot.name": f" Known robots: {', '.join(f'`{r}`' for r in sorted(ROBOTS))}."}
+    lines = ["| key | default | meaning |", "|---|---|---|"]
+    for table, cls in SECTIONS.items():
+        defaults = {f.name: f.default if f.default_factory is MISSING else f.default_factory() for f in fields(cls)}
+        documented = _attributes(cls)
+        names = [n for entry in documented for n in entry.split(", ")]
+        if sorted(names) != sorted(defaults):
+            raise ValueError(f"{cls.__name__}'s docstring documents {names}, its fields are {list(defaults)}")
+        for entry, text in documented.items():
+            keys = entry.split(", ")
+            values = sorted({_toml(defaults[k]) for k in keys})
+            default = ", ".join(f"`{v}`" if v != "—" else v for v in values)
+            key = ", ".join(f"`{table}.{k}`" for k in keys)
+            lines.append(f"| {key} | {default} | {text}{extra.get(f'{table}.{keys[0]}', '')} |")
+    return "\n".join(lines) + "\n"
+
+
 def _status(_: dict | None = None) -> str:
     """:func:`mpci_codegen.status.markdown_table` (it takes no JSON)."""
     return status.markdown_table()
@@ -164,6 +231,7 @@ TABLES: tuple[Table, ...] = (
     Table("docs/design/integral-under-limits.md", "constrained.designs", integral_study.table, _CONSTRAINED),
     Table("docs/design/integral-under-limits.md", "constrained.beta", integral_study.beta_table, _CONSTRAINED),
     Table("docs/config.md", "config.ur5", shipped_config, None),
+    Table("docs/config.md", "config.keys", config_keys_table, None),
     Table("docs/c-api.md", "laws.functions", laws_table, None),
     Table("docs/c-api.md", "status.codes", _status, None),
     Table("docs/constrained.md", "constrained.limit_kinds", _limit_kinds, None),

@@ -1,0 +1,46 @@
+"""What a new user meets in the first hour: defaults that fit any arm, and messages that say what to do."""
+
+from dataclasses import fields
+
+import pytest
+
+from mpci_codegen.config import SECTIONS, ControllerConfig, default_config, load_config
+from mpci_codegen.errors import ConfigError
+from mpci_codegen.laws import law_names
+
+SHIPPED = ("ur5", "ur5_f32", "gen3")
+
+
+def test_the_default_laws_leave_out_the_ur_familys_ik(tmp_path):
+    assert ControllerConfig().output.laws == tuple(law for law in law_names() if law != "task_ik")
+    path = tmp_path / "panda.toml"
+    path.write_text('[robot]\nname = "panda"\n')
+    assert "task_ik" not in load_config(path).output.laws and "task_nik_qp" in load_config(path).output.laws
+    assert "task_ik" in default_config().output.laws  # the shipped UR files list it
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_shipped_files_list_their_laws(name):
+    from importlib import resources
+
+    text = (resources.files("mpci_codegen.configs") / f"{name}.toml").read_text(encoding="utf-8")
+    assert "\nlaws = [" in text  # so the default of output.laws does not change what they emit
+
+
+def test_a_bad_law_is_named_with_a_close_match():
+    with pytest.raises(ConfigError) as exc:
+        default_config().replace(output={"laws": ["rnea", "joint_mpi"]})
+    assert str(exc.value) == (
+        "output.laws: 'joint_mpi' is not a law (did you mean 'joint_mpci'?): the laws are rnea, fk, dynamics, "
+        "nik_preview, joint_mpc, joint_mpci, task_nik, task_ik, joint_mpci_qp, task_nik_qp"
+    )
+
+
+def test_the_keys_table_has_every_key():
+    from mpci_codegen.docs_tables import config_keys_table
+
+    table = config_keys_table()
+    for name, cls in SECTIONS.items():
+        for f in fields(cls):
+            assert f"`{name}.{f.name}`" in table
+    assert "| `limits.max_iter` | — | the solver's iterations per plan" in table
