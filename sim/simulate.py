@@ -2,18 +2,27 @@
 
 ``mpci-codegen simulate --config my_arm.toml --scenario joint --plant mismatch`` generates the
 configuration's C if its folder is missing (``--generated``, default ``generated``), builds the
-plant from the robot's own file (:class:`~.plant.Plant`), runs the laws of the scenario in
-closed loop (:func:`~.closed_loop.run`, the generated C through its Python binding), and
-writes the metrics (``simulate_<robot>_<scenario>_<plant>.json``) and a figure (``.png``) into
-``--out`` (default ``results/simulate``), then prints a one-screen summary.
+plant from the robot's own file (:class:`~.plant.Plant`), runs the laws (``--law``, default the
+scenario's :data:`DEFAULT_LAWS`) in the one closed loop (:func:`~.closed_loop.run`, the
+generated C through its Python binding; the constrained laws through
+:class:`~mpci_codegen.runtime.constrained.ConstrainedController` under the configuration's
+:func:`~mpci_codegen.limits.plan_limits`, ``--v-max`` and ``--a-max`` replacing their speed and
+acceleration columns), and writes the metrics (``simulate_<robot>_<scenario>_<plant>.json``)
+and a figure (``.png``) into ``--out`` (default ``results/simulate``), then prints a one-screen
+summary: per law the final and the largest error, the periods the controller clamped a
+torque, those with a joint-limit warning, those the plant clipped, and the largest speed.
+Before running it says, as notes, where the scenario asks more than the arm can give: a
+static (gravity) torque above a joint's torque limit at the start or end pose, a reference
+outside a joint's range.
 
 Scenarios (:data:`SCENARIOS`):
 
-* ``joint``: a quintic move of ``+0.3`` rad on every joint over 4 s from the middle of the
-  joints' ranges (0 for a joint without limits), 8 s simulated; MPC and MPC-I;
-* ``J``: the paper's Scenario J (the UR family: 6 joints); MPC and MPC-I;
-* ``F``: the paper's Scenario F, through MPC-I_NIK (the UR family, with its closed-form
-  inverse kinematics for the start).
+* ``joint``: a quintic move of ``--amplitude`` (default ``+0.3``) rad on every joint over 4 s
+  from ``--start`` (default the middle of the joints' ranges, 0 for a joint without limits;
+  ``rest``: ``[task] rest_posture``), 8 s simulated; the joint laws;
+* ``J``: the paper's Scenario J (the UR family: 6 joints); the joint laws;
+* ``F``: the paper's Scenario F (the UR family, with its closed-form inverse kinematics for the
+  start); the task laws.
 
 Plants: ``nominal`` (:data:`~.plant.NOMINAL`), ``mismatch`` (:data:`~.plant.MISMATCH`), or a
 TOML file whose ``[mismatch]`` table gives :class:`~.plant.Mismatch`'s fields.
@@ -23,11 +32,11 @@ The same from Python::
     from mpci_codegen.config import load_config
     from mpci_codegen.sim.simulate import simulate
 
-    result = simulate(load_config("my_arm.toml"), scenario="joint", plant="mismatch")
+    result = simulate(load_config("my_arm.toml"), scenario="joint", plant="mismatch", laws=["joint_mpci_qp"])
     print(result.summary())          # the table the command prints
-    result.metrics["MPC-I"]["final_error_deg"]  # per joint [deg]
+    result.metrics["MPC-I QP"]["final_error_deg"]  # per joint [deg]
 
-Units: s, rad, deg in the metrics where named so, mm for positions.
+Units: s, rad, rad/s, N·m, deg in the metrics where named so, mm for positions.
 """
 
 from __future__ import annotations
@@ -43,41 +52,96 @@ from pathlib import Path
 import numpy as np
 
 from mpci_codegen.config import ControllerConfig, load_config
-from mpci_codegen.control.posture import range_middle
+from mpci_codegen.control.posture import range_middle, rest_posture
 from mpci_codegen.errors import ConfigError, MpciError
+from mpci_codegen.laws import LAWS
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
+from mpci_codegen.limits import PlanLimits, plan_limits
 from mpci_codegen.model.robot import RobotModel, robot_for
 from mpci_codegen.reports import write_json
-from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskNIK
+from mpci_codegen.runtime.constrained import ConstrainedController
+from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
+from mpci_codegen.runtime.protocol import user_inputs
+from mpci_codegen.status import CODES
 
 from .closed_loop import Trace, run
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
 from .scenarios import JointScenario, scenario_f, scenario_j
 
-__all__ = ["SCENARIOS", "PLANTS", "Result", "joint_move", "joint_errors", "mismatch_from", "simulate", "main"]
+__all__ = [
+    "SCENARIOS",
+    "PLANTS",
+    "LABELS",
+    "DEFAULT_LAWS",
+    "Result",
+    "joint_move",
+    "joint_start",
+    "joint_errors",
+    "laws_for",
+    "demands",
+    "mismatch_from",
+    "simulate",
+    "main",
+]
 
 SCENARIOS = ("joint", "J", "F")
 PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
 #: The ``joint`` scenario: amplitude [rad], motion [s], simulated [s].
 JOINT_MOVE = (0.3, 4.0, 8.0)
+#: The laws ``simulate`` runs, by registry name, and how its reports name them.
+LABELS = {
+    "joint_mpc": "MPC",
+    "joint_mpci": "MPC-I",
+    "task_nik": "MPC-I_NIK",
+    "task_ik": "MPC-I_IK",
+    "joint_mpci_qp": "MPC-I QP",
+    "task_nik_qp": "MPC-I_NIK QP",
+}
+#: The laws of each scenario when ``--law`` is not given (those the configuration emits).
+DEFAULT_LAWS = {"joint": ("joint_mpc", "joint_mpci"), "J": ("joint_mpc", "joint_mpci"), "F": ("task_nik",)}
+#: The controllers over the generated C of the CasADi laws (the constrained ones: ConstrainedController).
+_CONTROLLERS = {cls.law: cls for cls in (JointMPC, JointMPCI, TaskNIK, TaskIK)}
 
 
 def joint_move(
-    robot: RobotModel, amplitude: float = JOINT_MOVE[0], duration: float = JOINT_MOVE[1], horizon: float = JOINT_MOVE[2]
+    robot: RobotModel,
+    amplitude: float = JOINT_MOVE[0],
+    duration: float = JOINT_MOVE[1],
+    horizon: float = JOINT_MOVE[2],
+    start=None,
 ) -> JointScenario:
-    """A quintic move of ``amplitude`` [rad] on every joint over ``duration`` [s], from the middle of the ranges.
+    """A quintic move of ``amplitude`` [rad] on every joint over ``duration`` [s], from ``start`` [rad].
+
+    ``start`` defaults to the middle of the ranges (:func:`~mpci_codegen.control.posture.range_middle`).
+    A move that leaves a joint's range is built all the same: :func:`demands` says so.
+    """
+    begin = range_middle(robot) if start is None else np.array(start, dtype=float)
+    return JointScenario("joint", begin, begin + amplitude, duration, horizon)
+
+
+def joint_start(cfg: ControllerConfig, robot: RobotModel, start) -> np.ndarray | None:
+    """The joint scenario's start [rad] of ``--start``: ``None``, ``"middle"``, ``"rest"`` or ``n`` values.
+
+    ``None`` and ``"middle"``: the middle of the ranges; ``"rest"``: ``[task] rest_posture``.
 
     Raises:
-        ConfigError: the move would leave a joint's range.
+        ConfigError: neither a name nor ``n`` numbers (the message names the joints).
     """
-    start = range_middle(robot)
-    end = start + amplitude
-    over = [robot.joint_names[j] for j in range(robot.n) if end[j] > robot.upper[j]]
-    if over:
-        raise ConfigError(
-            "", f"a move of {amplitude} rad from the middle of the range leaves the range of {', '.join(over)}"
-        )
-    return JointScenario("joint", start, end, duration, horizon)
+    if start is None or start == "middle":
+        return range_middle(robot)
+    if start == "rest":
+        return rest_posture(cfg, robot)
+    names = ", ".join(robot.joint_names)
+    try:
+        values = np.array([float(v) for v in ([start] if isinstance(start, str) else start)], dtype=float)
+    except (TypeError, ValueError):
+        values = None
+    if values is None or values.size != robot.n or not np.all(np.isfinite(values)):
+        given = start if isinstance(start, str) else " ".join(map(str, start))
+        got = repr(given) if values is None else f"{values.size} values"
+        raise ConfigError("start", f'must be "rest", "middle" or {robot.n} joint values [rad] ({names}); got {got}')
+    return values
 
 
 def mismatch_from(plant: str | Path) -> tuple[str, Mismatch]:
@@ -100,9 +164,80 @@ def mismatch_from(plant: str | Path) -> tuple[str, Mismatch]:
     return path.stem, Mismatch(**values)
 
 
+def _task_law(law: str) -> bool:
+    """Whether ``law`` follows poses (its inputs name ``T_preview``) rather than joint references."""
+    return "T_preview" in user_inputs(law)
+
+
+def laws_for(cfg: ControllerConfig, scenario: str, names=None) -> tuple[str, ...]:
+    """The laws to run on ``scenario``: ``names`` (registry names), else :data:`DEFAULT_LAWS`; in that order.
+
+    Joint laws run on ``joint`` and ``J``, task laws on ``F``, and only the configuration's.
+
+    Raises:
+        ConfigError: a name that is not such a law (the message names the valid ones).
+    """
+    task = scenario == "F"
+    valid = [law for law in cfg.output.laws if law in LABELS and _task_law(law) == task]
+    kind = "task" if task else "joint"
+    if names is None:
+        chosen = [law for law in DEFAULT_LAWS[scenario] if law in valid]
+        if not chosen:
+            raise ConfigError(
+                "law", f"{cfg.name} emits none of scenario {scenario}'s {kind} laws; add one to output.laws"
+            )
+        return tuple(chosen)
+    for name in names:
+        if name in valid:
+            continue
+        if name not in LABELS:
+            why = "not a controller law" if name in LAWS else "not a law"
+        elif name not in cfg.output.laws:
+            why = f"not in {cfg.name}'s output.laws"
+        else:
+            why = f"a {'joint' if task else 'task'} law, and scenario {scenario} runs {kind} laws"
+        raise ConfigError("law", f"{name!r} is {why}: give one of {', '.join(valid) or '(none)'}")
+    return tuple(dict.fromkeys(names))
+
+
+def demands(cfg: ControllerConfig, robot: RobotModel, scenario, duration: float) -> list[str]:
+    """What ``scenario`` asks beyond the arm, as notes: static torques above a limit, a reference outside a range.
+
+    The static torque is the model's gravity torque ``τ = rnea(q, 0, 0)`` [N·m] at the start
+    and, for a joint motion, the end pose, against ``[safety] torque_limit``; the reference is a
+    joint motion's ``θd(t)`` [rad] over ``duration`` [s] against the robot's joint ranges.
+    """
+    from mpci_codegen.check.reference import Reference
+
+    ref = Reference(robot, cfg)
+    tau_max = ref.safety.tau_max
+    joint = isinstance(scenario, JointScenario)
+    poses = {"start": scenario.start, **({"end": scenario.at(scenario.duration)} if joint else {})}
+    static = {pose: np.abs(ref.rnea(q, np.zeros(robot.n), np.zeros(robot.n))) for pose, q in poses.items()}
+    notes = []
+    for j, name in enumerate(robot.joint_names):
+        over = [f"{tau[j]:.4g} N·m at the {pose}" for pose, tau in static.items() if tau[j] > tau_max[j]]
+        if over:
+            notes.append(
+                f"the static torque of joint {j + 1} ({name}) is {' and '.join(over)}, above its torque limit "
+                f"{tau_max[j]:.4g} N·m: the controller will clamp it and the arm cannot hold the pose"
+            )
+    if joint:
+        ts = np.linspace(0.0, max(duration, 0.0), max(int(round(duration / cfg.controller.dt)), 1) + 1)
+        qd = np.array([scenario.at(t) for t in ts])
+        for j, name in enumerate(robot.joint_names):
+            lo, hi = qd[:, j].min(), qd[:, j].max()
+            if lo < robot.lower[j] or hi > robot.upper[j]:
+                notes.append(
+                    f"the reference of joint {j + 1} ({name}) spans [{lo:.4g}, {hi:.4g}] rad, outside its range "
+                    f"[{robot.lower[j]:.4g}, {robot.upper[j]:.4g}] rad: expect joint-limit warnings"
+                )
+    return notes
+
+
 @dataclass
 class Result:
-    """One ``simulate`` run: what ran, its traces and metrics, where the files went."""
+    """One ``simulate`` run: what ran, its traces and metrics (by :data:`LABELS`), where the files went."""
 
     robot: str
     scenario: str
@@ -120,19 +255,36 @@ class Result:
         for law, m in self.metrics.items():
             if "final_error_deg" in m:
                 final = np.abs(m["final_error_deg"])
+                speed = np.asarray(m["max_speed_rad_s"])
                 lines.append(
-                    f"  {law:10s} final error: largest {final.max():.4g} deg (joint {int(final.argmax()) + 1}); "
-                    f"largest during the run {m['max_error_deg']:.4g} deg; saturated periods {m['saturated']}; "
-                    f"step {m['compute_median_us']:.0f} us (median, through Python)"
+                    f"  {law:12s} final error {final.max():.4g} deg (joint {int(final.argmax()) + 1}); largest during "
+                    f"the run {m['max_error_deg']:.4g} deg (joint {m['max_error_joint']}, {m['max_error_t_s']:.2f} s); "
+                    f"largest speed {speed.max():.3g} rad/s (joint {int(speed.argmax()) + 1})"
                 )
             else:
                 lines.append(
-                    f"  {law:10s} position error: largest {m['max_position_error_mm']:.4g} mm, final "
-                    f"{m['final_position_error_mm']:.4g} mm; rotation final {m['final_rotation_error_deg']:.3g} deg; "
-                    f"saturated periods {m['saturated']}"
+                    f"  {law:12s} position error final {m['final_position_error_mm']:.4g} mm, largest "
+                    f"{m['max_position_error_mm']:.4g} mm; rotation error final {m['final_rotation_error_deg']:.3g} "
+                    f"deg, largest {m['max_rotation_error_deg']:.3g} deg"
                 )
+            lines.append(f"  {'':12s} {_counts(m)}; step {m['compute_median_us']:.0f} us (median, through Python)")
         lines += [f"  wrote {p}" for p in self.files]
         return "\n".join(lines)
+
+
+def _counts(m: dict) -> str:
+    """The summary's line of what the controller, the joint limits and the plant did, in periods."""
+
+    def joints(key):
+        return f" (joint {', '.join(map(str, m[key]))})" if m[key] else ""
+
+    of = f" of {m['periods']} periods"
+    text = (
+        f"controller clamped {m['clamped_periods']}{of}{joints('clamped_joints')}; "
+        f"joint-limit warnings {m['joint_limit_periods']}{joints('outside_joints')}; "
+        f"plant clipped {m['plant_clipped_periods']}"
+    )
+    return text + (f"; plan relaxed {m['relaxed_periods']}" if "relaxed_periods" in m else "")
 
 
 def joint_errors(trace: Trace, scenario) -> np.ndarray:
@@ -140,13 +292,35 @@ def joint_errors(trace: Trace, scenario) -> np.ndarray:
     return np.degrees(np.array([scenario.at(t) for t in trace.t]) - trace.q)
 
 
-def _joint_metrics(trace: Trace, scenario) -> dict:
-    err = joint_errors(trace, scenario)
-    return {
-        "final_error_deg": err[-1].tolist(),
-        "max_error_deg": float(np.abs(err).max()),
-        "saturated": int(trace.saturated),
+def _report_metrics(trace: Trace) -> dict:
+    """What the controller's reports and the plant say of a run: clamps, joint-limit warnings, clipping, speed."""
+    reports = trace.reports
+    warned = [r for r in reports if r.outside or r.status & CODES["WARN_JOINT_LIMIT"]]
+    out = {
+        "periods": len(reports),
+        "clamped_periods": int(trace.clamped),
+        "clamped_joints": sorted({j + 1 for r in reports for j in r.saturated}),
+        "joint_limit_periods": len(warned),
+        "outside_joints": sorted({j + 1 for r in warned for j in r.outside}),
+        "plant_clipped_periods": int(trace.saturated),
+        "max_speed_rad_s": np.abs(trace.dq).max(axis=0).tolist(),
         "compute_median_us": float(np.median(trace.compute) * 1e6),
+    }
+    if LAWS[trace.law].kind == "constrained":
+        out["relaxed_periods"] = sum(bool(r.relaxed) for r in reports)
+        out["max_iterations"] = max((r.iterations for r in reports), default=0)
+    return out
+
+
+def _joint_metrics(trace: Trace, scenario) -> dict:
+    err = np.abs(joint_errors(trace, scenario))
+    k, j = np.unravel_index(int(err.argmax()), err.shape)
+    return {
+        "final_error_deg": joint_errors(trace, scenario)[-1].tolist(),
+        "max_error_deg": float(err[k, j]),
+        "max_error_joint": int(j) + 1,
+        "max_error_t_s": float(trace.t[k]),
+        **_report_metrics(trace),
     }
 
 
@@ -157,9 +331,9 @@ def _task_metrics(trace: Trace) -> dict:
     return {
         "max_position_error_mm": float(pos.max()),
         "final_position_error_mm": float(pos[-1]),
+        "max_rotation_error_deg": float(rot.max()),
         "final_rotation_error_deg": float(rot[-1]),
-        "saturated": int(trace.saturated),
-        "compute_median_us": float(np.median(trace.compute) * 1e6),
+        **_report_metrics(trace),
     }
 
 
@@ -200,6 +374,52 @@ def _library(cfg: ControllerConfig, generated: Path, log) -> GeneratedLibrary:
     return GeneratedLibrary(folder)
 
 
+def _scenario(cfg: ControllerConfig, robot: RobotModel, scenario: str, start, amplitude):
+    """The scenario by name; ``start`` and ``amplitude`` [rad] move the ``joint`` one.
+
+    Raises:
+        ConfigError: an unknown scenario, one the robot cannot run, or a move given to a fixed one.
+    """
+    if scenario not in SCENARIOS:
+        raise ConfigError("scenario", f"must be one of {', '.join(SCENARIOS)}; got {scenario!r}")
+    if scenario != "joint" and (start is not None or amplitude is not None):
+        raise ConfigError("scenario", f"--start and --amplitude move the joint scenario; scenario {scenario} is fixed")
+    if scenario in ("J", "F") and robot.n != 6:
+        raise ConfigError(
+            "scenario", f"scenario {scenario} is the paper's UR5 motion: it needs a UR arm, not {robot.n} joints"
+        )
+    if scenario == "joint":
+        return joint_move(
+            robot, JOINT_MOVE[0] if amplitude is None else amplitude, start=joint_start(cfg, robot, start)
+        )
+    if scenario == "J":
+        return scenario_j()
+    from mpci_codegen.check.reference import Reference
+
+    try:
+        return scenario_f(Reference(robot, cfg).inverse_kinematics)
+    except MpciError as exc:
+        raise ConfigError("scenario", f"scenario F starts from the UR's closed-form inverse kinematics: {exc}") from exc
+
+
+def _limits(cfg: ControllerConfig, robot: RobotModel, v_max, a_max) -> PlanLimits:
+    """The constrained laws' limits: the configuration's, ``v_max`` [rad/s] and ``a_max`` [rad/s²] replacing theirs."""
+    given = {k: v for k, v in (("v_max", v_max), ("a_max", a_max)) if v is not None}
+    return plan_limits(cfg, robot).replace(**given)
+
+
+def _controller(law: str, lib: GeneratedLibrary, limits: PlanLimits | None):
+    """The controller of ``law`` over the generated C (a constrained law under ``limits``)."""
+    if LAWS[law].kind == "constrained":
+        return ConstrainedController(lib, law, limits)
+    return _CONTROLLERS[law](lib)
+
+
+def _json_limits(limits: PlanLimits) -> dict:
+    """The plan's limits by column, ``null`` for none."""
+    return {c: [float(v) if np.isfinite(v) else None for v in getattr(limits, c)] for c in LIMIT_COLUMNS}
+
+
 def simulate(
     cfg: ControllerConfig,
     scenario: str = "joint",
@@ -208,84 +428,118 @@ def simulate(
     out: str | Path | None = "results/simulate",
     duration: float | None = None,
     log=None,
+    *,
+    laws=None,
+    start=None,
+    amplitude: float | None = None,
+    v_max: float | None = None,
+    a_max: float | None = None,
 ) -> Result:
-    """Run ``scenario`` on ``plant`` with the configuration's generated laws (see the module docstring).
+    """Run ``laws`` (registry names; default :data:`DEFAULT_LAWS`) on ``scenario`` and ``plant`` (module docstring).
 
-    ``log(message)`` receives progress (``None``: quiet). ``out=None`` writes nothing.
+    ``start`` (``"rest"``, ``"middle"`` or ``n`` values [rad]) and ``amplitude`` [rad] move the
+    ``joint`` scenario; ``v_max`` [rad/s] and ``a_max`` [rad/s²] replace the constrained laws'
+    speed and acceleration limits. ``log(message)`` receives progress and the notes found
+    before running (``None``: quiet). ``out=None`` writes nothing.
 
     Raises:
-        ConfigError: an unknown scenario or plant, or a scenario the robot cannot run.
+        ConfigError: an unknown scenario, plant, law or start, or a scenario the robot cannot run.
+        InputError: a ``v_max`` or ``a_max`` that is not > 0.
         PlantDivergedError: the simulation diverged (the joint, the time and the cause).
     """
     log = log or (lambda message: None)
     t_all = time.perf_counter()
-    if scenario not in SCENARIOS:
-        raise ConfigError("scenario", f"must be one of {', '.join(SCENARIOS)}; got {scenario!r}")
     pname, mismatch = mismatch_from(plant)
     robot = robot_for(cfg)
+    scen = _scenario(cfg, robot, scenario, start, amplitude)
+    names = laws_for(cfg, scenario, laws)
+    constrained = any(LAWS[law].kind == "constrained" for law in names)
+    limits = _limits(cfg, robot, v_max, a_max) if constrained else None
     notes = [f"locked {j}: {why}" for j, why in robot.locked.items()]
+    if not constrained and (v_max is not None or a_max is not None):
+        notes.append("--v-max and --a-max limit only the constrained laws (joint_mpci_qp, task_nik_qp): none ran")
+    horizon = scen.horizon if duration is None else duration
+    for note in demands(cfg, robot, scen, horizon):
+        log(f"note: {note}")
+        notes.append(note)
     lib = _library(cfg, Path(generated), log)
-    if scenario in ("J", "F") and robot.n != 6:
-        raise ConfigError(
-            "scenario", f"scenario {scenario} is the paper's UR5 motion: it needs a UR arm, not {robot.n} joints"
-        )
-    if scenario == "joint":
-        scen = joint_move(robot)
-        laws = {"MPC": JointMPC, "MPC-I": JointMPCI}
-    elif scenario == "J":
-        scen = scenario_j()
-        laws = {"MPC": JointMPC, "MPC-I": JointMPCI}
-    else:
-        from mpci_codegen.check.reference import Reference
-
-        try:
-            scen = scenario_f(Reference(robot, cfg).inverse_kinematics)
-        except MpciError as exc:
-            raise ConfigError(
-                "scenario", f"scenario F starts from the UR's closed-form inverse kinematics: {exc}"
-            ) from exc
-        laws = {"MPC-I_NIK": TaskNIK}
-    traces, metrics = {}, {}
     plant_ = Plant(robot, mismatch)  # one model for every law: the closed loop resets its state
     notes += plant_.notes
-    steps = int(round((scen.horizon if duration is None else duration) / cfg.controller.dt))
-    marks = {int(steps * f) for f in (0.25, 0.5, 0.75)}
-    for law, cls in laws.items():
-
-        def progress(t, _plant, law=law, marks=marks, steps=steps):
-            k = int(round(t / cfg.controller.dt))
-            if k in marks:
-                log(f"{law}: {t:.1f} s of {steps * cfg.controller.dt:.1f} s")
-
-        traces[law] = run(cls(lib), plant_, scen, cfg.controller.dt, cfg.controller.p, duration, events=progress)
-        tr = traces[law]
-        metrics[law] = _joint_metrics(tr, scen) if tr.law.startswith("joint") else _task_metrics(tr)
+    traces, metrics = _run_all(cfg, lib, plant_, scen, names, limits, duration, log)
     result = Result(robot.name, scenario, pname, traces, metrics, notes)
     if out is not None:
-        out = Path(out)
-        stem = f"simulate_{cfg.name}_{scenario}_{pname}"
         data = {
             "robot": robot.name,
-            "config": cfg.name,
+            "config": lib.folder.name,
             "scenario": scenario,
+            "start": np.asarray(scen.start, dtype=float).tolist(),
             "plant": pname,
             "mismatch": dataclasses.asdict(mismatch),
             "notes": notes,
             "laws": metrics,
+            **({"plan_limits": _json_limits(limits)} if limits is not None else {}),
         }
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(out / f"{stem}.json", data)
-        result.files = [out / f"{stem}.json", _figure(result, scen, out / f"{stem}.png")]
+        stem = f"simulate_{lib.folder.name}_{scenario}_{pname}"  # named by the folder: one per configuration
+        result.files = [write_json(Path(out) / f"{stem}.json", data), _figure(result, scen, Path(out) / f"{stem}.png")]
     result.wall_s = time.perf_counter() - t_all
     return result
+
+
+def _run_all(cfg, lib, plant, scen, names, limits, duration, log) -> tuple[dict, dict]:
+    """Every law in the closed loop on ``plant`` along ``scen``: ``(traces, metrics)`` by label."""
+    dt = cfg.controller.dt
+    steps = int(round((scen.horizon if duration is None else duration) / dt))
+    marks = {int(steps * f) for f in (0.25, 0.5, 0.75)}
+    traces, metrics = {}, {}
+    for law in names:
+        label = LABELS[law]
+
+        def progress(t, _plant, label=label):
+            if int(round(t / dt)) in marks:
+                log(f"{label}: {t:.1f} s of {steps * dt:.1f} s")
+
+        tr = run(_controller(law, lib, limits), plant, scen, dt, cfg.controller.p, duration, events=progress)
+        traces[label] = tr
+        metrics[label] = _task_metrics(tr) if _task_law(law) else _joint_metrics(tr, scen)
+    return traces, metrics
+
+
+def _law_names(values: list[str] | None) -> list[str] | None:
+    """``--law`` values, each a name or a comma list, as one list (``None``: not given)."""
+    if values is None:
+        return None
+    return [name.strip() for value in values for name in value.split(",") if name.strip()]
+
+
+def _start(values: list[str] | None):
+    """``--start`` values: ``None``, a name (``rest``, ``middle``), or numbers given apart or as a comma list."""
+    if values is None:
+        return None
+    parts = [v.strip() for value in values for v in value.split(",") if v.strip()]
+    return parts[0] if len(parts) == 1 and parts[0] in ("rest", "middle") else parts
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m mpci_codegen.sim.simulate") -> int:
     """The command line (also ``mpci-codegen simulate``); returns the exit status (2 for a user error)."""
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
-    parser.add_argument("--config", required=True, help="TOML configuration")
+    parser.add_argument(  # default: the shipped UR5 file, as codegen's and verify's --config
+        "--config",
+        default=Path(sys.modules["mpci_codegen"].__file__).parent / "configs" / "ur5.toml",
+        help="TOML configuration (default: the shipped UR5 file)",
+    )
     parser.add_argument("--scenario", default="joint", help=f"one of {', '.join(SCENARIOS)} (default joint)")
     parser.add_argument("--plant", default="nominal", help="nominal, mismatch, or a TOML file with a [mismatch] table")
+    parser.add_argument(
+        "--law",
+        action="append",
+        help=f"a law to run (repeatable, or a comma list): {', '.join(LABELS)} (default: MPC and MPC-I, or MPC-I_NIK)",
+    )
+    parser.add_argument("--start", nargs="+", help='joint scenario: n joint values [rad], "rest" or "middle" (default)')
+    parser.add_argument(
+        "--amplitude", type=float, help=f"joint scenario: the move on every joint [rad] (default {JOINT_MOVE[0]})"
+    )
+    parser.add_argument("--v-max", type=float, help="the constrained laws' speed limit on every joint [rad/s]")
+    parser.add_argument("--a-max", type=float, help="the constrained laws' acceleration limit on every joint [rad/s²]")
     parser.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
     parser.add_argument("--generated", default="generated", help="generated C root (default: generated)")
     parser.add_argument("--out", default="results/simulate", help="output folder (default: results/simulate)")
@@ -299,6 +553,11 @@ def main(argv: list[str] | None = None, prog: str = "python -m mpci_codegen.sim.
             args.out,
             args.duration,
             log=lambda message: print(message, file=sys.stderr, flush=True),
+            laws=_law_names(args.law),
+            start=_start(args.start),
+            amplitude=args.amplitude,
+            v_max=args.v_max,
+            a_max=args.a_max,
         )
     except MpciError as exc:
         print(f"mpci-codegen: error: {exc}", file=sys.stderr)
