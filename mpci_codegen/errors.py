@@ -28,6 +28,8 @@ __all__ = [
     "UnreachablePoseWarning",
     "JointLimitWarning",
     "PlantDivergedError",
+    "regenerate_advice",
+    "PlantBuildError",
 ]
 
 
@@ -105,12 +107,28 @@ class UnknownRobotError(RobotModelError):
 
 
 class FrameNotFoundError(RobotModelError):
-    """An end-effector frame name that the model does not have."""
+    """An end-effector frame name that the model does not have.
+
+    Attributes:
+        frame: the name asked for.
+        frames: every frame name of the model, in order.
+        nearest: up to 5 of them closest to ``frame`` (:func:`difflib.get_close_matches`); the
+            message names these, or every frame when none is close.
+
+    """
 
     def __init__(self, frame: str, robot: str, frames: list[str]):
+        import difflib
+
         self.frame = frame
         self.frames = frames
-        super().__init__(f"robot {robot!r} has no frame {frame!r}; its frames are: {', '.join(frames)}")
+        self.nearest = difflib.get_close_matches(frame, frames, n=5)
+        if self.nearest:
+            near = ", ".join(repr(f) for f in self.nearest)
+            text = f"the nearest of its {len(frames)} frames: {near}"
+        else:
+            text = f"its frames are: {', '.join(frames)}"
+        super().__init__(f"robot {robot!r} has no frame {frame!r}; {text}")
 
 
 class AmbiguousFrameError(RobotModelError):
@@ -190,3 +208,55 @@ class PlantDivergedError(MpciError):
 
 class RegistryError(MpciError):
     """A law entry that the registry cannot take: a duplicate name, a missing math or bound."""
+
+
+class PlantBuildError(MpciError):
+    """MuJoCo cannot build the simulated plant from the robot's file (nothing was simulated).
+
+    Attributes:
+        source: the robot's URDF or MJCF file.
+        element: the element MuJoCo names (a body, a geom, a mesh), or ``""`` if it names none.
+        cause: what MuJoCo reported.
+
+    """
+
+    def __init__(self, source, element: str, cause: str, remedy: str = ""):
+        self.source, self.element, self.cause = source, element, cause
+        where = f" at {element!r}" if element else ""
+        super().__init__(
+            f"MuJoCo cannot build the plant of {source}{where}: {cause}" + (f"; {remedy}" if remedy else "")
+        )
+
+
+class StaleGeneratedError(MpciError):
+    """A generated folder made from another configuration, or by another generator, than the one given.
+
+    Attributes:
+        folder: the generated folder.
+        cause: how it differs (``from another configuration (controller.k_i differs)``).
+        changes: the keys (``table.key``) whose values differ between its configuration and the given one.
+        generated_by: the folder's generator if it is not this one (``current``), else ``""``.
+
+    """
+
+    def __init__(self, folder, out, changes: list[str], generated_by: str = "", current: str = ""):
+        self.folder, self.changes, self.generated_by = folder, list(changes), generated_by
+        if changes:
+            also = f"; and by {generated_by}" if generated_by else ""
+            cause = f"from another configuration ({', '.join(changes)} differ{'s' if len(changes) == 1 else ''}{also})"
+        elif generated_by:
+            cause = f"by another generator ({generated_by}; this is {current})"
+        else:
+            cause = "from another configuration (its config_digest does not match its config)"
+        self.cause = cause
+        super().__init__(
+            f"{folder} was generated {cause}: generate it again from this configuration "
+            f"('mpci-codegen codegen --config FILE --out {out}'), or give the configuration it was generated from"
+        )
+
+
+def regenerate_advice(folder) -> str:
+    """What to run when a generated folder is missing or unreadable: the command that writes it."""
+    from pathlib import Path
+
+    return f"run 'mpci-codegen codegen --config FILE --out {Path(folder).parent}' (make codegen in a checkout)"

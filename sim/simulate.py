@@ -365,12 +365,33 @@ def _figure(result: Result, scenario, path: Path) -> Path:
 
 
 def _library(cfg: ControllerConfig, generated: Path, log) -> GeneratedLibrary:
-    folder = generated / cfg.name
-    if not any(folder.glob("*.json")):
-        from mpci_codegen.emit.generate import emit
+    """The configuration's C under ``generated``, compiled and loaded: never another configuration's.
 
-        log(f"generating the C of {cfg.name} into {folder}")
+    The folder is :func:`~mpci_codegen.runtime.metadata.folder_for`'s: ``generated/<cfg.name>``
+    if it is missing or holds this configuration (by its digest); if it holds another, it is left
+    as it is and this one's C is in ``generated/<cfg.name>-<8 hex digits of its digest>``. Where
+    this configuration's C is missing it is generated, and the log line says where and why.
+    """
+    import shutil
+    import tempfile
+
+    from mpci_codegen.emit.generate import emit
+    from mpci_codegen.runtime.metadata import folder_for
+
+    folder, fresh, why = folder_for(generated, cfg)
+    why = f"{why}: " if why else ""
+    if fresh:
+        if why:
+            log(f"{why}using this configuration's C in {folder}")
+        return GeneratedLibrary(folder)
+    log(f"{why}generating the C of {cfg.name} into {folder}")
+    if folder.name == cfg.name:
         emit(cfg, generated)
+    else:
+        with tempfile.TemporaryDirectory(dir=generated, prefix=".emit-") as tmp:
+            emit(cfg, tmp)
+            shutil.rmtree(folder, ignore_errors=True)  # a folder of this digest without its JSON
+            Path(tmp, cfg.name).replace(folder)
     return GeneratedLibrary(folder)
 
 

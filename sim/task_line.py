@@ -203,7 +203,12 @@ def run_line(
 
 
 def main(argv=None) -> int:
-    """``python -m mpci_codegen.sim.task_line --config arm.toml [--generated DIR] [...]``: print the figures."""
+    """``python -m mpci_codegen.sim.task_line --config arm.toml [--generated DIR] [...]``: print the figures.
+
+    ``--generated DIR`` is run as it is, not generated: a folder whose configuration digest is not
+    the configuration's (after ``--nullspace-gain``) is refused with
+    :class:`~mpci_codegen.errors.StaleGeneratedError`'s message, exit status 2.
+    """
     ap = argparse.ArgumentParser(prog="python -m mpci_codegen.sim.task_line", description=__doc__.splitlines()[0])
     ap.add_argument("--config", required=True, help="the arm's TOML configuration")
     ap.add_argument("--generated", help="a generated folder (its C in the loop); default the NumPy reference")
@@ -220,14 +225,16 @@ def main(argv=None) -> int:
         cfg = cfg.replace(task={"nullspace_gain": args.nullspace_gain})
     robot = robot_for(cfg)
     backend = None
-    if args.generated:
+    if args.generated:  # the folder named is run as it is: one of another configuration is refused
+        from mpci_codegen.errors import MpciError
         from mpci_codegen.runtime.library import GeneratedLibrary
+        from mpci_codegen.runtime.metadata import check_fresh
 
+        try:
+            check_fresh(args.generated, cfg)
+        except MpciError as exc:
+            ap.error(str(exc))
         backend = GeneratedLibrary(args.generated)
-        built, given = backend.metadata["config"], cfg.to_dict()
-        differ = [t for t in ("robot", "controller", "task") if built.get(t) != given.get(t)]
-        if differ:
-            ap.error(f"{args.generated} was generated from another [{'], ['.join(differ)}] than {args.config}")
 
     def vec(text):
         return None if text is None else np.array([float(x) for x in text.split(",")])
