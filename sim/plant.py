@@ -8,6 +8,11 @@ is edited:
   counted); an MJCF's own actuators (position servos, in MuJoCo Menagerie) and keyframes go;
 * the joints the model locks (:attr:`~mpci_codegen.model.robot.RobotModel.locked`: a gripper's)
   are removed, so their bodies are welded at zero as in the model;
+* a body no controlled joint moves (a mobile base, a head, an antenna: welded to the world,
+  it does not act on the arm) whose inertia MuJoCo rejects becomes a point mass of the same
+  mass at the same centre, with a note in :attr:`Plant.notes`; the arm's own bodies are never
+  altered: an inertia MuJoCo rejects there is a :class:`~mpci_codegen.errors.PlantBuildError`
+  naming the body and the joint that moves it, as is any other file MuJoCo cannot build;
 * the known joint terms of the model (:class:`~mpci_codegen.model.robot.JointTerms`) plus
   the mismatch's: armature, damping, and Coulomb friction as MuJoCo's ``frictionloss`` (dry
   friction, where the model has its ``tanh`` smoothing);
@@ -29,12 +34,13 @@ Units: s, rad, N·m, kg, m.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from mpci_codegen.errors import PlantDivergedError
+from mpci_codegen.errors import PlantBuildError, PlantDivergedError
 from mpci_codegen.model.robot import RobotModel, robots_dir
 
 __all__ = [
@@ -169,7 +175,83 @@ def integrator_for(robot: RobotModel, damping: np.ndarray, timestep: float) -> t
     )
 
 
+#: Where MuJoCo's compiler names the element it rejects.
+_ELEMENT = re.compile(r"Element name '([^']*)'")
+
+
+def _cause(exc: Exception) -> str:
+    """MuJoCo's complaint: its first line, without the ``Error:`` prefix."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text.removeprefix("Error: ").strip()
+
+
+def _moved_by(body: mujoco.MjsBody) -> str:
+    """The nearest joint moving ``body`` (its own or an ancestor's), or ``""``: the body is welded to the world."""
+    while body.name != "world":
+        if body.joints:
+            return body.joints[0].name
+        body = body.parent
+    return ""
+
+
+def _rejected_inertia(body: mujoco.MjsBody, compiler: mujoco.MjsCompiler) -> str:
+    """What MuJoCo says of ``body``'s explicit inertia on a static body of its own (``""``: nothing)."""
+    trial = mujoco.MjSpec()
+    trial.compiler.balanceinertia = compiler.balanceinertia
+    alone = trial.worldbody.add_body()
+    alone.mass, alone.explicitinertial = body.mass, True
+    alone.inertia[:] = body.inertia
+    alone.fullinertia[:] = body.fullinertia
+    try:
+        trial.compile()
+    except ValueError as exc:
+        return _cause(exc)
+    return ""
+
+
+def _repair_static_inertias(spec: mujoco.MjSpec, notes: list[str]) -> None:
+    """Make each body no controlled joint moves whose inertia MuJoCo rejects a point mass; a note per cause."""
+    repaired: dict[str, list[str]] = {}
+    for body in spec.bodies:
+        if body.name == "world" or not body.explicitinertial or _moved_by(body):
+            continue
+        why = _rejected_inertia(body, spec.compiler)
+        if why:
+            repaired.setdefault(why, []).append(body.name)
+            body.fullinertia[:] = [np.nan, 0.0, 0.0, 0.0, 0.0, 0.0]  # undefined: the diagonal below is used
+            body.inertia[:] = [0.0, 0.0, 0.0]
+    for why, names in repaired.items():
+        notes.append(
+            f"MuJoCo rejects the inertia of {', '.join(names)} ({why}); no controlled joint moves "
+            f"{'them' if len(names) > 1 else 'it'} (welded to the world, not acting on the arm), so the plant "
+            "has a point mass of the same mass at the same centre there"
+        )
+
+
+def _build_error(robot: RobotModel, spec: mujoco.MjSpec | None, exc: Exception) -> PlantBuildError:
+    """MuJoCo's failure to parse or compile the plant as the project's error, naming the element."""
+    found = _ELEMENT.search(str(exc))
+    element, cause = (found.group(1) if found else ""), _cause(exc)
+    body = next((b for b in spec.bodies if b.name == element), None) if spec is not None else None
+    joint = _moved_by(body) if body is not None and ("inertia" in cause or "mass" in cause) else ""
+    remedy = (
+        f"the body is moved by joint {joint!r}, so the plant keeps its inertia as the file gives it: correct "
+        f"{element!r}'s inertial in the file (a mass > 0, principal moments > 0, each at most the sum of the "
+        "other two)"
+        if joint
+        else ""
+    )
+    return PlantBuildError(robot.source, element, cause, remedy)
+
+
 def _spec_from_file(robot: RobotModel) -> mujoco.MjSpec:
+    try:
+        return _parse_file(robot)
+    except ValueError as exc:
+        raise _build_error(robot, None, exc) from exc
+
+
+def _parse_file(robot: RobotModel) -> mujoco.MjSpec:
     if robot.source_format == "mjcf":
         spec = mujoco.MjSpec.from_file(str(robot.source))
         for actuator in list(spec.actuators):
@@ -204,7 +286,8 @@ def build_spec(
 ) -> mujoco.MjSpec:
     """The MuJoCo spec of ``robot`` with motors, an end-effector site and ``mismatch`` (see the module).
 
-    ``notes`` (a list) receives what was changed beyond that: dropped meshes, the integrator.
+    ``notes`` (a list) receives what was changed beyond that: dropped meshes, repaired static
+    inertias, the integrator.
     """
     notes = [] if notes is None else notes
     spec = _spec_from_file(robot)
@@ -221,6 +304,7 @@ def build_spec(
             spec.delete(eq)
     for name in locked:
         spec.delete(joints.pop(name))
+    _repair_static_inertias(spec, notes)
     missing = [name for name in robot.joint_names if name not in joints]
     if missing:  # pragma: no cover - MuJoCo keeps every moving joint of the file
         raise RuntimeError(f"MuJoCo's model of {robot.source} has no joint {missing[0]!r}")
@@ -283,8 +367,11 @@ class Plant:
             URDF, the file's own for an MJCF.
 
     Attributes:
-        notes: what the plant changed beyond the module's list (dropped meshes, the integrator
-            chosen and why), one sentence each.
+        notes: what the plant changed beyond the module's list (dropped meshes, inertias of
+            static bodies MuJoCo rejects, the integrator chosen and why), one sentence each.
+
+    Raises:
+        PlantBuildError: MuJoCo cannot build the plant from the robot's file (the element named).
     """
 
     def __init__(
@@ -302,7 +389,7 @@ class Plant:
         try:
             self.model = spec.compile()
         except ValueError as exc:
-            raise PlantDivergedError("", 0.0, f"MuJoCo cannot build the plant of {robot.source}: {exc}") from exc
+            raise _build_error(robot, spec, exc) from exc
         self.data = mujoco.MjData(self.model)
         self.limit = np.asarray(robot.effort_limit, dtype=float)
         self._site = self.model.site(f"ee_{robot.frame}").id
