@@ -3,7 +3,7 @@
 mpci-codegen codegen [--config FILE] [--out DIR]     emit the C into DIR/<robot>/
 mpci-codegen verify  [--config FILE] [--out DIR] [--samples N] [--results DIR]
 compile it, compare with the reference
-mpci-codegen simulate --config FILE [--scenario joint|J|F] [--plant nominal|mismatch|FILE] ...
+mpci-codegen simulate [--config FILE] [--scenario joint|J|F] [--plant nominal|mismatch|FILE] ...
 run the generated laws in MuJoCo (:mod:`mpci_codegen.sim.simulate`)
 mpci-codegen gains   [--config FILE] [--settling-time S | --bandwidth HZ] [--alpha-min A --alpha-max B]
 analyse the configuration's gains of one joint and propose others (docs/gains.md)
@@ -38,6 +38,81 @@ def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) 
     from .check.verify import verify_folder
 
     return verify_folder(cfg, out, samples, seed)
+
+
+def _verify_lines(worst: dict, bounds: dict) -> tuple[list[str], list[str]]:
+    """``(one line per law, the measures beyond their bound)`` of a verify run."""
+    from .check.verify import bound_text
+    from .laws import LAWS
+
+    lines, failed = [], []
+    for law, outputs in worst.items():
+        parts = []
+        for name, err in outputs.items():
+            tol = bounds[law][name]
+            count = name in LAWS[law].names_out and LAWS[law].arg(name).at_most is not None
+            value = f"{err:.0f}" if count else f"{err:.2e}"  # a count (the iterations), else a difference
+            parts.append(f"{name} {value} ({bound_text(tol, '<=')})")
+            if err > tol:
+                failed.append((law, name))
+        lines.append(f"{law:13s} max |C - reference|: " + ", ".join(parts))
+    return lines, failed
+
+
+def _verify_notes(worst: dict, bounds: dict, failed: list[tuple[str, str]], budget: int) -> list[str]:
+    """Where each failed measure's worst value came from, and the laws whose solver stopped at its budget."""
+    from .check.verify import Worst
+
+    notes = []
+    for law, name in failed:
+        draw = getattr(worst[law], "draws", {}).get(name)
+        if draw is not None:
+            notes.append(f"  {law}.{name} {worst[law][name]:.3g} (<= {bounds[law][name]:g}) at {draw.describe()}")
+    for law, w in worst.items():
+        if isinstance(w, Worst) and w.capped:
+            notes.append(
+                f"  {law}: {w.capped} of {w.draws_made} draws stopped at the solver's budget of {budget} "
+                "iterations (MPCI_WARN_ITER_LIMIT): raise [limits] max_iter"
+            )
+    return notes
+
+
+def _verify(cfg: ControllerConfig, out: Path, args: argparse.Namespace) -> int:
+    """``mpci-codegen verify``: each law's worst difference beside its bound; 1 if one is beyond it."""
+    from .check.verify import DRAWS, budgets_of, report, tolerances
+    from .runtime.metadata import load_metadata
+
+    worst, relaxed = verify(cfg, out, samples=args.samples)
+    budgets = budgets_of(load_metadata(out / cfg.name))
+    bounds = tolerances(cfg.output.precision, budgets)
+    lines, failed = _verify_lines(worst, bounds)
+    print("\n".join(lines))
+    notes = _verify_notes(worst, bounds, failed, budgets.get("max_iter", 0))
+    if failed:
+        print(f"FAILED: {', '.join(f'{law}.{name}' for law, name in failed)} beyond tolerance", file=sys.stderr)
+        for line in notes:
+            print(line, file=sys.stderr)
+        return 1
+    count = f"{len(worst)} functions ({cfg.output.precision})"
+    print(f"all {count} agree with the reference on {args.samples} random inputs each")
+    if relaxed:
+        counts = ", ".join(f"{law} {k}" for law, k in relaxed.items())
+        print(f"constrained laws: {args.samples} inputs per kind of limit ({', '.join(DRAWS)}); relaxed: {counts}")
+    for line in notes:
+        print(line)
+    if args.results:
+        write_json(
+            Path(args.results) / f"verify_{cfg.name}.json",
+            report(cfg.name, cfg.output.precision, worst, args.samples, 0, budgets),
+        )
+    return 0
+
+
+def _locked_lines(cfg: ControllerConfig) -> list[str]:
+    """The joints of the robot's file fixed at zero in the emitted laws, and why (``RobotModel.locked``)."""
+    from .model.robot import robot_for
+
+    return [f"locked {joint}: {why}" for joint, why in robot_for(cfg).locked.items()]
 
 
 def _friction_notes(cfg: ControllerConfig) -> list[str]:
@@ -125,41 +200,10 @@ def main(argv: list[str] | None = None) -> int:
             ops = ", ".join(f"{k} {v['operations']}" for k, v in res.metadata["laws"].items() if "operations" in v)
             print(f"wrote {res.source}, {res.header}, {res.metadata_file} in {time.perf_counter() - t0:.2f} s")
             print(f"operations: {ops}")
+            for line in _locked_lines(cfg):
+                print(line)
         else:
-            from .check.verify import bound_text, tolerances
-            from .laws import LAWS
-
-            bounds = tolerances(cfg.output.precision)
-            worst, relaxed = verify(cfg, out, samples=args.samples)
-            failed = []
-            for law, outputs in worst.items():
-                parts = []
-                for name, err in outputs.items():
-                    tol = bounds[law][name]
-                    count = name in LAWS[law].names_out and LAWS[law].arg(name).at_most is not None
-                    value = f"{err:.0f}" if count else f"{err:.2e}"  # a count (the iterations), else a difference
-                    parts.append(f"{name} {value} ({bound_text(tol, '<=')})")
-                    if err > tol:
-                        failed.append(f"{law}.{name}")
-                print(f"{law:13s} max |C - reference|: " + ", ".join(parts))
-            if failed:
-                print(f"FAILED: {', '.join(failed)} beyond tolerance", file=sys.stderr)
-                return 1
-            count = f"{len(worst)} functions ({cfg.output.precision})"
-            print(f"all {count} agree with the reference on {args.samples} random inputs each")
-            if relaxed:
-                from .check.verify import DRAWS
-
-                kinds = ", ".join(DRAWS)
-                counts = ", ".join(f"{law} {k}" for law, k in relaxed.items())
-                print(f"constrained laws: {args.samples} inputs per kind of limit ({kinds}); relaxed: {counts}")
-            if args.results:
-                from .check.verify import report
-
-                write_json(
-                    Path(args.results) / f"verify_{cfg.name}.json",
-                    report(cfg.name, cfg.output.precision, worst, args.samples, 0),
-                )
+            return _verify(cfg, out, args)
     except MpciError as exc:
         print(f"mpci-codegen: error: {exc}", file=sys.stderr)
         return 2

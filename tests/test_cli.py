@@ -37,4 +37,4 @@ def test_bad_config_is_a_message_not_a_traceback(tmp_path):
 
 def test_verify_without_codegen_says_what_to_do(tmp_path, capsys):
     assert main(["verify", "--out", str(tmp_path)]) == 2
-    assert "run 'make codegen'" in capsys.readouterr().err
+    assert "run 'mpci-codegen codegen --config FILE --out " in capsys.readouterr().err

@@ -4,8 +4,9 @@ from dataclasses import fields
 
 import pytest
 
+from mpci_codegen.cli import main
 from mpci_codegen.config import SECTIONS, ControllerConfig, default_config, load_config
-from mpci_codegen.errors import ConfigError
+from mpci_codegen.errors import ConfigError, FrameNotFoundError
 from mpci_codegen.laws import law_names
 
 SHIPPED = ("ur5", "ur5_f32", "gen3")
@@ -34,6 +35,33 @@ def test_a_bad_law_is_named_with_a_close_match():
         "output.laws: 'joint_mpi' is not a law (did you mean 'joint_mpci'?): the laws are rnea, fk, dynamics, "
         "nik_preview, joint_mpc, joint_mpci, task_nik, task_ik, joint_mpci_qp, task_nik_qp"
     )
+
+
+def test_a_missing_frame_names_the_nearest():
+    from mpci_codegen.model.robot import load_robot
+
+    with pytest.raises(FrameNotFoundError) as exc:
+        load_robot("ur5", frame="wrist3_link")
+    assert str(exc.value) == (
+        "robot 'ur5' has no frame 'wrist3_link'; the nearest of its 22 frames: 'wrist_3_link', 'wrist_2_link', "
+        "'wrist_1_link', 'wrist_3_joint', 'wrist_2_joint'"
+    )
+
+
+def test_codegen_says_which_joints_it_locked(tmp_path, capsys):
+    path = tmp_path / "z1.toml"
+    path.write_text('[robot]\nname = "z1"\n[output]\nlaws = ["rnea"]\n')
+    assert main(["codegen", "--config", str(path), "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1:] == [
+        "operations: rnea 726",
+        "locked jointGripper: does not move the end-effector frame 'gripperStator'",
+    ]
+
+
+def test_simulate_takes_the_shipped_ur5_without_config(tmp_path, capsys):
+    assert main(["simulate", "--scenario", "K", "--generated", str(tmp_path)]) == 2  # no --config needed
+    assert capsys.readouterr().err == "mpci-codegen: error: scenario: must be one of joint, J, F; got 'K'\n"
 
 
 def test_the_keys_table_has_every_key():

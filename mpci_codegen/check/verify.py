@@ -39,20 +39,26 @@ without a bound.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
 from .. import limit_kinds
+from ..config import DEFAULT_MAX_ITER
 from ..laws import LAWS, resolve
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
 from ..limits import PlanLimits
+from ..status import CODES, STATUS, meaning
 
 __all__ = [
     "RELAXED_TOLERANCE",
     "RELAXED_REPORTED",
     "RELAXED_OUTPUTS",
     "DRAWS",
+    "Draw",
+    "Worst",
+    "budgets_of",
     "tolerances",
     "bound_text",
     "sample",
@@ -87,12 +93,10 @@ def tolerances(precision: str, budgets: dict | None = None) -> dict[str, dict[st
     float's 24-bit mantissa, relative 6e-8 per operation, through a few hundred to a few thousand
     operations on torques up to 150 N·m), and :data:`RELAXED_TOLERANCE` for the constrained laws.
     A count bounded ``at_most`` a folder's value (the solver's iterations) is bounded by
-    ``budgets[value]`` (the metadata's ``constrained`` section; default the generator's
-    :data:`~mpci_codegen.emit.qp.MAX_ITER`).
+    ``budgets[value]`` (the folder's metadata's ``constrained`` section, :func:`budgets_of`; default
+    the configuration's :data:`~mpci_codegen.config.DEFAULT_MAX_ITER`).
     """
-    from ..emit.qp import MAX_ITER
-
-    budgets = {"max_iter": MAX_ITER} if budgets is None else budgets
+    budgets = {"max_iter": DEFAULT_MAX_ITER} if budgets is None else budgets
     col = 1 if precision == "float" else 0
     out: dict[str, dict[str, float]] = {}
     for name, entry in LAWS.items():
@@ -107,6 +111,70 @@ def tolerances(precision: str, budgets: dict | None = None) -> dict[str, dict[st
             bounds.update(dict.fromkeys(RELAXED_REPORTED, np.inf))
         out[name] = bounds
     return out
+
+
+def budgets_of(metadata: dict) -> dict[str, int]:
+    """The values of a generated folder that bound a count (``at_most``): ``{"max_iter": N}``, or ``{}``."""
+    return {"max_iter": int(metadata["constrained"]["max_iter"])} if metadata.get("constrained") else {}
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One draw of :func:`compare_constrained`: which limits and sample, what the C returned.
+
+    Attributes:
+        kind: the kind of limit drawn (:data:`DRAWS`).
+        index: the sample's index among that kind's draws, from 0.
+        status: the C's status (``MPCI_OK`` or warning bits, :mod:`mpci_codegen.status`).
+        iterations: the solver's iterations of that plan.
+        budget: the folder's ``max_iter`` [iterations].
+
+    """
+
+    kind: str
+    index: int
+    status: int
+    iterations: int
+    budget: int
+
+    @property
+    def capped(self) -> bool:
+        """The solver stopped at its budget (``MPCI_WARN_ITER_LIMIT``)."""
+        return bool(self.status & CODES["WARN_ITER_LIMIT"])
+
+    def describe(self) -> str:
+        """The draw, its status bits with their meanings, and what to do when it stopped at the budget."""
+        bits = " + ".join(s.macro for s in STATUS if s.code > 0 and self.status & s.code) or "MPCI_OK"
+        text = (
+            f"draw {self.index} of the {self.kind!r} limits, status {self.status} ({bits}: {meaning(self.status)}), "
+            f"{self.iterations} iterations"
+        )
+        if self.capped:
+            text += f"; the solver stopped at its budget of {self.budget} iterations: raise [limits] max_iter"
+        return text
+
+
+class Worst(dict):
+    """``{measure: worst value}`` of one constrained law, with where each came from.
+
+    Attributes:
+        draws: ``{measure: Draw}``, the draw of each nonzero worst value.
+        capped: how many draws stopped at the solver's budget (``MPCI_WARN_ITER_LIMIT``).
+        draws_made: how many draws were compared.
+
+    """
+
+    def __init__(self, values: dict):
+        super().__init__(values)
+        self.draws: dict[str, Draw] = {}
+        self.capped = 0
+        self.draws_made = 0
+
+    def keep(self, name: str, value: float, draw: Draw) -> None:
+        """Keep ``value`` of ``name`` and its draw if it is the worst so far."""
+        if value > self[name]:
+            self[name] = value
+            self.draws[name] = draw
 
 
 #: Limits of every kind drawn so that they can all hold, the state within them (:func:`_feasible_limits`).
@@ -270,36 +338,42 @@ def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.nda
 
 
 def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tuple[dict, dict]:
-    """``({law: {output: max |C − reference|}}, {law: relaxed instances})`` for the constrained laws.
+    """``({law: Worst}, {law: relaxed instances})`` for the constrained laws.
 
     ``samples`` random states per kind of :data:`DRAWS`; the reference is
-    :class:`~mpci_codegen.check.plan_reference.ConstrainedReference`'s stateless law.
+    :class:`~mpci_codegen.check.plan_reference.ConstrainedReference`'s stateless law. Each
+    :class:`Worst` is ``{output: max |C − reference|}`` and keeps the draw of each worst value
+    (its kind, index and the C's status) and how many draws stopped at the solver's budget.
     """
     from ..control.plan import PENALTY
     from ..runtime.constrained import ConstrainedLaw
     from .plan_reference import VIOLATION_KINDS, ConstrainedReference
 
     cref = ConstrainedReference(ref)
-    worst: dict[str, dict[str, float]] = {}
+    budget = budgets_of(lib.metadata).get("max_iter", DEFAULT_MAX_ITER)
+    worst: dict[str, Worst] = {}
     relaxed: dict[str, int] = {}
     for law in laws:
         entry, c_law = LAWS[law], ConstrainedLaw(lib, law)
         names = [a.name for a in entry.outputs if a.tol is not None]
         counts = [a.name for a in entry.outputs if a.at_most is not None]
-        worst[law] = dict.fromkeys([*names, *counts, *RELAXED_OUTPUTS], 0.0)
+        worst[law] = Worst(dict.fromkeys([*names, *counts, *RELAXED_OUTPUTS], 0.0))
         relaxed[law] = 0
         rng = np.random.default_rng(seed)
         for kind in DRAWS:
-            for _ in range(samples):
+            for index in range(samples):
                 pool, args = constrained_sample(law, ref, rng)
                 lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
                 *want, plan = getattr(cref, law)(*args, lim)
                 if kind in (FEASIBLE, FEASIBLE_PAST) and plan.relaxed:  # pragma: no cover - they hold together
                     raise RuntimeError(f"verify drew {kind!r} limits that the reference had to relax: {lim.tolist()}")
                 got = c_law(*args, lim)
+                draw = Draw(kind, index, int(got.status), int(got.iterations), budget)
+                worst[law].draws_made += 1
+                worst[law].capped += draw.capped
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
                 for name in counts:  # the C's own count, bounded by the folder's budget (at_most)
-                    worst[law][name] = max(worst[law][name], float(getattr(got, name)))
+                    worst[law].keep(name, float(getattr(got, name)), draw)
                 if plan.relaxed:
                     relaxed[law] += 1
                     qp = plan.qp
@@ -315,16 +389,21 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
                         "relaxed plan": np.max(np.abs(x_c - x_ref)),
                     }
                     for name, d in diffs.items():
-                        worst[law][name] = max(worst[law][name], float(d))
+                        worst[law].keep(name, float(d), draw)
                     continue
                 for name, w in zip(names, want, strict=True):
-                    worst[law][name] = max(worst[law][name], float(np.max(np.abs(outs[name] - w))))
+                    worst[law].keep(name, float(np.max(np.abs(outs[name] - w))), draw)
     return worst, relaxed
 
 
-def report(name: str, precision: str, worst: dict[str, dict[str, float]], samples: int, seed: int) -> dict:
-    """The JSON of one verify run (``results/verify_<name>.json``): each output's worst difference and bound."""
-    bounds = tolerances(precision)
+def report(
+    name: str, precision: str, worst: dict[str, dict[str, float]], samples: int, seed: int, budgets: dict | None = None
+) -> dict:
+    """The JSON of one verify run (``results/verify_<name>.json``): each output's worst difference and bound.
+
+    ``budgets``: the folder's bounds of its counts (:func:`budgets_of`), as for :func:`tolerances`.
+    """
+    bounds = tolerances(precision, budgets)
     return {
         "config": name,
         "precision": precision,
@@ -370,13 +449,22 @@ def verify_folder(cfg, out, samples: int = 200, seed: int = 0) -> tuple[dict[str
     The constrained laws are compared on states with each kind of limit active
     (:func:`compare_constrained`). Returns ``({law: {output: max |C − reference|}},
     {constrained law: relaxed instances})``.
+
+    Verify checks the folder that is there, so it does not generate one: a folder generated from
+    another configuration, or by another generator, is refused before anything is compiled.
+
+    Raises:
+        StaleGeneratedError: the folder's configuration digest is not ``cfg``'s
+            (:func:`~mpci_codegen.runtime.metadata.check_fresh`; the message names the keys).
     """
     from pathlib import Path
 
     from ..model.robot import robot_for
     from ..runtime.library import GeneratedLibrary
+    from ..runtime.metadata import check_fresh
     from .reference import Reference
 
+    check_fresh(Path(out) / cfg.name, cfg)
     lib = GeneratedLibrary(Path(out) / cfg.name)
     ref = Reference(robot_for(cfg), cfg)
     worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed)

@@ -6,7 +6,8 @@ Rendered from ``templates/qp_plan.{h,c}.in`` (the sizes and constants) around th
 Each law's ``_step`` checks its inputs, sets ``qd_now`` and ``qd_preview`` (the task law from its NIK
 preview), and then runs
 ``qp_step.c.in``, the same for every law: the integral's rule, the plan (solved again where a
-limit engages), the state. The constants are those of
+limit engages), the state. The solver's budget is ``[limits] max_iter``
+(:attr:`~mpci_codegen.config.LimitsSection.budget`). The constants are those of
 :mod:`mpci_codegen.control.plan` written as literals. The laws call the CasADi
 functions of ``<prefix>.c`` they need (``Law.needs`` in :mod:`mpci_codegen.laws`). Each law's
 stateful struct is described by :func:`struct_fields`, which also goes into the JSON, from
@@ -27,14 +28,8 @@ from .c_text import literal, render, to_single_precision
 from .header import doc_block
 from .stateful import Field, qp_checks, struct_body
 
-__all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata", "MAX_ITER"]
+__all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata"]
 
-#: Iterations per plan, over all its solves, before it stops with ``MPCI_WARN_ITER_LIMIT``: a bound
-#: on a step's time. Random states with every kind of limit need at most 128 on the UR5 with the
-#: paper's gains (``make codegen``'s draws, 2,400 per law), 246 on the UR10 with the gains rule's
-#: stiffer ones (``make arms``), where 200 stopped 19 of 1,000 relaxed plans short of their
-#: optimum; the closed loops at most 60.
-MAX_ITER = 500
 _FRAGMENTS = {"joint_mpci_qp": "qp_joint.c.in", "task_nik_qp": "qp_task.c.in"}
 
 
@@ -149,7 +144,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         nx=nx,
         nc=nc,
         nnz=max(cfg.controller.m, n, 1),
-        max_iter=MAX_ITER,
+        max_iter=cfg.limits.budget,  # [limits] max_iter
         rho=f"{PENALTY:g}",
         guard=f"{prefix.upper()}_QP_H",
         status_defines=c_defines(),
@@ -208,7 +203,7 @@ def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:
         "m": cfg.controller.m,
         "nx": nx,
         "nc": nc,
-        "max_iter": MAX_ITER,
+        "max_iter": cfg.limits.budget,
         "beta": BETA,
         "gamma": GAMMA,
         "penalty": PENALTY,

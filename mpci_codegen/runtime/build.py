@@ -21,7 +21,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from ..errors import CodegenError, CompileError
+from ..errors import CodegenError, CompileError, regenerate_advice
 
 __all__ = ["compile_shared", "cache_dir", "compiler", "flags", "CFLAGS"]
 
@@ -88,7 +88,7 @@ def compile_shared(
             parts.append(header.read_bytes())
     except OSError as exc:
         raise CodegenError(
-            f"cannot read the generated source {exc.filename}: {exc.strerror}; run 'make codegen'"
+            f"cannot read the generated source {exc.filename}: {exc.strerror}; {regenerate_advice(sources[0].parent)}"
         ) from exc
     cmd, opts = compiler(cc), flags(*CFLAGS)
     key = hashlib.sha256(b"\0".join([*parts, " ".join(cmd).encode(), " ".join(opts).encode()])).hexdigest()[:20]

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from ..digest import GENERATOR, config_digest
-from ..errors import CodegenError, StaleGeneratedError
+from ..errors import CodegenError, StaleGeneratedError, regenerate_advice
 
 __all__ = ["load_metadata", "config_digest", "config_changes", "folder_digest", "check_fresh", "folder_for"]
 
@@ -29,12 +29,12 @@ def load_metadata(folder: str | os.PathLike) -> dict:
     files = sorted(folder.glob("*.json"))
     if len(files) != 1:
         raise CodegenError(
-            f"{folder} should hold exactly one generated <prefix>.json, found {len(files)}: run 'make codegen'"
+            f"{folder} should hold exactly one generated <prefix>.json, found {len(files)}: {regenerate_advice(folder)}"
         )
     try:
         return json.loads(files[0].read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise CodegenError(f"cannot read {files[0]}: {exc}; run 'make codegen'") from exc
+        raise CodegenError(f"cannot read {files[0]}: {exc}; {regenerate_advice(folder)}") from exc
 
 
 def config_changes(stored: dict, given: dict) -> list[str]:

@@ -141,6 +141,10 @@ def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
     )
 
 
+#: A generated folder's stand-in for verify where the reference plays the C: no metadata (the default budget).
+_NO_FOLDER = type("Folder", (), {"metadata": {}})()
+
+
 def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
     """A relaxed plan 1e-3 rad/s² off in its first step fails verify's relaxed measures; the right one passes."""
     import mpci_codegen.runtime.constrained as runtime
@@ -157,16 +161,18 @@ def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
             W = W.copy()
             if plan.relaxed:
                 W[:, 0] += self.offset
-            return type("R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None, "iterations": 0})()
+            return type(
+                "R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None, "iterations": 0, "status": 0}
+            )()
 
     monkeypatch.setattr(runtime, "ConstrainedLaw", Stand)
     bounds = tolerances("double")["joint_mpci_qp"]
-    worst, relaxed = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
+    worst, relaxed = compare_constrained(_NO_FOLDER, ref, ["joint_mpci_qp"], samples=4)
     assert relaxed["joint_mpci_qp"] > 0
     assert worst["joint_mpci_qp"]["relaxed objective"] == 0.0 and worst["joint_mpci_qp"]["relaxed violation"] == 0.0
     assert worst["joint_mpci_qp"]["relaxed torque"] <= bounds["relaxed torque"]
     Stand.offset = 1e-3
-    worst, _ = compare_constrained(None, ref, ["joint_mpci_qp"], samples=4)
+    worst, _ = compare_constrained(_NO_FOLDER, ref, ["joint_mpci_qp"], samples=4)
     assert max(worst["joint_mpci_qp"][m] / bounds[m] for m in RELAXED_TOLERANCE) > 1000
     assert worst["joint_mpci_qp"]["relaxed plan"] == pytest.approx(1e-3)
 

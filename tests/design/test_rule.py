@@ -170,6 +170,7 @@ def test_command_bad_input_is_a_message(capsys):
     assert "the fastest gains of this rule settle in" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_command_with_unstable_gains_asks_for_a_spec(tmp_path, capsys):
     """The paper's weights at a 2 ms period are unstable: the command says so and proposes when asked."""
     path = tmp_path / "fast.toml"
@@ -186,6 +187,7 @@ def test_command_with_unstable_gains_asks_for_a_spec(tmp_path, capsys):
     )
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_command_notes_a_friction_the_analysis_leaves_out(tmp_path, capsys):
     """The z1's URDF friction is in the plant only: the command says what that does; the UR5 has none."""
     path = tmp_path / "z1.toml"

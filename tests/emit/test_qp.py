@@ -186,7 +186,7 @@ def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
     """The random states of verify, each kind of limit and all together: no plan reaches the bound."""
     from mpci_codegen.check import verify as V
     from mpci_codegen.check.plan_reference import ConstrainedReference
-    from mpci_codegen.emit.qp import MAX_ITER
+    from mpci_codegen.config import DEFAULT_MAX_ITER as MAX_ITER
 
     c_law, rng = ConstrainedLaw(lib, name), np.random.default_rng(0)
     cref = ConstrainedReference(ref)

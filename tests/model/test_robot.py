@@ -86,9 +86,12 @@ def test_unparsable_urdf(tmp_path):
 def test_unknown_frame_lists_frames():
     with pytest.raises(FrameNotFoundError) as exc:
         load_robot("ur5", frame="tool1")
+    assert str(exc.value) == "robot 'ur5' has no frame 'tool1'; the nearest of its 22 frames: 'tool0'"
+    assert "tool0" in exc.value.frames and exc.value.nearest == ["tool0"]
+    with pytest.raises(FrameNotFoundError) as exc:  # nothing close: every frame
+        load_robot("ur5", frame="xyz")
     msg = str(exc.value)
-    assert msg.startswith("robot 'ur5' has no frame 'tool1'; its frames are: universe, ")
-    assert "tool0" in exc.value.frames and msg.endswith("tool0")
+    assert msg.startswith("robot 'ur5' has no frame 'xyz'; its frames are: universe, ") and msg.endswith("tool0")
 
 
 def test_continuous_joint_is_a_revolute_joint_without_limits(tmp_path):

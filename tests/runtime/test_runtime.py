@@ -139,7 +139,8 @@ def test_missing_generated_folder(tmp_path):
     from mpci_codegen.errors import CodegenError
 
     with pytest.raises(
-        CodegenError, match=r"should hold exactly one generated <prefix>\.json, found 0: run 'make codegen'"
+        CodegenError,
+        match=r"should hold exactly one generated <prefix>\.json, found 0: run 'mpci-codegen codegen --config FILE --out ",
     ):
         GeneratedLibrary(tmp_path)
 

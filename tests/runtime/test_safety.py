@@ -37,6 +37,7 @@ def test_bad_safety_table(table, message):
         ControllerConfig.from_dict(data)
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_torque_limit_of_the_wrong_length_is_refused_at_emission(tmp_path):
     cfg = default_config().replace(safety={"torque_limit": (10.0, 10.0)})
     with pytest.raises(

@@ -15,6 +15,7 @@ from mpci_codegen.sim.simulate import main as simulate_main
 from mpci_codegen.sim.simulate import simulate
 from mpci_codegen.sim.task_line import main as line_main
 
+from mpci_codegen.check.verify import verify_folder
 from mpci_codegen.config import default_config, load_config
 from mpci_codegen.digest import GENERATOR, config_digest
 from mpci_codegen.errors import StaleGeneratedError
@@ -51,6 +52,16 @@ def test_the_digest_is_of_the_configuration_and_the_generator():
     # the committed folder holds the default configuration (digested from its config if it has no config_digest)
     assert folder_digest(load_metadata(GENERATED / "ur5")) == digest
     assert config_changes(load_metadata(GENERATED / "ur5")["config"], other.to_dict()) == ["controller.k_i"]
+
+
+def test_verify_refuses_a_folder_of_another_configuration():
+    folder = GENERATED / "ur5"
+    cfg = default_config().replace(controller={"k_i": [0.03] * 5}, task={"damping": 1e-3})
+    cause = "from another configuration (controller.k_i, task.damping differ)"
+    with pytest.raises(StaleGeneratedError, match=_stale(folder, cause)) as info:
+        verify_folder(cfg, GENERATED, samples=1)
+    assert info.value.changes == ["controller.k_i", "task.damping"] and info.value.folder == folder
+    assert check_fresh(folder, default_config())["config"] == default_config().to_dict()
 
 
 def test_another_generator_is_stale_too(tmp_path):
