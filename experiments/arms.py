@@ -29,7 +29,7 @@ from mpci_codegen.sim.simulate import simulate
 
 from mpci_codegen.config import ControllerConfig
 from mpci_codegen.control.posture import range_middle
-from mpci_codegen.errors import MpciError, PlantDivergedError
+from mpci_codegen.errors import MpciError, PlantBuildError, PlantDivergedError
 from mpci_codegen.laws import law_names
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
@@ -224,6 +224,8 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
             out["joint"][plant]["notes"] = [n for n in res.notes if n.startswith("integrator")]
         except PlantDivergedError as exc:
             out["joint"][plant] = {"diverged": str(exc)}
+        except PlantBuildError as exc:  # MuJoCo refuses the arm's own model: recorded, the table goes on
+            out["joint"][plant] = {"error": str(exc)}
     if "task_nik" in cfg.output.laws:
         out["line_start"], out["line"] = _line(name, cfg, robot, generated)
     else:
