@@ -8,6 +8,11 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 CONFIGS ?= mpci_codegen/configs/ur5.toml mpci_codegen/configs/ur5_f32.toml
 OUT ?= generated
+# where codegen's verify and the experiments write their reports: results/ (committed) for a developer
+# who means to refresh them; make demo writes DEMO (untracked) instead, and re-renders no docs from it
+RESULTS ?= results
+DEMO ?= demo
+DOCS = @if [ "$(RESULTS)" = results ]; then $(MAKE) --no-print-directory docs; fi
 CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
@@ -28,8 +33,8 @@ install: $(STAMP)
 codegen: $(STAMP)
 	@for c in $(CONFIGS); do $(PY) -m mpci_codegen codegen --config $$c --out $(OUT) || exit 1; done
 	$(MAKE) --no-print-directory check
-	@for c in $(CONFIGS); do $(PY) -m mpci_codegen verify --config $$c --out $(OUT) --results results || exit 1; done
-	@$(MAKE) --no-print-directory docs
+	@for c in $(CONFIGS); do $(PY) -m mpci_codegen verify --config $$c --out $(OUT) --results $(RESULTS) || exit 1; done
+	$(DOCS)
 
 ## check: every generated .c compiles alone with -std=c99 -Wall -Wextra -Wpedantic -Werror (float builds:
 ## also -Wdouble-promotion -Wfloat-conversion, so nothing computes in double)
@@ -40,12 +45,12 @@ check:
 	  $(CC) $(CHECK_FLAGS) $$extra -I$$(dirname $$f) -c $$f -o /dev/null || exit 1; \
 	done
 
-## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: results/
+## experiments: the paper's Section IV (scenarios J and F) in MuJoCo with the generated C: $(RESULTS)/
 experiments: $(STAMP)
-	$(PY) -m mpci_codegen.experiments.paper --out results
-	$(PY) -m mpci_codegen.experiments.integral_study --out results
-	$(PY) -m mpci_codegen.experiments.constrained_runs --out results
-	@$(MAKE) --no-print-directory docs
+	$(PY) -m mpci_codegen.experiments.paper --out $(RESULTS)
+	$(PY) -m mpci_codegen.experiments.integral_study --out $(RESULTS)
+	$(PY) -m mpci_codegen.experiments.constrained_runs --out $(RESULTS)
+	$(DOCS)
 
 ## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the joint terms' and the z1's period study
 arms: $(STAMP)
@@ -59,9 +64,14 @@ soak: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.soak --minutes 30 --out results
 	@$(MAKE) --no-print-directory docs
 
-## demo: the main job: emit and verify the C, then run the experiments
-demo: codegen experiments
-	@echo "generated C: $(OUT)/ur5/   results: results/summary.md, results/*.png, results/ur5_letter_f.gif"
+## demo: the main job: emit and verify the C, then run the experiments, into $(DEMO)/ (not the committed results/);
+## its last line says how long it took
+demo:
+	@start=$$(date +%s); \
+	PYTHONUNBUFFERED=1 $(MAKE) --no-print-directory codegen experiments RESULTS=$(DEMO) || exit 1; \
+	s=$$(( $$(date +%s) - start )); \
+	echo "generated C: $(OUT)/ur5/   results: $(DEMO)/summary.md, $(DEMO)/*.png, $(DEMO)/ur5_letter_f.gif"; \
+	echo "make demo took $$s s ($$((s / 60)) min $$((s % 60)) s)"
 
 ## firmware-report: build the examples for Cortex-M7 (double) and M4F (float): code size and stack per law
 firmware-report: $(STAMP)

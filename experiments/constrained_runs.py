@@ -543,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     ctx = Context.build(args.generated)
-    data, traces = experiments(ctx)
+    data, traces = experiments(ctx, log=lambda line: print(line, flush=True))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "constrained_experiments.json"

@@ -204,8 +204,11 @@ def run(ctrl: ConstrainedMPCI, plant: Plant, scenario, duration: float) -> dict:
     }
 
 
-def study() -> dict:
-    """Every design on every plant and scenario: ``{scenario: {plant: {design: figures}}}``."""
+def study(log=print) -> dict:
+    """Every design on every plant and scenario: ``{scenario: {plant: {design: figures}}}``.
+
+    ``log(line)`` hears each run's wall time [s] and each scenario's ``β`` sweep (progress only).
+    """
     cfg = default_config()
     robot = robot_for(cfg)
     ref = Reference(robot, cfg)
@@ -219,11 +222,14 @@ def study() -> dict:
                 fig = run(controller(cref, limits, design), Plant(robot, mismatch), scenario, scenario.horizon)
                 fig["wall_s"] = time.perf_counter() - t0
                 out["runs"].setdefault(sname, {}).setdefault(pname, {})[design] = fig
+                log(f"{sname}, {pname} plant, {design}: {fig['wall_s']:.1f} s")
+        t0 = time.perf_counter()
         for beta in BETAS:
             ctrl = controller(cref, limits, "prediction", beta)
             out["beta_sweep"].setdefault(sname, {})[repr(beta)] = run(
                 ctrl, Plant(robot, HEAVY), scenario, scenario.horizon
             )
+        log(f"{sname}, beta sweep ({len(BETAS)} runs): {time.perf_counter() - t0:.1f} s")
     return out
 
 
@@ -275,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.integral_study")
     parser.add_argument("--out", default="results")
     args = parser.parse_args(argv)
-    data = study()
+    data = study(log=lambda line: print(line, flush=True))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "constrained_study.json", data)

@@ -314,7 +314,7 @@ def run_experiments(
         from mpci_codegen.sim.animation import animate_f
 
         t0 = time.perf_counter()
-        path = animate_f(setup, kept["MPC-I_NIK"], out / "ur5_letter_f.gif")
+        path = animate_f(setup, kept["MPC-I_NIK"], out / "ur5_letter_f.gif", log=log)
         log(f"animation {path}: {time.perf_counter() - t0:.1f} s")
     return metrics
 
@@ -327,7 +327,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-figures", action="store_true", help="metrics only")
     parser.add_argument("--no-animation", action="store_true", help="skip the GIF")
     args = parser.parse_args(argv)
-    run_experiments(args.out, args.generated, figures=not args.no_figures, animation=not args.no_animation)
+    run_experiments(
+        args.out,
+        args.generated,
+        figures=not args.no_figures,
+        animation=not args.no_animation,
+        log=lambda line: print(line, flush=True),
+    )
     print(
         f"results in {args.out}/: metrics.json, summary.md, fig*.png"
         + ("" if args.no_animation else ", ur5_letter_f.gif")

@@ -5,7 +5,7 @@ mpci-codegen verify  [--config FILE] [--out DIR] [--samples N] [--results DIR]
 compile it, compare with the reference
 mpci-codegen simulate [--config FILE] [--scenario joint|J|F] [--plant nominal|mismatch|FILE] ...
 run the generated laws in MuJoCo (:mod:`mpci_codegen.sim.simulate`)
-mpci-codegen gains   [--config FILE] [--settling-time S | --bandwidth HZ] [--alpha-min A --alpha-max B]
+mpci-codegen gains   [--config FILE] [--settling-time S | --bandwidth HZ] [--alpha-min A --alpha-max B | --plant FILE]
 analyse the configuration's gains of one joint and propose others (docs/gains.md)
 """
 
@@ -28,16 +28,19 @@ def _config(path: str | None) -> ControllerConfig:
     return load_config(path) if path else default_config()
 
 
-def verify(cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0) -> tuple[dict, dict[str, int]]:
+def verify(
+    cfg: ControllerConfig, out: Path, samples: int = 200, seed: int = 0, log=None
+) -> tuple[dict, dict[str, int]]:
     """Compile ``out/<robot>`` and compare every emitted function with the reference (:mod:`.verify`).
 
     Returns ``({law: {output: max |C − reference|}}, {constrained law: relaxed instances})``: the
     constrained laws are compared on states with each kind of limit active, and the relaxed
-    instances among them counted.
+    instances among them counted. ``log(line)``, if given, hears the progress (a line per law
+    and per kind of limit).
     """
     from .check.verify import verify_folder
 
-    return verify_folder(cfg, out, samples, seed)
+    return verify_folder(cfg, out, samples, seed, log=log)
 
 
 def _verify_lines(worst: dict, bounds: dict) -> tuple[list[str], list[str]]:
@@ -82,7 +85,7 @@ def _verify(cfg: ControllerConfig, out: Path, args: argparse.Namespace) -> int:
     from .check.verify import DRAWS, budgets_of, report, tolerances
     from .runtime.metadata import load_metadata
 
-    worst, relaxed = verify(cfg, out, samples=args.samples)
+    worst, relaxed = verify(cfg, out, samples=args.samples, log=lambda line: print(line, flush=True))
     budgets = budgets_of(load_metadata(out / cfg.name))
     bounds = tolerances(cfg.output.precision, budgets)
     lines, failed = _verify_lines(worst, bounds)
@@ -131,6 +134,37 @@ def _friction_notes(cfg: ControllerConfig) -> list[str]:
     ]
 
 
+def _alpha_range(cfg: ControllerConfig, args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """The α range and margin of ``gains`` (``GainSpec`` keywords) and the lines saying where they came from.
+
+    ``--alpha-min``/``--alpha-max`` given: those (the rule's default for the other), nothing
+    measured. Else the range is measured on the robot of ``cfg`` (:func:`mpci_codegen.sim.alpha.measured`)
+    on ``--plant`` or the standard mismatch plant, with ``experiments.arms.MARGIN`` unless ``--margin``.
+    """
+    from .errors import GainsError
+
+    given = {k: v for k, v in (("alpha_min", args.alpha_min), ("alpha_max", args.alpha_max)) if v is not None}
+    margin = {} if args.margin is None else {"margin": args.margin}
+    if given:
+        if args.plant is not None:
+            raise GainsError(
+                "plant",
+                "--plant measures the mass error factor range, --alpha-min/--alpha-max give it: give one or the other",
+            )
+        return {**given, **margin}, []
+    from .experiments.arms import MARGIN
+    from .model.robot import robot_for
+    from .sim.alpha import measured
+
+    (lo, hi), plant = measured(robot_for(cfg), args.plant)
+    lines = [
+        f"alpha measured on {plant} along the joint move: [{lo:.3g}, {hi:.3g}]"
+        + ("" if margin else f", margin {MARGIN:g}")
+        + " (--alpha-min A --alpha-max B to give your own)"
+    ]
+    return {"alpha_min": lo, "alpha_max": hi, "margin": MARGIN, **margin}, lines
+
+
 def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None:
     """``mpci-codegen gains``: the analysis of ``cfg``'s gains, the proposed ones and their TOML lines."""
     from .design import GainSpec, LoopGains, analyse, propose, settling_time
@@ -146,9 +180,12 @@ def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None
                 f"the gains of {source} are unstable at alpha = 1, so there is no settling time to keep: "
                 "give --settling-time S or --bandwidth HZ",
             )
-    spec = GainSpec.for_config(cfg, alpha_min=args.alpha_min, alpha_max=args.alpha_max, margin=args.margin, **want)
+    alpha, measured = _alpha_range(cfg, args)
+    spec = GainSpec.for_config(cfg, **alpha, **want)
     r, c = cfg.robot, cfg.controller
     print(f"{source}: robot {r.name or r.urdf or r.mjcf}, dt = {c.dt:g} s, p = {c.p}, m = {c.m}")
+    for line in measured:
+        print(line)
     print(f"current gains: gamma_theta {list(c.gamma_theta)}, gamma_w {list(c.gamma_w)}, k_i {list(c.k_i)}")
     print("\n".join(analyse(current, (spec.alpha_min, spec.alpha_max)).lines()))
     print(f"asked: {spec.describe()}")
@@ -184,9 +221,13 @@ def main(argv: list[str] | None = None) -> int:
     want = cmd.add_mutually_exclusive_group()
     want.add_argument("--settling-time", type=float, help="2 %% settling time at alpha = 1 [s] (default: today's)")
     want.add_argument("--bandwidth", type=float, help="set-point bandwidth at alpha = 1 [Hz], instead")
-    cmd.add_argument("--alpha-min", type=float, default=0.5, help="smallest mass error factor (default 0.5)")
-    cmd.add_argument("--alpha-max", type=float, default=1.5, help="largest mass error factor (default 1.5)")
-    cmd.add_argument("--margin", type=float, default=2.0, help="stable over [alpha_min/M, alpha_max*M] (default 2)")
+    measured = "default: measured on the robot on --plant (docs/gains.md)"
+    cmd.add_argument("--alpha-min", type=float, help=f"smallest mass error factor ({measured}; 0.5 if only -max)")
+    cmd.add_argument("--alpha-max", type=float, help=f"largest mass error factor ({measured}; 1.5 if only -min)")
+    cmd.add_argument("--plant", help="measure alpha on this mismatch TOML, as simulate --plant (default: mismatch)")
+    cmd.add_argument(
+        "--margin", type=float, help="stable over [alpha_min/M, alpha_max*M] (default 1.25 measured, 2 given)"
+    )
     args = parser.parse_args(argv)
     try:
         cfg = _config(args.config)

@@ -18,6 +18,7 @@ from .plant import build_spec
 __all__ = ["animate_f"]
 
 AZ_DIST = (1.1, 180.0, -65.0)  # camera distance [m], azimuth and elevation [deg]
+LOG_EVERY = 20  # frames between two progress lines of animate_f
 
 
 def _segment(scene, a, b, rgba, width):
@@ -32,9 +33,19 @@ def _segment(scene, a, b, rgba, width):
 
 
 def animate_f(
-    setup, trace: Trace, path: str | Path, width: int = 400, height: int = 300, frames: int = 100, fps: int = 12
+    setup,
+    trace: Trace,
+    path: str | Path,
+    width: int = 400,
+    height: int = 300,
+    frames: int = 100,
+    fps: int = 12,
+    log=None,
 ) -> Path:
-    """Write a GIF of ``trace`` (scenario F) to ``path``: ``frames`` frames at ``fps``."""
+    """Write a GIF of ``trace`` (scenario F) to ``path``: ``frames`` frames at ``fps``.
+
+    ``log(line)``, if given, hears the progress every :data:`LOG_EVERY` frames (a few seconds on the CPU).
+    """
     spec = build_spec(setup.robot)
     floor = spec.worldbody.add_geom()
     floor.type = mujoco.mjtGeom.mjGEOM_PLANE
@@ -63,6 +74,8 @@ def animate_f(
             for a, b in zip(traced[:k][:-1:2], traced[1 : k + 1 : 2], strict=False):
                 _segment(renderer.scene, a, b, (1.0, 0.15, 0.1, 1.0), 0.009)
             images.append(Image.fromarray(renderer.render()))
+            if log is not None and len(images) % LOG_EVERY == 0:
+                log(f"animation: {len(images)} of {frames} frames rendered")
     finally:
         renderer.close()
     path = Path(path)

@@ -256,10 +256,15 @@ def max_difference(got, want) -> list[float]:
     return [float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in zip(got, want, strict=True)]
 
 
-def compare(lib, ref, laws, samples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
-    """``{law: {output: max |C − reference|}}`` over ``samples`` random inputs per law."""
+def compare(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> dict[str, dict[str, float]]:
+    """``{law: {output: max |C − reference|}}`` over ``samples`` random inputs per law.
+
+    ``log(line)``, if given, is called before each law (progress only: the results do not depend on it).
+    """
     worst: dict[str, dict[str, float]] = {}
-    for law in laws:
+    for i, law in enumerate(laws):
+        if log is not None:
+            log(f"verify {law} ({i + 1} of {len(laws)}): {samples} inputs")
         rng = np.random.default_rng(seed)
         names = LAWS[law].names_out
         worst[law] = dict.fromkeys(names, 0.0)
@@ -337,13 +342,14 @@ def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.nda
     return PlanLimits(**lim).as_array()
 
 
-def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tuple[dict, dict]:
+def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> tuple[dict, dict]:
     """``({law: Worst}, {law: relaxed instances})`` for the constrained laws.
 
     ``samples`` random states per kind of :data:`DRAWS`; the reference is
     :class:`~mpci_codegen.check.plan_reference.ConstrainedReference`'s stateless law. Each
     :class:`Worst` is ``{output: max |C − reference|}`` and keeps the draw of each worst value
     (its kind, index and the C's status) and how many draws stopped at the solver's budget.
+    ``log(line)``, if given, is called before each law's kind of limit (progress only).
     """
     from ..control.plan import PENALTY
     from ..runtime.constrained import ConstrainedLaw
@@ -361,6 +367,8 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0) -> tu
         relaxed[law] = 0
         rng = np.random.default_rng(seed)
         for kind in DRAWS:
+            if log is not None:
+                log(f"verify {law}: {samples} draws of {kind!r} limits")
             for index in range(samples):
                 pool, args = constrained_sample(law, ref, rng)
                 lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
@@ -443,12 +451,13 @@ def markdown(reports: list[dict]) -> str:
     return "\n".join(lines) + f"\n\nMax over {', '.join(map(str, sorted(samples)))} random inputs per law.\n"
 
 
-def verify_folder(cfg, out, samples: int = 200, seed: int = 0) -> tuple[dict[str, dict[str, float]], dict]:
+def verify_folder(cfg, out, samples: int = 200, seed: int = 0, log=None) -> tuple[dict[str, dict[str, float]], dict]:
     """Compile ``out/<cfg.name>`` and compare every emitted function with the reference.
 
     The constrained laws are compared on states with each kind of limit active
     (:func:`compare_constrained`). Returns ``({law: {output: max |C − reference|}},
-    {constrained law: relaxed instances})``.
+    {constrained law: relaxed instances})``. ``log(line)``, if given, hears the progress
+    (:func:`compare`, :func:`compare_constrained`).
 
     Verify checks the folder that is there, so it does not generate one: a folder generated from
     another configuration, or by another generator, is refused before anything is compiled.
@@ -467,7 +476,7 @@ def verify_folder(cfg, out, samples: int = 200, seed: int = 0) -> tuple[dict[str
     check_fresh(Path(out) / cfg.name, cfg)
     lib = GeneratedLibrary(Path(out) / cfg.name)
     ref = Reference(robot_for(cfg), cfg)
-    worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed)
+    worst = compare(lib, ref, list(lib.functions), samples=samples, seed=seed, log=log)
     laws = [law for law, sig in lib.metadata["laws"].items() if sig["kind"] == "constrained"]
-    constrained, relaxed = compare_constrained(lib, ref, laws, samples=samples, seed=seed)
+    constrained, relaxed = compare_constrained(lib, ref, laws, samples=samples, seed=seed, log=log)
     return {**worst, **constrained}, relaxed
