@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from mpci_codegen.sim.alpha import alpha_range
 from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
 from mpci_codegen.sim.simulate import simulate
 
@@ -80,28 +81,6 @@ DEFAULT_DT = ControllerConfig().controller.dt
 GAINS: dict[str, dict] = {}
 #: The targets of the table, on arms with at least 6 joints: MPC-I's final error [deg] and its ratio to MPC's.
 TARGET_MPCI_DEG, TARGET_RATIO = 0.05, 10.0
-
-
-def alpha_range(robot, mismatch=MISMATCH) -> tuple[float, float]:
-    """The mass error factors ``α = M_jj(model) / M_jj(plant)`` of ``mismatch`` along the joint move.
-
-    Taken at the start, the middle and the end of the ``joint`` scenario; the range is widened
-    to contain 1 (the rule's requirement).
-    """
-    import mujoco
-    import pinocchio as pin
-    from mpci_codegen.sim.simulate import joint_move
-
-    scenario, plant, data = joint_move(robot), Plant(robot, mismatch), robot.model.createData()
-    ratios = []
-    for t in (0.0, scenario.duration / 2, scenario.duration):
-        q = scenario.at(t)
-        plant.reset(q)
-        true = np.zeros((robot.n, robot.n))
-        mujoco.mj_fullM(plant.model, plant.data, true)
-        ratios.append(np.diag(pin.crba(robot.model, data, q)) / np.diag(true))
-    ratios = np.concatenate(ratios)
-    return float(min(ratios.min(), 1.0)), float(max(ratios.max(), 1.0))
 
 
 def rule_gains(cfg: ControllerConfig, robot) -> dict:

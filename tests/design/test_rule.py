@@ -166,7 +166,7 @@ def test_command_bad_input_is_a_message(capsys):
     assert main(["gains", "--settling-time", "-2"]) == 2
     err = capsys.readouterr().err
     assert err == "mpci-codegen: error: settling_time: must be a finite number > 0 [s], got -2.0\n"
-    assert main(["gains", "--settling-time", "0.3"]) == 2
+    assert main(["gains", "--settling-time", "0.3", "--alpha-min", "0.5", "--alpha-max", "1.5"]) == 2
     assert "the fastest gains of this rule settle in" in capsys.readouterr().err
 
 
