@@ -277,6 +277,7 @@ def run_experiments(
         if figures:
             joint_figures(runs, setup.scenario_j, objective, out, plant)
         if plant == "nominal":
+            log(f"scenario J, {plant} plant: the C's runs in {time.perf_counter() - t0:.1f} s, the reference's next")
             ref_runs = run_j(setup, plant, backend="reference", duration=duration_j)
             metrics["agreement_rad"].update({f"J/{k}": v for k, v in _max_diff(runs, ref_runs).items()})
         log(f"scenario J, {plant} plant: {time.perf_counter() - t0:.1f} s")
@@ -285,6 +286,7 @@ def run_experiments(
         runs = run_f(setup, plant, duration=duration_f)
         metrics["F"][plant] = {name: task_metrics(tr, fk) for name, tr in runs.items()}
         if plant == "nominal":
+            log(f"scenario F, {plant} plant: the C's runs in {time.perf_counter() - t0:.1f} s, the reference's next")
             ref_runs = run_f(setup, plant, backend="reference", duration=duration_f)
             metrics["agreement_rad"].update({f"F/{k}": v for k, v in _max_diff(runs, ref_runs).items()})
             times = conversion_times(setup, runs)

@@ -18,7 +18,7 @@ from .plant import build_spec
 __all__ = ["animate_f"]
 
 AZ_DIST = (1.1, 180.0, -65.0)  # camera distance [m], azimuth and elevation [deg]
-LOG_EVERY = 20  # frames between two progress lines of animate_f
+LOG_EVERY = 10  # frames between two progress lines of animate_f
 
 
 def _segment(scene, a, b, rgba, width):
