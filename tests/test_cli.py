@@ -16,7 +16,10 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     out = capsys.readouterr().out
     assert "all 10 functions (double) agree with the reference on 20 random inputs each" in out
     assert "relaxed: joint_mpci_qp" in out  # the constrained laws, per kind of limit
-    assert out.splitlines()[0].startswith("rnea          max |C - reference|: tau ")
+    lines = out.splitlines()
+    assert lines[0] == "verify rnea (1 of 8): 20 inputs"  # progress, law by law, before the table
+    table = [line for line in lines if "max |C - reference|" in line]
+    assert table[0].startswith("rnea          max |C - reference|: tau ") and len(table) == 10
 
 
 def test_bad_config_is_a_message_not_a_traceback(tmp_path):
