@@ -17,6 +17,7 @@ LAWS = ("joint_mpc", "joint_mpci", "task_nik", "task_ik")
 QP = ("joint_mpci_qp", "task_nik_qp")
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_stateful_equals_raw_and_reference(lib, ref):
     rng = np.random.default_rng(5)
     c_mpci, r_mpci = StatefulJointMPCI(lib), JointMPCI(ref)

@@ -56,8 +56,11 @@ def test_rule_meets_its_spec_for_the_ur5(proposal):
 @pytest.mark.parametrize(
     "spec",
     [
-        G.GainSpec(dt=0.01, p=10, m=10, settling_time=1.0, alpha_min=0.8, alpha_max=1.25, margin=1.5),
-        G.GainSpec(dt=0.025, p=8, m=3, settling_time=2.0),
+        pytest.param(  # over a second each: the full suite runs them, the one-minute loop does not
+            G.GainSpec(dt=0.01, p=10, m=10, settling_time=1.0, alpha_min=0.8, alpha_max=1.25, margin=1.5),
+            marks=pytest.mark.slow,
+        ),
+        pytest.param(G.GainSpec(dt=0.025, p=8, m=3, settling_time=2.0), marks=pytest.mark.slow),
         G.GainSpec(dt=0.025, p=5, m=5, bandwidth=2.0),
         G.GainSpec(dt=0.025, p=5, m=5, settling_time=1.6, delay=True),
     ],

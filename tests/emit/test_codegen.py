@@ -39,6 +39,7 @@ def test_committed_generated_equals_fresh_regeneration(config, tmp_path):
         )
 
 
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
 def test_emission_is_deterministic(fresh, tmp_path):
     again = emit(default_config(), tmp_path)
     for name in _files(fresh.folder):
