@@ -186,7 +186,7 @@ def run(ctrl: ConstrainedMPCI, plant: Plant, scenario, duration: float) -> dict:
     excursion beyond a position limit [deg] and speed [rad/s] at the control steps, the steps
     with a limited or relaxed plan, the largest ``|τ|/τ_max``, the final ``|κz|``.
     """
-    lim = PlanLimits.of(ctrl.limits)
+    lim = ctrl.limits
     trace = closed_loop.run(ctrl, plant, scenario, ctrl.dt, ctrl.ref.p, duration)
     q_after, dq_after = trace.q[1:], trace.dq[1:]
     beyond = float(np.max(np.maximum(q_after - lim.q_max, lim.q_min - q_after)))

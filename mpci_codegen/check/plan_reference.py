@@ -347,7 +347,7 @@ class IntegralRule:
     @staticmethod
     def past(ctrl: ConstrainedMPCI, q, dq) -> np.ndarray:
         """Joints limited at the last step whose measured state is past a speed or position limit."""
-        lim = PlanLimits.of(ctrl.limits)
+        lim = ctrl.limits
         q_min, q_max, v_max = lim.q_min, lim.q_max, lim.v_max
         return ctrl.limited & ((np.abs(dq) > v_max) | (q > q_max) | (q < q_min))
 
@@ -387,7 +387,7 @@ class ConstrainedMPCI:
 
     Args:
         cref: the constrained plan.
-        limits: the ``n × 5`` limits (:func:`~mpci_codegen.limits.check_limits`).
+        limits: the limits (:class:`~mpci_codegen.limits.PlanLimits`, or an ``n × 5`` array), validated once.
         rule: the integral's rule under limits; default the generated C's, :class:`IntegralRule`.
         law: ``"joint_mpci_qp"`` (default) or ``"task_nik_qp"``.
 
@@ -398,7 +398,7 @@ class ConstrainedMPCI:
     ):
         if law not in ("joint_mpci_qp", "task_nik_qp"):
             raise InputError(f"ConstrainedMPCI runs joint_mpci_qp or task_nik_qp, got {law!r}")
-        self.cref, self.limits = cref, check_limits(limits, cref.n)
+        self.cref, self.limits = cref, PlanLimits.of(limits, cref.n)  # validated once, read every step
         self.rule = IntegralRule() if rule is None else rule
         self.ref = cref.ref
         self.dt = self.ref.cfg.controller.dt
@@ -408,7 +408,7 @@ class ConstrainedMPCI:
 
     def set_limits(self, limits) -> None:
         """New ``n × 5`` limits, in force from the next step (and across :meth:`reset`)."""
-        self.limits = check_limits(limits, self.cref.n)
+        self.limits = PlanLimits.of(limits, self.cref.n)
 
     def reset(self) -> None:
         """``z = 0``, no previous plan, no disturbance estimate."""
@@ -451,7 +451,7 @@ class ConstrainedMPCI:
         return tau
 
     def _record(self, q, qd_now, tau_raw, tau) -> None:
-        plan, lim = self.plan, PlanLimits.of(self.limits)
+        plan, lim = self.plan, self.limits
         clamped = tuple(int(j) for j in np.flatnonzero(np.abs(tau_raw) > lim.tau_max))
         outside = tuple(int(j) for j in np.flatnonzero((q < lim.q_min) | (q > lim.q_max)))
         status = (CODES["WARN_SATURATED"] if clamped else 0) | (CODES["WARN_JOINT_LIMIT"] if outside else 0)
@@ -482,7 +482,7 @@ class ConstrainedMPCI:
                 z_next = self._freeze(again)
                 plan = self.cref.plan(q, dq, preview, z_next, self.limits)
         tau = self.ref.torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
-        tau_max = PlanLimits.of(self.limits).tau_max
+        tau_max = self.limits.tau_max
         self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
         clipped = np.clip(tau, -tau_max, tau_max)
         self.predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CodegenError, InputError
-from ..laws import LAWS
+from ..laws import LAWS, law_names
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
 from ..limit_kinds import active_names
 from ..limits import PlanLimits, check_limits
@@ -36,8 +36,6 @@ from .safety import check_poses, warn_outside
 from .stateful import ctypes_fields
 
 __all__ = ["QPResult", "ConstrainedLaw", "ConstrainedController", "kinds"]
-
-#: The ``<PREFIX>_ACTIVE_*`` bits of the kinds of limit.
 
 
 def kinds(bits: int) -> frozenset:
@@ -81,7 +79,7 @@ def _error(symbol: str, status: int) -> InputError:
 
 class _Base:
     def _setup(self, lib: GeneratedLibrary, law: str) -> None:
-        known = [name for name, entry in LAWS.items() if entry.kind == "constrained"]
+        known = law_names("constrained")
         if law not in known:
             raise InputError(f"{law!r} is not a constrained law: they are {', '.join(known)}")
         self.lib, self.law, self.entry = lib, law, LAWS[law]
@@ -278,8 +276,8 @@ class ConstrainedController(_Base):
         if "qd_now" in names:
             return np.asarray(arrays[names.index("qd_now")], dtype=float)
         if self.meta["init_args"]:
-            held = bool(self.struct.has_qd_prev)
-            return np.array(self.struct.qd_prev[:], dtype=float) if held else np.asarray(arrays[0], dtype=float)
+            held = self._held()
+            return np.asarray(arrays[0], dtype=float) if held is None else held  # the first step: q
         return None
 
     def step(self, *inputs) -> np.ndarray:

@@ -139,7 +139,6 @@ def _flags(ctrl, result, qd=None) -> np.ndarray:
     ctrl.saturated = ctrl.c.bits("saturated")
     ctrl.outside = ctrl.c.bits("outside")
     status, tau = result
-    z = ctrl.c.field("z") if any(c.name == "z" for c in LAWS[ctrl.law].carries) else None
     law = LAWS[ctrl.law]
     unreachable = int(ctrl.c.struct.unreachable) if ("unreachable", "WARN_UNREACHABLE") in law.warns else 0
     carried = next((c.name for c in law.carries if c.init), None)  # the θd the struct carries, with its has_ flag
@@ -149,7 +148,7 @@ def _flags(ctrl, result, qd=None) -> np.ndarray:
         int(status),
         tuple(ctrl.saturated),
         tuple(ctrl.outside),
-        z=z,
+        z=_z(ctrl),
         qd=None if qd is None else np.array(qd, dtype=float),
         qd_next=ctrl.c.field(carried) if held and status >= 0 else None,
         unreachable=unreachable,
@@ -157,11 +156,15 @@ def _flags(ctrl, result, qd=None) -> np.ndarray:
     return tau
 
 
+def _z(ctrl) -> np.ndarray | None:
+    """The integral state in the struct [rad·s], or ``None`` for a law that carries none (MPC)."""
+    return ctrl.c.field("z") if any(c.name == "z" for c in LAWS[ctrl.law].carries) else None
+
+
 def _cleared(ctrl) -> None:
     """After ``_init``: no flags, and a report of a zero torque."""
     ctrl.saturated, ctrl.outside = [], []
-    z = ctrl.c.field("z") if any(c.name == "z" for c in LAWS[ctrl.law].carries) else None
-    ctrl.report = StepReport(np.zeros(ctrl.n), z=z)
+    ctrl.report = StepReport(np.zeros(ctrl.n), z=_z(ctrl))
 
 
 def _apply_safety(ctrl) -> None:
