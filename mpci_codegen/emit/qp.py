@@ -26,7 +26,7 @@ from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, Law
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
-from .stateful import Field, qp_checks, struct_body
+from .stateful import Field, carry_fields, qp_checks, struct_body
 
 __all__ = ["plan_sizes", "struct_fields", "qp_files", "qp_metadata"]
 
@@ -48,15 +48,7 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "do
     up = prefix.upper()
     sizes = {"n": (n, f"{up}_N"), "1": (0, ""), "nx": (plan_sizes(n, p, m)[0], f"{up}_QP_NX")}
     sizes["limits"] = (len(LIMIT_COLUMNS) * n, f"{up}_N * {len(LIMIT_COLUMNS)}")
-    fields = []
-    for carry in law.carries:
-        arg = law.arg(carry.name)
-        doc = f"{carry.doc} [{arg.unit}]"
-        if carry.init:
-            doc += f" (valid when has_{carry.name})"
-        fields.append(Field(carry.name, "real", n, f"{up}_N", doc))
-        if carry.init:
-            fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
+    fields = carry_fields(law, prefix, n)
     for st in CONSTRAINED_STATE:
         count, size = sizes[st.size]
         fields.append(Field(st.name, st.ctype, count, size, st.doc.replace("{PREFIX}", up)))

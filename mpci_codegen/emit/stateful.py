@@ -29,6 +29,7 @@ from .c_text import literal, render
 
 __all__ = [
     "Field",
+    "carry_fields",
     "struct_fields",
     "struct_body",
     "constants",
@@ -81,19 +82,28 @@ def stateful_laws(laws) -> list[Law]:
     return [LAWS[name] for name in LAWS if name in laws and LAWS[name].stateful and LAWS[name].kind == "casadi"]
 
 
+def carry_fields(law: Law, prefix: str, n: int) -> list[Field]:
+    """The struct fields of a law's carried state, each with its ``has_`` flag where ``_init`` may leave it unset.
+
+    The first fields of every controller struct, of either kind of law.
+    """
+    N = f"{prefix.upper()}_N"  # noqa: N806 - the C macro
+    fields = []
+    for carry in law.carries:
+        doc = f"{carry.doc} [{law.arg(carry.name).unit}]"
+        if carry.init:
+            fields.append(Field(carry.name, "real", n, N, f"{doc} (valid when has_{carry.name})"))
+            fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
+        else:
+            fields.append(Field(carry.name, "real", n, N, doc))
+    return fields
+
+
 def struct_fields(law: Law, prefix: str, n: int, sz_iw: int, sz_w: int) -> list[Field]:
     """The fields of ``<prefix>_<law>_ctrl``, in order."""
     s = f"{prefix}_{law.name}"
     N = f"{prefix.upper()}_N"  # noqa: N806 - the C macro
-    fields = []
-    for carry in law.carries:
-        arg = law.arg(carry.name)
-        if carry.init:
-            doc = f"{carry.doc} [{arg.unit}] (valid when has_{carry.name})"
-            fields.append(Field(carry.name, "real", n, N, doc))
-            fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
-        else:
-            fields.append(Field(carry.name, "real", n, N, f"{carry.doc} [{arg.unit}]"))
+    fields = carry_fields(law, prefix, n)
     for output, _status in law.warns:
         fields.append(Field(output, "int", 0, "", f"{law.arg(output).doc} at the last step"))
     fields += [
