@@ -70,15 +70,22 @@ class Trace:
 
 
 def _inputs(scenario, t: float, dt: float, p: int, q, dq) -> dict:
-    """What the loop can give a controller at time ``t``, by input name: each a function, built when asked."""
-    return {
-        "q": lambda: q,
-        "dq": lambda: dq,
-        "qd_now": lambda: scenario.at(t),
-        "qd_preview": lambda: scenario.preview(t, dt, p),
-        "T_now": lambda: scenario.at(t),
-        "T_preview": lambda: scenario.preview(t, dt, p),
-    }
+    """What the loop can give a controller at time ``t``, by input name: each a function, built when asked.
+
+    The preview (joint or pose, as the scenario gives) is built once a step, for the controller
+    and the recording alike.
+    """
+    built = {}
+
+    def preview():
+        if "preview" not in built:
+            built["preview"] = scenario.preview(t, dt, p)
+        return built["preview"]
+
+    def now():
+        return scenario.at(t)
+
+    return {"q": lambda: q, "dq": lambda: dq, "qd_now": now, "qd_preview": preview, "T_now": now, "T_preview": preview}
 
 
 def _step(controller, available: dict) -> tuple[np.ndarray, dict, float]:
