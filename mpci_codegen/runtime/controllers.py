@@ -32,6 +32,7 @@ import warnings
 import numpy as np
 
 from ..errors import InputError, UnreachablePoseError, UnreachablePoseWarning
+from ..laws import LAWS
 from ..limits import Safety
 from ..status import CODES
 from .inputs import as_input
@@ -55,13 +56,13 @@ class _Limited:
         """Record the last step's :class:`StepReport` (``tau`` [N·m]; ``qd``: θd(k) of the integral)."""
         status = (CODES["WARN_SATURATED"] if self.saturated else 0) | (CODES["WARN_JOINT_LIMIT"] if self.outside else 0)
         status |= CODES["WARN_UNREACHABLE"] if unreachable else 0
-        z = getattr(self, "z", None)
+        carries_z = any(c.name == "z" for c in LAWS[self.law].carries)  # MPC-I's laws, not MPC
         self.report = StepReport(
             np.asarray(tau, dtype=float).copy(),
             status,
             tuple(self.saturated),
             tuple(self.outside),
-            z=None if z is None else np.array(z, dtype=float),
+            z=np.array(self.z, dtype=float) if carries_z else None,
             qd=None if qd is None else np.array(qd, dtype=float),
             qd_next=None if qd_next is None else np.array(qd_next, dtype=float),
             unreachable=unreachable,
