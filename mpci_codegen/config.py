@@ -448,17 +448,17 @@ class ControllerConfig:
                 hint = f": write replace({owner[0]}={{{table!r}: ...}})" if owner else ""
                 raise ConfigError(table, f"unknown table: valid tables are {', '.join(SECTIONS)}{hint}")
             if not isinstance(keys, dict):
-                keys = _plain(keys) if isinstance(keys, SECTIONS[table]) else keys
+                keys = asdict(keys) if isinstance(keys, SECTIONS[table]) else keys
             if not isinstance(keys, dict):
                 raise ConfigError(table, f"give a table of [{table}]'s keys, got {keys!r}")
-            new[table] = _section(table, SECTIONS[table], {**_plain(getattr(self, table)), **keys})
+            new[table] = _section(table, SECTIONS[table], {**asdict(getattr(self, table)), **keys})
         return replace(self, **new)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values by table, as in the TOML file (``None`` entries dropped)."""
         out: dict[str, dict[str, Any]] = {}
         for table in SECTIONS:
-            out[table] = {k: list(v) if isinstance(v, tuple) else v for k, v in _plain(getattr(self, table)).items()}
+            out[table] = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(getattr(self, table)).items()}
             out[table] = {k: v for k, v in out[table].items() if v is not None}
         return out
 
@@ -476,10 +476,6 @@ class ControllerConfig:
                 keys["name"] = None
             sections[table] = _section(table, SECTIONS[table], keys)
         return cls(**sections)
-
-
-def _plain(section) -> dict[str, Any]:
-    return asdict(section)
 
 
 def _section(table: str, cls: type, keys: dict[str, Any]):
