@@ -31,7 +31,7 @@ from ..limits import PlanLimits, check_limits
 from ..status import CODES, meaning
 from .inputs import as_input
 from .library import GeneratedLibrary, real_types, to_c
-from .protocol import StepReport
+from .protocol import StepReport, user_inputs
 from .safety import check_poses, warn_outside
 from .stateful import ctypes_fields
 
@@ -229,8 +229,8 @@ class ConstrainedController(_Base):
 
     @property
     def inputs(self) -> tuple[str, ...]:
-        """The names of :meth:`step`'s inputs, in order."""
-        return tuple(a.name for a in self.user_inputs)
+        """The names of :meth:`step`'s inputs, in order (the law's user inputs)."""
+        return user_inputs(self.law)
 
     def _record(self, tau=None, qd=None) -> None:
         self.active = kinds(int(self.struct.active))

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..laws import LAWS
 
-__all__ = ["StepReport", "Controller", "user_inputs", "joints"]
+__all__ = ["StepReport", "Controller", "user_inputs"]
 
 
 @dataclass(frozen=True)
@@ -86,13 +86,3 @@ class Controller(Protocol):
 def user_inputs(law: str) -> tuple[str, ...]:
     """The names of a law's stateful step inputs, from the registry."""
     return tuple(a.name for a in LAWS[law].user_inputs)
-
-
-def joints(mask) -> tuple[int, ...]:
-    """Joint indices of a bit mask, a boolean vector or a list of joints."""
-    if isinstance(mask, (int, np.integer)):
-        return tuple(j for j in range(int(mask).bit_length()) if int(mask) >> j & 1)
-    arr = np.asarray(mask)
-    if arr.dtype == bool:
-        return tuple(int(j) for j in np.flatnonzero(arr))
-    return tuple(int(j) for j in arr.ravel())
