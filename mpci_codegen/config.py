@@ -99,7 +99,8 @@ class RobotSection:
 
     Attributes:
         name: ``example-robot-data`` or shipped name (``"ur5"``), or ``None`` with ``urdf`` or ``mjcf``.
-        urdf, mjcf: the path of a URDF or MuJoCo MJCF file, or ``None``.
+        urdf, mjcf: the path of a URDF or MuJoCo MJCF file, or a ROS ``package://PACKAGE/PATH``
+            address (:mod:`mpci_codegen.model_files`), or ``None``.
         frame: end-effector frame name (a link, body, site or joint); ``None``: the named robot's.
         frame_kind: which frame a name means when several carry it (``"body"``, ``"joint"``,
             ``"fixed"``, ``"site"``), or ``None``.
@@ -527,7 +528,8 @@ def _weights(name: str, values: Any, length: int, what: str) -> tuple[float, ...
 def load_config(path: str | Path) -> ControllerConfig:
     """Read and validate a TOML configuration file.
 
-    A relative ``robot.urdf`` or ``robot.mjcf`` is taken relative to the file's folder.
+    A relative ``robot.urdf`` or ``robot.mjcf`` is taken relative to the file's folder; a
+    ``package://`` address is kept as it is (:mod:`mpci_codegen.model_files`).
     """
     path = Path(path)
     try:
@@ -540,7 +542,7 @@ def load_config(path: str | Path) -> ControllerConfig:
         raise ConfigError("", f"{path} is not valid TOML: {exc}") from exc
     for key in ("urdf", "mjcf"):
         file = data.get("robot", {}).get(key) if isinstance(data.get("robot"), dict) else None
-        if isinstance(file, str) and file and not Path(file).is_absolute():
+        if isinstance(file, str) and file and not Path(file).is_absolute() and not file.startswith("package://"):
             data["robot"][key] = str((path.parent / file).resolve())
     return ControllerConfig.from_dict(data, where=str(path))
 

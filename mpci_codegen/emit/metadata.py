@@ -26,6 +26,7 @@ from ..errors import CodegenError
 from ..laws import LAWS
 from ..limits import Safety, safety_metadata
 from ..model.robot import ROBOTS, RobotModel
+from ..model_files import file_sha256
 from . import qp
 from .stateful import struct_fields
 
@@ -92,7 +93,7 @@ def _robot_source(robot: RobotModel, cfg: ControllerConfig) -> str:
     if cfg.robot.name is not None:
         spec = ROBOTS[cfg.robot.name]
         return f"mpci_codegen/configs/models/{spec.source}" if spec.mjcf else f"example-robot-data:{spec.source}"
-    digest = hashlib.sha256(Path(robot.source).read_bytes()).hexdigest()
+    digest = file_sha256(robot.source)
     return f"{Path(robot.source).name} (sha256 {digest})"
 
 

@@ -31,7 +31,6 @@ import contextlib
 import io
 import os
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +43,7 @@ from ..errors import (
     UnknownRobotError,
     UnsupportedJointError,
 )
+from ..model_files import resolve_model_file, robots_dir
 
 __all__ = [
     "ROBOTS",
@@ -130,20 +130,6 @@ SUPPORTED_JOINTS = (
     "JointModelPZ",
     "JointModelPrismaticUnaligned",
 )
-
-
-def robots_dir() -> Path:
-    """The ``robots/`` folder of the installed ``example-robot-data`` package."""
-    try:
-        dist = metadata.distribution("example-robot-data")
-    except metadata.PackageNotFoundError as exc:  # pragma: no cover - install problem
-        raise RobotModelError(
-            "the package example-robot-data is not installed: pip install example-robot-data"
-        ) from exc
-    path = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
-    if not path.is_dir():  # pragma: no cover - install problem
-        raise RobotModelError(f"example-robot-data is installed but has no robots folder at {path}")
-    return path
 
 
 @dataclass(frozen=True, eq=False)
@@ -475,7 +461,8 @@ def _which(robot, urdf, mjcf, frame, locked_joints) -> tuple[str, Path, str, str
             frame or spec.frame,
             spec.locked_joints + tuple(locked_joints),
         )
-    path, fmt = (Path(urdf), "urdf") if urdf is not None else (Path(mjcf), "mjcf")  # type: ignore[arg-type]
+    path, fmt = (urdf, "urdf") if urdf is not None else (mjcf, "mjcf")
+    path = resolve_model_file(str(path))  # a path, or a package:// address
     if frame is None:
         raise RobotModelError(f"give the end-effector frame name for the {fmt.upper()} {path}")
     return path.stem, path, fmt, frame, tuple(locked_joints)

@@ -12,7 +12,7 @@ import json
 import os
 from pathlib import Path
 
-from ..digest import GENERATOR, config_digest
+from ..digest import GENERATOR, config_digest, digest_form
 from ..errors import CodegenError, StaleGeneratedError, regenerate_advice
 
 __all__ = ["load_metadata", "config_digest", "config_changes", "folder_digest", "check_fresh", "folder_for"]
@@ -83,8 +83,19 @@ def check_fresh(folder: str | os.PathLike, cfg) -> dict:
     if folder_digest(meta) == config_digest(given):
         return meta
     generator = meta.get("generator", "")
-    changes = config_changes(meta.get("config", {}), given)
+    changes = config_changes(meta.get("config", {}), given) or _file_changes(meta, given)
     raise StaleGeneratedError(folder, folder.parent, changes, generator if generator != GENERATOR else "", GENERATOR)
+
+
+def _file_changes(meta: dict, given: dict) -> list[str]:
+    """``["robot.urdf (the file's contents)"]`` if the robot's file is not the one the folder was generated from."""
+    source = str(meta.get("robot", {}).get("source", ""))
+    robot = digest_form(given).get("robot", {})
+    return [
+        f"robot.{key} (the file's contents)"
+        for key, value in robot.items()
+        if isinstance(value, dict) and "sha256" in value and f"(sha256 {value['sha256']})" not in source
+    ]
 
 
 def folder_for(root: str | os.PathLike, cfg) -> tuple[Path, bool, str]:

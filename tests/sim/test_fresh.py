@@ -137,3 +137,24 @@ def test_two_configurations_of_one_robot_side_by_side(tmp_path):
     again = simulate(cfgs[0], generated=tmp_path, out=None, duration=0.5)  # a's folder is still a's
     a, b = (r.metrics["MPC-I"]["final_error_deg"] for r in results)
     assert a != b and again.metrics["MPC-I"]["final_error_deg"] == a
+
+
+def test_a_robot_file_edited_in_place_makes_its_folder_stale(tmp_path):
+    from mpci_codegen.model_files import file_sha256, robots_dir
+
+    urdf = tmp_path / "ur5.urdf"
+    shutil.copy(robots_dir() / "ur_description/urdf/ur5_robot.urdf", urdf)
+    config = tmp_path / "arm.toml"
+    config.write_text('[robot]\nurdf = "ur5.urdf"\nframe = "tool0"\n', encoding="utf-8")
+    cfg = load_config(config)
+    folder = tmp_path / "gen" / "ur5"
+    folder.mkdir(parents=True)
+    meta = load_metadata(GENERATED / "ur5")  # as the emit stage writes it for this configuration
+    meta.update(config=cfg.to_dict(), config_digest=config_digest(cfg.to_dict()))
+    meta["robot"]["source"] = f"ur5.urdf (sha256 {file_sha256(urdf)})"
+    (folder / "mpci_ur5.json").write_text(json.dumps(meta), encoding="utf-8")
+    assert check_fresh(folder, cfg) == meta
+    urdf.write_text(urdf.read_text(encoding="utf-8").replace('effort="150.0"', 'effort="140.0"', 1), encoding="utf-8")
+    cause = "from another configuration (robot.urdf (the file's contents) differs)"
+    with pytest.raises(StaleGeneratedError, match=_stale(folder, cause)):
+        check_fresh(folder, load_config(config))
