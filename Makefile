@@ -52,9 +52,11 @@ experiments: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.constrained_runs --out $(RESULTS)
 	$(DOCS)
 
-## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the joint terms' and the z1's period study
+## arms: every arm of the table (docs/arms.md): codegen, verify, joint-space closed loops; the recipe's three arms
+## (docs/new-arm.md); the joint terms' and the z1's period study
 arms: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.arms --out results
+	$(PY) -m mpci_codegen.experiments.recipe --out results
 	$(PY) -m mpci_codegen.experiments.friction_study --out results
 	$(PY) -m mpci_codegen.experiments.period_study --out results
 	@$(MAKE) --no-print-directory docs

@@ -91,6 +91,11 @@ def _verify(cfg: ControllerConfig, out: Path, args: argparse.Namespace) -> int:
     lines, failed = _verify_lines(worst, bounds)
     print("\n".join(lines))
     notes = _verify_notes(worst, bounds, failed, budgets.get("max_iter", 0))
+    if args.results:  # the record of a failed run too: each measure beside its bound
+        write_json(
+            Path(args.results) / f"verify_{cfg.name}.json",
+            report(cfg.name, cfg.output.precision, worst, args.samples, 0, budgets),
+        )
     if failed:
         print(f"FAILED: {', '.join(f'{law}.{name}' for law, name in failed)} beyond tolerance", file=sys.stderr)
         for line in notes:
@@ -103,11 +108,6 @@ def _verify(cfg: ControllerConfig, out: Path, args: argparse.Namespace) -> int:
         print(f"constrained laws: {args.samples} inputs per kind of limit ({', '.join(DRAWS)}); relaxed: {counts}")
     for line in notes:
         print(line)
-    if args.results:
-        write_json(
-            Path(args.results) / f"verify_{cfg.name}.json",
-            report(cfg.name, cfg.output.precision, worst, args.samples, 0, budgets),
-        )
     return 0
 
 
@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
             res = emit(cfg, out)
             ops = ", ".join(f"{k} {v['operations']}" for k, v in res.metadata["laws"].items() if "operations" in v)
             print(f"wrote {res.source}, {res.header}, {res.metadata_file} in {time.perf_counter() - t0:.2f} s")
-            print(f"operations: {ops}")
+            print(f"operations (CasADi laws): {ops}")
             for line in _locked_lines(cfg):
                 print(line)
         else:

@@ -48,6 +48,7 @@ from .experiments import (
     integral_study,
     paper,
     period_study,
+    recipe,
     soak,
 )
 
@@ -116,7 +117,8 @@ def bounds_table(_: dict | None = None) -> str:
     lines = ["| law | output | unit | bound, double | bound, float |", "|---|---|---|---:|---:|"]
     for name, law in LAWS.items():
         for a in law.outputs:
-            lines.append(f"| `{name}` | `{a.name}` | {_unit(a.unit)} | {_bound(a, 0)} | {_bound(a, 1)} |")
+            unit = _unit(a.unit) + (", relative to max(1, max \\|reference\\|)" if a.relative else "")
+            lines.append(f"| `{name}` | `{a.name}` | {unit} | {_bound(a, 0)} | {_bound(a, 1)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -250,6 +252,8 @@ TABLES: tuple[Table, ...] = (
     Table("docs/performance.md", "constrained.bench", constrained_bench.table, "results/constrained_bench.json"),
     Table("docs/arms.md", "arms.table", arms.table, "results/arms.json"),
     Table("docs/arms.md", "arms.lines", arms.line_table, "results/arms.json"),
+    Table("docs/arms.md", "arms.recipe", recipe.table, "results/recipe.json"),
+    Table("docs/arms.md", "arms.recipe_notes", recipe.notes_list, "results/recipe.json"),
     Table(
         "docs/design/arms-friction-and-period.md", "friction.study", friction_study.table, "results/friction_study.json"
     ),

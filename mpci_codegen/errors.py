@@ -64,7 +64,17 @@ class GainsError(MpciError, ValueError):
 
 
 class InfeasibleGainsError(GainsError):
-    """No gains of the paper's shapes meet the specification; the message says what would."""
+    """No gains of the paper's shapes meet the specification; the message says what would.
+
+    Attributes:
+        reachable: the fastest settling time [s] (or widest bandwidth [Hz]) the rule reaches
+            for the same range, if any (``None``).
+
+    """
+
+    def __init__(self, field: str, message: str, reachable: float | None = None):
+        super().__init__(field, message)
+        self.reachable = reachable
 
 
 def positive_number(

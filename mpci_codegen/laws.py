@@ -71,6 +71,8 @@ class Arg:
         at_most: for a count the reference does not share (the solver's iterations), the
             name of the generated folder's value that bounds it (``max_iter``): verify checks
             it instead of a difference.
+        relative: ``tol`` bounds ``|C − reference| / max(1, max |reference|)`` instead (a
+            solver's plan, accurate to its magnitude: plans of 1e5 rad/s² on TIAGo's arm).
 
     """
 
@@ -83,6 +85,7 @@ class Arg:
     pose: bool = False
     ctype: str = "real"
     at_most: str | None = None
+    relative: bool = False
 
     def shape(self, n: int, p: int, m: int | None = None) -> tuple[int, int]:
         """``(rows, cols)`` for ``n`` joints, ``p`` prediction and ``m`` control steps."""
@@ -312,11 +315,20 @@ def _casadi(*args, **kwargs) -> Law:
 
 def _qp_outputs(tol, plan_tol):
     # float: the position rows' bounds are differences of angles up to pi (float's 2.4e-7 rad),
-    # divided by A's Δt²/2 = 3e-4 s²: a plan of tens of rad/s² moves by 1e-2 (docs/constrained.md)
+    # divided by A's Δt²/2 = 3e-4 s²: a plan of tens of rad/s² moves by 1e-2 (docs/constrained.md),
+    # 5e-3 of max(1, |W|) where |W| is 2 rad/s² or more (the plan is compared relative to it)
     return (
         _tau(tol),
         _z_next((1e-12, 1e-7)),
-        _a("w_plan", "n", "m", "rad/s^2", "the plan W: column l is w(k+l-1), l = 1..m", (plan_tol, 5e-2)),
+        Arg(
+            "w_plan",
+            "n",
+            "m",
+            "rad/s^2",
+            "the plan W: column l is w(k+l-1), l = 1..m",
+            (plan_tol, 5e-3),
+            relative=True,
+        ),
         Arg("iterations", "1", "1", "1", "iterations of the QP solver", ctype="int", at_most="max_iter"),
     )
 

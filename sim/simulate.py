@@ -66,6 +66,7 @@ from mpci_codegen.runtime.protocol import user_inputs
 from mpci_codegen.status import CODES
 
 from .closed_loop import Trace, run
+from .demands import demands
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
 from .scenarios import JointScenario, scenario_f, scenario_j
 
@@ -198,41 +199,6 @@ def laws_for(cfg: ControllerConfig, scenario: str, names=None) -> tuple[str, ...
             why = f"a {'joint' if task else 'task'} law, and scenario {scenario} runs {kind} laws"
         raise ConfigError("law", f"{name!r} is {why}: give one of {', '.join(valid) or '(none)'}")
     return tuple(dict.fromkeys(names))
-
-
-def demands(cfg: ControllerConfig, robot: RobotModel, scenario, duration: float) -> list[str]:
-    """What ``scenario`` asks beyond the arm, as notes: static torques above a limit, a reference outside a range.
-
-    The static torque is the model's gravity torque ``τ = rnea(q, 0, 0)`` [N·m] at the start
-    and, for a joint motion, the end pose, against ``[safety] torque_limit``; the reference is a
-    joint motion's ``θd(t)`` [rad] over ``duration`` [s] against the robot's joint ranges.
-    """
-    from mpci_codegen.check.reference import Reference
-
-    ref = Reference(robot, cfg)
-    tau_max = ref.safety.tau_max
-    joint = isinstance(scenario, JointScenario)
-    poses = {"start": scenario.start, **({"end": scenario.at(scenario.duration)} if joint else {})}
-    static = {pose: np.abs(ref.rnea(q, np.zeros(robot.n), np.zeros(robot.n))) for pose, q in poses.items()}
-    notes = []
-    for j, name in enumerate(robot.joint_names):
-        over = [f"{tau[j]:.4g} N·m at the {pose}" for pose, tau in static.items() if tau[j] > tau_max[j]]
-        if over:
-            notes.append(
-                f"the static torque of joint {j + 1} ({name}) is {' and '.join(over)}, above its torque limit "
-                f"{tau_max[j]:.4g} N·m: the controller will clamp it and the arm cannot hold the pose"
-            )
-    if joint:
-        ts = np.linspace(0.0, max(duration, 0.0), max(int(round(duration / cfg.controller.dt)), 1) + 1)
-        qd = np.array([scenario.at(t) for t in ts])
-        for j, name in enumerate(robot.joint_names):
-            lo, hi = qd[:, j].min(), qd[:, j].max()
-            if lo < robot.lower[j] or hi > robot.upper[j]:
-                notes.append(
-                    f"the reference of joint {j + 1} ({name}) spans [{lo:.4g}, {hi:.4g}] rad, outside its range "
-                    f"[{robot.lower[j]:.4g}, {robot.upper[j]:.4g}] rad: expect joint-limit warnings"
-                )
-    return notes
 
 
 @dataclass
@@ -480,11 +446,11 @@ def simulate(
     if not constrained and (v_max is not None or a_max is not None):
         notes.append("--v-max and --a-max limit only the constrained laws (joint_mpci_qp, task_nik_qp): none ran")
     horizon = scen.horizon if duration is None else duration
-    for note in demands(cfg, robot, scen, horizon):
+    plant_ = Plant(robot, mismatch)  # one model for every law: the closed loop resets its state
+    for note in demands(cfg, robot, scen, horizon, plant_):
         log(f"note: {note}")
         notes.append(note)
     lib = _library(cfg, Path(generated), log)
-    plant_ = Plant(robot, mismatch)  # one model for every law: the closed loop resets its state
     notes += plant_.notes
     traces, metrics = _run_all(cfg, lib, plant_, scen, names, limits, duration, log)
     result = Result(robot.name, scenario, pname, traces, metrics, notes)

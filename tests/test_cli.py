@@ -11,7 +11,7 @@ from mpci_codegen.cli import main
 def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
     assert main(["codegen", "--out", str(tmp_path)]) == 0
-    assert "operations: rnea" in capsys.readouterr().out
+    assert "operations (CasADi laws): rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
     assert "all 10 functions (double) agree with the reference on 20 random inputs each" in out

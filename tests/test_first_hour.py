@@ -1,6 +1,7 @@
 """What a new user meets in the first hour: defaults that fit any arm, and messages that say what to do."""
 
 from dataclasses import fields
+from pathlib import Path
 
 import pytest
 
@@ -9,7 +10,7 @@ from mpci_codegen.config import SECTIONS, ControllerConfig, default_config, load
 from mpci_codegen.errors import ConfigError, FrameNotFoundError
 from mpci_codegen.laws import law_names
 
-SHIPPED = ("ur5", "ur5_f32", "gen3")
+SHIPPED = tuple(sorted(p.stem for p in (Path(__file__).parent.parent / "mpci_codegen" / "configs").glob("*.toml")))
 
 
 def test_the_default_laws_leave_out_the_ur_familys_ik(tmp_path):
@@ -54,7 +55,7 @@ def test_codegen_says_which_joints_it_locked(tmp_path, capsys):
     assert main(["codegen", "--config", str(path), "--out", str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1:] == [
-        "operations: rnea 726",
+        "operations (CasADi laws): rnea 726",
         "locked jointGripper: does not move the end-effector frame 'gripperStator'",
     ]
 

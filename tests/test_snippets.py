@@ -15,7 +15,7 @@ its own test, ``page:line`` (the line of its opening fence), by its fence's lang
   declares (the code a fragment leaves out would). ``NAME`` in a fragment stands for each raw
   function of ``mpci_ur5.h``: the block declares the calling convention they all have.
 - ``toml``: parsed with tomllib; a configuration, or a part of one (its tables merged over the
-  shipped ``ur5.toml``'s), is validated by ``ControllerConfig.from_dict``; a ``[mismatch]`` plant
+  shipped ``ur5.toml``'s; a ``[robot]`` that names a model replaces the UR5's), is validated by ``ControllerConfig.from_dict``; a ``[mismatch]`` plant
   file by ``sim.simulate.mismatch_from``.
 - ``sh`` and ``console`` (the ``$`` lines of a transcript): each command is checked, not run (they
   take minutes): a ``make`` target exists in its Makefile, a ``python -m`` module exists and its
@@ -292,6 +292,8 @@ def test_toml_block(block, tmp_path):
     shipped = tomllib.loads((ROOT / "mpci_codegen" / "configs" / "ur5.toml").read_text(encoding="utf-8"))
     merged = copy.deepcopy(shipped)
     for table, keys in data.items():
+        if table == "robot" and {"name", "urdf", "mjcf"} & set(keys):  # another robot: its table whole
+            merged[table] = {}
         merged.setdefault(table, {}).update(keys)
     cfg = ControllerConfig.from_dict(merged, where=block.id)
     for table, keys in data.items():  # what the block sets is what the configuration holds

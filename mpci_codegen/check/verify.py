@@ -11,7 +11,8 @@ The inputs of each law are drawn by the family its registry entry names
   1/σ², and two correct implementations differ by more than these bounds (singular
   inputs are tested for finite, bounded output instead).
 
-The accepted differences are the registry's ``Arg.tol`` of each output (:func:`tolerances`).
+The accepted differences are the registry's ``Arg.tol`` of each output (:func:`tolerances`),
+over ``max(1, max |reference|)`` for an output marked ``relative`` (a solver's plan).
 
 The constrained laws (:func:`compare_constrained`) draw the same states and, per
 :data:`DRAWS`, limits around them that are active: positions a few hundredths of a
@@ -28,7 +29,9 @@ up to 3.3e-9 beyond the C's violation, at a penalised objective above the C's). 
 the problem it solves:
 
 * ``relaxed objective``: how far the penalised objective of the C's plan is above the
-  reference's, over the penalty ``ρ`` [the limits' unit]; 0 where the C's is the lower;
+  reference's, over the penalty ``ρ`` [the limits' unit], or over the objective where it is larger
+  than ``ρ`` (plans of 1e5 rad/s², TIAGo's arm with stiff gains: relative then); 0 where the C's
+  is the lower;
 * ``relaxed torque``: how far the C's plan is beyond its torque rows, which must hold [N·m];
 * ``relaxed cost``: the paper's cost (26) of the plan, relative to ``1 + |cost|``;
 
@@ -347,7 +350,8 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
 
     ``samples`` random states per kind of :data:`DRAWS`; the reference is
     :class:`~mpci_codegen.check.plan_reference.ConstrainedReference`'s stateless law. Each
-    :class:`Worst` is ``{output: max |C − reference|}`` and keeps the draw of each worst value
+    :class:`Worst` is ``{output: max |C − reference|}`` (over ``max(1, max |reference|)`` for an
+    output marked ``relative``, the plan) and keeps the draw of each worst value
     (its kind, index and the C's status) and how many draws stopped at the solver's budget.
     ``log(line)``, if given, is called before each law's kind of limit (progress only).
     """
@@ -363,6 +367,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
         entry, c_law = LAWS[law], ConstrainedLaw(lib, law)
         names = [a.name for a in entry.outputs if a.tol is not None]
         counts = [a.name for a in entry.outputs if a.at_most is not None]
+        relative = {a.name: a.relative for a in entry.outputs}
         worst[law] = Worst(dict.fromkeys([*names, *counts, *RELAXED_OUTPUTS], 0.0))
         relaxed[law] = 0
         rng = np.random.default_rng(seed)
@@ -388,7 +393,8 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
                     x_c, x_ref = np.asarray(got.w_plan).ravel(), np.asarray(want[-1]).ravel()  # joint-major
                     cost = qp.cost(x_ref)
                     v_c, v_ref = qp.violation(x_c, ref.n), qp.violation(x_ref, ref.n)
-                    gap = (qp.penalised(x_c, ref.n) - qp.penalised(x_ref, ref.n)) / PENALTY
+                    objective = qp.penalised(x_ref, ref.n)
+                    gap = (qp.penalised(x_c, ref.n) - objective) / max(PENALTY, abs(objective))
                     diffs = {
                         "relaxed objective": max(gap, 0.0),
                         "relaxed torque": np.max(v_c[:, VIOLATION_KINDS.index("torque")]),
@@ -400,7 +406,8 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
                         worst[law].keep(name, float(d), draw)
                     continue
                 for name, w in zip(names, want, strict=True):
-                    worst[law].keep(name, float(np.max(np.abs(outs[name] - w))), draw)
+                    scale = max(1.0, float(np.max(np.abs(w)))) if relative[name] else 1.0
+                    worst[law].keep(name, float(np.max(np.abs(outs[name] - w))) / scale, draw)
     return worst, relaxed
 
 

@@ -295,12 +295,14 @@ class _Rule:
                 f"{s.settling_time:g} s is out of reach {where}: the fastest gains of this rule settle in "
                 f"{self.fastest[0]:.3g} s; ask for at least that, a narrower alpha range, a smaller margin or a "
                 "shorter period",
+                reachable=self.fastest[0],
             )
         return InfeasibleGainsError(
             "bandwidth",
             f"{s.bandwidth:g} Hz is out of reach {where}: the widest-band gains of this rule reach "
             f"{self.fastest[0]:.3g} Hz; ask for at most that, a narrower alpha range, a smaller margin or a "
             "shorter period",
+            reachable=self.fastest[0],
         )
 
 

@@ -1,5 +1,7 @@
 """The solver's iteration budget ([limits] max_iter): in the C, in the folder's metadata, in verify's bound and message."""
 
+import json
+
 import pytest
 
 from mpci_codegen.check.verify import Draw, budgets_of, tolerances
@@ -52,8 +54,14 @@ def test_verify_fails_at_a_tiny_budget_and_says_so(tmp_path, capsys, monkeypatch
     assert main(["codegen", "--config", str(config), "--out", str(tmp_path)]) == 0
     assert "#define MPCI_UR5_QP_MAX_ITER 3 " in (tmp_path / "ur5" / "mpci_ur5_qp.h").read_text()
     capsys.readouterr()
-    assert main(["verify", "--config", str(config), "--out", str(tmp_path), "--samples", "5"]) == 1
+    results = tmp_path / "results"
+    assert (
+        main(["verify", "--config", str(config), "--out", str(tmp_path), "--samples", "5", "--results", str(results)])
+        == 1
+    )
     out, err = capsys.readouterr()
+    record = json.loads((results / "verify_ur5.json").read_text())  # a failed run is recorded too
+    assert record["laws"]["joint_mpci_qp"]["iterations"]["bound"] == 3
     assert "iterations 3 (<= 3)" in out  # the bound is the folder's budget, not the default's 500
     lines = err.splitlines()
     assert lines[0].startswith("FAILED: joint_mpci_qp.tau, ") and lines[0].endswith(" beyond tolerance")

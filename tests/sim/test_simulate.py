@@ -136,6 +136,24 @@ def test_the_start_and_amplitude_move_the_scenario_and_a_reference_out_of_range_
     assert f"joint-limit warnings {m['joint_limit_periods']} (joint 6)" in printed.out
 
 
+def test_the_static_torque_is_checked_on_the_plant_that_runs_too():
+    from mpci_codegen.sim.plant import MISMATCH, Plant
+    from mpci_codegen.sim.simulate import _scenario, demands
+
+    from mpci_codegen.model.robot import robot_for
+
+    # the model holds the pose within 62 N·m; the mismatch plant's payload and heavier links do not
+    cfg = load_config(UR5).replace(safety={"torque_limit": (150.0, 62.0, 150.0, 28.0, 28.0, 28.0)})
+    robot = robot_for(cfg)
+    scenario = _scenario(cfg, robot, "joint", None, None)
+    assert demands(cfg, robot, scenario, 8.0) == demands(cfg, robot, scenario, 8.0, Plant(robot)) == []
+    assert demands(cfg, robot, scenario, 8.0, Plant(robot, MISMATCH)) == [
+        "the static torque of joint 2 (shoulder_lift_joint) is 59.17 N·m at the start (69.1 N·m on this plant) "
+        "and 54.35 N·m at the end (63.12 N·m on this plant), above its torque limit 62 N·m: the controller will "
+        "clamp it and the arm cannot hold the pose"
+    ]
+
+
 def test_a_torque_limit_below_the_static_torque_is_noted_and_its_clamps_counted(tmp_path, cache, monkeypatch):
     monkeypatch.setenv("MPCI_CACHE_DIR", str(cache))
     cfg = load_config(UR5).replace(
