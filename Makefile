@@ -17,7 +17,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test test-fast lint experiments arms demo firmware-report bench soak docs clean distclean
+.PHONY: all install codegen check test test-fast lint experiments arms damping-study demo firmware-report bench soak docs clean distclean
 
 all: codegen
 
@@ -59,6 +59,12 @@ arms: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.recipe --out results
 	$(PY) -m mpci_codegen.experiments.friction_study --out results
 	$(PY) -m mpci_codegen.experiments.period_study --out results
+	@$(MAKE) --no-print-directory docs
+
+## damping-study: the integral's rules under limits on 34 damped and loaded UR5 plants (about 6 min):
+## results/damping_study.json, docs/design/integral-under-damping.md
+damping-study: $(STAMP)
+	$(PY) -m mpci_codegen.experiments.damping_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md

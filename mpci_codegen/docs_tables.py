@@ -44,6 +44,7 @@ from .experiments import (
     arms,
     constrained_bench,
     constrained_runs,
+    damping_study,
     friction_study,
     integral_study,
     paper,
@@ -253,6 +254,10 @@ TABLES: tuple[Table, ...] = (
     Table("docs/arms.md", "arms.table", arms.table, "results/arms.json"),
     Table("docs/arms.md", "arms.lines", arms.line_table, "results/arms.json"),
     Table("docs/arms.md", "arms.recipe", recipe.table, "results/recipe.json"),
+    Table("docs/design/integral-under-damping.md", "damping.issue", damping_study.table, "results/damping_study.json"),
+    Table(
+        "docs/design/integral-under-damping.md", "damping.grid", damping_study.grid_table, "results/damping_study.json"
+    ),
     Table("docs/arms.md", "arms.recipe_notes", recipe.notes_list, "results/recipe.json"),
     Table(
         "docs/design/arms-friction-and-period.md", "friction.study", friction_study.table, "results/friction_study.json"
