@@ -120,7 +120,7 @@ def _metrics(trace, limits) -> dict:
     above = np.flatnonzero(err > SETTLED_DEG)
     settled = 0.0 if not above.size else (float(t[above[-1] + 1]) if above[-1] + 1 < len(t) else np.inf)
     after = t >= DURATION
-    past = -np.sign(MOVE) * np.degrees(trace.q[after] - (START + MOVE))  # > 0: beyond the target
+    past = np.sign(MOVE) * np.degrees(trace.q[after] - (START + MOVE))  # > 0: beyond the target
     return {
         "e4": float(err[int(round(4.0 / trace.dt))]),
         "e10": float(err[int(round(10.0 / trace.dt))]),

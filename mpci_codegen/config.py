@@ -287,12 +287,12 @@ class SafetySection:
             _set(self, "pose_tolerance", float(tol))
 
 
-#: The constrained laws' solver budget when ``[limits] max_iter`` is unset: iterations per plan,
+#: The constrained laws' solver budget when ``[limits] max_iter`` is unset: iterations per step,
 #: over all its solves, before it stops with ``MPCI_WARN_ITER_LIMIT`` (a bound on a step's time).
-#: Random states with every kind of limit need at most 128 on the UR5 with the paper's gains
-#: (``make codegen``'s draws, 2,400 per law), 246 on the UR10 with the gains rule's stiffer ones
-#: (``make arms``), where 200 stopped 19 of 1,000 relaxed plans short of their optimum; the closed
-#: loops at most 60.
+#: Random states with every kind of limit, the integral rule's state drawn too (a limit's onset
+#: plans twice), need at most 304 on the UR5 with the paper's gains (``make codegen``'s draws,
+#: 2,800 per law); the gains rule's stiffer ones on 7-joint arms more than 1,000 (``make arms``'
+#: recipe arms: raise ``max_iter``); the closed loops at most 60.
 DEFAULT_MAX_ITER = 500
 
 
@@ -304,9 +304,10 @@ class LimitsSection:
         v_max: ``"urdf"`` (the URDF velocity limits, default), ``"none"``, one number for every
             joint or n values > 0 [rad/s].
         a_max: ``"none"`` (default), one number or n values > 0 [rad/s²].
-        max_iter: the solver's iterations per plan, over all its solves, an integer >= 1
-            [iterations]; a plan that needs more stops with ``MPCI_WARN_ITER_LIMIT``; ``None``
-            (unset): :data:`DEFAULT_MAX_ITER` (500). The value in force is :attr:`budget`.
+        max_iter: the solver's iterations per step, over all its solves (both plans where a limit
+            engages), an integer >= 1 [iterations]; a step that needs more stops with
+            ``MPCI_WARN_ITER_LIMIT``; ``None`` (unset): :data:`DEFAULT_MAX_ITER` (500). The value in
+            force is :attr:`budget`.
 
     """
 
@@ -323,7 +324,7 @@ class LimitsSection:
 
     @property
     def budget(self) -> int:
-        """The solver's iterations per plan in force: ``max_iter``, or :data:`DEFAULT_MAX_ITER` when unset."""
+        """The solver's iterations per step in force: ``max_iter``, or :data:`DEFAULT_MAX_ITER` when unset."""
         return DEFAULT_MAX_ITER if self.max_iter is None else self.max_iter
 
 

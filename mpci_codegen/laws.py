@@ -36,6 +36,7 @@ __all__ = [
     "Law",
     "State",
     "CONSTRAINED_STATE",
+    "RULE_STATE",
     "KINDS",
     "LAWS",
     "LIMIT_COLUMNS",
@@ -183,10 +184,6 @@ class State:
 #: solver's work space follows it (``templates/qp_plan.h.in``).
 CONSTRAINED_STATE: tuple[State, ...] = (
     State("limits", "real", "limits", "limits, n x 5 column-major; see _set_limits"),
-    State("predicted", "real", "n", "the last plan's one-step prediction [rad]"),
-    State("d_hat", "real", "n", "the acceleration disturbance estimate [rad/s^2]"),
-    State("has_predicted", "int", "1", "0 until the first step"),
-    State("side", "int", "n", "+1 / -1: joint j's torque at its upper / lower limit at the last step"),
     State("limited", "ulong", "1", "bit j: a position, velocity or acceleration limit shaped joint j's plan"),
     State("relaxed", "ulong", "1", "bit j: joint j's limits were relaxed at the last step"),
     State("active", "int", "1", "{PREFIX}_ACTIVE_* bits: the kinds of limit active at the last step"),
@@ -296,7 +293,25 @@ LIMITS = _a(
 )
 
 
+#: The integral's rule under limits carries, per joint, these columns of ``rule`` (n × 5, column-major):
+#: ``(name, unit, what)``; all zeros is the first step. The stateless constrained laws take it and
+#: return ``rule_next``; the stateful ones keep it in their struct (``docs/c-api.md``).
+RULE_STATE: tuple[tuple[str, str, str], ...] = (
+    ("predicted", "rad", "the last plan's one-step prediction theta_hat(k|k-1), without the compensation"),
+    ("d_hat", "rad/s^2", "the acceleration disturbance estimate"),
+    ("side", "1", "+1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0"),
+    ("limited", "1", "1: a position, velocity or acceleration limit shaped the joint's last plan, else 0"),
+    ("started", "1", "1 once the joint's prediction and estimate hold a step's values, else 0"),
+)
+RULE = _a(
+    "rule",
+    "n",
+    str(len(RULE_STATE)),
+    ", ".join(unit for _, unit, _ in RULE_STATE),
+    "the integral rule's state by column: " + ", ".join(name for name, _, _ in RULE_STATE) + " (zeros: first step)",
+)
 Z_CARRY = Carry("z", "z_next", "integral state z = sum(theta_d - theta) dt")
+RULE_CARRY = Carry("rule", "rule_next", "the integral rule's state (" + ", ".join(n for n, _, _ in RULE_STATE) + ")")
 QD_CARRY = Carry("qd_prev", "qd_next", "previous theta_d", init="qd0")
 
 
@@ -317,9 +332,20 @@ def _qp_outputs(tol, plan_tol):
     # float: the position rows' bounds are differences of angles up to pi (float's 2.4e-7 rad),
     # divided by A's Δt²/2 = 3e-4 s²: a plan of tens of rad/s² moves by 1e-2 (docs/constrained.md),
     # 5e-3 of max(1, |W|) where |W| is 2 rad/s² or more (the plan is compared relative to it)
+    # float z_next: the rule's z + gain (predicted - q) differences angles up to pi (float's 7.5e-7
+    # rad) times the gain 2/(kappa dt^2), 33.5 s with the paper's gains where beta = 1: 2.5e-5 rad*s
     return (
         _tau(tol),
-        _z_next((1e-12, 1e-7)),
+        _z_next((1e-12, 3e-5)),
+        Arg(
+            "rule_next",
+            "n",
+            str(len(RULE_STATE)),
+            RULE.unit,
+            "the integral rule's state after this step (as rule)",
+            (plan_tol, 5e-3),
+            relative=True,
+        ),
         Arg(
             "w_plan",
             "n",
@@ -415,9 +441,9 @@ LAWS: dict[str, Law] = {
         Law(
             "joint_mpci_qp",
             "constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits",
-            (Q, DQ, QD_NOW, QD_PREVIEW, Z, LIMITS),
+            (Q, DQ, QD_NOW, QD_PREVIEW, Z, RULE, LIMITS),
             _qp_outputs((1e-9, 5e-3), 1e-9),
-            carries=(Z_CARRY,),
+            carries=(Z_CARRY, RULE_CARRY),
             stateful=True,
             kind="constrained",
             needs=("rnea", "dynamics"),
@@ -425,13 +451,13 @@ LAWS: dict[str, Law] = {
         Law(
             "task_nik_qp",
             "constrained task-space MPC-I_NIK: Algorithm 2's joint preview, then joint_mpci_qp's plan",
-            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, LIMITS),
+            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, RULE, LIMITS),
             # the plan, like the torque, 10x the joint law's: it is K_W times the NIK preview's
             # error, and the gains rule's stiff K_W (up to 7,400 1/s^2) turns 3e-13 rad into 1e-9
             _qp_outputs((1e-8, 5e-3), 1e-8)[:2]
             + (_a("qd_next", "n", "1", "rad", "this step's theta_d(k+1), the next step's qd_prev", (1e-10, 1e-5)),)
             + _qp_outputs((1e-8, 5e-3), 1e-8)[2:],
-            carries=(Z_CARRY, QD_CARRY),
+            carries=(Z_CARRY, QD_CARRY, RULE_CARRY),
             stateful=True,
             samples="task",
             kind="constrained",

@@ -72,4 +72,4 @@ def test_the_keys_table_has_every_key():
     for name, cls in SECTIONS.items():
         for f in fields(cls):
             assert f"`{name}.{f.name}`" in table
-    assert "| `limits.max_iter` | — | the solver's iterations per plan" in table
+    assert "| `limits.max_iter` | — | the solver's iterations per step" in table

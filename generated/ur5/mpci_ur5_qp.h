@@ -31,7 +31,19 @@
  * limits is n x 5, column-major: columns q_min [rad], q_max [rad], v_max [rad/s], a_max
  * [rad/s^2], tau_max [N*m]; INFINITY (or -INFINITY for q_min) means none. It is refused
  * (MPCI_ERR_BAD_LIMIT) if NaN, q_min > q_max, q_min = INFINITY, q_max = -INFINITY, or a
- * v_max, a_max or tau_max that is not > 0. Status codes:
+ * v_max, a_max or tau_max that is not > 0.
+ *
+ * The integral's rule under limits (docs/constrained.md) has a state, rule: n x 5,
+ * column-major. The stateless functions take it (rule) and return it (rule_next), as they take
+ * z and return z_next: pass all zeros at the first step, then each call's rule_next to the next
+ * call. The stateful API keeps it in its struct (c->rule) and is the same law, with the solver
+ * warm-started from the last step's active rows besides. Its columns:
+ *   0 predicted [rad]: the last plan's one-step prediction theta_hat(k|k-1), without the compensation
+ *   1 d_hat [rad/s^2]: the acceleration disturbance estimate
+ *   2 side [1]: +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0
+ *   3 limited [1]: 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0
+ *   4 started [1]: 1 once the joint's prediction and estimate hold a step's values, else 0
+ * Status codes:
  *   MPCI_OK (0)                     tau written, state advanced
  *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
  *                                   kept the previous theta_d
@@ -129,9 +141,11 @@ typedef struct {
  *   qd_now      [MPCI_UR5_N]               rad                            desired joint positions theta_d(k)
  *   qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                            joint preview: column i is theta_d(k+i)
  *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
+ *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
  *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
+ *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
  *   iterations  [1]                        1                              iterations of the QP solver (int)
  * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).
@@ -141,20 +155,19 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real qd_now[MPCI_UR5_N],
     const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P],
     const casadi_real z[MPCI_UR5_N],
+    const casadi_real rule[5 * MPCI_UR5_N],
     const casadi_real limits[5 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
+    casadi_real rule_next[5 * MPCI_UR5_N],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
     int* iterations);
 
 /* joint_mpci_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
-  casadi_real predicted[MPCI_UR5_N];  /* the last plan's one-step prediction [rad] */
-  casadi_real d_hat[MPCI_UR5_N];      /* the acceleration disturbance estimate [rad/s^2] */
-  int has_predicted;                  /* 0 until the first step */
-  int side[MPCI_UR5_N];               /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
   unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
   int active;                         /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
@@ -186,10 +199,12 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void);
  *   T_preview   [16 * MPCI_UR5_P]          m (position), 1 (rotation)     desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
  *   qd_prev     [MPCI_UR5_N]               rad                            last step's theta_d(k+1) (q(0) at the start)
  *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
+ *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
  *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
  *   qd_next     [MPCI_UR5_N]               rad                            this step's theta_d(k+1), the next step's qd_prev
+ *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
  *   iterations  [1]                        1                              iterations of the QP solver (int)
  * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).
@@ -199,10 +214,12 @@ int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real T_preview[16 * MPCI_UR5_P],
     const casadi_real qd_prev[MPCI_UR5_N],
     const casadi_real z[MPCI_UR5_N],
+    const casadi_real rule[5 * MPCI_UR5_N],
     const casadi_real limits[5 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
     casadi_real qd_next[MPCI_UR5_N],
+    casadi_real rule_next[5 * MPCI_UR5_N],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
     int* iterations);
 
@@ -211,11 +228,8 @@ typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
+  casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
-  casadi_real predicted[MPCI_UR5_N];  /* the last plan's one-step prediction [rad] */
-  casadi_real d_hat[MPCI_UR5_N];      /* the acceleration disturbance estimate [rad/s^2] */
-  int has_predicted;                  /* 0 until the first step */
-  int side[MPCI_UR5_N];               /* +1 / -1: joint j's torque at its upper / lower limit at the last step */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
   unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
   int active;                         /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */

@@ -58,6 +58,13 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718f,
 #define Q_SLACK_J 1000.0f        /* 1/sqrt of the slacks' quadratic weight 1e-06 */
 #define Q_EPS 3e-07f                /* a row is violated beyond eps (1 + |bound|) */
 #define Q_TINY 1e-08f
+/* The columns of the integral rule's state (rule, rule_next: n x 5, column-major). */
+#define Q_RULE_PREDICTED 0 /* the last plan's one-step prediction theta_hat(k|k-1), without the compensation [rad] */
+#define Q_RULE_D_HAT 1 /* the acceleration disturbance estimate [rad/s^2] */
+#define Q_RULE_SIDE 2 /* +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0 [1] */
+#define Q_RULE_LIMITED 3 /* 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0 [1] */
+#define Q_RULE_STARTED 4 /* 1 once the joint's prediction and estimate hold a step's values, else 0 [1] */
+#define Q_RULE_COLS 5
 
 
 /*
@@ -725,13 +732,14 @@ static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned 
 static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                              const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
                              mpci_ur5_qp_info* info, const int* warm, int warm_n, int* warm_out,
-                             int* warm_out_n, mpci_ur5_qp_work* w, casadi_real* tau0) {
+                             int* warm_out_n, int used, mpci_ur5_qp_work* w, casadi_real* tau0) {
   casadi_real x0[Q_NX], acc[Q_N], tau[Q_N], ql[Q_N], dql[Q_N];
   int j, torque_ok = 1;
   unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in w->pr; solved alone */
   int resumable = 1;                    /* every joint solved alone without relaxing or failing */
   info->limited = info->relaxed = 0;
-  info->active = info->iterations = info->iter_limit = 0;
+  info->active = info->iter_limit = 0;
+  info->iterations = used; /* the step's budget is shared by its plans */
   for (j = 0; j < Q_N; ++j) info->side[j] = 0;
   if (warm_out_n) *warm_out_n = 0;
   mpci_ur5_qp_unconstrained(q, dq, qd_preview, zplus, x0, x, ql, dql);
@@ -783,11 +791,11 @@ typedef struct {
 static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                             const casadi_real* zplus, const casadi_real* lim, casadi_real* tau, casadi_real* w_plan,
                             mpci_ur5_qp_report* rep, const int* warm, int warm_n, int* warm_out, int* warm_out_n,
-                            mpci_ur5_qp_work* w) {
+                            int used, mpci_ur5_qp_work* w) {
   casadi_real x[Q_NX], cmd[Q_N], qh[Q_N], dqh[Q_N];
   int j, l, status = MPCI_OK;
   int unchanged =
-      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_n, warm_out, warm_out_n, w, tau);
+      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_n, warm_out, warm_out_n, used, w, tau);
   for (j = 0; j < Q_N; ++j) {
     cmd[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
     qh[j] = q[j] + dq[j] * Q_HALF + 5.0e-01f * cmd[j] * Q_HALF * Q_HALF;
@@ -816,20 +824,21 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
   return status;
 }
 
-/* The integral of the stateful step (the "past" rule of docs/constrained.md): MPC-I's
+/* The integral of one step (the "past" rule of docs/constrained.md): MPC-I's
  * z + (qd_now - q) dt; where the last plan of joint j was limited, z + gain (predicted - q)
  * instead (the one-step prediction error), with beta = 1 where the measured state of joint j is
  * past its speed or position limit; frozen where the torque was at its limit and the step would
- * push it further. d_out: the disturbance estimate after this step's measurement. */
+ * push it further. Joints not yet started (bit j of started clear) have no prediction: MPC-I's.
+ * d_out: the disturbance estimate after this step's measurement. */
 static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, const casadi_real* dq,
                                   const casadi_real* qd_now, const casadi_real* lim, const casadi_real* predicted,
-                                  int has_predicted, unsigned long limited, const int* side, const casadi_real* d_in,
+                                  unsigned long started, unsigned long limited, const int* side, const casadi_real* d_in,
                                   casadi_real* d_out, casadi_real* zplus) {
   int j;
   for (j = 0; j < Q_N; ++j) {
     zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
     d_out[j] = d_in[j];
-    if (has_predicted) {
+    if (started >> j & 1ul) {
       casadi_real measured = -Q_TWO_DT2 * (predicted[j] - q[j]) - Q_KAPPA * z[j];
       d_out[j] = (1 - Q_GAMMA) * d_in[j] + Q_GAMMA * measured;
       if (limited >> j & 1ul) {
@@ -865,6 +874,54 @@ static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, con
   int j;
   for (j = 0; j < Q_N; ++j) predicted[j] = q[j] + Q_DT * dq[j] + 5.0e-01f * Q_DT * Q_DT * w_plan[j];
 }
+
+/* One step of constrained MPC-I from explicit state, the stateless and the stateful laws' alike:
+ * the rule's state in (rule: n x 5, column-major, see mpci_ur5_qp.h) and out (rule_next), the
+ * integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
+ * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
+ * solver's warm start (warm, warm_n in; warm_out, warm_out_n out) is the stateful law's alone
+ * (warm_n = 0: cold). Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
+ * written. */
+static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_now,
+                             const casadi_real* qd_preview, const casadi_real* z, const casadi_real* rule,
+                             const casadi_real* lim, casadi_real* tau, casadi_real* z_next, casadi_real* rule_next,
+                             casadi_real* w_plan, mpci_ur5_qp_report* rep, const int* warm, int warm_n,
+                             int* warm_out, int* warm_out_n, mpci_ur5_qp_work* work) {
+  casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N];
+  int side[Q_N], j, status, first;
+  unsigned long limited = 0, started = 0;
+  for (j = 0; j < Q_N; ++j) {
+    casadi_real s = rule[j + Q_RULE_SIDE * Q_N];
+    predicted[j] = rule[j + Q_RULE_PREDICTED * Q_N];
+    side[j] = s > 0 ? 1 : (s < 0 ? -1 : 0);
+    if (rule[j + Q_RULE_LIMITED * Q_N] != 0) limited |= 1ul << j;
+    if (rule[j + Q_RULE_STARTED * Q_N] != 0) started |= 1ul << j;
+  }
+  mpci_ur5_qp_integral(z, q, dq, qd_now, lim, predicted, started, limited, side, rule + Q_RULE_D_HAT * Q_N, d_hat,
+                        zplus);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_n, warm_out, warm_out_n, 0, work);
+  if (status >= 0 && !rep->info.iter_limit &&
+      mpci_ur5_qp_onset(rep->info.limited & started, limited, d_hat, z, side, zplus)) {
+    first = rep->info.iterations; /* a limit engages: solve again from the disturbance estimate, */
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_n, warm_out, warm_out_n,
+                             first, work); /* within what the budget leaves */
+  }
+  if (status < 0) return status;
+  mpci_ur5_qp_predict(q, dq, w_plan, predicted);
+  if (!mpci_ur5_all_finite(zplus, Q_N) || !mpci_ur5_all_finite(predicted, Q_N) || !mpci_ur5_all_finite(d_hat, Q_N)) {
+    mpci_ur5_zero(tau, Q_N); /* a state beyond the numbers (huge inputs): nothing written but tau */
+    return MPCI_ERR_NONFINITE_OUTPUT;
+  }
+  for (j = 0; j < Q_N; ++j) {
+    z_next[j] = zplus[j];
+    rule_next[j + Q_RULE_PREDICTED * Q_N] = predicted[j];
+    rule_next[j + Q_RULE_D_HAT * Q_N] = d_hat[j];
+    rule_next[j + Q_RULE_SIDE * Q_N] = (casadi_real)rep->side[j];
+    rule_next[j + Q_RULE_LIMITED * Q_N] = (rep->info.limited >> j & 1ul) ? 1 : 0;
+    rule_next[j + Q_RULE_STARTED * Q_N] = 1;
+  }
+  return status;
+}
 static const casadi_real mpci_ur5_pose_tol = 1e-05f;
 
 static casadi_real mpci_ur5_abs(casadi_real x) { return x < 0 ? -x : x; }
@@ -897,16 +954,17 @@ static int mpci_ur5_rigid(const casadi_real* T, int poses) {
 
 int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real qd_now[Q_N],
                             const casadi_real qd_preview[Q_N * Q_P], const casadi_real z[Q_N],
-                            const casadi_real limits[Q_N * 5], casadi_real tau[Q_N], casadi_real z_next[Q_N],
+                            const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real limits[Q_N * 5],
+                            casadi_real tau[Q_N], casadi_real z_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
                             casadi_real w_plan[Q_N * Q_M], int* iterations) {
-  casadi_real zplus[Q_N];
   mpci_ur5_qp_report rep;
   mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
-  int j, status;
-  if (!q || !dq || !qd_now || !qd_preview || !z || !limits || !tau || !z_next || !w_plan || !iterations)
+  int status;
+  if (!q || !dq || !qd_now || !qd_preview || !z || !rule || !limits || !tau || !z_next || !rule_next || !w_plan || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
-      !mpci_ur5_all_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_all_finite(z, Q_N)) {
+      !mpci_ur5_all_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_all_finite(z, Q_N) ||
+      !mpci_ur5_all_finite(rule, 5 * Q_N)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
@@ -914,26 +972,19 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, limits, tau, w_plan, &rep, 0, 0, 0, 0, &work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, &rep, 0, 0,
+                           0, 0, &work);
   *iterations = rep.info.iterations;
-  if (status < 0) return status;
-  for (j = 0; j < Q_N; ++j) z_next[j] = zplus[j];
   return status;
 }
 
 int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
   int i;
   if (!c) return MPCI_ERR_NULL;
-  for (i = 0; i < Q_N; ++i) {
-    c->z[i] = 0;
-    c->predicted[i] = 0;
-    c->d_hat[i] = 0;
-    c->side[i] = 0;
-  }
+  for (i = 0; i < Q_N; ++i) c->z[i] = 0;
+  for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
   c->warm_n = 0;
-  c->has_predicted = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
   return MPCI_OK;
@@ -951,10 +1002,10 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc
 int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                  const casadi_real qd_now[Q_N], const casadi_real qd_preview[Q_N * Q_P],
                                  casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], d_hat[Q_N];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], rule_next[Q_N * Q_RULE_COLS];
   int warm[Q_NX], warm_n = 0;
   mpci_ur5_qp_report rep;
-  int i, status, first;
+  int i, status;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
   c->saturated = c->outside = 0; /* the flags describe this call, also when it fails */
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
@@ -966,25 +1017,14 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  mpci_ur5_qp_integral(c->z, q, dq, qd_now, c->limits, c->predicted, c->has_predicted, c->limited, c->side,
-                        c->d_hat, d_hat, zplus);
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
-  if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
-    first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
-    rep.info.iterations += first;
-  }
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan, &rep,
+                           c->warm, c->warm_n, warm, &warm_n, &c->work);
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
-  for (i = 0; i < Q_N; ++i) {
-    c->z[i] = zplus[i];
-    c->d_hat[i] = d_hat[i];
-    c->side[i] = rep.side[i];
-  }
-  mpci_ur5_qp_predict(q, dq, w_plan, c->predicted);
+  for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
+  for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
   for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
   c->warm_n = warm_n;
-  c->has_predicted = 1;
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;
@@ -1007,17 +1047,18 @@ static void mpci_ur5_qp_call_preview(const casadi_real* q, const casadi_real* T_
 }
 
 int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real T_preview[16 * Q_P],
-                          const casadi_real qd_prev[Q_N], const casadi_real z[Q_N], const casadi_real limits[Q_N * 5],
+                          const casadi_real qd_prev[Q_N], const casadi_real z[Q_N],
+                          const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real limits[Q_N * 5],
                           casadi_real tau[Q_N], casadi_real z_next[Q_N], casadi_real qd_next[Q_N],
-                          casadi_real w_plan[Q_N * Q_M], int* iterations) {
-  casadi_real zplus[Q_N], preview[Q_N * Q_P];
+                          casadi_real rule_next[Q_N * Q_RULE_COLS], casadi_real w_plan[Q_N * Q_M], int* iterations) {
+  casadi_real preview[Q_N * Q_P];
   mpci_ur5_qp_report rep;
   mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int j, status;
-  if (!q || !dq || !T_preview || !qd_prev || !z || !limits || !tau || !z_next || !qd_next || !w_plan || !iterations)
+  if (!q || !dq || !T_preview || !qd_prev || !z || !rule || !limits || !tau || !z_next || !qd_next || !rule_next || !w_plan || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P) ||
-      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N)) {
+      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N) || !mpci_ur5_all_finite(rule, 5 * Q_N)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
@@ -1034,14 +1075,12 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
-  for (j = 0; j < Q_N; ++j) zplus[j] = z[j] + (qd_prev[j] - q[j]) * Q_DT; /* theta_d(k): last theta_d(k+1) */
-  status = mpci_ur5_qp_law(q, dq, preview, zplus, limits, tau, w_plan, &rep, 0, 0, 0, 0, &work);
+  /* theta_d(k): last theta_d(k+1) */
+  status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, &rep, 0, 0, 0, 0,
+                           &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
-  for (j = 0; j < Q_N; ++j) {
-    z_next[j] = zplus[j];
-    qd_next[j] = preview[j];
-  }
+  for (j = 0; j < Q_N; ++j) qd_next[j] = preview[j];
   return status;
 }
 
@@ -1052,14 +1091,11 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
   for (i = 0; i < Q_N; ++i) {
     c->z[i] = 0;
     c->qd_prev[i] = qd0 ? qd0[i] : 0;
-    c->predicted[i] = 0;
-    c->d_hat[i] = 0;
-    c->side[i] = 0;
   }
+  for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   c->has_qd_prev = qd0 ? 1 : 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
   c->warm_n = 0;
-  c->has_predicted = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
   return MPCI_OK;
@@ -1076,11 +1112,11 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], d_hat[Q_N];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], rule_next[Q_N * Q_RULE_COLS];
   const casadi_real* qd_now;
   int warm[Q_NX], warm_n = 0;
   mpci_ur5_qp_report rep;
-  int i, status, first;
+  int i, status;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
   c->saturated = c->outside = 0; /* the flags describe this call, also when it fails */
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P)) {
@@ -1101,25 +1137,14 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
-  mpci_ur5_qp_integral(c->z, q, dq, qd_now, c->limits, c->predicted, c->has_predicted, c->limited, c->side,
-                        c->d_hat, d_hat, zplus);
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
-  if (status >= 0 && c->has_predicted && mpci_ur5_qp_onset(rep.info.limited, c->limited, d_hat, c->z, c->side, zplus)) {
-    first = rep.info.iterations; /* a limit engages: solve again from the disturbance estimate */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, c->limits, tau, w_plan, &rep, c->warm, c->warm_n, warm, &warm_n, &c->work);
-    rep.info.iterations += first;
-  }
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan, &rep,
+                           c->warm, c->warm_n, warm, &warm_n, &c->work);
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
-  for (i = 0; i < Q_N; ++i) {
-    c->z[i] = zplus[i];
-    c->d_hat[i] = d_hat[i];
-    c->side[i] = rep.side[i];
-  }
-  mpci_ur5_qp_predict(q, dq, w_plan, c->predicted);
+  for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
+  for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
   for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
   c->warm_n = warm_n;
-  c->has_predicted = 1;
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;

@@ -41,7 +41,7 @@ import quadprog
 # kinds of row are definitions of the problem (what both must solve), not parts of an algorithm.
 from ..control.plan import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
 from ..errors import InputError
-from ..laws import LIMIT_COLUMNS
+from ..laws import LIMIT_COLUMNS, RULE_STATE
 from ..limit_kinds import LIMIT_KINDS
 from ..limits import PlanLimits, check_limits
 from ..runtime.protocol import StepReport, user_inputs
@@ -200,23 +200,24 @@ class ConstrainedReference:
         """``(M, h)`` of the torque rows: Pinocchio's, at :meth:`linearisation`'s state."""
         return self.ref.dynamics(*self.linearisation(q, dq, qd_preview, z_next))
 
-    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, limits):
-        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], W [rad/s²], plan)``.
+    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, limits):
+        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], rule_next, W [rad/s²], plan)``.
 
-        ``z⁺ = z + (θd(k) − θ)Δt`` (the stateless function has no memory of the last plan, so
-        MPC-I's rule); the plan; the torque RNEA at the half-step state, clamped to ``τ_max``.
+        One step of :class:`ConstrainedMPCI` from the state ``z`` and ``rule`` (``n × 5``, the
+        columns of :data:`~mpci_codegen.laws.RULE_STATE`; zeros: the first step): the stateless
+        law is the stateful one with its state passed in and out.
         """
-        z_next = np.asarray(z, float) + (np.asarray(qd_now, float) - np.asarray(q, float)) * self.ref.cfg.controller.dt
-        lim = PlanLimits.of(limits, self.n)
-        plan = self.plan(q, dq, qd_preview, z_next, lim)
-        tau = np.clip(self.ref.torque(q, dq, plan.w), -lim.tau_max, lim.tau_max)
-        return tau, z_next, plan.W, plan
+        ctrl = ConstrainedMPCI(self, limits)
+        ctrl.z = np.array(z, dtype=float)
+        ctrl.load_rule(rule)
+        _, tau = ctrl._plan_step(np.asarray(q, float), np.asarray(dq, float), np.asarray(qd_now, float), qd_preview)
+        return tau, ctrl.z.copy(), ctrl.rule_state(), ctrl.plan.W, ctrl.plan
 
-    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, limits):
-        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], W, plan)``."""
+    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, limits):
+        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, W, plan)``."""
         preview = self.ref.nik_preview(q, T_preview)
-        tau, z_next, W, plan = self.joint_mpci_qp(q, dq, qd_prev, preview, z, limits)
-        return tau, z_next, preview[:, 0].copy(), W, plan
+        tau, z_next, rule_next, W, plan = self.joint_mpci_qp(q, dq, qd_prev, preview, z, rule, limits)
+        return tau, z_next, preview[:, 0].copy(), rule_next, W, plan
 
     def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
         """The QP of one step (see :class:`QP`)."""
@@ -414,7 +415,8 @@ class ConstrainedMPCI:
         """``z = 0``, no previous plan, no disturbance estimate."""
         n = self.cref.n
         self.z = np.zeros(n)
-        self.predicted = None  # θ̂(k|k−1) of the last plan's first step [rad]
+        self.predicted = np.zeros(n)  # θ̂(k|k−1) of the last plan's first step [rad], where started
+        self.started = np.zeros(n, bool)  # the joints whose prediction and estimate hold a step's values
         self.limited = np.zeros(n, bool)  # the joints the last plan limited
         self._side = np.zeros(n)
         self.d_hat = np.zeros(n)  # the acceleration disturbance estimate [rad/s²]
@@ -422,17 +424,29 @@ class ConstrainedMPCI:
         self.qd_prev = None  # task_nik_qp: last step's θd(k+1) [rad]
         self.report = StepReport(np.zeros(n), z=self.z.copy())
 
+    def rule_state(self) -> np.ndarray:
+        """The integral rule's state, ``n × 5`` by the columns of :data:`~mpci_codegen.laws.RULE_STATE`."""
+        return np.column_stack([self.predicted, self.d_hat, self._side, self.limited, self.started]).astype(float)
+
+    def load_rule(self, rule) -> None:
+        """Set the integral rule's state from an ``n × 5`` array (:meth:`rule_state`'s columns, the side by sign)."""
+        rule = np.asarray(rule, dtype=float)
+        rule = rule.reshape(self.cref.n, len(RULE_STATE), order="F") if rule.ndim == 1 else rule  # C's column-major
+        self.predicted, self.d_hat = rule[:, 0].copy(), rule[:, 1].copy()
+        self._side = np.sign(rule[:, 2])
+        self.limited, self.started = rule[:, 3] != 0, rule[:, 4] != 0
+
     def _freeze(self, z_next):
         push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
         return np.where(push, self.z, z_next)
 
     def _z_next(self, q, dq, qd_now) -> np.ndarray:
         z_ref = self.z + (qd_now - q) * self.dt  # MPC-I, Algorithm 1 line 7
-        if self.predicted is None:
+        if not self.started.any():
             return self._freeze(z_ref)
         measured = -2.0 * (self.predicted - q) / self.dt**2 - self.cref.kappa * self.z  # d of the last period
-        self.d_hat = (1.0 - GAMMA) * self.d_hat + GAMMA * measured
-        return self._freeze(self.rule.before_plan(self, q, dq, z_ref))
+        self.d_hat = np.where(self.started, (1.0 - GAMMA) * self.d_hat + GAMMA * measured, self.d_hat)
+        return self._freeze(np.where(self.started, self.rule.before_plan(self, q, dq, z_ref), z_ref))
 
     def step(self, *inputs) -> np.ndarray:
         """Torque [N·m], clamped to ``τ_max``: ``(q, dq, qd_now, qd_preview)``; the task law ``(q, dq, T_preview)``."""
@@ -475,8 +489,8 @@ class ConstrainedMPCI:
         """The step of the joint law: ``(τ before its clamp, τ)`` [N·m]; the state advanced."""
         z_next = self._z_next(q, dq, qd_now)
         plan = self.cref.plan(q, dq, preview, z_next, self.limits)
-        onset = plan.limited & ~self.limited
-        if self.predicted is not None and onset.any():
+        onset = plan.limited & ~self.limited & self.started
+        if onset.any():
             again = self.rule.at_onset(self, onset, z_next)
             if again is not None:
                 z_next = self._freeze(again)
@@ -487,5 +501,6 @@ class ConstrainedMPCI:
         clipped = np.clip(tau, -tau_max, tau_max)
         self.predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
         self.limited = plan.limited
+        self.started = np.ones(self.cref.n, bool)
         self.z, self.plan = z_next, plan
         return tau, clipped

@@ -77,7 +77,10 @@ __all__ = [
 #: The relaxed plans' accepted measures (double, float): ``relaxed objective`` and ``relaxed
 #: torque`` [the limits' unit], ``relaxed cost`` [relative]. The penalised problem's weights span 1e-6
 #: to 1e6, so float's 6e-8 leaves about one digit of a relaxed plan (docs/constrained.md).
-RELAXED_TOLERANCE = {"relaxed objective": (1e-9, 1e-3), "relaxed torque": (1e-9, 1e-3), "relaxed cost": (1e-9, 1e-1)}
+#: Float's relaxed torque is the torque's own bound: the C's plan holds its own torque rows, which the
+#: rule's z+ in float (``joint_mpci_qp``'s ``z_next``: 7e-6 rad·s from the double on the UR5) moves by
+#: kappa M dz, about 2e-3 N·m (measured: 1.8e-3).
+RELAXED_TOLERANCE = {"relaxed objective": (1e-9, 1e-3), "relaxed torque": (1e-9, 5e-3), "relaxed cost": (1e-9, 1e-1)}
 #: What a relaxed instance reports without a bound: how far apart the violations and the plans are.
 RELAXED_REPORTED = ("relaxed violation", "relaxed plan")
 #: What a relaxed instance reports: the bounded measures, then the reported ones.
@@ -224,7 +227,41 @@ def _task_pool(ref, rng) -> dict:
     return pool
 
 
-_POOLS = {"joint": _joint_pool, "task": _task_pool}
+def _rule(ref, rng, q, dq):
+    """A random state of the integral's rule (``rule``, n × 5).
+
+    A last prediction near where the state goes, a disturbance estimate, torque sides, limited
+    and started joints (mostly started).
+    """
+    n, dt = ref.n, ref.cfg.controller.dt
+    predicted = q + dt * dq + rng.normal(scale=1e-3, size=n)
+    started = rng.random(n) < 0.8
+    columns = (predicted, rng.uniform(-20, 20, n), rng.integers(-1, 2, n), rng.random(n) < 0.5, started)
+    return np.column_stack(columns).astype(float)
+
+
+def _no_onset(entry, args) -> tuple:
+    """``args`` with the rule not started (its first step).
+
+    The integral is then MPC-I's, so it (and the plan a feasible draw widens its limits around)
+    does not depend on the limits drawn.
+    """
+    i = [a.name for a in entry.inputs].index("rule")
+    rule = np.array(args[i], dtype=float)
+    rule[:, 4] = 0.0
+    return (*args[:i], rule, *args[i + 1 :])
+
+
+def _with_rule(pool_fn):
+    def pool(ref, rng):
+        out = pool_fn(ref, rng)
+        out["rule"] = lambda: _rule(ref, rng, out["q"], out["dq"])  # drawn only by the constrained laws
+        return out
+
+    return pool
+
+
+_POOLS = {"joint": _with_rule(_joint_pool), "task": _with_rule(_task_pool)}
 
 
 def _draw(pool: dict, args) -> tuple:
@@ -238,11 +275,15 @@ def sample(law: str, ref, rng) -> tuple:
     return _draw(_POOLS[entry.samples](ref, rng), entry.inputs)
 
 
-def constrained_sample(law: str, ref, rng) -> tuple[dict, tuple]:
-    """One random state for constrained ``law``: ``(pool, its inputs but the limits)``; limits by :func:`_limits`."""
+def constrained_sample(law: str, ref, rng, kind: str | None = None) -> tuple[dict, tuple]:
+    """One random state for constrained ``law``: ``(pool, its inputs but the limits)``; limits by :func:`_limits`.
+
+    For the feasible kinds of draw the integral rule's state is a first step's (:func:`_no_onset`).
+    """
     entry = LAWS[law]
     pool = _POOLS[entry.samples](ref, rng)
-    return pool, _draw(pool, entry.inputs[:-1])
+    args = _draw(pool, entry.inputs[:-1])
+    return pool, (_no_onset(entry, args) if kind in (FEASIBLE, FEASIBLE_PAST) else args)
 
 
 def reference_law(ref, law: str):
@@ -375,7 +416,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
             if log is not None:
                 log(f"verify {law}: {samples} draws of {kind!r} limits")
             for index in range(samples):
-                pool, args = constrained_sample(law, ref, rng)
+                pool, args = constrained_sample(law, ref, rng, kind)
                 lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
                 *want, plan = getattr(cref, law)(*args, lim)
                 if kind in (FEASIBLE, FEASIBLE_PAST) and plan.relaxed:  # pragma: no cover - they hold together
@@ -385,6 +426,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
                 worst[law].draws_made += 1
                 worst[law].capped += draw.capped
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
+                outs["rule_next"] = got.rule_next
                 for name in counts:  # the C's own count, bounded by the folder's budget (at_most)
                     worst[law].keep(name, float(getattr(got, name)), draw)
                 if plan.relaxed:

@@ -22,7 +22,7 @@ from .. import limit_kinds
 from ..config import ControllerConfig
 from ..control.joint import joint_gains
 from ..control.plan import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
-from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, Law
+from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
@@ -53,6 +53,14 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "do
         count, size = sizes[st.size]
         fields.append(Field(st.name, st.ctype, count, size, st.doc.replace("{PREFIX}", up)))
     return fields + [Field("work", "opaque", 0, "", f"the solver's work space ({prefix}_qp_work), to the struct's end")]
+
+
+def _rule_defines() -> str:
+    """``#define Q_RULE_<NAME> <column>`` of each column of the rule's state, and ``Q_RULE_COLS``."""
+    lines = [
+        f"#define Q_RULE_{name.upper()} {i} /* {what} [{unit}] */" for i, (name, unit, what) in enumerate(RULE_STATE)
+    ]
+    return "\n".join([*lines, f"#define Q_RULE_COLS {len(RULE_STATE)}"])
 
 
 def _arr(values, real: str) -> str:
@@ -171,6 +179,9 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
         laws="".join(render(_FRAGMENTS[law.name], step=step, **qp_checks(law, prefix)) for law in laws),
         arrays=render("array_helpers.c.in", prefix=prefix),
+        rule_cols=len(RULE_STATE),
+        rule_defines=_rule_defines(),
+        rule_doc="\n".join(f" *   {i} {name} [{unit}]: {what}" for i, (name, unit, what) in enumerate(RULE_STATE)),
     )
     source = render(
         "qp_plan.c.in",

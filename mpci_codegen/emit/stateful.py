@@ -87,15 +87,17 @@ def carry_fields(law: Law, prefix: str, n: int) -> list[Field]:
 
     The first fields of every controller struct, of either kind of law.
     """
-    N = f"{prefix.upper()}_N"  # noqa: N806 - the C macro
     fields = []
     for carry in law.carries:
-        doc = f"{carry.doc} [{law.arg(carry.name).unit}]"
+        arg = law.arg(carry.name)
+        rows, cols = arg.shape(n, 1)
+        count, size = rows * cols, arg.c_size(prefix)
+        doc = f"{carry.doc} [{arg.unit}]"
         if carry.init:
-            fields.append(Field(carry.name, "real", n, N, f"{doc} (valid when has_{carry.name})"))
+            fields.append(Field(carry.name, "real", count, size, f"{doc} (valid when has_{carry.name})"))
             fields.append(Field(f"has_{carry.name}", "int", 0, "", "0 until the first step: then theta_d starts at q"))
         else:
-            fields.append(Field(carry.name, "real", n, N, doc))
+            fields.append(Field(carry.name, "real", count, size, doc))
     return fields
 
 

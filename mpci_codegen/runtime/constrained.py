@@ -54,6 +54,8 @@ class QPResult:
         iterations: QP iterations.
         status: ``MPCI_OK`` or warning bits (:mod:`mpci_codegen.status`).
         qd_next: ``task_nik_qp``'s θd(k+1) [rad] (``None`` for ``joint_mpci_qp``).
+        rule_next: the integral rule's state after the step, ``n × 5``
+            (:data:`~mpci_codegen.laws.RULE_STATE`'s columns): the next call's ``rule``.
 
     """
 
@@ -63,6 +65,7 @@ class QPResult:
     iterations: int
     status: int
     qd_next: np.ndarray | None = None
+    rule_next: np.ndarray | None = None
 
 
 def _section(lib: GeneratedLibrary, law: str) -> dict:
@@ -147,7 +150,9 @@ class ConstrainedLaw(_Base):
         status, out = self.call_raw(*arrays)
         if status < 0:
             raise _error(self.symbol, status)
-        return QPResult(out["tau"], out["z_next"], out["w_plan"], out["iterations"], status, out.get("qd_next"))
+        return QPResult(
+            out["tau"], out["z_next"], out["w_plan"], out["iterations"], status, out.get("qd_next"), out["rule_next"]
+        )
 
 
 class ConstrainedController(_Base):
@@ -222,6 +227,11 @@ class ConstrainedController(_Base):
     def z(self) -> np.ndarray:
         """The integral state [rad·s]."""
         return np.array(self.struct.z[:], dtype=float)
+
+    @property
+    def rule(self) -> np.ndarray:
+        """The integral rule's state, ``n × 5``: the stateless law's ``rule`` (:data:`~.laws.RULE_STATE`)."""
+        return np.array(self.struct.rule[:], dtype=float).reshape(-1, self.n).T
 
     def _bits(self, name: str) -> list[int]:
         mask = int(getattr(self.struct, name))

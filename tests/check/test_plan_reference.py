@@ -157,13 +157,12 @@ def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
             self.cref = ConstrainedReference(ref)
 
         def __call__(self, *args):
-            tau, z_next, W, plan = self.cref.joint_mpci_qp(*args)
+            tau, z_next, rule_next, W, plan = self.cref.joint_mpci_qp(*args)
             W = W.copy()
             if plan.relaxed:
                 W[:, 0] += self.offset
-            return type(
-                "R", (), {"tau": tau, "z_next": z_next, "w_plan": W, "qd_next": None, "iterations": 0, "status": 0}
-            )()
+            out = {"tau": tau, "z_next": z_next, "rule_next": rule_next, "w_plan": W, "qd_next": None}
+            return type("R", (), {**out, "iterations": 0, "status": 0})()
 
     monkeypatch.setattr(runtime, "ConstrainedLaw", Stand)
     bounds = tolerances("double")["joint_mpci_qp"]
@@ -227,7 +226,7 @@ def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law)
     rng = np.random.default_rng(0)
     seen = set()
     for _ in range(30):
-        pool, args = V.constrained_sample(law, ref, rng)
+        pool, args = V.constrained_sample(law, ref, rng, V.FEASIBLE)
         lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(getattr(cref, law), *args))
         assert np.all(np.isfinite(lim))
         q, dq = pool["q"], pool["dq"]

@@ -180,7 +180,9 @@ def newton_ik(arm, target, q, iterations=40):
     return q, np.linalg.norm(pin.log6(d.oMf[fid].actInv(target)).vector) < 1e-10
 
 
+@pytest.mark.slow
 def test_closed_form_finds_all_solutions(arm):
+    # over a second: the full suite runs it, the one-minute loop does not
     rng = np.random.default_rng(100 + SEED[arm.robot.name])
     seen = []
     for _ in range(8):

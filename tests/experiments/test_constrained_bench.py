@@ -35,10 +35,11 @@ def harness(ctx, tmp_path_factory):
 
 
 def _stateless_inputs(seq, k):
-    z = seq.z_in()[k]
+    """Step k's inputs of the stateless law at a first step of its rule (zeros), as the harness calls it."""
+    z, first = seq.z_in()[k], np.zeros((len(seq.q[k]), 5))
     if seq.task:
-        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, seq.limits
-    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, seq.limits
+        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, first, seq.limits
+    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, first, seq.limits
 
 
 @pytest.mark.slow

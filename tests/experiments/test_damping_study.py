@@ -35,3 +35,21 @@ def test_past_oscillates_on_the_damped_plant_and_the_scheduled_rate_settles():
     past, scheduled = (run_one(ctx, rule, damped) for rule in ("past", "β scheduled, k = 1"))
     assert past["e4"] > 10.0 and scheduled["e4"] < 3.0  # deg at 4 s; measured 32.6 and 1.49
     assert past["speed_pct"] < 3.0 and past["tau_ratio"] <= 1.0
+
+
+def test_the_overshoot_is_the_excursion_beyond_the_target_not_the_lag_before_it():
+    from types import SimpleNamespace
+
+    from mpci_codegen.experiments.damping_study import DURATION, MOVE, START, _metrics
+
+    t = np.arange(0.0, 12.0, 0.025)
+    target = START + MOVE
+    q = np.tile(target, (len(t), 1))
+    q[t < DURATION] = START  # behind the target while the reference moves: a lag, not an overshoot
+    beyond = (t > 2.0) & (t < 3.0)
+    q[beyond, 1] += np.sign(MOVE[1]) * np.radians(1.0)  # joint 2 one degree past its target
+    q[(t > 4.0) & (t < 5.0), 2] -= np.sign(MOVE[2]) * np.radians(3.0)  # joint 3 three degrees short
+    trace = SimpleNamespace(t=t, q=q, dq=np.zeros_like(q), tau=np.zeros_like(q), dt=0.025)
+    m = _metrics(trace, SimpleNamespace(tau_max=np.ones(6)))
+    assert m["overshoot"] == pytest.approx(1.0) and m["max_after"] == pytest.approx(3.0)
+    assert m["settled"] == pytest.approx(5.0)
