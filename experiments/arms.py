@@ -42,6 +42,7 @@ __all__ = [
     "UR_FAMILY",
     "PAPER_GAINS",
     "GAINS",
+    "RULE_MAX_ITER",
     "alpha_range",
     "rule_gains",
     "arm_config",
@@ -134,14 +135,24 @@ def line_start(name: str, cfg: ControllerConfig, robot) -> tuple[np.ndarray, flo
     return best, sigma(best)
 
 
+#: The solver's budget with the gains rule's stiff gains, as verify asks for it (``[limits] max_iter``):
+#: with every kind of limit, the two plans of a step where a limit engages need up to about 900
+#: iterations on the 7-joint arms, more than the default 500 (the recipe's arms too, docs/new-arm.md).
+RULE_MAX_ITER = 2000
+
+
 def arm_config(name: str, gains: dict | None = None) -> ControllerConfig:
-    """The configuration of arm ``name``: every law that applies, with ``gains`` (``[controller]`` values)."""
+    """The configuration of arm ``name``: every law that applies, with ``gains`` (``[controller]`` values).
+
+    With gains given (the rule's), the solver's budget is :data:`RULE_MAX_ITER`.
+    """
     laws = tuple(law for law in law_names() if law != "task_ik" or name in UR_FAMILY)
     period = {"dt": PERIODS[name]} if name in PERIODS else {}
     return ControllerConfig.from_dict(
         {
             "robot": {"name": name},
             "controller": {**period, **(gains or {})},
+            "limits": {"max_iter": RULE_MAX_ITER} if gains else {},
             "output": {"laws": laws, "prefix": f"mpci_{name}"},
         }
     )
@@ -186,7 +197,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     try:
         emit(cfg, generated)
         worst, _ = verify_folder(cfg, generated, samples=samples)
-        bounds = tolerances(cfg.output.precision)
+        bounds = tolerances(cfg.output.precision, {"max_iter": cfg.limits.budget})
         pairs = [(err, bounds[law][o], f"{law}.{o}") for law, outs in worst.items() for o, err in outs.items()]
         ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound, _ in pairs)
         failed = [name for err, bound, name in pairs if err > bound]

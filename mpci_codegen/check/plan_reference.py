@@ -307,8 +307,12 @@ class ConstrainedReference:
         up, down = np.isfinite(hi), np.isfinite(lo)
         rows += [-np.hstack([C, -S])[up], np.hstack([C, S])[down], np.hstack([np.zeros((k, nx)), np.eye(k)])]
         bounds += [-hi[up], lo[down], np.zeros(k)]
+        A, b = np.vstack(rows), np.concatenate(bounds)
+        # each row at unit norm, the same feasible set: unscaled, quadprog cycled without end on an
+        # xarm7 plan with the gains rule's stiff gains (rows of M next to rows of Δt²/2)
+        norm = np.linalg.norm(A, axis=1)
         try:
-            x = quadprog.solve_qp(G, a, np.vstack(rows).T, np.concatenate(bounds), 0)[0]
+            x = quadprog.solve_qp(G, a, (A / norm[:, None]).T, b / norm, 0)[0]
         except ValueError as exc:  # quadprog: "constraints are inconsistent, no solution"
             raise InputError(f"the torque limits cannot hold for this state ({exc})") from exc
         return x[:nx], iterations
