@@ -46,7 +46,9 @@ __all__ = [
     "alpha_range",
     "rule_gains",
     "arm_config",
+    "verify_record",
     "run_arm",
+    "run_arms",
     "run_all",
     "table",
     "line_table",
@@ -162,9 +164,32 @@ def _final(result, law) -> float:
     return float(np.abs(result.metrics[law]["final_error_deg"]).max())
 
 
+def verify_record(cfg: ControllerConfig, generated: Path, samples: int = 200) -> dict:
+    """Verify of ``generated/<cfg.name>``, as the tables record it.
+
+    ``passed``, the measures ``failed`` (``law.output``), the worst ratio of a measure to its
+    bound, the number of laws, and the most solver iterations of a step (0 without a constrained
+    law); the iterations are bounded by the configuration's own budget.
+    """
+    from mpci_codegen.check.verify import tolerances, verify_folder
+
+    worst, _ = verify_folder(cfg, generated, samples=samples)
+    bounds = tolerances(cfg.output.precision, {"max_iter": cfg.limits.budget})
+    pairs = [(err, bounds[law][o], f"{law}.{o}") for law, outs in worst.items() for o, err in outs.items()]
+    ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound, _ in pairs)
+    failed = [name for err, bound, name in pairs if err > bound]
+    iterations = max((float(outs["iterations"]) for outs in worst.values() if "iterations" in outs), default=0.0)
+    return {
+        "passed": not failed,
+        "failed": failed,
+        "worst_over_bound": float(ratio),
+        "laws": len(worst),
+        "iterations": iterations,
+    }
+
+
 def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     """Everything the table says of one arm (see the module docstring)."""
-    from mpci_codegen.check.verify import tolerances, verify_folder
     from mpci_codegen.emit.generate import emit
 
     t0 = time.perf_counter()
@@ -196,12 +221,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
         out["rule"] = {"settling_time": chosen["settling_time"], "alpha": chosen["alpha"]}
     try:
         emit(cfg, generated)
-        worst, _ = verify_folder(cfg, generated, samples=samples)
-        bounds = tolerances(cfg.output.precision, {"max_iter": cfg.limits.budget})
-        pairs = [(err, bounds[law][o], f"{law}.{o}") for law, outs in worst.items() for o, err in outs.items()]
-        ratio = max(err / bound if bound > 0 else (0.0 if err == 0 else np.inf) for err, bound, _ in pairs)
-        failed = [name for err, bound, name in pairs if err > bound]
-        out["verify"] = {"passed": not failed, "failed": failed, "worst_over_bound": float(ratio), "laws": len(worst)}
+        out["verify"] = verify_record(cfg, generated, samples)
     except MpciError as exc:
         out["verify"] = {"passed": False, "error": str(exc)}
         log(f"{name}: {exc}")
@@ -260,18 +280,21 @@ def _line(name: str, cfg: ControllerConfig, robot, generated: Path) -> tuple[dic
     return {"q": start.tolist(), "sigma_min": sigma}, line
 
 
-def run_all(out: str | Path = "results", arms=ARMS, samples: int = 200, log=print) -> dict:
-    """:func:`run_arm` for every arm; writes ``arms.json`` into ``out``."""
+def run_arms(run, arms, out: str | Path, file: str, samples: int = 200, log=print) -> dict:
+    """``run(name, scratch folder, samples, log)`` for every arm, in one scratch folder; writes ``out/file``."""
     t0 = time.perf_counter()
     data: dict = {"arms": {}, "targets": {"mpci_final_deg": TARGET_MPCI_DEG, "ratio": TARGET_RATIO}}
     with tempfile.TemporaryDirectory() as tmp:
         for name in arms:
-            data["arms"][name] = run_arm(name, Path(tmp), samples, log)
+            data["arms"][name] = run(name, Path(tmp), samples, log)
     data["wall_s"] = time.perf_counter() - t0
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "arms.json", data)
+    write_json(Path(out) / file, data)  # its folder made if missing
     return data
+
+
+def run_all(out: str | Path = "results", arms=ARMS, samples: int = 200, log=print) -> dict:
+    """:func:`run_arm` for every arm; writes ``arms.json`` into ``out``."""
+    return run_arms(run_arm, arms, out, "arms.json", samples, log)
 
 
 def _cell(x) -> str:

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -39,9 +38,8 @@ from mpci_codegen.sim.simulate import simulate
 from mpci_codegen.config import ControllerConfig, load_config
 from mpci_codegen.errors import InfeasibleGainsError
 from mpci_codegen.model.robot import robot_for
-from mpci_codegen.reports import write_json
 
-from .arms import MARGIN, TARGET_MPCI_DEG, TARGET_RATIO
+from .arms import MARGIN, TARGET_MPCI_DEG, TARGET_RATIO, run_arms, verify_record
 
 __all__ = [
     "RECIPE_ARMS",
@@ -115,7 +113,6 @@ def _simulate(cfg, generated: Path, plant: str, laws=LAWS, start: str = "rest") 
 
 def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
     """Everything the recipe's table says of one arm (see the module docstring)."""
-    from mpci_codegen.check.verify import tolerances, verify_folder
     from mpci_codegen.emit.generate import emit
 
     t0 = time.perf_counter()
@@ -132,11 +129,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
         "max_iter": cfg.limits.budget,
     }
     emit(cfg, generated)
-    worst, _ = verify_folder(cfg, generated, samples=samples)
-    bounds = tolerances(cfg.output.precision, {"max_iter": cfg.limits.budget})
-    failed = [f"{law}.{o}" for law, outs in worst.items() for o, err in outs.items() if err > bounds[law][o]]
-    iterations = max(float(outs["iterations"]) for law, outs in worst.items() if "iterations" in outs)
-    out["verify"] = {"passed": not failed, "failed": failed, "laws": len(worst), "iterations": iterations}
+    out["verify"] = verify_record(cfg, generated, samples)
     out["joint"] = {plant: _simulate(cfg, generated, plant) for plant in ("nominal", "mismatch")}
     paper = cfg.replace(
         controller=asdict(ControllerConfig().controller), output={"prefix": f"{cfg.output.prefix}_paper"}
@@ -151,15 +144,7 @@ def run_arm(name: str, generated: Path, samples: int = 200, log=print) -> dict:
 
 def run_all(out: str | Path = "results", arms=RECIPE_ARMS, samples: int = 200, log=print) -> dict:
     """:func:`run_arm` for every arm; writes ``recipe.json`` into ``out``."""
-    t0 = time.perf_counter()
-    data: dict = {"arms": {}, "targets": {"mpci_final_deg": TARGET_MPCI_DEG, "ratio": TARGET_RATIO}}
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in arms:
-            data["arms"][name] = run_arm(name, Path(tmp), samples, log)
-    data["wall_s"] = time.perf_counter() - t0
-    Path(out).mkdir(parents=True, exist_ok=True)
-    write_json(Path(out) / "recipe.json", data)
-    return data
+    return run_arms(run_arm, arms, out, "recipe.json", samples, log)
 
 
 def within_target(arm: dict) -> bool:

@@ -71,7 +71,7 @@ class Stateless:
 
 
 def _limits(lib):
-    lim = ConstrainedController(lib, "joint_mpci_qp").default_limits.as_array().copy()
+    lim = ConstrainedLaw(lib, "joint_mpci_qp").default_limits.as_array().copy()
     lim[:, 2], lim[:, 3] = V_MAX, A_MAX
     return lim
 
