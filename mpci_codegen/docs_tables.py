@@ -107,13 +107,16 @@ def laws_table(_: dict | None = None) -> str:
 
 def _bound(a, build: int) -> str:
     """An output's verify bound in a build (0 double, 1 float): its ``tol``, or ``≤ at_most`` for a count."""
+    if a.path:
+        return "— (the solver's path: the two APIs' equality)"
     return f"≤ `{a.at_most}`" if a.tol is None else f"{a.tol[build]:g}"
 
 
 def bounds_table(_: dict | None = None) -> str:
     """The largest accepted |C − reference| per output, double and float builds (the registry's ``tol``).
 
-    A count the reference does not share (the solver's iterations) is bounded by its ``at_most`` instead.
+    A count the reference does not share (the solver's iterations) is bounded by its ``at_most``
+    instead; the solver's warm start, a path and not a result, by none.
     """
     lines = ["| law | output | unit | bound, double | bound, float |", "|---|---|---|---:|---:|"]
     for name, law in LAWS.items():

@@ -37,6 +37,7 @@ __all__ = [
     "State",
     "CONSTRAINED_STATE",
     "RULE_STATE",
+    "plan_rows",
     "KINDS",
     "LAWS",
     "LIMIT_COLUMNS",
@@ -61,8 +62,9 @@ class Arg:
 
     Attributes:
         name: the argument's name in C, Python and the metadata.
-        rows, cols: its shape in terms of ``n``, ``p`` and ``m`` (``"n"``, ``"4"``, ``"1"``;
-            ``"1"``, ``"n"``, ``"p"``, ``"m"``, ``"5"``, ``"4"``, ``"4p"``).
+        rows, cols: its shape in terms of ``n``, ``p`` and ``m`` (``"n"``, ``"4"``, ``"1"``,
+            ``"nc"``; ``"1"``, ``"n"``, ``"p"``, ``"m"``, ``"5"``, ``"4"``, ``"4p"``); ``"nc"`` is
+            the constrained plan's rows (:func:`plan_rows`).
         unit: its unit (``rad``, ``N*m``, ``1`` for a count).
         doc: what it is, in a line.
         tol: for an output, the largest accepted |C − reference| of a double build and of
@@ -74,6 +76,9 @@ class Arg:
             it instead of a difference.
         relative: ``tol`` bounds ``|C − reference| / max(1, max |reference|)`` instead (a
             solver's plan, accurate to its magnitude: plans of 1e5 rad/s² on TIAGo's arm).
+        path: an output that records the C solver's path, not a result (its warm start): no
+            reference shares it, so verify compares none; what it must do, give the stateful
+            API's step to the bit, the tests check.
 
     """
 
@@ -87,6 +92,7 @@ class Arg:
     ctype: str = "real"
     at_most: str | None = None
     relative: bool = False
+    path: bool = False
 
     def shape(self, n: int, p: int, m: int | None = None) -> tuple[int, int]:
         """``(rows, cols)`` for ``n`` joints, ``p`` prediction and ``m`` control steps."""
@@ -101,7 +107,7 @@ class Arg:
         """The element count as a C expression of the header's macros (``MPCI_UR5_N * MPCI_UR5_P``)."""
         factor, macros = 1, []
         for dim in (self.rows, self.cols):
-            if dim in ("n", "p", "m"):
+            if dim in ("n", "p", "m", "nc"):
                 macros.append(_macro(dim, prefix))
             elif dim.endswith("p"):
                 factor *= int(dim[:-1])
@@ -115,7 +121,16 @@ class Arg:
         return "1" if self.cols == "4" else _macro(self.cols.removeprefix("4"), prefix)
 
 
+def plan_rows(n: int, p: int, m: int) -> int:
+    """The two-sided rows of the largest constrained plan: ``n(2p + m)`` plan rows, ``n`` torque rows, ``3n`` slack bounds."""
+    return n * (2 * p + m) + n + 3 * n
+
+
 def _size(dim: str, n: int, p: int, m: int | None = None) -> int:
+    if dim == "nc":
+        if m is None:
+            raise ValueError("this argument's size depends on the control horizon m: pass m")
+        return plan_rows(n, p, m)
     if dim == "n":
         return n
     if dim == "p":
@@ -131,6 +146,8 @@ def _size(dim: str, n: int, p: int, m: int | None = None) -> int:
 
 def _macro(dim: str, prefix: str) -> str:
     up = prefix.upper()
+    if dim == "nc":
+        return f"{up}_QP_NC"
     if dim == "n":
         return f"{up}_N"
     if dim == "p":
@@ -190,8 +207,6 @@ CONSTRAINED_STATE: tuple[State, ...] = (
     State("iterations", "int", "1", "QP iterations of the last step"),
     State("saturated", "ulong", "1", "bit j: tau_j was clamped by the last step (0 after an error)"),
     State("outside", "ulong", "1", "bit j: q_j outside [q_min, q_max] at the last step (0 after an error)"),
-    State("warm_n", "int", "1", "how many rows were active at the last step: the warm start"),
-    State("warm", "int", "nx", "those rows (2 row + side)"),
 )
 
 
@@ -241,7 +256,7 @@ class Law:
         if self.kind == "casadi" and self.math is None:
             raise RegistryError(f"law {self.name!r}: a CasADi law needs its math (a builder or 'module:name')")
         for a in self.outputs:
-            if a.tol is None and a.at_most is None:
+            if a.tol is None and a.at_most is None and not a.path:
                 raise RegistryError(f"law {self.name!r}: output {a.name!r} needs a verify bound (tol or at_most)")
 
     @property
@@ -313,6 +328,17 @@ RULE = _a(
 Z_CARRY = Carry("z", "z_next", "integral state z = sum(theta_d - theta) dt")
 RULE_CARRY = Carry("rule", "rule_next", "the integral rule's state (" + ", ".join(n for n, _, _ in RULE_STATE) + ")")
 QD_CARRY = Carry("qd_prev", "qd_next", "previous theta_d", init="qd0")
+#: The solver's warm start, explicit: the stateless constrained laws take ``warm`` and return
+#: ``warm_next``, so that the stateful step (which carries it) is the stateless law plus its struct.
+WARM = _a(
+    "warm",
+    "nc",
+    "1",
+    "1",
+    "the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, "
+    "else 0 (zeros: none)",
+)
+WARM_CARRY = Carry("warm", "warm_next", "the solver's warm start: the rows active at the last step")
 
 
 def _tau(tol):
@@ -355,6 +381,7 @@ def _qp_outputs(tol, plan_tol):
             (plan_tol, 5e-3),
             relative=True,
         ),
+        Arg("warm_next", "nc", "1", "1", "the rows active at this step (as warm), the next call's warm", path=True),
         Arg("iterations", "1", "1", "1", "iterations of the QP solver", ctype="int", at_most="max_iter"),
     )
 
@@ -441,9 +468,9 @@ LAWS: dict[str, Law] = {
         Law(
             "joint_mpci_qp",
             "constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits",
-            (Q, DQ, QD_NOW, QD_PREVIEW, Z, RULE, LIMITS),
+            (Q, DQ, QD_NOW, QD_PREVIEW, Z, RULE, WARM, LIMITS),
             _qp_outputs((1e-9, 5e-3), 1e-9),
-            carries=(Z_CARRY, RULE_CARRY),
+            carries=(Z_CARRY, RULE_CARRY, WARM_CARRY),
             stateful=True,
             kind="constrained",
             needs=("rnea", "dynamics"),
@@ -451,13 +478,13 @@ LAWS: dict[str, Law] = {
         Law(
             "task_nik_qp",
             "constrained task-space MPC-I_NIK: Algorithm 2's joint preview, then joint_mpci_qp's plan",
-            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, RULE, LIMITS),
+            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, RULE, WARM, LIMITS),
             # the plan, like the torque, 10x the joint law's: it is K_W times the NIK preview's
             # error, and the gains rule's stiff K_W (up to 7,400 1/s^2) turns 3e-13 rad into 1e-9
             _qp_outputs((1e-8, 5e-3), 1e-8)[:2]
             + (_a("qd_next", "n", "1", "rad", "this step's theta_d(k+1), the next step's qd_prev", (1e-10, 1e-5)),)
             + _qp_outputs((1e-8, 5e-3), 1e-8)[2:],
-            carries=(Z_CARRY, QD_CARRY, RULE_CARRY),
+            carries=(Z_CARRY, QD_CARRY, RULE_CARRY, WARM_CARRY),
             stateful=True,
             samples="task",
             kind="constrained",

@@ -35,8 +35,10 @@ def test_one_table_holds_every_law_of_every_kind():
 
 def test_every_output_has_its_verify_bounds_and_every_carry_its_update():
     for entry in LAWS.values():
-        for a in entry.outputs:  # a difference bound, or a count bounded by a value of the folder
-            assert (a.tol is not None and 0 <= a.tol[0] <= a.tol[1]) or a.at_most, (entry.name, a.name)
+        for a in entry.outputs:  # a difference bound, a count bounded by a value of the folder, or the solver's path
+            assert (a.tol is not None and 0 <= a.tol[0] <= a.tol[1]) or a.at_most or a.path, (entry.name, a.name)
+            if a.path:  # no reference shares it: what it does is the two APIs' equality (test_stateless_rule)
+                assert a.tol is None and any(c.update == a.name for c in entry.carries), (entry.name, a.name)
         for carry in entry.carries:
             assert entry.arg(carry.name) in entry.inputs and entry.arg(carry.update) in entry.outputs
             assert entry.arg(carry.name).shape(6, 5, 5) == entry.arg(carry.update).shape(6, 5, 5)

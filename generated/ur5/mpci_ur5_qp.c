@@ -31,6 +31,7 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_R1 (2 * Q_P + Q_M)        /* rows of one joint: position (p), velocity (p), acceleration (m) */
 #define Q_NX MPCI_UR5_QP_NX
 #define Q_NC MPCI_UR5_QP_NC
+#define Q_QP_NC Q_NC              /* the same, as the checks of the arguments sized by it name it */
 #define Q_NNZ 6                /* largest number of nonzeros in a row */
 
 /* The plan's constants: rows of A [s^2], V [s] and I of one joint (Q_R1 x m, row-major), the free
@@ -879,17 +880,19 @@ static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, con
  * the rule's state in (rule: n x 5, column-major, see mpci_ur5_qp.h) and out (rule_next), the
  * integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
  * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
- * solver's warm start (warm, warm_n in; warm_out, warm_out_n out) is the stateful law's alone
- * (warm_n = 0: cold). Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
+ * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
+ * bound active, 0 not). Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
  * written. */
 static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_now,
                              const casadi_real* qd_preview, const casadi_real* z, const casadi_real* rule,
                              const casadi_real* lim, casadi_real* tau, casadi_real* z_next, casadi_real* rule_next,
-                             casadi_real* w_plan, mpci_ur5_qp_report* rep, const int* warm, int warm_n,
-                             int* warm_out, int* warm_out_n, mpci_ur5_qp_work* work) {
+                             casadi_real* w_plan, const casadi_real* warm, casadi_real* warm_next,
+                             mpci_ur5_qp_report* rep, mpci_ur5_qp_work* work) {
   casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N];
-  int side[Q_N], j, status, first;
+  int side[Q_N], j, status, first, warm_in[Q_NC], warm_n = 0, warm_out[Q_NX], warm_out_n = 0;
   unsigned long limited = 0, started = 0;
+  for (j = 0; j < Q_NC; ++j) /* the rows tried first, 2 row + side (side 1: the upper bound) */
+    if (warm[j] != 0) warm_in[warm_n++] = 2 * j + (warm[j] > 0 ? 1 : 0);
   for (j = 0; j < Q_N; ++j) {
     casadi_real s = rule[j + Q_RULE_SIDE * Q_N];
     predicted[j] = rule[j + Q_RULE_PREDICTED * Q_N];
@@ -899,11 +902,12 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
   }
   mpci_ur5_qp_integral(z, q, dq, qd_now, lim, predicted, started, limited, side, rule + Q_RULE_D_HAT * Q_N, d_hat,
                         zplus);
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_n, warm_out, warm_out_n, 0, work);
+  status =
+      mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm_in, warm_n, warm_out, &warm_out_n, 0, work);
   if (status >= 0 && !rep->info.iter_limit &&
       mpci_ur5_qp_onset(rep->info.limited & started, limited, d_hat, z, side, zplus)) {
     first = rep->info.iterations; /* a limit engages: solve again from the disturbance estimate, */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_n, warm_out, warm_out_n,
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm_in, warm_n, warm_out, &warm_out_n,
                              first, work); /* within what the budget leaves */
   }
   if (status < 0) return status;
@@ -920,6 +924,8 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     rule_next[j + Q_RULE_LIMITED * Q_N] = (rep->info.limited >> j & 1ul) ? 1 : 0;
     rule_next[j + Q_RULE_STARTED * Q_N] = 1;
   }
+  for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
+  for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;
   return status;
 }
 static const casadi_real mpci_ur5_pose_tol = 1e-06;
@@ -954,17 +960,18 @@ static int mpci_ur5_rigid(const casadi_real* T, int poses) {
 
 int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real qd_now[Q_N],
                             const casadi_real qd_preview[Q_N * Q_P], const casadi_real z[Q_N],
-                            const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real limits[Q_N * 5],
-                            casadi_real tau[Q_N], casadi_real z_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
-                            casadi_real w_plan[Q_N * Q_M], int* iterations) {
+                            const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real warm[Q_NC],
+                            const casadi_real limits[Q_N * 5], casadi_real tau[Q_N], casadi_real z_next[Q_N],
+                            casadi_real rule_next[Q_N * Q_RULE_COLS], casadi_real w_plan[Q_N * Q_M],
+                            casadi_real warm_next[Q_NC], int* iterations) {
   mpci_ur5_qp_report rep;
   mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int status;
-  if (!q || !dq || !qd_now || !qd_preview || !z || !rule || !limits || !tau || !z_next || !rule_next || !w_plan || !iterations)
+  if (!q || !dq || !qd_now || !qd_preview || !z || !rule || !warm || !limits || !tau || !z_next || !rule_next || !w_plan || !warm_next || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
       !mpci_ur5_all_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_all_finite(z, Q_N) ||
-      !mpci_ur5_all_finite(rule, 5 * Q_N)) {
+      !mpci_ur5_all_finite(rule, 5 * Q_N) || !mpci_ur5_all_finite(warm, Q_QP_NC)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
@@ -972,8 +979,8 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, &rep, 0, 0,
-                           0, 0, &work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, warm,
+                           warm_next, &rep, &work);
   *iterations = rep.info.iterations;
   return status;
 }
@@ -983,8 +990,8 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
   if (!c) return MPCI_ERR_NULL;
   for (i = 0; i < Q_N; ++i) c->z[i] = 0;
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
+  for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
-  c->warm_n = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
   return MPCI_OK;
@@ -1002,8 +1009,7 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc
 int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                  const casadi_real qd_now[Q_N], const casadi_real qd_preview[Q_N * Q_P],
                                  casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], rule_next[Q_N * Q_RULE_COLS];
-  int warm[Q_NX], warm_n = 0;
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], rule_next[Q_N * Q_RULE_COLS], warm_next[Q_NC];
   mpci_ur5_qp_report rep;
   int i, status;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
@@ -1017,14 +1023,13 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan, &rep,
-                           c->warm, c->warm_n, warm, &warm_n, &c->work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
+                           c->warm, warm_next, &rep, &c->work);
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
-  for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
-  c->warm_n = warm_n;
+  for (i = 0; i < Q_NC; ++i) c->warm[i] = warm_next[i];
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;
@@ -1048,17 +1053,19 @@ static void mpci_ur5_qp_call_preview(const casadi_real* q, const casadi_real* T_
 
 int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real T_preview[16 * Q_P],
                           const casadi_real qd_prev[Q_N], const casadi_real z[Q_N],
-                          const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real limits[Q_N * 5],
-                          casadi_real tau[Q_N], casadi_real z_next[Q_N], casadi_real qd_next[Q_N],
-                          casadi_real rule_next[Q_N * Q_RULE_COLS], casadi_real w_plan[Q_N * Q_M], int* iterations) {
+                          const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real warm[Q_NC],
+                          const casadi_real limits[Q_N * 5], casadi_real tau[Q_N], casadi_real z_next[Q_N],
+                          casadi_real qd_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
+                          casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC], int* iterations) {
   casadi_real preview[Q_N * Q_P];
   mpci_ur5_qp_report rep;
   mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int j, status;
-  if (!q || !dq || !T_preview || !qd_prev || !z || !rule || !limits || !tau || !z_next || !qd_next || !rule_next || !w_plan || !iterations)
+  if (!q || !dq || !T_preview || !qd_prev || !z || !rule || !warm || !limits || !tau || !z_next || !qd_next || !rule_next || !w_plan || !warm_next || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P) ||
-      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N) || !mpci_ur5_all_finite(rule, 5 * Q_N)) {
+      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N) || !mpci_ur5_all_finite(rule, 5 * Q_N) ||
+      !mpci_ur5_all_finite(warm, Q_QP_NC)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
@@ -1076,8 +1083,8 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   /* theta_d(k): last theta_d(k+1) */
-  status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, &rep, 0, 0, 0, 0,
-                           &work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, warm, warm_next,
+                           &rep, &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) qd_next[j] = preview[j];
@@ -1093,9 +1100,9 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
     c->qd_prev[i] = qd0 ? qd0[i] : 0;
   }
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
+  for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
   c->has_qd_prev = qd0 ? 1 : 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
-  c->warm_n = 0;
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
   return MPCI_OK;
@@ -1112,9 +1119,8 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], rule_next[Q_N * Q_RULE_COLS];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], rule_next[Q_N * Q_RULE_COLS], warm_next[Q_NC];
   const casadi_real* qd_now;
-  int warm[Q_NX], warm_n = 0;
   mpci_ur5_qp_report rep;
   int i, status;
   if (!c || !tau || !q || !dq || !T_preview) return MPCI_ERR_NULL;
@@ -1137,14 +1143,13 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
-  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan, &rep,
-                           c->warm, c->warm_n, warm, &warm_n, &c->work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
+                           c->warm, warm_next, &rep, &c->work);
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
-  for (i = 0; i < warm_n; ++i) c->warm[i] = warm[i];
-  c->warm_n = warm_n;
+  for (i = 0; i < Q_NC; ++i) c->warm[i] = warm_next[i];
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;

@@ -36,13 +36,19 @@
  * The integral's rule under limits (docs/constrained.md) has a state, rule: n x 5,
  * column-major. The stateless functions take it (rule) and return it (rule_next), as they take
  * z and return z_next: pass all zeros at the first step, then each call's rule_next to the next
- * call. The stateful API keeps it in its struct (c->rule) and is the same law, with the solver
- * warm-started from the last step's active rows besides. Its columns:
+ * call. The stateful API keeps it in its struct (c->rule) and is the same law. Its columns:
  *   0 predicted [rad]: the last plan's one-step prediction theta_hat(k|k-1), without the compensation
  *   1 d_hat [rad/s^2]: the acceleration disturbance estimate
  *   2 side [1]: +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0
  *   3 limited [1]: 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0
  *   4 started [1]: 1 once the joint's prediction and estimate hold a step's values, else 0
+ * The solver's warm start is state too: warm (in) and warm_next (out), MPCI_UR5_QP_NC rows, +1 / -1
+ * where the row was active at its upper / lower bound at the last step, else 0; zeros: none (any
+ * value is accepted, only its sign is read). It steers the solver's path, not its optimum: pass
+ * each call's warm_next to the next call, and the stateless functions give the stateful API's
+ * torque to the bit (c->warm). Rows: joint j's plan rows at j (2p+m) + i, its predicted
+ * positions i = 0..p-1, velocities p..2p-1, accelerations 2p..2p+m-1; its torque row at
+ * n (2p+m) + j; its slacks' bounds (position, velocity, acceleration) at n (2p+m) + n + 3j + k.
  * Status codes:
  *   MPCI_OK (0)                     tau written, state advanced
  *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
@@ -142,11 +148,13 @@ typedef struct {
  *   qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                            joint preview: column i is theta_d(k+i)
  *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
  *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
+ *   warm        [MPCI_UR5_QP_NC]           1                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
  *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
  *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
+ *   warm_next   [MPCI_UR5_QP_NC]           1                              the rows active at this step (as warm), the next call's warm
  *   iterations  [1]                        1                              iterations of the QP solver (int)
  * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).
  */
@@ -156,17 +164,20 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P],
     const casadi_real z[MPCI_UR5_N],
     const casadi_real rule[5 * MPCI_UR5_N],
+    const casadi_real warm[MPCI_UR5_QP_NC],
     const casadi_real limits[5 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
     casadi_real rule_next[5 * MPCI_UR5_N],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
+    casadi_real warm_next[MPCI_UR5_QP_NC],
     int* iterations);
 
 /* joint_mpci_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
+  casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
   unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
@@ -174,8 +185,6 @@ typedef struct {
   int iterations;                     /* QP iterations of the last step */
   unsigned long saturated;            /* bit j: tau_j was clamped by the last step (0 after an error) */
   unsigned long outside;              /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
-  int warm_n;                         /* how many rows were active at the last step: the warm start */
-  int warm[MPCI_UR5_QP_NX];           /* those rows (2 row + side) */
   mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_joint_mpci_qp_ctrl;
 
@@ -200,12 +209,14 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void);
  *   qd_prev     [MPCI_UR5_N]               rad                            last step's theta_d(k+1) (q(0) at the start)
  *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
  *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
+ *   warm        [MPCI_UR5_QP_NC]           1                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
  *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
  *   qd_next     [MPCI_UR5_N]               rad                            this step's theta_d(k+1), the next step's qd_prev
  *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
+ *   warm_next   [MPCI_UR5_QP_NC]           1                              the rows active at this step (as warm), the next call's warm
  *   iterations  [1]                        1                              iterations of the QP solver (int)
  * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).
  */
@@ -215,12 +226,14 @@ int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real qd_prev[MPCI_UR5_N],
     const casadi_real z[MPCI_UR5_N],
     const casadi_real rule[5 * MPCI_UR5_N],
+    const casadi_real warm[MPCI_UR5_QP_NC],
     const casadi_real limits[5 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
     casadi_real qd_next[MPCI_UR5_N],
     casadi_real rule_next[5 * MPCI_UR5_N],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
+    casadi_real warm_next[MPCI_UR5_QP_NC],
     int* iterations);
 
 /* task_nik_qp's controller: the integral does not wind up while limits hold the arm back. */
@@ -229,6 +242,7 @@ typedef struct {
   casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
   casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
+  casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
   unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
@@ -236,8 +250,6 @@ typedef struct {
   int iterations;                     /* QP iterations of the last step */
   unsigned long saturated;            /* bit j: tau_j was clamped by the last step (0 after an error) */
   unsigned long outside;              /* bit j: q_j outside [q_min, q_max] at the last step (0 after an error) */
-  int warm_n;                         /* how many rows were active at the last step: the warm start */
-  int warm[MPCI_UR5_QP_NX];           /* those rows (2 row + side) */
   mpci_ur5_qp_work work; /* the solver's work space: no stack for the solver */
 } mpci_ur5_task_nik_qp_ctrl;
 

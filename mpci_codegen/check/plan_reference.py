@@ -200,23 +200,26 @@ class ConstrainedReference:
         """``(M, h)`` of the torque rows: Pinocchio's, at :meth:`linearisation`'s state."""
         return self.ref.dynamics(*self.linearisation(q, dq, qd_preview, z_next))
 
-    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, limits):
+    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, warm, limits):
         """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], rule_next, W [rad/s²], plan)``.
 
         One step of :class:`ConstrainedMPCI` from the state ``z`` and ``rule`` (``n × 5``, the
         columns of :data:`~mpci_codegen.laws.RULE_STATE`; zeros: the first step): the stateless
-        law is the stateful one with its state passed in and out.
+        law is the stateful one with its state passed in and out. ``warm``, the C solver's warm
+        start, steers its path and not its optimum: DAQP here has no use for it (no
+        ``warm_next`` is returned, and verify compares none).
         """
+        del warm
         ctrl = ConstrainedMPCI(self, limits)
         ctrl.z = np.array(z, dtype=float)
         ctrl.load_rule(rule)
         _, tau = ctrl._plan_step(np.asarray(q, float), np.asarray(dq, float), np.asarray(qd_now, float), qd_preview)
         return tau, ctrl.z.copy(), ctrl.rule_state(), ctrl.plan.W, ctrl.plan
 
-    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, limits):
+    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, warm, limits):
         """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, W, plan)``."""
         preview = self.ref.nik_preview(q, T_preview)
-        tau, z_next, rule_next, W, plan = self.joint_mpci_qp(q, dq, qd_prev, preview, z, rule, limits)
+        tau, z_next, rule_next, W, plan = self.joint_mpci_qp(q, dq, qd_prev, preview, z, rule, warm, limits)
         return tau, z_next, preview[:, 0].copy(), rule_next, W, plan
 
     def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
@@ -489,6 +492,10 @@ class ConstrainedMPCI:
             plan_acceleration=plan.W[:, 0].copy(),
         )
 
+    def _torque(self, q, dq, w) -> np.ndarray:
+        """The torque of the command ``w`` [rad/s²]: RNEA at the half-step state, as the laws [N·m]."""
+        return self.ref.torque(q, dq, w)
+
     def _plan_step(self, q, dq, qd_now, preview) -> tuple[np.ndarray, np.ndarray]:
         """The step of the joint law: ``(τ before its clamp, τ)`` [N·m]; the state advanced."""
         z_next = self._z_next(q, dq, qd_now)
@@ -499,7 +506,7 @@ class ConstrainedMPCI:
             if again is not None:
                 z_next = self._freeze(again)
                 plan = self.cref.plan(q, dq, preview, z_next, self.limits)
-        tau = self.ref.torque(q, dq, plan.w)  # RNEA at the half-step state, as the laws
+        tau = self._torque(q, dq, plan.w)
         tau_max = self.limits.tau_max
         self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
         clipped = np.clip(tau, -tau_max, tau_max)

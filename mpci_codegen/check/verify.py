@@ -49,7 +49,7 @@ import numpy as np
 
 from .. import limit_kinds
 from ..config import DEFAULT_MAX_ITER
-from ..laws import LAWS, resolve
+from ..laws import LAWS, plan_rows, resolve
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
 from ..limits import PlanLimits
 from ..status import CODES, STATUS, meaning
@@ -240,6 +240,19 @@ def _rule(ref, rng, q, dq):
     return np.column_stack(columns).astype(float)
 
 
+def _warm(ref, rng):
+    """A random warm start of the solver (``warm``): none for half the draws, else a twentieth of the rows at random sides.
+
+    Whatever it names, the C's optimum is the same: the draws check that it is the reference's.
+    (A random one costs iterations a real one saves: cold for half the draws keeps the budget's
+    check that of the laws' own use.)
+    """
+    rows = plan_rows(ref.n, ref.p, ref.cfg.controller.m)
+    if rng.random() < 0.5:
+        return np.zeros(rows)
+    return rng.choice([-1.0, 0.0, 1.0], size=rows, p=[0.025, 0.95, 0.025])
+
+
 def _no_onset(entry, args) -> tuple:
     """``args`` with the rule not started (its first step).
 
@@ -256,6 +269,7 @@ def _with_rule(pool_fn):
     def pool(ref, rng):
         out = pool_fn(ref, rng)
         out["rule"] = lambda: _rule(ref, rng, out["q"], out["dq"])  # drawn only by the constrained laws
+        out["warm"] = lambda: _warm(ref, rng)
         return out
 
     return pool

@@ -22,7 +22,7 @@ from .. import limit_kinds
 from ..config import ControllerConfig
 from ..control.joint import joint_gains
 from ..control.plan import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
-from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law
+from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law, plan_rows
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
@@ -35,7 +35,7 @@ _FRAGMENTS = {"joint_mpci_qp": "qp_joint.c.in", "task_nik_qp": "qp_task.c.in"}
 
 def plan_sizes(n: int, p: int, m: int) -> tuple[int, int]:
     """``(variables, two-sided rows)`` of the largest problem: the relaxed plan of every joint."""
-    return n * m + 3 * n, n * (2 * p + m) + n + 3 * n
+    return n * m + 3 * n, plan_rows(n, p, m)
 
 
 def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "double") -> list[Field]:
@@ -48,7 +48,7 @@ def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "do
     up = prefix.upper()
     sizes = {"n": (n, f"{up}_N"), "1": (0, ""), "nx": (plan_sizes(n, p, m)[0], f"{up}_QP_NX")}
     sizes["limits"] = (len(LIMIT_COLUMNS) * n, f"{up}_N * {len(LIMIT_COLUMNS)}")
-    fields = carry_fields(law, prefix, n)
+    fields = carry_fields(law, prefix, n, p, m)
     for st in CONSTRAINED_STATE:
         count, size = sizes[st.size]
         fields.append(Field(st.name, st.ctype, count, size, st.doc.replace("{PREFIX}", up)))

@@ -82,15 +82,16 @@ def stateful_laws(laws) -> list[Law]:
     return [LAWS[name] for name in LAWS if name in laws and LAWS[name].stateful and LAWS[name].kind == "casadi"]
 
 
-def carry_fields(law: Law, prefix: str, n: int) -> list[Field]:
+def carry_fields(law: Law, prefix: str, n: int, p: int = 1, m: int | None = None) -> list[Field]:
     """The struct fields of a law's carried state, each with its ``has_`` flag where ``_init`` may leave it unset.
 
-    The first fields of every controller struct, of either kind of law.
+    The first fields of every controller struct, of either kind of law (``p``, ``m``: the
+    horizons, for a carry sized by them: the constrained plan's warm start).
     """
     fields = []
     for carry in law.carries:
         arg = law.arg(carry.name)
-        rows, cols = arg.shape(n, 1)
+        rows, cols = arg.shape(n, p, m)
         count, size = rows * cols, arg.c_size(prefix)
         doc = f"{carry.doc} [{arg.unit}]"
         if carry.init:

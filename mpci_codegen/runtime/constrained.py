@@ -56,6 +56,8 @@ class QPResult:
         qd_next: ``task_nik_qp``'s θd(k+1) [rad] (``None`` for ``joint_mpci_qp``).
         rule_next: the integral rule's state after the step, ``n × 5``
             (:data:`~mpci_codegen.laws.RULE_STATE`'s columns): the next call's ``rule``.
+        warm_next: the solver's active rows at the step (``nc``; +1 / −1 upper / lower,
+            0 not): the next call's ``warm``.
 
     """
 
@@ -66,6 +68,7 @@ class QPResult:
     status: int
     qd_next: np.ndarray | None = None
     rule_next: np.ndarray | None = None
+    warm_next: np.ndarray | None = None
 
 
 def _section(lib: GeneratedLibrary, law: str) -> dict:
@@ -151,7 +154,14 @@ class ConstrainedLaw(_Base):
         if status < 0:
             raise _error(self.symbol, status)
         return QPResult(
-            out["tau"], out["z_next"], out["w_plan"], out["iterations"], status, out.get("qd_next"), out["rule_next"]
+            out["tau"],
+            out["z_next"],
+            out["w_plan"],
+            out["iterations"],
+            status,
+            out.get("qd_next"),
+            out["rule_next"],
+            out["warm_next"],
         )
 
 
@@ -232,6 +242,11 @@ class ConstrainedController(_Base):
     def rule(self) -> np.ndarray:
         """The integral rule's state, ``n × 5``: the stateless law's ``rule`` (:data:`~.laws.RULE_STATE`)."""
         return np.array(self.struct.rule[:], dtype=float).reshape(-1, self.n).T
+
+    @property
+    def warm(self) -> np.ndarray:
+        """The solver's warm start the struct carries (``nc``): the stateless law's ``warm``."""
+        return np.array(self.struct.warm[:], dtype=float)
 
     def _bits(self, name: str) -> list[int]:
         mask = int(getattr(self.struct, name))

@@ -1,10 +1,10 @@
 """One constrained law behind both APIs: the stateless function carries the integral rule's state explicitly.
 
-The stateful ``_step`` is the stateless ``<prefix>_joint_mpci_qp`` with ``z`` and ``rule`` kept in
-the struct, and the solver warm-started: from the same state, over a closed loop, the two give the
-same torques to rounding and the same discrete state. The
-stateless function driven alone, its state carried by the caller as ``docs/c-api.md`` shows, keeps
-the limits on the heavy plant where the rule matters.
+The stateful ``_step`` is the stateless ``<prefix>_joint_mpci_qp`` with ``z``, ``rule`` and the
+solver's warm start ``warm`` kept in the struct: carried by the caller instead, over a closed loop,
+the stateless law gives the same torques and state to the bit. The stateless function driven
+alone, its state carried by the caller as ``docs/c-api.md`` shows, keeps the limits on the heavy
+plant where the rule matters.
 """
 
 import warnings
@@ -40,34 +40,27 @@ class Stateless:
     def reset(self):
         n = self.limits.shape[0]
         self.z, self.rule = np.zeros(n), np.zeros((n, len(RULE_STATE)))  # zeros: the first step
-        self.report, self.steps = StepReport(np.zeros(n)), 0
-        self.warm_iterations = self.cold_iterations = 0
+        self.warm = np.zeros(self.fn.entry.arg("warm").shape(n, self.fn.p, self.fn.m)[0])  # zeros: cold
+        self.report, self.steps, self.warm_steps = StepReport(np.zeros(n)), 0, 0
 
     def step(self, q, dq, qd_now, qd_preview):
-        if self.twin is not None:  # from the stateful law's state: the same step by the other API
-            self.z, self.rule = self.twin.z, self.twin.rule
-        out = self.fn(q, dq, qd_now, qd_preview, self.z, self.rule, self.limits)
-        if self.twin is not None:
+        out = self.fn(q, dq, qd_now, qd_preview, self.z, self.rule, self.warm, self.limits)
+        if self.twin is not None:  # the stateful law, its state in its struct, alongside
             tau = self.twin.step(q, dq, qd_now, qd_preview)
             self.compare(tau, out)
-        self.z, self.rule, self.steps = out.z_next, out.rule_next, self.steps + 1
+        self.warm_steps += bool(np.any(self.warm))
+        self.z, self.rule, self.warm, self.steps = out.z_next, out.rule_next, out.warm_next, self.steps + 1
         self.report = StepReport(out.tau.copy(), out.status, iterations=out.iterations, z=out.z_next.copy())
         return out.tau
 
     def compare(self, tau, out):
-        """The stateful step against the stateless law from the same state.
-
-        The same optimum through another path: the stateful step warm-starts its solver from
-        the last step's active rows, which the stateless call has not, so the plans agree to
-        rounding (measured: 3.3e-12 N·m over the run) and every discrete part of the state exactly.
-        """
-        twin = self.twin
-        np.testing.assert_allclose(tau, out.tau, rtol=0, atol=1e-9, err_msg=f"step {self.steps}")
-        np.testing.assert_allclose(twin.z, out.z_next, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(twin.rule[:, :2], out.rule_next[:, :2], rtol=1e-9, atol=1e-9)
-        assert np.array_equal(twin.rule[:, 2:], out.rule_next[:, 2:]), f"step {self.steps}"  # side, limited, started
-        self.warm_iterations += twin.iterations
-        self.cold_iterations += out.iterations
+        """The stateful step against the stateless law, each carrying its own state: equal to the bit."""
+        twin, at = self.twin, f"step {self.steps}"
+        assert np.array_equal(tau, out.tau), at
+        assert np.array_equal(twin.z, out.z_next), at
+        assert np.array_equal(twin.rule, out.rule_next), at
+        assert np.array_equal(twin.warm, out.warm_next), at
+        assert twin.iterations == out.iterations, at
 
 
 def _limits(lib):
@@ -92,7 +85,8 @@ def test_the_stateful_step_is_the_stateless_law_plus_its_struct(lib, ur5):
     trace = _run(ctrl, ur5, 4.0)
     assert ctrl.steps == len(trace.t) - 1 == 160  # every period of 4 s compared
     assert any(r.iterations for r in trace.reports)  # the limits shaped the plans: the rule was exercised
-    assert ctrl.warm_iterations < ctrl.cold_iterations  # what the struct's warm start buys
+    assert ctrl.warm_steps > 20  # and the warm start carried active rows over
+    assert np.any(ctrl.rule[:, 3])  # a limited joint at the end
 
 
 @pytest.mark.slow
