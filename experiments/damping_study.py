@@ -113,21 +113,25 @@ def _context():
     return cfg, robot, ref, ConstrainedReference(ref), limits
 
 
-def _metrics(trace, limits) -> dict:
-    """The figures of one run (see the module docstring) [deg, s, %, rad/s², 1]."""
-    err = np.degrees(np.abs(trace.q - (START + MOVE))).max(axis=1)
+def _metrics(trace, limits, start=START, move=MOVE, duration=DURATION, v_max=V_MAX) -> dict:
+    """The figures of one run of a move from ``start`` by ``move`` [rad] over ``duration`` [s] (module docstring).
+
+    In deg, s, % of ``v_max`` [rad/s] and the torque's ratio to its limit.
+    """
+    err = np.degrees(np.abs(trace.q - (start + move))).max(axis=1)
     t = trace.t
     above = np.flatnonzero(err > SETTLED_DEG)
     settled = 0.0 if not above.size else (float(t[above[-1] + 1]) if above[-1] + 1 < len(t) else np.inf)
-    after = t >= DURATION
-    past = np.sign(MOVE) * np.degrees(trace.q[after] - (START + MOVE))  # > 0: beyond the target
+    after = t >= duration
+    past = np.sign(move) * np.degrees(trace.q[after] - (start + move))  # > 0: beyond the target
     return {
         "e4": float(err[int(round(4.0 / trace.dt))]),
         "e10": float(err[int(round(10.0 / trace.dt))]),
         "settled": settled,
         "max_after": float(err[after].max()),
+        "e_end": float(err[after][0]),  # at the reference's end: the lag behind it
         "overshoot": float(np.maximum(past, 0.0).max()),
-        "speed_pct": float(100.0 * (np.abs(trace.dq[1:]).max() / V_MAX - 1.0)),
+        "speed_pct": float(100.0 * (np.abs(trace.dq[1:]).max() / v_max - 1.0)),
         "tau_ratio": float(np.max(np.abs(trace.tau) / limits.tau_max)),
     }
 

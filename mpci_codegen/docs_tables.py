@@ -46,6 +46,7 @@ from .experiments import (
     constrained_runs,
     damping_study,
     friction_study,
+    identification_study,
     integral_study,
     paper,
     period_study,
@@ -260,6 +261,18 @@ TABLES: tuple[Table, ...] = (
     Table("docs/design/integral-under-damping.md", "damping.issue", damping_study.table, "results/damping_study.json"),
     Table(
         "docs/design/integral-under-damping.md", "damping.grid", damping_study.grid_table, "results/damping_study.json"
+    ),
+    Table(
+        "docs/design/integral-under-damping.md",
+        "identification.grid",
+        identification_study.grid_table,
+        "results/identification_study.json",
+    ),
+    Table(
+        "docs/design/integral-under-damping.md",
+        "identification.failures",
+        identification_study.failures_table,
+        "results/identification_study.json",
     ),
     Table("docs/arms.md", "arms.recipe_notes", recipe.notes_list, "results/recipe.json"),
     Table(

@@ -122,7 +122,7 @@ class Arg:
 
 
 def plan_rows(n: int, p: int, m: int) -> int:
-    """The two-sided rows of the largest constrained plan: ``n(2p + m)`` plan rows, ``n`` torque rows, ``3n`` slack bounds."""
+    """The two-sided rows of the largest constrained plan: ``n(2p + m)`` plan, ``n`` torque, ``3n`` slack bounds."""
     return n * (2 * p + m) + n + 3 * n
 
 

@@ -573,8 +573,8 @@ static void mpci_ur5_qp_unconstrained(const casadi_real* q, const casadi_real* d
  * stays, the torque is clamped), Q_ALONE_RELAXED, or Q_ALONE_SOLVED (solved without relaxing, its
  * factors kept in w->alone[j] for the coupled problem). */
 static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_real* dq, const casadi_real* lim,
-                                    const casadi_real* x0, casadi_real* x, mpci_ur5_qp_info* info, const int* warm,
-                                    int warm_n, int* warm_out, int* warm_out_n, mpci_ur5_qp_work* w) {
+                                    const casadi_real* x0, casadi_real* x, mpci_ur5_qp_info* info,
+                                    const casadi_real* warm, int* warm_out, int* warm_out_n, mpci_ur5_qp_work* w) {
   mpci_ur5_qp_problem* pr_ = &w->pr;
   mpci_ur5_qp_problem* pj_ = &w->pj;
   mpci_ur5_qp_alone* alone = w->alone;
@@ -583,16 +583,12 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
   if (mpci_ur5_qp_free(q[j], dq[j], lim, j, x0 + j * Q_M)) return Q_ALONE_FREE;
   mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
   pj_->joint = j;
-  for (k = 0; k < Q_R1 + 3; ++k) {
+  for (k = 0; k < Q_R1 + 3; ++k) { /* and the last step's active rows of this joint, in local numbering */
     int g = mpci_ur5_qp_global(j, k);
     pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
     pj_->hi[k] = k < Q_R1 ? pr_->hi[g] : INFINITY;
-    pj_->prefer[2 * k] = pj_->prefer[2 * k + 1] = 0;
-  }
-  for (i = 0; i < warm_n; ++i) { /* the last step's active rows of this joint, in local numbering */
-    int g = warm[i] >> 1, slack0 = Q_N * Q_R1 + Q_N + 3 * j;
-    if (g >= j * Q_R1 && g < (j + 1) * Q_R1) pj_->prefer[2 * (g - j * Q_R1) + (warm[i] & 1)] = 1;
-    if (g >= slack0 && g < slack0 + 3) pj_->prefer[2 * (Q_R1 + g - slack0) + (warm[i] & 1)] = 1;
+    pj_->prefer[2 * k] = warm[g] < 0;
+    pj_->prefer[2 * k + 1] = warm[g] > 0;
   }
   for (st = Q_INFEASIBLE, pj_->relaxed = 0; pj_->relaxed < 2 && st == Q_INFEASIBLE; ++pj_->relaxed) {
     pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
@@ -631,7 +627,7 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
  * first: the last step's and this step's active rows. */
 static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq, const casadi_real* ql,
                                       const casadi_real* dql, const casadi_real* zplus, const casadi_real* lim,
-                                      unsigned long bounded, const int* warm, int warm_n, const int* warm_out,
+                                      unsigned long bounded, const casadi_real* warm, const int* warm_out,
                                       const int* warm_out_n, mpci_ur5_qp_work* w) {
   mpci_ur5_qp_problem* pr_ = &w->pr;
   casadi_real bias[Q_N];
@@ -650,8 +646,11 @@ static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq
     pr_->lo[i] = 0;
     pr_->hi[i] = INFINITY;
   }
-  for (i = 0; i < 2 * Q_NC; ++i) pr_->prefer[i] = 0; /* the last step's and this step's active rows */
-  for (i = 0; i < warm_n; ++i) pr_->prefer[warm[i]] = 1;
+  /* the last step's and this step's active rows */
+  for (i = 0; i < Q_NC; ++i) {
+    pr_->prefer[2 * i] = warm[i] < 0;
+    pr_->prefer[2 * i + 1] = warm[i] > 0;
+  }
   if (warm_out_n)
     for (i = 0; i < *warm_out_n; ++i) pr_->prefer[warm_out[i]] = 1;
 }
@@ -724,15 +723,16 @@ static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned 
       if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
 }
 
-/* The plan of one step: x (joint-major W, then the slacks) and info. warm: the rows tried first,
- * warm_n of them (global 2 row + side); warm_out: receives this step's active rows, their count in
- * *warm_out_n (both may be NULL); w: the solver's work space.
+/* The plan of one step: x (joint-major W, then the slacks) and info. warm: the rows tried first
+ * (Q_NC, global numbering: > 0 the upper bound, < 0 the lower); warm_out: receives this step's
+ * active rows (2 row + side), their count in *warm_out_n (both may be NULL); w: the solver's work
+ * space.
  * The torque rows are linearised at the half-step state of the unconstrained command a0 (the
  * state the unconstrained law's torque is computed at). Returns 1 if the plan is the unconstrained
  * one, and then tau0 holds its torque, RNEA at that state: the law's torque. */
 static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                              const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
-                             mpci_ur5_qp_info* info, const int* warm, int warm_n, int* warm_out,
+                             mpci_ur5_qp_info* info, const casadi_real* warm, int* warm_out,
                              int* warm_out_n, int used, mpci_ur5_qp_work* w, casadi_real* tau0) {
   casadi_real x0[Q_NX], acc[Q_N], tau[Q_N], ql[Q_N], dql[Q_N];
   int j, torque_ok = 1;
@@ -745,7 +745,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   if (warm_out_n) *warm_out_n = 0;
   mpci_ur5_qp_unconstrained(q, dq, qd_preview, zplus, x0, x, ql, dql);
   for (j = 0; j < Q_N; ++j) {
-    int got = mpci_ur5_qp_joint_alone(j, q, dq, lim, x0, x, info, warm, warm_n, warm_out, warm_out_n, w);
+    int got = mpci_ur5_qp_joint_alone(j, q, dq, lim, x0, x, info, warm, warm_out, warm_out_n, w);
     if (got == Q_ALONE_FREE) continue;
     bounded |= 1ul << j;
     if (got != Q_ALONE_SOLVED) resumable = 0;
@@ -763,7 +763,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     for (j = 0; j < Q_N; ++j) tau0[j] = tau[j];
     return 1;
   }
-  mpci_ur5_qp_coupled_rows(q, dq, ql, dql, zplus, lim, bounded, warm, warm_n, warm_out, warm_out_n, w);
+  mpci_ur5_qp_coupled_rows(q, dq, ql, dql, zplus, lim, bounded, warm, warm_out, warm_out_n, w);
   mpci_ur5_qp_coupled(x0, x, solved, resumable, info, warm_out, warm_out_n, w);
   return 0;
 }
@@ -791,12 +791,12 @@ typedef struct {
  * to tau_max, w_plan; the status (warning bits) or MPCI_ERR_NONFINITE_OUTPUT (tau zeroed). */
 static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                             const casadi_real* zplus, const casadi_real* lim, casadi_real* tau, casadi_real* w_plan,
-                            mpci_ur5_qp_report* rep, const int* warm, int warm_n, int* warm_out, int* warm_out_n,
+                            mpci_ur5_qp_report* rep, const casadi_real* warm, int* warm_out, int* warm_out_n,
                             int used, mpci_ur5_qp_work* w) {
   casadi_real x[Q_NX], cmd[Q_N], qh[Q_N], dqh[Q_N];
   int j, l, status = MPCI_OK;
   int unchanged =
-      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_n, warm_out, warm_out_n, used, w, tau);
+      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, warm_out_n, used, w, tau);
   for (j = 0; j < Q_N; ++j) {
     cmd[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
     qh[j] = q[j] + dq[j] * Q_HALF + 5.0e-01f * cmd[j] * Q_HALF * Q_HALF;
@@ -881,18 +881,16 @@ static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, con
  * integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
  * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
  * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
- * bound active, 0 not). Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
- * written. */
+ * bound active, 0 not; warm is read before anything is written, so warm_next may be warm itself).
+ * Returns the status; on an error (< 0) nothing but tau, rep and w_plan is written. */
 static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_now,
                              const casadi_real* qd_preview, const casadi_real* z, const casadi_real* rule,
                              const casadi_real* lim, casadi_real* tau, casadi_real* z_next, casadi_real* rule_next,
                              casadi_real* w_plan, const casadi_real* warm, casadi_real* warm_next,
                              mpci_ur5_qp_report* rep, mpci_ur5_qp_work* work) {
   casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N];
-  int side[Q_N], j, status, first, warm_in[Q_NC], warm_n = 0, warm_out[Q_NX], warm_out_n = 0;
+  int side[Q_N], j, status, first, warm_out[Q_NX], warm_out_n = 0; /* this step's active rows, 2 row + side */
   unsigned long limited = 0, started = 0;
-  for (j = 0; j < Q_NC; ++j) /* the rows tried first, 2 row + side (side 1: the upper bound) */
-    if (warm[j] != 0) warm_in[warm_n++] = 2 * j + (warm[j] > 0 ? 1 : 0);
   for (j = 0; j < Q_N; ++j) {
     casadi_real s = rule[j + Q_RULE_SIDE * Q_N];
     predicted[j] = rule[j + Q_RULE_PREDICTED * Q_N];
@@ -903,12 +901,12 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
   mpci_ur5_qp_integral(z, q, dq, qd_now, lim, predicted, started, limited, side, rule + Q_RULE_D_HAT * Q_N, d_hat,
                         zplus);
   status =
-      mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm_in, warm_n, warm_out, &warm_out_n, 0, work);
+      mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, 0, work);
   if (status >= 0 && !rep->info.iter_limit &&
       mpci_ur5_qp_onset(rep->info.limited & started, limited, d_hat, z, side, zplus)) {
     first = rep->info.iterations; /* a limit engages: solve again from the disturbance estimate, */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm_in, warm_n, warm_out, &warm_out_n,
-                             first, work); /* within what the budget leaves */
+    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, first,
+                             work); /* within what the budget leaves */
   }
   if (status < 0) return status;
   mpci_ur5_qp_predict(q, dq, w_plan, predicted);
@@ -1009,7 +1007,7 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc
 int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                  const casadi_real qd_now[Q_N], const casadi_real qd_preview[Q_N * Q_P],
                                  casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], rule_next[Q_N * Q_RULE_COLS], warm_next[Q_NC];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], rule_next[Q_N * Q_RULE_COLS];
   mpci_ur5_qp_report rep;
   int i, status;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
@@ -1024,12 +1022,11 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     return MPCI_ERR_BAD_LIMIT;
   }
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->warm, warm_next, &rep, &c->work);
+                           c->warm, c->warm, &rep, &c->work); /* warm_next written only on success */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
-  for (i = 0; i < Q_NC; ++i) c->warm[i] = warm_next[i];
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;
@@ -1119,7 +1116,7 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], rule_next[Q_N * Q_RULE_COLS], warm_next[Q_NC];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], rule_next[Q_N * Q_RULE_COLS];
   const casadi_real* qd_now;
   mpci_ur5_qp_report rep;
   int i, status;
@@ -1144,12 +1141,11 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->warm, warm_next, &rep, &c->work);
+                           c->warm, c->warm, &rep, &c->work); /* warm_next written only on success */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
-  for (i = 0; i < Q_NC; ++i) c->warm[i] = warm_next[i];
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;

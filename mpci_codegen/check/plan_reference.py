@@ -248,6 +248,8 @@ class ConstrainedReference:
             v_max, a_max = lim.v_max[j], lim.a_max[j]
             add(self.V @ sel, np.full(p, -v_max - dq[j]), np.full(p, v_max - dq[j]), "velocity", j)
             add(sel, np.full(m, -a_max), np.full(m, a_max), "acceleration", j)
+            for block, hi in self.extra_rows(q[j], dq[j], theta_d[j], v_max, a_max):  # none: the C's plan
+                add(block @ sel, np.full(len(hi), -np.inf), hi, "velocity", j)
         mass, bias = self.torque_rows(q, dq, theta_d, z_next)
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
@@ -255,6 +257,14 @@ class ConstrainedReference:
         add(mass @ first, -lim.tau_max - offset, lim.tau_max - offset, "torque", np.arange(n))
         kinds_, joints_ = np.array(kinds, dtype=str), np.array(joints, dtype=int)
         return QP(H, f, np.vstack(rows), np.concatenate(lower), np.concatenate(upper), kinds_, joints_)
+
+    def extra_rows(self, q, dq, theta_d, v_max, a_max) -> list:
+        """Rows a candidate design adds to a joint's plan, ``[(block (k × m), upper (k))]``: ``block @ W_j ≤ upper``.
+
+        Counted as velocity rows; none here (the generated C's plan). ``q``, ``dq``: the joint's
+        state [rad, rad/s]; ``theta_d``: its preview (``p``) [rad]; its limits [rad/s, rad/s²].
+        """
+        return []
 
     def plan(self, q, dq, qd_preview, z_next, limits) -> Plan:
         """The constrained plan of one step (see the module docstring)."""

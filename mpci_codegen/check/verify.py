@@ -241,7 +241,7 @@ def _rule(ref, rng, q, dq):
 
 
 def _warm(ref, rng):
-    """A random warm start of the solver (``warm``): none for half the draws, else a twentieth of the rows at random sides.
+    """A random warm start of the solver (``warm``): none for half the draws, else a twentieth of the rows.
 
     Whatever it names, the C's optimum is the same: the draws check that it is the reference's.
     (A random one costs iterations a real one saves: cold for half the draws keeps the budget's

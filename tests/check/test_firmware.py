@@ -275,7 +275,7 @@ def test_firmware_sizes_are_measured(qemu_runs):
             assert v["text"] > 1000 and 0 < v["stack"] < 16384 and v["struct"] > 0, (law, v)
             if law in QP:  # the work space (J, R and the problems): in the struct, on the stateless function's stack
                 assert work < v["struct"] < work + 12288 and work < v["stack_raw"] < work + 16384, (law, v)
-                assert v["stack"] < 6144, (law, v)  # the stateful step: measured 4,456 (double) and 2,744 (float)
+                assert v["stack"] < 6144, (law, v)  # the stateful step: measured 5,736 (double) and 3,416 (float)
             else:
                 assert v["stack_raw"] <= v["stack"] and v["struct"] < 1024, (law, v)
 
