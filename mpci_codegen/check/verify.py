@@ -296,6 +296,10 @@ def constrained_sample(law: str, ref, rng, kind: str | None = None) -> tuple[dic
     """
     entry = LAWS[law]
     pool = _POOLS[entry.samples](ref, rng)
+    if kind not in (FEASIBLE, FEASIBLE_PAST):
+        # a random warm start can take the relaxed (penalised) problem, whose weights span 1e-6 to
+        # 1e6, to another point within its solver's tolerance: random ones for the feasible kinds only
+        pool["warm"] = np.zeros(plan_rows(ref.n, ref.p, ref.cfg.controller.m))
     args = _draw(pool, entry.inputs[:-1])
     return pool, (_no_onset(entry, args) if kind in (FEASIBLE, FEASIBLE_PAST) else args)
 

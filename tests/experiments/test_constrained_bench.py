@@ -11,6 +11,7 @@ from mpci_codegen.experiments import constrained_bench as cb
 from mpci_codegen.experiments import constrained_runs as ce
 
 from mpci_codegen.check import qp_bench as qb
+from mpci_codegen.laws import plan_rows
 from mpci_codegen.runtime.constrained import ConstrainedLaw
 
 
@@ -35,11 +36,12 @@ def harness(ctx, tmp_path_factory):
 
 
 def _stateless_inputs(seq, k):
-    """Step k's inputs of the stateless law at a first step of its rule (zeros), as the harness calls it."""
-    z, first = seq.z_in()[k], np.zeros((len(seq.q[k]), 5))
+    """Step k's inputs of the stateless law at a first step of its rule (zeros), cold, as the harness calls it."""
+    n = len(seq.q[k])
+    z, first, cold = seq.z_in()[k], np.zeros((n, 5)), np.zeros(plan_rows(n, 5, 5))
     if seq.task:
-        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, first, seq.limits
-    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, first, seq.limits
+        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, first, cold, seq.limits
+    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, first, cold, seq.limits
 
 
 @pytest.mark.slow
