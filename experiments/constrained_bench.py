@@ -68,10 +68,11 @@ def _recording(ctrl: ConstrainedController, log: dict) -> Callable:
 
     The rows are the harness's (:class:`~mpci_codegen.check.qp_harness.Sequence`): the inputs
     (``preview`` for ``qd_preview``; the task law's ``qd_prev``, the θd(k) its integral used),
-    ``z_before`` and ``z_after`` [rad·s], ``tau`` [N·m], and the struct's ``active``,
+    ``z_before`` and ``z_after`` [rad·s], ``ident_before`` (the struct's identification), ``tau``
+    [N·m], and the struct's ``active``,
     ``iterations``, ``limited``, ``relaxed`` and the step's status.
     """
-    last = {"z": np.zeros(ctrl.n)}  # the integral before the first step: reset's
+    last = {"z": np.zeros(ctrl.n), "ident": ctrl.ident}  # the state before the first step: reset's
 
     def add(**values) -> None:
         for key, value in values.items():
@@ -84,7 +85,8 @@ def _recording(ctrl: ConstrainedController, log: dict) -> Callable:
         s = ctrl.struct
         add(**rows, z_before=last["z"], z_after=report.z, tau=report.tau, active=s.active)
         add(iterations=s.iterations, limited=s.limited, relaxed=s.relaxed, status=report.status)
-        last["z"] = report.z
+        add(ident_before=last["ident"])
+        last["z"], last["ident"] = report.z, ctrl.ident
 
     return hook
 

@@ -139,7 +139,7 @@ def _metrics(trace, limits, start=START, move=MOVE, duration=DURATION, v_max=V_M
 def run_one(context, law: str, mismatch: Mismatch) -> dict:
     """One closed loop: ``law`` ``"joint_mpci"`` or a name of :data:`RULES`."""
     cfg, robot, ref, cref, limits = context
-    ctrl = JointMPCI(ref) if law == "joint_mpci" else ConstrainedMPCI(cref, limits, rule=RULES[law]())
+    ctrl = JointMPCI(ref) if law == "joint_mpci" else ConstrainedMPCI(cref, limits, rule=RULES[law](), identify=False)
     scenario = JointScenario("limited move", START, START + MOVE, duration=DURATION, horizon=HORIZON)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", JointLimitWarning)

@@ -26,14 +26,13 @@ from pathlib import Path
 
 import numpy as np
 from mpci_codegen.experiments.damping_study import DURATION as MOVE_DURATION
-from mpci_codegen.experiments.damping_study import HORIZON, START, Scheduled, _metrics, criteria, plants
+from mpci_codegen.experiments.damping_study import HORIZON, START, _metrics, criteria, plants
 from mpci_codegen.experiments.damping_study import MOVE as ISSUE_MOVE
-from mpci_codegen.experiments.identification import BrakingReference, IdentifiedMPCI
+from mpci_codegen.experiments.identification import controller
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.plant import Plant
 from mpci_codegen.sim.scenarios import JointScenario, scenario_j
 
-from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference, IntegralRule
 from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import default_config
 from mpci_codegen.errors import JointLimitWarning
@@ -66,29 +65,25 @@ def _context():
     cfg = default_config()
     robot = robot_for(cfg)
     ref = Reference(robot, cfg)
-    return cfg, robot, ref, ConstrainedReference(ref)
+    return cfg, robot, ref
 
 
-def _controller(law: str, ref, cref, limits):
+def _controller(law: str, ref, limits):
     if law == "joint_mpci":
         return JointMPCI(ref)
-    if law.startswith("identified"):
-        return IdentifiedMPCI(ref, limits, braking=law.endswith("braking rows"))
-    if law == "past, braking rows":
-        return ConstrainedMPCI(BrakingReference(ref), limits)
-    return ConstrainedMPCI(cref, limits, rule=IntegralRule() if law == "past" else Scheduled(k=1.0))
+    return controller(ref, limits, identify=law.startswith("identified"), braking=law.endswith("braking rows"))
 
 
 def run_one(context, law: str, mismatch, move: str) -> dict:
     """One closed loop of ``law`` (a name of :data:`LAWS`) on a plant and a move of :data:`MOVES`."""
-    cfg, robot, ref, cref = context
+    cfg, robot, ref = context
     mv = MOVES[move]
     limits = plan_limits(cfg.replace(limits={"v_max": mv["v_max"], "a_max": mv["a_max"]}), robot)
     scenario = JointScenario(move, mv["start"], mv["start"] + mv["move"], duration=mv["duration"], horizon=HORIZON)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", JointLimitWarning)
         trace = run(
-            _controller(law, ref, cref, limits),
+            _controller(law, ref, limits),
             Plant(robot, mismatch),
             scenario,
             cfg.controller.dt,

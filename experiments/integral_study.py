@@ -111,7 +111,7 @@ def controller(cref: ConstrainedReference, limits, design: str, beta: float = BE
     """The reference controller with the rule of :data:`DESIGNS` named ``design`` at the rate ``beta``."""
     if design not in DESIGNS:
         raise InputError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
-    return ConstrainedMPCI(cref, limits, DESIGNS[design](beta))
+    return ConstrainedMPCI(cref, limits, DESIGNS[design](beta), identify=False)  # the rules alone
 
 
 #: The rates the study sweeps for the prediction design.

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from importlib import import_module
 
 from .errors import RegistryError
+from .law_state import IDENT_STATE, RULE_STATE, ident_size, plan_rows
 from .limit_kinds import COLUMNS as LIMIT_COLUMNS
 from .limit_kinds import LIMIT_KINDS
 
@@ -37,6 +38,8 @@ __all__ = [
     "State",
     "CONSTRAINED_STATE",
     "RULE_STATE",
+    "IDENT_STATE",
+    "ident_size",
     "plan_rows",
     "KINDS",
     "LAWS",
@@ -53,6 +56,7 @@ __all__ = [
 KINDS = ("casadi", "constrained")
 
 _POSE = "m (position), 1 (rotation)"
+_PI = "N*m/kg, N*m/(kg*m), N*m/(kg*m^2)"
 _FUNCTIONS = "mpci_codegen.control.functions"
 
 
@@ -63,8 +67,9 @@ class Arg:
     Attributes:
         name: the argument's name in C, Python and the metadata.
         rows, cols: its shape in terms of ``n``, ``p`` and ``m`` (``"n"``, ``"4"``, ``"1"``,
-            ``"nc"``; ``"1"``, ``"n"``, ``"p"``, ``"m"``, ``"5"``, ``"4"``, ``"4p"``); ``"nc"`` is
-            the constrained plan's rows (:func:`plan_rows`).
+            ``"nc"``, ``"ni"``; ``"1"``, ``"n"``, ``"p"``, ``"m"``, ``"5"``, ``"4"``, ``"4p"``, ``"10"``);
+            ``"nc"`` is the constrained plan's rows (:func:`plan_rows`), ``"ni"`` the
+            identification's state (:func:`ident_size`).
         unit: its unit (``rad``, ``N*m``, ``1`` for a count).
         doc: what it is, in a line.
         tol: for an output, the largest accepted |C − reference| of a double build and of
@@ -107,7 +112,7 @@ class Arg:
         """The element count as a C expression of the header's macros (``MPCI_UR5_N * MPCI_UR5_P``)."""
         factor, macros = 1, []
         for dim in (self.rows, self.cols):
-            if dim in ("n", "p", "m", "nc"):
+            if dim in ("n", "p", "m", "nc", "ni"):
                 macros.append(_macro(dim, prefix))
             elif dim.endswith("p"):
                 factor *= int(dim[:-1])
@@ -121,12 +126,9 @@ class Arg:
         return "1" if self.cols == "4" else _macro(self.cols.removeprefix("4"), prefix)
 
 
-def plan_rows(n: int, p: int, m: int) -> int:
-    """The two-sided rows of the largest constrained plan: ``n(2p + m)`` plan, ``n`` torque, ``3n`` slack bounds."""
-    return n * (2 * p + m) + n + 3 * n
-
-
 def _size(dim: str, n: int, p: int, m: int | None = None) -> int:
+    if dim == "ni":
+        return ident_size(n)
     if dim == "nc":
         if m is None:
             raise ValueError("this argument's size depends on the control horizon m: pass m")
@@ -148,6 +150,8 @@ def _macro(dim: str, prefix: str) -> str:
     up = prefix.upper()
     if dim == "nc":
         return f"{up}_QP_NC"
+    if dim == "ni":
+        return f"{up}_QP_NI"
     if dim == "n":
         return f"{up}_N"
     if dim == "p":
@@ -293,6 +297,7 @@ def _a(name: str, rows: str, cols: str, unit: str, doc: str, tol: tuple[float, f
 
 Q = _a("q", "n", "1", "rad", "measured joint positions theta(k)")
 DQ = _a("dq", "n", "1", "rad/s", "measured joint velocities")
+DDQ = _a("ddq", "n", "1", "rad/s^2", "joint accelerations")
 Z = _a("z", "n", "1", "rad*s", "integral state z = sum(theta_d - theta) dt before this step")
 QD_PREV_NIK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k+1) (q(0) at the start)")
 QD_PREV_IK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k) (q(0) at the start)")
@@ -308,16 +313,6 @@ LIMITS = _a(
 )
 
 
-#: The integral's rule under limits carries, per joint, these columns of ``rule`` (n × 5, column-major):
-#: ``(name, unit, what)``; all zeros is the first step. The stateless constrained laws take it and
-#: return ``rule_next``; the stateful ones keep it in their struct (``docs/c-api.md``).
-RULE_STATE: tuple[tuple[str, str, str], ...] = (
-    ("predicted", "rad", "the last plan's one-step prediction theta_hat(k|k-1), without the compensation"),
-    ("d_hat", "rad/s^2", "the acceleration disturbance estimate"),
-    ("side", "1", "+1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0"),
-    ("limited", "1", "1: a position, velocity or acceleration limit shaped the joint's last plan, else 0"),
-    ("started", "1", "1 once the joint's prediction and estimate hold a step's values, else 0"),
-)
 RULE = _a(
     "rule",
     "n",
@@ -328,6 +323,14 @@ RULE = _a(
 Z_CARRY = Carry("z", "z_next", "integral state z = sum(theta_d - theta) dt")
 RULE_CARRY = Carry("rule", "rule_next", "the integral rule's state (" + ", ".join(n for n, _, _ in RULE_STATE) + ")")
 QD_CARRY = Carry("qd_prev", "qd_next", "previous theta_d", init="qd0")
+IDENT = _a(
+    "ident",
+    "ni",
+    "1",
+    "1",
+    "the identification's state by part: " + ", ".join(name for name, *_ in IDENT_STATE) + " (zeros: first step)",
+)
+IDENT_CARRY = Carry("ident", "ident_next", "the identification's state (" + ", ".join(n for n, *_ in IDENT_STATE) + ")")
 #: The solver's warm start, explicit: the stateless constrained laws take ``warm`` and return
 #: ``warm_next``, so that the stateful step (which carries it) is the stateless law plus its struct.
 WARM = _a(
@@ -372,6 +375,17 @@ def _qp_outputs(tol, plan_tol):
             (plan_tol, 5e-3),
             relative=True,
         ),
+        # the estimate and its P after six rank-one updates: float's 6e-8 per operation over ~300 of
+        # them on entries up to 4 (P's start), relative to the largest
+        Arg(
+            "ident_next",
+            "ni",
+            "1",
+            "1",
+            "the identification's state after this step (as ident)",
+            (1e-9, 1e-3),
+            relative=True,
+        ),
         Arg(
             "w_plan",
             "n",
@@ -394,7 +408,7 @@ LAWS: dict[str, Law] = {
         _casadi(
             "rnea",
             "inverse dynamics tau = M(q) ddq + h(q, dq) (recursive Newton-Euler)",
-            (Q, DQ, _a("ddq", "n", "1", "rad/s^2", "joint accelerations")),
+            (Q, DQ, DDQ),
             (_tau((1e-9, 1e-4)),),
         ),
         _casadi(
@@ -465,30 +479,43 @@ LAWS: dict[str, Law] = {
             samples="task",
             sincos="libm",
         ),
+        _casadi(
+            "ident_terms",
+            "the identification's terms: the regressor Y of a change pi of the last body's inertial "
+            "parameters (a payload: tau += Y pi), RNEA and M(q)",
+            (Q, DQ, DDQ),
+            (
+                _a(
+                    "Y", "n", "10", _PI, "columns m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz", (1e-9, 1e-4)
+                ),
+                _tau((1e-9, 1e-4)),
+                _a("M", "n", "n", "kg*m^2", "joint-space mass matrix", (1e-9, 1e-4)),
+            ),
+        ),
         Law(
             "joint_mpci_qp",
             "constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits",
-            (Q, DQ, QD_NOW, QD_PREVIEW, Z, RULE, WARM, LIMITS),
+            (Q, DQ, QD_NOW, QD_PREVIEW, Z, RULE, IDENT, WARM, LIMITS),
             _qp_outputs((1e-9, 5e-3), 1e-9),
-            carries=(Z_CARRY, RULE_CARRY, WARM_CARRY),
+            carries=(Z_CARRY, RULE_CARRY, IDENT_CARRY, WARM_CARRY),
             stateful=True,
             kind="constrained",
-            needs=("rnea", "dynamics"),
+            needs=("rnea", "dynamics", "ident_terms"),
         ),
         Law(
             "task_nik_qp",
             "constrained task-space MPC-I_NIK: Algorithm 2's joint preview, then joint_mpci_qp's plan",
-            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, RULE, WARM, LIMITS),
+            (Q, DQ, T_PREVIEW, QD_PREV_NIK, Z, RULE, IDENT, WARM, LIMITS),
             # the plan, like the torque, 10x the joint law's: it is K_W times the NIK preview's
             # error, and the gains rule's stiff K_W (up to 7,400 1/s^2) turns 3e-13 rad into 1e-9
             _qp_outputs((1e-8, 5e-3), 1e-8)[:2]
             + (_a("qd_next", "n", "1", "rad", "this step's theta_d(k+1), the next step's qd_prev", (1e-10, 1e-5)),)
             + _qp_outputs((1e-8, 5e-3), 1e-8)[2:],
-            carries=(Z_CARRY, QD_CARRY, RULE_CARRY, WARM_CARRY),
+            carries=(Z_CARRY, QD_CARRY, RULE_CARRY, IDENT_CARRY, WARM_CARRY),
             stateful=True,
             samples="task",
             kind="constrained",
-            needs=("rnea", "dynamics", "nik_preview"),
+            needs=("rnea", "dynamics", "ident_terms", "nik_preview"),
         ),
     )
 }

@@ -154,7 +154,7 @@ def test_task_and_output_options():
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
         "output.laws: 'ik' is not a law: the laws are rnea, fk, dynamics, nik_preview, joint_mpc, joint_mpci, "
-        "task_nik, task_ik, joint_mpci_qp, task_nik_qp"
+        "task_nik, task_ik, ident_terms, joint_mpci_qp, task_nik_qp"
     )
     assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
     assert default_config().replace(output={"laws": ["task_ik", "rnea"]}).output.laws == (
@@ -163,4 +163,4 @@ def test_task_and_output_options():
     )  # emitted in canonical order
     qp_only = default_config().replace(output={"laws": ["task_nik_qp"]})
     assert qp_only.constrained_laws == ("task_nik_qp",)
-    assert qp_only.casadi_laws == ("rnea", "dynamics", "nik_preview")  # the functions its C calls
+    assert qp_only.casadi_laws == ("rnea", "dynamics", "nik_preview", "ident_terms")  # the functions its C calls

@@ -34,7 +34,7 @@ def test_a_bad_law_is_named_with_a_close_match():
         default_config().replace(output={"laws": ["rnea", "joint_mpi"]})
     assert str(exc.value) == (
         "output.laws: 'joint_mpi' is not a law (did you mean 'joint_mpci'?): the laws are rnea, fk, dynamics, "
-        "nik_preview, joint_mpc, joint_mpci, task_nik, task_ik, joint_mpci_qp, task_nik_qp"
+        "nik_preview, joint_mpc, joint_mpci, task_nik, task_ik, ident_terms, joint_mpci_qp, task_nik_qp"
     )
 
 

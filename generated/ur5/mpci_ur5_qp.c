@@ -32,6 +32,8 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_NX MPCI_UR5_QP_NX
 #define Q_NC MPCI_UR5_QP_NC
 #define Q_QP_NC Q_NC              /* the same, as the checks of the arguments sized by it name it */
+#define Q_NI MPCI_UR5_QP_NI
+#define Q_QP_NI Q_NI
 #define Q_NNZ 6                /* largest number of nonzeros in a row */
 
 /* The plan's constants: rows of A [s^2], V [s] and I of one joint (Q_R1 x m, row-major), the free
@@ -538,6 +540,158 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
   mpci_ur5_dynamics(arg, res, iw, w, 0);
 }
 
+/* The identification fed forward (docs/design/integral-under-damping.md): recursive least squares
+ * over the whole arm of theta = (the last body's 10 inertial parameters' change, the model torque's
+ * scale less 1, each joint's damping), regressed on the torque the last period held, y = tau_prev -
+ * RNEA(qbar, vbar, abar) = Phi theta with Phi = [Y_last, RNEA, diag(vbar)] at the period's mid
+ * position, mean velocity and acceleration. Its state, ident (Q_NI): theta, P (column-major), the
+ * last step's q, dq and tau, started. */
+#define Q_NT (11 + Q_N)
+#define Q_ID_P Q_NT
+#define Q_ID_Q (Q_NT + Q_NT * Q_NT)
+#define Q_ID_DQ (Q_ID_Q + Q_N)
+#define Q_ID_TAU (Q_ID_DQ + Q_N)
+#define Q_ID_STARTED (Q_ID_TAU + Q_N)
+#define Q_ID_LAMBDA 0.995   /* forgetting per period */
+#define Q_ID_V_ON 0.02       /* no update below this speed [rad/s] */
+#define Q_ID_D_MAX 3.0     /* the damping's bound [N*m*s/rad] */
+#define Q_ID_SCALE 0.3     /* the scale's bound */
+#define Q_ID_M_LO -0.5       /* the payload mass's bounds [kg] */
+#define Q_ID_M_HI 5.0
+
+/* P's start (its diagonal), and the largest it may grow to. */
+static const casadi_real mpci_ur5_qp_p0[Q_NT] = {4.0, 0.05, 0.05, 0.05, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001, 0.04, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0};
+
+/* The identification's CasADi terms at (q, v, a): y (n x 10), tau (RNEA), mass (M(q)); NULL: not wanted. */
+static void mpci_ur5_qp_call_terms(const casadi_real* q, const casadi_real* v, const casadi_real* a, casadi_real* y,
+                                    casadi_real* tau, casadi_real* mass) {
+  const casadi_real* arg[mpci_ur5_ident_terms_SZ_ARG];
+  casadi_real* res[mpci_ur5_ident_terms_SZ_RES];
+  casadi_int iw[mpci_ur5_ident_terms_SZ_IW > 0 ? mpci_ur5_ident_terms_SZ_IW : 1];
+  casadi_real w[mpci_ur5_ident_terms_SZ_W > 0 ? mpci_ur5_ident_terms_SZ_W : 1];
+  arg[0] = q;
+  arg[1] = v;
+  arg[2] = a;
+  res[0] = y;
+  res[1] = tau;
+  res[2] = mass;
+  mpci_ur5_ident_terms(arg, res, iw, w, 0);
+}
+
+/* Phi(q, v, a) (Q_N x Q_NT, column-major) and RNEA(q, v, a) (its column 10). */
+static void mpci_ur5_qp_phi(const casadi_real* q, const casadi_real* v, const casadi_real* a, casadi_real* phi) {
+  int i, c;
+  mpci_ur5_qp_call_terms(q, v, a, phi, phi + 10 * Q_N, 0);
+  for (c = 11; c < Q_NT; ++c)
+    for (i = 0; i < Q_N; ++i) phi[i + c * Q_N] = i == c - 11 ? v[i] : 0;
+}
+
+/* tau += Phi(q, v, a) theta: the estimate's torque [N*m]. */
+static void mpci_ur5_qp_ident_torque(const casadi_real* theta, const casadi_real* q, const casadi_real* v,
+                                      const casadi_real* a, casadi_real* tau) {
+  casadi_real phi[Q_N * Q_NT];
+  int i, c;
+  mpci_ur5_qp_phi(q, v, a, phi);
+  for (i = 0; i < Q_N; ++i) {
+    casadi_real s = 0;
+    for (c = 0; c < Q_NT; ++c) s += phi[i + c * Q_N] * theta[c];
+    tau[i] += s;
+  }
+}
+
+/* The update of theta and P (in out, from their last values there) on the period ending at (q, dq). */
+static void mpci_ur5_qp_rls(const casadi_real* q, const casadi_real* dq, casadi_real* out) {
+  casadi_real vbar[Q_N], qbar[Q_N], abar[Q_N], phi[Q_N * Q_NT], pf[Q_NT], gain[Q_NT], sc[Q_NT], vmax = 0;
+  casadi_real *theta = out, *P = out + Q_ID_P;
+  int i, c, r;
+  for (i = 0; i < Q_N; ++i) {
+    vbar[i] = (q[i] - out[Q_ID_Q + i]) / Q_DT;
+    qbar[i] = 5.0e-01 * (q[i] + out[Q_ID_Q + i]);
+    abar[i] = (dq[i] - out[Q_ID_DQ + i]) / Q_DT;
+    if (!(fabs(vbar[i]) <= vmax)) vmax = fabs(vbar[i]); /* NaN: no update */
+  }
+  if (!(vmax >= Q_ID_V_ON)) return;
+  mpci_ur5_qp_phi(qbar, vbar, abar, phi);
+  for (i = 0; i < Q_N; ++i) { /* one rank-one update per joint's row */
+    casadi_real den = 1, err = out[Q_ID_TAU + i] - phi[i + 10 * Q_N];
+    for (c = 0; c < Q_NT; ++c) {
+      pf[c] = 0;
+      for (r = 0; r < Q_NT; ++r) pf[c] += P[c + r * Q_NT] * phi[i + r * Q_N];
+    }
+    for (c = 0; c < Q_NT; ++c) {
+      den += phi[i + c * Q_N] * pf[c];
+      err -= phi[i + c * Q_N] * theta[c];
+    }
+    for (c = 0; c < Q_NT; ++c) gain[c] = pf[c] / den;
+    for (c = 0; c < Q_NT; ++c) theta[c] += gain[c] * err;
+    for (r = 0; r < Q_NT; ++r)
+      for (c = 0; c < Q_NT; ++c) P[c + r * Q_NT] -= gain[c] * pf[r];
+  }
+  for (r = 0; r < Q_NT; ++r) /* forget, symmetrise, keep the diagonal within its start */
+    for (c = 0; c <= r; ++c) {
+      casadi_real s = 5.0e-01 * (P[c + r * Q_NT] / Q_ID_LAMBDA + P[r + c * Q_NT] / Q_ID_LAMBDA);
+      P[c + r * Q_NT] = P[r + c * Q_NT] = s;
+    }
+  for (c = 0; c < Q_NT; ++c) {
+    casadi_real d = P[c + c * Q_NT] > 0 ? P[c + c * Q_NT] : 0;
+    sc[c] = sqrt(d / mpci_ur5_qp_p0[c]);
+    if (!(sc[c] > 1)) sc[c] = 1;
+  }
+  for (r = 0; r < Q_NT; ++r)
+    for (c = 0; c < Q_NT; ++c) P[c + r * Q_NT] /= sc[c] * sc[r];
+  for (i = 11; i < Q_NT; ++i) theta[i] = theta[i] < 0 ? 0 : (theta[i] > Q_ID_D_MAX ? Q_ID_D_MAX : theta[i]);
+  theta[10] = theta[10] < -Q_ID_SCALE ? -Q_ID_SCALE : (theta[10] > Q_ID_SCALE ? Q_ID_SCALE : theta[10]);
+  theta[0] = theta[0] < Q_ID_M_LO ? Q_ID_M_LO : (theta[0] > Q_ID_M_HI ? Q_ID_M_HI : theta[0]);
+}
+
+/* One step of the identification from in (the state) into out (not in); change: each damping's
+ * change [N*m*s/rad]. A first step (started 0) starts theta at 0 and P at its start. */
+static void mpci_ur5_qp_ident_step(const casadi_real* in, casadi_real* out, const casadi_real* q,
+                                    const casadi_real* dq, casadi_real* change) {
+  int i;
+  for (i = 0; i < Q_NI; ++i) out[i] = in[Q_ID_STARTED] != 0 ? in[i] : 0;
+  if (in[Q_ID_STARTED] == 0)
+    for (i = 0; i < Q_NT; ++i) out[Q_ID_P + i + i * Q_NT] = mpci_ur5_qp_p0[i];
+  else
+    mpci_ur5_qp_rls(q, dq, out);
+  for (i = 0; i < Q_N; ++i) change[i] = out[11 + i] - (in[Q_ID_STARTED] != 0 ? in[11 + i] : 0);
+}
+
+/* Where the damping estimate changed on a joint the last plan limited (moving: its bits), the
+ * compensation gives up what the feedforward now adds: delta = M^-1 (change .* dq), z -= delta /
+ * kappa, d_hat += delta on those joints (M at the measured state, by Cholesky). */
+static void mpci_ur5_qp_ident_move(const casadi_real* q, const casadi_real* dq, const casadi_real* change,
+                                    unsigned long moving, casadi_real* z, casadi_real* d_hat) {
+  casadi_real mass[Q_N * Q_N], x[Q_N];
+  int i, j, k, any = 0;
+  for (j = 0; j < Q_N; ++j) any |= change[j] != 0;
+  if (!any || !moving) return;
+  mpci_ur5_qp_call_terms(q, dq, dq, 0, 0, mass); /* M(q) alone (it does not depend on v, a) */
+  for (j = 0; j < Q_N; ++j) { /* M = L L' in place (lower), then L L' x = change .* dq */
+    for (k = 0; k < j; ++k) mass[j + j * Q_N] -= mass[j + k * Q_N] * mass[j + k * Q_N];
+    mass[j + j * Q_N] = sqrt(mass[j + j * Q_N]);
+    for (i = j + 1; i < Q_N; ++i) {
+      for (k = 0; k < j; ++k) mass[i + j * Q_N] -= mass[i + k * Q_N] * mass[j + k * Q_N];
+      mass[i + j * Q_N] /= mass[j + j * Q_N];
+    }
+  }
+  for (i = 0; i < Q_N; ++i) {
+    x[i] = change[i] * dq[i];
+    for (k = 0; k < i; ++k) x[i] -= mass[i + k * Q_N] * x[k];
+    x[i] /= mass[i + i * Q_N];
+  }
+  for (i = Q_N - 1; i >= 0; --i) {
+    for (k = i + 1; k < Q_N; ++k) x[i] -= mass[k + i * Q_N] * x[k];
+    x[i] /= mass[i + i * Q_N];
+  }
+  for (j = 0; j < Q_N; ++j)
+    if (moving >> j & 1ul) {
+      z[j] -= x[j] * Q_INV_KAPPA;
+      d_hat[j] += x[j];
+    }
+}
+
+
 /* What qp_joint_alone did with a joint. */
 #define Q_ALONE_FREE 0
 #define Q_ALONE_FAILED 1
@@ -623,10 +777,12 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
 }
 
 /* The coupled problem's rows in w->pr: the bounds of the joints not yet bounded, the torque rows
- * from M and h at the linearisation point (ql, dql), the slacks' bounds, and the rows tried
+ * from M and h at the linearisation point (ql, dql) and ff (the identification's torque there),
+ * the slacks' bounds, and the rows tried
  * first: the last step's and this step's active rows. */
 static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq, const casadi_real* ql,
-                                      const casadi_real* dql, const casadi_real* zplus, const casadi_real* lim,
+                                      const casadi_real* dql, const casadi_real* zplus, const casadi_real* ff,
+                                      const casadi_real* lim,
                                       unsigned long bounded, const casadi_real* warm, const int* warm_out,
                                       const int* warm_out_n, mpci_ur5_qp_work* w) {
   mpci_ur5_qp_problem* pr_ = &w->pr;
@@ -637,7 +793,7 @@ static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq
   mpci_ur5_qp_call_dynamics(ql, dql, pr_->mass, bias);
   pr_->joint = -1;
   for (i = 0; i < Q_N; ++i) {
-    casadi_real off = bias[i], tm = lim[i + 4 * Q_N];
+    casadi_real off = bias[i] + ff[i], tm = lim[i + 4 * Q_N];
     for (j = 0; j < Q_N; ++j) off += pr_->mass[i + j * Q_N] * Q_KAPPA * zplus[j];
     pr_->lo[Q_N * Q_R1 + i] = -tm - off;
     pr_->hi[Q_N * Q_R1 + i] = tm - off;
@@ -733,8 +889,9 @@ static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned 
 static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                              const casadi_real* zplus, const casadi_real* lim, casadi_real* x,
                              mpci_ur5_qp_info* info, const casadi_real* warm, int* warm_out,
-                             int* warm_out_n, int used, mpci_ur5_qp_work* w, casadi_real* tau0) {
-  casadi_real x0[Q_NX], acc[Q_N], tau[Q_N], ql[Q_N], dql[Q_N];
+                             int* warm_out_n, int used, const casadi_real* theta, mpci_ur5_qp_work* w,
+                             casadi_real* tau0) {
+  casadi_real x0[Q_NX], acc[Q_N], tau[Q_N], ql[Q_N], dql[Q_N], ff[Q_N], still[Q_N];
   int j, torque_ok = 1;
   unsigned long bounded = 0, solved = 0; /* joints whose row bounds are in w->pr; solved alone */
   int resumable = 1;                    /* every joint solved alone without relaxing or failing */
@@ -744,6 +901,8 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   for (j = 0; j < Q_N; ++j) info->side[j] = 0;
   if (warm_out_n) *warm_out_n = 0;
   mpci_ur5_qp_unconstrained(q, dq, qd_preview, zplus, x0, x, ql, dql);
+  for (j = 0; j < Q_N; ++j) ff[j] = still[j] = 0; /* the estimate's torque at the rows' state, no acceleration */
+  mpci_ur5_qp_ident_torque(theta, ql, dql, still, ff);
   for (j = 0; j < Q_N; ++j) {
     int got = mpci_ur5_qp_joint_alone(j, q, dq, lim, x0, x, info, warm, warm_out, warm_out_n, w);
     if (got == Q_ALONE_FREE) continue;
@@ -756,14 +915,14 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   mpci_ur5_qp_call_rnea(ql, dql, acc, tau);
   for (j = 0; j < Q_N; ++j) {
     casadi_real tm = lim[j + 4 * Q_N];
-    if (fabs(tau[j]) - tm > Q_EPS * (1 + tm)) torque_ok = 0;
+    if (fabs(tau[j] + ff[j]) - tm > Q_EPS * (1 + tm)) torque_ok = 0;
   }
   if (torque_ok) {
     if (solved) return 0;
     for (j = 0; j < Q_N; ++j) tau0[j] = tau[j];
     return 1;
   }
-  mpci_ur5_qp_coupled_rows(q, dq, ql, dql, zplus, lim, bounded, warm, warm_out, warm_out_n, w);
+  mpci_ur5_qp_coupled_rows(q, dq, ql, dql, zplus, ff, lim, bounded, warm, warm_out, warm_out_n, w);
   mpci_ur5_qp_coupled(x0, x, solved, resumable, info, warm_out, warm_out_n, w);
   return 0;
 }
@@ -792,11 +951,11 @@ typedef struct {
 static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                             const casadi_real* zplus, const casadi_real* lim, casadi_real* tau, casadi_real* w_plan,
                             mpci_ur5_qp_report* rep, const casadi_real* warm, int* warm_out, int* warm_out_n,
-                            int used, mpci_ur5_qp_work* w) {
+                            int used, const casadi_real* theta, mpci_ur5_qp_work* w) {
   casadi_real x[Q_NX], cmd[Q_N], qh[Q_N], dqh[Q_N];
   int j, l, status = MPCI_OK;
   int unchanged =
-      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, warm_out_n, used, w, tau);
+      mpci_ur5_qp_plan(q, dq, qd_preview, zplus, lim, x, &rep->info, warm, warm_out, warm_out_n, used, theta, w, tau);
   for (j = 0; j < Q_N; ++j) {
     cmd[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
     qh[j] = q[j] + dq[j] * Q_HALF + 5.0e-01 * cmd[j] * Q_HALF * Q_HALF;
@@ -804,6 +963,7 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
     for (l = 0; l < Q_M; ++l) w_plan[j + l * Q_N] = x[j * Q_M + l];
   }
   if (!unchanged) mpci_ur5_qp_call_rnea(qh, dqh, cmd, tau); /* else: the plan's check computed it */
+  mpci_ur5_qp_ident_torque(theta, qh, dqh, cmd, tau);           /* the identification's feedforward */
   rep->saturated = rep->outside = 0;
   if (!mpci_ur5_all_finite(tau, Q_N) || !mpci_ur5_all_finite(w_plan, Q_N * Q_M)) {
     mpci_ur5_zero(tau, Q_N);
@@ -882,13 +1042,18 @@ static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, con
  * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
  * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
  * bound active, 0 not; warm is read before anything is written, so warm_next may be warm itself).
- * Returns the status; on an error (< 0) nothing but tau, rep and w_plan is written. */
+ * First the identification's step (ident in, ident_next out, which may be ident itself: the new
+ * state is built in work->ident), whose change of damping on the joints the last plan limited
+ * moves out of z and into the disturbance estimate; its estimate feeds the plan's torque rows and
+ * the torque forward. Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
+ * written. */
 static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_now,
                              const casadi_real* qd_preview, const casadi_real* z, const casadi_real* rule,
                              const casadi_real* lim, casadi_real* tau, casadi_real* z_next, casadi_real* rule_next,
-                             casadi_real* w_plan, const casadi_real* warm, casadi_real* warm_next,
-                             mpci_ur5_qp_report* rep, mpci_ur5_qp_work* work) {
-  casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N];
+                             casadi_real* w_plan, const casadi_real* ident, casadi_real* ident_next,
+                             const casadi_real* warm, casadi_real* warm_next, mpci_ur5_qp_report* rep,
+                             mpci_ur5_qp_work* work) {
+  casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N], zin[Q_N], d_in[Q_N], change[Q_N];
   int side[Q_N], j, status, first, warm_out[Q_NX], warm_out_n = 0; /* this step's active rows, 2 row + side */
   unsigned long limited = 0, started = 0;
   for (j = 0; j < Q_N; ++j) {
@@ -897,20 +1062,24 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     side[j] = s > 0 ? 1 : (s < 0 ? -1 : 0);
     if (rule[j + Q_RULE_LIMITED * Q_N] != 0) limited |= 1ul << j;
     if (rule[j + Q_RULE_STARTED * Q_N] != 0) started |= 1ul << j;
+    zin[j] = z[j];
+    d_in[j] = rule[j + Q_RULE_D_HAT * Q_N];
   }
-  mpci_ur5_qp_integral(z, q, dq, qd_now, lim, predicted, started, limited, side, rule + Q_RULE_D_HAT * Q_N, d_hat,
-                        zplus);
-  status =
-      mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, 0, work);
+  mpci_ur5_qp_ident_step(ident, work->ident, q, dq, change);
+  mpci_ur5_qp_ident_move(q, dq, change, limited & started, zin, d_in);
+  mpci_ur5_qp_integral(zin, q, dq, qd_now, lim, predicted, started, limited, side, d_in, d_hat, zplus);
+  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, 0,
+                            work->ident, work);
   if (status >= 0 && !rep->info.iter_limit &&
-      mpci_ur5_qp_onset(rep->info.limited & started, limited, d_hat, z, side, zplus)) {
+      mpci_ur5_qp_onset(rep->info.limited & started, limited, d_hat, zin, side, zplus)) {
     first = rep->info.iterations; /* a limit engages: solve again from the disturbance estimate, */
     status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, first,
-                             work); /* within what the budget leaves */
+                              work->ident, work); /* within what the budget leaves */
   }
   if (status < 0) return status;
   mpci_ur5_qp_predict(q, dq, w_plan, predicted);
-  if (!mpci_ur5_all_finite(zplus, Q_N) || !mpci_ur5_all_finite(predicted, Q_N) || !mpci_ur5_all_finite(d_hat, Q_N)) {
+  if (!mpci_ur5_all_finite(zplus, Q_N) || !mpci_ur5_all_finite(predicted, Q_N) || !mpci_ur5_all_finite(d_hat, Q_N) ||
+      !mpci_ur5_all_finite(work->ident, Q_ID_Q)) {
     mpci_ur5_zero(tau, Q_N); /* a state beyond the numbers (huge inputs): nothing written but tau */
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
@@ -922,6 +1091,13 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     rule_next[j + Q_RULE_LIMITED * Q_N] = (rep->info.limited >> j & 1ul) ? 1 : 0;
     rule_next[j + Q_RULE_STARTED * Q_N] = 1;
   }
+  for (j = 0; j < Q_N; ++j) { /* the step the next identification regresses on */
+    work->ident[Q_ID_Q + j] = q[j];
+    work->ident[Q_ID_DQ + j] = dq[j];
+    work->ident[Q_ID_TAU + j] = tau[j];
+  }
+  work->ident[Q_ID_STARTED] = 1;
+  mpci_ur5_copy(ident_next, work->ident, Q_NI);
   for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
   for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;
   return status;
@@ -958,18 +1134,20 @@ static int mpci_ur5_rigid(const casadi_real* T, int poses) {
 
 int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real qd_now[Q_N],
                             const casadi_real qd_preview[Q_N * Q_P], const casadi_real z[Q_N],
-                            const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real warm[Q_NC],
-                            const casadi_real limits[Q_N * 5], casadi_real tau[Q_N], casadi_real z_next[Q_N],
-                            casadi_real rule_next[Q_N * Q_RULE_COLS], casadi_real w_plan[Q_N * Q_M],
-                            casadi_real warm_next[Q_NC], int* iterations) {
+                            const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real ident[Q_NI],
+                            const casadi_real warm[Q_NC], const casadi_real limits[Q_N * 5], casadi_real tau[Q_N],
+                            casadi_real z_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
+                            casadi_real ident_next[Q_NI], casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC],
+                            int* iterations) {
   mpci_ur5_qp_report rep;
   mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int status;
-  if (!q || !dq || !qd_now || !qd_preview || !z || !rule || !warm || !limits || !tau || !z_next || !rule_next || !w_plan || !warm_next || !iterations)
+  if (!q || !dq || !qd_now || !qd_preview || !z || !rule || !ident || !warm || !limits || !tau || !z_next || !rule_next || !ident_next || !w_plan || !warm_next || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
       !mpci_ur5_all_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_all_finite(z, Q_N) ||
-      !mpci_ur5_all_finite(rule, 5 * Q_N) || !mpci_ur5_all_finite(warm, Q_QP_NC)) {
+      !mpci_ur5_all_finite(rule, 5 * Q_N) || !mpci_ur5_all_finite(ident, Q_QP_NI) ||
+      !mpci_ur5_all_finite(warm, Q_QP_NC)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
@@ -977,8 +1155,8 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, warm,
-                           warm_next, &rep, &work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, ident,
+                           ident_next, warm, warm_next, &rep, &work);
   *iterations = rep.info.iterations;
   return status;
 }
@@ -989,6 +1167,7 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
   for (i = 0; i < Q_N; ++i) c->z[i] = 0;
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
+  for (i = 0; i < Q_NI; ++i) c->ident[i] = 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
@@ -1022,7 +1201,7 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     return MPCI_ERR_BAD_LIMIT;
   }
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->warm, c->warm, &rep, &c->work); /* warm_next written only on success */
+                           c->ident, c->ident, c->warm, c->warm, &rep, &c->work); /* the next state: only on success */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
@@ -1050,19 +1229,20 @@ static void mpci_ur5_qp_call_preview(const casadi_real* q, const casadi_real* T_
 
 int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real T_preview[16 * Q_P],
                           const casadi_real qd_prev[Q_N], const casadi_real z[Q_N],
-                          const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real warm[Q_NC],
-                          const casadi_real limits[Q_N * 5], casadi_real tau[Q_N], casadi_real z_next[Q_N],
-                          casadi_real qd_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
-                          casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC], int* iterations) {
+                          const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real ident[Q_NI],
+                          const casadi_real warm[Q_NC], const casadi_real limits[Q_N * 5], casadi_real tau[Q_N],
+                          casadi_real z_next[Q_N], casadi_real qd_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
+                          casadi_real ident_next[Q_NI], casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC],
+                          int* iterations) {
   casadi_real preview[Q_N * Q_P];
   mpci_ur5_qp_report rep;
   mpci_ur5_qp_work work; /* on the stack: see mpci_ur5_qp.h */
   int j, status;
-  if (!q || !dq || !T_preview || !qd_prev || !z || !rule || !warm || !limits || !tau || !z_next || !qd_next || !rule_next || !w_plan || !warm_next || !iterations)
+  if (!q || !dq || !T_preview || !qd_prev || !z || !rule || !ident || !warm || !limits || !tau || !z_next || !qd_next || !rule_next || !ident_next || !w_plan || !warm_next || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P) ||
       !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N) || !mpci_ur5_all_finite(rule, 5 * Q_N) ||
-      !mpci_ur5_all_finite(warm, Q_QP_NC)) {
+      !mpci_ur5_all_finite(ident, Q_QP_NI) || !mpci_ur5_all_finite(warm, Q_QP_NC)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
   }
@@ -1080,8 +1260,8 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   /* theta_d(k): last theta_d(k+1) */
-  status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, warm, warm_next,
-                           &rep, &work);
+  status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, ident, ident_next,
+                           warm, warm_next, &rep, &work);
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) qd_next[j] = preview[j];
@@ -1098,6 +1278,7 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
   }
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
+  for (i = 0; i < Q_NI; ++i) c->ident[i] = 0;
   c->has_qd_prev = qd0 ? 1 : 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
   c->limited = c->relaxed = c->saturated = c->outside = 0;
@@ -1141,7 +1322,7 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->warm, c->warm, &rep, &c->work); /* warm_next written only on success */
+                           c->ident, c->ident, c->warm, c->warm, &rep, &c->work); /* the next state: only on success */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];

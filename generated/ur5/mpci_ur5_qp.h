@@ -49,6 +49,14 @@
  * torque to the bit (c->warm). Rows: joint j's plan rows at j (2p+m) + i, its predicted
  * positions i = 0..p-1, velocities p..2p-1, accelerations 2p..2p+m-1; its torque row at
  * n (2p+m) + j; its slacks' bounds (position, velocity, acceleration) at n (2p+m) + n + 3j + k.
+ * The identification fed forward (docs/design/integral-under-damping.md) has a state as well,
+ * ident (in) and ident_next (out), MPCI_UR5_QP_NI values, all zeros at the first step, by part:
+ *   theta (11 + n) [kg, kg*m, kg*m^2, 1, N*m*s/rad]: the estimate: the last body's 10 inertial parameters' change, the model torque's scale less 1, each joint's damping
+ *   P ((11 + n)^2) [(theta's units)^2]: its covariance, column-major
+ *   q_prev (n) [rad]: the last step's measured position
+ *   dq_prev (n) [rad/s]: the last step's measured velocity
+ *   tau_prev (n) [N*m]: the last step's torque, as returned
+ *   started (1) [1]: 1 once the last step is held, else 0 (then theta = 0 and P its start)
  * Status codes:
  *   MPCI_OK (0)                     tau written, state advanced
  *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
@@ -107,6 +115,7 @@ extern "C" {
 #define MPCI_UR5_M 5
 #define MPCI_UR5_QP_NX 48         /* largest problem: n*m plan variables + 3n slacks */
 #define MPCI_UR5_QP_NC 114         /* its two-sided rows: n(2p+m) plan rows, n torque rows, 3n slack bounds */
+#define MPCI_UR5_QP_NI 325         /* the identification's state (ident): 11+n, (11+n)^2, 3n, 1 */
 #define MPCI_UR5_QP_MAX_ITER 500   /* iterations per plan, over all its solves (a step plans at most twice) */
 
 /* Bits of the active kinds of limit (c->active). */
@@ -139,6 +148,7 @@ typedef struct {
   int q, used;                                      /* rows active; iterations of the last solve */
   mpci_ur5_qp_problem pr, pj;                      /* the coupled problem, a joint's problem */
   mpci_ur5_qp_alone alone[MPCI_UR5_N];
+  casadi_real ident[MPCI_UR5_QP_NI];               /* the identification's next state, built here */
 } mpci_ur5_qp_work;
 
 /* mpci_ur5_joint_mpci_qp: constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits.
@@ -148,11 +158,13 @@ typedef struct {
  *   qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                            joint preview: column i is theta_d(k+i)
  *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
  *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
+ *   ident       [MPCI_UR5_QP_NI]           1                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
  *   warm        [MPCI_UR5_QP_NC]           1                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
  *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
  *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
+ *   ident_next  [MPCI_UR5_QP_NI]           1                              the identification's state after this step (as ident)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
  *   warm_next   [MPCI_UR5_QP_NC]           1                              the rows active at this step (as warm), the next call's warm
  *   iterations  [1]                        1                              iterations of the QP solver (int)
@@ -164,11 +176,13 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P],
     const casadi_real z[MPCI_UR5_N],
     const casadi_real rule[5 * MPCI_UR5_N],
+    const casadi_real ident[MPCI_UR5_QP_NI],
     const casadi_real warm[MPCI_UR5_QP_NC],
     const casadi_real limits[5 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
     casadi_real rule_next[5 * MPCI_UR5_N],
+    casadi_real ident_next[MPCI_UR5_QP_NI],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
     casadi_real warm_next[MPCI_UR5_QP_NC],
     int* iterations);
@@ -177,6 +191,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
 typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
+  casadi_real ident[MPCI_UR5_QP_NI];  /* the identification's state (theta, P, q_prev, dq_prev, tau_prev, started) [1] */
   casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
@@ -209,12 +224,14 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void);
  *   qd_prev     [MPCI_UR5_N]               rad                            last step's theta_d(k+1) (q(0) at the start)
  *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
  *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
+ *   ident       [MPCI_UR5_QP_NI]           1                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
  *   warm        [MPCI_UR5_QP_NC]           1                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
  *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
  *   qd_next     [MPCI_UR5_N]               rad                            this step's theta_d(k+1), the next step's qd_prev
  *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
+ *   ident_next  [MPCI_UR5_QP_NI]           1                              the identification's state after this step (as ident)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
  *   warm_next   [MPCI_UR5_QP_NC]           1                              the rows active at this step (as warm), the next call's warm
  *   iterations  [1]                        1                              iterations of the QP solver (int)
@@ -226,12 +243,14 @@ int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real qd_prev[MPCI_UR5_N],
     const casadi_real z[MPCI_UR5_N],
     const casadi_real rule[5 * MPCI_UR5_N],
+    const casadi_real ident[MPCI_UR5_QP_NI],
     const casadi_real warm[MPCI_UR5_QP_NC],
     const casadi_real limits[5 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
     casadi_real qd_next[MPCI_UR5_N],
     casadi_real rule_next[5 * MPCI_UR5_N],
+    casadi_real ident_next[MPCI_UR5_QP_NI],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
     casadi_real warm_next[MPCI_UR5_QP_NC],
     int* iterations);
@@ -242,6 +261,7 @@ typedef struct {
   casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
   casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
+  casadi_real ident[MPCI_UR5_QP_NI];  /* the identification's state (theta, P, q_prev, dq_prev, tau_prev, started) [1] */
   casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
   casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */

@@ -169,6 +169,20 @@ int mpci_ur5_task_ik(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 #define mpci_ur5_task_ik_SZ_IW 0
 #define mpci_ur5_task_ik_SZ_W 0
 
+/* mpci_ur5_ident_terms: the identification's terms: the regressor Y of a change pi of the last body's inertial parameters (a payload: tau += Y pi), RNEA and M(q); 1452 operations.
+ *   arg[0]  q    [MPCI_UR5_N]               rad                               measured joint positions theta(k)
+ *   arg[1]  dq   [MPCI_UR5_N]               rad/s                             measured joint velocities
+ *   arg[2]  ddq  [MPCI_UR5_N]               rad/s^2                           joint accelerations
+ *   res[0]  Y    [10 * MPCI_UR5_N]          N*m/kg, N*m/(kg*m), N*m/(kg*m^2)  columns m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz
+ *   res[1]  tau  [MPCI_UR5_N]               N*m                               joint torques
+ *   res[2]  M    [MPCI_UR5_N * MPCI_UR5_N]  kg*m^2                            joint-space mass matrix
+ */
+int mpci_ur5_ident_terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_ident_terms_SZ_ARG 3
+#define mpci_ur5_ident_terms_SZ_RES 3
+#define mpci_ur5_ident_terms_SZ_IW 0
+#define mpci_ur5_ident_terms_SZ_W 0
+
 /* ---- CasADi's helper functions (reference counting, memory, introspection) and build
  * checks. Not needed to call the laws above. ---- */
 int mpci_ur5_rnea_checkout(void);
@@ -275,6 +289,19 @@ const casadi_int* mpci_ur5_task_ik_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_task_ik_sparsity_out(casadi_int i);
 int mpci_ur5_task_ik_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_task_ik_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_ident_terms_checkout(void);
+void mpci_ur5_ident_terms_release(int mem);
+void mpci_ur5_ident_terms_incref(void);
+void mpci_ur5_ident_terms_decref(void);
+casadi_int mpci_ur5_ident_terms_n_in(void);
+casadi_int mpci_ur5_ident_terms_n_out(void);
+casadi_real mpci_ur5_ident_terms_default_in(casadi_int i);
+const char* mpci_ur5_ident_terms_name_in(casadi_int i);
+const char* mpci_ur5_ident_terms_name_out(casadi_int i);
+const casadi_int* mpci_ur5_ident_terms_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_ident_terms_sparsity_out(casadi_int i);
+int mpci_ur5_ident_terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_ident_terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 void mpci_ur5_casadi_version(int* major, int* minor, int* patch);
 int mpci_ur5_casadi_int_size(void);
 int mpci_ur5_casadi_real_size(void);

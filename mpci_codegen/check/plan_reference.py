@@ -46,6 +46,7 @@ from ..limit_kinds import LIMIT_KINDS
 from ..limits import PlanLimits, check_limits
 from ..runtime.protocol import StepReport, user_inputs
 from ..status import CODES
+from .identification import Identification
 from .reference import Reference, stepped_prediction, stepped_velocity
 
 __all__ = [
@@ -179,6 +180,7 @@ class ConstrainedReference:
         self.kappa = float(
             np.sum(k * np.asarray(cfg.controller.k_i) * c) / cfg.controller.dt
         )  # κ: w_I = w + κ z⁺ [1/s³]
+        self._regressor = Identification(ref)  # for its Φ only
 
     def linearisation(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
         """The state the torque rows are linearised at: the half step of the unconstrained command.
@@ -196,16 +198,25 @@ class ConstrainedReference:
         h = self.ref.cfg.controller.dt / 2 if self.ref.cfg.controller.half_step else 0.0
         return q + dq * h + 0.5 * a0 * h * h, dq + a0 * h
 
-    def torque_rows(self, q, dq, qd_preview, z_next) -> tuple[np.ndarray, np.ndarray]:
-        """``(M, h)`` of the torque rows: Pinocchio's, at :meth:`linearisation`'s state."""
-        return self.ref.dynamics(*self.linearisation(q, dq, qd_preview, z_next))
+    def torque_rows(self, q, dq, qd_preview, z_next, theta=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, h)`` of the torque rows: Pinocchio's, at :meth:`linearisation`'s state.
 
-    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, warm, limits):
-        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], rule_next, W [rad/s²], plan)``.
+        ``theta``: the identification's estimate, whose torque at that state (no acceleration part,
+        ``Φ(θ_l, θ̇_l, 0)ϑ``) joins ``h``; ``None``: none.
+        """
+        ql, dql = self.linearisation(q, dq, qd_preview, z_next)
+        mass, bias = self.ref.dynamics(ql, dql)
+        if theta is not None:
+            bias = bias + self._regressor.regressor(ql, dql, np.zeros(self.n)) @ theta
+        return mass, bias
+
+    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, ident, warm, limits):
+        """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], rule_next, ident_next, W, plan)``.
 
         One step of :class:`ConstrainedMPCI` from the state ``z`` and ``rule`` (``n × 5``, the
-        columns of :data:`~mpci_codegen.laws.RULE_STATE`; zeros: the first step): the stateless
-        law is the stateful one with its state passed in and out. ``warm``, the C solver's warm
+        columns of :data:`~mpci_codegen.laws.RULE_STATE`; zeros: the first step) and ``ident``
+        (:data:`~mpci_codegen.laws.IDENT_STATE`): the stateless law is the stateful one with its
+        state passed in and out. ``warm``, the C solver's warm
         start, steers its path and not its optimum: DAQP here has no use for it (no
         ``warm_next`` is returned, and verify compares none).
         """
@@ -213,16 +224,19 @@ class ConstrainedReference:
         ctrl = ConstrainedMPCI(self, limits)
         ctrl.z = np.array(z, dtype=float)
         ctrl.load_rule(rule)
+        ctrl.identification.load(ident)
         _, tau = ctrl._plan_step(np.asarray(q, float), np.asarray(dq, float), np.asarray(qd_now, float), qd_preview)
-        return tau, ctrl.z.copy(), ctrl.rule_state(), ctrl.plan.W, ctrl.plan
+        return tau, ctrl.z.copy(), ctrl.rule_state(), ctrl.identification.state(), ctrl.plan.W, ctrl.plan
 
-    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, warm, limits):
-        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, W, plan)``."""
+    def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, ident, warm, limits):
+        """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, ident_next, W, plan)``."""
         preview = self.ref.nik_preview(q, T_preview)
-        tau, z_next, rule_next, W, plan = self.joint_mpci_qp(q, dq, qd_prev, preview, z, rule, warm, limits)
-        return tau, z_next, preview[:, 0].copy(), rule_next, W, plan
+        tau, z_next, rule_next, ident_next, W, plan = self.joint_mpci_qp(
+            q, dq, qd_prev, preview, z, rule, ident, warm, limits
+        )
+        return tau, z_next, preview[:, 0].copy(), rule_next, ident_next, W, plan
 
-    def problem(self, q, dq, qd_preview, z_next, limits) -> QP:
+    def problem(self, q, dq, qd_preview, z_next, limits, theta=None) -> QP:
         """The QP of one step (see :class:`QP`)."""
         n, p, m = self.n, self.p, self.m
         lim = PlanLimits.of(limits, n)
@@ -250,7 +264,7 @@ class ConstrainedReference:
             add(sel, np.full(m, -a_max), np.full(m, a_max), "acceleration", j)
             for block, hi in self.extra_rows(q[j], dq[j], theta_d[j], v_max, a_max):  # none: the C's plan
                 add(block @ sel, np.full(len(hi), -np.inf), hi, "velocity", j)
-        mass, bias = self.torque_rows(q, dq, theta_d, z_next)
+        mass, bias = self.torque_rows(q, dq, theta_d, z_next, theta)
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
         offset = bias + mass @ (self.kappa * np.asarray(z_next, float))
@@ -266,10 +280,10 @@ class ConstrainedReference:
         """
         return []
 
-    def plan(self, q, dq, qd_preview, z_next, limits) -> Plan:
+    def plan(self, q, dq, qd_preview, z_next, limits, theta=None) -> Plan:
         """The constrained plan of one step (see the module docstring)."""
         n, m = self.n, self.m
-        qp = self.problem(q, dq, qd_preview, z_next, limits)
+        qp = self.problem(q, dq, qd_preview, z_next, limits, theta)
         if self.solver is None:
             lo, hi = np.clip(qp.lower, -_INF, _INF), np.clip(qp.upper, -_INF, _INF)
             x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo, primal_tol=PRIMAL_TOL)
@@ -408,17 +422,25 @@ class ConstrainedMPCI:
         limits: the limits (:class:`~mpci_codegen.limits.PlanLimits`, or an ``n × 5`` array), validated once.
         rule: the integral's rule under limits; default the generated C's, :class:`IntegralRule`.
         law: ``"joint_mpci_qp"`` (default) or ``"task_nik_qp"``.
+        identify: the identification fed forward (:class:`~.identification.Identification`, the
+            generated C's); ``False``: none (the rule alone, as the design studies compare).
 
     """
 
     def __init__(
-        self, cref: ConstrainedReference, limits, rule: IntegralRule | None = None, law: str = "joint_mpci_qp"
+        self,
+        cref: ConstrainedReference,
+        limits,
+        rule: IntegralRule | None = None,
+        law: str = "joint_mpci_qp",
+        identify: bool = True,
     ):
         if law not in ("joint_mpci_qp", "task_nik_qp"):
             raise InputError(f"ConstrainedMPCI runs joint_mpci_qp or task_nik_qp, got {law!r}")
         self.cref, self.limits = cref, PlanLimits.of(limits, cref.n)  # validated once, read every step
         self.rule = IntegralRule() if rule is None else rule
         self.ref = cref.ref
+        self.identification = Identification(cref.ref) if identify else None
         self.dt = self.ref.cfg.controller.dt
         self.law = law
         self.inputs = user_inputs(law)
@@ -439,6 +461,8 @@ class ConstrainedMPCI:
         self.d_hat = np.zeros(n)  # the acceleration disturbance estimate [rad/s²]
         self.plan = None
         self.qd_prev = None  # task_nik_qp: last step's θd(k+1) [rad]
+        if self.identification is not None:
+            self.identification.reset()
         self.report = StepReport(np.zeros(n), z=self.z.copy())
 
     def rule_state(self) -> np.ndarray:
@@ -502,20 +526,41 @@ class ConstrainedMPCI:
             plan_acceleration=plan.W[:, 0].copy(),
         )
 
+    def _theta(self):
+        return None if self.identification is None else self.identification.theta
+
     def _torque(self, q, dq, w) -> np.ndarray:
-        """The torque of the command ``w`` [rad/s²]: RNEA at the half-step state, as the laws [N·m]."""
-        return self.ref.torque(q, dq, w)
+        """The torque of the command ``w`` [rad/s²]: RNEA at the half-step state and the estimate's [N·m]."""
+        tau = self.ref.torque(q, dq, w)
+        if self.identification is None:
+            return tau
+        return tau + self.identification.torque(*self.ref.torque_state(q, dq, w), w)
+
+    def _identify(self, q, dq) -> None:
+        """The identification's step; on the joints the last plan limited, its new damping moved out of ``z``.
+
+        ``δ = M⁻¹(ΔD̂ ⊙ θ̇)``: ``z −= δ/κ``, ``d̂ += δ`` (the rule had been tracking that term).
+        """
+        change = self.identification.update(q, dq, self.dt)
+        moving = self.limited & self.started
+        if np.any(change != 0.0) and moving.any():
+            mass, _ = self.ref.dynamics(q, dq)
+            moved = np.where(moving, np.linalg.solve(mass, change * dq), 0.0)
+            self.z = self.z - moved / self.cref.kappa
+            self.d_hat = self.d_hat + moved
 
     def _plan_step(self, q, dq, qd_now, preview) -> tuple[np.ndarray, np.ndarray]:
         """The step of the joint law: ``(τ before its clamp, τ)`` [N·m]; the state advanced."""
+        if self.identification is not None:
+            self._identify(q, dq)
         z_next = self._z_next(q, dq, qd_now)
-        plan = self.cref.plan(q, dq, preview, z_next, self.limits)
+        plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta())
         onset = plan.limited & ~self.limited & self.started
         if onset.any():
             again = self.rule.at_onset(self, onset, z_next)
             if again is not None:
                 z_next = self._freeze(again)
-                plan = self.cref.plan(q, dq, preview, z_next, self.limits)
+                plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta())
         tau = self._torque(q, dq, plan.w)
         tau_max = self.limits.tau_max
         self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
@@ -524,4 +569,6 @@ class ConstrainedMPCI:
         self.limited = plan.limited
         self.started = np.ones(self.cref.n, bool)
         self.z, self.plan = z_next, plan
+        if self.identification is not None:
+            self.identification.prev = (q.copy(), dq.copy(), clipped.copy())
         return tau, clipped

@@ -41,8 +41,9 @@ class Sequence:
     Per step ``k`` (arrays of ``steps`` rows): ``q``, ``dq``; the joint law's ``qd_now`` and
     ``preview`` (n × p), or the task law's ``T_preview`` (4 × 4p) and ``qd_prev`` (θd(k) of its
     integral: the struct's ``qd_prev``, ``q`` at the first step); the struct's ``z`` before
-    and after the step (``z_after`` is the step's ``z⁺``); ``tau``; the struct's ``active``,
-    ``iterations``, ``limited`` and ``relaxed`` (bit masks) after it; ``status``.
+    and after the step (``z_after`` is the step's ``z⁺``); its identification's state before the
+    step (``ident_before``); ``tau``; the struct's ``active``, ``iterations``, ``limited`` and
+    ``relaxed`` (bit masks) after it; ``status``.
     """
 
     law: str
@@ -80,7 +81,7 @@ class Sequence:
             parts = [self.q, self.dq, self.T_preview.transpose(0, 2, 1).reshape(k, -1), self.qd_prev, self.z_in()]
         else:
             parts = [self.q, self.dq, self.qd_now, self.preview.transpose(0, 2, 1).reshape(k, -1), self.z_in()]
-        return np.hstack(parts)
+        return np.hstack([*parts, self.ident_before])
 
 
 # -- the C harness ----------------------------------------------------------------------------

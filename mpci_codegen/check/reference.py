@@ -128,6 +128,17 @@ class Reference:
         tau = np.array(pin.rnea(self._model, self._data, q, dq, ddq))
         return tau + self.robot.terms.torque(dq) if self.robot.terms is not None else tau
 
+    def ident_terms(self, q, dq, ddq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Y, τ, M)``: Pinocchio's regressor's columns of the last body (``n × 10``), :meth:`rnea`, ``M(q)``."""
+        n = self.n
+        q, dq, ddq = (as_input(k, v, (n,)) for k, v in (("q", q), ("dq", dq), ("ddq", ddq)))
+        return self.payload_regressor(q, dq, ddq), self._rnea(q, dq, ddq), self.dynamics(q, dq)[0]
+
+    def payload_regressor(self, q, dq, ddq) -> np.ndarray:
+        """``Y`` (``n × 10``): Pinocchio's joint-torque regressor's columns of the last body [N·m per unit]."""
+        k = 10 * (self._model.njoints - 2)
+        return np.array(pin.computeJointTorqueRegressor(self._model, self._data, q, dq, ddq)[:, k : k + 10])
+
     def dynamics(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
         """``(M, h)``: the mass matrix [kg·m²] and the bias torque [N·m].
 

@@ -42,6 +42,7 @@ without a bound.
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 from functools import partial
 
@@ -49,7 +50,8 @@ import numpy as np
 
 from .. import limit_kinds
 from ..config import DEFAULT_MAX_ITER
-from ..laws import LAWS, plan_rows, resolve
+from ..control.plan import ident_p0
+from ..laws import LAWS, ident_size, plan_rows, resolve
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
 from ..limits import PlanLimits
 from ..status import CODES, STATUS, meaning
@@ -240,6 +242,28 @@ def _rule(ref, rng, q, dq):
     return np.column_stack(columns).astype(float)
 
 
+def _ident(ref, rng, q, dq):
+    """A random state of the identification (``ident``): an estimate, a ``P`` near its start, a last step.
+
+    The first step (started 0) for a fifth of the draws; else a payload of up to 1.5 kg, a scale
+    within ±0.1, dampings up to 2 N·m·s/rad, ``P`` its start's diagonal scaled by 0.1–1 and
+    correlated, and a last step one period back along ``dq`` with a torque of up to 20 N·m.
+    """
+    n, dt = ref.n, ref.cfg.controller.dt
+    k = 11 + n
+    if rng.random() < 0.2:
+        return np.zeros(ident_size(n))
+    theta = np.concatenate(
+        [[rng.uniform(0, 1.5)], rng.uniform(-0.05, 0.05, 3), rng.uniform(-1e-3, 1e-3, 6), [rng.uniform(-0.1, 0.1)]]
+    )
+    theta = np.concatenate([theta, rng.uniform(0, 2, n)])
+    root = np.sqrt(ident_p0(n) * rng.uniform(0.1, 1.0, k))
+    corr = np.eye(k) + 0.1 * rng.uniform(-1, 1, (k, k))
+    P = (root[:, None] * corr) @ (corr.T * root[None, :]) / 2.0
+    prev = (q - dt * dq + rng.normal(scale=1e-3, size=n), dq + rng.normal(scale=0.05, size=n))
+    return np.concatenate([theta, P.ravel(order="F"), *prev, rng.uniform(-20, 20, n), [1.0]])
+
+
 def _warm(ref, rng):
     """A random warm start of the solver (``warm``): none for half the draws, else a twentieth of the rows.
 
@@ -270,6 +294,8 @@ def _with_rule(pool_fn):
         out = pool_fn(ref, rng)
         out["rule"] = lambda: _rule(ref, rng, out["q"], out["dq"])  # drawn only by the constrained laws
         out["warm"] = lambda: _warm(ref, rng)
+        # its own stream, seeded by the draw's q: the other inputs are drawn as before it existed
+        out["ident"] = lambda: _ident(ref, np.random.default_rng(zlib.crc32(out["q"].tobytes())), out["q"], out["dq"])
         return out
 
     return pool
@@ -298,8 +324,12 @@ def constrained_sample(law: str, ref, rng, kind: str | None = None) -> tuple[dic
     pool = _POOLS[entry.samples](ref, rng)
     if kind not in (FEASIBLE, FEASIBLE_PAST):
         # a random warm start can take the relaxed (penalised) problem, whose weights span 1e-6 to
-        # 1e6, to another point within its solver's tolerance: random ones for the feasible kinds only
+        # 1e6, to another point within its solver's tolerance, and a random identification's state
+        # moves float's torque rows by its own rounding (its estimate from a P near its start: a
+        # float relaxed cost of 0.15 against 1.6e-4 without): both random for the feasible kinds only,
+        # where the estimate's torque is checked against the reference's
         pool["warm"] = np.zeros(plan_rows(ref.n, ref.p, ref.cfg.controller.m))
+        pool["ident"] = np.zeros(ident_size(ref.n))
     args = _draw(pool, entry.inputs[:-1])
     return pool, (_no_onset(entry, args) if kind in (FEASIBLE, FEASIBLE_PAST) else args)
 
@@ -444,7 +474,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
                 worst[law].draws_made += 1
                 worst[law].capped += draw.capped
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
-                outs["rule_next"] = got.rule_next
+                outs["rule_next"], outs["ident_next"] = got.rule_next, got.ident_next
                 for name in counts:  # the C's own count, bounded by the folder's budget (at_most)
                     worst[law].keep(name, float(getattr(got, name)), draw)
                 if plan.relaxed:

@@ -17,7 +17,7 @@ import casadi as ca
 from ..config import ControllerConfig
 from ..errors import CodegenError
 from ..laws import LAWS, resolve
-from ..model.dynamics import forward_kinematics, joint_trig, rnea
+from ..model.dynamics import forward_kinematics, joint_trig, payload_regressor, rnea
 from ..model.robot import RobotModel
 from .joint import acceleration, joint_gains, mpci, torque
 from .posture import nullspace_for
@@ -40,6 +40,13 @@ __all__ = [
 def build_rnea(robot, cfg, gains, x):
     """RNEA ``τ = M(q)q̈ + h(q, q̇)`` [N·m]."""
     return [rnea(robot, x["q"], x["dq"], x["ddq"])]
+
+
+def build_ident_terms(robot, cfg, gains, x):
+    """The identification's terms: ``Y`` of the last body's inertial parameters (``Δτ = Y π``), RNEA, ``M(q)``."""
+    tau = rnea(robot, x["q"], x["dq"], x["ddq"])
+    mass = ca.densify(ca.jacobian(tau, x["ddq"]))  # RNEA is linear in q̈: M is its Jacobian
+    return [payload_regressor(robot, x["q"], x["dq"], x["ddq"]), tau, mass]
 
 
 def build_fk(robot, cfg, gains, x):

@@ -24,7 +24,21 @@ from ..config import ControllerConfig
 from ..limit_kinds import LIMIT_KINDS
 from .mpc import _solve_exact, a_scalar
 
-__all__ = ["BETA", "GAMMA", "PENALTY", "SLACK_WEIGHT", "KINDS", "PlanMatrices", "plan_matrices"]
+__all__ = [
+    "BETA",
+    "GAMMA",
+    "PENALTY",
+    "SLACK_WEIGHT",
+    "IDENT_LAMBDA",
+    "IDENT_V_ON",
+    "IDENT_D_MAX",
+    "IDENT_SCALE",
+    "IDENT_MASS",
+    "ident_p0",
+    "KINDS",
+    "PlanMatrices",
+    "plan_matrices",
+]
 
 #: While a limit shapes joint ``j``'s plan, ``κz`` tracks the disturbance at this rate per period.
 BETA = 0.2
@@ -34,6 +48,18 @@ GAMMA = 0.2
 PENALTY = 1e6
 #: A quadratic weight on the slacks besides, so that the relaxed problem is strictly convex.
 SLACK_WEIGHT = 1e-6
+#: The identification fed forward (``docs/design/integral-under-damping.md``): the forgetting factor
+#: per period, the speed below which it does not update [rad/s], the damping's, the scale's and the
+#: payload mass's bounds [N·m·s/rad, 1, kg].
+IDENT_LAMBDA, IDENT_V_ON = 0.995, 0.02
+IDENT_D_MAX, IDENT_SCALE, IDENT_MASS = 3.0, 0.3, (-0.5, 5.0)
+
+
+def ident_p0(n: int) -> np.ndarray:
+    """The start of ``P``'s diagonal (``11 + n``): the ten inertial parameters, the scale, each damping."""
+    return np.array([4.0] + [0.05] * 3 + [1e-3] * 6 + [0.04] + [4.0] * n)
+
+
 #: The kinds of row of one joint, in order, and the relaxed problem's slack per kind.
 KINDS = tuple(k.name for k in LIMIT_KINDS if k.relaxable)
 

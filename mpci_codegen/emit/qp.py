@@ -21,8 +21,20 @@ import numpy as np
 from .. import limit_kinds
 from ..config import ControllerConfig
 from ..control.joint import joint_gains
-from ..control.plan import BETA, GAMMA, PENALTY, SLACK_WEIGHT, plan_matrices
-from ..laws import CONSTRAINED_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law, plan_rows
+from ..control.plan import (
+    BETA,
+    GAMMA,
+    IDENT_D_MAX,
+    IDENT_LAMBDA,
+    IDENT_MASS,
+    IDENT_SCALE,
+    IDENT_V_ON,
+    PENALTY,
+    SLACK_WEIGHT,
+    ident_p0,
+    plan_matrices,
+)
+from ..laws import CONSTRAINED_STATE, IDENT_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law, ident_size, plan_rows
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
@@ -61,6 +73,21 @@ def _rule_defines() -> str:
         f"#define Q_RULE_{name.upper()} {i} /* {what} [{unit}] */" for i, (name, unit, what) in enumerate(RULE_STATE)
     ]
     return "\n".join([*lines, f"#define Q_RULE_COLS {len(RULE_STATE)}"])
+
+
+def _ident_values(n: int, real: str) -> dict[str, str]:
+    """The identification's values of the templates: its state's size and parts, its design constants."""
+    return dict(
+        ni=str(ident_size(n)),
+        ident_doc="\n".join(f" *   {name} ({size}) [{unit}]: {what}" for name, size, unit, what in IDENT_STATE),
+        id_lambda=literal(IDENT_LAMBDA, real),
+        id_v_on=literal(IDENT_V_ON, real),
+        id_d_max=literal(IDENT_D_MAX, real),
+        id_scale=literal(IDENT_SCALE, real),
+        id_m_lo=literal(IDENT_MASS[0], real),
+        id_m_hi=literal(IDENT_MASS[1], real),
+        id_p0=_arr(ident_p0(n), real),
+    )
 
 
 def _arr(values, real: str) -> str:
@@ -182,12 +209,13 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rule_cols=len(RULE_STATE),
         rule_defines=_rule_defines(),
         rule_doc="\n".join(f" *   {i} {name} [{unit}]: {what}" for i, (name, unit, what) in enumerate(RULE_STATE)),
+        **_ident_values(n, real),
     )
     source = render(
         "qp_plan.c.in",
         **values,
         solver=render("qp_solver.c.in", prefix=prefix),
-        plan=render("qp_plan_build.c.in", **values),
+        plan=render("qp_plan_build.c.in", **values, ident=render("qp_ident.c.in", **values)),
         integral=render("qp_integral.c.in", prefix=prefix),
     )
     if single:

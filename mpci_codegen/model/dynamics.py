@@ -30,6 +30,7 @@ from .robot import RobotModel
 __all__ = [
     "SNAP",
     "rnea",
+    "payload_regressor",
     "joint_torque",
     "forward_kinematics",
     "body_jacobian",
@@ -160,8 +161,30 @@ def joint_torque(robot: RobotModel, dq, ddq) -> ca.SX:
     return ca.vertcat(*out)
 
 
-def _rigid_rnea(robot: RobotModel, q, dq, ddq, trig=None) -> list:
-    """The rigid bodies' part of :func:`rnea`: a list of ``n`` SX scalars."""
+def payload_regressor(robot: RobotModel, q, dq, ddq) -> ca.SX:
+    """The joint torques' regressor ``Y`` (``n × 10``) of a change of the last body's inertial parameters.
+
+    ``τ += Y(q, q̇, q̈) π`` for a change ``π`` of the last link's parameters in Pinocchio's order
+    (``m`` [kg], ``m c`` [kg·m], ``I`` about the joint origin ``xx, xy, yy, xz, yz, zz`` [kg·m²], in
+    the joint frame): a payload at the flange. Exact: RNEA is linear in ``π``, and ``Y`` is its
+    Jacobian in ``π``, taken with ``π`` symbolic in the last body's wrench.
+    """
+    pi = ca.SX.sym("pi", 10)
+    tau = ca.vertcat(*_rigid_rnea(robot, q, dq, ddq, payload=pi))
+    return ca.densify(ca.substitute(ca.jacobian(tau, pi), pi, ca.SX.zeros(10)))
+
+
+def _payload_wrench(pi, acc, alpha, w) -> list:
+    """The wrench ``[force, moment about the origin]`` of inertial parameters ``pi`` at the frame's motion."""
+    m, h = pi[0], [pi[1], pi[2], pi[3]]
+    inertia = [[pi[4], pi[5], pi[7]], [pi[5], pi[6], pi[8]], [pi[7], pi[8], pi[9]]]
+    force = v3.add(v3.add(v3.scale(m, acc), v3.cross(alpha, h)), v3.cross(w, v3.cross(w, h)))
+    moment = v3.add(v3.add(v3.mul(inertia, alpha), v3.cross(w, v3.mul(inertia, w))), v3.cross(h, acc))
+    return [force, moment]
+
+
+def _rigid_rnea(robot: RobotModel, q, dq, ddq, trig=None, payload=None) -> list:
+    """The rigid bodies' part of :func:`rnea`: a list of ``n`` SX scalars (``payload``: ``π`` on the last body)."""
     joints = _joints(robot)
     trig = trig or [None] * len(joints)
     q, dq, ddq = _elems(q), _elems(dq), _elems(ddq)
@@ -186,6 +209,9 @@ def _rigid_rnea(robot: RobotModel, q, dq, ddq, trig=None) -> list:
         moment = v3.add(v3.mul(jt.Ic, alpha), v3.cross(w, v3.mul(jt.Ic, w)))
         poses.append((R, p))
         wrenches.append([force, v3.add(moment, v3.cross(c, force))])  # moment about the joint origin
+        if payload is not None and i == len(joints) - 1:
+            extra = _payload_wrench(payload, acc, alpha, w)
+            wrenches[-1] = [v3.add(wrenches[-1][0], extra[0]), v3.add(wrenches[-1][1], extra[1])]
     tau = [None] * len(joints)
     for i in reversed(range(len(joints))):
         force, moment = wrenches[i]

@@ -58,6 +58,8 @@ class QPResult:
             (:data:`~mpci_codegen.laws.RULE_STATE`'s columns): the next call's ``rule``.
         warm_next: the solver's active rows at the step (``nc``; +1 / −1 upper / lower,
             0 not): the next call's ``warm``.
+        ident_next: the identification's state after the step
+            (:data:`~mpci_codegen.laws.IDENT_STATE`): the next call's ``ident``.
 
     """
 
@@ -69,6 +71,7 @@ class QPResult:
     qd_next: np.ndarray | None = None
     rule_next: np.ndarray | None = None
     warm_next: np.ndarray | None = None
+    ident_next: np.ndarray | None = None
 
 
 def _section(lib: GeneratedLibrary, law: str) -> dict:
@@ -162,6 +165,7 @@ class ConstrainedLaw(_Base):
             out.get("qd_next"),
             out["rule_next"],
             out["warm_next"],
+            out["ident_next"],
         )
 
 
@@ -242,6 +246,11 @@ class ConstrainedController(_Base):
     def rule(self) -> np.ndarray:
         """The integral rule's state, ``n × 5``: the stateless law's ``rule`` (:data:`~.laws.RULE_STATE`)."""
         return np.array(self.struct.rule[:], dtype=float).reshape(-1, self.n).T
+
+    @property
+    def ident(self) -> np.ndarray:
+        """The identification's state the struct carries: the stateless law's ``ident`` (:data:`~.laws.IDENT_STATE`)."""
+        return np.array(self.struct.ident[:], dtype=float)
 
     @property
     def warm(self) -> np.ndarray:

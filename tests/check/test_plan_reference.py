@@ -157,11 +157,12 @@ def test_verify_tells_a_wrong_relaxed_plan(ref, monkeypatch):
             self.cref = ConstrainedReference(ref)
 
         def __call__(self, *args):
-            tau, z_next, rule_next, W, plan = self.cref.joint_mpci_qp(*args)
+            tau, z_next, rule_next, ident_next, W, plan = self.cref.joint_mpci_qp(*args)
             W = W.copy()
             if plan.relaxed:
                 W[:, 0] += self.offset
-            out = {"tau": tau, "z_next": z_next, "rule_next": rule_next, "w_plan": W, "qd_next": None}
+            out = {"tau": tau, "z_next": z_next, "rule_next": rule_next, "ident_next": ident_next}
+            out.update(w_plan=W, qd_next=None)
             return type("R", (), {**out, "iterations": 0, "status": 0})()
 
     monkeypatch.setattr(runtime, "ConstrainedLaw", Stand)

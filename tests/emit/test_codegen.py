@@ -61,6 +61,7 @@ def test_metadata_digests_match_files(fresh):
         "joint_mpci",
         "task_nik",
         "task_ik",
+        "ident_terms",
         "joint_mpci_qp",
         "task_nik_qp",
     }

@@ -7,7 +7,7 @@ import pytest
 
 from mpci_codegen.check.plan_reference import ConstrainedReference
 from mpci_codegen.errors import InputError
-from mpci_codegen.laws import plan_rows
+from mpci_codegen.laws import ident_size, plan_rows
 from mpci_codegen.runtime.constrained import ConstrainedController, ConstrainedLaw
 from mpci_codegen.status import CODES
 
@@ -17,6 +17,8 @@ FIRST_STEP = np.zeros((6, 5))
 N, P, M = 6, 5, 5
 #: No warm start for the solver (its n(2p + m) + 4n rows): the stateless law's first step.
 COLD = np.zeros(plan_rows(N, P, M))
+#: The identification's first step: no estimate.
+NEW = np.zeros(ident_size(N))
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +64,7 @@ def test_the_plan_equals_the_reference_on_random_feasible_instances(ref, cref, l
         want = cref.plan(q, dq, preview, zp, lim)
         if want.relaxed:  # some "all" cases are infeasible: checked below
             continue
-        got = law(q, dq, qd_now, preview, z, FIRST_STEP, COLD, lim)
+        got = law(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, lim)
         solved += 1
         worst = max(worst, np.abs(got.w_plan - want.W).max() / (1.0 + np.abs(want.W).max()))
         qp = cref.problem(q, dq, preview, zp, lim)
@@ -83,7 +85,7 @@ def test_with_no_limit_the_law_is_joint_mpci(ref, cref, law):
     rng = np.random.default_rng(3)
     for _ in range(20):
         q, dq, qd_now, preview, z, lim = _case(rng, "none")
-        got = law(q, dq, qd_now, preview, z, FIRST_STEP, COLD, lim)
+        got = law(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, lim)
         tau, z_next = ref.joint_mpci(q, dq, qd_now, preview, z)
         assert got.iterations == 0 and got.status == 0
         np.testing.assert_allclose(got.tau, tau, rtol=0, atol=1e-12 * (1 + np.abs(tau).max()))
@@ -99,7 +101,7 @@ def test_infeasible_limits_are_relaxed_as_the_reference_and_the_torque_holds(ref
         q, dq, qd_now, preview, z, lim = _case(rng, "infeasible")
         lim[:, 4] = [60.0, 60.0, 30.0, 8.0, 8.0, 8.0]
         want = cref.plan(q, dq, preview, _z_plus(ref, q, qd_now, z), lim)
-        got = law(q, dq, qd_now, preview, z, FIRST_STEP, COLD, lim)
+        got = law(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, lim)
         assert bool(got.status & CODES["WARN_RELAXED"]) == want.relaxed
         assert np.all(np.abs(got.tau) <= lim[:, 4])
         if want.relaxed:
@@ -113,7 +115,7 @@ def test_the_torque_rows_hold_when_they_bind(ref, cref, law):
     bound = 0
     for _ in range(40):
         q, dq, qd_now, preview, z, lim = _case(rng, "torque")
-        got = law(q, dq, qd_now, preview, z, FIRST_STEP, COLD, lim)
+        got = law(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, lim)
         zp = _z_plus(ref, q, qd_now, z)
         mass, bias = cref.torque_rows(q, dq, preview, zp)
         tau_lin = mass @ (got.w_plan[:, 0] + cref.kappa * zp) + bias
@@ -136,15 +138,15 @@ def test_bad_limits_are_refused_in_python_and_in_c(law, change, message):
     q, dq, qd_now, preview, z, lim = _case(np.random.default_rng(1), "all")
     change(lim)
     with pytest.raises(InputError, match=message):
-        law(q, dq, qd_now, preview, z, FIRST_STEP, COLD, lim)
-    status, out = law.call_raw(q, dq, qd_now, preview, z, FIRST_STEP, COLD, np.asfortranarray(lim))
+        law(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, lim)
+    status, out = law.call_raw(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, np.asfortranarray(lim))
     assert status == CODES["ERR_BAD_LIMIT"] and np.all(out["tau"] == 0)
 
 
 def test_a_nan_state_is_an_error_and_the_torque_zero(law):
     q, dq, qd_now, preview, z, lim = _case(np.random.default_rng(2), "all")
     q[3] = np.nan
-    status, out = law.call_raw(q, dq, qd_now, preview, z, FIRST_STEP, COLD, lim)
+    status, out = law.call_raw(q, dq, qd_now, preview, z, FIRST_STEP, NEW, COLD, lim)
     assert status == CODES["ERR_NONFINITE_INPUT"] and np.all(out["tau"] == 0)
 
 

@@ -36,12 +36,15 @@ def harness(ctx, tmp_path_factory):
 
 
 def _stateless_inputs(seq, k):
-    """Step k's inputs of the stateless law at a first step of its rule (zeros), cold, as the harness calls it."""
+    """Step k's inputs of the stateless law at a first step of its rule (zeros), cold, as the harness calls it.
+
+    Its identification is the stateful struct's before the step.
+    """
     n = len(seq.q[k])
-    z, first, cold = seq.z_in()[k], np.zeros((n, 5)), np.zeros(plan_rows(n, 5, 5))
+    z, first, cold, new = seq.z_in()[k], np.zeros((n, 5)), np.zeros(plan_rows(n, 5, 5)), seq.ident_before[k]
     if seq.task:
-        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, first, cold, seq.limits
-    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, first, cold, seq.limits
+        return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, first, new, cold, seq.limits
+    return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, first, new, cold, seq.limits
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ import pytest
 from mpci_codegen.experiments import constrained_runs as ce
 from mpci_codegen.sim.scenarios import scenario_j
 
+from mpci_codegen.check.plan_reference import ConstrainedMPCI
 from mpci_codegen.runtime.controllers import TaskNIK
 
 
@@ -60,10 +61,11 @@ def test_the_figures_are_written(step_runs, tmp_path):
 
 
 def test_the_task_law_with_no_limit_is_mpci_nik(ctx):
-    """The NumPy task controller: the NIK preview, then the plan; with no limit it is MPC-I_NIK."""
+    """The NumPy task controller: the NIK preview, then the plan; with no limit and no identification it is MPC-I_NIK."""
     n, p = ctx.ref.n, ctx.ref.p
     limits = np.column_stack([np.full(n, -np.inf), *(np.full(n, np.inf) for _ in range(4))])
-    ctrl, nik = ce.constrained_controller("task", limits, ctx), TaskNIK(ctx.ref)
+    ctrl = ConstrainedMPCI(ctx.cref, limits, law="task_nik_qp", identify=False)  # the estimate's torque aside
+    nik = TaskNIK(ctx.ref)
     ctrl.reset()
     nik.reset()
     rng = np.random.default_rng(5)
@@ -74,7 +76,7 @@ def test_the_task_law_with_no_limit_is_mpci_nik(ctx):
         preview = np.hstack([T] * p)
         assert np.abs(ctrl.step(q, dq, preview) - nik.step(q, dq, preview)).max() <= 1e-10
         assert np.abs(ctrl.z - nik.z).max() <= 1e-15
-        assert ctrl.active == frozenset() and not ctrl.relaxed
+        assert ctrl.report.active == frozenset() and not ctrl.report.relaxed
         q = q + 0.025 * dq
 
 

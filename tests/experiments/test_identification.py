@@ -1,4 +1,4 @@
-"""The identified design and the braking rows (experiments/identification.py), and their study's tables."""
+"""The identification the constrained laws feed forward, the braking rows (experiments/identification.py), the study's tables."""
 
 import warnings
 
@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from mpci_codegen.experiments import identification_study as study
 from mpci_codegen.experiments.damping_study import MOVE, START, plants
-from mpci_codegen.experiments.identification import BrakingReference, IdentifiedMPCI
+from mpci_codegen.experiments.identification import BrakingReference
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.plant import Plant
 from mpci_codegen.sim.scenarios import JointScenario
 
-from mpci_codegen.check.plan_reference import ConstrainedReference
+from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.errors import JointLimitWarning
 from mpci_codegen.limits import plan_limits
 
@@ -39,7 +39,7 @@ def test_the_braking_rows_brake_where_the_horizon_cannot_see_the_stop_and_rest_w
 
 
 def test_the_identification_finds_the_payload_and_the_damping_the_model_lacks(ref, ur5, limits, cfg):
-    ctrl = IdentifiedMPCI(ref, limits)
+    ctrl = ConstrainedMPCI(ConstrainedReference(ref), limits)  # the identification is the laws' own
     plant = plants()["d1 m1.5 z s0.9"]  # 1.5 kg 10 cm along the flange, links x0.9, 1 N·m·s/rad per joint
     scenario = JointScenario("limited move", START, START + MOVE, duration=1.2, horizon=6.0)
     with warnings.catch_warnings():

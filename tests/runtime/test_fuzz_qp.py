@@ -154,7 +154,7 @@ int main(int argc, char** argv) {
   long steps = argc > 1 ? atol(argv[1]) : 1000, k;
   real q[N], dq[N], qd_now[N], preview[N * P], T[16 * P], z[N], qd_prev[N], L[5 * N], Lc[5 * N];
   real tau[N], z_next[N], qd_next[N], w_plan[N * M], rule[5 * N], rule_next[5 * N];
-  real warm[MPCI_UR5_QP_NC], warm_next[MPCI_UR5_QP_NC];
+  real warm[MPCI_UR5_QP_NC], warm_next[MPCI_UR5_QP_NC], ident[MPCI_UR5_QP_NI], ident_next[MPCI_UR5_QP_NI];
   mpci_ur5_joint_mpci_qp_ctrl a;
   mpci_ur5_task_nik_qp_ctrl b;
   int status, iterations, lbad, lbad_a = 0, lbad_b = 0, i;
@@ -175,19 +175,20 @@ int main(int argc, char** argv) {
     fill(qd_prev, N, 3.2, p_bad);
     fill(rule, 5 * N, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the integral rule's state, any values */
     fill(warm, MPCI_UR5_QP_NC, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the warm start, any values */
+    fill(ident, MPCI_UR5_QP_NI, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the identification's state, any values */
     limits(L, q, dq, ordinary, &lbad);
 
     iterations = -1;
-    status = mpci_ur5_joint_mpci_qp(q, dq, qd_now, preview, z, rule, warm, L, tau, z_next, rule_next, w_plan, warm_next,
-                                    &iterations);
+    status = mpci_ur5_joint_mpci_qp(q, dq, qd_now, preview, z, rule, ident, warm, L, tau, z_next, rule_next, ident_next,
+                                    w_plan, warm_next, &iterations);
     check(status, tau, L, lbad);
     if (status >= 0 && (!all_finite(z_next, N) || !all_finite(w_plan, N * M) || !all_finite(rule_next, 5 * N)))
       fail("non-finite z_next, rule_next or w_plan");
     if (status >= 0 && iterations < 0) fail("iterations not written");
     if (status == MPCI_ERR_BAD_LIMIT && !lbad) fail("good limits refused");
 
-    status = mpci_ur5_task_nik_qp(q, dq, T, qd_prev, z, rule, warm, L, tau, z_next, qd_next, rule_next, w_plan,
-                                  warm_next, &iterations);
+    status = mpci_ur5_task_nik_qp(q, dq, T, qd_prev, z, rule, ident, warm, L, tau, z_next, qd_next, rule_next,
+                                  ident_next, w_plan, warm_next, &iterations);
     check(status, tau, L, lbad);
     if (status >= 0 && (!all_finite(z_next, N) || !all_finite(qd_next, N) || !all_finite(w_plan, N * M)))
       fail("non-finite z_next, qd_next or w_plan");

@@ -41,15 +41,17 @@ class Stateless:
         n = self.limits.shape[0]
         self.z, self.rule = np.zeros(n), np.zeros((n, len(RULE_STATE)))  # zeros: the first step
         self.warm = np.zeros(self.fn.entry.arg("warm").shape(n, self.fn.p, self.fn.m)[0])  # zeros: cold
+        self.ident = np.zeros(self.fn.entry.arg("ident").shape(n, self.fn.p, self.fn.m)[0])  # zeros: no estimate
         self.report, self.steps, self.warm_steps = StepReport(np.zeros(n)), 0, 0
 
     def step(self, q, dq, qd_now, qd_preview):
-        out = self.fn(q, dq, qd_now, qd_preview, self.z, self.rule, self.warm, self.limits)
+        out = self.fn(q, dq, qd_now, qd_preview, self.z, self.rule, self.ident, self.warm, self.limits)
         if self.twin is not None:  # the stateful law, its state in its struct, alongside
             tau = self.twin.step(q, dq, qd_now, qd_preview)
             self.compare(tau, out)
         self.warm_steps += bool(np.any(self.warm))
         self.z, self.rule, self.warm, self.steps = out.z_next, out.rule_next, out.warm_next, self.steps + 1
+        self.ident = out.ident_next
         self.report = StepReport(out.tau.copy(), out.status, iterations=out.iterations, z=out.z_next.copy())
         return out.tau
 
@@ -60,6 +62,7 @@ class Stateless:
         assert np.array_equal(twin.z, out.z_next), at
         assert np.array_equal(twin.rule, out.rule_next), at
         assert np.array_equal(twin.warm, out.warm_next), at
+        assert np.array_equal(twin.ident, out.ident_next), at
         assert twin.iterations == out.iterations, at
 
 
@@ -86,7 +89,7 @@ def test_the_stateful_step_is_the_stateless_law_plus_its_struct(lib, ur5):
     assert ctrl.steps == len(trace.t) - 1 == 160  # every period of 4 s compared
     assert any(r.iterations for r in trace.reports)  # the limits shaped the plans: the rule was exercised
     assert ctrl.warm_steps > 20  # and the warm start carried active rows over
-    assert np.any(ctrl.rule[:, 3])  # a limited joint at the end
+    assert ctrl.ident[0] > 1.0  # and the identification found most of the 1.5 kg payload (its estimate's first part)
 
 
 @pytest.mark.slow

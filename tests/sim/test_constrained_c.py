@@ -10,7 +10,7 @@ from mpci_codegen.sim.plant import Plant
 
 from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.errors import JointLimitWarning
-from mpci_codegen.runtime.constrained import ConstrainedController
+from mpci_codegen.runtime.constrained import ConstrainedController, ConstrainedLaw
 from mpci_codegen.runtime.stateful import StatefulJointMPCI
 
 
@@ -51,16 +51,36 @@ def test_the_c_moves_the_arm_as_its_reference(ref, cref, lib, ur5, scenario):
     assert np.abs(got - want).max() <= 1e-9  # measured 1e-15 to 4e-15 rad
 
 
-def test_with_no_limit_the_controller_is_joint_mpci(ref, lib, ur5):
-    """No limit at all (torque neither): the closed loop of the unconstrained stateful joint_mpci."""
+class _NoEstimate:
+    """The stateless C law, its state carried but the identification's held at its start (no estimate)."""
+
+    def __init__(self, lib, limits):
+        self.fn, self.limits = ConstrainedLaw(lib, "joint_mpci_qp"), limits
+
+    def reset(self):
+        n, e = self.limits.shape[0], self.fn.entry
+        self.z, self.rule = np.zeros(n), np.zeros((n, 5))
+        self.ident, self.warm = (np.zeros(e.arg(a).shape(n, self.fn.p, self.fn.m)[0]) for a in ("ident", "warm"))
+
+    def step(self, q, dq, qd_now, qd_preview):
+        out = self.fn(q, dq, qd_now, qd_preview, self.z, self.rule, self.ident, self.warm, self.limits)
+        self.z, self.rule, self.warm = out.z_next, out.rule_next, out.warm_next
+        return out.tau
+
+
+def test_with_no_limit_and_no_estimate_the_law_is_joint_mpci(ref, lib, ur5):
+    """No limit at all (torque neither), the identification at its start: the closed loop of joint_mpci.
+
+    With its estimate the law is joint_mpci plus the estimate's torque: the same at the first step.
+    """
     sc = cs.scenarios()["fast J"]
     none = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (ref.n, 1))
-    got, _ = _loop(
-        ConstrainedController(lib, "joint_mpci_qp", none), Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80
-    )
+    got, _ = _loop(_NoEstimate(lib, none), Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80)
     mpci = StatefulJointMPCI(lib, replace(lib.safety, tau_max=np.full(ref.n, np.inf)))
     want, _ = _loop(mpci, Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80)
     assert np.abs(got - want).max() <= 1e-12
+    first, _ = _loop(ConstrainedController(lib, "joint_mpci_qp", none), Plant(ur5, cs.MISMATCH), sc, 0.025, ref.p, 1)
+    assert np.abs(first - want[:1]).max() <= 1e-12
 
 
 def test_a_speed_slider_is_honoured_at_once(ref, lib, ur5):
