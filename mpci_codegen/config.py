@@ -8,7 +8,7 @@ as its fields::
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step               cfg.controller.dt
     [task]        damping = 1e-4, nullspace_gain, rest_posture                 cfg.task.damping
     [safety]      torque_limit = "urdf", anti_windup, joint_limits, pose_tolerance
-    [limits]      v_max = "urdf", a_max = "none", max_iter   (of the constrained plan)
+    [limits]      v_max = "urdf", a_max = "none", max_iter, identify   (of the constrained plan)
     [output]      prefix = "mpci_ur5",  laws = [...],  precision
 
 Every value is checked when its section is built; a bad one raises
@@ -308,12 +308,17 @@ class LimitsSection:
             engages), an integer >= 1 [iterations]; a step that needs more stops with
             ``MPCI_WARN_ITER_LIMIT``; ``None`` (unset): :data:`DEFAULT_MAX_ITER` (500). The value in
             force is :attr:`budget`.
+        identify: whether the constrained laws identify what the model lacks (a payload, a
+            scale, each joint's damping) and feed it forward (``docs/constrained.md``): ``false``
+            (default) or ``true``. Measured on the UR5's family of damped and loaded plants; on
+            TIAGo's arm with the rule's stiff gains it destabilised the loop, so it is a choice.
 
     """
 
     v_max: str | float | tuple[float, ...] = "urdf"
     a_max: str | float | tuple[float, ...] = "none"
     max_iter: int | None = None
+    identify: bool = False
 
     def __post_init__(self) -> None:
         _set(self, "v_max", _limit("limits.v_max", self.v_max, ("urdf", "none")))
@@ -321,6 +326,8 @@ class LimitsSection:
         val = self.max_iter
         if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 1):
             raise ConfigError("limits.max_iter", f"must be an integer >= 1 [iterations], got {val!r}")
+        if not isinstance(self.identify, bool):
+            raise ConfigError("limits.identify", f"must be true or false, got {self.identify!r}")
 
     @property
     def budget(self) -> int:

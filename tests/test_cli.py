@@ -14,7 +14,7 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     assert "operations (CasADi laws): rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    assert "all 10 functions (double) agree with the reference on 20 random inputs each" in out
+    assert "all 11 functions (double) agree with the reference on 20 random inputs each" in out
     assert "relaxed: joint_mpci_qp" in out  # the constrained laws, per kind of limit
     lines = out.splitlines()
     assert lines[0] == "verify rnea (1 of 8): 20 inputs"  # progress, law by law, before the table

@@ -546,6 +546,7 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
  * RNEA(qbar, vbar, abar) = Phi theta with Phi = [Y_last, RNEA, diag(vbar)] at the period's mid
  * position, mean velocity and acceleration. Its state, ident (Q_NI): theta, P (column-major), the
  * last step's q, dq and tau, started. */
+#define Q_IDENT 1  /* [limits] identify: 1 on, 0 off (then ident_next is all zeros) */
 #define Q_NT (11 + Q_N)
 #define Q_ID_P Q_NT
 #define Q_ID_Q (Q_NT + Q_NT * Q_NT)
@@ -588,9 +589,10 @@ static void mpci_ur5_qp_phi(const casadi_real* q, const casadi_real* v, const ca
 
 /* tau += Phi(q, v, a) theta: the estimate's torque [N*m]. */
 static void mpci_ur5_qp_ident_torque(const casadi_real* theta, const casadi_real* q, const casadi_real* v,
-                                      const casadi_real* a, casadi_real* tau) {
-  casadi_real phi[Q_N * Q_NT];
+                                      const casadi_real* a, casadi_real* tau, mpci_ur5_qp_work* w) {
+  casadi_real* phi = w->phi;
   int i, c;
+  if (!Q_IDENT) return; /* [limits] identify = false */
   mpci_ur5_qp_phi(q, v, a, phi);
   for (i = 0; i < Q_N; ++i) {
     casadi_real s = 0;
@@ -600,9 +602,9 @@ static void mpci_ur5_qp_ident_torque(const casadi_real* theta, const casadi_real
 }
 
 /* The update of theta and P (in out, from their last values there) on the period ending at (q, dq). */
-static void mpci_ur5_qp_rls(const casadi_real* q, const casadi_real* dq, casadi_real* out) {
-  casadi_real vbar[Q_N], qbar[Q_N], abar[Q_N], phi[Q_N * Q_NT], pf[Q_NT], gain[Q_NT], sc[Q_NT], vmax = 0;
-  casadi_real *theta = out, *P = out + Q_ID_P;
+static void mpci_ur5_qp_rls(const casadi_real* q, const casadi_real* dq, casadi_real* out, mpci_ur5_qp_work* w) {
+  casadi_real vbar[Q_N], qbar[Q_N], abar[Q_N], pf[Q_NT], gain[Q_NT], sc[Q_NT], vmax = 0;
+  casadi_real *theta = out, *P = out + Q_ID_P, *phi = w->phi;
   int i, c, r;
   for (i = 0; i < Q_N; ++i) {
     vbar[i] = (q[i] - out[Q_ID_Q + i]) / Q_DT;
@@ -647,13 +649,18 @@ static void mpci_ur5_qp_rls(const casadi_real* q, const casadi_real* dq, casadi_
 /* One step of the identification from in (the state) into out (not in); change: each damping's
  * change [N*m*s/rad]. A first step (started 0) starts theta at 0 and P at its start. */
 static void mpci_ur5_qp_ident_step(const casadi_real* in, casadi_real* out, const casadi_real* q,
-                                    const casadi_real* dq, casadi_real* change) {
+                                    const casadi_real* dq, casadi_real* change, mpci_ur5_qp_work* w) {
   int i;
+  if (!Q_IDENT) { /* [limits] identify = false: no estimate, the state all zeros */
+    for (i = 0; i < Q_NI; ++i) out[i] = 0;
+    for (i = 0; i < Q_N; ++i) change[i] = 0;
+    return;
+  }
   for (i = 0; i < Q_NI; ++i) out[i] = in[Q_ID_STARTED] != 0 ? in[i] : 0;
   if (in[Q_ID_STARTED] == 0)
     for (i = 0; i < Q_NT; ++i) out[Q_ID_P + i + i * Q_NT] = mpci_ur5_qp_p0[i];
   else
-    mpci_ur5_qp_rls(q, dq, out);
+    mpci_ur5_qp_rls(q, dq, out, w);
   for (i = 0; i < Q_N; ++i) change[i] = out[11 + i] - (in[Q_ID_STARTED] != 0 ? in[11 + i] : 0);
 }
 
@@ -902,7 +909,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   if (warm_out_n) *warm_out_n = 0;
   mpci_ur5_qp_unconstrained(q, dq, qd_preview, zplus, x0, x, ql, dql);
   for (j = 0; j < Q_N; ++j) ff[j] = still[j] = 0; /* the estimate's torque at the rows' state, no acceleration */
-  mpci_ur5_qp_ident_torque(theta, ql, dql, still, ff);
+  mpci_ur5_qp_ident_torque(theta, ql, dql, still, ff, w);
   for (j = 0; j < Q_N; ++j) {
     int got = mpci_ur5_qp_joint_alone(j, q, dq, lim, x0, x, info, warm, warm_out, warm_out_n, w);
     if (got == Q_ALONE_FREE) continue;
@@ -963,7 +970,7 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
     for (l = 0; l < Q_M; ++l) w_plan[j + l * Q_N] = x[j * Q_M + l];
   }
   if (!unchanged) mpci_ur5_qp_call_rnea(qh, dqh, cmd, tau); /* else: the plan's check computed it */
-  mpci_ur5_qp_ident_torque(theta, qh, dqh, cmd, tau);           /* the identification's feedforward */
+  mpci_ur5_qp_ident_torque(theta, qh, dqh, cmd, tau, w);        /* the identification's feedforward */
   rep->saturated = rep->outside = 0;
   if (!mpci_ur5_all_finite(tau, Q_N) || !mpci_ur5_all_finite(w_plan, Q_N * Q_M)) {
     mpci_ur5_zero(tau, Q_N);
@@ -1065,7 +1072,7 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     zin[j] = z[j];
     d_in[j] = rule[j + Q_RULE_D_HAT * Q_N];
   }
-  mpci_ur5_qp_ident_step(ident, work->ident, q, dq, change);
+  mpci_ur5_qp_ident_step(ident, work->ident, q, dq, change, work);
   mpci_ur5_qp_ident_move(q, dq, change, limited & started, zin, d_in);
   mpci_ur5_qp_integral(zin, q, dq, qd_now, lim, predicted, started, limited, side, d_in, d_hat, zplus);
   status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, 0,
@@ -1091,12 +1098,12 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     rule_next[j + Q_RULE_LIMITED * Q_N] = (rep->info.limited >> j & 1ul) ? 1 : 0;
     rule_next[j + Q_RULE_STARTED * Q_N] = 1;
   }
-  for (j = 0; j < Q_N; ++j) { /* the step the next identification regresses on */
+  for (j = 0; j < Q_N && Q_IDENT; ++j) { /* the step the next identification regresses on */
     work->ident[Q_ID_Q + j] = q[j];
     work->ident[Q_ID_DQ + j] = dq[j];
     work->ident[Q_ID_TAU + j] = tau[j];
   }
-  work->ident[Q_ID_STARTED] = 1;
+  if (Q_IDENT) work->ident[Q_ID_STARTED] = 1;
   mpci_ur5_copy(ident_next, work->ident, Q_NI);
   for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
   for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;

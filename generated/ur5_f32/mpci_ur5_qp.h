@@ -149,6 +149,7 @@ typedef struct {
   mpci_ur5_qp_problem pr, pj;                      /* the coupled problem, a joint's problem */
   mpci_ur5_qp_alone alone[MPCI_UR5_N];
   casadi_real ident[MPCI_UR5_QP_NI];               /* the identification's next state, built here */
+  casadi_real phi[MPCI_UR5_N * (11 + MPCI_UR5_N)]; /* its regressor, off the stack */
 } mpci_ur5_qp_work;
 
 /* mpci_ur5_joint_mpci_qp: constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits.

@@ -224,9 +224,11 @@ class ConstrainedReference:
         ctrl = ConstrainedMPCI(self, limits)
         ctrl.z = np.array(z, dtype=float)
         ctrl.load_rule(rule)
-        ctrl.identification.load(ident)
+        if ctrl.identification is not None:
+            ctrl.identification.load(ident)
         _, tau = ctrl._plan_step(np.asarray(q, float), np.asarray(dq, float), np.asarray(qd_now, float), qd_preview)
-        return tau, ctrl.z.copy(), ctrl.rule_state(), ctrl.identification.state(), ctrl.plan.W, ctrl.plan
+        ident_next = np.zeros(np.size(ident)) if ctrl.identification is None else ctrl.identification.state()
+        return tau, ctrl.z.copy(), ctrl.rule_state(), ident_next, ctrl.plan.W, ctrl.plan
 
     def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, ident, warm, limits):
         """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, ident_next, W, plan)``."""
@@ -423,7 +425,8 @@ class ConstrainedMPCI:
         rule: the integral's rule under limits; default the generated C's, :class:`IntegralRule`.
         law: ``"joint_mpci_qp"`` (default) or ``"task_nik_qp"``.
         identify: the identification fed forward (:class:`~.identification.Identification`, the
-            generated C's); ``False``: none (the rule alone, as the design studies compare).
+            generated C's where ``[limits] identify`` is true); ``None`` (default): the
+            configuration's; ``False``: none (the rule alone, as the design studies compare).
 
     """
 
@@ -433,13 +436,15 @@ class ConstrainedMPCI:
         limits,
         rule: IntegralRule | None = None,
         law: str = "joint_mpci_qp",
-        identify: bool = True,
+        identify: bool | None = None,
     ):
         if law not in ("joint_mpci_qp", "task_nik_qp"):
             raise InputError(f"ConstrainedMPCI runs joint_mpci_qp or task_nik_qp, got {law!r}")
         self.cref, self.limits = cref, PlanLimits.of(limits, cref.n)  # validated once, read every step
         self.rule = IntegralRule() if rule is None else rule
         self.ref = cref.ref
+        if identify is None:
+            identify = cref.ref.cfg.limits.identify
         self.identification = Identification(cref.ref) if identify else None
         self.dt = self.ref.cfg.controller.dt
         self.law = law

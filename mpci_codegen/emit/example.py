@@ -59,10 +59,11 @@ def example_limits(robot: RobotModel, dt: float, p: int, q: list, dq: list) -> n
     """``n × 5`` limits (q_min, q_max, v_max, a_max, tau_max) that bind on the recorded sequence.
 
     None (``inf``) but the URDF effort limits, except one kind per joint, by ``j mod 6``: a
-    speed limit 0.5 % above the joint's largest speed; a torque limit at the median of its
-    gravity torque (the coupled problem of every joint); 0.05 rad/s²; a speed limit 8 % below
-    the largest speed with 0.1 rad/s² (infeasible on the first steps: relaxed); a speed limit
-    5 % below; a position limit at the median of where the free motion reaches in ``p`` steps.
+    speed limit 0.5 % above the joint's largest speed; a torque limit at 97 % of the median of its
+    gravity torque (the coupled problem of every joint, with the identification's estimate too);
+    0.05 rad/s²; a speed limit 8 % below the largest speed with 0.1 rad/s² (infeasible on the
+    first steps: relaxed); a speed limit 5 % below; a position limit at the median of where the
+    free motion reaches in ``p`` steps.
     """
     n = robot.n
     q, dq = np.array(q), np.array(dq)
@@ -78,7 +79,7 @@ def example_limits(robot: RobotModel, dt: float, p: int, q: list, dq: list) -> n
         if kind == 0:
             lim["v_max"][j] = 1.005 * speed[j]
         elif kind == 1:
-            lim["tau_max"][j] = max(float(np.median(gravity[:, j])), 1e-3)
+            lim["tau_max"][j] = max(0.97 * float(np.median(gravity[:, j])), 1e-3)
         elif kind == 2:
             lim["a_max"][j] = 0.05
         elif kind == 3:

@@ -210,6 +210,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rule_defines=_rule_defines(),
         rule_doc="\n".join(f" *   {i} {name} [{unit}]: {what}" for i, (name, unit, what) in enumerate(RULE_STATE)),
         **_ident_values(n, real),
+        identify="1" if cfg.limits.identify else "0",
     )
     source = render(
         "qp_plan.c.in",

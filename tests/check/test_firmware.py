@@ -274,8 +274,14 @@ def test_firmware_sizes_are_measured(qemu_runs):
         for law, v in info["laws"].items():
             assert v["text"] > 1000 and 0 < v["stack"] < 16384 and v["struct"] > 0, (law, v)
             if law in QP:  # the work space (J, R and the problems): in the struct, on the stateless function's stack
-                assert work < v["struct"] < work + 12288 and work < v["stack_raw"] < work + 16384, (law, v)
-                assert v["stack"] < 6144, (law, v)  # the stateful step: measured 5,736 (double) and 3,416 (float)
+                # besides it, the identification's state twice (carried, and its next one in the work
+                # space: 2 x 325 reals) and its regressor (6 x 17): measured 52,440 (double)
+                ident = (2 * 325 + 6 * 17) * (4 if folder.endswith("f32") else 8)
+                assert work + ident < v["struct"] < work + ident + 12288, (law, v)
+                assert work + ident < v["stack_raw"] < work + ident + 16384, (law, v)
+                # the stateful step: measured 6,128 and 6,376 (double); the identification's CasADi call
+                # (its work array) and locals took it from 5,736 past 6 KB
+                assert v["stack"] < 7168, (law, v)
             else:
                 assert v["stack_raw"] <= v["stack"] and v["struct"] < 1024, (law, v)
 
