@@ -5,6 +5,7 @@ import pytest
 from helpers import ROOT
 
 from mpci_codegen.cli import main
+from mpci_codegen.laws import law_names
 
 
 @pytest.mark.slow
@@ -14,12 +15,13 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     assert "operations (CasADi laws): rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    assert "all 11 functions (double) agree with the reference on 20 random inputs each" in out
+    every, casadi = len(law_names()), len(law_names("casadi"))  # the registry's laws, of which CasADi's
+    assert f"all {every} functions (double) agree with the reference on 20 random inputs each" in out
     assert "relaxed: joint_mpci_qp" in out  # the constrained laws, per kind of limit
     lines = out.splitlines()
-    assert lines[0] == "verify rnea (1 of 8): 20 inputs"  # progress, law by law, before the table
+    assert lines[0] == f"verify rnea (1 of {casadi}): 20 inputs"  # progress, law by law, before the table
     table = [line for line in lines if "max |C - reference|" in line]
-    assert table[0].startswith("rnea          max |C - reference|: tau ") and len(table) == 10
+    assert table[0].startswith("rnea          max |C - reference|: tau ") and len(table) == every
 
 
 def test_bad_config_is_a_message_not_a_traceback(tmp_path):
