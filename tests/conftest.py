@@ -42,6 +42,22 @@ def lib(cache):
 
 
 @pytest.fixture(scope="session")
+def identify_cfg():
+    """The default configuration with ``[limits] identify = true``: the identification in the constrained laws."""
+    from mpci_codegen.config import default_config
+
+    return default_config().replace(limits={"identify": True})
+
+
+@pytest.fixture(scope="session")
+def lib_identify(identify_cfg, tmp_path_factory, cache):
+    """The default configuration's C with the identification, generated for the session."""
+    from mpci_codegen.emit.generate import emit
+
+    return _library(emit(identify_cfg, tmp_path_factory.mktemp("identify")).folder, cache)
+
+
+@pytest.fixture(scope="session")
 def lib_f32(cache):
     return _library(GENERATED / "ur5_f32", cache)
 

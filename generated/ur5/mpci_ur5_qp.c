@@ -546,7 +546,7 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
  * RNEA(qbar, vbar, abar) = Phi theta with Phi = [Y_last, RNEA, diag(vbar)] at the period's mid
  * position, mean velocity and acceleration. Its state, ident (Q_NI): theta, P (column-major), the
  * last step's q, dq and tau, started. */
-#define Q_IDENT 1  /* [limits] identify: 1 on, 0 off (then ident_next is all zeros) */
+#define Q_IDENT 0  /* [limits] identify: 1 on, 0 off (then ident_next is all zeros) */
 #define Q_NT (11 + Q_N)
 #define Q_ID_P Q_NT
 #define Q_ID_Q (Q_NT + Q_NT * Q_NT)

@@ -279,8 +279,8 @@ def test_firmware_sizes_are_measured(qemu_runs):
                 ident = (2 * 325 + 6 * 17) * (4 if folder.endswith("f32") else 8)
                 assert work + ident < v["struct"] < work + ident + 12288, (law, v)
                 assert work + ident < v["stack_raw"] < work + ident + 16384, (law, v)
-                # the stateful step: measured 6,128 and 6,376 (double); the identification's CasADi call
-                # (its work array) and locals took it from 5,736 past 6 KB
+                # the stateful step: measured 5,808 and 6,056 B (double; 6,128 and 6,376 with [limits]
+                # identify), 4,656 and 4,896 before the warm start and the identification became state
                 assert v["stack"] < 7168, (law, v)
             else:
                 assert v["stack_raw"] <= v["stack"] and v["struct"] < 1024, (law, v)

@@ -59,3 +59,18 @@ def test_task_ik_for_other_ur_arms(tmp_path, monkeypatch, robot):
     lib, ref = _emitted(cfg, tmp_path, monkeypatch)
     assert lib.prefix == f"mpci_{robot}_ik" and lib.metadata["robot"]["n"] == 6
     assert over_tolerance(compare(lib, ref, cfg.output.laws, samples=100, seed=3)) == {}
+
+
+@pytest.mark.slow
+def test_the_identifying_build_agrees_with_its_reference(lib_identify, identify_cfg, ur5):
+    """``[limits] identify = true``: the C's identification, its torque and its state, against the NumPy reference."""
+    # over a second: the full suite runs it, the one-minute loop does not
+    from mpci_codegen.check.verify import compare_constrained, tolerances
+
+    assert lib_identify.metadata["config"]["limits"]["identify"] is True
+    worst, _ = compare_constrained(lib_identify, Reference(ur5, identify_cfg), ["joint_mpci_qp", "task_nik_qp"], 20)
+    bounds = tolerances("double", {"max_iter": identify_cfg.limits.budget})
+    for law, measures in worst.items():
+        assert measures["ident_next"] > 0  # the estimate moved: the identification ran
+        for name, value in measures.items():
+            assert value <= bounds[law].get(name, np.inf), (law, name, value)

@@ -39,7 +39,7 @@ def test_the_braking_rows_brake_where_the_horizon_cannot_see_the_stop_and_rest_w
 
 
 def test_the_identification_finds_the_payload_and_the_damping_the_model_lacks(ref, ur5, limits, cfg):
-    ctrl = ConstrainedMPCI(ConstrainedReference(ref), limits)  # the identification is the laws' own
+    ctrl = ConstrainedMPCI(ConstrainedReference(ref), limits, identify=True)  # the laws' [limits] identify
     plant = plants()["d1 m1.5 z s0.9"]  # 1.5 kg 10 cm along the flange, links x0.9, 1 N·m·s/rad per joint
     scenario = JointScenario("limited move", START, START + MOVE, duration=1.2, horizon=6.0)
     with warnings.catch_warnings():

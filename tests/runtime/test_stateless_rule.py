@@ -80,8 +80,9 @@ def _run(controller, robot, horizon):
 
 
 @pytest.mark.slow
-def test_the_stateful_step_is_the_stateless_law_plus_its_struct(lib, ur5):
+def test_the_stateful_step_is_the_stateless_law_plus_its_struct(lib_identify, ur5):
     # over a second: the full suite runs it, the one-minute loop does not
+    lib = lib_identify  # [limits] identify = true: its state too is carried
     limits = _limits(lib)
     twin = ConstrainedController(lib, "joint_mpci_qp", limits)
     ctrl = Stateless(lib, limits, twin)

@@ -81,7 +81,7 @@ def test_the_task_line_refuses_a_folder_of_another_configuration(tmp_path, capsy
     with pytest.raises(SystemExit) as exit_:
         line_main(["--config", str(config), "--generated", str(GENERATED / "ur5")])
     assert exit_.value.code == 2
-    cause = "from another configuration (controller.k_i, limits.identify, output.laws differ)"
+    cause = "from another configuration (controller.k_i, output.laws differ)"
     assert re.search(_stale(GENERATED / "ur5", cause)[1:], capsys.readouterr().err.strip())
 
 
@@ -92,7 +92,7 @@ def test_a_folder_of_another_configuration_is_passed_over(tmp_path):
     assert folder == tmp_path / f"ur5-{config_digest(cfg.to_dict())[:8]}" and not fresh
     assert (
         why
-        == f"{tmp_path / 'ur5'} was generated from another configuration (controller.k_i, limits.identify, output.laws differ)"
+        == f"{tmp_path / 'ur5'} was generated from another configuration (controller.k_i, output.laws differ)"
     )
     assert folder_for(tmp_path, default_config()) == (tmp_path / "ur5", True, "")
     assert folder_for(tmp_path / "empty", cfg) == (tmp_path / "empty" / "ur5", False, "")
