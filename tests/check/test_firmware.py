@@ -162,7 +162,8 @@ def test_makefile_builds_the_constrained_laws_into_the_example(tmp_path):
 
 
 def _relative(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
+    diff = np.abs(a - b).max()
+    return diff / np.abs(b).max() if diff else 0.0  # equal, all zeros too (ident_next with [limits] identify off)
 
 
 @pytest.fixture(scope="module")

@@ -90,10 +90,7 @@ def test_a_folder_of_another_configuration_is_passed_over(tmp_path):
     cfg = load_config(_toml(tmp_path / "mine.toml", 0.03))
     folder, fresh, why = folder_for(tmp_path, cfg)
     assert folder == tmp_path / f"ur5-{config_digest(cfg.to_dict())[:8]}" and not fresh
-    assert (
-        why
-        == f"{tmp_path / 'ur5'} was generated from another configuration (controller.k_i, output.laws differ)"
-    )
+    assert why == f"{tmp_path / 'ur5'} was generated from another configuration (controller.k_i, output.laws differ)"
     assert folder_for(tmp_path, default_config()) == (tmp_path / "ur5", True, "")
     assert folder_for(tmp_path / "empty", cfg) == (tmp_path / "empty" / "ur5", False, "")
 
