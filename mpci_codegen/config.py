@@ -8,7 +8,7 @@ as its fields::
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step               cfg.controller.dt
     [task]        damping = 1e-4, nullspace_gain, rest_posture                 cfg.task.damping
     [safety]      torque_limit = "urdf", anti_windup, joint_limits, pose_tolerance
-    [limits]      v_max = "urdf", a_max = "none", max_iter, identify   (of the constrained plan)
+    [limits]      v_max = "urdf", a_max = "none", max_iter, identify, braking   (of the constrained plan)
     [output]      prefix = "mpci_ur5",  laws = [...],  precision
 
 Every value is checked when its section is built; a bad one raises
@@ -312,6 +312,10 @@ class LimitsSection:
             scale, each joint's damping) and feed it forward (``docs/constrained.md``): ``false``
             (default) or ``true``. Measured on the UR5's family of damped and loaded plants; on
             TIAGo's arm with the rule's stiff gains it destabilised the loop, so it is a choice.
+        braking: whether the plan keeps, at each predicted step, the speed from which braking at
+            ``a_max`` stops it at the reference (``docs/constrained.md``): ``false`` (default) or
+            ``true``. Designed with ``identify`` (``docs/design/integral-under-damping.md``); alone
+            it settles later on the damped plants.
 
     """
 
@@ -319,6 +323,7 @@ class LimitsSection:
     a_max: str | float | tuple[float, ...] = "none"
     max_iter: int | None = None
     identify: bool = False
+    braking: bool = False
 
     def __post_init__(self) -> None:
         _set(self, "v_max", _limit("limits.v_max", self.v_max, ("urdf", "none")))
@@ -326,8 +331,9 @@ class LimitsSection:
         val = self.max_iter
         if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 1):
             raise ConfigError("limits.max_iter", f"must be an integer >= 1 [iterations], got {val!r}")
-        if not isinstance(self.identify, bool):
-            raise ConfigError("limits.identify", f"must be true or false, got {self.identify!r}")
+        for key in ("identify", "braking"):
+            if not isinstance(getattr(self, key), bool):
+                raise ConfigError(f"limits.{key}", f"must be true or false, got {getattr(self, key)!r}")
 
     @property
     def budget(self) -> int:

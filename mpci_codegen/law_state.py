@@ -17,8 +17,12 @@ def ident_size(n: int) -> int:
 
 
 def plan_rows(n: int, p: int, m: int) -> int:
-    """The two-sided rows of the largest constrained plan: ``n(2p + m)`` plan, ``n`` torque, ``3n`` slack bounds."""
-    return n * (2 * p + m) + n + 3 * n
+    """The two-sided rows of the largest constrained plan: ``n(3p + m)`` plan, ``n`` torque, ``3n`` slack bounds.
+
+    A joint's plan rows are its ``p`` predicted positions, ``p`` velocities, ``m`` accelerations
+    and ``p`` braking rows (unbounded unless ``[limits] braking``).
+    """
+    return n * (3 * p + m) + n + 3 * n
 
 
 #: The integral's rule under limits carries, per joint, these columns of ``rule`` (n × 5, column-major):

@@ -43,15 +43,15 @@ def lib(cache):
 
 @pytest.fixture(scope="session")
 def identify_cfg():
-    """The default configuration with ``[limits] identify = true``: the identification in the constrained laws."""
+    """The default configuration with ``[limits] identify`` and ``braking`` true: the identification and the braking rows."""
     from mpci_codegen.config import default_config
 
-    return default_config().replace(limits={"identify": True})
+    return default_config().replace(limits={"identify": True, "braking": True})
 
 
 @pytest.fixture(scope="session")
 def lib_identify(identify_cfg, tmp_path_factory, cache):
-    """The default configuration's C with the identification, generated for the session."""
+    """The default configuration's C with the identification and the braking rows, generated for the session."""
     from mpci_codegen.emit.generate import emit
 
     return _library(emit(identify_cfg, tmp_path_factory.mktemp("identify")).folder, cache)

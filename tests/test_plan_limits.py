@@ -86,7 +86,10 @@ def test_bad_plan_limits_name_the_joint_and_column(ur5, change, message):
             'limits.a_max: value 2 is nan: limits must be finite numbers > 0 ("none", a number > 0 or a list of one per joint)',
         ),
         ({"a_max": []}, 'limits.a_max: must be "none", a number > 0 or a list of one per joint, got an empty list'),
-        ({"j_max": 1.0}, "limits.j_max: unknown key: valid keys of [limits] are v_max, a_max, max_iter, identify"),
+        (
+            {"j_max": 1.0},
+            "limits.j_max: unknown key: valid keys of [limits] are v_max, a_max, max_iter, identify, braking",
+        ),
     ],
 )
 def test_bad_limits_table(table, message):

@@ -28,7 +28,10 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_N MPCI_UR5_N
 #define Q_P MPCI_UR5_P
 #define Q_M MPCI_UR5_M
-#define Q_R1 (2 * Q_P + Q_M)        /* rows of one joint: position (p), velocity (p), acceleration (m) */
+#define Q_RC (2 * Q_P + Q_M)        /* the rows of one joint that are constants: position (p), velocity (p), acceleration (m) */
+#define Q_R1 (Q_RC + Q_P)           /* and its braking rows (p): every row of one joint */
+#define Q_BRAKE 0          /* [limits] braking: 1 the braking rows bound the plan, 0 they are unbounded */
+#define Q_BRAKE_MARGIN 0.0008726646259971648 /* the braking rows' margin on the error to the preview [rad] */
 #define Q_NX MPCI_UR5_QP_NX
 #define Q_NC MPCI_UR5_QP_NC
 #define Q_QP_NC Q_NC              /* the same, as the checks of the arguments sized by it name it */
@@ -36,13 +39,13 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_QP_NI Q_NI
 #define Q_NNZ 6                /* largest number of nonzeros in a row */
 
-/* The plan's constants: rows of A [s^2], V [s] and I of one joint (Q_R1 x m, row-major), the free
- * response's i dt [s], the unconstrained gain W_j = KW e_j (m x p, row-major, [1/s^2]) and
- * L^-T of one joint's Hessian H1 = A'Gt^2 A + Gw^2 (m x m, row-major). */
-static const casadi_real mpci_ur5_qp_coef[Q_R1 * Q_M] = {0.00031250000000000006, 0.0, 0.0, 0.0, 0.0, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0, 0.0, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0, 0.0021875, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0028125000000000003, 0.0021875, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.025, 0.0, 0.0, 0.0, 0.0, 0.025, 0.025, 0.0, 0.0, 0.0, 0.025, 0.025, 0.025, 0.0, 0.0, 0.025, 0.025, 0.025, 0.025, 0.0, 0.025, 0.025, 0.025, 0.025, 0.025, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0};
-/* Each row's nonzero columns: c0 <= l < c1. */
-static const int mpci_ur5_qp_c0[Q_R1] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 4};
-static const int mpci_ur5_qp_c1[Q_R1] = {1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5};
+/* The plan's constants: rows of A [s^2], V [s] and I of one joint (Q_RC x m, row-major), the free
+ * response's i dt [s], the unconstrained gain W_j = KW e_j (m x p, row-major, [1/s^2]) and L^-T of
+ * one joint's Hessian H1 = A'Gt^2 A + Gw^2 (m x m, row-major). */
+static const casadi_real mpci_ur5_qp_coef[Q_RC * Q_M] = {0.00031250000000000006, 0.0, 0.0, 0.0, 0.0, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0, 0.0, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0, 0.0021875, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.0, 0.0028125000000000003, 0.0021875, 0.0015625, 0.0009375000000000001, 0.00031250000000000006, 0.025, 0.0, 0.0, 0.0, 0.0, 0.025, 0.025, 0.0, 0.0, 0.0, 0.025, 0.025, 0.025, 0.0, 0.0, 0.025, 0.025, 0.025, 0.025, 0.0, 0.025, 0.025, 0.025, 0.025, 0.025, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0};
+/* Each row's nonzero columns: c0 <= l < c1 (a braking row: its A and V rows'). */
+static const int mpci_ur5_qp_c0[Q_R1] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 4, 0, 0, 0, 0, 0};
+static const int mpci_ur5_qp_c1[Q_R1] = {1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5};
 static const casadi_real mpci_ur5_qp_ib[Q_P] = {0.025, 0.05, 0.07500000000000001, 0.1, 0.125};
 static const casadi_real mpci_ur5_qp_kw[Q_M * Q_P] = {23.407092027089334, 42.29516763700054, 36.51443146473956, 21.020163635514802, 6.3096874674937595, -4.13507664845466, 17.51089885937952, 34.17215995885653, 24.9620558919522, 8.498557892702264, -3.2012538991394726, -8.514393691007545, 16.935017309903348, 28.476093190249184, 12.10758342638184, -2.1944765279660934, -5.987299488892286, -8.224944128890069, 21.07721430844884, 18.158139801936322, -1.3864059376817344, -3.8570091040101864, -5.470007079881399, -4.962005571693147, 25.864854926479477};
 static const casadi_real mpci_ur5_qp_l1t[Q_M * Q_M] = {1.799030822379209, -0.26032985178773743, -0.14252426413522504, -0.06340337283593725, -0.019797946767434862, 0.0, 2.3709200289902768, -0.16498869807507174, -0.08010055445445838, -0.026665979515862474, 0.0, 0.0, 3.2455274138487753, -0.10290995312164128, -0.037990042041336845, 0.0, 0.0, 0.0, 4.940294193776761, -0.05697491152238768, 0.0, 0.0, 0.0, 0.0, 9.959504168559171};
@@ -370,7 +373,15 @@ typedef struct {
   int iter_limit;
 } mpci_ur5_qp_info;
 
-static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P ? 1 : 2); }
+/* The kind of joint row k (0 position, 1 velocity, 2 acceleration): a braking row is a velocity row. */
+static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P || k >= Q_RC ? 1 : 2); }
+
+/* Coefficient l of joint j's row k: the constants, or a braking row's s v_m V_i + s 2 a_max A_i. */
+static casadi_real mpci_ur5_qp_coef_of(const mpci_ur5_qp_problem* pr, int j, int k, int l) {
+  if (k < Q_RC) return mpci_ur5_qp_coef[k * Q_M + l];
+  k -= Q_RC;
+  return pr->bv[j] * mpci_ur5_qp_coef[(Q_P + k) * Q_M + l] + pr->ba[j] * mpci_ur5_qp_coef[k * Q_M + l];
+}
 
 /* Row r of a problem: its coefficients (the lower side, + row) and its slack. */
 static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_row* row) {
@@ -381,7 +392,7 @@ static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_ro
     row->nnz = mpci_ur5_qp_c1[k] - c0;
     for (l = 0; l < row->nnz; ++l) {
       row->idx[l] = j * Q_M + c0 + l;
-      row->val[l] = mpci_ur5_qp_coef[k * Q_M + c0 + l];
+      row->val[l] = mpci_ur5_qp_coef_of(pr, pr->joint >= 0 ? pr->joint : j, k, c0 + l);
     }
     if (pr->relaxed) row->slack = (pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k);
   } else if (pr->joint < 0 && r < nsoft + Q_N) {
@@ -406,9 +417,14 @@ static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const
   *slack = 0;
   if (r < nsoft) {
     int j = pr->joint >= 0 ? 0 : r / Q_R1, k = pr->joint >= 0 ? r : r % Q_R1;
-    const casadi_real* c = mpci_ur5_qp_coef + k * Q_M;
     const casadi_real* w = x + j * Q_M;
-    for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += c[l] * w[l];
+    if (k < Q_RC) {
+      const casadi_real* c = mpci_ur5_qp_coef + k * Q_M;
+      for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += c[l] * w[l];
+    } else {
+      int jj = pr->joint >= 0 ? pr->joint : j;
+      for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += mpci_ur5_qp_coef_of(pr, jj, k, l) * w[l];
+    }
     if (pr->relaxed) *slack = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k)];
   } else if (pr->joint < 0 && r < nsoft + Q_N) {
     int t = r - nsoft;
@@ -450,12 +466,51 @@ static int mpci_ur5_qp_global(int j, int r) {
   return r < Q_R1 ? j * Q_R1 + r : Q_N * Q_R1 + Q_N + 3 * j + (r - Q_R1);
 }
 
-/* Joint j's row bounds (global numbering) from the measured state and the limits. */
-static void mpci_ur5_qp_bounds(casadi_real qj, casadi_real dqj, const casadi_real* lim, int j, casadi_real* lo,
-                                casadi_real* hi) {
+/* Joint j's braking rows (docs/design/integral-under-damping.md): their coefficients' factors
+ * *bv = s v_m, *ba = s 2 a_max and bounds hi[i] (i = 0..p-1) from the measured state and the
+ * preview pv (joint j's, stride n). s = sign(theta_d(k+p) - theta); v_m = v_max, or a_max p dt with
+ * no speed limit; each bound at least the row's value at the plan that slows the joint to rest at
+ * a_max (w_l = -sign(v_l) min(a_max, |v_l| / dt), l < m; w_m = 0), which holds the speed and
+ * acceleration rows too. None (0, INFINITY) where a_max is infinite, the joint is at the preview's
+ * end or [limits] braking is off. */
+static void mpci_ur5_qp_brake(casadi_real qj, casadi_real dqj, const casadi_real* pv, const casadi_real* lim, int j,
+                               casadi_real* bv, casadi_real* ba, casadi_real* hi) {
+  casadi_real vmax = lim[j + 2 * Q_N], amax = lim[j + 3 * Q_N], d = pv[(Q_P - 1) * Q_N] - qj, s, vm, v, rest[Q_M];
   int i, l;
+  s = d > 0 ? 1 : (d < 0 ? -1 : 0);
+  *bv = *ba = 0;
+  for (i = 0; i < Q_P; ++i) hi[i] = INFINITY;
+  if (!Q_BRAKE || !(amax < INFINITY) || s == 0) return;
+  vm = vmax < INFINITY ? vmax : amax * (Q_P * Q_DT);
+  *bv = s * vm;
+  *ba = s * (2 * amax);
+  for (l = 0, v = dqj; l < Q_M; ++l) { /* the plan to rest */
+    casadi_real mag = fabs(v) / Q_DT;
+    rest[l] = l == Q_M - 1 || v == 0 ? 0 : (v > 0 ? -1 : 1) * (amax < mag ? amax : mag);
+    v += Q_DT * rest[l];
+  }
+  for (i = 0; i < Q_P; ++i) {
+    int a = i > 0 ? i : (Q_P > 1 ? 1 : 0); /* the preview's backward difference; at i = 0 the next one */
+    casadi_real vd = a > 0 ? (pv[a * Q_N] - pv[(a - 1) * Q_N]) / Q_DT : 0;
+    casadi_real r = s * (dqj - vd), e = s * (pv[i * Q_N] - qj - mpci_ur5_qp_ib[i] * dqj) + Q_BRAKE_MARGIN;
+    casadi_real upper = -vm * r + 2 * amax * e, at_rest = 0;
+    for (l = 0; l < Q_M; ++l)
+      at_rest += (*bv * mpci_ur5_qp_coef[(Q_P + i) * Q_M + l] + *ba * mpci_ur5_qp_coef[i * Q_M + l]) * rest[l];
+    hi[i] = upper > at_rest ? upper : at_rest;
+  }
+}
+
+/* Joint j's row bounds (global numbering) and braking coefficients (in pr) from the measured
+ * state, the preview (all joints', n x p) and the limits. */
+static void mpci_ur5_qp_bounds(casadi_real qj, casadi_real dqj, const casadi_real* qd_preview, const casadi_real* lim,
+                                int j, mpci_ur5_qp_problem* pr) {
+  casadi_real* lo = pr->lo;
+  casadi_real* hi = pr->hi;
+  int i, l;
+  mpci_ur5_qp_brake(qj, dqj, qd_preview + j, lim, j, &pr->bv[j], &pr->ba[j], hi + j * Q_R1 + Q_RC);
   for (i = 0; i < Q_P; ++i) {
     casadi_real free_i = qj + mpci_ur5_qp_ib[i] * dqj;
+    lo[j * Q_R1 + Q_RC + i] = -INFINITY;
     lo[j * Q_R1 + i] = lim[j] - free_i;
     hi[j * Q_R1 + i] = lim[j + Q_N] - free_i;
     lo[j * Q_R1 + Q_P + i] = -lim[j + 2 * Q_N] - dqj;
@@ -471,9 +526,12 @@ static void mpci_ur5_qp_bounds(casadi_real qj, casadi_real dqj, const casadi_rea
  * The predictions are stepped (theta += dt theta_dot + dt^2/2 w, theta_dot += dt w) instead of
  * formed from A and V; the speed and acceleration bounds, the same at every step, are widened by
  * their tolerance once. The position rows are skipped where they cannot bind: every prediction
- * lies within p dt |theta_dot| + Q_REACH max_l |w_l| of theta (Q_REACH = max_i sum_l |A_il|). */
-static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* lim, int j, const casadi_real* wj) {
+ * lies within p dt |theta_dot| + Q_REACH max_l |w_l| of theta (Q_REACH = max_i sum_l |A_il|).
+ * pv: joint j's preview (stride n), for the braking rows. */
+static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* pv, const casadi_real* lim, int j,
+                             const casadi_real* wj) {
   casadi_real th = 0, v = 0, qmin = lim[j], qmax = lim[j + Q_N], vmax = lim[j + 2 * Q_N], amax = lim[j + 3 * Q_N];
+  casadi_real bv, ba, hb[Q_P];
   casadi_real c = vmax - dqj, d = -vmax - dqj, a_hi = amax + Q_EPS * (1 + amax), w_max = 0, reach;
   casadi_real v_hi = c + Q_EPS * (1 + fabs(c)), v_lo = d - Q_EPS * (1 + fabs(d));
   int positioned, i, l;
@@ -482,6 +540,7 @@ static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* 
     if (wl > a_hi) return 0;
     if (wl > w_max) w_max = wl;
   }
+  mpci_ur5_qp_brake(qj, dqj, pv, lim, j, &bv, &ba, hb);
   reach = mpci_ur5_qp_ib[Q_P - 1] * fabs(dqj) + Q_REACH * w_max;
   positioned = !(qj - reach > qmin && qj + reach < qmax);
   for (i = 0; i < Q_P; ++i) { /* th, v: the plan's part of the prediction, A W_j and V W_j */
@@ -489,6 +548,7 @@ static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* 
     th += Q_DT * v + 5.0e-01 * Q_DT * Q_DT * wl;
     v += Q_DT * wl;
     if (v > v_hi || v < v_lo) return 0;
+    if (bv != 0 && bv * v + ba * th > hb[i] + Q_EPS * (1 + fabs(hb[i]))) return 0;
     if (positioned) {
       casadi_real free_i = qj + mpci_ur5_qp_ib[i] * dqj, a = qmin - free_i, b = qmax - free_i;
       if (th < a - Q_EPS * (1 + fabs(a)) || th > b + Q_EPS * (1 + fabs(b))) return 0;
@@ -733,7 +793,8 @@ static void mpci_ur5_qp_unconstrained(const casadi_real* q, const casadi_real* d
  * unconstrained plan holds its rows), Q_ALONE_FAILED (the iteration limit: the unconstrained plan
  * stays, the torque is clamped), Q_ALONE_RELAXED, or Q_ALONE_SOLVED (solved without relaxing, its
  * factors kept in w->alone[j] for the coupled problem). */
-static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_real* dq, const casadi_real* lim,
+static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
+                                    const casadi_real* lim,
                                     const casadi_real* x0, casadi_real* x, mpci_ur5_qp_info* info,
                                     const casadi_real* warm, int* warm_out, int* warm_out_n, mpci_ur5_qp_work* w) {
   mpci_ur5_qp_problem* pr_ = &w->pr;
@@ -741,9 +802,11 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
   mpci_ur5_qp_alone* alone = w->alone;
   casadi_real xj[Q_M + 3];
   int i, k, l, st;
-  if (mpci_ur5_qp_free(q[j], dq[j], lim, j, x0 + j * Q_M)) return Q_ALONE_FREE;
-  mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
+  if (mpci_ur5_qp_free(q[j], dq[j], qd_preview + j, lim, j, x0 + j * Q_M)) return Q_ALONE_FREE;
+  mpci_ur5_qp_bounds(q[j], dq[j], qd_preview, lim, j, pr_);
   pj_->joint = j;
+  pj_->bv[j] = pr_->bv[j];
+  pj_->ba[j] = pr_->ba[j];
   for (k = 0; k < Q_R1 + 3; ++k) { /* and the last step's active rows of this joint, in local numbering */
     int g = mpci_ur5_qp_global(j, k);
     pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
@@ -787,7 +850,8 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
  * from M and h at the linearisation point (ql, dql) and ff (the identification's torque there),
  * the slacks' bounds, and the rows tried
  * first: the last step's and this step's active rows. */
-static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq, const casadi_real* ql,
+static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
+                                      const casadi_real* ql,
                                       const casadi_real* dql, const casadi_real* zplus, const casadi_real* ff,
                                       const casadi_real* lim,
                                       unsigned long bounded, const casadi_real* warm, const int* warm_out,
@@ -796,7 +860,7 @@ static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq
   casadi_real bias[Q_N];
   int i, j;
   for (j = 0; j < Q_N; ++j)
-    if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], lim, j, pr_->lo, pr_->hi);
+    if (!(bounded >> j & 1ul)) mpci_ur5_qp_bounds(q[j], dq[j], qd_preview, lim, j, pr_);
   mpci_ur5_qp_call_dynamics(ql, dql, pr_->mass, bias);
   pr_->joint = -1;
   for (i = 0; i < Q_N; ++i) {
@@ -911,7 +975,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   for (j = 0; j < Q_N; ++j) ff[j] = still[j] = 0; /* the estimate's torque at the rows' state, no acceleration */
   mpci_ur5_qp_ident_torque(theta, ql, dql, still, ff, w);
   for (j = 0; j < Q_N; ++j) {
-    int got = mpci_ur5_qp_joint_alone(j, q, dq, lim, x0, x, info, warm, warm_out, warm_out_n, w);
+    int got = mpci_ur5_qp_joint_alone(j, q, dq, qd_preview, lim, x0, x, info, warm, warm_out, warm_out_n, w);
     if (got == Q_ALONE_FREE) continue;
     bounded |= 1ul << j;
     if (got != Q_ALONE_SOLVED) resumable = 0;
@@ -929,7 +993,7 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
     for (j = 0; j < Q_N; ++j) tau0[j] = tau[j];
     return 1;
   }
-  mpci_ur5_qp_coupled_rows(q, dq, ql, dql, zplus, ff, lim, bounded, warm, warm_out, warm_out_n, w);
+  mpci_ur5_qp_coupled_rows(q, dq, qd_preview, ql, dql, zplus, ff, lim, bounded, warm, warm_out, warm_out_n, w);
   mpci_ur5_qp_coupled(x0, x, solved, resumable, info, warm_out, warm_out_n, w);
   return 0;
 }

@@ -46,9 +46,11 @@
  * where the row was active at its upper / lower bound at the last step, else 0; zeros: none (any
  * value is accepted, only its sign is read). It steers the solver's path, not its optimum: pass
  * each call's warm_next to the next call, and the stateless functions give the stateful API's
- * torque to the bit (c->warm). Rows: joint j's plan rows at j (2p+m) + i, its predicted
- * positions i = 0..p-1, velocities p..2p-1, accelerations 2p..2p+m-1; its torque row at
- * n (2p+m) + j; its slacks' bounds (position, velocity, acceleration) at n (2p+m) + n + 3j + k.
+ * torque to the bit (c->warm). Rows: joint j's plan rows at j (3p+m) + i, its predicted
+ * positions i = 0..p-1, velocities p..2p-1, accelerations 2p..2p+m-1, braking rows
+ * 2p+m..3p+m-1; its torque row at n (3p+m) + j; its slacks' bounds (position, velocity,
+ * acceleration) at n (3p+m) + n + 3j + k.
+ * The braking rows ([limits] braking) are off in this build: unbounded, never active.
  * The identification fed forward (docs/design/integral-under-damping.md) has a state as well,
  * ident (in) and ident_next (out), MPCI_UR5_QP_NI values, all zeros at the first step, by part:
  *   theta (11 + n) [kg, kg*m, kg*m^2, 1, N*m*s/rad]: the estimate: the last body's 10 inertial parameters' change, the model torque's scale less 1, each joint's damping
@@ -114,7 +116,7 @@ extern "C" {
 
 #define MPCI_UR5_M 5
 #define MPCI_UR5_QP_NX 48         /* largest problem: n*m plan variables + 3n slacks */
-#define MPCI_UR5_QP_NC 114         /* its two-sided rows: n(2p+m) plan rows, n torque rows, 3n slack bounds */
+#define MPCI_UR5_QP_NC 144         /* its two-sided rows: n(3p+m) plan rows, n torque rows, 3n slack bounds */
 #define MPCI_UR5_QP_NI 325         /* the identification's state (ident): 11+n, (11+n)^2, 3n, 1 */
 #define MPCI_UR5_QP_MAX_ITER 500   /* iterations per plan, over all its solves (a step plans at most twice) */
 
@@ -131,6 +133,7 @@ typedef struct {
   int nx, nc;
   casadi_real mass[MPCI_UR5_N * MPCI_UR5_N]; /* M (n x n, column-major) for the torque rows */
   casadi_real lo[MPCI_UR5_QP_NC], hi[MPCI_UR5_QP_NC]; /* row bounds, in the problem's own numbering */
+  casadi_real bv[MPCI_UR5_N], ba[MPCI_UR5_N]; /* joint j's braking rows: s v_m V_i + s 2 a_max A_i (0: none) */
   unsigned char prefer[2 * MPCI_UR5_QP_NC];  /* rows (2 row + side) tried first: the warm start */
 } mpci_ur5_qp_problem;
 

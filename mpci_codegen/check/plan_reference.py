@@ -46,6 +46,7 @@ from ..limit_kinds import LIMIT_KINDS
 from ..limits import PlanLimits, check_limits
 from ..runtime.protocol import StepReport, user_inputs
 from ..status import CODES
+from .braking import braking_rows
 from .identification import Identification
 from .reference import Reference, stepped_prediction, stepped_velocity
 
@@ -161,13 +162,16 @@ class ConstrainedReference:
         solver: the hard problem's solver, ``solver(qp) -> (x, status)`` with status
             ``>= 0`` solved, ``-1`` infeasible; default DAQP (a generated C solver can stand
             in, to compare closed loops). The penalised problem is always quadprog's.
+        braking: the braking rows (:func:`~.braking.braking_rows`); ``None`` (default): the
+            configuration's ``[limits] braking``.
 
     """
 
-    def __init__(self, reference: Reference, solver=None):
+    def __init__(self, reference: Reference, solver=None, braking: bool | None = None):
         self.ref = ref = reference
         self.solver = solver
         cfg = ref.cfg
+        self.braking = cfg.limits.braking if braking is None else braking
         self.n, self.p, self.m = ref.n, cfg.controller.p, cfg.controller.m
         _, i_b, a = stepped_prediction(1, self.p, self.m, cfg.controller.dt)
         self.A, self.I_b = a, i_b[:, 0]
@@ -264,7 +268,7 @@ class ConstrainedReference:
             v_max, a_max = lim.v_max[j], lim.a_max[j]
             add(self.V @ sel, np.full(p, -v_max - dq[j]), np.full(p, v_max - dq[j]), "velocity", j)
             add(sel, np.full(m, -a_max), np.full(m, a_max), "acceleration", j)
-            for block, hi in self.extra_rows(q[j], dq[j], theta_d[j], v_max, a_max):  # none: the C's plan
+            for block, hi in self.extra_rows(q[j], dq[j], theta_d[j], v_max, a_max):
                 add(block @ sel, np.full(len(hi), -np.inf), hi, "velocity", j)
         mass, bias = self.torque_rows(q, dq, theta_d, z_next, theta)
         first = np.zeros((n, n * m))
@@ -277,10 +281,13 @@ class ConstrainedReference:
     def extra_rows(self, q, dq, theta_d, v_max, a_max) -> list:
         """Rows a candidate design adds to a joint's plan, ``[(block (k × m), upper (k))]``: ``block @ W_j ≤ upper``.
 
-        Counted as velocity rows; none here (the generated C's plan). ``q``, ``dq``: the joint's
-        state [rad, rad/s]; ``theta_d``: its preview (``p``) [rad]; its limits [rad/s, rad/s²].
+        Counted as velocity rows: the braking rows where :attr:`braking` is on, else none (a
+        candidate design may add its own). ``q``, ``dq``: the joint's state [rad, rad/s];
+        ``theta_d``: its preview (``p``) [rad]; its limits [rad/s, rad/s²].
         """
-        return []
+        if not self.braking:
+            return []
+        return braking_rows(q, dq, theta_d, v_max, a_max, self.A, self.V, self.I_b, self.ref.cfg.controller.dt)
 
     def plan(self, q, dq, qd_preview, z_next, limits, theta=None) -> Plan:
         """The constrained plan of one step (see the module docstring)."""

@@ -18,7 +18,7 @@ The constrained laws (:func:`compare_constrained`) draw the same states and, per
 :data:`DRAWS`, limits around them that are active: positions a few hundredths of a
 radian away, speeds and accelerations below what the unconstrained plan asks, torques a
 fraction of the URDF's; ``all`` together; and every kind at once around a plan that holds
-them all, with the state within them or past them (:func:`_feasible_limits`). Instances
+them all, with the state within them or past them (:func:`~.limit_draws.draw_limits`). Instances
 whose limits cannot all hold are compared separately, by what defines their plan (:data:`RELAXED_TOLERANCE`): there the
 reference is quadprog's solution of the penalised problem, whose plan is not well determined.
 Its penalty (1e6 per unit) against the Hessian's smallest eigenvalue (1e-4 with the gains
@@ -48,13 +48,11 @@ from functools import partial
 
 import numpy as np
 
-from .. import limit_kinds
 from ..config import DEFAULT_MAX_ITER
 from ..control.plan import ident_p0
 from ..laws import LAWS, ident_size, plan_rows, resolve
-from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
-from ..limits import PlanLimits
 from ..status import CODES, STATUS, meaning
+from .limit_draws import DRAWS, FEASIBLE, FEASIBLE_PAST, draw_limits
 
 __all__ = [
     "RELAXED_TOLERANCE",
@@ -185,18 +183,6 @@ class Worst(dict):
             self.draws[name] = draw
 
 
-#: Limits of every kind drawn so that they can all hold, the state within them (:func:`_feasible_limits`).
-FEASIBLE = "all feasible"
-#: The same around the plan only: the measured state is mostly past them (a joint pushed beyond
-#: a limit, whose plan brings it back), the regime where float plans were furthest off.
-FEASIBLE_PAST = "all feasible from past"
-#: The kinds of limit the constrained laws are verified with, alone and together: ``all`` draws
-#: each kind as the single kinds do, and its limits can seldom all hold (most are relaxed);
-#: :data:`FEASIBLE` and :data:`FEASIBLE_PAST` compare the problem with every kind active and no
-#: relaxation.
-DRAWS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE, FEASIBLE_PAST)
-
-
 def _generic_path(ref, rng, sigma_min: float = 0.05):
     n, p = ref.n, ref.p
     while True:
@@ -316,7 +302,7 @@ def sample(law: str, ref, rng) -> tuple:
 
 
 def constrained_sample(law: str, ref, rng, kind: str | None = None) -> tuple[dict, tuple]:
-    """One random state for constrained ``law``: ``(pool, its inputs but the limits)``; limits by :func:`_limits`.
+    """One random state for constrained ``law``: ``(pool, its inputs but the limits)``; limits: :mod:`.limit_draws`.
 
     For the feasible kinds of draw the integral rule's state is a first step's (:func:`_no_onset`).
     """
@@ -368,70 +354,28 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> dict
     return worst
 
 
-def _limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
-    """One draw of limits of ``kind`` (:data:`DRAWS`) around the state of ``pool``.
+#: Draws of a state and feasible limits tried before verify gives up (the braking rows can
+#: conflict with limits that hold ``W₀``; without them the first draw always holds).
+FEASIBLE_TRIES = 50
 
-    ``probe(limits)``, the reference law at this state (its outputs, the :class:`Plan` last),
-    is needed for the feasible kinds only (:func:`_feasible_limits`).
+
+def _drawn(kind: str, ref, cref, law: str, rng):
+    """``(pool, args, limits, the reference's outputs, its plan)``: one draw of a state and limits of ``kind``.
+
+    A feasible kind is drawn again, state and limits (at most :data:`FEASIBLE_TRIES` times),
+    where the reference had to relax it: with ``[limits] braking`` the braking rows, which the
+    limits are not read from, can make limits that ``W₀`` holds infeasible together.
     """
-    if kind in (FEASIBLE, FEASIBLE_PAST):
-        return _feasible_limits(ref, pool, probe, rng, inside=kind == FEASIBLE)
-    n = ref.n
-    lim = _none(n)
-    q = pool["q"]
-    if kind in ("position", "all"):
-        lim["q_min"], lim["q_max"] = q - rng.uniform(0.02, 0.2, n), q + rng.uniform(0.01, 0.1, n)
-    if kind in ("velocity", "all"):
-        lim["v_max"] = rng.uniform(0.5, 2.5, n)
-    if kind in ("acceleration", "all"):
-        lim["a_max"] = rng.uniform(2.0, 10.0, n)
-    if kind in ("torque", "all"):
-        lim["tau_max"] = ref.robot.effort_limit * rng.uniform(0.2, 0.8, n)
-    return PlanLimits(**lim).as_array()
-
-
-def _none(n: int) -> dict[str, np.ndarray]:
-    """No limit of any kind, by column of ``limits``."""
-    inf = np.full(n, np.inf)
-    return {c: -inf if c == "q_min" else inf.copy() for c in LIMIT_COLUMNS}
-
-
-#: The column of ``limits`` that bounds each kind of row from above (the last of its columns).
-_UPPER = {k.name: k.columns[-1] for k in limit_kinds.LIMIT_KINDS}
-
-
-def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.ndarray:
-    """Limits of every kind that a plan holds with a margin and the unconstrained plan does not.
-
-    The unconstrained plan ``W*`` is the plan under limits too wide to touch (``q ± 100`` rad,
-    1e3 rad/s, 1e4 rad/s², 1e6 N·m). ``W₀ = λW*`` (``λ`` in [0.3, 0.8]) is read off the QP's
-    rows: its predicted positions, speeds, accelerations and first torques. Each joint's limits
-    are those of ``W₀``, and if ``inside`` of the measured state too (``q`` within the positions,
-    ``|θ̇|`` within the speeds), widened by a margin (0.01–1 mrad; 1–10 % and 1e-3 for the
-    others). So the problem is feasible (``W₀`` holds every row: they are the predictions, not
-    the state), and a limit is active (the joint whose acceleration is the largest has
-    ``|W*| = |W₀|/λ`` beyond its ``a_max``). Without ``inside`` the state is mostly past them.
-    """
-    if probe is None:
-        raise ValueError("the feasible kinds of limit need probe, the reference law at this state")
-    n, q, dq = ref.n, np.asarray(pool["q"], float), np.asarray(pool["dq"], float)
-    wide = PlanLimits(q - 100.0, q + 100.0, np.full(n, 1e3), np.full(n, 1e4), np.full(n, 1e6))
-    plan = probe(wide.as_array())[-1]
-    qp = plan.qp
-    x0 = rng.uniform(0.3, 0.8) * plan.W.reshape(-1)
-    upper = np.array([getattr(wide, _UPPER[k])[j] for k, j in zip(qp.kinds, qp.joints, strict=True)])
-    value = qp.C @ x0 + upper - qp.upper  # each row's position, speed, acceleration or torque
-    lim = _none(n)
-    for j in range(n):
-        for kind, col in _UPPER.items():
-            v = value[(qp.joints == j) & (qp.kinds == kind)]
-            if kind == "position":
-                v = np.append(v, q[j]) if inside else v
-                lim["q_min"][j], lim["q_max"][j] = v.min() - rng.uniform(1e-5, 1e-3), v.max() + rng.uniform(1e-5, 1e-3)
-            else:
-                v = np.append(v, dq[j]) if kind == "velocity" and inside else v
-                lim[col][j] = np.abs(v).max() * (1.0 + rng.uniform(0.01, 0.1)) + 1e-3
-    return PlanLimits(**lim).as_array()
+    for _ in range(FEASIBLE_TRIES if kind in (FEASIBLE, FEASIBLE_PAST) else 1):
+        pool, args = constrained_sample(law, ref, rng, kind)
+        probe = partial(getattr(cref, law), *args)
+        lim = draw_limits(kind, ref, pool, rng, probe)
+        *want, plan = probe(lim)
+        if kind not in (FEASIBLE, FEASIBLE_PAST) or not plan.relaxed:
+            return pool, args, lim, want, plan
+    raise RuntimeError(
+        f"verify drew {kind!r} limits that the reference had to relax, {FEASIBLE_TRIES} times: {lim.tolist()}"
+    )
 
 
 def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> tuple[dict, dict]:
@@ -464,11 +408,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
             if log is not None:
                 log(f"verify {law}: {samples} draws of {kind!r} limits")
             for index in range(samples):
-                pool, args = constrained_sample(law, ref, rng, kind)
-                lim = _limits(kind, ref, pool, rng, partial(getattr(cref, law), *args))
-                *want, plan = getattr(cref, law)(*args, lim)
-                if kind in (FEASIBLE, FEASIBLE_PAST) and plan.relaxed:  # pragma: no cover - they hold together
-                    raise RuntimeError(f"verify drew {kind!r} limits that the reference had to relax: {lim.tolist()}")
+                pool, args, lim, want, plan = _drawn(kind, ref, cref, law, rng)
                 got = c_law(*args, lim)
                 draw = Draw(kind, index, int(got.status), int(got.iterations), budget)
                 worst[law].draws_made += 1

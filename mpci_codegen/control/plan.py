@@ -34,6 +34,7 @@ __all__ = [
     "IDENT_D_MAX",
     "IDENT_SCALE",
     "IDENT_MASS",
+    "BRAKE_MARGIN",
     "ident_p0",
     "KINDS",
     "PlanMatrices",
@@ -53,6 +54,9 @@ SLACK_WEIGHT = 1e-6
 #: payload mass's bounds [N·m·s/rad, 1, kg].
 IDENT_LAMBDA, IDENT_V_ON = 0.995, 0.02
 IDENT_D_MAX, IDENT_SCALE, IDENT_MASS = 3.0, 0.3, (-0.5, 5.0)
+#: The braking rows' margin on the error to the preview [rad] (0.05°): at rest on the reference
+#: they are off their bound.
+BRAKE_MARGIN = math.radians(0.05)
 
 
 def ident_p0(n: int) -> np.ndarray:
@@ -89,6 +93,11 @@ class PlanMatrices:
     def rows(self) -> np.ndarray:
         """The ``(2p + m) × m`` rows of one joint: ``A``, ``V``, ``I``."""
         return np.vstack([self.A, self.V, np.eye(self.A.shape[1])])
+
+    @property
+    def all_rows(self) -> np.ndarray:
+        """Every row of one joint's sparsity, ``(3p + m) × m``: :attr:`rows`, then the braking rows' (``|A| + |V|``)."""
+        return np.vstack([self.rows, np.abs(self.A) + np.abs(self.V)])
 
 
 def _velocity(p: int, m: int, dt: float) -> np.ndarray:

@@ -23,6 +23,7 @@ from ..config import ControllerConfig
 from ..control.joint import joint_gains
 from ..control.plan import (
     BETA,
+    BRAKE_MARGIN,
     GAMMA,
     IDENT_D_MAX,
     IDENT_LAMBDA,
@@ -179,8 +180,8 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         status_doc=c_doc(),
         declarations=_declarations(laws, prefix, n, cfg.controller.p, cfg.controller.m),
         coef=_arr(mats.rows, real),
-        c0=", ".join(str(int(np.flatnonzero(r)[0])) for r in mats.rows),
-        c1=", ".join(str(int(np.flatnonzero(r)[-1]) + 1) for r in mats.rows),
+        c0=", ".join(str(int(np.flatnonzero(r)[0])) for r in mats.all_rows),
+        c1=", ".join(str(int(np.flatnonzero(r)[-1]) + 1) for r in mats.all_rows),
         ib=_arr(mats.ib, real),
         kw=_arr(mats.KW, real),
         l1t=_arr(mats.L1T, real),
@@ -211,6 +212,9 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rule_doc="\n".join(f" *   {i} {name} [{unit}]: {what}" for i, (name, unit, what) in enumerate(RULE_STATE)),
         **_ident_values(n, real),
         identify="1" if cfg.limits.identify else "0",
+        braking="1" if cfg.limits.braking else "0",
+        braking_doc=_BRAKING_DOC[cfg.limits.braking],
+        brake_margin=literal(BRAKE_MARGIN, real),
     )
     source = render(
         "qp_plan.c.in",
@@ -222,6 +226,19 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     if single:
         source = to_single_precision(source)
     return {f"{prefix}_qp.h": render("qp_plan.h.in", **values), f"{prefix}_qp.c": source}
+
+
+_BRAKING_DOC = {
+    True: (
+        " * The braking rows ([limits] braking, on in this build): at each i, with s = sign(theta_d(k+p) -\n"
+        " * theta), s v_m (theta_hat_dot(k+i) - vd_i) <= 2 a_max (s (theta_d(k+i) - theta_hat(k+i)) + margin),\n"
+        " * vd_i the preview's backward difference, v_m = v_max (a_max p dt where it is infinite): braking at\n"
+        " * a_max from there does not pass the preview. Each bound is at least the row's value at the plan\n"
+        " * that slows the joint to rest at a_max; none where\n"
+        " * a_max is infinite. They count as velocity rows (active bit, slack, the rule's limited joints)."
+    ),
+    False: " * The braking rows ([limits] braking) are off in this build: unbounded, never active.",
+}
 
 
 def qp_metadata(cfg: ControllerConfig, n: int, limits: np.ndarray) -> dict:

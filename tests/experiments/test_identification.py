@@ -1,4 +1,4 @@
-"""The identification the constrained laws feed forward, the braking rows (experiments/identification.py), the study's tables."""
+"""The identification the constrained laws feed forward, their braking rows (check/braking.py), the study's tables."""
 
 import warnings
 
@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from mpci_codegen.experiments import identification_study as study
 from mpci_codegen.experiments.damping_study import MOVE, START, plants
-from mpci_codegen.experiments.identification import BrakingReference
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.plant import Plant
 from mpci_codegen.sim.scenarios import JointScenario
@@ -22,13 +21,13 @@ def limits(cfg, ur5):
 
 
 def test_the_braking_rows_brake_where_the_horizon_cannot_see_the_stop_and_rest_where_it_tracks(ref, limits):
-    plain, braking = ConstrainedReference(ref), BrakingReference(ref)
+    plain, braking = ConstrainedReference(ref, braking=False), ConstrainedReference(ref, braking=True)
     q = START.copy()
     held = np.repeat(q[:, None], ref.p, axis=1)
     near = held + np.radians(0.01)  # at rest just short of a reference that has stopped: nothing to brake for
     assert not braking.plan(q, np.zeros(6), near, np.zeros(6), limits).limited.any()
     assert braking.extra_rows(q[0], 0.0, near[0], 0.9, 6.0)  # the rows are there, inactive
-    assert plain.extra_rows(q[0], 0.0, near[0], 0.9, 6.0) == []  # none in the generated C's plan
+    assert plain.extra_rows(q[0], 0.0, near[0], 0.9, 6.0) == []  # none where [limits] braking is off
     dq = np.zeros(6)
     dq[2] = 0.9  # at v_max, 2 degrees short of a stopped reference: braking takes 3.9 degrees
     target = held.copy()
