@@ -223,12 +223,13 @@ def test_limits_of_the_wrong_shape():
 def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law):
     """``all feasible``: the state within the limits, never relaxed, always limited, each kind active in some draw."""
     from mpci_codegen.check import verify as V
+    from mpci_codegen.check.limit_draws import draw_limits
 
     rng = np.random.default_rng(0)
     seen = set()
     for _ in range(30):
         pool, args = V.constrained_sample(law, ref, rng, V.FEASIBLE)
-        lim = V._limits(V.FEASIBLE, ref, pool, rng, partial(getattr(cref, law), *args))
+        lim = draw_limits(V.FEASIBLE, ref, pool, rng, partial(getattr(cref, law), *args))
         assert np.all(np.isfinite(lim))
         q, dq = pool["q"], pool["dq"]
         assert np.all((lim[:, 0] < q) & (q < lim[:, 1]) & (np.abs(dq) < lim[:, 2]))  # the state within them

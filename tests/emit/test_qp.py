@@ -193,6 +193,7 @@ def test_set_limits_refuses_bad_limits_and_keeps_the_old_ones(lib):
 def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
     """The random states of verify, each kind of limit and all together: no plan reaches the bound."""
     from mpci_codegen.check import verify as V
+    from mpci_codegen.check.limit_draws import draw_limits
     from mpci_codegen.check.plan_reference import ConstrainedReference
     from mpci_codegen.config import DEFAULT_MAX_ITER as MAX_ITER
 
@@ -202,7 +203,7 @@ def test_verify_draws_stay_below_the_iteration_bound(ref, lib, name):
     for kind in V.DRAWS:
         for _ in range(60):
             pool, args = V.constrained_sample(name, ref, rng, kind)
-            got = c_law(*args, V._limits(kind, ref, pool, rng, partial(getattr(cref, name), *args)))
+            got = c_law(*args, draw_limits(kind, ref, pool, rng, partial(getattr(cref, name), *args)))
             assert not got.status & CODES["WARN_ITER_LIMIT"]
             most = max(most, got.iterations)
     assert 0 < most < MAX_ITER
@@ -221,6 +222,7 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
     from mpci_codegen.experiments import arms
 
     from mpci_codegen.check import verify as V
+    from mpci_codegen.check.limit_draws import draw_limits
     from mpci_codegen.check.reference import Reference
     from mpci_codegen.emit.generate import emit
     from mpci_codegen.model.robot import robot_for
@@ -237,7 +239,7 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
     worst, coupled = 0.0, 0
     for _ in range(200):
         pool, args = V.constrained_sample("joint_mpci_qp", ref, rng, kind)
-        lim = V._limits(kind, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
+        lim = draw_limits(kind, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
         *_, W, plan = cref.joint_mpci_qp(*args, lim)
         got = c_law(*args, lim)
         coupled += bool(plan.active & {"torque"})
