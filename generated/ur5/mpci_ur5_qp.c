@@ -711,8 +711,7 @@ static void mpci_ur5_qp_rls(const casadi_real* q, const casadi_real* dq, casadi_
 static void mpci_ur5_qp_ident_step(const casadi_real* in, casadi_real* out, const casadi_real* q,
                                     const casadi_real* dq, casadi_real* change, mpci_ur5_qp_work* w) {
   int i;
-  if (!Q_IDENT) { /* [limits] identify = false: no estimate, the state all zeros */
-    for (i = 0; i < Q_NI; ++i) out[i] = 0;
+  if (!Q_IDENT) { /* [limits] identify = false: no estimate (out is not read, ident_next is zeroed) */
     for (i = 0; i < Q_N; ++i) change[i] = 0;
     return;
   }
@@ -1114,7 +1113,8 @@ static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, con
  * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
  * bound active, 0 not; warm is read before anything is written, so warm_next may be warm itself).
  * First the identification's step (ident in, ident_next out, which may be ident itself: the new
- * state is built in work->ident), whose change of damping on the joints the last plan limited
+ * state is built in work->ident; with [limits] identify off, ident_next may be NULL: its zeros are
+ * not written), whose change of damping on the joints the last plan limited
  * moves out of z and into the disturbance estimate; its estimate feeds the plan's torque rows and
  * the torque forward. Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
  * written. */
@@ -1150,7 +1150,7 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
   if (status < 0) return status;
   mpci_ur5_qp_predict(q, dq, w_plan, predicted);
   if (!mpci_ur5_all_finite(zplus, Q_N) || !mpci_ur5_all_finite(predicted, Q_N) || !mpci_ur5_all_finite(d_hat, Q_N) ||
-      !mpci_ur5_all_finite(work->ident, Q_ID_Q)) {
+      (Q_IDENT && !mpci_ur5_all_finite(work->ident, Q_ID_Q))) { /* off: no estimate to check */
     mpci_ur5_zero(tau, Q_N); /* a state beyond the numbers (huge inputs): nothing written but tau */
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
@@ -1168,7 +1168,10 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     work->ident[Q_ID_TAU + j] = tau[j];
   }
   if (Q_IDENT) work->ident[Q_ID_STARTED] = 1;
-  mpci_ur5_copy(ident_next, work->ident, Q_NI);
+  if (Q_IDENT)
+    mpci_ur5_copy(ident_next, work->ident, Q_NI);
+  else if (ident_next)
+    mpci_ur5_zero(ident_next, Q_NI); /* [limits] identify = false: the state all zeros */
   for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
   for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;
   return status;
@@ -1272,7 +1275,8 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     return MPCI_ERR_BAD_LIMIT;
   }
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->ident, c->ident, c->warm, c->warm, &rep, &c->work); /* the next state: only on success */
+                           c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, &rep, &c->work); /* the next state: only
+                                                                  on success; identify off: c->ident stays zeros */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
@@ -1393,7 +1397,8 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->ident, c->ident, c->warm, c->warm, &rep, &c->work); /* the next state: only on success */
+                           c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, &rep, &c->work); /* the next state: only
+                                                                  on success; identify off: c->ident stays zeros */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];

@@ -45,6 +45,7 @@ from ..emit import trig
 from ..emit.c_text import render
 from ..emit.generate import emit
 from ..laws import LAWS as REGISTRY
+from ..laws import law_names
 from ..model.robot import robot_for
 from ..reports import markdown_table, write_json
 from ..runtime.build import compiler, flags
@@ -65,8 +66,9 @@ __all__ = [
     "main",
 ]
 
-#: The laws timed: every law of the registry but the pose alone (``fk``).
-LAWS = tuple(name for name in REGISTRY if name != "fk")
+#: The laws timed: every CasADi function of the registry but the pose alone (``fk``); the
+#: constrained laws have their own bench (``experiments/constrained_bench.py``).
+LAWS = tuple(name for name in law_names("casadi") if name != "fk")
 SETS = 64
 
 
