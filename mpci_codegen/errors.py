@@ -28,6 +28,7 @@ __all__ = [
     "UnreachablePoseWarning",
     "JointLimitWarning",
     "PlantDivergedError",
+    "CommunicationAbortError",
     "regenerate_advice",
     "PlantBuildError",
 ]
@@ -214,6 +215,26 @@ class PlantDivergedError(MpciError):
         self.joint, self.time, self.cause = joint, time, cause
         where = f"at joint {joint!r} " if joint else ""
         super().__init__(f"the simulation diverged {where}at t = {time:.4f} s: {cause}" + (f"; {hint}" if hint else ""))
+
+
+class CommunicationAbortError(MpciError):
+    """The simulated robot stopped the motion: too many consecutive commands were dropped.
+
+    As Franka's FCI does (``communication_constraints_violation``) after 20 missed commands in
+    a row.
+
+    Attributes:
+        time: simulated time [s] of the command that made the run too long.
+        dropped: the consecutive dropped commands at that time.
+
+    """
+
+    def __init__(self, time: float, dropped: int, limit: int):
+        self.time, self.dropped = time, dropped
+        super().__init__(
+            f"the robot aborted the motion at t = {time:.4f} s: {dropped} consecutive commands dropped "
+            f"(the loop aborts at {limit}); a lower [loop] drop_rate or a larger abort_after runs longer"
+        )
 
 
 class RegistryError(MpciError):

@@ -68,6 +68,7 @@ from mpci_codegen.status import CODES
 from .closed_loop import Trace, run
 from .demands import demands
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
+from .robot_loop import RobotLoop, loop_from
 from .scenarios import JointScenario, scenario_f, scenario_j
 
 __all__ = [
@@ -213,10 +214,11 @@ class Result:
     notes: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     wall_s: float = 0.0
+    loop: str = "ideal"
 
     def summary(self) -> str:
         """The one-screen summary the command prints."""
-        lines = [f"{self.robot}, scenario {self.scenario}, plant {self.plant} ({self.wall_s:.1f} s)"]
+        lines = [f"{self.robot}, scenario {self.scenario}, plant {self.plant}, loop {self.loop} ({self.wall_s:.1f} s)"]
         lines += [f"  note: {n}" for n in self.notes]
         for law, m in self.metrics.items():
             if "final_error_deg" in m:
@@ -421,22 +423,33 @@ def simulate(
     amplitude: float | None = None,
     v_max: float | None = None,
     a_max: float | None = None,
+    loop: str | Path = "ideal",
 ) -> Result:
     """Run ``laws`` (registry names; default :data:`DEFAULT_LAWS`) on ``scenario`` and ``plant`` (module docstring).
 
     ``start`` (``"rest"``, ``"middle"`` or ``n`` values [rad]) and ``amplitude`` [rad] move the
     ``joint`` scenario; ``v_max`` [rad/s] and ``a_max`` [rad/s²] replace the constrained laws'
-    speed and acceleration limits. ``log(message)`` receives progress and the notes found
+    speed and acceleration limits. ``loop`` is the robot's loop between the laws and the plant:
+    a preset's name (``ideal``, ``fci``, ``rtde``) or a TOML file with a ``[loop]`` table
+    (:mod:`~.robot_loop`). ``log(message)`` receives progress and the notes found
     before running (``None``: quiet). ``out=None`` writes nothing.
 
     Raises:
         ConfigError: an unknown scenario, plant, law or start, or a scenario the robot cannot run.
         InputError: a ``v_max`` or ``a_max`` that is not > 0.
         PlantDivergedError: the simulation diverged (the joint, the time and the cause).
+        CommunicationAbortError: the loop lost ``abort_after`` commands in a row.
     """
     log = log or (lambda message: None)
     t_all = time.perf_counter()
     pname, mismatch = mismatch_from(plant)
+    lname, loop_ = loop_from(loop)
+    if loop_.robot_gravity:  # the laws' torque includes g(θ)
+        raise ConfigError(
+            "loop.robot_gravity",
+            f"the loop {lname!r} adds the robot's own gravity compensation, and {cfg.name}'s laws' torque includes "
+            "gravity: it would count twice; give a loop with robot_gravity = false",
+        )
     robot = robot_for(cfg)
     scen = _scenario(cfg, robot, scenario, start, amplitude)
     names = laws_for(cfg, scenario, laws)
@@ -447,13 +460,15 @@ def simulate(
         notes.append("--v-max and --a-max limit only the constrained laws (joint_mpci_qp, task_nik_qp): none ran")
     horizon = scen.horizon if duration is None else duration
     plant_ = Plant(robot, mismatch)  # one model for every law: the closed loop resets its state
+    if not loop_.ideal:
+        plant_ = RobotLoop(plant_, loop_, cfg.controller.dt)
     for note in demands(cfg, robot, scen, horizon, plant_):
         log(f"note: {note}")
         notes.append(note)
     lib = _library(cfg, Path(generated), log)
     notes += plant_.notes
     traces, metrics = _run_all(cfg, lib, plant_, scen, names, limits, duration, log)
-    result = Result(robot.name, scenario, pname, traces, metrics, notes)
+    result = Result(robot.name, scenario, pname, traces, metrics, notes, loop=lname)
     if out is not None:
         data = {
             "robot": robot.name,
@@ -462,11 +477,13 @@ def simulate(
             "start": np.asarray(scen.start, dtype=float).tolist(),
             "plant": pname,
             "mismatch": dataclasses.asdict(mismatch),
+            "loop": {"name": lname, **dataclasses.asdict(loop_)},
             "notes": notes,
             "laws": metrics,
             **({"plan_limits": _json_limits(limits)} if limits is not None else {}),
         }
         stem = f"simulate_{lib.folder.name}_{scenario}_{pname}"  # named by the folder: one per configuration
+        stem += "" if lname == "ideal" else f"_{lname}"
         result.files = [write_json(Path(out) / f"{stem}.json", data), _figure(result, scen, Path(out) / f"{stem}.png")]
     result.wall_s = time.perf_counter() - t_all
     return result
@@ -488,6 +505,8 @@ def _run_all(cfg, lib, plant, scen, names, limits, duration, log) -> tuple[dict,
         tr = run(_controller(law, lib, limits), plant, scen, dt, cfg.controller.p, duration, events=progress)
         traces[label] = tr
         metrics[label] = _task_metrics(tr) if _task_law(law) else _joint_metrics(tr, scen)
+        if isinstance(plant, RobotLoop):
+            metrics[label] |= {"dropped_commands": plant.dropped, "longest_drop": plant.longest_drop}
     return traces, metrics
 
 
@@ -527,6 +546,11 @@ def main(argv: list[str] | None = None, prog: str = "python -m mpci_codegen.sim.
     )
     parser.add_argument("--v-max", type=float, help="the constrained laws' speed limit on every joint [rad/s]")
     parser.add_argument("--a-max", type=float, help="the constrained laws' acceleration limit on every joint [rad/s²]")
+    parser.add_argument(
+        "--loop",
+        default="ideal",
+        help="the robot's loop: ideal (default), fci, rtde, or a TOML file with a [loop] table",
+    )
     parser.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
     parser.add_argument("--generated", default="generated", help="generated C root (default: generated)")
     parser.add_argument("--out", default="results/simulate", help="output folder (default: results/simulate)")
@@ -545,6 +569,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m mpci_codegen.sim.
             amplitude=args.amplitude,
             v_max=args.v_max,
             a_max=args.a_max,
+            loop=args.loop,
         )
     except MpciError as exc:
         print(f"mpci-codegen: error: {exc}", file=sys.stderr)

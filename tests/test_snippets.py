@@ -16,7 +16,7 @@ its own test, ``page:line`` (the line of its opening fence), by its fence's lang
   function of ``mpci_ur5.h``: the block declares the calling convention they all have.
 - ``toml``: parsed with tomllib; a configuration, or a part of one (its tables merged over the
   shipped ``ur5.toml``'s; a ``[robot]`` that names a model replaces the UR5's), is validated by ``ControllerConfig.from_dict``; a ``[mismatch]`` plant
-  file by ``sim.simulate.mismatch_from``.
+  file by ``sim.simulate.mismatch_from``; a ``[loop]`` file by ``sim.robot_loop.loop_from``.
 - ``sh`` and ``console`` (the ``$`` lines of a transcript): each command is checked, not run (they
   take minutes): a ``make`` target exists in its Makefile, a ``python -m`` module exists and its
   arguments parse with the module's own argparse parser, an ``mpci-codegen`` subcommand and its
@@ -287,6 +287,15 @@ def test_toml_block(block, tmp_path):
         path.write_text(block.text, encoding="utf-8")
         name, mismatch = mismatch_from(path)
         assert name == "plant" and all(mismatch.__dict__[k] == pytest.approx(v) for k, v in data["mismatch"].items())
+        return
+    if set(data) == {"loop"}:  # a robot's loop of mpci-codegen simulate --loop
+        from mpci_codegen.sim.robot_loop import loop_from
+
+        path = tmp_path / "loop.toml"
+        path.write_text(block.text, encoding="utf-8")
+        _, loop = loop_from(path)
+        keys = {k: v for k, v in data["loop"].items() if k != "preset"}
+        assert all(getattr(loop, k) == pytest.approx(v) for k, v in keys.items())
         return
     assert set(data) <= set(SECTIONS), f"{block.id}: neither a configuration nor a [mismatch] table: {sorted(data)}"
     shipped = tomllib.loads((ROOT / "mpci_codegen" / "configs" / "ur5.toml").read_text(encoding="utf-8"))
