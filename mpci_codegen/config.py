@@ -9,7 +9,7 @@ as its fields::
     [task]        damping = 1e-4, nullspace_gain, rest_posture                 cfg.task.damping
     [safety]      torque_limit = "urdf", anti_windup, joint_limits, pose_tolerance
     [limits]      v_max = "urdf", a_max = "none", max_iter, identify, braking   (of the constrained plan)
-    [output]      prefix = "mpci_ur5",  laws = [...],  precision
+    [output]      prefix = "mpci_ur5",  laws = [...],  precision, gravity
 
 Every value is checked when its section is built; a bad one raises
 :class:`~mpci_codegen.errors.ConfigError` naming the field (``controller.p``) and what would
@@ -46,15 +46,17 @@ __all__ = [
     "default_config",
     "DEFAULT_CONFIG",
     "DEFAULT_MAX_ITER",
+    "GRAVITY",
     "NOT_BY_DEFAULT",
     "default_laws",
 ]
 
 #: The default configuration file shipped with the package (UR5, Section IV-A).
 DEFAULT_CONFIG = "ur5.toml"
-#: Laws that only some robots can have, left out of ``output.laws``' default: ``task_ik``, the UR
-#: family's closed-form inverse kinematics (the shipped UR files list it).
-NOT_BY_DEFAULT: tuple[str, ...] = ("task_ik",)
+#: Laws left out of ``output.laws``' default: ``task_ik``, the UR family's closed-form inverse
+#: kinematics, which only some robots can have (the shipped UR files list it); ``gravity``, which
+#: ``[output] gravity = "excluded"`` adds (the steps call it).
+NOT_BY_DEFAULT: tuple[str, ...] = ("task_ik", "gravity")
 
 
 def default_laws() -> tuple[str, ...]:
@@ -294,6 +296,8 @@ class SafetySection:
 #: 2,800 per law); the gains rule's stiffer ones on 7-joint arms more than 1,000 (``make arms``'
 #: recipe arms: raise ``max_iter``); the closed loops at most 60.
 DEFAULT_MAX_ITER = 500
+#: ``[output] gravity``: the laws' torque includes ``g(θ)``, or the robot adds it.
+GRAVITY = ("included", "excluded")
 
 
 @dataclass(frozen=True)
@@ -348,18 +352,26 @@ class OutputSection:
     Attributes:
         prefix: C symbol prefix (``mpci_ur5``); ``""``: ``mpci_<robot>`` (set by the configuration).
         laws: the laws to emit, from the registry (:data:`~mpci_codegen.laws.LAWS`), kept in the
-            registry's order; default every law but ``task_ik``, which only the UR family has
-            (:func:`default_laws`).
+            registry's order; default every law but ``task_ik``, which only the UR family has, and
+            ``gravity``, which ``gravity = "excluded"`` adds (:func:`default_laws`).
         precision: ``"double"`` (default) or ``"float"``: the C type of ``casadi_real``; a float
             build goes to the folder ``<robot>_f32`` and computes in float only.
+        gravity: the torque convention of the laws (:data:`GRAVITY`): ``"included"`` (default:
+            the torque the motors must produce) or ``"excluded"`` (the robot compensates gravity
+            itself, as Franka's FCI and UR's ``direct_torque()`` do: every law emits its torque
+            less ``g(θ)`` and less the friction the model compensates, the ``gravity`` function;
+            the torque limits still bound the torque the motors produce).
 
     """
 
     prefix: str = ""
     laws: tuple[str, ...] = field(default_factory=default_laws)
     precision: str = "double"
+    gravity: str = "included"
 
     def __post_init__(self) -> None:
+        if self.gravity not in GRAVITY:
+            raise ConfigError("output.gravity", f'must be "included" or "excluded", got {self.gravity!r}')
         laws, known = self.laws, law_names()
         if not isinstance(laws, (list, tuple)) or not laws:
             raise ConfigError("output.laws", f"must be a non-empty list from {', '.join(known)}; got {laws!r}")
@@ -447,6 +459,8 @@ class ControllerConfig:
     def casadi_laws(self) -> tuple[str, ...]:
         """The CasADi functions to emit: ``output.laws`` less the constrained ones, plus those they call."""
         needed = set(self.output.laws) | {need for law in self.constrained_laws for need in LAWS[law].needs}
+        if self.output.gravity == "excluded":  # the stateful steps and the constrained laws call it
+            needed.add("gravity")
         return tuple(law for law in law_names("casadi") if law in needed)
 
     def replace(self, **changes: dict[str, Any]) -> ControllerConfig:

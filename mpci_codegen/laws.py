@@ -427,6 +427,13 @@ LAWS: dict[str, Law] = {
             ),
         ),
         _casadi(
+            "gravity",
+            "what a robot that compensates gravity adds itself: g(q) = RNEA(q, 0, 0) and the joints' friction "
+            '(the torque [output] gravity = "excluded" leaves out of every law\'s command)',
+            (Q, DQ),
+            (_tau((1e-9, 1e-4)),),
+        ),
+        _casadi(
             "nik_preview",
             "MPC-I_NIK's joint preview, Algorithm 2 (68)-(69), from the measured pose",
             (Q, T_PREVIEW),

@@ -16,9 +16,10 @@ TOML file's ``[loop]`` table (:func:`loop_from`):
 * **dropped commands**: each command is lost with probability ``drop_rate`` and the robot holds
   the last torque it received; ``abort_after`` in a row raise
   :class:`~mpci_codegen.errors.CommunicationAbortError`, as FCI does after 20;
-* **the robot's gravity compensation** (``robot_gravity``): the robot adds ``g(θ)`` of its own
-  model (the controller's, without the plant's mismatch) to the torque it applies, as FCI and
-  UR's ``direct_torque()`` do; for laws whose torque excludes gravity.
+* **the robot's gravity compensation** (``robot_gravity``): the robot adds ``g(θ)`` and the
+  joints' friction of its own model (the controller's, without the plant's mismatch: the
+  generated ``gravity`` function) to the torque it applies, as FCI and UR's ``direct_torque()``
+  do; for laws built with ``[output] gravity = "excluded"``.
 
 Everything random is drawn from one generator seeded with ``seed`` at every :meth:`RobotLoop.reset`:
 a run is reproducible. The control period is the configuration's (``[controller] dt``), not the
@@ -243,6 +244,9 @@ class RobotLoop:
         motor = self.gain * held
         if self.loop.torque_noise:
             motor = motor + self._rng.normal(scale=self.loop.torque_noise, size=motor.shape)
-        if self._pin is not None:
-            motor = motor + pin.computeGeneralizedGravity(self.plant.robot.model, self._pin, self.plant.state()[0])
+        if self._pin is not None:  # the robot's own model, the controller's: g(θ) and the joints' friction
+            q, dq = self.plant.state()
+            robot = self.plant.robot
+            motor = motor + pin.computeGeneralizedGravity(robot.model, self._pin, q)
+            motor = motor + (robot.terms.torque(dq) if robot.terms is not None else 0.0)
         return self.plant.apply(motor, duration)

@@ -68,7 +68,7 @@ from mpci_codegen.status import CODES
 from .closed_loop import Trace, run
 from .demands import demands
 from .plant import MISMATCH, NOMINAL, Mismatch, Plant
-from .robot_loop import RobotLoop, loop_from
+from .robot_loop import Loop, RobotLoop, loop_from
 from .scenarios import JointScenario, scenario_f, scenario_j
 
 __all__ = [
@@ -443,13 +443,7 @@ def simulate(
     log = log or (lambda message: None)
     t_all = time.perf_counter()
     pname, mismatch = mismatch_from(plant)
-    lname, loop_ = loop_from(loop)
-    if loop_.robot_gravity:  # the laws' torque includes g(θ)
-        raise ConfigError(
-            "loop.robot_gravity",
-            f"the loop {lname!r} adds the robot's own gravity compensation, and {cfg.name}'s laws' torque includes "
-            "gravity: it would count twice; give a loop with robot_gravity = false",
-        )
+    lname, loop_ = _loop_for(cfg, loop)
     robot = robot_for(cfg)
     scen = _scenario(cfg, robot, scenario, start, amplitude)
     names = laws_for(cfg, scenario, laws)
@@ -487,6 +481,21 @@ def simulate(
         result.files = [write_json(Path(out) / f"{stem}.json", data), _figure(result, scen, Path(out) / f"{stem}.png")]
     result.wall_s = time.perf_counter() - t_all
     return result
+
+
+def _loop_for(cfg: ControllerConfig, loop) -> tuple[str, Loop]:
+    """The loop's name and :class:`~.robot_loop.Loop`, refused where it does not add what the laws leave out."""
+    name, spec = loop_from(loop)
+    if spec.robot_gravity != (cfg.output.gravity == "excluded"):  # one convention: the robot adds what the laws do not
+        raise ConfigError(
+            "loop.robot_gravity",
+            f"the loop {name!r} adds the robot's own gravity compensation, and {cfg.name}'s laws' torque includes "
+            "gravity: it would count twice; give a loop with robot_gravity = false"
+            if spec.robot_gravity
+            else f'{cfg.name}\'s laws exclude gravity ([output] gravity = "excluded") and the loop {name!r} does '
+            "not add it: give a loop with robot_gravity = true (fci, rtde)",
+        )
+    return name, spec
 
 
 def _run_all(cfg, lib, plant, scen, names, limits, duration, log) -> tuple[dict, dict]:

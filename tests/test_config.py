@@ -150,11 +150,16 @@ def test_relative_urdf_is_relative_to_the_file(tmp_path):
 
 def test_task_and_output_options():
     cfg = default_config()
-    assert cfg.output.laws == law_names()  # the default file emits every law of the registry
+    # the default file emits every law of the registry but gravity, which [output] gravity = "excluded" adds
+    assert cfg.output.laws == tuple(law for law in law_names() if law != "gravity")
+    excluded = cfg.replace(output={"gravity": "excluded"})
+    assert "gravity" in excluded.casadi_laws and "gravity" not in cfg.casadi_laws
+    assert _err(gravity="none") == 'output.gravity: must be "included" or "excluded", got \'none\''
+
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
-        "output.laws: 'ik' is not a law: the laws are rnea, fk, dynamics, nik_preview, joint_mpc, joint_mpci, "
-        "task_nik, task_ik, ident_terms, joint_mpci_qp, task_nik_qp"
+        "output.laws: 'ik' is not a law: the laws are rnea, fk, dynamics, gravity, nik_preview, joint_mpc, "
+        "joint_mpci, task_nik, task_ik, ident_terms, joint_mpci_qp, task_nik_qp"
     )
     assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
     assert default_config().replace(output={"laws": ["task_ik", "rnea"]}).output.laws == (

@@ -57,7 +57,7 @@ def test_casadi_functions_have_the_registry_signature(ur5):
 
 
 def test_metadata_follows_the_registry():
-    assert set(META["laws"]) == set(LAWS)  # the default configuration emits every law
+    assert set(META["laws"]) == set(LAWS) - {"gravity"}  # the default configuration emits every law but gravity
     for name, sig in META["laws"].items():
         entry = LAWS[name]
         assert [(x["name"], x["unit"]) for x in sig["inputs"]] == [(a.name, a.unit) for a in entry.inputs]

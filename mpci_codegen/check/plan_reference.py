@@ -230,7 +230,9 @@ class ConstrainedReference:
         ctrl.load_rule(rule)
         if ctrl.identification is not None:
             ctrl.identification.load(ident)
-        _, tau = ctrl._plan_step(np.asarray(q, float), np.asarray(dq, float), np.asarray(qd_now, float), qd_preview)
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        _, tau = ctrl._plan_step(q, dq, np.asarray(qd_now, float), qd_preview)
+        tau = self.ref.command(tau, q, dq)  # [output] gravity: the command of the torque the motors produce
         ident_next = np.zeros(np.size(ident)) if ctrl.identification is None else ctrl.identification.state()
         return tau, ctrl.z.copy(), ctrl.rule_state(), ident_next, ctrl.plan.W, ctrl.plan
 
@@ -512,6 +514,7 @@ class ConstrainedMPCI:
             preview = self.ref.nik_preview(q, inputs[2])
             qd_now = q if self.qd_prev is None else self.qd_prev
         tau_raw, tau = self._plan_step(q, dq, qd_now, preview)
+        tau = self.ref.command(tau, q, dq)  # [output] gravity: the command of the torque the motors produce
         if self.law == "task_nik_qp":
             self.qd_prev = preview[:, 0].copy()
         self._record(q, qd_now, tau_raw, tau)

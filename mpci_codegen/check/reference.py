@@ -154,6 +154,32 @@ class Reference:
             bias = bias + self.robot.terms.torque(dq)
         return np.array(mass), bias
 
+    def gravity(self, q, dq) -> np.ndarray:
+        """What a robot that compensates gravity adds itself [N·m]: Pinocchio's ``g(q)`` and the joints' friction.
+
+        The friction is the model's (:meth:`~mpci_codegen.model.robot.JointTerms.torque`: damping
+        and, when compensated, Coulomb friction) at ``dq``.
+        """
+        n = self.n
+        q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
+        return self._gravity(q, dq)
+
+    def _gravity(self, q, dq) -> np.ndarray:
+        g = np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
+        return g + self.robot.terms.torque(dq) if self.robot.terms is not None else g
+
+    @property
+    def gravity_excluded(self) -> bool:
+        """``[output] gravity = "excluded"``: the laws' torque is a command the robot adds :meth:`gravity` to."""
+        return self.cfg.output.gravity == "excluded"
+
+    def command(self, tau, q, dq) -> np.ndarray:
+        """The command of the torque ``tau`` the motors produce [N·m].
+
+        ``tau`` less :meth:`gravity` under ``[output] gravity = "excluded"``, else ``tau``.
+        """
+        return tau - self._gravity(q, dq) if self.gravity_excluded else tau
+
     def fk(self, q) -> np.ndarray:
         """Pose ``T`` (4×4) of the end-effector frame in the base frame."""
         q = as_input("q", q, (self.n,))
@@ -188,7 +214,7 @@ class Reference:
         q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
         w = self.K @ self._error(q, dq, qd_preview)  # (33)
-        return self.torque(q, dq, w)
+        return self.command(self.torque(q, dq, w), q, dq)
 
     def objective(self, q, dq, qd_preview, z_next=None) -> float:
         """The objective (21) at the law's optimum ``W*`` (32).
@@ -214,7 +240,7 @@ class Reference:
         z_next = z + (qd_now - q) * self.cfg.controller.dt  # lines 5-7: θe = θd − θ, integrated
         e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
         w = self.K @ e_star  # (62)
-        return self.torque(q, dq, w), z_next  # (61), (63)-(64)
+        return self.command(self.torque(q, dq, w), q, dq), z_next  # (61), (63)-(64)
 
     # -- task space ---------------------------------------------------------------
     def body_jacobian(self, q) -> np.ndarray:

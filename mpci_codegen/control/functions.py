@@ -17,7 +17,7 @@ import casadi as ca
 from ..config import ControllerConfig
 from ..errors import CodegenError
 from ..laws import LAWS, resolve
-from ..model.dynamics import forward_kinematics, joint_trig, payload_regressor, rnea
+from ..model.dynamics import compensation, forward_kinematics, joint_trig, payload_regressor, rnea
 from ..model.robot import RobotModel
 from .joint import acceleration, joint_gains, mpci, torque
 from .posture import nullspace_for
@@ -29,6 +29,7 @@ __all__ = [
     "build_rnea",
     "build_fk",
     "build_dynamics",
+    "build_gravity",
     "build_nik_preview",
     "build_joint_mpc",
     "build_joint_mpci",
@@ -62,6 +63,11 @@ def build_dynamics(robot, cfg, gains, x):
     mass = ca.densify(ca.jacobian(tau, ddq))  # dense: the C writes every entry, column-major
     bias = ca.substitute(tau, ddq, ca.SX.zeros(n))
     return [mass, bias]
+
+
+def build_gravity(robot, cfg, gains, x):
+    """``g(q)`` and the joints' friction at ``dq``: what a robot that compensates gravity adds itself [N·m]."""
+    return [compensation(robot, x["q"], x["dq"])]
 
 
 def build_nik_preview(robot, cfg, gains, x):
@@ -123,6 +129,9 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
         law = LAWS[name]
         inputs = {a.name: ca.SX.sym(a.name, *a.shape(n, p)) for a in law.inputs}
         outputs = list(resolve(law.math)(robot, cfg, gains, inputs))
+        if law.stateful and cfg.output.gravity == "excluded":  # a command: the robot adds g(q) and the friction
+            k = law.names_out.index("tau")
+            outputs[k] = outputs[k] - compensation(robot, inputs["q"], inputs["dq"])
         out[name] = ca.Function(
             f"{cfg.output.prefix}_{name}",
             list(inputs.values()),

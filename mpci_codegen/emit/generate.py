@@ -39,6 +39,13 @@ from .metadata import constrained_signature, metadata, signature
 __all__ = ["EmitResult", "emit", "FILE_TEMPLATES", "FIRMWARE"]
 
 #: Documentation templates prepended to CasADi's output: (template, suffix of <prefix>.<suffix>).
+#: The header's paragraph on ``[output] gravity = "excluded"`` (none where gravity is included).
+_GRAVITY_NOTE = (
+    " * Torque convention: gravity excluded ([output] gravity). Every law's tau (and every stateful\n"
+    " * step's) is a command the robot adds its own gravity compensation to: the torque the motors\n"
+    " * must produce less {prefix}_gravity(q, dq) = g(q) and the joints' friction. The torque limits\n"
+    " * bound the torque the motors produce, tau + {prefix}_gravity(q, dq).\n"
+)
 DOC_TEMPLATES = (("header_doc.h.in", ".h"), ("source_doc.c.in", ".c"))
 #: The stateful API, the example program and the firmware support: (template, output path).
 FILE_TEMPLATES = (
@@ -132,6 +139,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "k_i": _fmt_list(cfg.controller.k_i),
         "k_row": "[" + ", ".join(f"{x:.17g}" for x in gains.k) + "]",
         "PREFIX": base.upper(),
+        "gravity_note": _GRAVITY_NOTE.format(prefix=base) if cfg.output.gravity == "excluded" else "",
         "math_note": (
             "Literals and math calls are in float (1.0e-01f, sinf), so that nothing computes in double"
             if cfg.output.precision == "float"
@@ -190,6 +198,7 @@ def _stateful_files(
             n=f"{cfg.output.prefix.upper()}_N",
             constants=stateful.constants(cfg.output.prefix, safety, cfg.output.precision),
             rigid=stateful.rigid_check(laws, cfg.output.prefix, safety, cfg.output.precision),
+            **stateful.robot_torque_values(cfg.output.prefix, cfg.output.gravity == "excluded"),
         )
     values = dict(
         fields,
@@ -197,7 +206,7 @@ def _stateful_files(
         real=cfg.output.precision,
         guard=f"{cfg.output.prefix.upper()}_CTRL_H",
         declarations=stateful.declarations(laws, cfg.output.prefix, n, work),
-        implementations=stateful.implementations(laws, cfg.output.prefix),
+        implementations=stateful.implementations(laws, cfg.output.prefix, cfg.output.gravity == "excluded"),
         status_defines=c_defines(),
         status_doc=c_doc(),
         pose_tol=f"{safety.pose_tolerance:g}" if safety else "-",

@@ -211,21 +211,31 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rule_defines=_rule_defines(),
         rule_doc="\n".join(f" *   {i} {name} [{unit}]: {what}" for i, (name, unit, what) in enumerate(RULE_STATE)),
         **_ident_values(n, real),
-        identify="1" if cfg.limits.identify else "0",
-        braking="1" if cfg.limits.braking else "0",
-        braking_doc=_BRAKING_DOC[cfg.limits.braking],
-        brake_margin=literal(BRAKE_MARGIN, real),
+        **_option_values(cfg, prefix, real),
     )
     source = render(
         "qp_plan.c.in",
         **values,
         solver=render("qp_solver.c.in", prefix=prefix),
         plan=render("qp_plan_build.c.in", **values, ident=render("qp_ident.c.in", **values)),
-        integral=render("qp_integral.c.in", prefix=prefix),
+        integral=render("qp_integral.c.in", prefix=prefix, command=values["command"]),
     )
     if single:
         source = to_single_precision(source)
     return {f"{prefix}_qp.h": render("qp_plan.h.in", **values), f"{prefix}_qp.c": source}
+
+
+def _option_values(cfg: ControllerConfig, prefix: str, real: str) -> dict[str, str]:
+    """The templates' values of ``[limits] identify`` and ``braking`` and ``[output] gravity``."""
+    excluded = cfg.output.gravity == "excluded"  # the command less what the robot adds (qp_command.c.in)
+    return dict(
+        identify="1" if cfg.limits.identify else "0",
+        braking="1" if cfg.limits.braking else "0",
+        braking_doc=_BRAKING_DOC[cfg.limits.braking],
+        brake_margin=literal(BRAKE_MARGIN, real),
+        robot_torque=render("ctrl_robot_torque.c.in", prefix=prefix) if excluded else "",
+        command=render("qp_command.c.in", prefix=prefix) if excluded else "",
+    )
 
 
 _BRAKING_DOC = {

@@ -279,7 +279,24 @@ def _init_body(law: Law, pf: str, n: str) -> str:
     return "".join(line + "\n" for line in lines)
 
 
-def _law_values(law: Law, prefix: str) -> dict[str, str]:
+def robot_torque_values(prefix: str, excluded: bool) -> dict[str, str]:
+    """The values of ``templates/ctrl_helpers.c.in`` for the torque convention (``[output] gravity``).
+
+    Excluded: the clamp bounds the torque the motors produce, the command plus what the robot
+    adds itself (``templates/ctrl_robot_torque.c.in``); included: the command alone.
+    """
+    if not excluded:
+        return dict(robot_torque="", clamped="tau", robot_param="", robot_add="", robot_sub="")
+    return dict(
+        robot_torque=render("ctrl_robot_torque.c.in", prefix=prefix),
+        clamped="tau + robot (the torque the motors produce; tau is the command)",
+        robot_param=", const casadi_real* robot",
+        robot_add=" + robot[j]",
+        robot_sub=" - robot[j]",
+    )
+
+
+def _law_values(law: Law, prefix: str, excluded: bool = False) -> dict[str, str]:
     """The values of ``templates/ctrl_law.c.in`` for one law, derived from its registry entry."""
     n = f"{prefix.upper()}_N"
     size = _sizes(law, prefix)
@@ -323,9 +340,15 @@ def _law_values(law: Law, prefix: str) -> dict[str, str]:
         + "".join(f"  c->has_{c.name} = 1;\n" for c in law.carries if c.init),
         warnings="".join(f"  c->{out} = (int)out_{out}[0];\n" for out, _ in law.warns),
         status=" | ".join(flags),
+        robot_local=f"  casadi_real robot[{n}];\n" if excluded else "",
+        robot_call=f"  {prefix}_robot_torque(q, dq, robot);\n" if excluded else "",
+        robot_arg=", robot" if excluded else "",
     )
 
 
-def implementations(laws: list[Law], prefix: str) -> str:
-    """The function bodies of ``<prefix>_ctrl.c``: ``templates/ctrl_law.c.in`` for each law."""
-    return "".join(render("ctrl_law.c.in", **_law_values(law, prefix)) for law in laws)
+def implementations(laws: list[Law], prefix: str, excluded: bool = False) -> str:
+    """The function bodies of ``<prefix>_ctrl.c``: ``templates/ctrl_law.c.in`` for each law.
+
+    ``excluded``: ``[output] gravity = "excluded"``, the clamp on the torque the motors produce.
+    """
+    return "".join(render("ctrl_law.c.in", **_law_values(law, prefix, excluded)) for law in laws)

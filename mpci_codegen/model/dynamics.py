@@ -32,6 +32,7 @@ __all__ = [
     "rnea",
     "payload_regressor",
     "joint_torque",
+    "compensation",
     "forward_kinematics",
     "body_jacobian",
     "local_jacobian",
@@ -140,6 +141,17 @@ def rnea(robot: RobotModel, q, dq, ddq, trig=None) -> ca.SX:
         ``f_j tanh(q̇_j / v_s)`` when the friction is compensated, each only where non-zero.
     """
     return ca.vertcat(*_rigid_rnea(robot, q, dq, ddq, trig)) + joint_torque(robot, dq, ddq)
+
+
+def compensation(robot: RobotModel, q, dq) -> ca.SX:
+    """What a robot that compensates gravity adds to the command itself: ``g(q)`` and the joints' friction.
+
+    ``g(q) = RNEA(q, 0, 0)`` of the rigid bodies and the model's joint friction at ``dq``
+    (``d q̇`` and, when compensated, ``f tanh(q̇/v_s)``) [N·m]: the torque ``[output] gravity =
+    "excluded"`` leaves out of every law's command.
+    """
+    zero = ca.SX.zeros(robot.n)
+    return ca.vertcat(*_rigid_rnea(robot, q, zero, zero)) + joint_torque(robot, dq, zero)
 
 
 def joint_torque(robot: RobotModel, dq, ddq) -> ca.SX:

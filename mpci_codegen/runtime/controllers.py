@@ -83,7 +83,7 @@ class _Limited:
         self.outside: list[int] = []  # joints outside the URDF limits at the last step
         self.report = StepReport(np.zeros(self.n))
 
-    def _limit(self, q, tau, z=None, z_next=None, *more):
+    def _limit(self, q, dq, tau, z=None, z_next=None, *more):
         """Refuse a non-finite result, clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``.
 
         ``more``: further outputs of the law (``qd_next``) that must be finite too. As the C
@@ -95,7 +95,8 @@ class _Limited:
         outside = outside_limits(np.asarray(q, dtype=float), self.safety)
         what = "the URDF limits: the torque is computed as usual"
         self.outside = warn_outside(outside, self.outside, q, what, stacklevel=3)
-        tau, z_next, self.saturated = saturate(tau, z, z_next, self.safety)
+        robot = self.backend.gravity(q, dq) if self.backend.gravity_excluded else None  # on the motors' torque
+        tau, z_next, self.saturated = saturate(tau, z, z_next, self.safety, robot)
         return tau, z_next
 
 
@@ -114,7 +115,7 @@ class JointMPC(_Limited):
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m] for joint state ``q`` [rad], ``dq`` [rad/s] and preview ``(n, p)`` [rad]."""
-        tau = self._limit(q, self.backend.joint_mpc(q, dq, qd_preview))[0]
+        tau = self._limit(q, dq, self.backend.joint_mpc(q, dq, qd_preview))[0]
         self._report(tau)
         return tau
 
@@ -137,7 +138,7 @@ class JointMPCI(_Limited):
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
         tau, z_next = self.backend.joint_mpci(q, dq, qd_now, qd_preview, self.z)
-        tau, self.z = self._limit(q, tau, self.z, z_next)
+        tau, self.z = self._limit(q, dq, tau, self.z, z_next)
         self._report(tau, qd_now)
         return tau
 
@@ -172,7 +173,7 @@ class TaskNIK(_TaskController):
         """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
         qd_now = self._prev(q)
         tau, z_next, qd_next = self.backend.task_nik(q, dq, T_preview, qd_now, self.z)
-        tau, self.z = self._limit(q, tau, self.z, z_next, qd_next)
+        tau, self.z = self._limit(q, dq, tau, self.z, z_next, qd_next)
         self.qd_prev = qd_next
         self._report(tau, qd_now, qd_next=qd_next)
         return tau
@@ -201,7 +202,7 @@ class TaskIK(_TaskController):
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m]; ``T_now`` is T_d(k) (4×4), ``T_preview`` T_d(k+1)…T_d(k+p) (4 × 4p)."""
         tau, z, qd, missed = self.backend.task_ik(q, dq, T_now, T_preview, self._prev(q), self.z)
-        tau, self.z = self._limit(q, tau, self.z, z, qd)
+        tau, self.z = self._limit(q, dq, tau, self.z, z, qd)
         self.qd_prev = qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
         self._report(tau, qd, self.unreachable, qd)  # θd(k) of eq (65): this step's

@@ -106,6 +106,8 @@ class GeneratedLibrary:
         self.n = int(self.metadata["robot"]["n"])
         self.p = int(self.metadata["config"]["controller"]["p"])
         self.dt = float(self.metadata["config"]["controller"]["dt"])
+        #: ``[output] gravity = "excluded"``: the laws' torque is a command the robot adds ``gravity`` to
+        self.gravity_excluded = self.metadata["config"]["output"].get("gravity", "included") == "excluded"
         sources = [self.folder / f"{prefix}.c"]
         for extra in ("ctrl", "qp"):  # the stateful API, the constrained laws
             if (self.folder / f"{prefix}_{extra}.c").is_file():

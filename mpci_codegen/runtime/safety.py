@@ -91,13 +91,19 @@ def outside_limits(q: np.ndarray, safety: Safety) -> list[int]:
     return np.flatnonzero(~((safety.q_min <= q) & (q <= safety.q_max))).tolist()
 
 
-def saturate(tau: np.ndarray, z: np.ndarray | None, z_next: np.ndarray | None, safety: Safety):
-    """Clamp ``τ`` and apply conditional integration: ``(τ, z_next, saturated joints)``."""
+def saturate(tau: np.ndarray, z: np.ndarray | None, z_next: np.ndarray | None, safety: Safety, robot=None):
+    """Clamp ``τ`` and apply conditional integration: ``(τ, z_next, saturated joints)``.
+
+    ``robot``: what the robot adds to the command itself (``[output] gravity = "excluded"``) [N·m]:
+    the clamp is on ``τ + robot``, the torque the motors produce; ``None``: none.
+    """
     raw = np.asarray(tau, dtype=float)
+    extra = 0.0 if robot is None else np.asarray(robot, dtype=float)
+    raw = raw + extra
     hit = (raw > safety.tau_max) | (raw < -safety.tau_max)
     if not hit.any():
-        return raw, z_next, []
-    tau = np.clip(raw, -safety.tau_max, safety.tau_max)
+        return raw - extra, z_next, []
+    tau = np.clip(raw, -safety.tau_max, safety.tau_max) - extra
     if z_next is not None and safety.anti_windup:
         z_next = np.where(hit & ((z_next - z) * raw > 0), z, z_next)
     return tau, z_next, np.flatnonzero(hit).tolist()

@@ -141,3 +141,28 @@ def test_simulate_runs_a_law_in_a_robots_loop(tmp_path, cache, monkeypatch, caps
     assert max(np.abs(data["laws"]["MPC-I"]["final_error_deg"])) < 1.0
     assert cli_main([*argv[:-4], "--loop", "fci", *argv[-4:]]) == 2
     assert "loop.robot_gravity: the loop 'fci' adds the robot's own gravity compensation" in capsys.readouterr().err
+
+
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
+def test_a_law_without_gravity_in_a_robot_that_adds_it_is_the_law_with_gravity(tmp_path, cache, monkeypatch):
+    from mpci_codegen.sim.simulate import simulate
+
+    from mpci_codegen.config import default_config
+    from mpci_codegen.emit.generate import emit
+
+    monkeypatch.setenv("MPCI_CACHE_DIR", str(cache))
+    included = default_config()
+    excluded = included.replace(output={"gravity": "excluded"})
+    copy_generated(tmp_path / "inc")
+    emit(excluded, tmp_path / "exc")
+    table = tmp_path / "compensating.toml"
+    table.write_text("[loop]\nrobot_gravity = true\n")
+    run = dict(scenario="joint", plant="mismatch", out=None, duration=1.5, laws=["joint_mpci", "joint_mpci_qp"])
+    a = simulate(included, generated=tmp_path / "inc", **run)
+    b = simulate(excluded, generated=tmp_path / "exc", loop=table, **run)
+    for label, trace in a.traces.items():
+        np.testing.assert_allclose(b.traces[label].q, trace.q, rtol=0, atol=1e-9)
+        gravity = trace.tau - b.traces[label].tau  # what the robot added: g(θ) of the measured θ
+        assert np.abs(gravity[:, 1]).min() > 1.0
+    with pytest.raises(ConfigError, match=r"laws exclude gravity .* and the loop 'ideal' does not add it"):
+        simulate(excluded, generated=tmp_path / "exc", **run)
