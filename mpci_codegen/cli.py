@@ -181,7 +181,8 @@ def _gains(cfg: ControllerConfig, args: argparse.Namespace, source: str) -> None
                 "give --settling-time S or --bandwidth HZ",
             )
     alpha, measured = _alpha_range(cfg, args)
-    spec = GainSpec.for_config(cfg, **alpha, **want)
+    delay = cfg.controller.delay if args.delay is None else args.delay
+    spec = GainSpec.for_config(cfg, **alpha, **want, delay=delay)
     r, c = cfg.robot, cfg.controller
     print(f"{source}: robot {r.name or r.urdf or r.mjcf}, dt = {c.dt:g} s, p = {c.p}, m = {c.m}")
     for line in measured:
@@ -227,6 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     cmd.add_argument("--plant", help="measure alpha on this mismatch TOML, as simulate --plant (default: mismatch)")
     cmd.add_argument(
         "--margin", type=float, help="stable over [alpha_min/M, alpha_max*M] (default 1.25 measured, 2 given)"
+    )
+    cmd.add_argument(
+        "--delay",
+        type=int,
+        help="periods of input delay, compensated as the laws do, to be stable with (default: [controller] delay)",
     )
     args = parser.parse_args(argv)
     try:

@@ -47,6 +47,7 @@ __all__ = [
     "DEFAULT_CONFIG",
     "DEFAULT_MAX_ITER",
     "GRAVITY",
+    "MAX_DELAY",
     "NOT_BY_DEFAULT",
     "default_laws",
 ]
@@ -169,6 +170,10 @@ class ControllerSection:
         k_i: K_I,i of eq (74), one per prediction step (p values, ≥ 0) [1]; eq (54) divides
             them by Δt.
         half_step: evaluate M and h at the half-step state (63)-(64).
+        delay: the robot's actuation delay the laws compensate, whole periods, 0 to
+            :data:`MAX_DELAY`: the torque computed from the state measured at ``k`` acts from
+            ``k + delay``, and the laws that predict (:func:`mpci_codegen.laws.at_delay`) run on
+            the state they predict for then (``docs/design/delay.md``).
 
     The Hessian ``H`` (26) these give is checked where it is built
     (:func:`mpci_codegen.control.mpc.check_hessian`).
@@ -181,9 +186,13 @@ class ControllerSection:
     gamma_w: tuple[float, ...] = (0.5, 0.4, 0.3, 0.2, 0.1)
     k_i: tuple[float, ...] = (0.003,) * 5
     half_step: bool = True
+    delay: int = 0
 
     def __post_init__(self) -> None:
         _set(self, "dt", positive_number("controller.dt", self.dt, "[s]"))
+        d = self.delay
+        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= MAX_DELAY:
+            raise ConfigError("controller.delay", f"must be a whole number of periods from 0 to {MAX_DELAY}, got {d!r}")
         for key in ("p", "m"):
             val = getattr(self, key)
             if isinstance(val, bool) or not isinstance(val, int) or val < 1:
@@ -296,6 +305,9 @@ class SafetySection:
 #: 2,800 per law); the gains rule's stiffer ones on 7-joint arms more than 1,000 (``make arms``'
 #: recipe arms: raise ``max_iter``); the closed loops at most 60.
 DEFAULT_MAX_ITER = 500
+#: The longest actuation delay ``[controller] delay`` compensates [periods].
+MAX_DELAY = 3
+
 #: ``[output] gravity``: the laws' torque includes ``g(θ)``, or the robot adds it.
 GRAVITY = ("included", "excluded")
 
@@ -426,6 +438,12 @@ class ControllerConfig:
                 _set(self, table, _section(table, cls, value))
             elif not isinstance(value, cls):
                 raise ConfigError(table, f"must be a {cls.__name__} or a table of its keys, got {value!r}")
+        if self.controller.delay and self.constrained_laws:
+            raise ConfigError(
+                "controller.delay",
+                f"the constrained laws ({', '.join(self.constrained_laws)}) do not compensate a delay yet: "
+                "remove them from output.laws, or set delay = 0",
+            )
         big = float(np.finfo(np.float32).max)
         limit = self.safety.torque_limit
         if self.output.precision == "float" and isinstance(limit, tuple) and max(limit) > big:

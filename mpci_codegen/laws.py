@@ -23,11 +23,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import import_module
 
 from .errors import RegistryError
 from .law_state import IDENT_STATE, RULE_STATE, ident_size, plan_rows
+from .law_types import _POSE, Arg, Carry, State
 from .limit_kinds import COLUMNS as LIMIT_COLUMNS
 from .limit_kinds import LIMIT_KINDS
 
@@ -45,6 +46,8 @@ __all__ = [
     "LAWS",
     "LIMIT_COLUMNS",
     "law",
+    "law_at",
+    "at_delay",
     "law_names",
     "stateful_laws",
     "units",
@@ -55,150 +58,8 @@ __all__ = [
 #: The kinds of law: how its C is made (see the module docstring).
 KINDS = ("casadi", "constrained")
 
-_POSE = "m (position), 1 (rotation)"
 _PI = "N*m/kg, N*m/(kg*m), N*m/(kg*m^2)"
 _FUNCTIONS = "mpci_codegen.control.functions"
-
-
-@dataclass(frozen=True)
-class Arg:
-    """One input or output of a law.
-
-    Attributes:
-        name: the argument's name in C, Python and the metadata.
-        rows, cols: its shape in terms of ``n``, ``p`` and ``m`` (``"n"``, ``"4"``, ``"1"``,
-            ``"nc"``, ``"ni"``; ``"1"``, ``"n"``, ``"p"``, ``"m"``, ``"5"``, ``"4"``, ``"4p"``, ``"10"``);
-            ``"nc"`` is the constrained plan's rows (:func:`plan_rows`), ``"ni"`` the
-            identification's state (:func:`ident_size`).
-        unit: its unit (``rad``, ``N*m``, ``1`` for a count).
-        doc: what it is, in a line.
-        tol: for an output, the largest accepted |C − reference| of a double build and of
-            a float build against the double reference [its unit].
-        pose: homogeneous 4×4 poses side by side, each checked to be a rigid transform.
-        ctype: ``"real"`` (``casadi_real``) or ``"int"`` (a count).
-        at_most: for a count the reference does not share (the solver's iterations), the
-            name of the generated folder's value that bounds it (``max_iter``): verify checks
-            it instead of a difference.
-        relative: ``tol`` bounds ``|C − reference| / max(1, max |reference|)`` instead (a
-            solver's plan, accurate to its magnitude: plans of 1e5 rad/s² on TIAGo's arm).
-        path: an output that records the C solver's path, not a result (its warm start): no
-            reference shares it, so verify compares none; what it must do, give the stateful
-            API's step to the bit, the tests check.
-
-    """
-
-    name: str
-    rows: str
-    cols: str
-    unit: str
-    doc: str
-    tol: tuple[float, float] | None = None
-    pose: bool = False
-    ctype: str = "real"
-    at_most: str | None = None
-    relative: bool = False
-    path: bool = False
-
-    def shape(self, n: int, p: int, m: int | None = None) -> tuple[int, int]:
-        """``(rows, cols)`` for ``n`` joints, ``p`` prediction and ``m`` control steps."""
-        return _size(self.rows, n, p, m), _size(self.cols, n, p, m)
-
-    def array_shape(self, n: int, p: int, m: int | None = None) -> tuple[int, ...]:
-        """The NumPy shape a caller passes: ``(n,)`` for a column, else ``(rows, cols)``."""
-        rows, cols = self.shape(n, p, m)
-        return (rows,) if cols == 1 else (rows, cols)
-
-    def c_size(self, prefix: str) -> str:
-        """The element count as a C expression of the header's macros (``MPCI_UR5_N * MPCI_UR5_P``)."""
-        factor, macros = 1, []
-        for dim in (self.rows, self.cols):
-            if dim in ("n", "p", "m", "nc", "ni"):
-                macros.append(_macro(dim, prefix))
-            elif dim.endswith("p"):
-                factor *= int(dim[:-1])
-                macros.append(_macro("p", prefix))
-            else:
-                factor *= int(dim)
-        return " * ".join(([str(factor)] if factor != 1 or not macros else []) + macros)
-
-    def c_poses(self, prefix: str) -> str:
-        """For a pose argument, the number of 4×4 poses side by side as a C expression."""
-        return "1" if self.cols == "4" else _macro(self.cols.removeprefix("4"), prefix)
-
-
-def _size(dim: str, n: int, p: int, m: int | None = None) -> int:
-    if dim == "ni":
-        return ident_size(n)
-    if dim == "nc":
-        if m is None:
-            raise ValueError("this argument's size depends on the control horizon m: pass m")
-        return plan_rows(n, p, m)
-    if dim == "n":
-        return n
-    if dim == "p":
-        return p
-    if dim == "m":
-        if m is None:
-            raise ValueError("this argument's size depends on the control horizon m: pass m")
-        return m
-    if dim.endswith("p"):
-        return int(dim[:-1]) * p
-    return int(dim)
-
-
-def _macro(dim: str, prefix: str) -> str:
-    up = prefix.upper()
-    if dim == "nc":
-        return f"{up}_QP_NC"
-    if dim == "ni":
-        return f"{up}_QP_NI"
-    if dim == "n":
-        return f"{up}_N"
-    if dim == "p":
-        return f"{up}_P"
-    if dim == "m":
-        return f"{up}_M"
-    if dim.endswith("p"):
-        return f"{dim[:-1]} * {up}_P"
-    return dim
-
-
-@dataclass(frozen=True)
-class Carry:
-    """State a stateful controller keeps between steps: input ``name`` ← output ``update``.
-
-    Attributes:
-        name: the input the struct holds (``z``); it is also the struct field's name.
-        update: the output that replaces it after a successful step (``z_next``).
-        doc: what the struct field holds, in a few words.
-        init: ``None``: reset to zeros; else the name of ``_init``'s optional argument
-            that sets it, which when NULL leaves it unset until the first step, where the
-            measured ``q`` stands in (a flag ``has_<name>`` in the struct says which).
-
-    """
-
-    name: str
-    update: str
-    doc: str
-    init: str | None = None
-
-
-@dataclass(frozen=True)
-class State:
-    """One field of a constrained law's controller beyond its carries: the state of its plan and rule.
-
-    Attributes:
-        name: the struct field's name.
-        ctype: ``"real"``, ``"int"`` or ``"ulong"`` (a joint bit mask).
-        size: ``"n"`` (one per joint), ``"1"`` (a scalar) or ``"nx"`` (one per plan variable).
-        doc: what it holds, with its unit.
-
-    """
-
-    name: str
-    ctype: str
-    size: str
-    doc: str
 
 
 #: The state of every constrained law's controller after its carries, in the struct's order; the
@@ -233,6 +94,9 @@ class Law:
         needs: for a constrained law, the CasADi functions its C calls.
         math: for a CasADi law, its builder ``(robot, cfg, gains, inputs by name) -> outputs``
             in the registry's order, or its ``"module:name"``.
+        predicts: the law runs on the state predicted for when its torque acts, with
+            ``[controller] delay`` > 0 (:func:`at_delay`): its builder returns, after its
+            outputs, the acceleration ``w`` [rad/s²] it commands.
         reference: the NumPy reference ``(reference, *inputs) -> outputs``, or its
             ``"module:name"``; ``None``: the method of the law's name of
             :class:`~mpci_codegen.check.reference.Reference` (of
@@ -253,6 +117,7 @@ class Law:
     needs: tuple[str, ...] = ()
     math: Callable | str | None = None
     reference: Callable | str | None = None
+    predicts: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -447,6 +312,7 @@ LAWS: dict[str, Law] = {
             (Q, DQ, QD_PREVIEW),
             (_tau((1e-9, 1e-3)),),
             stateful=True,
+            predicts=True,
         ),
         _casadi(
             "joint_mpci",
@@ -455,6 +321,7 @@ LAWS: dict[str, Law] = {
             (_tau((1e-9, 1e-3)), _z_next((1e-12, 1e-7))),
             carries=(Z_CARRY,),
             stateful=True,
+            predicts=True,
         ),
         _casadi(
             "task_nik",
@@ -467,6 +334,7 @@ LAWS: dict[str, Law] = {
             ),
             carries=(Z_CARRY, QD_CARRY),
             stateful=True,
+            predicts=True,
             samples="task",
             sincos="compact",
         ),
@@ -482,6 +350,7 @@ LAWS: dict[str, Law] = {
             ),
             carries=(Z_CARRY, QD_CARRY),
             stateful=True,
+            predicts=True,
             warns=(("unreachable", "WARN_UNREACHABLE"),),
             samples="task",
             sincos="libm",
@@ -534,6 +403,36 @@ def law(name: str) -> Law:
         return LAWS[name]
     except KeyError:
         raise KeyError(f"unknown law {name!r}: the laws are {', '.join(LAWS)}") from None
+
+
+#: The desired inputs, which with ``[controller] delay = d`` are those of the time the torque acts.
+_DESIRED = ("qd_now", "qd_preview", "T_now", "T_preview", "qd_prev")
+
+
+def at_delay(entry: Law, delay: int) -> Law:
+    """``entry`` as emitted with ``[controller] delay = delay`` [periods]: itself if 0 or if it does not predict.
+
+    A predicting law (``Law.predicts``) gains the input ``w_flight`` (``n × d``, the accelerations
+    commanded at the last ``d`` steps, oldest first: the commands in flight), the output
+    ``w_flight_next`` and their carry, and its desired inputs are those of step ``k + d``
+    (``docs/simulate.md``).
+    """
+    if delay == 0 or not entry.predicts:
+        return entry
+    d = str(delay)
+    late = f" -- with delay {delay}: at step k+{delay}, when this torque acts"
+    flight = Arg("w_flight", "n", d, "rad/s^2", "the commands in flight: column j is w(k-d+j), oldest first")
+    # relative: w is the gains times the preview's error, and 1 kHz gains reach 1e5 1/s^2
+    # float: the task laws inherit the NIK preview's float error (1e-5 rad) times gains of up to 1e4 1/s^2
+    after = Arg("w_flight_next", "n", d, "rad/s^2", "w_flight after this step", (1e-9, 1e-3), relative=True)
+    inputs = tuple(replace(a, doc=a.doc + late) if a.name in _DESIRED else a for a in entry.inputs)
+    carry = Carry("w_flight", "w_flight_next", "the accelerations in flight, oldest first")
+    return replace(entry, inputs=inputs + (flight,), outputs=entry.outputs + (after,), carries=entry.carries + (carry,))
+
+
+def law_at(name: str, delay: int = 0) -> Law:
+    """The registry entry of ``name`` as emitted with ``[controller] delay`` (:func:`at_delay`)."""
+    return at_delay(law(name), delay)
 
 
 def law_names(kind: str | None = None) -> tuple[str, ...]:

@@ -115,9 +115,11 @@ def run(
     """Run ``controller`` on ``plant`` along ``scenario`` for ``duration`` [s] (default its horizon).
 
     The plant starts at rest at ``scenario.start``; the controller is reset (integral zero,
-    task laws' θd starting at the first measured ``q``). At every step the controller gets the
-    inputs it names (:class:`~mpci_codegen.runtime.protocol.Controller`) from the measurement
-    and the scenario, and its report is kept (``Trace.reports``). Hooks, each optional:
+    task laws' θd starting at the first measured ``q``). A controller whose law compensates
+    ``[controller] delay = d`` (its ``delay``) is given the desired inputs of ``t + dΔt``. At every
+    step the controller gets the inputs it names (:class:`~mpci_codegen.runtime.protocol.Controller`)
+    from the measurement and the scenario, and its report is kept (``Trace.reports``). Hooks, each
+    optional:
 
     * ``events(t, plant)``: called at every control step before the measurement (to hold or
       release a joint, say);
@@ -136,6 +138,7 @@ def run(
     rec = {k: [] for k in ("t", "q", "dq", "tau", "tau_applied", "qd", "z", "T", "T_d", "compute", "qd_next", "prev")}
     reports, held, records = [], [], []
     joint = "T_preview" not in controller.inputs
+    lead = getattr(controller, "delay", 0) * dt  # a delay-compensating law is given the desired of k + d
     for k in range(steps + 1):
         t = k * dt
         q_true, dq_true = plant.state()
@@ -149,7 +152,7 @@ def run(
         if events is not None:
             events(t, plant)
         q, dq = plant.measure()
-        available = _inputs(scenario, t, dt, p, q, dq)
+        available = _inputs(scenario, t + lead, dt, p, q, dq)
         tau, given, compute = _step(controller, available)
         report = controller.report
         rec["compute"].append(compute)

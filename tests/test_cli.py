@@ -5,7 +5,7 @@ import pytest
 from helpers import ROOT
 
 from mpci_codegen.cli import main
-from mpci_codegen.laws import law_names
+from mpci_codegen.config import default_config
 
 
 @pytest.mark.slow
@@ -15,7 +15,8 @@ def test_codegen_and_verify(tmp_path, capsys, monkeypatch):
     assert "operations (CasADi laws): rnea" in capsys.readouterr().out
     assert main(["verify", "--out", str(tmp_path), "--samples", "20"]) == 0
     out = capsys.readouterr().out
-    every, casadi = len(law_names()), len(law_names("casadi"))  # the registry's laws, of which CasADi's
+    cfg = default_config()  # the default laws, of which CasADi's
+    every, casadi = len(cfg.casadi_laws) + len(cfg.constrained_laws), len(cfg.casadi_laws)
     assert f"all {every} functions (double) agree with the reference on 20 random inputs each" in out
     assert "relaxed: joint_mpci_qp" in out  # the constrained laws, per kind of limit
     lines = out.splitlines()

@@ -111,7 +111,8 @@ def test_unknown_key_in_file(tmp_path):
     with pytest.raises(ConfigError) as exc:
         load_config(path)
     assert str(exc.value) == (
-        "controller.horizon: unknown key: valid keys of [controller] are dt, p, m, gamma_theta, gamma_w, k_i, half_step"
+        "controller.horizon: unknown key: valid keys of [controller] are dt, p, m, gamma_theta, gamma_w, k_i, half_step, "
+        "delay"
     )
 
 

@@ -208,13 +208,49 @@ class Reference:
         theta_d = qd_preview.reshape(-1, order="F")  # Θd(k+1) of (24): columns stacked
         return theta_d - self.I_a @ q - self.I_b @ dq  # E_θ(k+1|k), eq (29)
 
-    def joint_mpc(self, q, dq, qd_preview) -> np.ndarray:
-        """Joint-space MPC torque, eqs (29), (33), (36) [N·m]."""
+    @property
+    def delay(self) -> int:
+        """``[controller] delay`` [periods]: the predicting laws take ``w_flight`` and return ``w_flight_next``."""
+        return self.cfg.controller.delay
+
+    def predicted(self, q, dq, w_flight, z=None) -> tuple[np.ndarray, np.ndarray]:
+        """The state when the torque acts [rad, rad/s]: ``(q, dq)`` after the commands in flight.
+
+        Each column of ``w_flight`` (``n × delay``, oldest first) held for a period, plus the
+        integral's estimate of the disturbance, the acceleration ``−K K_I C z`` the integral
+        adds (``docs/design/delay.md``); ``w_flight`` ``None``: the measured state.
+        """
+        if w_flight is None:
+            return q, dq
+        w_flight = self._flight_columns(w_flight)
+        estimate = 0.0 if z is None else -(self.K @ self.K_I @ self.C @ z)
+        dt = self.cfg.controller.dt
+        for j in range(self.delay):
+            a = w_flight[:, j] + estimate
+            q, dq = q + dq * dt + 0.5 * a * dt**2, dq + a * dt
+        return q, dq
+
+    def _flight_columns(self, w_flight) -> np.ndarray:
+        """``w_flight`` as ``n × delay`` (one period's may come as an ``n``-vector, as the C's other columns do)."""
+        shape = (self.n,) if self.delay == 1 else (self.n, self.delay)
+        return as_input("w_flight", w_flight, shape).reshape(self.n, self.delay, order="F")
+
+    def _flight(self, outputs: tuple, w, w_flight) -> tuple:
+        """``outputs``, then ``w_flight_next`` (``w_flight`` shifted, ``w`` last) when a delay is compensated."""
+        if w_flight is None:
+            return outputs
+        after = np.column_stack([self._flight_columns(w_flight)[:, 1:], w])
+        return (*outputs, after[:, 0] if self.delay == 1 else after)
+
+    def joint_mpc(self, q, dq, qd_preview, w_flight=None):
+        """Joint-space MPC torque, eqs (29), (33), (36) [N·m] (and ``w_flight_next`` with a delay)."""
         n, p = self.n, self.p
         q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
+        q, dq = self.predicted(q, dq, w_flight)
         w = self.K @ self._error(q, dq, qd_preview)  # (33)
-        return self.command(self.torque(q, dq, w), q, dq)
+        tau = self.command(self.torque(q, dq, w), q, dq)
+        return tau if w_flight is None else self._flight((tau,), w, w_flight)
 
     def objective(self, q, dq, qd_preview, z_next=None) -> float:
         """The objective (21) at the law's optimum ``W*`` (32).
@@ -230,17 +266,23 @@ class Reference:
         w_opt = self.W_of_E @ e
         return float(np.sum((self.G_theta @ (self.A @ w_opt - e)) ** 2) + np.sum((self.G_w @ w_opt) ** 2))
 
-    def joint_mpci(self, q, dq, qd_now, qd_preview, z) -> tuple[np.ndarray, np.ndarray]:
-        """Joint-space MPC-I (Algorithm 1): returns ``(tau [N·m], z_next [rad·s])``."""
-        n, p = self.n, self.p
+    def joint_mpci(self, q, dq, qd_now, qd_preview, z, w_flight=None) -> tuple[np.ndarray, ...]:
+        """Joint-space MPC-I (Algorithm 1): ``(tau [N·m], z_next [rad·s])`` (and ``w_flight_next`` with a delay)."""
+        n = self.n
         q, dq = as_input("q", q, (n,)), as_input("dq", dq, (n,))
+        z = as_input("z", z, (n,))
+        tau, z_next, w = self._mpci(*self.predicted(q, dq, w_flight, z), qd_now, qd_preview, z)
+        return self._flight((tau, z_next), w, w_flight)
+
+    def _mpci(self, q, dq, qd_now, qd_preview, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Algorithm 1 at the state ``(q, dq)``: ``(tau, z_next, w_I*)``."""
+        n, p = self.n, self.p
         qd_now = as_input("qd_now", qd_now, (n,))
         qd_preview = as_input("qd_preview", qd_preview, (n, p))
-        z = as_input("z", z, (n,))
         z_next = z + (qd_now - q) * self.cfg.controller.dt  # lines 5-7: θe = θd − θ, integrated
         e_star = self._error(q, dq, qd_preview) + self.K_I @ (self.C @ z_next)  # (53)
         w = self.K @ e_star  # (62)
-        return self.command(self.torque(q, dq, w), q, dq), z_next  # (61), (63)-(64)
+        return self.command(self.torque(q, dq, w), q, dq), z_next, w  # (61), (63)-(64)
 
     # -- task space ---------------------------------------------------------------
     def body_jacobian(self, q) -> np.ndarray:
@@ -304,15 +346,19 @@ class Reference:
             T_prev = T_i
         return np.column_stack(columns)
 
-    def task_nik(self, q, dq, T_preview, qd_prev, z):
-        """MPC-I_NIK (Algorithm 2): ``(tau [N·m], z_next [rad·s], qd_next [rad])``.
+    def task_nik(self, q, dq, T_preview, qd_prev, z, w_flight=None):
+        """MPC-I_NIK (Algorithm 2): ``(tau [N·m], z_next [rad·s], qd_next [rad])`` (and ``w_flight_next``).
 
         ``qd_prev`` is last step's ``θd(k+1)`` (``q(0)`` at the start); ``qd_next`` is this
-        step's ``θd(k+1)``, to be passed as ``qd_prev`` at the next step.
+        step's ``θd(k+1)``, to be passed as ``qd_prev`` at the next step. With a delay, the
+        chain starts from the predicted state's pose.
         """
+        n = self.n
+        z = as_input("z", z, (n,))
+        q, dq = self.predicted(as_input("q", q, (n,)), as_input("dq", dq, (n,)), w_flight, z)
         preview = self.nik_preview(q, T_preview)
-        tau, z_next = self.joint_mpci(q, dq, qd_prev, preview, z)
-        return tau, z_next, preview[:, 0].copy()
+        tau, z_next, w = self._mpci(q, dq, qd_prev, preview, z)
+        return self._flight((tau, z_next, preview[:, 0].copy()), w, w_flight)
 
     @functools.cached_property
     def _ur_geometry(self):
@@ -348,12 +394,15 @@ class Reference:
             prev = list(q_i)
         return thetas[0], np.column_stack(thetas[1:]), missed
 
-    def task_ik(self, q, dq, T_now, T_preview, qd_prev, z):
-        """MPC-I_IK (eq (65)): ``(tau [N·m], z_next [rad·s], qd_next [rad], unreachable [1])``.
+    def task_ik(self, q, dq, T_now, T_preview, qd_prev, z, w_flight=None):
+        """MPC-I_IK (eq (65)): ``(tau [N·m], z_next [rad·s], qd_next [rad], unreachable [1])`` (and ``w_flight_next``).
 
         ``qd_prev`` is last step's θd(k) (``q(0)`` at the start); ``qd_next`` is this step's
         θd(k). ``unreachable`` counts the poses of ``T_now, T_preview`` without a solution.
         """
+        n = self.n
+        z = as_input("z", z, (n,))
+        q, dq = self.predicted(as_input("q", q, (n,)), as_input("dq", dq, (n,)), w_flight, z)
         theta_now, preview, missed = self.ik_preview(T_now, T_preview, qd_prev)
-        tau, z_next = self.joint_mpci(q, dq, theta_now, preview, z)
-        return tau, z_next, theta_now, np.array([missed])
+        tau, z_next, w = self._mpci(q, dq, theta_now, preview, z)
+        return self._flight((tau, z_next, theta_now, np.array([missed])), w, w_flight)

@@ -50,7 +50,7 @@ import numpy as np
 
 from ..config import DEFAULT_MAX_ITER
 from ..control.plan import ident_p0
-from ..laws import LAWS, ident_size, plan_rows, resolve
+from ..laws import LAWS, at_delay, ident_size, law_at, plan_rows, resolve
 from ..status import CODES, STATUS, meaning
 from .limit_draws import DRAWS, FEASIBLE, FEASIBLE_PAST, draw_limits
 
@@ -107,7 +107,7 @@ def tolerances(precision: str, budgets: dict | None = None) -> dict[str, dict[st
     out: dict[str, dict[str, float]] = {}
     for name, entry in LAWS.items():
         bounds = {}
-        for a in entry.outputs:
+        for a in at_delay(entry, 1).outputs:  # with a predicting law's w_flight_next
             if a.tol is not None:
                 bounds[a.name] = a.tol[col]
             else:
@@ -192,6 +192,11 @@ def _generic_path(ref, rng, sigma_min: float = 0.05):
             return q, step
 
 
+def _flight(ref, rng, size: float) -> np.ndarray:
+    """Accelerations in flight within ``±size`` [rad/s²], shaped as a caller passes them (one period: a vector)."""
+    return rng.uniform(-size, size, (ref.n,) if ref.delay == 1 else (ref.n, ref.delay))
+
+
 def _joint_pool(ref, rng) -> dict:
     n, p = ref.n, ref.p
     q = rng.uniform(-np.pi, np.pi, n)
@@ -200,7 +205,9 @@ def _joint_pool(ref, rng) -> dict:
     ddq = rng.uniform(-10, 10, n)
     qd_now = q + rng.uniform(-0.05, 0.05, n)
     z = rng.uniform(-0.01, 0.01, n)
-    return {"q": q, "dq": dq, "ddq": ddq, "qd_preview": preview, "qd_now": qd_now, "z": z}
+    pool = {"q": q, "dq": dq, "ddq": ddq, "qd_preview": preview, "qd_now": qd_now, "z": z}
+    pool["w_flight"] = lambda: _flight(ref, rng, 5.0)  # drawn only with a delay
+    return pool
 
 
 def _task_pool(ref, rng) -> dict:
@@ -212,6 +219,7 @@ def _task_pool(ref, rng) -> dict:
     qd_prev = q + rng.normal(scale=1e-3, size=n)
     pool = {"q": q, "dq": dq, "T_preview": T_preview, "qd_prev": qd_prev, "z": z}
     pool["T_now"] = lambda: ref.fk(q + rng.normal(scale=1e-4, size=n))  # drawn only by laws that take it
+    pool["w_flight"] = lambda: _flight(ref, rng, 1.0)  # drawn only with a delay
     return pool
 
 
@@ -296,8 +304,8 @@ def _draw(pool: dict, args) -> tuple:
 
 
 def sample(law: str, ref, rng) -> tuple:
-    """One random input tuple for ``law``, in the order of its arguments."""
-    entry = LAWS[law]
+    """One random input tuple for ``law`` as emitted with ``ref``'s delay, in the order of its arguments."""
+    entry = law_at(law, ref.delay)
     return _draw(_POOLS[entry.samples](ref, rng), entry.inputs)
 
 
@@ -328,10 +336,18 @@ def reference_law(ref, law: str):
     return partial(resolve(entry.reference), ref)
 
 
-def max_difference(got, want) -> list[float]:
-    """``max |got − want|`` per output of one call (a single output or a tuple of them)."""
+def max_difference(got, want, relative=None) -> list[float]:
+    """``max |got − want|`` per output of one call (a single output or a tuple of them).
+
+    ``relative``: per output, whether it is divided by ``max(1, max |want|)`` (``Arg.relative``).
+    """
     got, want = (got, want) if isinstance(got, tuple) else ((got,), (want,))
-    return [float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in zip(got, want, strict=True)]
+    relative = relative or (False,) * len(want)
+    out = []
+    for a, b, rel in zip(got, want, relative, strict=True):
+        d = float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+        out.append(d / max(1.0, float(np.max(np.abs(b)))) if rel else d)
+    return out
 
 
 def compare(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> dict[str, dict[str, float]]:
@@ -344,11 +360,12 @@ def compare(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> dict
         if log is not None:
             log(f"verify {law} ({i + 1} of {len(laws)}): {samples} inputs")
         rng = np.random.default_rng(seed)
-        names = LAWS[law].names_out
+        entry = law_at(law, ref.delay)
+        names, relative = entry.names_out, tuple(a.relative for a in entry.outputs)
         worst[law] = dict.fromkeys(names, 0.0)
         for _ in range(samples):
             args = sample(law, ref, rng)
-            diffs = max_difference(getattr(lib, law)(*args), reference_law(ref, law)(*args))
+            diffs = max_difference(getattr(lib, law)(*args), reference_law(ref, law)(*args), relative)
             for name, d in zip(names, diffs, strict=True):
                 worst[law][name] = max(worst[law][name], d)
     return worst

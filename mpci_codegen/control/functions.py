@@ -16,10 +16,10 @@ import casadi as ca
 
 from ..config import ControllerConfig
 from ..errors import CodegenError
-from ..laws import LAWS, resolve
+from ..laws import law_at, resolve
 from ..model.dynamics import compensation, forward_kinematics, joint_trig, payload_regressor, rnea
 from ..model.robot import RobotModel
-from .joint import acceleration, joint_gains, mpci, torque
+from .joint import acceleration, joint_gains, mpci, predict, torque
 from .posture import nullspace_for
 from .task import ik_chain, nik_chain
 
@@ -82,28 +82,29 @@ def build_nik_preview(robot, cfg, gains, x):
 
 
 def build_joint_mpc(robot, cfg, gains, x):
-    """Joint-space MPC's torque (29), (33), (36) [N·m]."""
-    return [torque(robot, cfg, x["q"], x["dq"], acceleration(gains, x["q"], x["dq"], x["qd_preview"]))]
+    """Joint-space MPC's torque (29), (33), (36) [N·m], then its acceleration ``w*``."""
+    w = acceleration(gains, x["q"], x["dq"], x["qd_preview"])
+    return [torque(robot, cfg, x["q"], x["dq"], w), w]
 
 
 def build_joint_mpci(robot, cfg, gains, x):
-    """Joint-space MPC-I, Algorithm 1: ``(τ, z_next)``."""
+    """Joint-space MPC-I, Algorithm 1: ``(τ, z_next)``, then ``w_I*``."""
     return list(mpci(robot, cfg, gains, x["q"], x["dq"], x["qd_now"], x["qd_preview"], x["z"]))
 
 
 def build_task_nik(robot, cfg, gains, x):
-    """MPC-I_NIK, Algorithm 2: ``(τ, z_next, θd(k+1))``."""
+    """MPC-I_NIK, Algorithm 2: ``(τ, z_next, θd(k+1))``, then ``w_I*``."""
     q = x["q"]
     trig = joint_trig(robot, q)  # shared by fk(q), J(q) and, shifted, the chain and the half step
     preview = ca.horzcat(
         *nik_chain(robot, q, x["T_preview"], cfg.controller.p, cfg.task.damping, trig, nullspace_for(cfg, robot))
     )
-    tau, z_next = mpci(robot, cfg, gains, q, x["dq"], x["qd_prev"], preview, x["z"], trig)  # θd(k): last θd(k+1)
-    return [tau, z_next, preview[:, 0]]
+    tau, z_next, w = mpci(robot, cfg, gains, q, x["dq"], x["qd_prev"], preview, x["z"], trig)  # θd(k): last θd(k+1)
+    return [tau, z_next, preview[:, 0], w]
 
 
 def build_task_ik(robot, cfg, gains, x):
-    """MPC-I_IK, eq (65): ``(τ, z_next, θd(k), unreachable)``."""
+    """MPC-I_IK, eq (65): ``(τ, z_next, θd(k), unreachable)``, then ``w_I*``."""
     from .ur_ik import NotURFamilyError, ur_geometry
 
     try:
@@ -111,8 +112,8 @@ def build_task_ik(robot, cfg, gains, x):
     except NotURFamilyError as exc:
         raise CodegenError(f'{exc}; remove "task_ik" from output.laws to emit the other functions') from exc
     theta_now, columns, unreachable = ik_chain(geometry, x["T_now"], x["T_preview"], x["qd_prev"], cfg.controller.p)
-    tau, z_next = mpci(robot, cfg, gains, x["q"], x["dq"], theta_now, ca.horzcat(*columns), x["z"])
-    return [tau, z_next, theta_now, unreachable]
+    tau, z_next, w = mpci(robot, cfg, gains, x["q"], x["dq"], theta_now, ca.horzcat(*columns), x["z"])
+    return [tau, z_next, theta_now, unreachable, w]
 
 
 def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Function]:
@@ -126,12 +127,20 @@ def build_functions(robot: RobotModel, cfg: ControllerConfig) -> dict[str, ca.Fu
     gains = joint_gains(cfg)
     out = {}
     for name in cfg.casadi_laws:
-        law = LAWS[name]
+        law = law_at(name, cfg.controller.delay)
         inputs = {a.name: ca.SX.sym(a.name, *a.shape(n, p)) for a in law.inputs}
-        outputs = list(resolve(law.math)(robot, cfg, gains, inputs))
+        x = dict(inputs)
+        if "w_flight" in inputs:  # run on the state predicted for when the torque acts
+            estimate = -gains.kappa * inputs["z"] if "z" in inputs else 0
+            x["q"], x["dq"] = predict(cfg.controller.dt, x["q"], x["dq"], inputs["w_flight"], estimate)
+        outputs = list(resolve(law.math)(robot, cfg, gains, x))
+        if law.predicts:  # its builder returns its acceleration after its outputs
+            w = outputs.pop()
+            if "w_flight" in inputs:
+                outputs.append(ca.horzcat(inputs["w_flight"][:, 1:], w))
         if law.stateful and cfg.output.gravity == "excluded":  # a command: the robot adds g(q) and the friction
             k = law.names_out.index("tau")
-            outputs[k] = outputs[k] - compensation(robot, inputs["q"], inputs["dq"])
+            outputs[k] = outputs[k] - compensation(robot, x["q"], x["dq"])
         out[name] = ca.Function(
             f"{cfg.output.prefix}_{name}",
             list(inputs.values()),

@@ -28,7 +28,7 @@ from ..model.dynamics import rnea, shift_trig
 from ..model.robot import RobotModel
 from .mpc import integral_coefficients, k_mpc_row
 
-__all__ = ["JointGains", "joint_gains", "torque", "acceleration", "mpci"]
+__all__ = ["JointGains", "joint_gains", "torque", "acceleration", "mpci", "predict"]
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,20 @@ def acceleration(gains: JointGains, q, dq, qd_preview):
 
 
 def mpci(robot: RobotModel, cfg: ControllerConfig, gains: JointGains, q, dq, qd_now, qd_preview, z, trig=None):
-    """Algorithm 1 lines 5-12: ``(tau [N·m], z_next [rad·s])`` of MPC-I for an ``n × p`` SX preview."""
+    """Algorithm 1 lines 5-12 for an ``n × p`` SX preview: ``(tau [N·m], z_next [rad·s], w_I* [rad/s²])``."""
     z_next = z + (qd_now - q) * cfg.controller.dt
     w_i = acceleration(gains, q, dq, qd_preview) + gains.kappa * z_next
-    return torque(robot, cfg, q, dq, w_i, trig), z_next
+    return torque(robot, cfg, q, dq, w_i, trig), z_next, w_i
+
+
+def predict(dt: float, q, dq, w_flight, estimate):
+    """The state when this step's torque acts: ``(θ̂, θ̂̇)`` after the commands in flight [rad, rad/s].
+
+    Each joint a double integrator held over a period (the laws' own model), driven by each
+    column of ``w_flight`` (``n × d``, oldest first) plus ``estimate``, the integral's estimate
+    of the disturbance, ``−κ z`` [rad/s²] (``docs/design/delay.md``).
+    """
+    for j in range(w_flight.shape[1]):
+        a = w_flight[:, j] + estimate
+        q, dq = q + dt * dq + (dt * dt / 2) * a, dq + dt * a
+    return q, dq

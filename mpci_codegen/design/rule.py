@@ -24,6 +24,8 @@ import numpy as np
 
 from ..config import ControllerConfig
 from ..errors import GainsError, InfeasibleGainsError, positive_number
+from .delay import Compensation
+from .delay import spectral_radius as delay_radius
 from .loop import LoopGains, loop_gains, spectral_radii
 from .response import Analysis, analyse, bandwidth, settling_time
 
@@ -63,7 +65,10 @@ class GainSpec:
         bandwidth: the set-point loop's −3 dB bandwidth at α = 1 [Hz], at least (give one).
         alpha_min, alpha_max: the mass error factors to tolerate [1], ``alpha_min ≤ 1 ≤ alpha_max``.
         margin: the loop must stay stable for α in ``[alpha_min / margin, alpha_max · margin]`` [1, ≥ 1].
-        delay: also stable with one period of input delay over ``[alpha_min, alpha_max]``.
+        delay: periods of input delay the loop must also be stable with over
+            ``[alpha_min, alpha_max]``, 0 to 3 (``True`` reads 1).
+        compensated: the laws compensate the delay (``[controller] delay``, :mod:`.delay`);
+            ``False``: the loop of :mod:`.loop` on the late measurement.
 
     Raises :class:`GainsError` naming the field when a value is out of range.
     """
@@ -76,7 +81,8 @@ class GainSpec:
     alpha_min: float = 0.5
     alpha_max: float = 1.5
     margin: float = 2.0
-    delay: bool = False
+    delay: int = 0
+    compensated: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dt", _positive("dt", self.dt, "[s]"))
@@ -122,8 +128,20 @@ class GainSpec:
         if margin < 1:
             raise GainsError("margin", f"must be >= 1 (1: no margin beyond the alpha range), got {margin:g}")
         object.__setattr__(self, "margin", margin)
-        if not isinstance(self.delay, bool):
-            raise GainsError("delay", f"must be true or false, got {self.delay!r}")
+        d = int(self.delay) if isinstance(self.delay, bool) else self.delay
+        if not isinstance(d, int) or not 0 <= d <= 3:
+            raise GainsError("delay", f"must be a whole number of periods from 0 to 3, got {self.delay!r}")
+        object.__setattr__(self, "delay", d)
+        if not isinstance(self.compensated, bool):
+            raise GainsError("compensated", f"must be true or false, got {self.compensated!r}")
+
+    @property
+    def delay_words(self) -> str:
+        """The delay asked, in words (empty without one)."""
+        if not self.delay:
+            return ""
+        periods = "one period" if self.delay == 1 else f"{self.delay} periods"
+        return f"with {periods} of delay" + (", compensated" if self.compensated else ", not compensated")
 
     @classmethod
     def for_config(cls, cfg: ControllerConfig, **kwargs) -> "GainSpec":
@@ -145,7 +163,7 @@ class GainSpec:
         lo, hi = self.robust_range
         return (
             f"{want} at alpha = 1; alpha in [{self.alpha_min:g}, {self.alpha_max:g}] with margin {self.margin:g}: "
-            f"stable for alpha in [{lo:.3g}, {hi:.3g}]" + ("; with one period of delay" if self.delay else "")
+            f"stable for alpha in [{lo:.3g}, {hi:.3g}]" + (f"; {self.delay_words}" if self.delay else "")
         )
 
 
@@ -209,10 +227,16 @@ class _Rule:
         return LoopGains(unit.dt, unit.k, unit.sigma0, unit.sigma1, beta * unit.sigma0 * unit.sigma1)
 
     def robust(self, g: LoopGains) -> bool:
-        """Stable over the range with margin (and with delay over the range, if asked)."""
+        """Stable over the range with margin (and with the delay over the range, if asked)."""
         if not bool(np.all(spectral_radii(g, self.alphas, False) < 1.0)):
             return False
-        return not self.spec.delay or bool(np.all(spectral_radii(g, self.delay_alphas, True) < 1.0))
+        s = self.spec
+        if not s.delay:
+            return True
+        if not s.compensated and s.delay == 1:
+            return bool(np.all(spectral_radii(g, self.delay_alphas, True) < 1.0))
+        c = Compensation(s.delay, "model+integral" if s.compensated else "none")
+        return all(delay_radius(g, c, a) < 1.0 for a in self.delay_alphas)
 
     def performance(self, g: LoopGains) -> float:
         """Settling time [s] or bandwidth [Hz] at α = 1."""
@@ -281,7 +305,7 @@ class _Rule:
         where = (
             f"with dt = {s.dt:g} s, p = {s.p}, m = {s.m} and stability for alpha in [{lo:.3g}, {hi:.3g}] "
             f"(alpha in [{s.alpha_min:g}, {s.alpha_max:g}], margin {s.margin:g}"
-            + (", with one period of delay)" if s.delay else ")")
+            + (f", {s.delay_words})" if s.delay else ")")
         )
         if self.fastest is None or not math.isfinite(self.fastest[0]):
             return InfeasibleGainsError(

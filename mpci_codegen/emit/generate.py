@@ -46,6 +46,12 @@ _GRAVITY_NOTE = (
     " * must produce less {prefix}_gravity(q, dq) = g(q) and the joints' friction. The torque limits\n"
     " * bound the torque the motors produce, tau + {prefix}_gravity(q, dq).\n"
 )
+_DELAY_NOTE = (
+    " * Delay compensated ([controller] delay = {delay}): the torque computed from the state measured\n"
+    " * at step k acts from step k+{delay}. The laws that take w_flight (the accelerations commanded at\n"
+    " * the last {delay} steps, oldest first; the stateful steps keep it) run on the state they predict\n"
+    " * for then, and their desired inputs (qd_now, qd_preview, T_now, T_preview) are those of k+{delay}.\n"
+)
 DOC_TEMPLATES = (("header_doc.h.in", ".h"), ("source_doc.c.in", ".c"))
 #: The stateful API, the example program and the firmware support: (template, output path).
 FILE_TEMPLATES = (
@@ -121,7 +127,8 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     c_text, h_text = _casadi_c(cfg, functions)
 
     gains = joint_gains(cfg)
-    signatures = {law: signature(law, f, h_text, n_operations(f)) for law, f in functions.items()}
+    delay = cfg.controller.delay
+    signatures = {law: signature(law, f, h_text, n_operations(f), delay) for law, f in functions.items()}
     fields = {
         "prefix": base,
         "robot": robot.name,
@@ -139,7 +146,8 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         "k_i": _fmt_list(cfg.controller.k_i),
         "k_row": "[" + ", ".join(f"{x:.17g}" for x in gains.k) + "]",
         "PREFIX": base.upper(),
-        "gravity_note": _GRAVITY_NOTE.format(prefix=base) if cfg.output.gravity == "excluded" else "",
+        "gravity_note": (_GRAVITY_NOTE.format(prefix=base) if cfg.output.gravity == "excluded" else "")
+        + (_DELAY_NOTE.format(delay=delay) if delay else ""),
         "math_note": (
             "Literals and math calls are in float (1.0e-01f, sinf), so that nothing computes in double"
             if cfg.output.precision == "float"
@@ -149,12 +157,12 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     }
     rendered = {suffix: render(name, **fields) for name, suffix in DOC_TEMPLATES}
     operations = {law: sig["operations"] for law, sig in signatures.items()}
-    header = public_header(rendered[".h"], h_text, base, robot.n, cfg.controller.p, operations)
+    header = public_header(rendered[".h"], h_text, base, robot.n, cfg.controller.p, operations, cfg.controller.delay)
     source = rendered[".c"] + silence_unused(c_text)
     forms = {f"{base}_{law}": form for law, form in trig.forms().items()}
     source = to_single_precision(source) if cfg.output.precision == "float" else trig.use_own_trig(source, forms)
     files = {f"{base}.c": source, f"{base}.h": header}
-    laws = stateful.stateful_laws(cfg.output.laws)
+    laws = stateful.stateful_laws(cfg.output.laws, cfg.controller.delay)
     # the limits of the stateful API, if there is one
     safety = safety_for(cfg, robot) if laws or cfg.constrained_laws else None
     work = {name: (sig["sz_iw"], sig["sz_w"]) for name, sig in signatures.items()}

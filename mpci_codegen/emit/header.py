@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 
 from ..errors import CodegenError
-from ..laws import LAWS
+from ..laws import law_at
 
 __all__ = ["public_header", "doc_block"]
 
@@ -34,16 +34,18 @@ def doc_block(title: str, cells: list[tuple[str, ...]], tail: tuple[str, ...] = 
     return "\n".join(lines) + "\n */\n"
 
 
-def _law_doc(prefix: str, law: str, operations: int) -> str:
-    entry = LAWS[law]
+def _law_doc(prefix: str, law: str, operations: int, delay: int = 0) -> str:
+    entry = law_at(law, delay)
     rows = [(f"arg[{i}]", a) for i, a in enumerate(entry.inputs)]
     rows += [(f"res[{i}]", a) for i, a in enumerate(entry.outputs)]
     cells = [(slot, a.name, f"[{a.c_size(prefix)}]", a.unit, a.doc) for slot, a in rows]
     return doc_block(f"{prefix}_{law}: {entry.meaning}; {operations} operations.", cells)
 
 
-def public_header(doc: str, casadi_header: str, prefix: str, n: int, p: int, operations: dict[str, int]) -> str:
-    """``<prefix>.h`` from the documentation comment and CasADi's header text.
+def public_header(
+    doc: str, casadi_header: str, prefix: str, n: int, p: int, operations: dict[str, int], delay: int = 0
+) -> str:
+    """``<prefix>.h`` from the documentation comment and CasADi's header text (``delay``: ``[controller] delay``).
 
     Raises:
         CodegenError: CasADi's header is not laid out as this version of CasADi writes it.
@@ -82,7 +84,7 @@ def public_header(doc: str, casadi_header: str, prefix: str, n: int, p: int, ope
         "\n/* ---- The laws. Matrices are column-major; sizes are element counts. ---- */\n",
     ]
     for sym, law in symbols.items():
-        parts.append("\n" + _law_doc(prefix, law, operations[law]) + "\n".join(laws[sym]) + "\n")
+        parts.append("\n" + _law_doc(prefix, law, operations[law], delay) + "\n".join(laws[sym]) + "\n")
     parts.append(
         "\n/* ---- CasADi's helper functions (reference counting, memory, introspection) and build\n"
         " * checks. Not needed to call the laws above. ---- */\n"

@@ -23,7 +23,7 @@ import pinocchio as pin
 from ..config import ControllerConfig
 from ..digest import GENERATOR, config_digest
 from ..errors import CodegenError
-from ..laws import LAWS
+from ..laws import LAWS, law_at
 from ..limits import Safety, safety_metadata
 from ..model.robot import ROBOTS, RobotModel
 from ..model_files import file_sha256
@@ -41,9 +41,9 @@ def _macro(header: str, name: str) -> int:
     return int(match.group(1))
 
 
-def signature(law: str, f: ca.Function, header: str, operations: int) -> dict:
+def signature(law: str, f: ca.Function, header: str, operations: int, delay: int = 0) -> dict:
     """A CasADi law's entry: kind, symbol, inputs and outputs (name, shape, unit), operations, work sizes."""
-    entry = LAWS[law]
+    entry = law_at(law, delay)
 
     def side(args, sparsity):
         return [

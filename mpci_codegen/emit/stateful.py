@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from ..laws import LAWS, Law
+from ..laws import LAWS, Law, law_at
 from ..status import CODES
 from .c_text import literal, render
 
@@ -77,9 +77,14 @@ _C_TYPE = {
 }
 
 
-def stateful_laws(laws) -> list[Law]:
-    """The stateful CasADi laws among ``laws`` (names), in registry order (the constrained ones: :mod:`.qp`)."""
-    return [LAWS[name] for name in LAWS if name in laws and LAWS[name].stateful and LAWS[name].kind == "casadi"]
+def stateful_laws(laws, delay: int = 0) -> list[Law]:
+    """The stateful CasADi laws among ``laws`` (names), in registry order, as emitted with ``delay`` (:func:`law_at`).
+
+    The constrained ones: :mod:`.qp`.
+    """
+    return [
+        law_at(name, delay) for name in LAWS if name in laws and LAWS[name].stateful and LAWS[name].kind == "casadi"
+    ]
 
 
 def carry_fields(law: Law, prefix: str, n: int, p: int = 1, m: int | None = None) -> list[Field]:
@@ -274,7 +279,8 @@ def _init_body(law: Law, pf: str, n: str) -> str:
             lines.append(f"  if ({c.init}) {{ {pf}_copy(c->{c.name}, {c.init}, {n}); c->has_{c.name} = 1; }}")
             lines.append(f"  else {{ {pf}_zero(c->{c.name}, {n}); c->has_{c.name} = 0; }}")
         else:
-            lines.append(f"  {pf}_zero(c->{c.name}, {n});")
+            a = law.arg(c.name)
+            lines.append(f"  {pf}_zero(c->{c.name}, {n if (a.rows, a.cols) == ('n', '1') else a.c_size(pf)});")
     lines += [f"  c->{out} = 0;" for out, _ in law.warns]
     return "".join(line + "\n" for line in lines)
 

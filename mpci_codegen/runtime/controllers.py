@@ -82,6 +82,29 @@ class _Limited:
         self.saturated: list[int] = []  # joints whose torque was clamped at the last step
         self.outside: list[int] = []  # joints outside the URDF limits at the last step
         self.report = StepReport(np.zeros(self.n))
+        #: ``[controller] delay`` of the backend [periods]; ``flight``: the accelerations in flight (n × delay)
+        self.delay = int(getattr(backend, "delay", 0)) if LAWS[self.law].predicts else 0
+        self._forget()
+
+    def _call(self, *args) -> tuple:
+        """The backend's law on ``args`` (and the commands in flight): ``(its outputs, w_flight_next or None)``."""
+        if not self.delay:
+            out = getattr(self.backend, self.law)(*args)
+            return (out if isinstance(out, tuple) else (out,)), None
+        out = getattr(self.backend, self.law)(*args, self.flight)
+        if not np.all(np.isfinite(out[-1])):
+            raise InputError(f"the law produced NaN or Inf in w_flight_next ({out[-1]}): nothing was changed")
+        return tuple(out[:-1]), np.array(out[-1], dtype=float)
+
+    def _land(self, flight) -> None:
+        """Keep this step's commands in flight (after the step succeeded)."""
+        if flight is not None:
+            self.flight = flight
+
+    def _forget(self) -> None:
+        """Reset the safety flags and the commands in flight (zero: no command sent yet)."""
+        self.saturated, self.outside = [], []
+        self.flight = np.zeros((self.n,) if self.delay == 1 else (self.n, self.delay))
 
     def _limit(self, q, dq, tau, z=None, z_next=None, *more):
         """Refuse a non-finite result, clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``.
@@ -109,13 +132,15 @@ class JointMPC(_Limited):
         self._setup(backend, safety)
 
     def reset(self) -> None:
-        """Forget the last step's safety flags (the law has no state)."""
-        self.saturated, self.outside = [], []
+        """Forget the last step's safety flags (the law has no state but the commands in flight)."""
+        self._forget()
         self.report = StepReport(np.zeros(self.n))
 
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m] for joint state ``q`` [rad], ``dq`` [rad/s] and preview ``(n, p)`` [rad]."""
-        tau = self._limit(q, dq, self.backend.joint_mpc(q, dq, qd_preview))[0]
+        (tau,), flight = self._call(q, dq, qd_preview)
+        tau = self._limit(q, dq, tau)[0]
+        self._land(flight)
         self._report(tau)
         return tau
 
@@ -132,13 +157,14 @@ class JointMPCI(_Limited):
     def reset(self, z=None) -> None:
         """Set the integral state (default zero, Algorithm 1 line 1); forget the safety flags."""
         self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
-        self.saturated, self.outside = [], []
+        self._forget()
         self.report = StepReport(np.zeros(self.n), z=self.z.copy())
 
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
-        tau, z_next = self.backend.joint_mpci(q, dq, qd_now, qd_preview, self.z)
+        (tau, z_next), flight = self._call(q, dq, qd_now, qd_preview, self.z)
         tau, self.z = self._limit(q, dq, tau, self.z, z_next)
+        self._land(flight)
         self._report(tau, qd_now)
         return tau
 
@@ -153,7 +179,7 @@ class _TaskController(_Limited):
     def reset(self, qd0=None, z=None) -> None:
         """Zero the integral; ``qd0`` is the initial θd (default: the first measured ``q``); forget the flags."""
         self.z = np.zeros(self.n) if z is None else as_input("z", z, (self.n,)).copy()
-        self.saturated, self.outside = [], []
+        self._forget()
         self.qd_prev = None if qd0 is None else as_input("qd0", qd0, (self.n,)).copy()
         self.report = StepReport(np.zeros(self.n), z=self.z.copy())
 
@@ -172,8 +198,9 @@ class TaskNIK(_TaskController):
     def step(self, q, dq, T_preview) -> np.ndarray:
         """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
         qd_now = self._prev(q)
-        tau, z_next, qd_next = self.backend.task_nik(q, dq, T_preview, qd_now, self.z)
+        (tau, z_next, qd_next), flight = self._call(q, dq, T_preview, qd_now, self.z)
         tau, self.z = self._limit(q, dq, tau, self.z, z_next, qd_next)
+        self._land(flight)
         self.qd_prev = qd_next
         self._report(tau, qd_now, qd_next=qd_next)
         return tau
@@ -201,8 +228,9 @@ class TaskIK(_TaskController):
 
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m]; ``T_now`` is T_d(k) (4×4), ``T_preview`` T_d(k+1)…T_d(k+p) (4 × 4p)."""
-        tau, z, qd, missed = self.backend.task_ik(q, dq, T_now, T_preview, self._prev(q), self.z)
+        (tau, z, qd, missed), flight = self._call(q, dq, T_now, T_preview, self._prev(q), self.z)
         tau, self.z = self._limit(q, dq, tau, self.z, z, qd)
+        self._land(flight)
         self.qd_prev = qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
         self._report(tau, qd, self.unreachable, qd)  # θd(k) of eq (65): this step's

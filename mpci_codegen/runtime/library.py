@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CodegenError, CompileError, InputError
-from ..laws import LAWS
+from ..laws import LAWS, law_at
 from ..limits import safety_from_metadata
 from .build import compile_shared
 from .inputs import as_input
@@ -40,12 +40,18 @@ class _CFunction:
     """One CasADi-convention C function with its preallocated argument arrays."""
 
     def __init__(
-        self, lib: ctypes.CDLL, law: str, sig: dict, precision: str = "double", pose_tolerance: float | None = None
+        self,
+        lib: ctypes.CDLL,
+        law: str,
+        sig: dict,
+        precision: str = "double",
+        pose_tolerance: float | None = None,
+        delay: int = 0,
     ):
         self.symbol = sig["symbol"]
         self.pose_tolerance = pose_tolerance
         self.inputs = [(x["name"], tuple(x["shape"])) for x in sig["inputs"]]
-        self._pose = [LAWS[law].arg(name).pose for name, _ in self.inputs]
+        self._pose = [law_at(law, delay).arg(name).pose for name, _ in self.inputs]
         self.outputs = [(x["name"], tuple(x["shape"])) for x in sig["outputs"]]
         c_real, self._dtype = real_types(precision)
         self._ptr = ptr = ctypes.POINTER(c_real)
@@ -108,6 +114,8 @@ class GeneratedLibrary:
         self.dt = float(self.metadata["config"]["controller"]["dt"])
         #: ``[output] gravity = "excluded"``: the laws' torque is a command the robot adds ``gravity`` to
         self.gravity_excluded = self.metadata["config"]["output"].get("gravity", "included") == "excluded"
+        #: ``[controller] delay`` [periods]: the predicting laws take ``w_flight`` and return ``w_flight_next``
+        self.delay = int(self.metadata["config"]["controller"].get("delay", 0))
         sources = [self.folder / f"{prefix}.c"]
         for extra in ("ctrl", "qp"):  # the stateful API, the constrained laws
             if (self.folder / f"{prefix}_{extra}.c").is_file():
@@ -141,7 +149,7 @@ class GeneratedLibrary:
             tol = self.safety.pose_tolerance
         #: The folder's CasADi functions by law name, in the registry's order.
         order = [law for law in LAWS if law in sigs] + [law for law in sigs if law not in LAWS]
-        self.functions = {law: _CFunction(self._lib, law, sigs[law], self.precision, tol) for law in order}
+        self.functions = {law: _CFunction(self._lib, law, sigs[law], self.precision, tol, self.delay) for law in order}
 
     def __getattr__(self, law: str):
         functions = self.__dict__.get("functions", {})
