@@ -17,7 +17,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test test-fast lint experiments arms damping-study identification-study demo firmware-report bench soak docs clean distclean
+.PHONY: all install codegen check test test-fast lint experiments arms damping-study identification-study delay-study demo firmware-report bench soak docs clean distclean
 
 all: codegen
 
@@ -71,6 +71,12 @@ damping-study: $(STAMP)
 ## (about 6 min on two cores): results/identification_study.json, docs/design/integral-under-damping.md
 identification-study: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.identification_study --out results
+	@$(MAKE) --no-print-directory docs
+
+## delay-study: how a known delay is compensated, the alternatives on three arms at their robots' rates (about
+## 5 min): results/delay_study.json, docs/design/delay.md
+delay-study: $(STAMP)
+	$(PY) -m mpci_codegen.experiments.delay_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md

@@ -45,6 +45,7 @@ from .experiments import (
     constrained_bench,
     constrained_runs,
     damping_study,
+    delay_study,
     friction_study,
     identification_study,
     integral_study,
@@ -281,6 +282,7 @@ TABLES: tuple[Table, ...] = (
     Table(
         "docs/design/arms-friction-and-period.md", "friction.period", period_study.table, "results/period_study.json"
     ),
+    Table("docs/design/delay.md", "delay.study", delay_study.table, "results/delay_study.json"),
     Table(
         "README.md",
         "constrained.summary",

@@ -60,6 +60,7 @@ KINDS = ("casadi", "constrained")
 
 _PI = "N*m/kg, N*m/(kg*m), N*m/(kg*m^2)"
 _FUNCTIONS = "mpci_codegen.control.functions"
+_BASELINES = "mpci_codegen.control.baselines"
 
 
 #: The state of every constrained law's controller after its carries, in the struct's order; the
@@ -169,6 +170,8 @@ QD_PREV_IK = _a("qd_prev", "n", "1", "rad", "last step's theta_d(k) (q(0) at the
 T_PREVIEW = _a("T_preview", "4", "4p", _POSE, "desired poses T_d(k+1) .. T_d(k+p) side by side, base frame")
 QD_PREVIEW = _a("qd_preview", "n", "p", "rad", "joint preview: column i is theta_d(k+i)")
 QD_NOW = _a("qd_now", "n", "1", "rad", "desired joint positions theta_d(k)")
+DQD_NOW = _a("dqd_now", "n", "1", "rad/s", "desired joint velocities d(theta_d)/dt at k")
+DDQD_NOW = _a("ddqd_now", "n", "1", "rad/s^2", "desired joint accelerations at k")
 LIMITS = _a(
     "limits",
     "n",
@@ -367,6 +370,31 @@ LAWS: dict[str, Law] = {
                 _tau((1e-9, 1e-4)),
                 _a("M", "n", "n", "kg*m^2", "joint-space mass matrix", (1e-9, 1e-4)),
             ),
+        ),
+        Law(
+            "ct_pd",
+            "computed-torque PD: tau = M(q) (ddqd + Kp e + Kd de) + h(q, dq), Kp, Kd MPC's own sigma0, sigma1",
+            (Q, DQ, QD_NOW, DQD_NOW, DDQD_NOW),
+            (_tau((1e-9, 1e-3)),),
+            stateful=True,
+            math=f"{_BASELINES}:build_ct_pd",
+        ),
+        Law(
+            "ct_pid",
+            "computed-torque PID: ct_pd plus Ki z, z_next = z + e dt, Ki MPC-I's kappa (anti-windup: the step's)",
+            (Q, DQ, QD_NOW, DQD_NOW, DDQD_NOW, Z),
+            (_tau((1e-9, 1e-3)), _z_next((1e-12, 1e-7))),
+            carries=(Z_CARRY,),
+            stateful=True,
+            math=f"{_BASELINES}:build_ct_pid",
+        ),
+        Law(
+            "joint_impedance",
+            "joint impedance: tau = K e + D de + h(q, dq), K and D of [baselines] (libfranka's example's form)",
+            (Q, DQ, QD_NOW, DQD_NOW),
+            (_tau((1e-9, 1e-3)),),
+            stateful=True,
+            math=f"{_BASELINES}:build_joint_impedance",
         ),
         Law(
             "joint_mpci_qp",

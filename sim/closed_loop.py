@@ -85,7 +85,16 @@ def _inputs(scenario, t: float, dt: float, p: int, q, dq) -> dict:
     def now():
         return scenario.at(t)
 
-    return {"q": lambda: q, "dq": lambda: dq, "qd_now": now, "qd_preview": preview, "T_now": now, "T_preview": preview}
+    return {
+        "q": lambda: q,
+        "dq": lambda: dq,
+        "qd_now": now,
+        "qd_preview": preview,
+        "T_now": now,
+        "T_preview": preview,
+        "dqd_now": lambda: scenario.velocity(t),  # a joint scenario's (the baselines take them)
+        "ddqd_now": lambda: scenario.acceleration(t),
+    }
 
 
 def _step(controller, available: dict) -> tuple[np.ndarray, dict, float]:

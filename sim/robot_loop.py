@@ -23,7 +23,8 @@ TOML file's ``[loop]`` table (:func:`loop_from`):
 
 Everything random is drawn from one generator seeded with ``seed`` at every :meth:`RobotLoop.reset`:
 a run is reproducible. The control period is the configuration's (``[controller] dt``), not the
-loop's: ``fci`` is meant for 1 kHz configurations, ``rtde`` for 500 Hz.
+loop's: ``fci`` is meant for 1 kHz configurations, ``rtde`` for 500 Hz, ``kortex`` (Kinova Gen3's 1 kHz
+low-level mode, whose torque includes gravity) for 1 kHz.
 
 Units: s, rad, rad/s, N·m, Hz.
 """
@@ -140,6 +141,15 @@ PRESETS: dict[str, Loop] = {
         gain_error=0.05,
         drop_rate=0.01,
         robot_gravity=True,
+    ),
+    "kortex": Loop(
+        delay=1,
+        counts_per_rev=2**20,
+        velocity="noisy",
+        velocity_noise=0.002,
+        torque_noise=0.05,
+        gain_error=0.05,
+        drop_rate=0.01,
     ),
 }
 

@@ -91,6 +91,18 @@ class JointScenario:
         """``θd(t + iΔt)``, ``i = 1…p``, as columns of an ``n × p`` array."""
         return np.column_stack([self.at(t + (i + 1) * dt) for i in range(p)])
 
+    def velocity(self, t: float) -> np.ndarray:
+        """``θ̇d(t)`` [rad/s], the quintic's derivative (zero outside the move)."""
+        tau = t / self.duration
+        ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / self.duration if 0.0 < tau < 1.0 else 0.0
+        return ds * (self.theta_end - self.theta_init)
+
+    def acceleration(self, t: float) -> np.ndarray:
+        """``θ̈d(t)`` [rad/s²] (zero outside the move)."""
+        tau = t / self.duration
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / self.duration**2 if 0.0 < tau < 1.0 else 0.0
+        return dds * (self.theta_end - self.theta_init)
+
     @property
     def start(self) -> np.ndarray:
         """Joint vector the robot starts at, at rest [rad]."""

@@ -63,6 +63,7 @@ from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.controllers import JointMPC, JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.library import GeneratedLibrary
 from mpci_codegen.runtime.protocol import user_inputs
+from mpci_codegen.runtime.stateful import stateful_controller
 from mpci_codegen.status import CODES
 
 from .closed_loop import Trace, run
@@ -99,6 +100,9 @@ LABELS = {
     "task_ik": "MPC-I_IK",
     "joint_mpci_qp": "MPC-I QP",
     "task_nik_qp": "MPC-I_NIK QP",
+    "ct_pd": "CT-PD",
+    "ct_pid": "CT-PID",
+    "joint_impedance": "impedance",
 }
 #: The laws of each scenario when ``--law`` is not given (those the configuration emits).
 DEFAULT_LAWS = {"joint": ("joint_mpc", "joint_mpci"), "J": ("joint_mpc", "joint_mpci"), "F": ("task_nik",)}
@@ -401,7 +405,7 @@ def _controller(law: str, lib: GeneratedLibrary, limits: PlanLimits | None):
     """The controller of ``law`` over the generated C (a constrained law under ``limits``)."""
     if LAWS[law].kind == "constrained":
         return ConstrainedController(lib, law, limits)
-    return _CONTROLLERS[law](lib)
+    return _CONTROLLERS[law](lib) if law in _CONTROLLERS else stateful_controller(lib, law)  # the C's own step
 
 
 def _json_limits(limits: PlanLimits) -> dict:
@@ -430,7 +434,7 @@ def simulate(
     ``start`` (``"rest"``, ``"middle"`` or ``n`` values [rad]) and ``amplitude`` [rad] move the
     ``joint`` scenario; ``v_max`` [rad/s] and ``a_max`` [rad/s²] replace the constrained laws'
     speed and acceleration limits. ``loop`` is the robot's loop between the laws and the plant:
-    a preset's name (``ideal``, ``fci``, ``rtde``) or a TOML file with a ``[loop]`` table
+    a preset's name (``ideal``, ``fci``, ``rtde``, ``kortex``) or a TOML file with a ``[loop]`` table
     (:mod:`~.robot_loop`). ``log(message)`` receives progress and the notes found
     before running (``None``: quiet). ``out=None`` writes nothing.
 
@@ -558,7 +562,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m mpci_codegen.sim.
     parser.add_argument(
         "--loop",
         default="ideal",
-        help="the robot's loop: ideal (default), fci, rtde, or a TOML file with a [loop] table",
+        help="the robot's loop: ideal (default), fci, rtde, kortex, or a TOML file with a [loop] table",
     )
     parser.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
     parser.add_argument("--generated", default="generated", help="generated C root (default: generated)")

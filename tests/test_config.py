@@ -121,7 +121,7 @@ def test_unknown_table(tmp_path):
     path.write_text('[robots]\nname = "ur5"\n')
     with pytest.raises(
         ConfigError,
-        match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, safety, limits, output$",
+        match=r"^robots: unknown table in .*c\.toml: valid tables are robot, controller, task, safety, limits, baselines, output$",
     ):
         load_config(path)
 
@@ -160,7 +160,7 @@ def test_task_and_output_options():
     assert _err(damping=0) == "task.damping: must be a finite number > 0, got 0"
     assert _err(laws=["rnea", "ik"]) == (
         "output.laws: 'ik' is not a law: the laws are rnea, fk, dynamics, gravity, nik_preview, joint_mpc, "
-        "joint_mpci, task_nik, task_ik, ident_terms, joint_mpci_qp, task_nik_qp"
+        "joint_mpci, task_nik, task_ik, ident_terms, ct_pd, ct_pid, joint_impedance, joint_mpci_qp, task_nik_qp"
     )
     assert _err(laws=["fk", "fk"]) == "output.laws: lists a function twice: ['fk', 'fk']"
     assert default_config().replace(output={"laws": ["task_ik", "rnea"]}).output.laws == (

@@ -14,7 +14,8 @@ SHIPPED = tuple(sorted(p.stem for p in (Path(__file__).parent.parent / "mpci_cod
 
 
 def test_the_default_laws_leave_out_the_ur_familys_ik(tmp_path):
-    assert ControllerConfig().output.laws == tuple(law for law in law_names() if law not in ("task_ik", "gravity"))
+    left_out = ("task_ik", "gravity", "ct_pd", "ct_pid", "joint_impedance")  # and the baselines, listed to compare
+    assert ControllerConfig().output.laws == tuple(law for law in law_names() if law not in left_out)
     path = tmp_path / "panda.toml"
     path.write_text('[robot]\nname = "panda"\n')
     assert "task_ik" not in load_config(path).output.laws and "task_nik_qp" in load_config(path).output.laws
@@ -34,7 +35,9 @@ def test_a_bad_law_is_named_with_a_close_match():
         default_config().replace(output={"laws": ["rnea", "joint_mpi"]})
     assert str(exc.value) == (
         "output.laws: 'joint_mpi' is not a law (did you mean 'joint_mpci'?): the laws are rnea, fk, dynamics, "
-        "gravity, nik_preview, joint_mpc, joint_mpci, task_nik, task_ik, ident_terms, joint_mpci_qp, task_nik_qp"
+        "gravity, nik_preview, joint_mpc, joint_mpci, task_nik, task_ik, ident_terms, ct_pd, ct_pid, "
+        "joint_impedance, "
+        "joint_mpci_qp, task_nik_qp"
     )
 
 

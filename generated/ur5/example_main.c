@@ -70,6 +70,30 @@ int main(void) {
     }
   }
   {
+    mpci_ur5_ct_pd_ctrl c;
+    mpci_ur5_ct_pd_init(&c);
+    for (k = 0; k < EXAMPLE_STEPS; ++k) {
+      status = mpci_ur5_ct_pd_step(&c, example_q[k], example_dq[k], example_qd_now[k], example_dqd_now[k], example_ddqd_now[k], tau);
+      print_row("ct_pd", k, status, tau);
+    }
+  }
+  {
+    mpci_ur5_ct_pid_ctrl c;
+    mpci_ur5_ct_pid_init(&c);
+    for (k = 0; k < EXAMPLE_STEPS; ++k) {
+      status = mpci_ur5_ct_pid_step(&c, example_q[k], example_dq[k], example_qd_now[k], example_dqd_now[k], example_ddqd_now[k], tau);
+      print_row("ct_pid", k, status, tau);
+    }
+  }
+  {
+    mpci_ur5_joint_impedance_ctrl c;
+    mpci_ur5_joint_impedance_init(&c);
+    for (k = 0; k < EXAMPLE_STEPS; ++k) {
+      status = mpci_ur5_joint_impedance_step(&c, example_q[k], example_dq[k], example_qd_now[k], example_dqd_now[k], tau);
+      print_row("joint_impedance", k, status, tau);
+    }
+  }
+  {
     static mpci_ur5_joint_mpci_qp_ctrl c; /* holds the solver's work space: static, as a firmware places it */
     casadi_real z[MPCI_UR5_N];
     casadi_real rule[5 * MPCI_UR5_N];

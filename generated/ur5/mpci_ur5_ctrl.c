@@ -351,3 +351,169 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[MPCI_UR5
   return (c->unreachable > 0 ? MPCI_WARN_UNREACHABLE : 0) | (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
 }
 
+int mpci_ur5_ct_pd_init(mpci_ur5_ct_pd_ctrl* c) {
+  if (!c) return MPCI_ERR_NULL;
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_ct_pd_set_torque_limit(mpci_ur5_ct_pd_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
+  return MPCI_OK;
+}
+
+size_t mpci_ur5_ct_pd_ctrl_size(void) { return sizeof(mpci_ur5_ct_pd_ctrl); }
+
+int mpci_ur5_ct_pd_step(mpci_ur5_ct_pd_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real dqd_now[MPCI_UR5_N], const casadi_real ddqd_now[MPCI_UR5_N], casadi_real tau[MPCI_UR5_N]) {
+  const casadi_real* arg[mpci_ur5_ct_pd_SZ_ARG];
+  casadi_real* res[mpci_ur5_ct_pd_SZ_RES];
+  unsigned long outside;
+  if (!c || !tau || !q || !dq || !qd_now || !dqd_now || !ddqd_now) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(qd_now, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dqd_now, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(ddqd_now, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_NONFINITE_INPUT;
+  }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  outside = mpci_ur5_outside(q);
+  arg[0] = q;
+  arg[1] = dq;
+  arg[2] = qd_now;
+  arg[3] = dqd_now;
+  arg[4] = ddqd_now;
+  res[0] = tau;
+  mpci_ur5_ct_pd(arg, res, c->iw, c->w, 0);
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_NONFINITE_OUTPUT;
+  }
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, NULL, NULL, c->anti_windup);
+  c->outside = outside;
+  return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
+}
+
+int mpci_ur5_ct_pid_init(mpci_ur5_ct_pid_ctrl* c) {
+  if (!c) return MPCI_ERR_NULL;
+  mpci_ur5_zero(c->z, MPCI_UR5_N);
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_ct_pid_set_torque_limit(mpci_ur5_ct_pid_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
+  return MPCI_OK;
+}
+
+size_t mpci_ur5_ct_pid_ctrl_size(void) { return sizeof(mpci_ur5_ct_pid_ctrl); }
+
+int mpci_ur5_ct_pid_step(mpci_ur5_ct_pid_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real dqd_now[MPCI_UR5_N], const casadi_real ddqd_now[MPCI_UR5_N], casadi_real tau[MPCI_UR5_N]) {
+  casadi_real out_z_next[MPCI_UR5_N];
+  const casadi_real* arg[mpci_ur5_ct_pid_SZ_ARG];
+  casadi_real* res[mpci_ur5_ct_pid_SZ_RES];
+  unsigned long outside;
+  if (!c || !tau || !q || !dq || !qd_now || !dqd_now || !ddqd_now) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(qd_now, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dqd_now, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(ddqd_now, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_NONFINITE_INPUT;
+  }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  outside = mpci_ur5_outside(q);
+  arg[0] = q;
+  arg[1] = dq;
+  arg[2] = qd_now;
+  arg[3] = dqd_now;
+  arg[4] = ddqd_now;
+  arg[5] = c->z;
+  res[0] = tau;
+  res[1] = out_z_next;
+  mpci_ur5_ct_pid(arg, res, c->iw, c->w, 0);
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(out_z_next, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_NONFINITE_OUTPUT;
+  }
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, c->z, out_z_next, c->anti_windup);
+  mpci_ur5_copy(c->z, out_z_next, MPCI_UR5_N);
+  c->outside = outside;
+  return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
+}
+
+int mpci_ur5_joint_impedance_init(mpci_ur5_joint_impedance_ctrl* c) {
+  if (!c) return MPCI_ERR_NULL;
+  mpci_ur5_copy(c->tau_max, mpci_ur5_tau_max_default, MPCI_UR5_N);
+  c->anti_windup = mpci_ur5_anti_windup_default;
+  c->saturated = 0;
+  c->outside = 0;
+  return MPCI_OK;
+}
+
+int mpci_ur5_joint_impedance_set_torque_limit(mpci_ur5_joint_impedance_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]) {
+  if (!c || !tau_max) return MPCI_ERR_NULL;
+  if (!mpci_ur5_limits_ok(tau_max)) return MPCI_ERR_BAD_LIMIT;
+  mpci_ur5_copy(c->tau_max, tau_max, MPCI_UR5_N);
+  return MPCI_OK;
+}
+
+size_t mpci_ur5_joint_impedance_ctrl_size(void) { return sizeof(mpci_ur5_joint_impedance_ctrl); }
+
+int mpci_ur5_joint_impedance_step(mpci_ur5_joint_impedance_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real dqd_now[MPCI_UR5_N], casadi_real tau[MPCI_UR5_N]) {
+  const casadi_real* arg[mpci_ur5_joint_impedance_SZ_ARG];
+  casadi_real* res[mpci_ur5_joint_impedance_SZ_RES];
+  unsigned long outside;
+  if (!c || !tau || !q || !dq || !qd_now || !dqd_now) return MPCI_ERR_NULL;
+  c->saturated = 0; /* the flags describe this call, also when it fails */
+  c->outside = 0;
+  if (!mpci_ur5_all_finite(q, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dq, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(qd_now, MPCI_UR5_N) ||
+      !mpci_ur5_all_finite(dqd_now, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_NONFINITE_INPUT;
+  }
+  if (!mpci_ur5_limits_ok(c->tau_max)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_BAD_LIMIT;
+  }
+  outside = mpci_ur5_outside(q);
+  arg[0] = q;
+  arg[1] = dq;
+  arg[2] = qd_now;
+  arg[3] = dqd_now;
+  res[0] = tau;
+  mpci_ur5_joint_impedance(arg, res, c->iw, c->w, 0);
+  if (!mpci_ur5_all_finite(tau, MPCI_UR5_N)) {
+    mpci_ur5_zero(tau, MPCI_UR5_N);
+    return MPCI_ERR_NONFINITE_OUTPUT;
+  }
+  c->saturated = mpci_ur5_saturate(tau, c->tau_max, NULL, NULL, c->anti_windup);
+  c->outside = outside;
+  return (c->saturated ? MPCI_WARN_SATURATED : 0) | (outside ? MPCI_WARN_JOINT_LIMIT : 0);
+}
+

@@ -183,6 +183,49 @@ int mpci_ur5_ident_terms(const casadi_real** arg, casadi_real** res, casadi_int*
 #define mpci_ur5_ident_terms_SZ_IW 0
 #define mpci_ur5_ident_terms_SZ_W 0
 
+/* mpci_ur5_ct_pd: computed-torque PD: tau = M(q) (ddqd + Kp e + Kd de) + h(q, dq), Kp, Kd MPC's own sigma0, sigma1; 477 operations.
+ *   arg[0]  q         [MPCI_UR5_N]  rad      measured joint positions theta(k)
+ *   arg[1]  dq        [MPCI_UR5_N]  rad/s    measured joint velocities
+ *   arg[2]  qd_now    [MPCI_UR5_N]  rad      desired joint positions theta_d(k)
+ *   arg[3]  dqd_now   [MPCI_UR5_N]  rad/s    desired joint velocities d(theta_d)/dt at k
+ *   arg[4]  ddqd_now  [MPCI_UR5_N]  rad/s^2  desired joint accelerations at k
+ *   res[0]  tau       [MPCI_UR5_N]  N*m      joint torques
+ */
+int mpci_ur5_ct_pd(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_ct_pd_SZ_ARG 5
+#define mpci_ur5_ct_pd_SZ_RES 1
+#define mpci_ur5_ct_pd_SZ_IW 0
+#define mpci_ur5_ct_pd_SZ_W 0
+
+/* mpci_ur5_ct_pid: computed-torque PID: ct_pd plus Ki z, z_next = z + e dt, Ki MPC-I's kappa (anti-windup: the step's); 501 operations.
+ *   arg[0]  q         [MPCI_UR5_N]  rad      measured joint positions theta(k)
+ *   arg[1]  dq        [MPCI_UR5_N]  rad/s    measured joint velocities
+ *   arg[2]  qd_now    [MPCI_UR5_N]  rad      desired joint positions theta_d(k)
+ *   arg[3]  dqd_now   [MPCI_UR5_N]  rad/s    desired joint velocities d(theta_d)/dt at k
+ *   arg[4]  ddqd_now  [MPCI_UR5_N]  rad/s^2  desired joint accelerations at k
+ *   arg[5]  z         [MPCI_UR5_N]  rad*s    integral state z = sum(theta_d - theta) dt before this step
+ *   res[0]  tau       [MPCI_UR5_N]  N*m      joint torques
+ *   res[1]  z_next    [MPCI_UR5_N]  rad*s    integral state after this step
+ */
+int mpci_ur5_ct_pid(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_ct_pid_SZ_ARG 6
+#define mpci_ur5_ct_pid_SZ_RES 2
+#define mpci_ur5_ct_pid_SZ_IW 0
+#define mpci_ur5_ct_pid_SZ_W 0
+
+/* mpci_ur5_joint_impedance: joint impedance: tau = K e + D de + h(q, dq), K and D of [baselines] (libfranka's example's form); 443 operations.
+ *   arg[0]  q        [MPCI_UR5_N]  rad    measured joint positions theta(k)
+ *   arg[1]  dq       [MPCI_UR5_N]  rad/s  measured joint velocities
+ *   arg[2]  qd_now   [MPCI_UR5_N]  rad    desired joint positions theta_d(k)
+ *   arg[3]  dqd_now  [MPCI_UR5_N]  rad/s  desired joint velocities d(theta_d)/dt at k
+ *   res[0]  tau      [MPCI_UR5_N]  N*m    joint torques
+ */
+int mpci_ur5_joint_impedance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+#define mpci_ur5_joint_impedance_SZ_ARG 4
+#define mpci_ur5_joint_impedance_SZ_RES 1
+#define mpci_ur5_joint_impedance_SZ_IW 0
+#define mpci_ur5_joint_impedance_SZ_W 0
+
 /* ---- CasADi's helper functions (reference counting, memory, introspection) and build
  * checks. Not needed to call the laws above. ---- */
 int mpci_ur5_rnea_checkout(void);
@@ -302,6 +345,45 @@ const casadi_int* mpci_ur5_ident_terms_sparsity_in(casadi_int i);
 const casadi_int* mpci_ur5_ident_terms_sparsity_out(casadi_int i);
 int mpci_ur5_ident_terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int mpci_ur5_ident_terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_ct_pd_checkout(void);
+void mpci_ur5_ct_pd_release(int mem);
+void mpci_ur5_ct_pd_incref(void);
+void mpci_ur5_ct_pd_decref(void);
+casadi_int mpci_ur5_ct_pd_n_in(void);
+casadi_int mpci_ur5_ct_pd_n_out(void);
+casadi_real mpci_ur5_ct_pd_default_in(casadi_int i);
+const char* mpci_ur5_ct_pd_name_in(casadi_int i);
+const char* mpci_ur5_ct_pd_name_out(casadi_int i);
+const casadi_int* mpci_ur5_ct_pd_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_ct_pd_sparsity_out(casadi_int i);
+int mpci_ur5_ct_pd_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_ct_pd_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_ct_pid_checkout(void);
+void mpci_ur5_ct_pid_release(int mem);
+void mpci_ur5_ct_pid_incref(void);
+void mpci_ur5_ct_pid_decref(void);
+casadi_int mpci_ur5_ct_pid_n_in(void);
+casadi_int mpci_ur5_ct_pid_n_out(void);
+casadi_real mpci_ur5_ct_pid_default_in(casadi_int i);
+const char* mpci_ur5_ct_pid_name_in(casadi_int i);
+const char* mpci_ur5_ct_pid_name_out(casadi_int i);
+const casadi_int* mpci_ur5_ct_pid_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_ct_pid_sparsity_out(casadi_int i);
+int mpci_ur5_ct_pid_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_ct_pid_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_joint_impedance_checkout(void);
+void mpci_ur5_joint_impedance_release(int mem);
+void mpci_ur5_joint_impedance_incref(void);
+void mpci_ur5_joint_impedance_decref(void);
+casadi_int mpci_ur5_joint_impedance_n_in(void);
+casadi_int mpci_ur5_joint_impedance_n_out(void);
+casadi_real mpci_ur5_joint_impedance_default_in(casadi_int i);
+const char* mpci_ur5_joint_impedance_name_in(casadi_int i);
+const char* mpci_ur5_joint_impedance_name_out(casadi_int i);
+const casadi_int* mpci_ur5_joint_impedance_sparsity_in(casadi_int i);
+const casadi_int* mpci_ur5_joint_impedance_sparsity_out(casadi_int i);
+int mpci_ur5_joint_impedance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int mpci_ur5_joint_impedance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 void mpci_ur5_casadi_version(int* major, int* minor, int* patch);
 int mpci_ur5_casadi_int_size(void);
 int mpci_ur5_casadi_real_size(void);

@@ -156,6 +156,64 @@ int mpci_ur5_task_ik_step(mpci_ur5_task_ik_ctrl* c, const casadi_real q[MPCI_UR5
 /* sizeof(mpci_ur5_task_ik_ctrl), for bindings that allocate it. */
 size_t mpci_ur5_task_ik_ctrl_size(void);
 
+/* ct_pd: see mpci_ur5.h for the law. */
+typedef struct {
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_int iw[mpci_ur5_ct_pd_SZ_IW > 0 ? mpci_ur5_ct_pd_SZ_IW : 1];
+  casadi_real w[mpci_ur5_ct_pd_SZ_W > 0 ? mpci_ur5_ct_pd_SZ_W : 1];
+} mpci_ur5_ct_pd_ctrl;
+
+/* Reset: the torque limits of the configuration. */
+int mpci_ur5_ct_pd_init(mpci_ur5_ct_pd_ctrl* c);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_ct_pd_set_torque_limit(mpci_ur5_ct_pd_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, qd_now, dqd_now, ddqd_now; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_ct_pd_step(mpci_ur5_ct_pd_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real dqd_now[MPCI_UR5_N], const casadi_real ddqd_now[MPCI_UR5_N], casadi_real tau[MPCI_UR5_N]);
+/* sizeof(mpci_ur5_ct_pd_ctrl), for bindings that allocate it. */
+size_t mpci_ur5_ct_pd_ctrl_size(void);
+
+/* ct_pid: see mpci_ur5.h for the law. */
+typedef struct {
+  casadi_real z[MPCI_UR5_N];       /* integral state z = sum(theta_d - theta) dt [rad*s] */
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_int iw[mpci_ur5_ct_pid_SZ_IW > 0 ? mpci_ur5_ct_pid_SZ_IW : 1];
+  casadi_real w[mpci_ur5_ct_pid_SZ_W > 0 ? mpci_ur5_ct_pid_SZ_W : 1];
+} mpci_ur5_ct_pid_ctrl;
+
+/* Reset: z = 0; the limits and anti-windup of the configuration. */
+int mpci_ur5_ct_pid_init(mpci_ur5_ct_pid_ctrl* c);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_ct_pid_set_torque_limit(mpci_ur5_ct_pid_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, qd_now, dqd_now, ddqd_now; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_ct_pid_step(mpci_ur5_ct_pid_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real dqd_now[MPCI_UR5_N], const casadi_real ddqd_now[MPCI_UR5_N], casadi_real tau[MPCI_UR5_N]);
+/* sizeof(mpci_ur5_ct_pid_ctrl), for bindings that allocate it. */
+size_t mpci_ur5_ct_pid_ctrl_size(void);
+
+/* joint_impedance: see mpci_ur5.h for the law. */
+typedef struct {
+  casadi_real tau_max[MPCI_UR5_N]; /* torque limits [N*m], > 0, INFINITY: none; see _set_torque_limit */
+  int anti_windup;                 /* 1: conditional integration of z while saturated (MPC-I laws) */
+  unsigned long saturated;         /* bit j: tau_j was clamped by the last step (0 after an error) */
+  unsigned long outside;           /* bit j: q_j outside the URDF limits at the last step (0 after an error) */
+  casadi_int iw[mpci_ur5_joint_impedance_SZ_IW > 0 ? mpci_ur5_joint_impedance_SZ_IW : 1];
+  casadi_real w[mpci_ur5_joint_impedance_SZ_W > 0 ? mpci_ur5_joint_impedance_SZ_W : 1];
+} mpci_ur5_joint_impedance_ctrl;
+
+/* Reset: the torque limits of the configuration. */
+int mpci_ur5_joint_impedance_init(mpci_ur5_joint_impedance_ctrl* c);
+/* Torque limits [N*m], each > 0 (INFINITY: none): MPCI_OK, or MPCI_ERR_BAD_LIMIT and no change. */
+int mpci_ur5_joint_impedance_set_torque_limit(mpci_ur5_joint_impedance_ctrl* c, const casadi_real tau_max[MPCI_UR5_N]);
+/* One control step: inputs q, dq, qd_now, dqd_now; output tau[MPCI_UR5_N] [N*m]. */
+int mpci_ur5_joint_impedance_step(mpci_ur5_joint_impedance_ctrl* c, const casadi_real q[MPCI_UR5_N], const casadi_real dq[MPCI_UR5_N], const casadi_real qd_now[MPCI_UR5_N], const casadi_real dqd_now[MPCI_UR5_N], casadi_real tau[MPCI_UR5_N]);
+/* sizeof(mpci_ur5_joint_impedance_ctrl), for bindings that allocate it. */
+size_t mpci_ur5_joint_impedance_ctrl_size(void);
+
 #ifdef __cplusplus
 } /* extern "C" */
 #endif

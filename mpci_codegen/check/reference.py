@@ -284,6 +284,54 @@ class Reference:
         w = self.K @ e_star  # (62)
         return self.command(self.torque(q, dq, w), q, dq), z_next, w  # (61), (63)-(64)
 
+    # -- the laws users would pick instead ---------------------------------------
+    @functools.cached_property
+    def loop_polynomial(self) -> tuple[float, float, float]:
+        """``(σ₀ [1/s²], σ₁ [1/s], κ [1/s³])`` of joint 0 from the gain matrices: MPC-I's ``s³ + σ₁s² + σ₀s + κ``."""
+        n, dt = self.n, self.cfg.controller.dt
+        row = self.K[0, 0::n]  # joint 0's k_i, i = 1..p
+        kappa = float((self.K @ self.K_I @ self.C)[0, 0])
+        return float(row.sum()), float(dt * np.arange(1, self.p + 1) @ row), kappa
+
+    def _ct(self, q, dq, qd_now, dqd_now, ddqd_now):
+        n = self.n
+        names = ("q", "dq", "qd_now", "dqd_now", "ddqd_now")
+        args = [as_input(k, v, (n,)) for k, v in zip(names, (q, dq, qd_now, dqd_now, ddqd_now), strict=True)]
+        s0, s1, _ = self.loop_polynomial
+        return args, args[4] + s0 * (args[2] - args[0]) + s1 * (args[3] - args[1])
+
+    def ct_pd(self, q, dq, qd_now, dqd_now, ddqd_now) -> np.ndarray:
+        """Computed-torque PD [N·m] (:mod:`mpci_codegen.control.baselines`)."""
+        (q, dq, *_), w = self._ct(q, dq, qd_now, dqd_now, ddqd_now)
+        return self.command(self._rnea(q, dq, w), q, dq)
+
+    def ct_pid(self, q, dq, qd_now, dqd_now, ddqd_now, z) -> tuple[np.ndarray, np.ndarray]:
+        """Computed-torque PID: ``(tau [N·m], z_next [rad·s])``."""
+        (q, dq, qd, *_), w = self._ct(q, dq, qd_now, dqd_now, ddqd_now)
+        z_next = as_input("z", z, (self.n,)) + (qd - q) * self.cfg.controller.dt
+        return self.command(self._rnea(q, dq, w + self.loop_polynomial[2] * z_next), q, dq), z_next
+
+    def joint_impedance(self, q, dq, qd_now, dqd_now) -> np.ndarray:
+        """Joint impedance ``K e + D ė + h`` [N·m], with Pinocchio's bias torques (and the model's joint terms)."""
+        n = self.n
+        q, dq, qd, dqd = (
+            as_input(k, v, (n,)) for k, v in (("q", q), ("dq", dq), ("qd_now", qd_now), ("dqd_now", dqd_now))
+        )
+        k, d = self.impedance_gains
+        return self.command(k * (qd - q) + d * (dqd - dq) + self._rnea(q, dq, np.zeros(n)), q, dq)
+
+    @functools.cached_property
+    def impedance_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(K, D)`` of joint impedance: ``[baselines]``'s, else ``M_jj σ₀``, ``M_jj σ₁`` at the ranges' middle."""
+        from ..control.posture import range_middle
+
+        mass = np.diag(pin.crba(self._model, self._model.createData(), range_middle(self.robot)))
+        s0, s1, _ = self.loop_polynomial
+        b = self.cfg.baselines
+        k = mass * s0 if b.stiffness == "auto" else np.array(b.stiffness, dtype=float)
+        d = mass * s1 if b.damping == "auto" else np.array(b.damping, dtype=float)
+        return k, d
+
     # -- task space ---------------------------------------------------------------
     def body_jacobian(self, q) -> np.ndarray:
         """Body Jacobian of the end-effector frame, rows ``[ω; v]`` (Pinocchio's LOCAL, reordered)."""

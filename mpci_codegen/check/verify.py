@@ -206,6 +206,8 @@ def _joint_pool(ref, rng) -> dict:
     qd_now = q + rng.uniform(-0.05, 0.05, n)
     z = rng.uniform(-0.01, 0.01, n)
     pool = {"q": q, "dq": dq, "ddq": ddq, "qd_preview": preview, "qd_now": qd_now, "z": z}
+    pool["dqd_now"] = lambda: dq + rng.uniform(-0.5, 0.5, n)  # drawn only by the laws that take them
+    pool["ddqd_now"] = lambda: rng.uniform(-10, 10, n)
     pool["w_flight"] = lambda: _flight(ref, rng, 5.0)  # drawn only with a delay
     return pool
 

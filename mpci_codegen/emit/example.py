@@ -23,7 +23,7 @@ from .c_text import literal
 __all__ = ["STEPS", "example_inputs", "example_limits", "example_main"]
 
 STEPS = 8  # steps of the recorded sequence per law
-_RECORDED = ("q", "dq", "qd_now", "qd_preview", "T_now", "T_preview")
+_RECORDED = ("q", "dq", "qd_now", "qd_preview", "T_now", "T_preview", "dqd_now", "ddqd_now")
 
 
 def example_inputs(robot: RobotModel, dt: float, p: int) -> dict[str, list[np.ndarray]]:
@@ -51,6 +51,8 @@ def example_inputs(robot: RobotModel, dt: float, p: int) -> dict[str, list[np.nd
         out["qd_preview"].append(np.column_stack([path(t + (i + 1) * dt) for i in range(p)]))
         out["T_now"].append(robot.pose(path(t)))
         out["T_preview"].append(np.hstack([robot.pose(path(t + (i + 1) * dt)) for i in range(p)]))
+        out["dqd_now"].append(0.16 * np.cos(0.8 * t + phase))  # the path's derivatives
+        out["ddqd_now"].append(-0.128 * np.sin(0.8 * t + phase))
     out["limits"] = [example_limits(robot, dt, p, out["q"], out["dq"])]
     return out
 

@@ -62,11 +62,15 @@ def test_metadata_digests_match_files(fresh):
         "task_nik",
         "task_ik",
         "ident_terms",
+        "ct_pd",
+        "ct_pid",
+        "joint_impedance",
         "joint_mpci_qp",
         "task_nik_qp",
     }
     assert {k for k, v in meta["laws"].items() if v["kind"] == "constrained"} == {"joint_mpci_qp", "task_nik_qp"}
-    assert set(meta["stateful"]) == {"joint_mpc", "joint_mpci", "task_nik", "task_ik", "joint_mpci_qp", "task_nik_qp"}
+    stateful = {"joint_mpc", "joint_mpci", "task_nik", "task_ik", "ct_pd", "ct_pid", "joint_impedance"}
+    assert set(meta["stateful"]) == stateful | {"joint_mpci_qp", "task_nik_qp"}
     assert meta["laws"]["joint_mpci"]["inputs"][3] == {"name": "qd_preview", "shape": [6, 5], "unit": "rad"}
 
 

@@ -8,7 +8,7 @@ from mpci_codegen.laws import LAWS, stateful_laws
 from mpci_codegen.runtime.stateful import _CLASSES, StatefulController
 
 # the CasADi laws' stateful API (the constrained laws': tests/emit/test_qp.py, tests/sim/test_constrained_c.py)
-STATEFUL_LAWS = [law for law in stateful_laws() if LAWS[law].kind == "casadi"]
+STATEFUL_LAWS = [law for law in stateful_laws() if LAWS[law].kind == "casadi" and law in _CLASSES]  # with a class
 
 
 @pytest.mark.parametrize("law", STATEFUL_LAWS)

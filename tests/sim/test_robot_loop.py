@@ -55,7 +55,7 @@ def test_the_presets_and_a_table_that_starts_from_one(tmp_path):
     table.write_text("[loop]\nlag = 2\n")
     with pytest.raises(ConfigError, match=r"^loop\.lag: unknown key: valid keys of \[loop\] are preset, delay"):
         loop_from(table)
-    with pytest.raises(ConfigError, match=r"^loop: must be one of ideal, fci, rtde or a TOML file"):
+    with pytest.raises(ConfigError, match=r"^loop: must be one of ideal, fci, rtde, kortex or a TOML file"):
         loop_from("franka")
 
 

@@ -78,7 +78,7 @@ def test_the_laws_by_name_and_what_each_scenario_runs():
     assert laws_for(cfg, "joint") == ("joint_mpc", "joint_mpci")
     assert laws_for(cfg, "F") == ("task_nik",)
     assert laws_for(cfg, "J", ["joint_mpci_qp", "joint_mpc", "joint_mpci_qp"]) == ("joint_mpci_qp", "joint_mpc")
-    joint = "give one of joint_mpc, joint_mpci, joint_mpci_qp"
+    joint = "give one of joint_mpc, joint_mpci, ct_pd, ct_pid, joint_impedance, joint_mpci_qp"
     with pytest.raises(
         ConfigError, match=rf"^law: 'task_nik_qp' is a task law, and scenario joint runs joint laws: {joint}$"
     ):
