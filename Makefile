@@ -17,7 +17,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test test-fast lint experiments arms damping-study identification-study delay-study demo firmware-report bench soak docs clean distclean
+.PHONY: all install codegen check test test-fast lint experiments arms damping-study identification-study delay-study real-loop demo firmware-report bench soak docs clean distclean
 
 all: codegen
 
@@ -77,6 +77,12 @@ identification-study: $(STAMP)
 ## 5 min): results/delay_study.json, docs/design/delay.md
 delay-study: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.delay_study --out results
+	@$(MAKE) --no-print-directory docs
+
+## real-loop: every law in the loop a real arm closes, beside the baselines, on three arms at their robots' rates
+## (about 12 min on two cores): results/real_loop.json, docs/real-loop.md
+real-loop: $(STAMP)
+	$(PY) -m mpci_codegen.experiments.real_loop --out results
 	@$(MAKE) --no-print-directory docs
 
 ## soak: 30 minutes of simulated time, the F back and forth on the noisy mismatch plant, run twice: results/soak.md

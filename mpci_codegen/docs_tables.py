@@ -51,6 +51,7 @@ from .experiments import (
     integral_study,
     paper,
     period_study,
+    real_loop,
     recipe,
     soak,
 )
@@ -284,6 +285,9 @@ TABLES: tuple[Table, ...] = (
         "docs/design/arms-friction-and-period.md", "friction.period", period_study.table, "results/period_study.json"
     ),
     Table("docs/design/delay.md", "delay.study", delay_study.table, "results/delay_study.json"),
+    Table("docs/real-loop.md", "real_loop.joint", real_loop.table, "results/real_loop.json"),
+    Table("docs/real-loop.md", "real_loop.fast", real_loop.fast_table, "results/real_loop.json"),
+    Table("docs/real-loop.md", "real_loop.targets", real_loop.targets_table, "results/real_loop.json"),
     Table(
         "README.md",
         "constrained.summary",

@@ -401,7 +401,7 @@ def _limits(cfg: ControllerConfig, robot: RobotModel, v_max, a_max) -> PlanLimit
     return plan_limits(cfg, robot).replace(**given)
 
 
-def _controller(law: str, lib: GeneratedLibrary, limits: PlanLimits | None):
+def controller_for(law: str, lib: GeneratedLibrary, limits: PlanLimits | None):
     """The controller of ``law`` over the generated C (a constrained law under ``limits``)."""
     if LAWS[law].kind == "constrained":
         return ConstrainedController(lib, law, limits)
@@ -515,7 +515,7 @@ def _run_all(cfg, lib, plant, scen, names, limits, duration, log) -> tuple[dict,
             if int(round(t / dt)) in marks:
                 log(f"{label}: {t:.1f} s of {steps * dt:.1f} s")
 
-        tr = run(_controller(law, lib, limits), plant, scen, dt, cfg.controller.p, duration, events=progress)
+        tr = run(controller_for(law, lib, limits), plant, scen, dt, cfg.controller.p, duration, events=progress)
         traces[label] = tr
         metrics[label] = _task_metrics(tr) if _task_law(law) else _joint_metrics(tr, scen)
         if isinstance(plant, RobotLoop):
