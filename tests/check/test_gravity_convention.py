@@ -16,6 +16,9 @@ from mpci_codegen.runtime.constrained import ConstrainedController
 from mpci_codegen.runtime.controllers import JointMPCI
 from mpci_codegen.runtime.stateful import StatefulJointMPCI
 
+# each test builds or uses a second generated folder (about 10 s): the full suite runs them, the one-minute loop not
+pytestmark = pytest.mark.slow
+
 #: Within a few roundings of torques of up to 150 N·m.
 TOL = 1e-12
 

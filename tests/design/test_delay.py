@@ -5,13 +5,16 @@ import pytest
 
 from mpci_codegen.design import GainSpec, propose
 from mpci_codegen.design import delay as D
+from mpci_codegen.design.loop import loop_gains
 from mpci_codegen.design.loop import spectral_radius as radius_no_delay
 
 
 @pytest.fixture(scope="module")
 def fast():
-    """The rule's 1 kHz loop for a 0.3 s settling time with p = 5: stiff, as the arms' gains are."""
-    return propose(GainSpec(dt=0.001, p=5, m=5, settling_time=0.3)).gains
+    """The rule's 1 kHz FR3 loop for a 0.3 s settling time at p = 5 (the delay study's fr3_p5): stiff, short."""
+    return loop_gains(
+        0.001, 5, 5, (150.0, 120.0, 90.0, 60.0, 30.0), (0.002, 0.0016, 0.0012, 0.0008, 0.0004), (0.00172,) * 5
+    )
 
 
 def test_no_delay_is_the_loop_of_the_paper(fast):
