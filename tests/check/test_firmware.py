@@ -13,7 +13,7 @@ from mpci_codegen.runtime.controllers import JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
-LAWS = ("joint_mpc", "joint_mpci", "task_nik", "task_ik")
+LAWS = ("joint_mpc", "joint_mpci", "task_nik", "task_ik", "ct_pd", "ct_pid", "joint_impedance")
 QP = ("joint_mpci_qp", "task_nik_qp")
 
 
