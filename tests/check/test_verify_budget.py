@@ -74,3 +74,28 @@ def test_verify_fails_at_a_tiny_budget_and_says_so(tmp_path, capsys, monkeypatch
     assert lines[-1].endswith(
         " of 35 draws stopped at the solver's budget of 3 iterations (MPCI_WARN_ITER_LIMIT): raise [limits] max_iter"
     )
+    _at_the_budget_the_command_holds_the_torque_limit(tmp_path / "ur5")
+
+
+def _at_the_budget_the_command_holds_the_torque_limit(folder):
+    """Forced to its budget, the stateful step warns of it and its torque still honours every joint's limit."""
+    import numpy as np
+
+    from mpci_codegen.emit.example import example_inputs
+    from mpci_codegen.limits import PlanLimits
+    from mpci_codegen.model.robot import robot_for
+    from mpci_codegen.runtime.constrained import ConstrainedController
+    from mpci_codegen.runtime.library import GeneratedLibrary
+    from mpci_codegen.status import CODES
+
+    lib = GeneratedLibrary(folder)
+    cfg = default_config()
+    x = example_inputs(robot_for(cfg), cfg.controller.dt, cfg.controller.p)
+    lim = x["limits"][0]
+    ctrl = ConstrainedController(lib, "joint_mpci_qp", PlanLimits(*(lim[:, j] for j in range(5))))
+    capped = 0
+    for k in range(len(x["q"])):
+        tau = ctrl.step(x["q"][k], x["dq"][k], x["qd_now"][k], x["qd_preview"][k])
+        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= lim[:, 4] * (1 + 1e-12))
+        capped += bool(ctrl.report.status & CODES["WARN_ITER_LIMIT"])
+    assert capped >= 1  # the budget of 3 is reached on the example's binding limits
