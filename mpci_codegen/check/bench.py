@@ -66,8 +66,8 @@ __all__ = [
     "main",
 ]
 
-#: The laws timed: every CasADi function of the registry but the pose alone (``fk``); the
-#: constrained laws have their own bench (``experiments/constrained_bench.py``).
+#: The laws timed: every CasADi function of the registry but the pose alone (``fk``), of those the
+#: configuration emits; the constrained laws have their own bench (``experiments/constrained_bench.py``).
 LAWS = tuple(name for name in law_names("casadi") if name != "fk")
 SETS = 64
 
@@ -290,7 +290,8 @@ def run_bench(
             subprocess.run([*compiler(), *flags("-std=c99", opt), "-c", str(src), "-o", str(build / "x.o")], check=True)
             results[f"compile{opt}_s"] = time.perf_counter() - t0
         log(f"codegen {results['codegen_s']:.2f} s, compile -O2 {results['compile-O2_s']:.1f} s")
-        results["laws"] = _bench_folder(Path(generated) / cfg.name, cfg, LAWS, build)
+        timed = [law for law in LAWS if law in cfg.casadi_laws]  # what the configuration emits
+        results["laws"] = _bench_folder(Path(generated) / cfg.name, cfg, timed, build)
         log("laws done")
         header, sigs = _conversion_functions(cfg, build)
         ref = Reference(robot_for(cfg), cfg)

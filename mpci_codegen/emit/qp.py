@@ -35,6 +35,7 @@ from ..control.plan import (
     ident_p0,
     plan_matrices,
 )
+from ..errors import ConfigError
 from ..laws import CONSTRAINED_STATE, IDENT_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law, ident_size, plan_rows
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
@@ -148,6 +149,16 @@ def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
     return "\n".join(blocks)
 
 
+def _check_integral(cfg: ControllerConfig) -> None:
+    """Refuse constrained laws without MPC-I's integral: the integral's rule divides by ``κ``."""
+    if not any(cfg.controller.k_i):
+        raise ConfigError(
+            "controller.k_i",
+            f"the constrained laws ({', '.join(cfg.constrained_laws)}) need MPC-I's integral, and every k_i is 0: "
+            "give some k_i > 0, or remove them from output.laws",
+        )
+
+
 def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, pose_tolerance: float) -> dict[str, str]:
     """``{name: text}`` of ``<prefix>_qp.h`` and ``<prefix>_qp.c`` for ``cfg.constrained_laws`` (empty if none).
 
@@ -159,6 +170,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     laws = [LAWS[name] for name in cfg.constrained_laws]
     if not laws:
         return {}
+    _check_integral(cfg)
     real, prefix = cfg.output.precision, cfg.output.prefix
     mats = plan_matrices(cfg)
     kappa = joint_gains(cfg).kappa
