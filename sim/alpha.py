@@ -63,10 +63,10 @@ def measured(robot, plant: str | None = None) -> tuple[tuple[float, float], str]
     """``((α_min, α_max), the plant in words)`` of ``robot`` on ``plant``.
 
     ``plant`` is what ``mpci-codegen simulate --plant`` takes (``nominal``, ``mismatch`` or a
-    TOML file with a ``[mismatch]`` table, :func:`~.simulate.mismatch_from`); ``None`` is the
+    TOML file with a ``[mismatch]`` table, :func:`~.plant.mismatch_from`); ``None`` is the
     standard mismatch plant, :data:`~.plant.MISMATCH`.
     """
-    from .simulate import mismatch_from
+    from .plant import mismatch_from
 
     name, mismatch = ("the standard mismatch plant", MISMATCH) if plant is None else mismatch_from(plant)
     if plant is not None:

@@ -34,13 +34,16 @@ Units: s, rad, N·m, kg, m.
 
 from __future__ import annotations
 
+import dataclasses
 import re
+import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from mpci_codegen.errors import PlantBuildError, PlantDivergedError
+from mpci_codegen.errors import ConfigError, PlantBuildError, PlantDivergedError
 from mpci_codegen.model.robot import RobotModel, robots_dir
 
 __all__ = [
@@ -54,6 +57,8 @@ __all__ = [
     "build_spec",
     "integrator_for",
     "flange_frame",
+    "PLANTS",
+    "mismatch_from",
 ]
 
 #: Contacts in the plant by default: off (an arm alone; ``Plant(collisions=True)`` turns them on).
@@ -501,3 +506,27 @@ class Plant:
             if bad.size:
                 joint = self._dof_joint[int(bad[0])]
                 raise PlantDivergedError(joint, start, f"the joint {label} is not finite by the period's end", hint)
+
+
+#: The named plants of ``--plant``.
+PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
+
+
+def mismatch_from(plant: str | Path) -> tuple[str, Mismatch]:
+    """The plant's name and :class:`~.plant.Mismatch` from ``nominal``, ``mismatch`` or a TOML file."""
+    if str(plant) in PLANTS:
+        return str(plant), PLANTS[str(plant)]
+    path = Path(plant)
+    if not path.is_file():
+        raise ConfigError(
+            "plant", f'must be "nominal", "mismatch" or a TOML file with a [mismatch] table; got {plant!r}'
+        )
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8")).get("mismatch")
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("plant", f"{path} is not valid TOML: {exc}") from exc
+    known = [f.name for f in dataclasses.fields(Mismatch)]
+    if not isinstance(table, dict) or any(k not in known for k in table):
+        raise ConfigError("mismatch", f"{path} needs a [mismatch] table with keys among {', '.join(known)}")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+    return path.stem, Mismatch(**values)

@@ -45,7 +45,6 @@ import argparse
 import dataclasses
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,7 +52,7 @@ import numpy as np
 
 from mpci_codegen.config import ControllerConfig, load_config
 from mpci_codegen.control.posture import range_middle, rest_posture
-from mpci_codegen.errors import ConfigError, MpciError
+from mpci_codegen.errors import CommunicationAbortError, ConfigError, MpciError
 from mpci_codegen.laws import LAWS
 from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
 from mpci_codegen.limits import PlanLimits, plan_limits
@@ -68,7 +67,7 @@ from mpci_codegen.status import CODES
 
 from .closed_loop import Trace, run
 from .demands import demands
-from .plant import MISMATCH, NOMINAL, Mismatch, Plant
+from .plant import PLANTS, Plant, mismatch_from
 from .robot_loop import Loop, RobotLoop, loop_from
 from .scenarios import JointScenario, scenario_f, scenario_j
 
@@ -89,7 +88,6 @@ __all__ = [
 ]
 
 SCENARIOS = ("joint", "J", "F")
-PLANTS = {"nominal": NOMINAL, "mismatch": MISMATCH}
 #: The ``joint`` scenario: amplitude [rad], motion [s], simulated [s].
 JOINT_MOVE = (0.3, 4.0, 8.0)
 #: The laws ``simulate`` runs, by registry name, and how its reports name them.
@@ -150,26 +148,6 @@ def joint_start(cfg: ControllerConfig, robot: RobotModel, start) -> np.ndarray |
     return values
 
 
-def mismatch_from(plant: str | Path) -> tuple[str, Mismatch]:
-    """The plant's name and :class:`~.plant.Mismatch` from ``nominal``, ``mismatch`` or a TOML file."""
-    if str(plant) in PLANTS:
-        return str(plant), PLANTS[str(plant)]
-    path = Path(plant)
-    if not path.is_file():
-        raise ConfigError(
-            "plant", f'must be "nominal", "mismatch" or a TOML file with a [mismatch] table; got {plant!r}'
-        )
-    try:
-        table = tomllib.loads(path.read_text(encoding="utf-8")).get("mismatch")
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("plant", f"{path} is not valid TOML: {exc}") from exc
-    known = [f.name for f in dataclasses.fields(Mismatch)]
-    if not isinstance(table, dict) or any(k not in known for k in table):
-        raise ConfigError("mismatch", f"{path} needs a [mismatch] table with keys among {', '.join(known)}")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
-    return path.stem, Mismatch(**values)
-
-
 def _task_law(law: str) -> bool:
     """Whether ``law`` follows poses (its inputs name ``T_preview``) rather than joint references."""
     return "T_preview" in user_inputs(law)
@@ -225,6 +203,9 @@ class Result:
         lines = [f"{self.robot}, scenario {self.scenario}, plant {self.plant}, loop {self.loop} ({self.wall_s:.1f} s)"]
         lines += [f"  note: {n}" for n in self.notes]
         for law, m in self.metrics.items():
+            if "aborted" in m:  # the loop lost abort_after commands in a row: that law's run stopped
+                lines.append(f"  {law:12s} aborted: {m['aborted']}")
+                continue
             if "final_error_deg" in m:
                 final = np.abs(m["final_error_deg"])
                 speed = np.asarray(m["max_speed_rad_s"])
@@ -319,7 +300,7 @@ def _figure(result: Result, scenario, path: Path) -> Path:
     fig, axes = plt.subplots(1, len(laws), figsize=(5 * len(laws), 3.2), squeeze=False, sharey=True)
     for ax, law in zip(axes[0], laws, strict=True):
         tr = result.traces[law]
-        if tr.law.startswith("joint"):
+        if not _task_law(tr.law):
             ax.plot(tr.t, joint_errors(tr, scenario), lw=1)
             ax.set_ylabel("θd − θ [deg]")
         else:
@@ -435,14 +416,14 @@ def simulate(
     ``joint`` scenario; ``v_max`` [rad/s] and ``a_max`` [rad/s²] replace the constrained laws'
     speed and acceleration limits. ``loop`` is the robot's loop between the laws and the plant:
     a preset's name (``ideal``, ``fci``, ``rtde``, ``kortex``) or a TOML file with a ``[loop]`` table
-    (:mod:`~.robot_loop`). ``log(message)`` receives progress and the notes found
-    before running (``None``: quiet). ``out=None`` writes nothing.
+    (:mod:`~.robot_loop`); a law whose run the loop aborts has ``aborted`` in its metrics.
+    ``log(message)`` hears progress and the notes found before running (``None``: quiet).
+    ``out=None`` writes nothing.
 
     Raises:
         ConfigError: an unknown scenario, plant, law or start, or a scenario the robot cannot run.
         InputError: a ``v_max`` or ``a_max`` that is not > 0.
         PlantDivergedError: the simulation diverged (the joint, the time and the cause).
-        CommunicationAbortError: the loop lost ``abort_after`` commands in a row.
     """
     log = log or (lambda message: None)
     t_all = time.perf_counter()
@@ -482,7 +463,8 @@ def simulate(
         }
         stem = f"simulate_{lib.folder.name}_{scenario}_{pname}"  # named by the folder: one per configuration
         stem += "" if lname == "ideal" else f"_{lname}"
-        result.files = [write_json(Path(out) / f"{stem}.json", data), _figure(result, scen, Path(out) / f"{stem}.png")]
+        result.files = [write_json(Path(out) / f"{stem}.json", data)]
+        result.files += [_figure(result, scen, Path(out) / f"{stem}.png")] if traces else []
     result.wall_s = time.perf_counter() - t_all
     return result
 
@@ -515,7 +497,11 @@ def _run_all(cfg, lib, plant, scen, names, limits, duration, log) -> tuple[dict,
             if int(round(t / dt)) in marks:
                 log(f"{label}: {t:.1f} s of {steps * dt:.1f} s")
 
-        tr = run(controller_for(law, lib, limits), plant, scen, dt, cfg.controller.p, duration, events=progress)
+        try:
+            tr = run(controller_for(law, lib, limits), plant, scen, dt, cfg.controller.p, duration, events=progress)
+        except CommunicationAbortError as exc:  # the robot stopped this law's run: say so, run the next
+            metrics[label] = dict(aborted=str(exc), dropped_commands=plant.dropped, longest_drop=plant.longest_drop)
+            continue
         traces[label] = tr
         metrics[label] = _task_metrics(tr) if _task_law(law) else _joint_metrics(tr, scen)
         if isinstance(plant, RobotLoop):

@@ -166,3 +166,31 @@ def test_a_law_without_gravity_in_a_robot_that_adds_it_is_the_law_with_gravity(t
         assert np.abs(gravity[:, 1]).min() > 1.0
     with pytest.raises(ConfigError, match=r"laws exclude gravity .* and the loop 'ideal' does not add it"):
         simulate(excluded, generated=tmp_path / "exc", **run)
+
+
+@pytest.mark.slow  # over a second: the full suite runs it, the one-minute loop does not
+def test_simulate_records_an_aborted_law_and_runs_the_next(tmp_path, monkeypatch):
+    """A loop that loses every other command aborts each law's run: the result says so per law, nothing raises."""
+    from mpci_codegen.sim.simulate import simulate
+
+    from mpci_codegen.config import default_config
+
+    monkeypatch.setenv("MPCI_CACHE_DIR", str(tmp_path / "cache"))
+    copy_generated(tmp_path / "generated")
+    lossy = tmp_path / "lossy.toml"
+    lossy.write_text("[loop]\ndrop_rate = 0.9\nabort_after = 3\nseed = 2\n")
+    result = simulate(
+        default_config(),
+        generated=tmp_path / "generated",
+        out=None,
+        duration=1.0,
+        laws=["joint_mpc", "joint_mpci"],
+        loop=lossy,
+    )
+    for label in ("MPC", "MPC-I"):
+        m = result.metrics[label]
+        assert (
+            m["aborted"].startswith("the robot aborted the motion at t = ") and "3 consecutive commands" in m["aborted"]
+        )
+        assert m["longest_drop"] == 3 and label not in result.traces
+    assert "aborted:" in result.summary()
