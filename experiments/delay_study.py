@@ -20,7 +20,6 @@ Units: errors in degrees, times in s.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from importlib import resources
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.robot_loop import PRESETS, RobotLoop
+from mpci_codegen.sim.robot_loop import RobotLoop
 from mpci_codegen.sim.simulate import joint_move
 
 from mpci_codegen.check.reference import Reference
@@ -39,9 +38,10 @@ from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.controllers import JointMPCI
 
+from .real_loop import CONFIGS, FINAL, loop_for, tracking
+
 __all__ = ["ROBOTS", "VARIANTS", "LOOPS", "run_case", "run_all", "table", "main"]
 
-CONFIGS = resources.files("mpci_codegen") / "configs"
 #: The arms and their robots' presets: (configuration file, preset, changes to its [controller]).
 ROBOTS = {
     "fr3": ("fr3.toml", "fci", {}),
@@ -64,7 +64,6 @@ VARIANTS = ("none", "model", "model+integral")
 #: The loops: delay 1, 2, 3 (else ideal) and the robot's preset.
 LOOPS = ("delay 1", "delay 2", "delay 3", "preset")
 DURATION = 6.0  # [s]: the 4 s move and 2 s at rest
-FINAL = 0.5  # [s]: the final error is the mean |e| over the last FINAL s
 
 
 class _ModelOnly(Reference):
@@ -74,13 +73,6 @@ class _ModelOnly(Reference):
         return super().predicted(q, dq, w_flight, None)
 
 
-def _loop(preset: str, name: str, delay: int, gravity_excluded: bool):
-    base = PRESETS[preset]
-    if name == "preset":
-        return dataclasses.replace(base, delay=delay)
-    return dataclasses.replace(PRESETS["ideal"], delay=int(name.split()[1]), robot_gravity=gravity_excluded)
-
-
 def run_case(robot_key: str, plant: str, loop_name: str, variant: str) -> dict:
     """One closed loop: ``{"rms_deg", "final_deg", "diverged", "wall_s"}``."""
     file, preset, changes = ROBOTS[robot_key]
@@ -88,7 +80,7 @@ def run_case(robot_key: str, plant: str, loop_name: str, variant: str) -> dict:
         cfg = load_config(path)
     cfg = cfg.replace(controller=changes) if changes else cfg
     excluded = cfg.output.gravity == "excluded"
-    loop = _loop(preset, loop_name, PRESETS[preset].delay, excluded)
+    loop = loop_for(preset, loop_name, excluded)
     law_delay = 0 if variant == "none" else loop.delay
     cfg = cfg.replace(controller={"delay": law_delay})
     robot = robot_for(cfg)
@@ -100,14 +92,10 @@ def run_case(robot_key: str, plant: str, loop_name: str, variant: str) -> dict:
         tr = run(JointMPCI(ref), model, scen, cfg.controller.dt, cfg.controller.p, DURATION)
     except PlantDivergedError as exc:
         return {"rms_deg": None, "final_deg": None, "diverged": f"{exc}"[:120], "wall_s": time.perf_counter() - t0}
-    t = np.asarray(tr.t)
-    err = np.degrees(np.abs(np.array([scen.at(x) for x in t]) - np.asarray(tr.q)))
-    moving = t <= scen.duration
-    worst = np.max(err, axis=1)
-    big = bool(np.max(worst) > 90.0)
+    err, figures = tracking(tr, scen)
+    big = bool(np.max(err) > 90.0)
     return {
-        "rms_deg": float(np.sqrt(np.mean(err[moving] ** 2))),
-        "final_deg": float(np.max(np.mean(err[t >= t[-1] - FINAL], axis=0))),
+        **figures,
         "diverged": "error above 90 deg" if big else None,
         "wall_s": time.perf_counter() - t0,
     }

@@ -39,9 +39,9 @@ from pathlib import Path
 import numpy as np
 from mpci_codegen.sim.closed_loop import run
 from mpci_codegen.sim.plant import MISMATCH, NOMINAL, Plant
-from mpci_codegen.sim.robot_loop import PRESETS, RobotLoop
+from mpci_codegen.sim.robot_loop import PRESETS, Loop, RobotLoop
 from mpci_codegen.sim.scenarios import JointScenario
-from mpci_codegen.sim.simulate import controller_for
+from mpci_codegen.sim.simulate import controller_for, joint_errors
 
 from mpci_codegen.config import load_config
 from mpci_codegen.control.posture import range_middle
@@ -52,7 +52,20 @@ from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
 from mpci_codegen.runtime.library import GeneratedLibrary
 
-__all__ = ["ROBOTS", "LAWS", "LOOPS", "MOVES", "FR3_LIMITS", "metrics", "run_case", "run_all", "table", "main"]
+__all__ = [
+    "ROBOTS",
+    "LAWS",
+    "LOOPS",
+    "MOVES",
+    "FR3_LIMITS",
+    "loop_for",
+    "tracking",
+    "metrics",
+    "run_case",
+    "run_all",
+    "table",
+    "main",
+]
 
 CONFIGS = resources.files("mpci_codegen") / "configs"
 #: The arms: (shipped configuration, the robot's loop preset).
@@ -107,10 +120,27 @@ def _config(robot_key: str, delay: int, constrained: bool):
     return cfg.replace(controller={"delay": delay}, output={"prefix": f"{cfg.output.prefix}_d{delay}"})
 
 
+def loop_for(preset: str, name: str, robot_gravity: bool) -> Loop:
+    """The loop ``name`` (of :data:`LOOPS`, or ``delay d``): ``preset`` itself, or the ideal loop with ``d`` periods."""
+    if name == "preset":
+        return PRESETS[preset]
+    delay = 0 if name == "ideal" else int(name.split()[1])
+    return dataclasses.replace(PRESETS["ideal"], delay=delay, robot_gravity=robot_gravity)
+
+
+def tracking(tr, scen: JointScenario) -> tuple[np.ndarray, dict]:
+    """``|θd − θ|`` [deg] per sample and joint, and its RMS during the motion and final error (module docstring)."""
+    t = np.asarray(tr.t)
+    err = np.abs(joint_errors(tr, scen))
+    return err, {
+        "rms_deg": float(np.sqrt(np.mean(err[t <= scen.duration] ** 2))),
+        "final_deg": float(np.max(np.mean(err[t >= t[-1] - FINAL], axis=0))),
+    }
+
+
 def metrics(tr, scen: JointScenario, n: int, dt: float, gravity=None) -> dict:
     """The figures of one run (module docstring); ``gravity(q, dq)``: what the robot adds to the command."""
-    t, q, dq, tau = np.asarray(tr.t), np.asarray(tr.q), np.asarray(tr.dq), np.asarray(tr.tau)
-    err = np.degrees(np.abs(np.array([scen.at(x) for x in t]) - q))
+    q, dq, tau = np.asarray(tr.q), np.asarray(tr.dq), np.asarray(tr.tau)
     lim = _limits_for(n)
     acc = np.diff(dq, axis=0) / dt
     jerk = np.diff(acc, axis=0) / dt
@@ -121,8 +151,7 @@ def metrics(tr, scen: JointScenario, n: int, dt: float, gravity=None) -> dict:
         return int(np.sum(np.any(np.abs(values) > bound * (1 + 1e-9), axis=1)))
 
     return {
-        "rms_deg": float(np.sqrt(np.mean(err[t <= scen.duration] ** 2))),
-        "final_deg": float(np.max(np.mean(err[t >= t[-1] - FINAL], axis=0))),
+        **tracking(tr, scen)[1],
         "max_torque_rate": float(rate.max()),
         "violations": {
             "velocity": count(dq, lim["velocity"]),
@@ -141,13 +170,8 @@ def run_case(args: tuple) -> dict:
     lib = GeneratedLibrary(folder)
     cfg = _config(robot_key, 0 if key == "qp" else key, key == "qp")
     robot = robot_for(cfg)
-    preset = PRESETS[ROBOTS[robot_key][1]]
     excluded = cfg.output.gravity == "excluded"
-    if loop_name == "preset":
-        loop = preset
-    else:
-        delay = 0 if loop_name == "ideal" else int(loop_name.split()[1])
-        loop = dataclasses.replace(PRESETS["ideal"], delay=delay, robot_gravity=excluded)
+    loop = loop_for(ROBOTS[robot_key][1], loop_name, excluded)
     amplitude, duration, horizon = MOVES[move]
     begin = range_middle(robot)
     scen = JointScenario(move, begin, begin + amplitude, duration, horizon)
@@ -183,7 +207,7 @@ def _folder_for(folders: dict, robot_key: str, loop_name: str, label: str) -> tu
     law, compensated = LAWS[label]
     if law == "joint_mpci_qp":
         return "qp", folders[(robot_key, "qp")]
-    delay = {"ideal": 0, "delay 1": 1, "delay 2": 2, "preset": PRESETS[ROBOTS[robot_key][1]].delay}[loop_name]
+    delay = loop_for(ROBOTS[robot_key][1], loop_name, False).delay
     key = delay if compensated else 0
     return key, folders[(robot_key, key)]
 

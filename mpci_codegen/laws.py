@@ -48,6 +48,7 @@ __all__ = [
     "law",
     "law_at",
     "at_delay",
+    "flight_arg",
     "law_names",
     "stateful_laws",
     "units",
@@ -437,6 +438,11 @@ def law(name: str) -> Law:
 _DESIRED = ("qd_now", "qd_preview", "T_now", "T_preview", "qd_prev")
 
 
+def flight_arg(delay: int) -> Arg:
+    """A predicting law's input ``w_flight`` at ``[controller] delay = delay``: ``n × delay`` (one period: a vector)."""
+    return Arg("w_flight", "n", str(delay), "rad/s^2", "the commands in flight: column j is w(k-d+j), oldest first")
+
+
 def at_delay(entry: Law, delay: int) -> Law:
     """``entry`` as emitted with ``[controller] delay = delay`` [periods]: itself if 0 or if it does not predict.
 
@@ -449,7 +455,7 @@ def at_delay(entry: Law, delay: int) -> Law:
         return entry
     d = str(delay)
     late = f" -- with delay {delay}: at step k+{delay}, when this torque acts"
-    flight = Arg("w_flight", "n", d, "rad/s^2", "the commands in flight: column j is w(k-d+j), oldest first")
+    flight = flight_arg(delay)
     # relative: w is the gains times the preview's error, and 1 kHz gains reach 1e5 1/s^2
     # float: the task laws inherit the NIK preview's float error (1e-5 rad) times gains of up to 1e4 1/s^2
     after = Arg("w_flight_next", "n", d, "rad/s^2", "w_flight after this step", (1e-9, 1e-3), relative=True)

@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from ..config import ControllerConfig
 from ..control.posture import nullspace_for, task_rows
+from ..laws import flight_arg
 from ..limits import safety_for
 from ..model.robot import RobotModel
 from ..runtime.inputs import as_input
@@ -232,7 +233,7 @@ class Reference:
 
     def _flight_columns(self, w_flight) -> np.ndarray:
         """``w_flight`` as ``n × delay`` (one period's may come as an ``n``-vector, as the C's other columns do)."""
-        shape = (self.n,) if self.delay == 1 else (self.n, self.delay)
+        shape = flight_arg(self.delay).array_shape(self.n, self.p)
         return as_input("w_flight", w_flight, shape).reshape(self.n, self.delay, order="F")
 
     def _flight(self, outputs: tuple, w, w_flight) -> tuple:
@@ -240,7 +241,7 @@ class Reference:
         if w_flight is None:
             return outputs
         after = np.column_stack([self._flight_columns(w_flight)[:, 1:], w])
-        return (*outputs, after[:, 0] if self.delay == 1 else after)
+        return (*outputs, after.reshape(flight_arg(self.delay).array_shape(self.n, self.p), order="F"))
 
     def joint_mpc(self, q, dq, qd_preview, w_flight=None):
         """Joint-space MPC torque, eqs (29), (33), (36) [N·m] (and ``w_flight_next`` with a delay)."""

@@ -50,7 +50,7 @@ import numpy as np
 
 from ..config import DEFAULT_MAX_ITER
 from ..control.plan import ident_p0
-from ..laws import LAWS, at_delay, ident_size, law_at, plan_rows, resolve
+from ..laws import LAWS, at_delay, flight_arg, ident_size, law_at, plan_rows, resolve
 from ..status import CODES, STATUS, meaning
 from .limit_draws import DRAWS, FEASIBLE, FEASIBLE_PAST, draw_limits
 
@@ -194,7 +194,7 @@ def _generic_path(ref, rng, sigma_min: float = 0.05):
 
 def _flight(ref, rng, size: float) -> np.ndarray:
     """Accelerations in flight within ``±size`` [rad/s²], shaped as a caller passes them (one period: a vector)."""
-    return rng.uniform(-size, size, (ref.n,) if ref.delay == 1 else (ref.n, ref.delay))
+    return rng.uniform(-size, size, flight_arg(ref.delay).array_shape(ref.n, ref.p))
 
 
 def _joint_pool(ref, rng) -> dict:
@@ -345,11 +345,14 @@ def max_difference(got, want, relative=None) -> list[float]:
     """
     got, want = (got, want) if isinstance(got, tuple) else ((got,), (want,))
     relative = relative or (False,) * len(want)
-    out = []
-    for a, b, rel in zip(got, want, relative, strict=True):
-        d = float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
-        out.append(d / max(1.0, float(np.max(np.abs(b)))) if rel else d)
-    return out
+    return [_difference(a, b, rel) for a, b, rel in zip(got, want, relative, strict=True)]
+
+
+def _difference(got, want, relative: bool) -> float:
+    """``max |got − want|``, over ``max(1, max |want|)`` when ``relative`` (``Arg.relative``)."""
+    want = np.asarray(want)
+    d = float(np.max(np.abs(np.asarray(got) - want)))
+    return d / max(1.0, float(np.max(np.abs(want)))) if relative else d
 
 
 def compare(lib, ref, laws, samples: int = 200, seed: int = 0, log=None) -> dict[str, dict[str, float]]:
@@ -455,8 +458,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
                         worst[law].keep(name, float(d), draw)
                     continue
                 for name, w in zip(names, want, strict=True):
-                    scale = max(1.0, float(np.max(np.abs(w)))) if relative[name] else 1.0
-                    worst[law].keep(name, float(np.max(np.abs(outs[name] - w))) / scale, draw)
+                    worst[law].keep(name, _difference(outs[name], w, relative[name]), draw)
     return worst, relaxed
 
 

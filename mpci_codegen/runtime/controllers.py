@@ -32,7 +32,7 @@ import warnings
 import numpy as np
 
 from ..errors import InputError, UnreachablePoseError, UnreachablePoseWarning
-from ..laws import LAWS
+from ..laws import LAWS, flight_arg
 from ..limits import Safety
 from ..status import CODES
 from .inputs import as_input
@@ -92,8 +92,6 @@ class _Limited:
             out = getattr(self.backend, self.law)(*args)
             return (out if isinstance(out, tuple) else (out,)), None
         out = getattr(self.backend, self.law)(*args, self.flight)
-        if not np.all(np.isfinite(out[-1])):
-            raise InputError(f"the law produced NaN or Inf in w_flight_next ({out[-1]}): nothing was changed")
         return tuple(out[:-1]), np.array(out[-1], dtype=float)
 
     def _land(self, flight) -> None:
@@ -104,15 +102,17 @@ class _Limited:
     def _forget(self) -> None:
         """Reset the safety flags and the commands in flight (zero: no command sent yet)."""
         self.saturated, self.outside = [], []
-        self.flight = np.zeros((self.n,) if self.delay == 1 else (self.n, self.delay))
+        self.flight = np.zeros(flight_arg(self.delay).array_shape(self.n, 1))
 
-    def _limit(self, q, dq, tau, z=None, z_next=None, *more):
+    def _limit(self, q, dq, tau, z=None, z_next=None, *more, flight=None):
         """Refuse a non-finite result, clamp τ, freeze z where needed, warn on joint limits: ``(τ, z_next)``.
 
-        ``more``: further outputs of the law (``qd_next``) that must be finite too. As the C
-        step's ``MPCI_ERR_NONFINITE_OUTPUT``, a NaN or Inf raises before any state changes.
+        ``more``: further outputs of the law (``qd_next``) that must be finite too, and ``flight``
+        its ``w_flight_next``. As the C step's ``MPCI_ERR_NONFINITE_OUTPUT``, a NaN or Inf raises
+        before any state changes.
         """
-        for name, value in (("tau", tau), ("z_next", z_next), *(("qd_next", x) for x in more)):
+        named = (("tau", tau), ("z_next", z_next), *(("qd_next", x) for x in more), ("w_flight_next", flight))
+        for name, value in named:
             if value is not None and not np.all(np.isfinite(value)):
                 raise InputError(f"the law produced NaN or Inf in {name} ({np.asarray(value)}): nothing was changed")
         outside = outside_limits(np.asarray(q, dtype=float), self.safety)
@@ -139,7 +139,7 @@ class JointMPC(_Limited):
     def step(self, q, dq, qd_preview) -> np.ndarray:
         """Torque [N·m] for joint state ``q`` [rad], ``dq`` [rad/s] and preview ``(n, p)`` [rad]."""
         (tau,), flight = self._call(q, dq, qd_preview)
-        tau = self._limit(q, dq, tau)[0]
+        tau = self._limit(q, dq, tau, flight=flight)[0]
         self._land(flight)
         self._report(tau)
         return tau
@@ -163,7 +163,7 @@ class JointMPCI(_Limited):
     def step(self, q, dq, qd_now, qd_preview) -> np.ndarray:
         """Torque [N·m]; ``qd_now`` is θd(k) [rad], ``qd_preview`` the ``(n, p)`` preview [rad]."""
         (tau, z_next), flight = self._call(q, dq, qd_now, qd_preview, self.z)
-        tau, self.z = self._limit(q, dq, tau, self.z, z_next)
+        tau, self.z = self._limit(q, dq, tau, self.z, z_next, flight=flight)
         self._land(flight)
         self._report(tau, qd_now)
         return tau
@@ -199,7 +199,7 @@ class TaskNIK(_TaskController):
         """Torque [N·m] for ``q`` [rad], ``dq`` [rad/s] and ``T_preview`` (4 × 4p, poses side by side)."""
         qd_now = self._prev(q)
         (tau, z_next, qd_next), flight = self._call(q, dq, T_preview, qd_now, self.z)
-        tau, self.z = self._limit(q, dq, tau, self.z, z_next, qd_next)
+        tau, self.z = self._limit(q, dq, tau, self.z, z_next, qd_next, flight=flight)
         self._land(flight)
         self.qd_prev = qd_next
         self._report(tau, qd_now, qd_next=qd_next)
@@ -229,7 +229,7 @@ class TaskIK(_TaskController):
     def step(self, q, dq, T_now, T_preview) -> np.ndarray:
         """Torque [N·m]; ``T_now`` is T_d(k) (4×4), ``T_preview`` T_d(k+1)…T_d(k+p) (4 × 4p)."""
         (tau, z, qd, missed), flight = self._call(q, dq, T_now, T_preview, self._prev(q), self.z)
-        tau, self.z = self._limit(q, dq, tau, self.z, z, qd)
+        tau, self.z = self._limit(q, dq, tau, self.z, z, qd, flight=flight)
         self._land(flight)
         self.qd_prev = qd
         self.unreachable = int(round(float(np.asarray(missed).ravel()[0])))
