@@ -103,7 +103,7 @@ def record(
     """One closed loop of ``law`` on ``scenario`` and ``plant`` (names of :mod:`.constrained_runs`).
 
     ``limits``: other limits than the scenario's (:class:`~mpci_codegen.limits.PlanLimits` or
-    n × 5); ``label``: the sequence's name then.
+    n × 7); ``label``: the sequence's name then.
     """
     kind, _ = LAWS[law]
     if ctx.lib.precision != "double":

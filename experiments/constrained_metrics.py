@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 from mpci_codegen.sim.metrics import exp_coords
 
-from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
 from mpci_codegen.limit_kinds import LIMIT_KINDS
 from mpci_codegen.limits import PlanLimits
 
@@ -20,8 +19,9 @@ from .paper import in_order
 
 __all__ = ["KINDS", "VIOLATION_PCT", "ratios", "exceeded", "metrics", "acceptance"]
 
-#: The kinds of limit, in the order of the figures' rows (:data:`~mpci_codegen.limit_kinds.LIMIT_KINDS`).
-KINDS = tuple(k.name for k in LIMIT_KINDS)
+#: The kinds of limit these scenarios set, in the order of the figures' rows (of
+#: :data:`~mpci_codegen.limit_kinds.LIMIT_KINDS`; the rate limits are the real loop's, ``experiments/real_loop.py``).
+KINDS = tuple(k.name for k in LIMIT_KINDS if k.name not in ("jerk", "torque_rate"))
 #: An overshoot above this [%] counts as a violation (the target on the nominal plant).
 VIOLATION_PCT = 1.0
 #: The targets: nominal, every kind ≤ 1 %; mismatch, velocity ≤ 3 %; fast J and step ≤ 0.05°.
@@ -56,7 +56,7 @@ def ratios(trace: dict, limits: PlanLimits) -> dict[str, np.ndarray]:
     ``torque``: the controller's output; ``position``: the excursion beyond the nearer limit
     over the period, in fractions of the range ``q_max − q_min`` (0 = at the limit).
     """
-    q_min, q_max, v_max, a_max, tau_max = (getattr(limits, c) for c in LIMIT_COLUMNS)
+    q_min, q_max, v_max, a_max, tau_max = (getattr(limits, c) for c in ("q_min", "q_max", "v_max", "a_max", "tau_max"))
     measured_acc = np.diff(trace["dq"], axis=0) / trace["dt"]
     beyond = np.maximum(trace["peak_q"] - q_max, q_min - trace["trough_q"])
     span = q_max - q_min

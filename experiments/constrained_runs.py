@@ -136,7 +136,7 @@ class Context:
 
 
 def constrained_controller(kind: str, limits, ctx: Context, backend: str = "c"):
-    """The constrained law of ``kind`` (``"joint"`` or ``"task"``) under ``limits`` (n × 5).
+    """The constrained law of ``kind`` (``"joint"`` or ``"task"``) under ``limits`` (n × 7).
 
     ``backend``: ``"c"``, the generated law's stateful C API (``ctx.lib``), or
     ``"reference"``, its NumPy reference (:class:`~mpci_codegen.check.plan_reference.ConstrainedMPCI`,

@@ -113,7 +113,12 @@ def _config(robot_key: str, delay: int, constrained: bool):
         laws += ["ident_terms", "joint_mpci_qp"]
         return cfg.replace(
             controller={"delay": 0},
-            limits={"v_max": tuple(lim["velocity"]), "a_max": tuple(lim["acceleration"])},
+            limits={
+                "v_max": tuple(lim["velocity"]),
+                "a_max": tuple(lim["acceleration"]),
+                "j_max": tuple(lim["jerk"]),
+                "tau_rate_max": tuple(lim["torque rate"]),
+            },
             safety={"torque_limit": tuple(lim["torque"])},
             output={"laws": laws, "prefix": f"{cfg.output.prefix}_qp"},
         )

@@ -8,7 +8,8 @@ as its fields::
     [controller]  dt, p, m, gamma_theta, gamma_w, k_i, half_step, delay        cfg.controller.dt
     [task]        damping = 1e-4, nullspace_gain, rest_posture                 cfg.task.damping
     [safety]      torque_limit = "urdf", anti_windup, joint_limits, pose_tolerance
-    [limits]      v_max = "urdf", a_max = "none", max_iter, identify, braking   (of the constrained plan)
+    [limits]      v_max = "urdf", a_max, j_max, tau_rate_max = "none", max_iter, identify, braking
+                  (of the constrained plan)
     [baselines]   stiffness = "auto", damping = "auto"                          (joint impedance's gains)
     [output]      prefix = "mpci_ur5",  laws = [...],  precision, gravity
 
@@ -96,6 +97,11 @@ class LimitsSection:
         v_max: ``"urdf"`` (the URDF velocity limits, default), ``"none"``, one number for every
             joint or n values > 0 [rad/s].
         a_max: ``"none"`` (default), one number or n values > 0 [rad/s²].
+        j_max: the jerk limit of the plan's accelerations, ``"none"`` (default), one number or n
+            values > 0 [rad/s³]: ``|w_1(k) − w_1(k−1)| ≤ j_max Δt`` and the same between the plan's steps.
+        tau_rate_max: the torque rate limit, ``"none"`` (default), one number or n values > 0
+            [N·m/s]: ``|τ(k) − τ(k−1)| ≤ τ̇_max Δt`` on the torque the law returns (in the
+            configuration's ``[output] gravity`` convention, as the robot checks it).
         max_iter: the solver's iterations per step, over all its solves (both plans where a limit
             engages), an integer >= 1 [iterations]; a step that needs more stops with
             ``MPCI_WARN_ITER_LIMIT``; ``None`` (unset): :data:`DEFAULT_MAX_ITER` (500). The value in
@@ -113,13 +119,16 @@ class LimitsSection:
 
     v_max: str | float | tuple[float, ...] = "urdf"
     a_max: str | float | tuple[float, ...] = "none"
+    j_max: str | float | tuple[float, ...] = "none"
+    tau_rate_max: str | float | tuple[float, ...] = "none"
     max_iter: int | None = None
     identify: bool = False
     braking: bool = False
 
     def __post_init__(self) -> None:
         _set(self, "v_max", _limit("limits.v_max", self.v_max, ("urdf", "none")))
-        _set(self, "a_max", _limit("limits.a_max", self.a_max, ("none",)))
+        for key in ("a_max", "j_max", "tau_rate_max"):
+            _set(self, key, _limit(f"limits.{key}", getattr(self, key), ("none",)))
         val = self.max_iter
         if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 1):
             raise ConfigError("limits.max_iter", f"must be an integer >= 1 [iterations], got {val!r}")

@@ -7,6 +7,8 @@ state's layout.
 
 from __future__ import annotations
 
+from .limit_kinds import RELAXABLE
+
 __all__ = ["RULE_STATE", "IDENT_STATE", "ident_size", "plan_rows"]
 
 
@@ -17,23 +19,35 @@ def ident_size(n: int) -> int:
 
 
 def plan_rows(n: int, p: int, m: int) -> int:
-    """The two-sided rows of the largest constrained plan: ``n(3p + m)`` plan, ``n`` torque, ``3n`` slack bounds.
+    """The two-sided rows of the largest constrained plan: ``n(3p + 2m)`` plan, ``n`` torque, ``4n`` slack bounds.
 
-    A joint's plan rows are its ``p`` predicted positions, ``p`` velocities, ``m`` accelerations
-    and ``p`` braking rows (unbounded unless ``[limits] braking``).
+    A joint's plan rows are its ``p`` predicted positions, ``p`` velocities, ``m`` accelerations,
+    ``m`` jerks and ``p`` braking rows (unbounded unless ``[limits] braking``); it has one slack
+    per relaxable kind of limit (:data:`~mpci_codegen.limit_kinds.RELAXABLE`).
     """
-    return n * (3 * p + m) + n + 3 * n
+    return n * (3 * p + 2 * m) + n + len(RELAXABLE) * n
 
 
-#: The integral's rule under limits carries, per joint, these columns of ``rule`` (n × 5, column-major):
-#: ``(name, unit, what)``; all zeros is the first step. The stateless constrained laws take it and
-#: return ``rule_next``; the stateful ones keep it in their struct (``docs/c-api.md``).
+#: The integral's rule under limits carries, per joint, these columns of ``rule`` (n × 7, column-major):
+#: ``(name, unit, what)``; all zeros is the first step (the rate limits' start among it). The stateless
+#: constrained laws take it and return ``rule_next``; the stateful ones keep it in their struct (``docs/c-api.md``).
 RULE_STATE: tuple[tuple[str, str, str], ...] = (
     ("predicted", "rad", "the last plan's one-step prediction theta_hat(k|k-1), without the compensation"),
     ("d_hat", "rad/s^2", "the acceleration disturbance estimate"),
     ("side", "1", "+1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0"),
     ("limited", "1", "1: a position, velocity or acceleration limit shaped the joint's last plan, else 0"),
     ("started", "1", "1 once the joint's prediction and estimate hold a step's values, else 0"),
+    (
+        "w_last",
+        "rad/s^2",
+        "the last plan's first acceleration w_1(k-1), where the jerk rows start (0 before the first)",
+    ),
+    (
+        "tau_last",
+        "N*m",
+        "the last step's torque as returned, where the torque rate's band starts; before the first step "
+        "the robot's own: 0 with [output] gravity excluded, g(theta) with it included",
+    ),
 )
 
 #: The identification of what the model lacks (``docs/design/integral-under-damping.md``), whose

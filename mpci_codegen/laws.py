@@ -67,7 +67,7 @@ _BASELINES = "mpci_codegen.control.baselines"
 #: The state of every constrained law's controller after its carries, in the struct's order; the
 #: solver's work space follows it (``templates/qp_plan.h.in``).
 CONSTRAINED_STATE: tuple[State, ...] = (
-    State("limits", "real", "limits", "limits, n x 5 column-major; see _set_limits"),
+    State("limits", "real", "limits", "limits, n x 7 column-major; see _set_limits"),
     State("limited", "ulong", "1", "bit j: a position, velocity or acceleration limit shaped joint j's plan"),
     State("relaxed", "ulong", "1", "bit j: joint j's limits were relaxed at the last step"),
     State("active", "int", "1", "{PREFIX}_ACTIVE_* bits: the kinds of limit active at the last step"),

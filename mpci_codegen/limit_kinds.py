@@ -1,6 +1,6 @@
 """The kinds of limit a constrained law honours, described once: :data:`LIMIT_KINDS`.
 
-Each kind has its columns in a law's ``limits`` argument (``n × 5``, column-major in C), the
+Each kind has its columns in a law's ``limits`` argument (``n × 7``, column-major in C), the
 bit it sets in a controller's ``active`` field when one of its limits shapes the plan, its
 unit and what it bounds. The C header's ``<PREFIX>_ACTIVE_*`` lines (:func:`c_defines`), the
 registry's ``limits`` argument (:mod:`mpci_codegen.laws`), the validated
@@ -13,7 +13,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["LimitKind", "LIMIT_KINDS", "COLUMNS", "column", "kind", "c_defines", "active_names", "markdown_table"]
+__all__ = [
+    "LimitKind",
+    "LIMIT_KINDS",
+    "COLUMNS",
+    "RELAXABLE",
+    "column",
+    "kind",
+    "c_defines",
+    "c_columns",
+    "active_names",
+    "markdown_table",
+]
 
 
 @dataclass(frozen=True)
@@ -50,8 +61,23 @@ LIMIT_KINDS: tuple[LimitKind, ...] = (
     LimitKind("velocity", ("v_max",), 2, "rad/s", "|predicted joint speed|, i = 1..p"),
     LimitKind("acceleration", ("a_max",), 4, "rad/s^2", "|planned acceleration w(k+l-1)|, l = 1..m"),
     LimitKind("torque", ("tau_max",), 8, "N*m", "|first step's torque tau(k)|", relaxable=False),
+    LimitKind(
+        "jerk",
+        ("j_max",),
+        16,
+        "rad/s^3",
+        "|w(k+l-1) - w(k+l-2)| / dt, l = 1..m; w(k-1) the last step's first planned acceleration",
+    ),
+    LimitKind(
+        "torque_rate",
+        ("tau_rate_max",),
+        32,
+        "N*m/s",
+        "|tau(k) - tau(k-1)| / dt of the command as returned; from the robot's own torque after _init",
+        relaxable=False,
+    ),
 )
-#: The columns of ``limits`` in order: ``q_min, q_max, v_max, a_max, tau_max``.
+#: The columns of ``limits`` in order: ``q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max``.
 COLUMNS: tuple[str, ...] = tuple(c for k in LIMIT_KINDS for c in k.columns)
 _BY_COLUMN = {c: i for i, c in enumerate(COLUMNS)}
 _BY_NAME = {k.name: k for k in LIMIT_KINDS}
@@ -82,6 +108,15 @@ def c_defines(prefix: str) -> str:
     """The ``#define <PREFIX>_ACTIVE_*`` lines of ``<prefix>_qp.h``."""
     up = prefix.upper()
     return "".join(f"#define {up}_{k.macro_suffix} {k.bit}\n" for k in LIMIT_KINDS)
+
+
+def c_columns() -> str:
+    """The ``#define Q_LIM_<COLUMN> <index>`` lines of ``<prefix>_qp.c``: where each column of ``limits`` starts."""
+    return "".join(f"#define Q_LIM_{c.upper()} {i} /* [{unit_of(c)}] */\n" for i, c in enumerate(COLUMNS))
+
+
+#: The kinds the plan relaxes (each joint has one slack per kind), in order.
+RELAXABLE: tuple[str, ...] = tuple(k.name for k in LIMIT_KINDS if k.relaxable)
 
 
 def active_names(bits: int) -> tuple[str, ...]:

@@ -165,9 +165,11 @@ class PlanLimits:
         v_max: speed limits [rad/s], > 0 (``inf``: none).
         a_max: acceleration limits [rad/s²], > 0 (``inf``: none).
         tau_max: torque limits [N·m], > 0 (``inf``: none).
+        j_max: jerk limits of the plan [rad/s³], > 0 (``inf``: none, the default).
+        tau_rate_max: torque rate limits of the command [N·m/s], > 0 (``inf``: none, the default).
 
     Validated when built (:class:`~mpci_codegen.errors.InputError` naming the joint and the
-    column); it becomes the ``n × 5`` array of the C API only at its boundary (:meth:`as_array`).
+    column); it becomes the ``n × 7`` array of the C API only at its boundary (:meth:`as_array`).
     """
 
     q_min: np.ndarray
@@ -175,9 +177,12 @@ class PlanLimits:
     v_max: np.ndarray
     a_max: np.ndarray
     tau_max: np.ndarray
+    j_max: np.ndarray | float = np.inf
+    tau_rate_max: np.ndarray | float = np.inf
 
     def __post_init__(self) -> None:
-        cols = [np.array(getattr(self, c), dtype=float).reshape(-1) for c in LIMIT_COLUMNS]
+        n = np.size(self.q_min)
+        cols = [np.broadcast_to(np.array(getattr(self, c), dtype=float), (n,)).copy() for c in LIMIT_COLUMNS]
         n = cols[0].size
         if any(c.size != n for c in cols):
             sizes = ", ".join(f"{name} {c.size}" for name, c in zip(LIMIT_COLUMNS, cols, strict=True))
@@ -194,11 +199,11 @@ class PlanLimits:
 
     @classmethod
     def of(cls, limits, n: int | None = None) -> PlanLimits:
-        """``limits`` as :class:`PlanLimits`: itself, or an ``n × 5`` array (columns :data:`LIMIT_COLUMNS`).
+        """``limits`` as :class:`PlanLimits`: itself, or an ``n × 7`` array (columns :data:`LIMIT_COLUMNS`).
 
         Raises:
             InputError: wrong shape, NaN, ``q_min > q_max``, ``±inf`` on the wrong side, or a
-                ``v_max``, ``a_max`` or ``tau_max`` that is not > 0.
+                ``v_max``, ``a_max``, ``tau_max``, ``j_max`` or ``tau_rate_max`` that is not > 0.
 
         """
         if isinstance(limits, PlanLimits):
@@ -215,7 +220,7 @@ class PlanLimits:
         return cls(*(arr[:, i] for i in range(k)))
 
     def as_array(self) -> np.ndarray:
-        """The ``n × 5`` array of the C API, columns :data:`LIMIT_COLUMNS` (a new, writable array)."""
+        """The ``n × 7`` array of the C API, columns :data:`LIMIT_COLUMNS` (a new, writable array)."""
         return np.column_stack([getattr(self, c) for c in LIMIT_COLUMNS])
 
     def replace(self, joint: int | None = None, **columns) -> PlanLimits:
@@ -238,7 +243,8 @@ def plan_limits(cfg, robot) -> PlanLimits:
     """The :class:`PlanLimits` of a configuration for its robot.
 
     Positions and torques are those of :func:`safety_for` (``[safety] joint_limits`` and
-    ``torque_limit``); speeds and accelerations those of ``[limits]``; ``inf`` for none.
+    ``torque_limit``); speeds, accelerations, jerks and torque rates those of ``[limits]``;
+    ``inf`` for none.
 
     Raises:
         ConfigError: a list of the wrong length, or ``"urdf"`` for a joint the URDF gives no
@@ -248,11 +254,13 @@ def plan_limits(cfg, robot) -> PlanLimits:
     safety = safety_for(cfg, robot)
     v_max = _per_joint("limits.v_max", cfg.limits.v_max, robot, robot.velocity_limit, "velocity", "a number, a list")
     a_max = _per_joint("limits.a_max", cfg.limits.a_max, robot, None, "acceleration", "a number, a list")
-    return PlanLimits(safety.q_min, safety.q_max, v_max, a_max, safety.tau_max)
+    j_max = _per_joint("limits.j_max", cfg.limits.j_max, robot, None, "jerk", "a number, a list")
+    rate = _per_joint("limits.tau_rate_max", cfg.limits.tau_rate_max, robot, None, "torque rate", "a number, a list")
+    return PlanLimits(safety.q_min, safety.q_max, v_max, a_max, safety.tau_max, j_max, rate)
 
 
 def check_limits(limits, n: int) -> np.ndarray:
-    """``limits`` (:class:`PlanLimits` or an ``n × 5`` array) as the validated ``n × 5`` float array.
+    """``limits`` (:class:`PlanLimits` or an ``n × 7`` array) as the validated ``n × 7`` float array.
 
     Raises:
         InputError: as :meth:`PlanLimits.of`.
@@ -262,7 +270,7 @@ def check_limits(limits, n: int) -> np.ndarray:
 
 
 def _check(arr: np.ndarray) -> None:
-    """Refuse NaN, ``q_min > q_max``, an infinity on the wrong side, a speed, acceleration or torque not > 0."""
+    """Refuse NaN, ``q_min > q_max``, an infinity on the wrong side, a column after the positions not > 0."""
     column = {c: i for i, c in enumerate(LIMIT_COLUMNS)}
     if np.isnan(arr).any():
         j, c = np.argwhere(np.isnan(arr))[0]
@@ -276,7 +284,7 @@ def _check(arr: np.ndarray) -> None:
     if bad.size:
         j = int(bad[0])
         raise InputError(f"limits: joint {j + 1} has q_min {lo[j]:g} > q_max {hi[j]:g} [rad]")
-    for name in ("v_max", "a_max", "tau_max"):
+    for name in ("v_max", "a_max", "tau_max", "j_max", "tau_rate_max"):
         col = arr[:, column[name]]
         bad = np.flatnonzero(~(col > 0))
         if bad.size:

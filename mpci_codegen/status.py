@@ -39,7 +39,8 @@ STATUS: tuple[Status, ...] = (
     Status(
         "WARN_SATURATED",
         2,
-        "some |tau_j| exceeded tau_max[j] and was clamped to it (bits of c->saturated); with "
+        "some |tau_j| exceeded tau_max[j] (constrained laws: or left the torque rate's band) and was clamped "
+        "to it (bits of c->saturated); with "
         "c->anti_windup, z_j kept its value where its increment pushed tau_j further into the "
         "limit (conditional integration)",
     ),
@@ -58,7 +59,7 @@ STATUS: tuple[Status, ...] = (
         "WARN_ITER_LIMIT",
         16,
         "constrained laws only: the QP solver reached its iteration limit; the last iterate was used and "
-        "the torque clamped to tau_max",
+        "the torque clamped to tau_max and the torque rate's band",
     ),
     Status("ERR_NULL", -1, "a NULL pointer among the arguments; nothing written"),
     Status("ERR_NONFINITE_INPUT", -2, "NaN or Inf in an input"),

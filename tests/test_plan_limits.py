@@ -6,12 +6,13 @@ import pytest
 from mpci_codegen.config import ControllerConfig, default_config
 from mpci_codegen.errors import ConfigError, InputError
 from mpci_codegen.limit_kinds import COLUMNS, LIMIT_KINDS, active_names, c_defines, column
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
 from mpci_codegen.limits import PlanLimits, plan_limits
 
 
 def test_defaults_come_from_the_urdf(ur5):
     lim = plan_limits(default_config(), ur5)
-    assert lim.n == 6 and lim.as_array().shape == (6, 5)
+    assert lim.n == 6 and lim.as_array().shape == (6, len(LIMIT_COLUMNS))
     assert np.array_equal(lim.q_min, ur5.lower) and np.array_equal(lim.q_max, ur5.upper)
     assert np.array_equal(lim.v_max, ur5.velocity_limit) and np.all(np.isinf(lim.a_max))
     assert np.array_equal(lim.tau_max, ur5.effort_limit)
@@ -29,13 +30,13 @@ def test_numbers_lists_and_none(ur5):
 
 
 def test_the_limit_kinds_are_one_table():
-    assert COLUMNS == ("q_min", "q_max", "v_max", "a_max", "tau_max")
-    assert [k.bit for k in LIMIT_KINDS] == [1, 2, 4, 8] and column("v_max") == 2
-    assert active_names(1 | 8) == ("position", "torque")
+    assert COLUMNS == ("q_min", "q_max", "v_max", "a_max", "tau_max", "j_max", "tau_rate_max")
+    assert [k.bit for k in LIMIT_KINDS] == [1, 2, 4, 8, 16, 32] and column("v_max") == 2
+    assert active_names(1 | 8 | 32) == ("position", "torque", "torque_rate")
     defines = c_defines("mpci_ur5")
     assert "#define MPCI_UR5_ACTIVE_ACCELERATION 4\n" in defines and defines.count("#define") == len(LIMIT_KINDS)
-    with pytest.raises(KeyError, match="no limit column 'j_max': the columns are q_min, q_max"):
-        column("j_max")
+    with pytest.raises(KeyError, match="no limit column 'jerk': the columns are q_min, q_max"):
+        column("jerk")
 
 
 def test_plan_limits_round_trip_and_replace(ur5):
@@ -56,7 +57,12 @@ def test_plan_limits_round_trip_and_replace(ur5):
         ({"q_min": np.inf}, "limits: q_min of joint 1 is inf: use -inf for no limit"),
         ({"a_max": np.nan}, "limits: a_max of joint 1 is NaN: give a number, or inf for no limit"),
         ({"tau_max": -1.0}, "limits: tau_max of joint 1 is -1: it must be > 0 (inf for none)"),
-        ({"j_max": 1.0}, "PlanLimits has no column 'j_max': the columns are q_min, q_max, v_max, a_max, tau_max"),
+        ({"j_max": 0.0}, "limits: j_max of joint 1 is 0: it must be > 0 (inf for none)"),
+        ({"tau_rate_max": np.nan}, "limits: tau_rate_max of joint 1 is NaN: give a number, or inf for no limit"),
+        (
+            {"jerk": 1.0},
+            "PlanLimits has no column 'jerk': the columns are q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max",
+        ),
     ],
 )
 def test_bad_plan_limits_name_the_joint_and_column(ur5, change, message):
@@ -64,7 +70,7 @@ def test_bad_plan_limits_name_the_joint_and_column(ur5, change, message):
     with pytest.raises(InputError) as err:
         lim.replace(**change)
     assert str(err.value) == message
-    with pytest.raises(InputError, match=r"limits must have shape \(6, 5\)"):
+    with pytest.raises(InputError, match=r"limits must have shape \(6, 7\)"):
         PlanLimits.of(np.zeros((6, 4)), 6)
     assert ControllerConfig.from_dict({"limits": {"v_max": 0.5}}).limits.v_max == 0.5
 
@@ -87,8 +93,13 @@ def test_bad_plan_limits_name_the_joint_and_column(ur5, change, message):
         ),
         ({"a_max": []}, 'limits.a_max: must be "none", a number > 0 or a list of one per joint, got an empty list'),
         (
-            {"j_max": 1.0},
-            "limits.j_max: unknown key: valid keys of [limits] are v_max, a_max, max_iter, identify, braking",
+            {"j_max": -1},
+            'limits.j_max: is -1: limits must be finite numbers > 0 ("none", a number > 0 or a list of one per joint)',
+        ),
+        (
+            {"jerk": 1.0},
+            "limits.jerk: unknown key: valid keys of [limits] are v_max, a_max, j_max, tau_rate_max, max_iter, "
+            "identify, braking",
         ),
     ],
 )

@@ -75,7 +75,7 @@ C_VARIABLES = {
     "T_now": "const casadi_real T_now[16]",  # T_d(k), column-major
     "T_preview": "const casadi_real T_preview[16 * MPCI_UR5_P]",  # T_d(k+1) … T_d(k+p)
     "tau": "casadi_real tau[MPCI_UR5_N]",  # N·m
-    "limits": "casadi_real limits[5 * MPCI_UR5_N]",  # columns q_min, q_max, v_max, a_max, tau_max
+    "limits": "casadi_real limits[7 * MPCI_UR5_N]",  # columns q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max
     "j": "int j",  # a joint's index
 }
 C_KEYWORDS = {"return", "else", "case", "goto"}

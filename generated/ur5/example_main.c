@@ -96,11 +96,11 @@ int main(void) {
   {
     static mpci_ur5_joint_mpci_qp_ctrl c; /* holds the solver's work space: static, as a firmware places it */
     casadi_real z[MPCI_UR5_N];
-    casadi_real rule[5 * MPCI_UR5_N];
+    casadi_real rule[7 * MPCI_UR5_N];
     casadi_real ident[MPCI_UR5_QP_NI];
     casadi_real warm[MPCI_UR5_QP_NC];
     casadi_real z_next[MPCI_UR5_N];
-    casadi_real rule_next[5 * MPCI_UR5_N];
+    casadi_real rule_next[7 * MPCI_UR5_N];
     casadi_real ident_next[MPCI_UR5_QP_NI];
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M];
     casadi_real warm_next[MPCI_UR5_QP_NC];
@@ -114,21 +114,21 @@ int main(void) {
       print_info("joint_mpci_qp_info", k, status, c.active, c.iterations, c.limited, c.relaxed, c.saturated);
     }
     for (j = 0; j < MPCI_UR5_N; ++j) z[j] = 0;
-    for (j = 0; j < 5 * MPCI_UR5_N; ++j) rule[j] = 0;
+    for (j = 0; j < 7 * MPCI_UR5_N; ++j) rule[j] = 0;
     for (j = 0; j < MPCI_UR5_QP_NI; ++j) ident[j] = 0;
     for (j = 0; j < MPCI_UR5_QP_NC; ++j) warm[j] = 0;
     for (k = 0; k < EXAMPLE_STEPS; ++k) {
       status = mpci_ur5_joint_mpci_qp(example_q[k], example_dq[k], example_qd_now[k], example_qd_preview[k], z, rule, ident, warm, example_limits[0], tau, z_next, rule_next, ident_next, w_plan, warm_next, &iterations);
       print_row("joint_mpci_qp_raw", k, status, tau);
       print_values("joint_mpci_qp_raw_z_next", k, status, MPCI_UR5_N, z_next);
-      print_values("joint_mpci_qp_raw_rule_next", k, status, 5 * MPCI_UR5_N, rule_next);
+      print_values("joint_mpci_qp_raw_rule_next", k, status, 7 * MPCI_UR5_N, rule_next);
       print_values("joint_mpci_qp_raw_ident_next", k, status, MPCI_UR5_QP_NI, ident_next);
       print_values("joint_mpci_qp_raw_w_plan", k, status, MPCI_UR5_N * MPCI_UR5_M, w_plan);
       print_values("joint_mpci_qp_raw_warm_next", k, status, MPCI_UR5_QP_NC, warm_next);
       print_info("joint_mpci_qp_raw_info", k, status, 0, iterations, 0, 0, 0);
       if (status >= 0) {
         for (j = 0; j < MPCI_UR5_N; ++j) z[j] = z_next[j];
-        for (j = 0; j < 5 * MPCI_UR5_N; ++j) rule[j] = rule_next[j];
+        for (j = 0; j < 7 * MPCI_UR5_N; ++j) rule[j] = rule_next[j];
         for (j = 0; j < MPCI_UR5_QP_NI; ++j) ident[j] = ident_next[j];
         for (j = 0; j < MPCI_UR5_QP_NC; ++j) warm[j] = warm_next[j];
       }
@@ -138,12 +138,12 @@ int main(void) {
     static mpci_ur5_task_nik_qp_ctrl c; /* holds the solver's work space: static, as a firmware places it */
     casadi_real qd_prev[MPCI_UR5_N];
     casadi_real z[MPCI_UR5_N];
-    casadi_real rule[5 * MPCI_UR5_N];
+    casadi_real rule[7 * MPCI_UR5_N];
     casadi_real ident[MPCI_UR5_QP_NI];
     casadi_real warm[MPCI_UR5_QP_NC];
     casadi_real z_next[MPCI_UR5_N];
     casadi_real qd_next[MPCI_UR5_N];
-    casadi_real rule_next[5 * MPCI_UR5_N];
+    casadi_real rule_next[7 * MPCI_UR5_N];
     casadi_real ident_next[MPCI_UR5_QP_NI];
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M];
     casadi_real warm_next[MPCI_UR5_QP_NC];
@@ -158,7 +158,7 @@ int main(void) {
     }
     for (j = 0; j < MPCI_UR5_N; ++j) qd_prev[j] = example_q[0][j];
     for (j = 0; j < MPCI_UR5_N; ++j) z[j] = 0;
-    for (j = 0; j < 5 * MPCI_UR5_N; ++j) rule[j] = 0;
+    for (j = 0; j < 7 * MPCI_UR5_N; ++j) rule[j] = 0;
     for (j = 0; j < MPCI_UR5_QP_NI; ++j) ident[j] = 0;
     for (j = 0; j < MPCI_UR5_QP_NC; ++j) warm[j] = 0;
     for (k = 0; k < EXAMPLE_STEPS; ++k) {
@@ -166,7 +166,7 @@ int main(void) {
       print_row("task_nik_qp_raw", k, status, tau);
       print_values("task_nik_qp_raw_z_next", k, status, MPCI_UR5_N, z_next);
       print_values("task_nik_qp_raw_qd_next", k, status, MPCI_UR5_N, qd_next);
-      print_values("task_nik_qp_raw_rule_next", k, status, 5 * MPCI_UR5_N, rule_next);
+      print_values("task_nik_qp_raw_rule_next", k, status, 7 * MPCI_UR5_N, rule_next);
       print_values("task_nik_qp_raw_ident_next", k, status, MPCI_UR5_QP_NI, ident_next);
       print_values("task_nik_qp_raw_w_plan", k, status, MPCI_UR5_N * MPCI_UR5_M, w_plan);
       print_values("task_nik_qp_raw_warm_next", k, status, MPCI_UR5_QP_NC, warm_next);
@@ -174,7 +174,7 @@ int main(void) {
       if (status >= 0) {
         for (j = 0; j < MPCI_UR5_N; ++j) z[j] = z_next[j];
         for (j = 0; j < MPCI_UR5_N; ++j) qd_prev[j] = qd_next[j];
-        for (j = 0; j < 5 * MPCI_UR5_N; ++j) rule[j] = rule_next[j];
+        for (j = 0; j < 7 * MPCI_UR5_N; ++j) rule[j] = rule_next[j];
         for (j = 0; j < MPCI_UR5_QP_NI; ++j) ident[j] = ident_next[j];
         for (j = 0; j < MPCI_UR5_QP_NC; ++j) warm[j] = warm_next[j];
       }

@@ -12,10 +12,11 @@
  *   MPCI_OK (0)                     tau written, state advanced
  *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
  *                                   kept the previous theta_d
- *   MPCI_WARN_SATURATED (2)         some |tau_j| exceeded tau_max[j] and was clamped to it
- *                                   (bits of c->saturated); with c->anti_windup, z_j kept its
- *                                   value where its increment pushed tau_j further into the
- *                                   limit (conditional integration)
+ *   MPCI_WARN_SATURATED (2)         some |tau_j| exceeded tau_max[j] (constrained laws: or
+ *                                   left the torque rate's band) and was clamped to it (bits
+ *                                   of c->saturated); with c->anti_windup, z_j kept its value
+ *                                   where its increment pushed tau_j further into the limit
+ *                                   (conditional integration)
  *   MPCI_WARN_JOINT_LIMIT (4)       some measured q_j outside the URDF limits (bits of
  *                                   c->outside); tau computed as usual
  *   MPCI_WARN_RELAXED (8)           constrained laws only: the position, velocity and
@@ -24,7 +25,7 @@
  *                                   the torque limits held
  *   MPCI_WARN_ITER_LIMIT (16)       constrained laws only: the QP solver reached its
  *                                   iteration limit; the last iterate was used and the torque
- *                                   clamped to tau_max
+ *                                   clamped to tau_max and the torque rate's band
  *   MPCI_ERR_NULL (-1)              a NULL pointer among the arguments; nothing written
  *   MPCI_ERR_NONFINITE_INPUT (-2)   NaN or Inf in an input
  *   MPCI_ERR_NONFINITE_OUTPUT (-3)  the law produced NaN or Inf

@@ -28,8 +28,19 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_N MPCI_UR5_N
 #define Q_P MPCI_UR5_P
 #define Q_M MPCI_UR5_M
-#define Q_RC (2 * Q_P + Q_M)        /* the rows of one joint that are constants: position (p), velocity (p), acceleration (m) */
+#define Q_RC (2 * Q_P + 2 * Q_M)    /* the rows of one joint that are constants: position (p), velocity (p),
+                                       acceleration (m), jerk (m) */
 #define Q_R1 (Q_RC + Q_P)           /* and its braking rows (p): every row of one joint */
+#define Q_NK 4                  /* the relaxable kinds of limit, one slack each per joint: position, velocity, acceleration, jerk */
+/* The columns of limits (n x Q_LIM_COLS, column-major): column c of joint j at lim[j + c * Q_N]. */
+#define Q_LIM_Q_MIN 0 /* [rad] */
+#define Q_LIM_Q_MAX 1 /* [rad] */
+#define Q_LIM_V_MAX 2 /* [rad/s] */
+#define Q_LIM_A_MAX 3 /* [rad/s^2] */
+#define Q_LIM_TAU_MAX 4 /* [N*m] */
+#define Q_LIM_J_MAX 5 /* [rad/s^3] */
+#define Q_LIM_TAU_RATE_MAX 6 /* [N*m/s] */
+#define Q_LIM_COLS MPCI_UR5_QP_LIM_COLS
 #define Q_BRAKE 0          /* [limits] braking: 1 the braking rows bound the plan, 0 they are unbounded */
 #define Q_BRAKE_MARGIN 0.0008726646259971648f /* the braking rows' margin on the error to the preview [rad] */
 #define Q_NX MPCI_UR5_QP_NX
@@ -39,18 +50,19 @@ static void mpci_ur5_zero(casadi_real* dst, int count) {
 #define Q_QP_NI Q_NI
 #define Q_NNZ 6                /* largest number of nonzeros in a row */
 
-/* The plan's constants: rows of A [s^2], V [s] and I of one joint (Q_RC x m, row-major), the free
+/* The plan's constants: rows of A [s^2], V [s], I and the jerk rows' differences (w_1, then w_l - w_l-1) of
+ * one joint (Q_RC x m, row-major), the free
  * response's i dt [s], the unconstrained gain W_j = KW e_j (m x p, row-major, [1/s^2]) and L^-T of
  * one joint's Hessian H1 = A'Gt^2 A + Gw^2 (m x m, row-major). */
-static const casadi_real mpci_ur5_qp_coef[Q_RC * Q_M] = {0.00031250000000000006f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0009375000000000001f, 0.00031250000000000006f, 0.0f, 0.0f, 0.0f, 0.0015625f, 0.0009375000000000001f, 0.00031250000000000006f, 0.0f, 0.0f, 0.0021875f, 0.0015625f, 0.0009375000000000001f, 0.00031250000000000006f, 0.0f, 0.0028125000000000003f, 0.0021875f, 0.0015625f, 0.0009375000000000001f, 0.00031250000000000006f, 0.025f, 0.0f, 0.0f, 0.0f, 0.0f, 0.025f, 0.025f, 0.0f, 0.0f, 0.0f, 0.025f, 0.025f, 0.025f, 0.0f, 0.0f, 0.025f, 0.025f, 0.025f, 0.025f, 0.0f, 0.025f, 0.025f, 0.025f, 0.025f, 0.025f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f};
+static const casadi_real mpci_ur5_qp_coef[Q_RC * Q_M] = {0.00031250000000000006f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0009375000000000001f, 0.00031250000000000006f, 0.0f, 0.0f, 0.0f, 0.0015625f, 0.0009375000000000001f, 0.00031250000000000006f, 0.0f, 0.0f, 0.0021875f, 0.0015625f, 0.0009375000000000001f, 0.00031250000000000006f, 0.0f, 0.0028125000000000003f, 0.0021875f, 0.0015625f, 0.0009375000000000001f, 0.00031250000000000006f, 0.025f, 0.0f, 0.0f, 0.0f, 0.0f, 0.025f, 0.025f, 0.0f, 0.0f, 0.0f, 0.025f, 0.025f, 0.025f, 0.0f, 0.0f, 0.025f, 0.025f, 0.025f, 0.025f, 0.0f, 0.025f, 0.025f, 0.025f, 0.025f, 0.025f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -1.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -1.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -1.0f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -1.0f, 1.0f};
 /* Each row's nonzero columns: c0 <= l < c1 (a braking row: its A and V rows'). */
-static const int mpci_ur5_qp_c0[Q_R1] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 4, 0, 0, 0, 0, 0};
-static const int mpci_ur5_qp_c1[Q_R1] = {1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5};
+static const int mpci_ur5_qp_c0[Q_R1] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 4, 0, 0, 1, 2, 3, 0, 0, 0, 0, 0};
+static const int mpci_ur5_qp_c1[Q_R1] = {1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2, 3, 4, 5};
 static const casadi_real mpci_ur5_qp_ib[Q_P] = {0.025f, 0.05f, 0.07500000000000001f, 0.1f, 0.125f};
 static const casadi_real mpci_ur5_qp_kw[Q_M * Q_P] = {23.407092027089334f, 42.29516763700054f, 36.51443146473956f, 21.020163635514802f, 6.3096874674937595f, -4.13507664845466f, 17.51089885937952f, 34.17215995885653f, 24.9620558919522f, 8.498557892702264f, -3.2012538991394726f, -8.514393691007545f, 16.935017309903348f, 28.476093190249184f, 12.10758342638184f, -2.1944765279660934f, -5.987299488892286f, -8.224944128890069f, 21.07721430844884f, 18.158139801936322f, -1.3864059376817344f, -3.8570091040101864f, -5.470007079881399f, -4.962005571693147f, 25.864854926479477f};
 static const casadi_real mpci_ur5_qp_l1t[Q_M * Q_M] = {1.799030822379209f, -0.26032985178773743f, -0.14252426413522504f, -0.06340337283593725f, -0.019797946767434862f, 0.0f, 2.3709200289902768f, -0.16498869807507174f, -0.08010055445445838f, -0.026665979515862474f, 0.0f, 0.0f, 3.2455274138487753f, -0.10290995312164128f, -0.037990042041336845f, 0.0f, 0.0f, 0.0f, 4.940294193776761f, -0.05697491152238768f, 0.0f, 0.0f, 0.0f, 0.0f, 9.959504168559171f};
-/* The configuration's limits (n x 5, column-major; see mpci_ur5_qp.h). */
-static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718f, -6.28318530718f, -3.14159265359f, -6.28318530718f, -6.28318530718f, -6.28318530718f, 6.28318530718f, 6.28318530718f, 3.14159265359f, 6.28318530718f, 6.28318530718f, 6.28318530718f, 3.15f, 3.15f, 3.15f, 3.2f, 3.2f, 3.2f, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, 150.0f, 150.0f, 150.0f, 28.0f, 28.0f, 28.0f};
+/* The configuration's limits (n x Q_LIM_COLS, column-major; see mpci_ur5_qp.h). */
+static const casadi_real mpci_ur5_qp_limits_default[Q_N * Q_LIM_COLS] = {-6.28318530718f, -6.28318530718f, -3.14159265359f, -6.28318530718f, -6.28318530718f, -6.28318530718f, 6.28318530718f, 6.28318530718f, 3.14159265359f, 6.28318530718f, 6.28318530718f, 6.28318530718f, 3.15f, 3.15f, 3.15f, 3.2f, 3.2f, 3.2f, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, 150.0f, 150.0f, 150.0f, 28.0f, 28.0f, 28.0f, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY};
 #define Q_KAPPA 95.50634032578147f            /* kappa [1/s^3]: the command is w_1 + kappa z+ */
 #define Q_DT 0.025f                  /* dt [s] */
 #define Q_HALF 0.0125f              /* the half step dt/2 [s] (0: torque at the measured state) */
@@ -64,13 +76,17 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * 5] = {-6.28318530718f,
 #define Q_SLACK_J 1000.0f        /* 1/sqrt of the slacks' quadratic weight 1e-06 */
 #define Q_EPS 3e-07f                /* a row is violated beyond eps (1 + |bound|) */
 #define Q_TINY 1e-08f
-/* The columns of the integral rule's state (rule, rule_next: n x 5, column-major). */
+/* The active bit (c->active) of each relaxable kind, by slack. */
+static const int mpci_ur5_qp_kind_bit[Q_NK] = {MPCI_UR5_ACTIVE_POSITION, MPCI_UR5_ACTIVE_VELOCITY, MPCI_UR5_ACTIVE_ACCELERATION, MPCI_UR5_ACTIVE_JERK};
+/* The columns of the integral rule's state (rule, rule_next: n x 7, column-major). */
 #define Q_RULE_PREDICTED 0 /* the last plan's one-step prediction theta_hat(k|k-1), without the compensation [rad] */
 #define Q_RULE_D_HAT 1 /* the acceleration disturbance estimate [rad/s^2] */
 #define Q_RULE_SIDE 2 /* +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0 [1] */
 #define Q_RULE_LIMITED 3 /* 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0 [1] */
 #define Q_RULE_STARTED 4 /* 1 once the joint's prediction and estimate hold a step's values, else 0 [1] */
-#define Q_RULE_COLS 5
+#define Q_RULE_W_LAST 5 /* the last plan's first acceleration w_1(k-1), where the jerk rows start (0 before the first) [rad/s^2] */
+#define Q_RULE_TAU_LAST 6 /* the last step's torque as returned, where the torque rate's band starts; before the first step the robot's own: 0 with [output] gravity excluded, g(theta) with it included [N*m] */
+#define Q_RULE_COLS 7
 
 
 /*
@@ -373,8 +389,11 @@ typedef struct {
   int iter_limit;
 } mpci_ur5_qp_info;
 
-/* The kind of joint row k (0 position, 1 velocity, 2 acceleration): a braking row is a velocity row. */
-static int mpci_ur5_qp_kind(int k) { return k < Q_P ? 0 : (k < 2 * Q_P || k >= Q_RC ? 1 : 2); }
+/* The kind of joint row k, its slack (0 position, 1 velocity, 2 acceleration, 3 jerk): a braking row is a
+ * velocity row. */
+static int mpci_ur5_qp_kind(int k) {
+  return k < Q_P ? 0 : (k < 2 * Q_P || k >= Q_RC ? 1 : (k < 2 * Q_P + Q_M ? 2 : 3));
+}
 
 /* Coefficient l of joint j's row k: the constants, or a braking row's s v_m V_i + s 2 a_max A_i. */
 static casadi_real mpci_ur5_qp_coef_of(const mpci_ur5_qp_problem* pr, int j, int k, int l) {
@@ -394,7 +413,7 @@ static void mpci_ur5_qp_get(const mpci_ur5_qp_problem* pr, int r, mpci_ur5_qp_ro
       row->idx[l] = j * Q_M + c0 + l;
       row->val[l] = mpci_ur5_qp_coef_of(pr, pr->joint >= 0 ? pr->joint : j, k, c0 + l);
     }
-    if (pr->relaxed) row->slack = (pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k);
+    if (pr->relaxed) row->slack = (pr->joint >= 0 ? Q_M : Q_N * Q_M + Q_NK * j) + mpci_ur5_qp_kind(k);
   } else if (pr->joint < 0 && r < nsoft + Q_N) {
     int t = r - nsoft;
     row->nnz = Q_N;
@@ -425,7 +444,7 @@ static casadi_real mpci_ur5_qp_value(const mpci_ur5_qp_problem* pr, int r, const
       int jj = pr->joint >= 0 ? pr->joint : j;
       for (l = mpci_ur5_qp_c0[k]; l < mpci_ur5_qp_c1[k]; ++l) v += mpci_ur5_qp_coef_of(pr, jj, k, l) * w[l];
     }
-    if (pr->relaxed) *slack = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M + 3 * j) + mpci_ur5_qp_kind(k)];
+    if (pr->relaxed) *slack = x[(pr->joint >= 0 ? Q_M : Q_N * Q_M + Q_NK * j) + mpci_ur5_qp_kind(k)];
   } else if (pr->joint < 0 && r < nsoft + Q_N) {
     int t = r - nsoft;
     for (l = 0; l < Q_N; ++l) v += pr->mass[t + l * Q_N] * x[l * Q_M];
@@ -463,7 +482,7 @@ static void mpci_ur5_qp_polish(mpci_ur5_qp_problem* pr, const casadi_real* x0, c
 
 /* Global row number (full problem) of row r of joint j's problem. */
 static int mpci_ur5_qp_global(int j, int r) {
-  return r < Q_R1 ? j * Q_R1 + r : Q_N * Q_R1 + Q_N + 3 * j + (r - Q_R1);
+  return r < Q_R1 ? j * Q_R1 + r : Q_N * Q_R1 + Q_N + Q_NK * j + (r - Q_R1);
 }
 
 /* Joint j's braking rows (docs/design/integral-under-damping.md): their coefficients' factors
@@ -475,7 +494,7 @@ static int mpci_ur5_qp_global(int j, int r) {
  * end or [limits] braking is off. */
 static void mpci_ur5_qp_brake(casadi_real qj, casadi_real dqj, const casadi_real* pv, const casadi_real* lim, int j,
                                casadi_real* bv, casadi_real* ba, casadi_real* hi) {
-  casadi_real vmax = lim[j + 2 * Q_N], amax = lim[j + 3 * Q_N], d = pv[(Q_P - 1) * Q_N] - qj, s, vm, v, rest[Q_M];
+  casadi_real vmax = lim[j + Q_LIM_V_MAX * Q_N], amax = lim[j + Q_LIM_A_MAX * Q_N], d = pv[(Q_P - 1) * Q_N] - qj, s, vm, v, rest[Q_M];
   int i, l;
   s = d > 0 ? 1 : (d < 0 ? -1 : 0);
   *bv = *ba = 0;
@@ -512,32 +531,38 @@ static void mpci_ur5_qp_bounds(casadi_real qj, casadi_real dqj, const casadi_rea
     casadi_real free_i = qj + mpci_ur5_qp_ib[i] * dqj;
     lo[j * Q_R1 + Q_RC + i] = -INFINITY;
     lo[j * Q_R1 + i] = lim[j] - free_i;
-    hi[j * Q_R1 + i] = lim[j + Q_N] - free_i;
-    lo[j * Q_R1 + Q_P + i] = -lim[j + 2 * Q_N] - dqj;
-    hi[j * Q_R1 + Q_P + i] = lim[j + 2 * Q_N] - dqj;
+    hi[j * Q_R1 + i] = lim[j + Q_LIM_Q_MAX * Q_N] - free_i;
+    lo[j * Q_R1 + Q_P + i] = -lim[j + Q_LIM_V_MAX * Q_N] - dqj;
+    hi[j * Q_R1 + Q_P + i] = lim[j + Q_LIM_V_MAX * Q_N] - dqj;
   }
   for (l = 0; l < Q_M; ++l) {
-    lo[j * Q_R1 + 2 * Q_P + l] = -lim[j + 3 * Q_N];
-    hi[j * Q_R1 + 2 * Q_P + l] = lim[j + 3 * Q_N];
+    casadi_real jd = lim[j + Q_LIM_J_MAX * Q_N] * Q_DT, centre = l ? 0 : pr->wlast[j]; /* w_1 about w_1(k-1) */
+    lo[j * Q_R1 + 2 * Q_P + l] = -lim[j + Q_LIM_A_MAX * Q_N];
+    hi[j * Q_R1 + 2 * Q_P + l] = lim[j + Q_LIM_A_MAX * Q_N];
+    lo[j * Q_R1 + 2 * Q_P + Q_M + l] = centre - jd;
+    hi[j * Q_R1 + 2 * Q_P + Q_M + l] = centre + jd;
   }
 }
 
-/* Does joint j's plan W_j hold all its rows (within the solver's tolerance, eps (1 + |bound|))?
+/* Does joint j's plan W_j hold all its rows (within the solver's tolerance, eps (1 + |bound|))? wlast:
+ * w_1(k-1), the first jerk row's centre.
  * The predictions are stepped (theta += dt theta_dot + dt^2/2 w, theta_dot += dt w) instead of
  * formed from A and V; the speed and acceleration bounds, the same at every step, are widened by
  * their tolerance once. The position rows are skipped where they cannot bind: every prediction
  * lies within p dt |theta_dot| + Q_REACH max_l |w_l| of theta (Q_REACH = max_i sum_l |A_il|).
  * pv: joint j's preview (stride n), for the braking rows. */
 static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* pv, const casadi_real* lim, int j,
-                             const casadi_real* wj) {
-  casadi_real th = 0, v = 0, qmin = lim[j], qmax = lim[j + Q_N], vmax = lim[j + 2 * Q_N], amax = lim[j + 3 * Q_N];
+                             const casadi_real* wj, casadi_real wlast) {
+  casadi_real th = 0, v = 0, qmin = lim[j], qmax = lim[j + Q_LIM_Q_MAX * Q_N], vmax = lim[j + Q_LIM_V_MAX * Q_N], amax = lim[j + Q_LIM_A_MAX * Q_N];
   casadi_real bv, ba, hb[Q_P];
   casadi_real c = vmax - dqj, d = -vmax - dqj, a_hi = amax + Q_EPS * (1 + amax), w_max = 0, reach;
   casadi_real v_hi = c + Q_EPS * (1 + fabsf(c)), v_lo = d - Q_EPS * (1 + fabsf(d));
   int positioned, i, l;
   for (l = 0; l < Q_M; ++l) {
-    casadi_real wl = fabsf(wj[l]);
+    casadi_real wl = fabsf(wj[l]), jd = lim[j + Q_LIM_J_MAX * Q_N] * Q_DT, centre = l ? 0 : wlast;
+    casadi_real step = wj[l] - (l ? wj[l - 1] : 0), j_hi = centre + jd, j_lo = centre - jd; /* the jerk rows */
     if (wl > a_hi) return 0;
+    if (step > j_hi + Q_EPS * (1 + fabsf(j_hi)) || step < j_lo - Q_EPS * (1 + fabsf(j_lo))) return 0;
     if (wl > w_max) w_max = wl;
   }
   mpci_ur5_qp_brake(qj, dqj, pv, lim, j, &bv, &ba, hb);
@@ -566,10 +591,11 @@ static void mpci_ur5_qp_record(const mpci_ur5_qp_work* w, int j, mpci_ur5_qp_inf
     if (warm_out && *warm_out_n < Q_NX) warm_out[(*warm_out_n)++] = 2 * g + (id & 1);
     if (g < Q_N * Q_R1) {
       info->limited |= 1ul << (g / Q_R1);
-      info->active |= 1 << mpci_ur5_qp_kind(g % Q_R1);
+      info->active |= mpci_ur5_qp_kind_bit[mpci_ur5_qp_kind(g % Q_R1)];
     } else if (g < Q_N * Q_R1 + Q_N) {
-      info->side[g - Q_N * Q_R1] = (id & 1) ? 1 : -1;
-      info->active |= MPCI_UR5_ACTIVE_TORQUE;
+      int t = g - Q_N * Q_R1, rate = w->pr.rate[t] >> ((id & 1) ? 0 : 1) & 1; /* the rate's band, not tau_max */
+      info->side[t] = (id & 1) ? 1 : -1;
+      info->active |= rate ? MPCI_UR5_ACTIVE_TORQUE_RATE : MPCI_UR5_ACTIVE_TORQUE;
     }
   }
 }
@@ -598,6 +624,42 @@ static void mpci_ur5_qp_call_dynamics(const casadi_real* q, const casadi_real* d
   res[0] = mass;
   res[1] = bias;
   mpci_ur5_dynamics(arg, res, iw, w, 0);
+}
+
+/* Where this step's rate limits start (into w->pr): each joint's w_1(k-1) (0 before its first step) and
+ * its torque rows' bounds, tau_max and the band tau_last +- tau_rate_max dt of the command, in the torque
+ * the motors produce (the command plus what the robot adds: g(q) and the friction compensation when
+ * gravity is excluded). Before a joint's first step tau_last is the robot's own command: 0 when
+ * gravity is excluded, g(q) when it is included. Where the band misses [-tau_max, tau_max], the limit
+ * nearest it, both bounds. */
+static void mpci_ur5_qp_start(const casadi_real* q, const casadi_real* dq, const casadi_real* rule,
+                               unsigned long started, const casadi_real* lim, mpci_ur5_qp_work* w) {
+  mpci_ur5_qp_problem* pr_ = &w->pr;
+  casadi_real own[Q_N], g[Q_N], zero[Q_N];
+  int j, fresh = 0;
+  for (j = 0; j < Q_N; ++j) {
+    own[j] = g[j] = zero[j] = 0;
+    if (!(started >> j & 1ul)) fresh = 1;
+  }
+  (void)dq;
+  if (fresh && !0) mpci_ur5_qp_call_rnea(q, zero, zero, g); /* g(q) */
+  for (j = 0; j < Q_N; ++j) {
+    int on = started >> j & 1ul;
+    casadi_real tm = lim[j + Q_LIM_TAU_MAX * Q_N], r = lim[j + Q_LIM_TAU_RATE_MAX * Q_N] * Q_DT;
+    casadi_real c = own[j] + (on ? rule[j + Q_RULE_TAU_LAST * Q_N] : g[j]), lo = c - r, hi = c + r;
+    pr_->wlast[j] = on ? rule[j + Q_RULE_W_LAST * Q_N] : 0;
+    pr_->rate[j] = 0;
+    if (hi < tm) pr_->rate[j] |= 1;
+    else hi = tm;
+    if (lo > -tm) pr_->rate[j] |= 2;
+    else lo = -tm;
+    if (lo > hi) { /* the band beyond a torque limit: that limit */
+      lo = hi = c > 0 ? tm : -tm;
+      pr_->rate[j] = 0;
+    }
+    pr_->tlo[j] = lo;
+    pr_->thi[j] = hi;
+  }
 }
 
 /* The identification fed forward (docs/design/integral-under-damping.md): recursive least squares
@@ -799,14 +861,14 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
   mpci_ur5_qp_problem* pr_ = &w->pr;
   mpci_ur5_qp_problem* pj_ = &w->pj;
   mpci_ur5_qp_alone* alone = w->alone;
-  casadi_real xj[Q_M + 3];
+  casadi_real xj[Q_M + Q_NK];
   int i, k, l, st;
-  if (mpci_ur5_qp_free(q[j], dq[j], qd_preview + j, lim, j, x0 + j * Q_M)) return Q_ALONE_FREE;
+  if (mpci_ur5_qp_free(q[j], dq[j], qd_preview + j, lim, j, x0 + j * Q_M, pr_->wlast[j])) return Q_ALONE_FREE;
   mpci_ur5_qp_bounds(q[j], dq[j], qd_preview, lim, j, pr_);
   pj_->joint = j;
   pj_->bv[j] = pr_->bv[j];
   pj_->ba[j] = pr_->ba[j];
-  for (k = 0; k < Q_R1 + 3; ++k) { /* and the last step's active rows of this joint, in local numbering */
+  for (k = 0; k < Q_R1 + Q_NK; ++k) { /* and the last step's active rows of this joint, in local numbering */
     int g = mpci_ur5_qp_global(j, k);
     pj_->lo[k] = k < Q_R1 ? pr_->lo[g] : 0;
     pj_->hi[k] = k < Q_R1 ? pr_->hi[g] : INFINITY;
@@ -814,9 +876,9 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
     pj_->prefer[2 * k + 1] = warm[g] > 0;
   }
   for (st = Q_INFEASIBLE, pj_->relaxed = 0; pj_->relaxed < 2 && st == Q_INFEASIBLE; ++pj_->relaxed) {
-    pj_->nx = pj_->relaxed ? Q_M + 3 : Q_M;
-    pj_->nc = pj_->relaxed ? Q_R1 + 3 : Q_R1;
-    for (l = 0; l < Q_M + 3; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
+    pj_->nx = pj_->relaxed ? Q_M + Q_NK : Q_M;
+    pj_->nc = pj_->relaxed ? Q_R1 + Q_NK : Q_R1;
+    for (l = 0; l < Q_M + Q_NK; ++l) xj[l] = l < Q_M ? x0[j * Q_M + l] : 0;
     st = mpci_ur5_qp_solve(pj_, xj, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
     info->iterations += w->used;
   }
@@ -837,8 +899,8 @@ static int mpci_ur5_qp_joint_alone(int j, const casadi_real* q, const casadi_rea
   }
   for (l = 0; l < Q_M; ++l) x[j * Q_M + l] = xj[l];
   if (pj_->relaxed == 2)
-    for (k = 0; k < 3; ++k) {
-      x[Q_N * Q_M + 3 * j + k] = xj[Q_M + k];
+    for (k = 0; k < Q_NK; ++k) {
+      x[Q_N * Q_M + Q_NK * j + k] = xj[Q_M + k];
       if (xj[Q_M + k] > 0) info->relaxed |= 1ul << j;
     }
   mpci_ur5_qp_record(w, j, info, warm_out, warm_out_n);
@@ -863,10 +925,10 @@ static void mpci_ur5_qp_coupled_rows(const casadi_real* q, const casadi_real* dq
   mpci_ur5_qp_call_dynamics(ql, dql, pr_->mass, bias);
   pr_->joint = -1;
   for (i = 0; i < Q_N; ++i) {
-    casadi_real off = bias[i] + ff[i], tm = lim[i + 4 * Q_N];
+    casadi_real off = bias[i] + ff[i];
     for (j = 0; j < Q_N; ++j) off += pr_->mass[i + j * Q_N] * Q_KAPPA * zplus[j];
-    pr_->lo[Q_N * Q_R1 + i] = -tm - off;
-    pr_->hi[Q_N * Q_R1 + i] = tm - off;
+    pr_->lo[Q_N * Q_R1 + i] = pr_->tlo[i] - off; /* tau_max and the torque rate's band (qp_start) */
+    pr_->hi[Q_N * Q_R1 + i] = pr_->thi[i] - off;
   }
   for (i = Q_N * Q_R1 + Q_N; i < Q_NC; ++i) {
     pr_->lo[i] = 0;
@@ -946,7 +1008,7 @@ static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned 
   mpci_ur5_qp_record(w, -1, info, warm_out, warm_out_n);
   if (pr_->relaxed == 2)
     for (i = Q_N * Q_M; i < Q_NX; ++i)
-      if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / 3);
+      if (x[i] > 0) info->relaxed |= 1ul << ((i - Q_N * Q_M) / Q_NK);
 }
 
 /* The plan of one step: x (joint-major W, then the slacks) and info. warm: the rows tried first
@@ -984,8 +1046,8 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
   for (j = 0; j < Q_N; ++j) acc[j] = x[j * Q_M] + Q_KAPPA * zplus[j];
   mpci_ur5_qp_call_rnea(ql, dql, acc, tau);
   for (j = 0; j < Q_N; ++j) {
-    casadi_real tm = lim[j + 4 * Q_N];
-    if (fabsf(tau[j] + ff[j]) - tm > Q_EPS * (1 + tm)) torque_ok = 0;
+    casadi_real t = tau[j] + ff[j], lo = w->pr.tlo[j], hi = w->pr.thi[j];
+    if (t - hi > Q_EPS * (1 + fabsf(hi)) || lo - t > Q_EPS * (1 + fabsf(lo))) torque_ok = 0;
   }
   if (torque_ok) {
     if (solved) return 0;
@@ -999,11 +1061,12 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
 
 /* A limits array the laws accept (see mpci_ur5_qp.h). */
 static int mpci_ur5_qp_limits_ok(const casadi_real* lim) {
-  int j;
+  int j, c;
   for (j = 0; j < Q_N; ++j) {
-    casadi_real lo = lim[j], hi = lim[j + Q_N];
+    casadi_real lo = lim[j], hi = lim[j + Q_LIM_Q_MAX * Q_N];
     if (lo != lo || hi != hi || lo > hi || lo == INFINITY || hi == -INFINITY) return 0;
-    if (!(lim[j + 2 * Q_N] > 0) || !(lim[j + 3 * Q_N] > 0) || !(lim[j + 4 * Q_N] > 0)) return 0;
+    for (c = Q_LIM_V_MAX; c < Q_LIM_COLS; ++c)
+      if (!(lim[j + c * Q_N] > 0)) return 0; /* every column after the positions: > 0 */
   }
   return 1;
 }
@@ -1017,7 +1080,7 @@ typedef struct {
 } mpci_ur5_qp_report;
 
 /* One step from z+ (the integral after this step): the plan, the torque at the half step clamped
- * to tau_max, w_plan; the status (warning bits) or MPCI_ERR_NONFINITE_OUTPUT (tau zeroed). */
+ * to tau_max and the torque rate's band (qp_start), w_plan; the status (warning bits) or MPCI_ERR_NONFINITE_OUTPUT (tau zeroed). */
 static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_preview,
                             const casadi_real* zplus, const casadi_real* lim, casadi_real* tau, casadi_real* w_plan,
                             mpci_ur5_qp_report* rep, const casadi_real* warm, int* warm_out, int* warm_out_n,
@@ -1040,13 +1103,13 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   for (j = 0; j < Q_N; ++j) {
-    casadi_real tm = lim[j + 4 * Q_N];
-    rep->side[j] = tau[j] >= tm ? 1 : (tau[j] <= -tm ? -1 : rep->info.side[j]);
-    if (tau[j] > tm || tau[j] < -tm) {
-      tau[j] = tau[j] > 0 ? tm : -tm;
+    casadi_real lo = w->pr.tlo[j], hi = w->pr.thi[j]; /* tau_max and the torque rate's band */
+    rep->side[j] = tau[j] >= hi ? 1 : (tau[j] <= lo ? -1 : rep->info.side[j]);
+    if (tau[j] > hi || tau[j] < lo) {
+      tau[j] = tau[j] > hi ? hi : lo;
       rep->saturated |= 1ul << j;
     }
-    if (!(q[j] >= lim[j] && q[j] <= lim[j + Q_N])) rep->outside |= 1ul << j;
+    if (!(q[j] >= lim[j] && q[j] <= lim[j + Q_LIM_Q_MAX * Q_N])) rep->outside |= 1ul << j;
   }
   if (rep->saturated) status |= MPCI_WARN_SATURATED;
   if (rep->outside) status |= MPCI_WARN_JOINT_LIMIT;
@@ -1073,7 +1136,7 @@ static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, con
       casadi_real measured = -Q_TWO_DT2 * (predicted[j] - q[j]) - Q_KAPPA * z[j];
       d_out[j] = (1 - Q_GAMMA) * d_in[j] + Q_GAMMA * measured;
       if (limited >> j & 1ul) {
-        int past = fabsf(dq[j]) > lim[j + 2 * Q_N] || q[j] > lim[j + Q_N] || q[j] < lim[j];
+        int past = fabsf(dq[j]) > lim[j + Q_LIM_V_MAX * Q_N] || q[j] > lim[j + Q_LIM_Q_MAX * Q_N] || q[j] < lim[j];
         zplus[j] = z[j] + (past ? Q_GAIN_PAST : Q_GAIN) * (predicted[j] - q[j]);
       }
     }
@@ -1107,7 +1170,7 @@ static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, con
 }
 
 /* One step of constrained MPC-I from explicit state, the stateless and the stateful laws' alike:
- * the rule's state in (rule: n x 5, column-major, see mpci_ur5_qp.h) and out (rule_next), the
+ * the rule's state in (rule: n x 7, column-major, see mpci_ur5_qp.h) and out (rule_next), the
  * integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
  * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
  * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
@@ -1136,6 +1199,7 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     zin[j] = z[j];
     d_in[j] = rule[j + Q_RULE_D_HAT * Q_N];
   }
+  mpci_ur5_qp_start(q, dq, rule, started, lim, work); /* the rate limits' start: rule is read before written */
   mpci_ur5_qp_ident_step(ident, work->ident, q, dq, change, work);
   mpci_ur5_qp_ident_move(q, dq, change, limited & started, zin, d_in);
   mpci_ur5_qp_integral(zin, q, dq, qd_now, lim, predicted, started, limited, side, d_in, d_hat, zplus);
@@ -1161,6 +1225,7 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     rule_next[j + Q_RULE_SIDE * Q_N] = (casadi_real)rep->side[j];
     rule_next[j + Q_RULE_LIMITED * Q_N] = (rep->info.limited >> j & 1ul) ? 1 : 0;
     rule_next[j + Q_RULE_STARTED * Q_N] = 1;
+    rule_next[j + Q_RULE_W_LAST * Q_N] = w_plan[j];
   }
   for (j = 0; j < Q_N && Q_IDENT; ++j) { /* the step the next identification regresses on */
     work->ident[Q_ID_Q + j] = q[j];
@@ -1174,6 +1239,7 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     mpci_ur5_zero(ident_next, Q_NI); /* [limits] identify = false: the state all zeros */
   for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
   for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;
+  for (j = 0; j < Q_N; ++j) rule_next[j + Q_RULE_TAU_LAST * Q_N] = tau[j]; /* the command, as returned */
   return status;
 }
 static const casadi_real mpci_ur5_pose_tol = 1e-05f;
@@ -1209,7 +1275,7 @@ static int mpci_ur5_rigid(const casadi_real* T, int poses) {
 int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real qd_now[Q_N],
                             const casadi_real qd_preview[Q_N * Q_P], const casadi_real z[Q_N],
                             const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real ident[Q_NI],
-                            const casadi_real warm[Q_NC], const casadi_real limits[Q_N * 5], casadi_real tau[Q_N],
+                            const casadi_real warm[Q_NC], const casadi_real limits[Q_N * Q_LIM_COLS], casadi_real tau[Q_N],
                             casadi_real z_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
                             casadi_real ident_next[Q_NI], casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC],
                             int* iterations) {
@@ -1220,7 +1286,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(qd_now, Q_N) ||
       !mpci_ur5_all_finite(qd_preview, Q_N * Q_P) || !mpci_ur5_all_finite(z, Q_N) ||
-      !mpci_ur5_all_finite(rule, 5 * Q_N) || !mpci_ur5_all_finite(ident, Q_QP_NI) ||
+      !mpci_ur5_all_finite(rule, 7 * Q_N) || !mpci_ur5_all_finite(ident, Q_QP_NI) ||
       !mpci_ur5_all_finite(warm, Q_QP_NC)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
@@ -1242,16 +1308,16 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
   for (i = 0; i < Q_NI; ++i) c->ident[i] = 0;
-  mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
+  mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * Q_LIM_COLS);
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
   return MPCI_OK;
 }
 
-int mpci_ur5_joint_mpci_qp_set_limits(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real limits[Q_N * 5]) {
+int mpci_ur5_joint_mpci_qp_set_limits(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real limits[Q_N * Q_LIM_COLS]) {
   if (!c || !limits) return MPCI_ERR_NULL;
   if (!mpci_ur5_qp_limits_ok(limits)) return MPCI_ERR_BAD_LIMIT;
-  mpci_ur5_copy(c->limits, limits, Q_N * 5);
+  mpci_ur5_copy(c->limits, limits, Q_N * Q_LIM_COLS);
   return MPCI_OK;
 }
 
@@ -1305,7 +1371,7 @@ static void mpci_ur5_qp_call_preview(const casadi_real* q, const casadi_real* T_
 int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real T_preview[16 * Q_P],
                           const casadi_real qd_prev[Q_N], const casadi_real z[Q_N],
                           const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real ident[Q_NI],
-                          const casadi_real warm[Q_NC], const casadi_real limits[Q_N * 5], casadi_real tau[Q_N],
+                          const casadi_real warm[Q_NC], const casadi_real limits[Q_N * Q_LIM_COLS], casadi_real tau[Q_N],
                           casadi_real z_next[Q_N], casadi_real qd_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
                           casadi_real ident_next[Q_NI], casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC],
                           int* iterations) {
@@ -1316,7 +1382,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
   if (!q || !dq || !T_preview || !qd_prev || !z || !rule || !ident || !warm || !limits || !tau || !z_next || !qd_next || !rule_next || !ident_next || !w_plan || !warm_next || !iterations)
     return MPCI_ERR_NULL;
   if (!mpci_ur5_all_finite(q, Q_N) || !mpci_ur5_all_finite(dq, Q_N) || !mpci_ur5_all_finite(T_preview, 16 * Q_P) ||
-      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N) || !mpci_ur5_all_finite(rule, 5 * Q_N) ||
+      !mpci_ur5_all_finite(qd_prev, Q_N) || !mpci_ur5_all_finite(z, Q_N) || !mpci_ur5_all_finite(rule, 7 * Q_N) ||
       !mpci_ur5_all_finite(ident, Q_QP_NI) || !mpci_ur5_all_finite(warm, Q_QP_NC)) {
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_NONFINITE_INPUT;
@@ -1355,16 +1421,16 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
   for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
   for (i = 0; i < Q_NI; ++i) c->ident[i] = 0;
   c->has_qd_prev = qd0 ? 1 : 0;
-  mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * 5);
+  mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * Q_LIM_COLS);
   c->limited = c->relaxed = c->saturated = c->outside = 0;
   c->active = c->iterations = 0;
   return MPCI_OK;
 }
 
-int mpci_ur5_task_nik_qp_set_limits(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real limits[Q_N * 5]) {
+int mpci_ur5_task_nik_qp_set_limits(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real limits[Q_N * Q_LIM_COLS]) {
   if (!c || !limits) return MPCI_ERR_NULL;
   if (!mpci_ur5_qp_limits_ok(limits)) return MPCI_ERR_BAD_LIMIT;
-  mpci_ur5_copy(c->limits, limits, Q_N * 5);
+  mpci_ur5_copy(c->limits, limits, Q_N * Q_LIM_COLS);
   return MPCI_OK;
 }
 

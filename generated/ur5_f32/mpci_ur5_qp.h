@@ -28,12 +28,22 @@
  * state, no stdio. The solver's work space (mpci_ur5_qp_work) is in the controller struct of
  * the stateful API, and on the stack of the stateless functions.
  *
- * limits is n x 5, column-major: columns q_min [rad], q_max [rad], v_max [rad/s], a_max
- * [rad/s^2], tau_max [N*m]; INFINITY (or -INFINITY for q_min) means none. It is refused
- * (MPCI_ERR_BAD_LIMIT) if NaN, q_min > q_max, q_min = INFINITY, q_max = -INFINITY, or a
- * v_max, a_max or tau_max that is not > 0.
+ * limits is n x 7, column-major, by column:
+ *   0 q_min [rad]: the predicted joint positions theta(k+i), i = 1..p
+ *   1 q_max [rad]: the predicted joint positions theta(k+i), i = 1..p
+ *   2 v_max [rad/s]: |predicted joint speed|, i = 1..p
+ *   3 a_max [rad/s^2]: |planned acceleration w(k+l-1)|, l = 1..m
+ *   4 tau_max [N*m]: |first step's torque tau(k)|
+ *   5 j_max [rad/s^3]: |w(k+l-1) - w(k+l-2)| / dt, l = 1..m; w(k-1) the last step's first planned acceleration
+ *   6 tau_rate_max [N*m/s]: |tau(k) - tau(k-1)| / dt of the command as returned; from the robot's own torque after _init
+ * INFINITY (or -INFINITY for q_min) means none. It is refused (MPCI_ERR_BAD_LIMIT) if NaN,
+ * q_min > q_max, q_min = INFINITY, q_max = -INFINITY, or any other column not > 0. The torque
+ * rate bounds the torque as returned (the configuration's torque convention) from the last
+ * step's (rule's tau_last); after _init, or with a zero rule, from the robot's own: 0 when
+ * gravity is excluded, g(theta) when it is included. Where that band and tau_max do not meet,
+ * tau_max wins.
  *
- * The integral's rule under limits (docs/constrained.md) has a state, rule: n x 5,
+ * The integral's rule under limits (docs/constrained.md) has a state, rule: n x 7,
  * column-major. The stateless functions take it (rule) and return it (rule_next), as they take
  * z and return z_next: pass all zeros at the first step, then each call's rule_next to the next
  * call. The stateful API keeps it in its struct (c->rule) and is the same law. Its columns:
@@ -42,14 +52,16 @@
  *   2 side [1]: +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0
  *   3 limited [1]: 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0
  *   4 started [1]: 1 once the joint's prediction and estimate hold a step's values, else 0
+ *   5 w_last [rad/s^2]: the last plan's first acceleration w_1(k-1), where the jerk rows start (0 before the first)
+ *   6 tau_last [N*m]: the last step's torque as returned, where the torque rate's band starts; before the first step the robot's own: 0 with [output] gravity excluded, g(theta) with it included
  * The solver's warm start is state too: warm (in) and warm_next (out), MPCI_UR5_QP_NC rows, +1 / -1
  * where the row was active at its upper / lower bound at the last step, else 0; zeros: none (any
  * value is accepted, only its sign is read). It steers the solver's path, not its optimum: pass
  * each call's warm_next to the next call, and the stateless functions give the stateful API's
- * torque to the bit (c->warm). Rows: joint j's plan rows at j (3p+m) + i, its predicted
- * positions i = 0..p-1, velocities p..2p-1, accelerations 2p..2p+m-1, braking rows
- * 2p+m..3p+m-1; its torque row at n (3p+m) + j; its slacks' bounds (position, velocity,
- * acceleration) at n (3p+m) + n + 3j + k.
+ * torque to the bit (c->warm). Rows: joint j's plan rows at j (3p+2m) + i, its predicted
+ * positions i = 0..p-1, velocities p..2p-1, accelerations 2p..2p+m-1, jerks 2p+m..2p+2m-1,
+ * braking rows 2p+2m..3p+2m-1; its torque row at n (3p+2m) + j; its slacks' bounds (position,
+ * velocity, acceleration, jerk) at n (3p+2m) + n + 4j + k.
  * The braking rows ([limits] braking) are off in this build: unbounded, never active.
  * The identification fed forward (docs/design/integral-under-damping.md) has a state as well,
  * ident (in) and ident_next (out), MPCI_UR5_QP_NI values, all zeros at the first step, by part:
@@ -63,10 +75,11 @@
  *   MPCI_OK (0)                     tau written, state advanced
  *   MPCI_WARN_UNREACHABLE (1)       task_ik only: some desired poses had no IK solution and
  *                                   kept the previous theta_d
- *   MPCI_WARN_SATURATED (2)         some |tau_j| exceeded tau_max[j] and was clamped to it
- *                                   (bits of c->saturated); with c->anti_windup, z_j kept its
- *                                   value where its increment pushed tau_j further into the
- *                                   limit (conditional integration)
+ *   MPCI_WARN_SATURATED (2)         some |tau_j| exceeded tau_max[j] (constrained laws: or
+ *                                   left the torque rate's band) and was clamped to it (bits
+ *                                   of c->saturated); with c->anti_windup, z_j kept its value
+ *                                   where its increment pushed tau_j further into the limit
+ *                                   (conditional integration)
  *   MPCI_WARN_JOINT_LIMIT (4)       some measured q_j outside the URDF limits (bits of
  *                                   c->outside); tau computed as usual
  *   MPCI_WARN_RELAXED (8)           constrained laws only: the position, velocity and
@@ -75,7 +88,7 @@
  *                                   the torque limits held
  *   MPCI_WARN_ITER_LIMIT (16)       constrained laws only: the QP solver reached its
  *                                   iteration limit; the last iterate was used and the torque
- *                                   clamped to tau_max
+ *                                   clamped to tau_max and the torque rate's band
  *   MPCI_ERR_NULL (-1)              a NULL pointer among the arguments; nothing written
  *   MPCI_ERR_NONFINITE_INPUT (-2)   NaN or Inf in an input
  *   MPCI_ERR_NONFINITE_OUTPUT (-3)  the law produced NaN or Inf
@@ -115,8 +128,10 @@ extern "C" {
 #endif
 
 #define MPCI_UR5_M 5
-#define MPCI_UR5_QP_NX 48         /* largest problem: n*m plan variables + 3n slacks */
-#define MPCI_UR5_QP_NC 144         /* its two-sided rows: n(3p+m) plan rows, n torque rows, 3n slack bounds */
+#define MPCI_UR5_QP_LIM_COLS 7    /* the columns of limits (n x this, column-major) */
+#define MPCI_UR5_QP_RULE_COLS 7   /* the columns of rule (n x this, column-major) */
+#define MPCI_UR5_QP_NX 54         /* largest problem: n*m plan variables + 4n slacks */
+#define MPCI_UR5_QP_NC 180         /* its two-sided rows: n(3p+2m) plan rows, n torque rows, 4n slack bounds */
 #define MPCI_UR5_QP_NI 325         /* the identification's state (ident): 11+n, (11+n)^2, 3n, 1 */
 #define MPCI_UR5_QP_MAX_ITER 500   /* iterations per plan, over all its solves (a step plans at most twice) */
 
@@ -125,6 +140,8 @@ extern "C" {
 #define MPCI_UR5_ACTIVE_VELOCITY 2
 #define MPCI_UR5_ACTIVE_ACCELERATION 4
 #define MPCI_UR5_ACTIVE_TORQUE 8
+#define MPCI_UR5_ACTIVE_JERK 16
+#define MPCI_UR5_ACTIVE_TORQUE_RATE 32
 
 /* The solver's work space: internal, declared here for its size. */
 typedef struct {
@@ -135,6 +152,9 @@ typedef struct {
   casadi_real lo[MPCI_UR5_QP_NC], hi[MPCI_UR5_QP_NC]; /* row bounds, in the problem's own numbering */
   casadi_real bv[MPCI_UR5_N], ba[MPCI_UR5_N]; /* joint j's braking rows: s v_m V_i + s 2 a_max A_i (0: none) */
   unsigned char prefer[2 * MPCI_UR5_QP_NC];  /* rows (2 row + side) tried first: the warm start */
+  casadi_real wlast[MPCI_UR5_N];             /* w_1(k-1): where joint j's first jerk row is centred [rad/s^2] */
+  casadi_real tlo[MPCI_UR5_N], thi[MPCI_UR5_N]; /* the torque rows' bounds: tau_max and the rate's band [N*m] */
+  unsigned char rate[MPCI_UR5_N];            /* bit 0 / 1: the upper / lower bound is the torque rate's */
 } mpci_ur5_qp_problem;
 
 typedef struct { /* a joint solved alone: its factors and active set, for the coupled problem */
@@ -156,22 +176,22 @@ typedef struct {
 } mpci_ur5_qp_work;
 
 /* mpci_ur5_joint_mpci_qp: constrained joint-space MPC-I: the plan W under position, velocity, acceleration and torque limits.
- *   q           [MPCI_UR5_N]               rad                            measured joint positions theta(k)
- *   dq          [MPCI_UR5_N]               rad/s                          measured joint velocities
- *   qd_now      [MPCI_UR5_N]               rad                            desired joint positions theta_d(k)
- *   qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                            joint preview: column i is theta_d(k+i)
- *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
- *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
- *   ident       [MPCI_UR5_QP_NI]           1                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
- *   warm        [MPCI_UR5_QP_NC]           1                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
- *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
- *   tau         [MPCI_UR5_N]               N*m                            joint torques
- *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
- *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
- *   ident_next  [MPCI_UR5_QP_NI]           1                              the identification's state after this step (as ident)
- *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
- *   warm_next   [MPCI_UR5_QP_NC]           1                              the rows active at this step (as warm), the next call's warm
- *   iterations  [1]                        1                              iterations of the QP solver (int)
+ *   q           [MPCI_UR5_N]               rad                                            measured joint positions theta(k)
+ *   dq          [MPCI_UR5_N]               rad/s                                          measured joint velocities
+ *   qd_now      [MPCI_UR5_N]               rad                                            desired joint positions theta_d(k)
+ *   qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                                            joint preview: column i is theta_d(k+i)
+ *   z           [MPCI_UR5_N]               rad*s                                          integral state z = sum(theta_d - theta) dt before this step
+ *   rule        [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state by column: predicted, d_hat, side, limited, started, w_last, tau_last (zeros: first step)
+ *   ident       [MPCI_UR5_QP_NI]           1                                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
+ *   warm        [MPCI_UR5_QP_NC]           1                                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
+ *   limits      [7 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m, rad/s^3, N*m/s  limits by column: q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max (INFINITY: none)
+ *   tau         [MPCI_UR5_N]               N*m                                            joint torques
+ *   z_next      [MPCI_UR5_N]               rad*s                                          integral state after this step
+ *   rule_next   [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state after this step (as rule)
+ *   ident_next  [MPCI_UR5_QP_NI]           1                                              the identification's state after this step (as ident)
+ *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                                        the plan W: column l is w(k+l-1), l = 1..m
+ *   warm_next   [MPCI_UR5_QP_NC]           1                                              the rows active at this step (as warm), the next call's warm
+ *   iterations  [1]                        1                                              iterations of the QP solver (int)
  * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).
  */
 int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
@@ -179,13 +199,13 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real qd_now[MPCI_UR5_N],
     const casadi_real qd_preview[MPCI_UR5_N * MPCI_UR5_P],
     const casadi_real z[MPCI_UR5_N],
-    const casadi_real rule[5 * MPCI_UR5_N],
+    const casadi_real rule[7 * MPCI_UR5_N],
     const casadi_real ident[MPCI_UR5_QP_NI],
     const casadi_real warm[MPCI_UR5_QP_NC],
-    const casadi_real limits[5 * MPCI_UR5_N],
+    const casadi_real limits[7 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
-    casadi_real rule_next[5 * MPCI_UR5_N],
+    casadi_real rule_next[7 * MPCI_UR5_N],
     casadi_real ident_next[MPCI_UR5_QP_NI],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
     casadi_real warm_next[MPCI_UR5_QP_NC],
@@ -194,10 +214,10 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
 /* joint_mpci_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
-  casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
+  casadi_real rule[7 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started, w_last, tau_last) [rad, rad/s^2, 1, 1, 1, rad/s^2, N*m] */
   casadi_real ident[MPCI_UR5_QP_NI];  /* the identification's state (theta, P, q_prev, dq_prev, tau_prev, started) [1] */
   casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
-  casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
+  casadi_real limits[MPCI_UR5_N * 7]; /* limits, n x 7 column-major; see _set_limits */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
   unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
   int active;                         /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
@@ -209,9 +229,9 @@ typedef struct {
 
 /* Reset: z = 0; the configuration's limits; no warm start. */
 int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c);
-/* Limits (n x 5, column-major, as the argument limits above): MPCI_OK, or
+/* Limits (n x 7, column-major, as the argument limits above): MPCI_OK, or
    MPCI_ERR_BAD_LIMIT and no change. Scaling the v_max column is a speed slider. */
-int mpci_ur5_joint_mpci_qp_set_limits(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real limits[MPCI_UR5_N * 5]);
+int mpci_ur5_joint_mpci_qp_set_limits(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real limits[MPCI_UR5_N * 7]);
 /* One control step: the plan, the integral's rule under limits, the state on success. */
 int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c,
     const casadi_real q[MPCI_UR5_N],
@@ -222,23 +242,23 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c,
 size_t mpci_ur5_joint_mpci_qp_ctrl_size(void);
 
 /* mpci_ur5_task_nik_qp: constrained task-space MPC-I_NIK: Algorithm 2's joint preview, then joint_mpci_qp's plan.
- *   q           [MPCI_UR5_N]               rad                            measured joint positions theta(k)
- *   dq          [MPCI_UR5_N]               rad/s                          measured joint velocities
- *   T_preview   [16 * MPCI_UR5_P]          m (position), 1 (rotation)     desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
- *   qd_prev     [MPCI_UR5_N]               rad                            last step's theta_d(k+1) (q(0) at the start)
- *   z           [MPCI_UR5_N]               rad*s                          integral state z = sum(theta_d - theta) dt before this step
- *   rule        [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state by column: predicted, d_hat, side, limited, started (zeros: first step)
- *   ident       [MPCI_UR5_QP_NI]           1                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
- *   warm        [MPCI_UR5_QP_NC]           1                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
- *   limits      [5 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m  limits by column: q_min, q_max, v_max, a_max, tau_max (INFINITY: none)
- *   tau         [MPCI_UR5_N]               N*m                            joint torques
- *   z_next      [MPCI_UR5_N]               rad*s                          integral state after this step
- *   qd_next     [MPCI_UR5_N]               rad                            this step's theta_d(k+1), the next step's qd_prev
- *   rule_next   [5 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1          the integral rule's state after this step (as rule)
- *   ident_next  [MPCI_UR5_QP_NI]           1                              the identification's state after this step (as ident)
- *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                        the plan W: column l is w(k+l-1), l = 1..m
- *   warm_next   [MPCI_UR5_QP_NC]           1                              the rows active at this step (as warm), the next call's warm
- *   iterations  [1]                        1                              iterations of the QP solver (int)
+ *   q           [MPCI_UR5_N]               rad                                            measured joint positions theta(k)
+ *   dq          [MPCI_UR5_N]               rad/s                                          measured joint velocities
+ *   T_preview   [16 * MPCI_UR5_P]          m (position), 1 (rotation)                     desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
+ *   qd_prev     [MPCI_UR5_N]               rad                                            last step's theta_d(k+1) (q(0) at the start)
+ *   z           [MPCI_UR5_N]               rad*s                                          integral state z = sum(theta_d - theta) dt before this step
+ *   rule        [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state by column: predicted, d_hat, side, limited, started, w_last, tau_last (zeros: first step)
+ *   ident       [MPCI_UR5_QP_NI]           1                                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
+ *   warm        [MPCI_UR5_QP_NC]           1                                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
+ *   limits      [7 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m, rad/s^3, N*m/s  limits by column: q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max (INFINITY: none)
+ *   tau         [MPCI_UR5_N]               N*m                                            joint torques
+ *   z_next      [MPCI_UR5_N]               rad*s                                          integral state after this step
+ *   qd_next     [MPCI_UR5_N]               rad                                            this step's theta_d(k+1), the next step's qd_prev
+ *   rule_next   [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state after this step (as rule)
+ *   ident_next  [MPCI_UR5_QP_NI]           1                                              the identification's state after this step (as ident)
+ *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                                        the plan W: column l is w(k+l-1), l = 1..m
+ *   warm_next   [MPCI_UR5_QP_NC]           1                                              the rows active at this step (as warm), the next call's warm
+ *   iterations  [1]                        1                                              iterations of the QP solver (int)
  * Returns MPCI_OK, warning bits, or a negative error (tau zeroed, nothing else written).
  */
 int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
@@ -246,14 +266,14 @@ int mpci_ur5_task_nik_qp(const casadi_real q[MPCI_UR5_N],
     const casadi_real T_preview[16 * MPCI_UR5_P],
     const casadi_real qd_prev[MPCI_UR5_N],
     const casadi_real z[MPCI_UR5_N],
-    const casadi_real rule[5 * MPCI_UR5_N],
+    const casadi_real rule[7 * MPCI_UR5_N],
     const casadi_real ident[MPCI_UR5_QP_NI],
     const casadi_real warm[MPCI_UR5_QP_NC],
-    const casadi_real limits[5 * MPCI_UR5_N],
+    const casadi_real limits[7 * MPCI_UR5_N],
     casadi_real tau[MPCI_UR5_N],
     casadi_real z_next[MPCI_UR5_N],
     casadi_real qd_next[MPCI_UR5_N],
-    casadi_real rule_next[5 * MPCI_UR5_N],
+    casadi_real rule_next[7 * MPCI_UR5_N],
     casadi_real ident_next[MPCI_UR5_QP_NI],
     casadi_real w_plan[MPCI_UR5_N * MPCI_UR5_M],
     casadi_real warm_next[MPCI_UR5_QP_NC],
@@ -264,10 +284,10 @@ typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
-  casadi_real rule[5 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started) [rad, rad/s^2, 1, 1, 1] */
+  casadi_real rule[7 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started, w_last, tau_last) [rad, rad/s^2, 1, 1, 1, rad/s^2, N*m] */
   casadi_real ident[MPCI_UR5_QP_NI];  /* the identification's state (theta, P, q_prev, dq_prev, tau_prev, started) [1] */
   casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
-  casadi_real limits[MPCI_UR5_N * 5]; /* limits, n x 5 column-major; see _set_limits */
+  casadi_real limits[MPCI_UR5_N * 7]; /* limits, n x 7 column-major; see _set_limits */
   unsigned long limited;              /* bit j: a position, velocity or acceleration limit shaped joint j's plan */
   unsigned long relaxed;              /* bit j: joint j's limits were relaxed at the last step */
   int active;                         /* MPCI_UR5_ACTIVE_* bits: the kinds of limit active at the last step */
@@ -280,9 +300,9 @@ typedef struct {
 /* Reset: z = 0; qd0 = the initial theta_d [rad], or NULL to start at the first measured q
    (MPCI_ERR_NONFINITE_INPUT and nothing changed if it holds NaN or Inf); the configuration's limits; no warm start. */
 int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd0[MPCI_UR5_N]);
-/* Limits (n x 5, column-major, as the argument limits above): MPCI_OK, or
+/* Limits (n x 7, column-major, as the argument limits above): MPCI_OK, or
    MPCI_ERR_BAD_LIMIT and no change. Scaling the v_max column is a speed slider. */
-int mpci_ur5_task_nik_qp_set_limits(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real limits[MPCI_UR5_N * 5]);
+int mpci_ur5_task_nik_qp_set_limits(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real limits[MPCI_UR5_N * 7]);
 /* One control step: the plan, the integral's rule under limits, the state on success. */
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c,
     const casadi_real q[MPCI_UR5_N],

@@ -23,8 +23,9 @@ FEASIBLE_PAST = "all feasible from past"
 #: The kinds of limit the constrained laws are verified with, alone and together: ``all`` draws
 #: each kind as the single kinds do, and its limits can seldom all hold (most are relaxed);
 #: :data:`FEASIBLE` and :data:`FEASIBLE_PAST` compare the problem with every kind active and no
-#: relaxation.
-DRAWS = ("position", "velocity", "acceleration", "torque", "all", FEASIBLE, FEASIBLE_PAST)
+#: relaxation. ``all`` is the four kinds of position to torque; the feasible kinds include the jerk
+#: and the torque rate.
+DRAWS = ("position", "velocity", "acceleration", "torque", "jerk", "torque_rate", "all", FEASIBLE, FEASIBLE_PAST)
 
 
 def draw_limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
@@ -46,6 +47,13 @@ def draw_limits(kind: str, ref, pool: dict, rng, probe=None) -> np.ndarray:
         lim["a_max"] = rng.uniform(2.0, 10.0, n)
     if kind in ("torque", "all"):
         lim["tau_max"] = ref.robot.effort_limit * rng.uniform(0.2, 0.8, n)
+    dt = ref.cfg.controller.dt
+    # the rate kinds are not among "all": with them too, relaxed plans with every row infeasible at once
+    # needed more than 1000 iterations (1 in 1800 draws, double) and float's ended 51 N·m from double's
+    if kind == "jerk":  # a change of the plan's acceleration of 0.5 to 10 rad/s² per step
+        lim["j_max"] = rng.uniform(0.5, 10.0, n) / dt
+    if kind == "torque_rate":  # a change of the torque of 0.2 to 10 % of its effort limit per step
+        lim["tau_rate_max"] = ref.robot.effort_limit * rng.uniform(0.002, 0.1, n) / dt
     return PlanLimits(**lim).as_array()
 
 
@@ -82,8 +90,12 @@ def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.nda
     value = qp.C @ x0 + upper - qp.upper  # each row's position, speed, acceleration or torque
     limit_row = np.isfinite(qp.lower)  # not the braking rows ([limits] braking): one-sided, not a limit's value
     lim = _none(n)
+    rates = _rates(ref, qp, x0, value)
     for j in range(n):
         for kind, col in _UPPER.items():
+            if kind in rates:
+                lim[col][j] = rates[kind][j] * (1.0 + rng.uniform(0.01, 0.1)) + 1e-3
+                continue
             v = value[(qp.joints == j) & (qp.kinds == kind) & limit_row]
             if kind == "position":
                 v = np.append(v, q[j]) if inside else v
@@ -94,6 +106,21 @@ def _feasible_limits(ref, pool: dict, probe, rng, inside: bool = True) -> np.nda
     if any(qp.upper[~limit_row] < np.inf):  # the braking rows: the positions of a plan that holds them
         _positions_held(lim, q, probe, rng, inside)
     return PlanLimits(**lim).as_array()
+
+
+def _rates(ref, qp, x0: np.ndarray, value: np.ndarray) -> dict[str, np.ndarray]:
+    """The jerk [rad/s³] and torque rate [N·m/s] of the plan ``x0`` per joint, from the problem's start.
+
+    The wide problem has no jerk or rate rows: the jerk is ``|w_1 − w_1(k−1)|`` and ``|w_l − w_l−1|``
+    of ``x0``, the rate ``|τ − centre|`` of its torque rows' values (``value``) from the band's centre.
+    """
+    n, dt = ref.n, ref.cfg.controller.dt
+    W = x0.reshape(n, -1)
+    steps = np.abs(np.diff(np.column_stack([qp.start.w_last, W]), axis=1)).max(axis=1)
+    tau = np.zeros(n)
+    torque = qp.kinds == "torque"
+    tau[qp.joints[torque]] = value[torque]
+    return {"jerk": steps / dt, "torque_rate": np.abs(tau - qp.start.centre) / dt}
 
 
 def _positions_held(lim: dict, q: np.ndarray, probe, rng, inside: bool) -> None:

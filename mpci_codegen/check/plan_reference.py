@@ -31,29 +31,28 @@ the result is the hard optimum whenever one exists.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import daqp
 import numpy as np
 import quadprog
 
 # Shared on purpose, not derived here: the rule's rates, the penalty's weights and the names of the
 # kinds of row are definitions of the problem (what both must solve), not parts of an algorithm.
-from ..control.plan import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT
+from ..control.plan import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT, jerk_rows
 from ..errors import InputError
 from ..laws import LIMIT_COLUMNS, RULE_STATE
-from ..limit_kinds import LIMIT_KINDS
 from ..limits import PlanLimits, check_limits
 from ..runtime.protocol import StepReport, user_inputs
 from ..status import CODES
 from .braking import braking_rows
 from .identification import Identification
+from .plan_problem import QP, VIOLATION_KINDS, Plan, RateStart
 from .reference import Reference, stepped_prediction, stepped_velocity
 
 __all__ = [
     "LIMIT_COLUMNS",
     "VIOLATION_KINDS",
     "QP",
+    "RateStart",
     "Plan",
     "ConstrainedReference",
     "ConstrainedMPCI",
@@ -61,96 +60,12 @@ __all__ = [
     "check_limits",
 ]
 
-#: The kinds of limit of :meth:`QP.violation`: the relaxed ones, then the hard torque rows.
-VIOLATION_KINDS = tuple(k.name for k in LIMIT_KINDS)  # the relaxable kinds (KINDS) first, then the torque
 _INF = 1e30  # what DAQP reads as no bound
 _INFEASIBLE = -1  # DAQP's exit flag for an infeasible problem
 #: DAQP's primal feasibility tolerance in the reference [the rows' units]. Its default, 1e-6,
 #: accepts a row violated by 1e-6 with a lower cost than the feasible optimum; the generated
 #: solver's rows hold to 1e-12 relative, so the reference must not be the looser of the two.
 PRIMAL_TOL = 1e-10
-
-
-@dataclass(frozen=True)
-class QP:
-    """One step's problem: minimise ``½ xᵀHx + fᵀx`` subject to ``lower ≤ C x ≤ upper``, ``x = vec(W)``.
-
-    ``x`` is joint-major (``x[j*m + l] = w_j,l+1``). ``kinds`` names each row
-    (``"position"``, ``"velocity"``, ``"acceleration"``, ``"torque"``) and ``joints`` the joint
-    it limits (for a torque row, the joint whose torque it is).
-    """
-
-    H: np.ndarray
-    f: np.ndarray
-    C: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    kinds: np.ndarray
-    joints: np.ndarray
-
-    def cost(self, x: np.ndarray) -> float:
-        """The paper's cost (26) of ``x`` less its constant: ``½ xᵀHx + fᵀx``."""
-        return float(0.5 * x @ self.H @ x + self.f @ x)
-
-    def penalised(self, x: np.ndarray, n: int) -> float:
-        """The relaxed problem's objective at ``x``: ``cost + ρ Σ s + ½ε‖s‖²``, ``s`` the slacks ``x`` needs.
-
-        ``s`` is :meth:`violation` of the kinds a slack widens (not the torque rows); ``ρ`` =
-        :data:`PENALTY`, ``ε`` = :data:`SLACK_WEIGHT` (:meth:`ConstrainedReference._relaxed`).
-        """
-        s = self.violation(x, n)[:, : len(KINDS)]
-        return self.cost(x) + PENALTY * float(s.sum()) + 0.5 * SLACK_WEIGHT * float((s * s).sum())
-
-    def violation(self, x: np.ndarray, n: int) -> np.ndarray:
-        """How far ``x`` is beyond each joint's limits of each kind, ``n × 4`` in :data:`VIOLATION_KINDS`' order.
-
-        Per joint and kind the largest ``lower − Cx`` or ``Cx − upper`` over its rows, 0 where
-        they hold [rad, rad/s, rad/s², N·m]: what a relaxed plan's slacks are at the optimum.
-        """
-        cx = self.C @ x
-        over = np.maximum(np.maximum(self.lower - cx, cx - self.upper), 0.0)
-        out = np.zeros((n, len(VIOLATION_KINDS)))
-        for kind_index, kind in enumerate(VIOLATION_KINDS):
-            rows = self.kinds == kind
-            np.maximum.at(out[:, kind_index], self.joints[rows], over[rows])
-        return out
-
-    def at_bounds(self, x: np.ndarray, rel: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-        """Rows at their lower and at their upper bound at ``x`` (within ``rel`` relative)."""
-        cx = self.C @ x
-        tol = rel * (1.0 + np.abs(cx))
-        return cx <= self.lower + tol, cx >= self.upper - tol
-
-
-@dataclass(frozen=True)
-class Plan:
-    """The solution of one constrained plan.
-
-    Attributes:
-        W: the optimal accelerations, ``n × m`` (column ``l`` = step ``l``) [rad/s²].
-        w: the commanded acceleration ``W[:, 0] + κ z⁺`` [rad/s²].
-        relaxed: the position, velocity or acceleration rows could not all hold.
-        active: which kinds of limit are active at the optimum, of
-            ``"position"``, ``"velocity"``, ``"acceleration"``, ``"torque"``.
-        iterations: the solver's iterations on the hard problem.
-        limited: per joint, whether one of its position, velocity or acceleration rows is active.
-        torque_side: per joint, +1 (-1) where its torque is at the upper (lower) limit, else 0.
-        dual: the multipliers of the rows of :meth:`ConstrainedReference.problem` (negative at
-            an active lower bound, positive at an active upper bound); ``None`` when relaxed
-            or from another solver than DAQP.
-        qp: the problem this plan solves (:meth:`ConstrainedReference.problem`).
-
-    """
-
-    W: np.ndarray
-    w: np.ndarray
-    relaxed: bool
-    active: frozenset
-    iterations: int
-    limited: np.ndarray
-    torque_side: np.ndarray
-    dual: np.ndarray | None
-    qp: QP
 
 
 class ConstrainedReference:
@@ -217,7 +132,7 @@ class ConstrainedReference:
     def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, ident, warm, limits):
         """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], rule_next, ident_next, W, plan)``.
 
-        One step of :class:`ConstrainedMPCI` from the state ``z`` and ``rule`` (``n × 5``, the
+        One step of :class:`ConstrainedMPCI` from the state ``z`` and ``rule`` (``n × 7``, the
         columns of :data:`~mpci_codegen.laws.RULE_STATE`; zeros: the first step) and ``ident``
         (:data:`~mpci_codegen.laws.IDENT_STATE`): the stateless law is the stateful one with its
         state passed in and out. ``warm``, the C solver's warm
@@ -232,7 +147,7 @@ class ConstrainedReference:
             ctrl.identification.load(ident)
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         _, tau = ctrl._plan_step(q, dq, np.asarray(qd_now, float), qd_preview)
-        tau = self.ref.command(tau, q, dq)  # [output] gravity: the command of the torque the motors produce
+        tau = ctrl.tau_last = self.ref.command(tau, q, dq)  # [output] gravity: the command of the motors' torque
         ident_next = np.zeros(np.size(ident)) if ctrl.identification is None else ctrl.identification.state()
         return tau, ctrl.z.copy(), ctrl.rule_state(), ident_next, ctrl.plan.W, ctrl.plan
 
@@ -244,23 +159,52 @@ class ConstrainedReference:
         )
         return tau, z_next, preview[:, 0].copy(), rule_next, ident_next, W, plan
 
-    def problem(self, q, dq, qd_preview, z_next, limits, theta=None) -> QP:
-        """The QP of one step (see :class:`QP`)."""
+    def rate_start(self, q, dq, limits, started=None, w_last=None, tau_last=None) -> RateStart:
+        """The :class:`RateStart` of a step; ``started`` (per joint) ``None``: the first step.
+
+        ``tau_last``: the last command as returned [N·m]. A joint not started starts from the robot's own
+        command: 0 when gravity is excluded (the motors then produce :meth:`~.reference.Reference.gravity`),
+        ``g(θ)`` (RNEA at rest) when it is included. Where the band misses ``[−τ_max, τ_max]``,
+        the limit nearest it, both bounds.
+        """
+        n = self.n
+        lim = PlanLimits.of(limits, n)
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        on = np.zeros(n, bool) if started is None else np.asarray(started, bool)
+        w_last = np.zeros(n) if w_last is None else np.asarray(w_last, float)
+        tau_last = np.zeros(n) if tau_last is None else np.asarray(tau_last, float)
+        if self.ref.gravity_excluded:
+            own, first = self.ref.gravity(q, dq), np.zeros(n)
+        else:
+            own, first = np.zeros(n), self.ref.rnea(q, np.zeros(n), np.zeros(n))
+        centre = own + np.where(on, tau_last, first)
+        step = lim.tau_rate_max * self.ref.cfg.controller.dt
+        hi, lo = np.minimum(centre + step, lim.tau_max), np.maximum(centre - step, -lim.tau_max)
+        rate = np.where(centre + step < lim.tau_max, 1, 0) | np.where(centre - step > -lim.tau_max, 2, 0)
+        apart = lo > hi
+        nearest = np.where(centre > 0, lim.tau_max, -lim.tau_max)
+        lo, hi = np.where(apart, nearest, lo), np.where(apart, nearest, hi)
+        return RateStart(np.where(on, w_last, 0.0), lo, hi, np.where(apart, 0, rate), centre)
+
+    def problem(self, q, dq, qd_preview, z_next, limits, theta=None, start: RateStart | None = None) -> QP:
+        """The QP of one step (see :class:`QP`); ``start``: its rate limits' (``None``: a first step's)."""
         n, p, m = self.n, self.p, self.m
         lim = PlanLimits.of(limits, n)
+        start = self.rate_start(q, dq, lim) if start is None else start
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         theta_d = np.asarray(qd_preview, float)  # n × p
         H = np.kron(np.eye(n), self.H1)
         f = np.concatenate([self._grad @ (theta_d[j] - q[j] - self.I_b * dq[j]) for j in range(n)])
-        rows, lower, upper, kinds, joints = [], [], [], [], []
+        rows, lower, upper, kinds, joints, rate = [], [], [], [], [], []
 
-        def add(block, lo, hi, kind, joint):
+        def add(block, lo, hi, kind, joint, band=0):
             keep = np.isfinite(lo) | np.isfinite(hi)
             rows.append(block[keep])
             lower.append(lo[keep])
             upper.append(hi[keep])
             kinds.extend([kind] * int(keep.sum()))
             joints.extend(np.broadcast_to(joint, keep.shape)[keep].tolist())
+            rate.extend(np.broadcast_to(band, keep.shape)[keep].tolist())
 
         for j in range(n):
             sel = np.zeros((m, n * m))
@@ -270,15 +214,20 @@ class ConstrainedReference:
             v_max, a_max = lim.v_max[j], lim.a_max[j]
             add(self.V @ sel, np.full(p, -v_max - dq[j]), np.full(p, v_max - dq[j]), "velocity", j)
             add(sel, np.full(m, -a_max), np.full(m, a_max), "acceleration", j)
+            centre = np.zeros(m)
+            centre[0] = start.w_last[j]  # |w_1 − w_1(k−1)|, then |w_l − w_l−1|, within j_max Δt
+            jd = lim.j_max[j] * self.ref.cfg.controller.dt
+            add(jerk_rows(m) @ sel, centre - jd, centre + jd, "jerk", j)
             for block, hi in self.extra_rows(q[j], dq[j], theta_d[j], v_max, a_max):
                 add(block @ sel, np.full(len(hi), -np.inf), hi, "velocity", j)
         mass, bias = self.torque_rows(q, dq, theta_d, z_next, theta)
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
         offset = bias + mass @ (self.kappa * np.asarray(z_next, float))
-        add(mass @ first, -lim.tau_max - offset, lim.tau_max - offset, "torque", np.arange(n))
+        add(mass @ first, start.tau_lo - offset, start.tau_hi - offset, "torque", np.arange(n), start.rate)
         kinds_, joints_ = np.array(kinds, dtype=str), np.array(joints, dtype=int)
-        return QP(H, f, np.vstack(rows), np.concatenate(lower), np.concatenate(upper), kinds_, joints_)
+        C, lo, hi = np.vstack(rows), np.concatenate(lower), np.concatenate(upper)
+        return QP(H, f, C, lo, hi, kinds_, joints_, np.array(rate, dtype=int), start)
 
     def extra_rows(self, q, dq, theta_d, v_max, a_max) -> list:
         """Rows a candidate design adds to a joint's plan, ``[(block (k × m), upper (k))]``: ``block @ W_j ≤ upper``.
@@ -291,10 +240,10 @@ class ConstrainedReference:
             return []
         return braking_rows(q, dq, theta_d, v_max, a_max, self.A, self.V, self.I_b, self.ref.cfg.controller.dt)
 
-    def plan(self, q, dq, qd_preview, z_next, limits, theta=None) -> Plan:
-        """The constrained plan of one step (see the module docstring)."""
+    def plan(self, q, dq, qd_preview, z_next, limits, theta=None, start: RateStart | None = None) -> Plan:
+        """The constrained plan of one step (see the module docstring); ``start`` as :meth:`problem`'s."""
         n, m = self.n, self.m
-        qp = self.problem(q, dq, qd_preview, z_next, limits, theta)
+        qp = self.problem(q, dq, qd_preview, z_next, limits, theta, start)
         if self.solver is None:
             lo, hi = np.clip(qp.lower, -_INF, _INF), np.clip(qp.upper, -_INF, _INF)
             x, _, flag, info = daqp.solve(qp.H, qp.f, qp.C, hi, lo, primal_tol=PRIMAL_TOL)
@@ -319,7 +268,9 @@ class ConstrainedReference:
         side[qp.joints[at_lo & torque]] = -1.0
         W = x.reshape(n, m)
         w = W[:, 0] + self.kappa * np.asarray(z_next, float)
-        return Plan(W, w, relaxed, frozenset(qp.kinds[hit].tolist()), iterations, limited, side, dual, qp)
+        banded = torque & ((at_hi & ((qp.rate & 1) > 0)) | (at_lo & ((qp.rate & 2) > 0)))
+        active = set(qp.kinds[hit & ~banded].tolist()) | ({"torque_rate"} if banded.any() else set())
+        return Plan(W, w, relaxed, frozenset(active), iterations, limited, side, dual, qp)
 
     def _relaxed(self, qp: QP, iterations: int):
         """The penalised problem, one slack ``s ≥ 0`` per joint and kind of limit, solved by quadprog.
@@ -332,25 +283,29 @@ class ConstrainedReference:
         """
         H, f, C, lo, hi = qp.H, qp.f, qp.C, qp.lower, qp.upper
         soft = qp.kinds != "torque"
-        k = 3 * self.n
+        nk = len(KINDS)
+        k = nk * self.n
         nx = H.shape[0]
         S = np.zeros((C.shape[0], k))
         for r in np.flatnonzero(soft):
-            S[r, 3 * qp.joints[r] + KINDS.index(qp.kinds[r])] = 1.0
+            S[r, nk * qp.joints[r] + KINDS.index(qp.kinds[r])] = 1.0
         G = np.zeros((nx + k, nx + k))
         G[:nx, :nx] = H
         G[nx:, nx:] = SLACK_WEIGHT * np.eye(k)
         a = -np.concatenate([f, np.full(k, PENALTY)])
-        rows, bounds = [], []  # quadprog: rows · x >= bound
-        up, down = np.isfinite(hi), np.isfinite(lo)
-        rows += [-np.hstack([C, -S])[up], np.hstack([C, S])[down], np.hstack([np.zeros((k, nx)), np.eye(k)])]
-        bounds += [-hi[up], lo[down], np.zeros(k)]
+        # quadprog: the first meq rows · x = bound, the others >= bound; a torque row whose bounds meet
+        # (the rate's band beyond τ_max) is an equality: as two inequalities quadprog finds them inconsistent
+        fixed = ~soft & (lo == hi)
+        up, down = np.isfinite(hi) & ~fixed, np.isfinite(lo) & ~fixed
+        rows = [np.hstack([C, S])[fixed], -np.hstack([C, -S])[up], np.hstack([C, S])[down]]
+        rows.append(np.hstack([np.zeros((k, nx)), np.eye(k)]))
+        bounds = [lo[fixed], -hi[up], lo[down], np.zeros(k)]
         A, b = np.vstack(rows), np.concatenate(bounds)
         # each row at unit norm, the same feasible set: unscaled, quadprog cycled without end on an
         # xarm7 plan with the gains rule's stiff gains (rows of M next to rows of Δt²/2)
         norm = np.linalg.norm(A, axis=1)
         try:
-            x = quadprog.solve_qp(G, a, (A / norm[:, None]).T, b / norm, 0)[0]
+            x = quadprog.solve_qp(G, a, (A / norm[:, None]).T, b / norm, int(fixed.sum()))[0]
         except ValueError as exc:  # quadprog: "constraints are inconsistent, no solution"
             raise InputError(f"the torque limits cannot hold for this state ({exc})") from exc
         return x[:nx], iterations
@@ -421,7 +376,8 @@ class ConstrainedMPCI:
     :data:`~mpci_codegen.control.plan.GAMMA`); ``z⁺`` by the rule; the plan; the rule's
     ``z⁺`` at the onset of a limit and the plan again. ``z_j`` is frozen where the last step's
     torque of joint ``j`` was at its limit and the new value would push further. The torque is
-    RNEA at the half-step state of the command ``w_1 + κz⁺``, clamped to ``τ_max``.
+    RNEA at the half-step state of the command ``w_1 + κz⁺``, clamped to ``τ_max`` and the
+    torque rate's band (:class:`RateStart`).
 
     ``task_nik_qp``'s controller takes ``(q, dq, T_preview)``: its preview is the reference's
     Algorithm 2 chain from the measured pose, and its ``θd(k)`` last step's ``θd(k+1)`` (the
@@ -430,7 +386,7 @@ class ConstrainedMPCI:
 
     Args:
         cref: the constrained plan.
-        limits: the limits (:class:`~mpci_codegen.limits.PlanLimits`, or an ``n × 5`` array), validated once.
+        limits: the limits (:class:`~mpci_codegen.limits.PlanLimits`, or an ``n × 7`` array), validated once.
         rule: the integral's rule under limits; default the generated C's, :class:`IntegralRule`.
         law: ``"joint_mpci_qp"`` (default) or ``"task_nik_qp"``.
         identify: the identification fed forward (:class:`~.identification.Identification`, the
@@ -461,7 +417,7 @@ class ConstrainedMPCI:
         self.reset()
 
     def set_limits(self, limits) -> None:
-        """New ``n × 5`` limits, in force from the next step (and across :meth:`reset`)."""
+        """New ``n × 7`` limits, in force from the next step (and across :meth:`reset`)."""
         self.limits = PlanLimits.of(limits, self.cref.n)
 
     def reset(self) -> None:
@@ -473,6 +429,9 @@ class ConstrainedMPCI:
         self.limited = np.zeros(n, bool)  # the joints the last plan limited
         self._side = np.zeros(n)
         self.d_hat = np.zeros(n)  # the acceleration disturbance estimate [rad/s²]
+        self.w_last = np.zeros(n)  # the last plan's w_1 [rad/s²]: the jerk rows' start
+        self.tau_last = np.zeros(n)  # the last command as returned [N·m]: the torque rate's start
+        self._start = None  # this step's RateStart
         self.plan = None
         self.qd_prev = None  # task_nik_qp: last step's θd(k+1) [rad]
         if self.identification is not None:
@@ -480,16 +439,18 @@ class ConstrainedMPCI:
         self.report = StepReport(np.zeros(n), z=self.z.copy())
 
     def rule_state(self) -> np.ndarray:
-        """The integral rule's state, ``n × 5`` by the columns of :data:`~mpci_codegen.laws.RULE_STATE`."""
-        return np.column_stack([self.predicted, self.d_hat, self._side, self.limited, self.started]).astype(float)
+        """The integral rule's state, ``n × 7`` by the columns of :data:`~mpci_codegen.laws.RULE_STATE`."""
+        cols = [self.predicted, self.d_hat, self._side, self.limited, self.started, self.w_last, self.tau_last]
+        return np.column_stack(cols).astype(float)
 
     def load_rule(self, rule) -> None:
-        """Set the integral rule's state from an ``n × 5`` array (:meth:`rule_state`'s columns, the side by sign)."""
+        """Set the integral rule's state from an ``n × 7`` array (:meth:`rule_state`'s columns, the side by sign)."""
         rule = np.asarray(rule, dtype=float)
         rule = rule.reshape(self.cref.n, len(RULE_STATE), order="F") if rule.ndim == 1 else rule  # C's column-major
         self.predicted, self.d_hat = rule[:, 0].copy(), rule[:, 1].copy()
         self._side = np.sign(rule[:, 2])
         self.limited, self.started = rule[:, 3] != 0, rule[:, 4] != 0
+        self.w_last, self.tau_last = rule[:, 5].copy(), rule[:, 6].copy()
 
     def _freeze(self, z_next):
         push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
@@ -514,15 +475,15 @@ class ConstrainedMPCI:
             preview = self.ref.nik_preview(q, inputs[2])
             qd_now = q if self.qd_prev is None else self.qd_prev
         tau_raw, tau = self._plan_step(q, dq, qd_now, preview)
-        tau = self.ref.command(tau, q, dq)  # [output] gravity: the command of the torque the motors produce
+        tau = self.tau_last = self.ref.command(tau, q, dq)  # [output] gravity: the command of the motors' torque
         if self.law == "task_nik_qp":
             self.qd_prev = preview[:, 0].copy()
         self._record(q, qd_now, tau_raw, tau)
         return tau
 
     def _record(self, q, qd_now, tau_raw, tau) -> None:
-        plan, lim = self.plan, self.limits
-        clamped = tuple(int(j) for j in np.flatnonzero(np.abs(tau_raw) > lim.tau_max))
+        plan, lim, start = self.plan, self.limits, self._start
+        clamped = tuple(int(j) for j in np.flatnonzero((tau_raw > start.tau_hi) | (tau_raw < start.tau_lo)))
         outside = tuple(int(j) for j in np.flatnonzero((q < lim.q_min) | (q > lim.q_max)))
         status = (CODES["WARN_SATURATED"] if clamped else 0) | (CODES["WARN_JOINT_LIMIT"] if outside else 0)
         status |= CODES["WARN_RELAXED"] if plan.relaxed else 0
@@ -568,18 +529,20 @@ class ConstrainedMPCI:
         """The step of the joint law: ``(τ before its clamp, τ)`` [N·m]; the state advanced."""
         if self.identification is not None:
             self._identify(q, dq)
+        start = self._start = self.cref.rate_start(q, dq, self.limits, self.started, self.w_last, self.tau_last)
         z_next = self._z_next(q, dq, qd_now)
-        plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta())
+        plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta(), start)
         onset = plan.limited & ~self.limited & self.started
         if onset.any():
             again = self.rule.at_onset(self, onset, z_next)
             if again is not None:
                 z_next = self._freeze(again)
-                plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta())
+                plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta(), start)
         tau = self._torque(q, dq, plan.w)
-        tau_max = self.limits.tau_max
-        self._side = np.where(tau >= tau_max, 1.0, np.where(tau <= -tau_max, -1.0, plan.torque_side))
-        clipped = np.clip(tau, -tau_max, tau_max)
+        lo, hi = start.tau_lo, start.tau_hi  # τ_max and the torque rate's band
+        self._side = np.where(tau >= hi, 1.0, np.where(tau <= lo, -1.0, plan.torque_side))
+        clipped = np.clip(tau, lo, hi)
+        self.w_last = plan.W[:, 0].copy()
         self.predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
         self.limited = plan.limited
         self.started = np.ones(self.cref.n, bool)

@@ -226,15 +226,20 @@ def _task_pool(ref, rng) -> dict:
 
 
 def _rule(ref, rng, q, dq):
-    """A random state of the integral's rule (``rule``, n × 5).
+    """A random state of the integral's rule (``rule``, n × 7).
 
     A last prediction near where the state goes, a disturbance estimate, torque sides, limited
-    and started joints (mostly started).
+    and started joints (mostly started), a last first acceleration and a last command near the
+    torque that holds the arm (0 where the robot adds it: gravity excluded).
     """
     n, dt = ref.n, ref.cfg.controller.dt
     predicted = q + dt * dq + rng.normal(scale=1e-3, size=n)
     started = rng.random(n) < 0.8
+    hold = np.zeros(n) if ref.gravity_excluded else ref.rnea(q, np.zeros(n), np.zeros(n))
+    effort = np.where(np.isfinite(ref.robot.effort_limit), ref.robot.effort_limit, 100.0)
+    tau_last = hold + effort * rng.uniform(-0.1, 0.1, n)
     columns = (predicted, rng.uniform(-20, 20, n), rng.integers(-1, 2, n), rng.random(n) < 0.5, started)
+    columns = (*columns, rng.uniform(-10, 10, n), tau_last)
     return np.column_stack(columns).astype(float)
 
 

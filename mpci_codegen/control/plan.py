@@ -21,7 +21,7 @@ from fractions import Fraction
 import numpy as np
 
 from ..config import ControllerConfig
-from ..limit_kinds import LIMIT_KINDS
+from ..limit_kinds import RELAXABLE
 from .mpc import _solve_exact, a_scalar
 
 __all__ = [
@@ -37,6 +37,7 @@ __all__ = [
     "BRAKE_MARGIN",
     "ident_p0",
     "KINDS",
+    "jerk_rows",
     "PlanMatrices",
     "plan_matrices",
 ]
@@ -65,7 +66,12 @@ def ident_p0(n: int) -> np.ndarray:
 
 
 #: The kinds of row of one joint, in order, and the relaxed problem's slack per kind.
-KINDS = tuple(k.name for k in LIMIT_KINDS if k.relaxable)
+KINDS = RELAXABLE
+
+
+def jerk_rows(m: int) -> np.ndarray:
+    """The jerk rows of one joint, ``m × m``: ``w_1`` (its bound is about the last step's), then ``w_l − w_l−1``."""
+    return np.eye(m) - np.eye(m, k=-1)
 
 
 @dataclass(frozen=True)
@@ -91,12 +97,13 @@ class PlanMatrices:
 
     @property
     def rows(self) -> np.ndarray:
-        """The ``(2p + m) × m`` rows of one joint: ``A``, ``V``, ``I``."""
-        return np.vstack([self.A, self.V, np.eye(self.A.shape[1])])
+        """The ``(2p + 2m) × m`` constant rows of one joint: ``A``, ``V``, ``I``, :func:`jerk_rows`."""
+        m = self.A.shape[1]
+        return np.vstack([self.A, self.V, np.eye(m), jerk_rows(m)])
 
     @property
     def all_rows(self) -> np.ndarray:
-        """Every row of one joint's sparsity, ``(3p + m) × m``: :attr:`rows`, then the braking rows' (``|A| + |V|``)."""
+        """Every row of one joint's sparsity, ``(3p + 2m) × m``: :attr:`rows`, the braking rows' (``|A| + |V|``)."""
         return np.vstack([self.rows, np.abs(self.A) + np.abs(self.V)])
 
 

@@ -167,7 +167,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
     safety = safety_for(cfg, robot) if laws or cfg.constrained_laws else None
     work = {name: (sig["sz_iw"], sig["sz_w"]) for name, sig in signatures.items()}
     files.update(_stateful_files(robot, cfg, laws, safety, fields, work))
-    limits = plan_limits(cfg, robot).as_array() if cfg.constrained_laws else None  # the C's n x 5 array
+    limits = plan_limits(cfg, robot).as_array() if cfg.constrained_laws else None  # the C's n x 7 array
     if cfg.constrained_laws:
         files.update(qp.qp_files(cfg, robot.n, limits, fields, safety.pose_tolerance))
 

@@ -49,7 +49,7 @@ _FRAGMENTS = {"joint_mpci_qp": "qp_joint.c.in", "task_nik_qp": "qp_task.c.in"}
 
 def plan_sizes(n: int, p: int, m: int) -> tuple[int, int]:
     """``(variables, two-sided rows)`` of the largest problem: the relaxed plan of every joint."""
-    return n * m + 3 * n, plan_rows(n, p, m)
+    return n * m + len(limit_kinds.RELAXABLE) * n, plan_rows(n, p, m)
 
 
 def struct_fields(law: Law, prefix: str, n: int, p: int, m: int, real: str = "double") -> list[Field]:
@@ -138,9 +138,9 @@ def _declarations(laws: list[Law], prefix: str, n: int, p: int, m: int) -> str:
             + f"typedef struct {{\n{_struct(law, prefix, n, p, m)}\n}} {s}_ctrl;\n\n"
             + f"/* Reset: {init_doc}the configuration's limits; no warm start. */\n"
             + f"int {s}_init({s}_ctrl* c{init});\n"
-            + "/* Limits (n x 5, column-major, as the argument limits above): MPCI_OK, or\n"
+            + "/* Limits (n x 7, column-major, as the argument limits above): MPCI_OK, or\n"
             + "   MPCI_ERR_BAD_LIMIT and no change. Scaling the v_max column is a speed slider. */\n"
-            + f"int {s}_set_limits({s}_ctrl* c, const casadi_real limits[{N} * 5]);\n"
+            + f"int {s}_set_limits({s}_ctrl* c, const casadi_real limits[{N} * {len(LIMIT_COLUMNS)}]);\n"
             + "/* One control step: the plan, the integral's rule under limits, the state on success. */\n"
             + f"int {s}_step({s}_ctrl* c{user}, casadi_real tau[{N}]);\n"
             + f"/* sizeof({s}_ctrl), for bindings that allocate it. */\n"
@@ -162,7 +162,7 @@ def _check_integral(cfg: ControllerConfig) -> None:
 def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, pose_tolerance: float) -> dict[str, str]:
     """``{name: text}`` of ``<prefix>_qp.h`` and ``<prefix>_qp.c`` for ``cfg.constrained_laws`` (empty if none).
 
-    ``limits``: the default ``n × 5`` limits (:func:`~mpci_codegen.limits.plan_limits`);
+    ``limits``: the default ``n × 7`` limits (:func:`~mpci_codegen.limits.plan_limits`);
     ``fields``: the values of the generator's templates (prefix, version, ...). The source is
     ``qp_plan.c.in`` (sizes and constants) around the solver (``qp_solver.c.in``), the plan
     (``qp_plan_build.c.in``), the integral's rule (``qp_integral.c.in``) and the laws' fragments.
@@ -197,7 +197,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         ib=_arr(mats.ib, real),
         kw=_arr(mats.KW, real),
         l1t=_arr(mats.L1T, real),
-        limits=_arr(np.asarray(limits, float).T, real),  # column-major n × 5
+        limits=_arr(np.asarray(limits, float).T, real),  # column-major n × 7
         kappa=literal(kappa, real),
         dt=literal(cfg.controller.dt, real),
         half=literal(cfg.controller.dt / 2 if cfg.controller.half_step else 0.0, real),
@@ -220,6 +220,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         laws="".join(render(_FRAGMENTS[law.name], step=step, **qp_checks(law, prefix)) for law in laws),
         arrays=render("array_helpers.c.in", prefix=prefix),
         rule_cols=len(RULE_STATE),
+        **_limit_values(prefix),
         rule_defines=_rule_defines(),
         rule_doc="\n".join(f" *   {i} {name} [{unit}]: {what}" for i, (name, unit, what) in enumerate(RULE_STATE)),
         **_ident_values(n, real),
@@ -237,6 +238,23 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     return {f"{prefix}_qp.h": render("qp_plan.h.in", **values), f"{prefix}_qp.c": source}
 
 
+def _limit_values(prefix: str) -> dict[str, str]:
+    """The templates' values of the kinds of limit (:mod:`mpci_codegen.limit_kinds`): columns, slacks, bits."""
+    up = prefix.upper()
+    by_name = {k.name: k for k in limit_kinds.LIMIT_KINDS}
+    return dict(
+        nk=str(len(limit_kinds.RELAXABLE)),
+        kind_names=", ".join(limit_kinds.RELAXABLE),
+        kind_bits=", ".join(f"{up}_{by_name[k].macro_suffix}" for k in limit_kinds.RELAXABLE),
+        lim_defines=limit_kinds.c_columns(),
+        lim_cols=str(len(LIMIT_COLUMNS)),
+        lim_doc="\n".join(
+            f" *   {i} {c} [{limit_kinds.unit_of(c)}]: {k.bounds}"
+            for i, (c, k) in enumerate((c, k) for k in limit_kinds.LIMIT_KINDS for c in k.columns)
+        ),
+    )
+
+
 def _option_values(cfg: ControllerConfig, prefix: str, real: str) -> dict[str, str]:
     """The templates' values of ``[limits] identify`` and ``braking`` and ``[output] gravity``."""
     excluded = cfg.output.gravity == "excluded"  # the command less what the robot adds (qp_command.c.in)
@@ -247,6 +265,8 @@ def _option_values(cfg: ControllerConfig, prefix: str, real: str) -> dict[str, s
         brake_margin=literal(BRAKE_MARGIN, real),
         robot_torque=render("ctrl_robot_torque.c.in", prefix=prefix) if excluded else "",
         command=render("qp_command.c.in", prefix=prefix) if excluded else "",
+        start_excluded="1" if excluded else "0",  # the torque rate's start: the robot's own torque
+        start_own=f"  {prefix}_robot_torque(q, dq, own);\n" if excluded else "  (void)dq;\n",
     )
 
 

@@ -263,7 +263,7 @@ def qp_checks(law: Law, prefix: str) -> dict[str, str]:
     ):
         checks = input_checks(prefix, pointers, checked, f"!{prefix}_qp_limits_ok({limits})", "Q", "Q_N", False)
         values.update({f"{kind}_{key}": text for key, text in checks.items()})
-    values["set_limits"] = setter(prefix, law, "set_limits", "limits", "Q_N * 5", f"{prefix}_qp_limits_ok")
+    values["set_limits"] = setter(prefix, law, "set_limits", "limits", "Q_N * Q_LIM_COLS", f"{prefix}_qp_limits_ok")
     return dict(values, prefix=prefix)
 
 

@@ -8,7 +8,7 @@ section)::
 
     lib = GeneratedLibrary("generated/ur5")
     ctrl = ConstrainedController(lib, "joint_mpci_qp")
-    ctrl.set_limits(limits)                      # n × 5: q_min, q_max, v_max, a_max, tau_max
+    ctrl.set_limits(limits)                      # n × 7: q_min, q_max, v_max, a_max, tau_max
     tau = ctrl.step(q, dq, qd_now, qd_preview)   # every Δt; ctrl.active, ctrl.limited, ...
 
 Limits are validated in Python first (:func:`~mpci_codegen.limits.check_limits`), so a bad
@@ -54,7 +54,7 @@ class QPResult:
         iterations: QP iterations.
         status: ``MPCI_OK`` or warning bits (:mod:`mpci_codegen.status`).
         qd_next: ``task_nik_qp``'s θd(k+1) [rad] (``None`` for ``joint_mpci_qp``).
-        rule_next: the integral rule's state after the step, ``n × 5``
+        rule_next: the integral rule's state after the step, ``n × 7``
             (:data:`~mpci_codegen.laws.RULE_STATE`'s columns): the next call's ``rule``.
         warm_next: the solver's active rows at the step (``nc``; +1 / −1 upper / lower,
             0 not): the next call's ``warm``.
@@ -118,7 +118,7 @@ class _Base:
 class ConstrainedLaw(_Base):
     """The stateless ``<prefix>_<law>`` (``joint_mpci_qp`` or ``task_nik_qp``).
 
-    ``law(*inputs)`` takes the registry's inputs in order (``limits`` last, ``n × 5``) and
+    ``law(*inputs)`` takes the registry's inputs in order (``limits`` last, ``n × 7``) and
     returns a :class:`QPResult`; a negative status raises :class:`InputError`.
     """
 
@@ -218,7 +218,7 @@ class ConstrainedController(_Base):
         self._record()
 
     def set_limits(self, limits) -> None:
-        """``_set_limits``: an ``n × 5`` array (columns q_min, q_max, v_max, a_max, tau_max; ``inf``: none).
+        """``_set_limits``: an ``n × 7`` array (columns q_min, q_max, v_max, a_max, tau_max; ``inf``: none).
 
         The limits stay in force across :meth:`reset` (the C's ``_init`` restores the
         configuration's, so ``reset`` sets them again).
@@ -234,7 +234,7 @@ class ConstrainedController(_Base):
 
     @property
     def limits(self) -> PlanLimits:
-        """The limits in force (read back from the C struct, column-major ``n × 5``)."""
+        """The limits in force (read back from the C struct, column-major ``n × 7``)."""
         return PlanLimits.of(np.array(self.struct.limits[:], dtype=float).reshape(len(LIMIT_COLUMNS), self.n).T)
 
     @property
@@ -244,7 +244,7 @@ class ConstrainedController(_Base):
 
     @property
     def rule(self) -> np.ndarray:
-        """The integral rule's state, ``n × 5``: the stateless law's ``rule`` (:data:`~.laws.RULE_STATE`)."""
+        """The integral rule's state, ``n × 7``: the stateless law's ``rule`` (:data:`~.laws.RULE_STATE`)."""
         return np.array(self.struct.rule[:], dtype=float).reshape(-1, self.n).T
 
     @property

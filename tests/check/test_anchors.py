@@ -29,7 +29,7 @@ def loop(ref):
     dt, p = ref.cfg.controller.dt, ref.cfg.controller.p
     q, dq = np.array([0.2, -1.2, 1.5, -0.5, 1.2, 0.3]), np.zeros(N)
     preview = np.repeat((q + 0.3)[:, None], p, axis=1)
-    lim = np.tile([-np.inf, np.inf, 0.6, 3.0, np.inf], (N, 1))
+    lim = np.tile([-np.inf, np.inf, 0.6, 3.0, np.inf, np.inf, np.inf], (N, 1))
     lim[:, 4] = [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
     lim[0, 1] = q[0] + 0.2  # joint 1 stops short of the reference
     qps, active = [], set()

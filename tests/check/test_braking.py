@@ -10,6 +10,7 @@ import pytest
 
 from mpci_codegen.check.plan_reference import ConstrainedReference
 from mpci_codegen.check.reference import Reference
+from mpci_codegen.laws import RULE_STATE
 from mpci_codegen.runtime.constrained import ConstrainedLaw
 
 START = np.array([0.3, -1.8, 1.9, -1.2, -1.4, 0.5])  # rad
@@ -25,7 +26,7 @@ def _step(lib, cref):
     dq[2] = V_MAX
     preview = np.repeat(START[:, None], p, axis=1)
     preview[2] += np.radians(2.0)  # the reference has stopped 2° ahead of joint 2
-    z, rule = np.zeros(n), np.zeros((n, 5))
+    z, rule = np.zeros(n), np.zeros((n, len(RULE_STATE)))
     ident, warm = np.zeros(law.entry.arg("ident").shape(n, p, m)[0]), np.zeros(law.entry.arg("warm").shape(n, p, m)[0])
     got = law(START, dq, START, preview, z, rule, ident, warm, lim)
     want = cref.joint_mpci_qp(START, dq, START, preview, z, rule, ident, warm, lim)

@@ -9,6 +9,7 @@ from helpers import GENERATED, cc, random_inputs
 
 from mpci_codegen.check import firmware
 from mpci_codegen.check.verify import sample
+from mpci_codegen.emit.qp import plan_sizes
 from mpci_codegen.runtime.controllers import JointMPCI, TaskIK, TaskNIK
 from mpci_codegen.runtime.stateful import STATUS, StatefulJointMPC, StatefulJointMPCI, StatefulTaskIK, StatefulTaskNIK
 
@@ -271,14 +272,18 @@ def test_firmware_sizes_are_measured(qemu_runs):
         info = firmware.sizes(qemu_runs[folder][2])
         assert info["objects"]["data"] == 0 and info["objects"]["bss"] == 0  # no globals
         assert set(info["laws"]) == set(LAWS + QP)
-        work = 2 * 48 * 48 * (4 if folder.endswith("f32") else 8)  # the QP solver's J and R
+        nx = plan_sizes(6, 5, 5)[0]  # the UR5's largest problem's variables
+        work = 2 * nx * nx * (4 if folder.endswith("f32") else 8)  # the QP solver's J and R
         for law, v in info["laws"].items():
             assert v["text"] > 1000 and 0 < v["stack"] < 16384 and v["struct"] > 0, (law, v)
             if law in QP:  # the work space (J, R and the problems): in the struct, on the stateless function's stack
                 # besides it, the identification's state twice (carried, and its next one in the work
                 # space: 2 x 325 reals) and its regressor (6 x 17): measured 52,440 (double)
                 ident = (2 * 325 + 6 * 17) * (4 if folder.endswith("f32") else 8)
-                assert work + ident < v["struct"] < work + ident + 12288, (law, v)
+                # the rest is per row: the two problems' bounds and warm starts, the struct's warm start
+                # (measured 65,888 B double with 180 rows: 73 B a row beyond J, R and the identification)
+                rows = plan_sizes(6, 5, 5)[1]
+                assert work + ident < v["struct"] < work + ident + 80 * rows, (law, v)
                 assert work + ident < v["stack_raw"] < work + ident + 16384, (law, v)
                 # the stateful step: measured 5,808 and 6,056 B (double; 6,128 and 6,376 with [limits]
                 # identify), 4,656 and 4,896 before the warm start and the identification became state

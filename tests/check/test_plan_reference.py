@@ -13,6 +13,8 @@ import pytest
 from mpci_codegen.check.plan_reference import ConstrainedReference, check_limits
 from mpci_codegen.config import default_config
 from mpci_codegen.errors import InputError
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
+from mpci_codegen.limit_kinds import LIMIT_KINDS
 
 N, P = 6, 5
 
@@ -32,7 +34,7 @@ def _state(rng):
 
 
 def _none():
-    lim = np.full((N, 5), np.inf)
+    lim = np.full((N, len(LIMIT_COLUMNS)), np.inf)
     lim[:, 0] = -np.inf
     return lim
 
@@ -133,9 +135,9 @@ def test_a_relaxed_plans_violation_is_the_least_its_limits_allow(ref, cref):
     acceleration); no position limit, and the torque rows hold.
     """
     plan, qp = _speeding(cref)
-    position, velocity, acceleration, torque = qp.violation(plan.W.reshape(-1), N).T
+    position, velocity, acceleration, jerk, torque = qp.violation(plan.W.reshape(-1), N).T
     np.testing.assert_allclose(velocity, 1.0 - ref.cfg.controller.dt * 2.0 - 0.3, rtol=0, atol=1e-5)
-    assert acceleration.max() <= 1e-5 and torque.max() == 0.0 and position.max() == 0.0
+    assert acceleration.max() <= 1e-5 and torque.max() == 0.0 and position.max() == 0.0 and jerk.max() == 0.0
     assert qp.cost(plan.W.reshape(-1)) == pytest.approx(
         0.5 * plan.W.reshape(-1) @ qp.H @ plan.W.reshape(-1) + qp.f @ plan.W.reshape(-1)
     )
@@ -205,7 +207,7 @@ def test_penalised_is_the_objective_of_the_relaxed_problem(cref):
     ],
 )
 def test_bad_limits_are_refused_with_the_projects_message(change, message):
-    lim = np.tile([-1.0, 0.5, 1.0, 5.0, 10.0], (N, 1))
+    lim = np.tile([-1.0, 0.5, 1.0, 5.0, 10.0, np.inf, np.inf], (N, 1))
     change(lim)
     with pytest.raises(InputError) as err:
         check_limits(lim, N)
@@ -214,7 +216,8 @@ def test_bad_limits_are_refused_with_the_projects_message(change, message):
 
 def test_limits_of_the_wrong_shape():
     with pytest.raises(
-        InputError, match=r"limits must have shape \(6, 5\) \(columns q_min, q_max, v_max, a_max, tau_max\)"
+        InputError,
+        match=r"limits must have shape \(6, 7\) \(columns q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max\)",
     ):
         check_limits(np.zeros((5, 6)), N)
 
@@ -236,4 +239,4 @@ def test_verifys_feasible_draws_hold_every_kind_of_limit_at_once(ref, cref, law)
         plan = getattr(cref, law)(*args, lim)[-1]
         assert not plan.relaxed and plan.active
         seen |= set(plan.active)
-    assert seen == {"position", "velocity", "acceleration", "torque"}
+    assert seen == {k.name for k in LIMIT_KINDS}

@@ -31,11 +31,13 @@ def test_the_iterations_bound_is_the_folders_budget():
 def test_a_draw_names_its_limits_status_and_budget():
     assert Draw("all", 17, 26, 500, 500).describe() == (
         "draw 17 of the 'all' limits, status 26 (MPCI_WARN_SATURATED + MPCI_WARN_RELAXED + MPCI_WARN_ITER_LIMIT: "
-        "some |tau_j| exceeded tau_max[j] and was clamped to it (bits of c->saturated); with c->anti_windup, z_j "
+        "some |tau_j| exceeded tau_max[j] (constrained laws: or left the torque rate's band) and was clamped to it "
+        "(bits of c->saturated); with c->anti_windup, z_j "
         "kept its value where its increment pushed tau_j further into the limit (conditional integration); "
         "constrained laws only: the position, velocity and acceleration limits of some joints (bits of c->relaxed) "
         "could not all hold and were relaxed by the exact penalty; the torque limits held; constrained laws only: "
-        "the QP solver reached its iteration limit; the last iterate was used and the torque clamped to tau_max), "
+        "the QP solver reached its iteration limit; the last iterate was used and the torque clamped to tau_max and "
+        "the torque rate's band), "
         "500 iterations; the solver stopped at its budget of 500 iterations: raise [limits] max_iter"
     )
     assert Draw("torque", 0, 0, 12, 500).describe() == "draw 0 of the 'torque' limits, status 0 (MPCI_OK: " + (
@@ -72,7 +74,7 @@ def test_verify_fails_at_a_tiny_budget_and_says_so(tmp_path, capsys, monkeypatch
     )
     assert lines[-1].startswith("  joint_mpci_qp: ")
     assert lines[-1].endswith(
-        " of 35 draws stopped at the solver's budget of 3 iterations (MPCI_WARN_ITER_LIMIT): raise [limits] max_iter"
+        " of 45 draws stopped at the solver's budget of 3 iterations (MPCI_WARN_ITER_LIMIT): raise [limits] max_iter"
     )
     _at_the_budget_the_command_holds_the_torque_limit(tmp_path / "ur5")
 
@@ -91,11 +93,23 @@ def _at_the_budget_the_command_holds_the_torque_limit(folder):
     lib = GeneratedLibrary(folder)
     cfg = default_config()
     x = example_inputs(robot_for(cfg), cfg.controller.dt, cfg.controller.p)
-    lim = x["limits"][0]
-    ctrl = ConstrainedController(lib, "joint_mpci_qp", PlanLimits(*(lim[:, j] for j in range(5))))
-    capped = 0
+    lim = PlanLimits.of(x["limits"][0]).replace(tau_rate_max=400.0)  # 10 N·m per 25 ms step
+    ctrl = ConstrainedController(lib, "joint_mpci_qp", lim)
+    capped, last = 0, ref_gravity(cfg, x["q"][0])  # the first step ramps from g(q) (gravity included)
     for k in range(len(x["q"])):
         tau = ctrl.step(x["q"][k], x["dq"][k], x["qd_now"][k], x["qd_preview"][k])
-        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= lim[:, 4] * (1 + 1e-12))
+        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= lim.tau_max * (1 + 1e-12))
+        assert np.all(np.abs(tau - last) <= lim.tau_rate_max * cfg.controller.dt * (1 + 1e-12) + 1e-12)
         capped += bool(ctrl.report.status & CODES["WARN_ITER_LIMIT"])
+        last = tau
     assert capped >= 1  # the budget of 3 is reached on the example's binding limits
+
+
+def ref_gravity(cfg, q):
+    """``g(q)``: the Pinocchio reference's RNEA at rest."""
+    import numpy as np
+
+    from mpci_codegen.check.reference import Reference
+    from mpci_codegen.model.robot import robot_for
+
+    return Reference(robot_for(cfg), cfg).rnea(q, np.zeros(len(q)), np.zeros(len(q)))

@@ -7,12 +7,13 @@ import pytest
 
 from mpci_codegen.check.plan_reference import ConstrainedReference
 from mpci_codegen.errors import InputError
-from mpci_codegen.laws import ident_size, plan_rows
+from mpci_codegen.laws import RULE_STATE, ident_size, plan_rows
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
 from mpci_codegen.runtime.constrained import ConstrainedController, ConstrainedLaw
 from mpci_codegen.status import CODES
 
 #: The integral rule's state of a first step (the UR5's 6 joints): the stateless law is then MPC-I's integral.
-FIRST_STEP = np.zeros((6, 5))
+FIRST_STEP = np.zeros((6, len(RULE_STATE)))
 
 N, P, M = 6, 5, 5
 #: No warm start for the solver (its n(2p + m) + 4n rows): the stateless law's first step.
@@ -37,7 +38,7 @@ def _case(rng, kind):
     preview = q[:, None] + rng.uniform(-0.15, 0.15, (N, P))
     z = rng.uniform(-0.01, 0.01, N)
     qd_now = q + rng.uniform(-0.01, 0.01, N)
-    lim = np.full((N, 5), np.inf)
+    lim = np.full((N, len(LIMIT_COLUMNS)), np.inf)
     lim[:, 0] = -np.inf
     if kind in ("position", "all"):
         lim[:, 0], lim[:, 1] = q - 0.05, q + 0.02
@@ -242,6 +243,6 @@ def test_a_coupled_plan_with_many_active_rows_is_the_optimum_on_an_ill_condition
         lim = draw_limits(kind, ref, pool, rng, partial(cref.joint_mpci_qp, *args))
         *_, W, plan = cref.joint_mpci_qp(*args, lim)
         got = c_law(*args, lim)
-        coupled += bool(plan.active & {"torque"})
+        coupled += bool(plan.active & {"torque", "torque_rate"})  # the coupled torque rows, at either bound
         worst = max(worst, float(np.abs(got.w_plan - W).max()))
     assert coupled > 100 and worst <= 1e-9

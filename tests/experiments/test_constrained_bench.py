@@ -11,7 +11,7 @@ from mpci_codegen.experiments import constrained_bench as cb
 from mpci_codegen.experiments import constrained_runs as ce
 
 from mpci_codegen.check import qp_bench as qb
-from mpci_codegen.laws import plan_rows
+from mpci_codegen.laws import RULE_STATE, plan_rows
 from mpci_codegen.runtime.constrained import ConstrainedLaw
 
 
@@ -41,7 +41,12 @@ def _stateless_inputs(seq, k):
     Its identification is the stateful struct's before the step.
     """
     n = len(seq.q[k])
-    z, first, cold, new = seq.z_in()[k], np.zeros((n, 5)), np.zeros(plan_rows(n, 5, 5)), seq.ident_before[k]
+    z, first, cold, new = (
+        seq.z_in()[k],
+        np.zeros((n, len(RULE_STATE))),
+        np.zeros(plan_rows(n, 5, 5)),
+        seq.ident_before[k],
+    )
     if seq.task:
         return seq.q[k], seq.dq[k], seq.T_preview[k], seq.qd_prev[k], z, first, new, cold, seq.limits
     return seq.q[k], seq.dq[k], seq.qd_now[k], seq.preview[k], z, first, new, cold, seq.limits

@@ -6,6 +6,7 @@ from mpci_codegen.experiments import constrained_runs as ce
 from mpci_codegen.sim.scenarios import scenario_j
 
 from mpci_codegen.check.plan_reference import ConstrainedMPCI
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
 from mpci_codegen.runtime.controllers import TaskNIK
 
 
@@ -63,7 +64,7 @@ def test_the_figures_are_written(step_runs, tmp_path):
 def test_the_task_law_with_no_limit_is_mpci_nik(ctx):
     """The NumPy task controller: the NIK preview, then the plan; with no limit and no identification it is MPC-I_NIK."""
     n, p = ctx.ref.n, ctx.ref.p
-    limits = np.column_stack([np.full(n, -np.inf), *(np.full(n, np.inf) for _ in range(4))])
+    limits = np.column_stack([np.full(n, -np.inf), *(np.full(n, np.inf) for _ in range(len(LIMIT_COLUMNS) - 1))])
     ctrl = ConstrainedMPCI(ctx.cref, limits, law="task_nik_qp", identify=False)  # the estimate's torque aside
     nik = TaskNIK(ctx.ref)
     ctrl.reset()

@@ -7,9 +7,10 @@ states, joint previews and desired poses, under random limits: ordinary ones, in
 and huge ones (1e300), and bad ones (NaN, zero, negative, ``q_min > q_max``, ``q_min = INFINITY``).
 Inputs mix ordinary values with NaN, ±Inf, huge values (1e300) and denormals, element by element.
 
+The limits include the jerk and torque-rate columns, ordinary, tiny (1e-9), infinite and huge.
 The harness asserts, per call: the status is a documented code (``MPCI_OK``, a sum of the warning
 bits of the constrained laws, or an error); every torque is finite; ``|tau_j| <= tau_max_j`` when
-the status is ≥ 0, and all torques zero when it is negative; bad limits are refused
+the status is ≥ 0, and for the stateful steps within the torque rate's band from the last command, and all torques zero when it is negative; bad limits are refused
 (``MPCI_ERR_BAD_LIMIT``), and ``_set_limits`` keeps the old ones; the other outputs and the
 controllers' state stay finite. Any sanitizer finding aborts the run.
 """
@@ -38,6 +39,7 @@ DRIVER = r"""
 #define N MPCI_UR5_N
 #define P MPCI_UR5_P
 #define M MPCI_UR5_M
+#define DT 0.025 /* the UR5 configuration's period [s] */
 typedef casadi_real real;
 
 static unsigned long long state;
@@ -75,19 +77,21 @@ static void poses(real* T, int count, double p_bad) {
     for (i = 0; i < 16; ++i) X[i] = (real)(uniform() < p_bad ? value(1.0) : R[i]);
   }
 }
-/* Random limits (n x 5, column-major) around q and dq; *bad: some entry is one the laws refuse.
+/* Random limits (n x 7, column-major) around q and dq; *bad: some entry is one the laws refuse.
  * ordinary: wide limits that q satisfies, as in a tracking run; else any of the cases below. */
 static void limits(real* L, const real* q, const real* dq, int ordinary, int* bad) {
   int j;
   *bad = 0;
   for (j = 0; j < N; ++j) {
-    double u = uniform(), lo, hi, v, a, t;
+    double u = uniform(), lo, hi, v, a, t, jk, r;
     double qj = isfinite(q[j]) ? (double)q[j] : 0.0, dqj = isfinite(dq[j]) ? fabs((double)dq[j]) : 1.0;
     if (ordinary) {
       L[j] = (real)(qj - 0.5 - 3.0 * u); L[j + N] = (real)(qj + 0.5 + 3.0 * uniform());
       L[j + 2 * N] = (real)(dqj + 0.2 + 3.0 * uniform());
       L[j + 3 * N] = uniform() < 0.5 ? (real)INFINITY : (real)(2.0 + 50.0 * uniform());
       L[j + 4 * N] = uniform() < 0.3 ? (real)INFINITY : (real)(30.0 + 150.0 * uniform());
+      L[j + 5 * N] = uniform() < 0.5 ? (real)INFINITY : (real)(50.0 + 5000.0 * uniform());
+      L[j + 6 * N] = uniform() < 0.5 ? (real)INFINITY : (real)(100.0 + 5000.0 * uniform());
       continue;
     }
     if (u < 0.4) { lo = qj - uniform() * 2.0; hi = qj + uniform() * 2.0; }            /* q inside */
@@ -104,10 +108,15 @@ static void limits(real* L, const real* q, const real* dq, int ordinary, int* ba
     u = uniform();
     t = u < 0.5 ? 1.0 + uniform() * 200.0 : u < 0.65 ? 1e-3 + uniform() : u < 0.8 ? INFINITY : u < 0.9 ? huge()
       : 1e-30;
+    u = uniform();
+    jk = u < 0.4 ? 1.0 + uniform() * 5000.0 : u < 0.6 ? 1e-9 : u < 0.8 ? INFINITY : huge();
+    u = uniform();
+    r = u < 0.4 ? 1.0 + uniform() * 5000.0 : u < 0.6 ? 1e-9 : u < 0.8 ? INFINITY : huge();
     L[j] = (real)lo; L[j + N] = (real)hi; L[j + 2 * N] = (real)v; L[j + 3 * N] = (real)a; L[j + 4 * N] = (real)t;
+    L[j + 5 * N] = (real)jk; L[j + 6 * N] = (real)r;
   }
   if (!ordinary && uniform() < 0.15) { /* one bad entry */
-    int k = (int)(uniform() * 5.0), which = (int)(uniform() * 4.0);
+    int k = (int)(uniform() * 7.0), which = (int)(uniform() * 4.0);
     j = (int)(uniform() * N);
     if (k == 0) L[j] = which == 0 ? (real)NAN : which == 1 ? (real)INFINITY : L[j + N] + 1 + fabs(L[j + N]) / 64;
     else if (k == 1) L[j + N] = which == 0 ? (real)NAN : which == 1 ? -(real)INFINITY : L[j] - 1 - fabs(L[j]) / 64;
@@ -127,6 +136,18 @@ static int all_finite(const real* x, int n) {
   int i;
   for (i = 0; i < n; ++i) if (!isfinite(x[i])) return 0;
   return 1;
+}
+/* A stateful step's torque within its rate's band from the last command (rule: the state before the
+ * step; the UR5's gravity is included, so a joint not started starts from g(q), not checked here). */
+static void check_rate(int status, const real* tau, const real* L, const real* rule) {
+  int j;
+  if (status < 0) return;
+  for (j = 0; j < N; ++j) {
+    double tm = L[j + 4 * N], step = (double)L[j + 6 * N] * DT, last = rule[j + 6 * N];
+    double lo = fmax(-tm, last - step), hi = fmin(tm, last + step), t = tau[j];
+    if (rule[j + 4 * N] == 0 || lo > hi || !isfinite(last)) continue;
+    if (t > hi + 1e-5 * (1 + fabs(hi)) || t < lo - 1e-5 * (1 + fabs(lo))) fail("tau outside the torque rate's band");
+  }
 }
 /* The checks every call's result passes. */
 static void check(int status, const real* tau, const real* L, int limits_bad) {
@@ -152,8 +173,8 @@ static void check(int status, const real* tau, const real* L, int limits_bad) {
 
 int main(int argc, char** argv) {
   long steps = argc > 1 ? atol(argv[1]) : 1000, k;
-  real q[N], dq[N], qd_now[N], preview[N * P], T[16 * P], z[N], qd_prev[N], L[5 * N], Lc[5 * N];
-  real tau[N], z_next[N], qd_next[N], w_plan[N * M], rule[5 * N], rule_next[5 * N];
+  real q[N], dq[N], qd_now[N], preview[N * P], T[16 * P], z[N], qd_prev[N], L[7 * N], Lc[7 * N];
+  real tau[N], z_next[N], qd_next[N], w_plan[N * M], rule[7 * N], rule_next[7 * N], before[7 * N];
   real warm[MPCI_UR5_QP_NC], warm_next[MPCI_UR5_QP_NC], ident[MPCI_UR5_QP_NI], ident_next[MPCI_UR5_QP_NI];
   mpci_ur5_joint_mpci_qp_ctrl a;
   mpci_ur5_task_nik_qp_ctrl b;
@@ -173,7 +194,7 @@ int main(int argc, char** argv) {
     poses(T, P, p_bad);
     fill(z, N, uniform() < 0.1 ? 100.0 : 0.01, p_bad);
     fill(qd_prev, N, 3.2, p_bad);
-    fill(rule, 5 * N, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the integral rule's state, any values */
+    fill(rule, 7 * N, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the integral rule's state, any values */
     fill(warm, MPCI_UR5_QP_NC, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the warm start, any values */
     fill(ident, MPCI_UR5_QP_NI, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the identification's state, any values */
     limits(L, q, dq, ordinary, &lbad);
@@ -182,7 +203,7 @@ int main(int argc, char** argv) {
     status = mpci_ur5_joint_mpci_qp(q, dq, qd_now, preview, z, rule, ident, warm, L, tau, z_next, rule_next, ident_next,
                                     w_plan, warm_next, &iterations);
     check(status, tau, L, lbad);
-    if (status >= 0 && (!all_finite(z_next, N) || !all_finite(w_plan, N * M) || !all_finite(rule_next, 5 * N)))
+    if (status >= 0 && (!all_finite(z_next, N) || !all_finite(w_plan, N * M) || !all_finite(rule_next, 7 * N)))
       fail("non-finite z_next, rule_next or w_plan");
     if (status >= 0 && iterations < 0) fail("iterations not written");
     if (status == MPCI_ERR_BAD_LIMIT && !lbad) fail("good limits refused");
@@ -216,11 +237,15 @@ int main(int argc, char** argv) {
       lbad_a = 0;
     }
     memcpy(Lc, a.limits, sizeof Lc);
+    memcpy(before, a.rule, sizeof before);
     status = mpci_ur5_joint_mpci_qp_step(&a, q, dq, qd_now, preview, tau);
     check(status, tau, Lc, lbad_a);
+    check_rate(status, tau, Lc, before);
     memcpy(Lc, b.limits, sizeof Lc);
+    memcpy(before, b.rule, sizeof before);
     status = mpci_ur5_task_nik_qp_step(&b, q, dq, T, tau);
     check(status, tau, Lc, lbad_b);
+    check_rate(status, tau, Lc, before);
     if (!all_finite(a.z, N) || !all_finite(b.z, N) || !all_finite(b.qd_prev, N)) fail("non-finite controller state");
   }
   printf("calls %ld bad %ld", calls, bad);

@@ -10,6 +10,8 @@ from mpci_codegen.sim.plant import Plant
 
 from mpci_codegen.check.plan_reference import ConstrainedMPCI, ConstrainedReference
 from mpci_codegen.errors import JointLimitWarning
+from mpci_codegen.laws import RULE_STATE
+from mpci_codegen.limit_kinds import COLUMNS as LIMIT_COLUMNS
 from mpci_codegen.runtime.constrained import ConstrainedController, ConstrainedLaw
 from mpci_codegen.runtime.stateful import StatefulJointMPCI
 
@@ -59,7 +61,7 @@ class _NoEstimate:
 
     def reset(self):
         n, e = self.limits.shape[0], self.fn.entry
-        self.z, self.rule = np.zeros(n), np.zeros((n, 5))
+        self.z, self.rule = np.zeros(n), np.zeros((n, len(RULE_STATE)))
         self.ident, self.warm = (np.zeros(e.arg(a).shape(n, self.fn.p, self.fn.m)[0]) for a in ("ident", "warm"))
 
     def step(self, q, dq, qd_now, qd_preview):
@@ -74,7 +76,7 @@ def test_with_no_limit_and_no_estimate_the_law_is_joint_mpci(ref, lib, ur5):
     With its estimate the law is joint_mpci plus the estimate's torque: the same at the first step.
     """
     sc = cs.scenarios()["fast J"]
-    none = np.tile([-np.inf, np.inf, np.inf, np.inf, np.inf], (ref.n, 1))
+    none = np.tile([-np.inf] + [np.inf] * (len(LIMIT_COLUMNS) - 1), (ref.n, 1))
     got, _ = _loop(_NoEstimate(lib, none), Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80)
     mpci = StatefulJointMPCI(lib, replace(lib.safety, tau_max=np.full(ref.n, np.inf)))
     want, _ = _loop(mpci, Plant(ur5, cs.MISMATCH), sc, ref.cfg.controller.dt, ref.p, 80)
