@@ -39,8 +39,8 @@ def test_the_c_brakes_where_its_braking_rows_bind(lib_identify, identify_cfg, ur
     assert got.w_plan[2, 0] == pytest.approx(-A_MAX, abs=1e-9)  # full braking now
     np.testing.assert_allclose(got.w_plan, want[4], atol=1e-9)
     np.testing.assert_allclose(got.tau, want[0], atol=1e-9)
-    rows = 3 * p + m  # joint j's rows at j (3p + m) + i; its braking rows at 2p + m .. 3p + m - 1
-    braking = got.warm_next[2 * rows + 2 * p + m : 3 * rows]
+    rows = 3 * p + 2 * m  # joint j's rows at j (3p + 2m) + i; its braking rows at 2p + 2m .. 3p + 2m - 1
+    braking = got.warm_next[2 * rows + 2 * p + 2 * m : 3 * rows]
     assert np.any(braking > 0)  # a braking row of joint 2 is active, at its upper bound
     assert not np.any(got.warm_next[: 2 * rows]) and not np.any(got.warm_next[3 * rows : 6 * rows])
 
@@ -50,5 +50,5 @@ def test_the_default_build_has_no_braking_rows(lib, cfg, ur5):
     got, want, (p, m) = _step(lib, ConstrainedReference(Reference(ur5, cfg)))
     assert got.w_plan[2, 0] > -A_MAX + 0.1  # it brakes later
     np.testing.assert_allclose(got.w_plan, want[4], atol=1e-9)
-    rows = 3 * p + m
-    assert not np.any(got.warm_next[[j * rows + 2 * p + m + i for j in range(6) for i in range(p)]])
+    rows = 3 * p + 2 * m
+    assert not np.any(got.warm_next[[j * rows + 2 * p + 2 * m + i for j in range(6) for i in range(p)]])
