@@ -284,7 +284,7 @@ def _check(arr: np.ndarray) -> None:
     if bad.size:
         j = int(bad[0])
         raise InputError(f"limits: joint {j + 1} has q_min {lo[j]:g} > q_max {hi[j]:g} [rad]")
-    for name in ("v_max", "a_max", "tau_max", "j_max", "tau_rate_max"):
+    for name in LIMIT_COLUMNS[column["q_max"] + 1 :]:  # every column after the positions, as the C checks
         col = arr[:, column[name]]
         bad = np.flatnonzero(~(col > 0))
         if bad.size:

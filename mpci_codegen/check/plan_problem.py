@@ -22,10 +22,10 @@ VIOLATION_KINDS = (*KINDS, "torque")
 class QP:
     """One step's problem: minimise ``½ xᵀHx + fᵀx`` subject to ``lower ≤ C x ≤ upper``, ``x = vec(W)``.
 
-    ``x`` is joint-major (``x[j*m + l] = w_j,l+1``); ``start``: the step's :class:`RateStart`. ``kinds`` names each row
-    (``"position"``, ``"velocity"``, ``"acceleration"``, ``"jerk"``, ``"torque"``) and ``joints``
-    the joint it limits (for a torque row, the joint whose torque it is). ``rate``: per row, bit 0
-    (1) where its upper (lower) bound is the torque rate's band rather than ``τ_max``.
+    ``x`` is joint-major (``x[j*m + l] = w_j,l+1``). ``kinds`` names each row (``"position"``,
+    ``"velocity"``, ``"acceleration"``, ``"jerk"``, ``"torque"``) and ``joints`` the joint it
+    limits (for a torque row, the joint whose torque it is); ``start``: the step's
+    :class:`RateStart`, whose ``rate`` says which torque rows' bounds are the torque rate's band.
     """
 
     H: np.ndarray
@@ -35,7 +35,6 @@ class QP:
     upper: np.ndarray
     kinds: np.ndarray
     joints: np.ndarray
-    rate: np.ndarray
     start: RateStart
 
     def cost(self, x: np.ndarray) -> float:

@@ -173,11 +173,8 @@ class ConstrainedReference:
         on = np.zeros(n, bool) if started is None else np.asarray(started, bool)
         w_last = np.zeros(n) if w_last is None else np.asarray(w_last, float)
         tau_last = np.zeros(n) if tau_last is None else np.asarray(tau_last, float)
-        if self.ref.gravity_excluded:
-            own, first = self.ref.gravity(q, dq), np.zeros(n)
-        else:
-            own, first = np.zeros(n), self.ref.rnea(q, np.zeros(n), np.zeros(n))
-        centre = own + np.where(on, tau_last, first)
+        own = self.ref.gravity(q, dq) if self.ref.gravity_excluded else np.zeros(n)  # what the robot adds
+        centre = own + np.where(on, tau_last, self.ref.holding_command(q))
         step = lim.tau_rate_max * self.ref.cfg.controller.dt
         hi, lo = np.minimum(centre + step, lim.tau_max), np.maximum(centre - step, -lim.tau_max)
         rate = np.where(centre + step < lim.tau_max, 1, 0) | np.where(centre - step > -lim.tau_max, 2, 0)
@@ -195,16 +192,15 @@ class ConstrainedReference:
         theta_d = np.asarray(qd_preview, float)  # n × p
         H = np.kron(np.eye(n), self.H1)
         f = np.concatenate([self._grad @ (theta_d[j] - q[j] - self.I_b * dq[j]) for j in range(n)])
-        rows, lower, upper, kinds, joints, rate = [], [], [], [], [], []
+        rows, lower, upper, kinds, joints = [], [], [], [], []
 
-        def add(block, lo, hi, kind, joint, band=0):
+        def add(block, lo, hi, kind, joint):
             keep = np.isfinite(lo) | np.isfinite(hi)
             rows.append(block[keep])
             lower.append(lo[keep])
             upper.append(hi[keep])
             kinds.extend([kind] * int(keep.sum()))
             joints.extend(np.broadcast_to(joint, keep.shape)[keep].tolist())
-            rate.extend(np.broadcast_to(band, keep.shape)[keep].tolist())
 
         for j in range(n):
             sel = np.zeros((m, n * m))
@@ -224,10 +220,10 @@ class ConstrainedReference:
         first = np.zeros((n, n * m))
         first[np.arange(n), np.arange(n) * m] = 1.0  # w_j,1 of every joint
         offset = bias + mass @ (self.kappa * np.asarray(z_next, float))
-        add(mass @ first, start.tau_lo - offset, start.tau_hi - offset, "torque", np.arange(n), start.rate)
+        add(mass @ first, start.tau_lo - offset, start.tau_hi - offset, "torque", np.arange(n))
         kinds_, joints_ = np.array(kinds, dtype=str), np.array(joints, dtype=int)
         C, lo, hi = np.vstack(rows), np.concatenate(lower), np.concatenate(upper)
-        return QP(H, f, C, lo, hi, kinds_, joints_, np.array(rate, dtype=int), start)
+        return QP(H, f, C, lo, hi, kinds_, joints_, start)
 
     def extra_rows(self, q, dq, theta_d, v_max, a_max) -> list:
         """Rows a candidate design adds to a joint's plan, ``[(block (k × m), upper (k))]``: ``block @ W_j ≤ upper``.
@@ -268,7 +264,8 @@ class ConstrainedReference:
         side[qp.joints[at_lo & torque]] = -1.0
         W = x.reshape(n, m)
         w = W[:, 0] + self.kappa * np.asarray(z_next, float)
-        banded = torque & ((at_hi & ((qp.rate & 1) > 0)) | (at_lo & ((qp.rate & 2) > 0)))
+        rate = np.where(torque, qp.start.rate[qp.joints], 0)  # a torque row's bounds: the band's or τ_max
+        banded = torque & ((at_hi & ((rate & 1) > 0)) | (at_lo & ((rate & 2) > 0)))
         active = set(qp.kinds[hit & ~banded].tolist()) | ({"torque_rate"} if banded.any() else set())
         return Plan(W, w, relaxed, frozenset(active), iterations, limited, side, dual, qp)
 

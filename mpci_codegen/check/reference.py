@@ -181,6 +181,14 @@ class Reference:
         """
         return tau - self._gravity(q, dq) if self.gravity_excluded else tau
 
+    def holding_command(self, q) -> np.ndarray:
+        """The command that holds the arm at rest at ``q`` [N·m]: 0 where the robot adds gravity, else ``g(q)``.
+
+        ``g(q)`` is :meth:`rnea` at rest: what the constrained laws' torque rate starts from after ``_init``.
+        """
+        n = self.n
+        return np.zeros(n) if self.gravity_excluded else self.rnea(q, np.zeros(n), np.zeros(n))
+
     def fk(self, q) -> np.ndarray:
         """Pose ``T`` (4×4) of the end-effector frame in the base frame."""
         q = as_input("q", q, (self.n,))

@@ -235,7 +235,7 @@ def _rule(ref, rng, q, dq):
     n, dt = ref.n, ref.cfg.controller.dt
     predicted = q + dt * dq + rng.normal(scale=1e-3, size=n)
     started = rng.random(n) < 0.8
-    hold = np.zeros(n) if ref.gravity_excluded else ref.rnea(q, np.zeros(n), np.zeros(n))
+    hold = ref.holding_command(q)
     effort = np.where(np.isfinite(ref.robot.effort_limit), ref.robot.effort_limit, 100.0)
     tau_last = hold + effort * rng.uniform(-0.1, 0.1, n)
     columns = (predicted, rng.uniform(-20, 20, n), rng.integers(-1, 2, n), rng.random(n) < 0.5, started)

@@ -58,7 +58,7 @@ def example_inputs(robot: RobotModel, dt: float, p: int) -> dict[str, list[np.nd
 
 
 def example_limits(robot: RobotModel, dt: float, p: int, q: list, dq: list) -> np.ndarray:
-    """``n × 7`` limits (q_min, q_max, v_max, a_max, tau_max) that bind on the recorded sequence.
+    """``n × 7`` limits (columns :data:`~mpci_codegen.limit_kinds.COLUMNS`) that bind on the recorded sequence.
 
     None (``inf``) but the URDF effort limits, except one kind per joint, by ``j mod 6``: a
     speed limit 0.5 % above the joint's largest speed; a torque limit at 97 % of the median of its

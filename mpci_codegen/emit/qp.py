@@ -241,11 +241,10 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
 def _limit_values(prefix: str) -> dict[str, str]:
     """The templates' values of the kinds of limit (:mod:`mpci_codegen.limit_kinds`): columns, slacks, bits."""
     up = prefix.upper()
-    by_name = {k.name: k for k in limit_kinds.LIMIT_KINDS}
     return dict(
         nk=str(len(limit_kinds.RELAXABLE)),
         kind_names=", ".join(limit_kinds.RELAXABLE),
-        kind_bits=", ".join(f"{up}_{by_name[k].macro_suffix}" for k in limit_kinds.RELAXABLE),
+        kind_bits=", ".join(f"{up}_{limit_kinds.kind(k).macro_suffix}" for k in limit_kinds.RELAXABLE),
         lim_defines=limit_kinds.c_columns(),
         lim_cols=str(len(LIMIT_COLUMNS)),
         lim_doc="\n".join(

@@ -8,7 +8,7 @@ section)::
 
     lib = GeneratedLibrary("generated/ur5")
     ctrl = ConstrainedController(lib, "joint_mpci_qp")
-    ctrl.set_limits(limits)                      # n × 7: q_min, q_max, v_max, a_max, tau_max
+    ctrl.set_limits(limits)                      # n × 7: q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max
     tau = ctrl.step(q, dq, qd_now, qd_preview)   # every Δt; ctrl.active, ctrl.limited, ...
 
 Limits are validated in Python first (:func:`~mpci_codegen.limits.check_limits`), so a bad
@@ -218,7 +218,7 @@ class ConstrainedController(_Base):
         self._record()
 
     def set_limits(self, limits) -> None:
-        """``_set_limits``: an ``n × 7`` array (columns q_min, q_max, v_max, a_max, tau_max; ``inf``: none).
+        """``_set_limits``: an ``n × 7`` array (columns :data:`~mpci_codegen.limit_kinds.COLUMNS`; ``inf``: none).
 
         The limits stay in force across :meth:`reset` (the C's ``_init`` restores the
         configuration's, so ``reset`` sets them again).

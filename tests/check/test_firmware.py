@@ -272,7 +272,7 @@ def test_firmware_sizes_are_measured(qemu_runs):
         info = firmware.sizes(qemu_runs[folder][2])
         assert info["objects"]["data"] == 0 and info["objects"]["bss"] == 0  # no globals
         assert set(info["laws"]) == set(LAWS + QP)
-        nx = plan_sizes(6, 5, 5)[0]  # the UR5's largest problem's variables
+        nx, rows = plan_sizes(6, 5, 5)  # the UR5's largest problem's variables and rows
         work = 2 * nx * nx * (4 if folder.endswith("f32") else 8)  # the QP solver's J and R
         for law, v in info["laws"].items():
             assert v["text"] > 1000 and 0 < v["stack"] < 16384 and v["struct"] > 0, (law, v)
@@ -282,7 +282,6 @@ def test_firmware_sizes_are_measured(qemu_runs):
                 ident = (2 * 325 + 6 * 17) * (4 if folder.endswith("f32") else 8)
                 # the rest is per row: the two problems' bounds and warm starts, the struct's warm start
                 # (measured 65,888 B double with 180 rows: 73 B a row beyond J, R and the identification)
-                rows = plan_sizes(6, 5, 5)[1]
                 assert work + ident < v["struct"] < work + ident + 80 * rows, (law, v)
                 assert work + ident < v["stack_raw"] < work + ident + 16384, (law, v)
                 # the stateful step: measured 5,808 and 6,056 B (double; 6,128 and 6,376 with [limits]

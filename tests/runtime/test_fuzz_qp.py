@@ -39,6 +39,8 @@ DRIVER = r"""
 #define N MPCI_UR5_N
 #define P MPCI_UR5_P
 #define M MPCI_UR5_M
+#define LC MPCI_UR5_QP_LIM_COLS  /* the columns of limits */
+#define RC MPCI_UR5_QP_RULE_COLS /* the columns of rule */
 #define DT 0.025 /* the UR5 configuration's period [s] */
 typedef casadi_real real;
 
@@ -116,7 +118,7 @@ static void limits(real* L, const real* q, const real* dq, int ordinary, int* ba
     L[j + 5 * N] = (real)jk; L[j + 6 * N] = (real)r;
   }
   if (!ordinary && uniform() < 0.15) { /* one bad entry */
-    int k = (int)(uniform() * 7.0), which = (int)(uniform() * 4.0);
+    int k = (int)(uniform() * LC), which = (int)(uniform() * 4.0);
     j = (int)(uniform() * N);
     if (k == 0) L[j] = which == 0 ? (real)NAN : which == 1 ? (real)INFINITY : L[j + N] + 1 + fabs(L[j + N]) / 64;
     else if (k == 1) L[j + N] = which == 0 ? (real)NAN : which == 1 ? -(real)INFINITY : L[j] - 1 - fabs(L[j]) / 64;
@@ -173,8 +175,8 @@ static void check(int status, const real* tau, const real* L, int limits_bad) {
 
 int main(int argc, char** argv) {
   long steps = argc > 1 ? atol(argv[1]) : 1000, k;
-  real q[N], dq[N], qd_now[N], preview[N * P], T[16 * P], z[N], qd_prev[N], L[7 * N], Lc[7 * N];
-  real tau[N], z_next[N], qd_next[N], w_plan[N * M], rule[7 * N], rule_next[7 * N], before[7 * N];
+  real q[N], dq[N], qd_now[N], preview[N * P], T[16 * P], z[N], qd_prev[N], L[LC * N], Lc[LC * N];
+  real tau[N], z_next[N], qd_next[N], w_plan[N * M], rule[RC * N], rule_next[RC * N], before[RC * N];
   real warm[MPCI_UR5_QP_NC], warm_next[MPCI_UR5_QP_NC], ident[MPCI_UR5_QP_NI], ident_next[MPCI_UR5_QP_NI];
   mpci_ur5_joint_mpci_qp_ctrl a;
   mpci_ur5_task_nik_qp_ctrl b;
@@ -194,7 +196,7 @@ int main(int argc, char** argv) {
     poses(T, P, p_bad);
     fill(z, N, uniform() < 0.1 ? 100.0 : 0.01, p_bad);
     fill(qd_prev, N, 3.2, p_bad);
-    fill(rule, 7 * N, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the integral rule's state, any values */
+    fill(rule, RC * N, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the integral rule's state, any values */
     fill(warm, MPCI_UR5_QP_NC, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the warm start, any values */
     fill(ident, MPCI_UR5_QP_NI, uniform() < 0.1 ? 100.0 : 1.0, p_bad); /* the identification's state, any values */
     limits(L, q, dq, ordinary, &lbad);
@@ -203,7 +205,7 @@ int main(int argc, char** argv) {
     status = mpci_ur5_joint_mpci_qp(q, dq, qd_now, preview, z, rule, ident, warm, L, tau, z_next, rule_next, ident_next,
                                     w_plan, warm_next, &iterations);
     check(status, tau, L, lbad);
-    if (status >= 0 && (!all_finite(z_next, N) || !all_finite(w_plan, N * M) || !all_finite(rule_next, 7 * N)))
+    if (status >= 0 && (!all_finite(z_next, N) || !all_finite(w_plan, N * M) || !all_finite(rule_next, RC * N)))
       fail("non-finite z_next, rule_next or w_plan");
     if (status >= 0 && iterations < 0) fail("iterations not written");
     if (status == MPCI_ERR_BAD_LIMIT && !lbad) fail("good limits refused");
