@@ -195,12 +195,12 @@ def limits_for(ctx: Context, scenario: str) -> PlanLimits:
 
 def _hold(plant: Plant, tau, dt: float) -> dict[str, np.ndarray]:
     """Hold ``tau`` for ``dt``, one physics step at a time: the peaks ``|q̇|``, ``max q``, ``min q`` in it."""
-    h = plant.model.opt.timestep
+    h = plant.timestep
     steps = int(round(dt / h))
     speed = np.zeros(plant.robot.n)
     hi, lo = np.full(plant.robot.n, -np.inf), np.full(plant.robot.n, np.inf)
     for _ in range(steps):
-        plant.apply(tau, h)
+        plant.apply(tau, h, min_steps=1)
         q, dq = plant.state()
         speed, hi, lo = np.maximum(speed, np.abs(dq)), np.maximum(hi, q), np.minimum(lo, q)
     return {"peak_speed": speed, "peak_q": hi, "trough_q": lo}

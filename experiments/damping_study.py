@@ -58,8 +58,8 @@ class Scheduled(IntegralRule):
 
     def before_plan(self, ctrl, q, dq, z_ref):
         rate = np.minimum(1.0, self.beta * (1.0 + self.k * np.abs(ctrl.d_hat) / ctrl.limits.a_max))
-        z_next = np.where(ctrl.limited, self.toward(ctrl, q, rate), z_ref)
-        return np.where(self.past(ctrl, q, dq), self.toward(ctrl, q, 1.0), z_next)
+        z_next = np.where(ctrl.limited, self.toward(ctrl, dq, rate), z_ref)
+        return np.where(self.past(ctrl, q, dq), self.toward(ctrl, dq, 1.0), z_next)
 
 
 class NoOnset(IntegralRule):

@@ -63,7 +63,7 @@ class Prediction(_OnePlan):
 
     def before_plan(self, ctrl, q, dq, z_ref):
         """``z⁺`` before the plan: toward the opposite of the disturbance where limited, else MPC-I's."""
-        return np.where(ctrl.limited, self.toward(ctrl, q, self.beta), z_ref)
+        return np.where(ctrl.limited, self.toward(ctrl, dq, self.beta), z_ref)
 
 
 class Onset(Prediction):

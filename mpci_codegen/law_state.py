@@ -32,7 +32,11 @@ def plan_rows(n: int, p: int, m: int) -> int:
 #: ``(name, unit, what)``; all zeros is the first step (the rate limits' start among it). The stateless
 #: constrained laws take it and return ``rule_next``; the stateful ones keep it in their struct (``docs/c-api.md``).
 RULE_STATE: tuple[tuple[str, str, str], ...] = (
-    ("predicted", "rad", "the last plan's one-step prediction theta_hat(k|k-1), without the compensation"),
+    (
+        "predicted",
+        "rad/s",
+        "the last plan's one-step velocity prediction dtheta_hat(k|k-1) = dtheta + dt w_1, without the compensation",
+    ),
     ("d_hat", "rad/s^2", "the acceleration disturbance estimate"),
     ("side", "1", "+1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0"),
     ("limited", "1", "1: a position, velocity or acceleration limit shaped the joint's last plan, else 0"),

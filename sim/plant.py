@@ -68,6 +68,12 @@ READABLE_MESHES = (".stl", ".obj", ".msh")
 #: RK4's stability bound on ``λh`` for a real negative eigenvalue ``-λ`` (2.785); a joint whose
 #: ``damping · h / M_jj`` exceeds half of it gets MuJoCo's implicit-in-velocity integrator.
 RK4_STABILITY = 2.785
+#: The fewest physics steps a control period is integrated in (:meth:`Plant.apply`). A real arm is
+#: continuous; one semi-implicit Euler step (MuJoCo's Euler and implicit integrators) moves a joint
+#: by ``Δt²·a`` over the period instead of ``Δt²·a/2``, and a law that predicts its next position
+#: (the constrained laws' integral under limits) reads the difference as a disturbance. Ten steps
+#: leave 10 % of that term; the paper's 25 ms period at the default 1 ms step is unchanged.
+MIN_SUBSTEPS = 10
 
 #: MuJoCo's last warning text: captured instead of printed (and written to MUJOCO_LOG.TXT),
 #: since a diverging plant raises :class:`~mpci_codegen.errors.PlantDivergedError` with it.
@@ -365,7 +371,8 @@ class Plant:
     Args:
         robot: the robot (its file, joint names, joint terms, effort limits, end-effector frame).
         mismatch: what differs from the controller's model.
-        timestep: physics step [s].
+        timestep: physics step [s], the largest: a period shorter than :data:`MIN_SUBSTEPS` of them
+            is integrated in that many equal steps (:meth:`apply`).
         saturate: clip torques at the effort limits (and count it).
         collisions: contacts between the geoms (default :data:`COLLISIONS`: off).
         integrator: MuJoCo's ``mjtIntegrator`` to use; ``None``: :func:`integrator_for` for a
@@ -397,6 +404,7 @@ class Plant:
             raise _build_error(robot, spec, exc) from exc
         self.data = mujoco.MjData(self.model)
         self.limit = np.asarray(robot.effort_limit, dtype=float)
+        self.timestep = float(timestep)
         self._site = self.model.site(f"ee_{robot.frame}").id
         self._dof_joint = [self.model.joint(int(self.model.dof_jntid[i])).name for i in range(self.model.nv)]
         self._damping = self.model.dof_damping.copy()
@@ -457,11 +465,13 @@ class Plant:
         self.model.qpos_spring[:] = self._spring
         self.model.dof_damping[:] = self._damping
 
-    def apply(self, tau, duration: float) -> np.ndarray:
-        """Hold ``tau`` [N·m] for ``duration`` [s] (a whole number of physics steps).
+    def apply(self, tau, duration: float, min_steps: int = MIN_SUBSTEPS) -> np.ndarray:
+        """Hold ``tau`` [N·m] for ``duration`` [s]: whole physics steps, at least ``min_steps`` of them.
 
-        Returns the torque actually applied (clipped at the effort limits, delayed by one
-        period if configured).
+        ``duration`` is a multiple of :attr:`timestep`, or shorter than ``min_steps`` of them and then
+        integrated in ``min_steps`` equal steps (:data:`MIN_SUBSTEPS`: a 1 kHz period in ten
+        0.1 ms steps). Returns the torque actually applied (clipped at the effort limits, delayed
+        by one period if configured).
         """
         tau = np.asarray(tau, dtype=float)
         if self.mismatch.delay:
@@ -469,9 +479,12 @@ class Plant:
         if self.saturate and np.any(np.abs(tau) > self.limit):
             self.saturated += 1
             tau = np.clip(tau, -self.limit, self.limit)
-        steps = int(round(duration / self.model.opt.timestep))
-        if abs(steps * self.model.opt.timestep - duration) > 1e-12:
-            raise ValueError(f"the control period {duration} s is not a multiple of the physics step")
+        steps = int(round(duration / self.timestep))
+        if steps < min_steps:
+            steps = min_steps
+        elif abs(steps * self.timestep - duration) > 1e-12:
+            raise ValueError(f"the control period {duration} s is not a multiple of the physics step {self.timestep} s")
+        self.model.opt.timestep = duration / steps
         self.data.ctrl[:] = tau
         start = self.time
         mujoco.mj_step(self.model, self.data, nstep=steps)

@@ -47,7 +47,7 @@
  * column-major. The stateless functions take it (rule) and return it (rule_next), as they take
  * z and return z_next: pass all zeros at the first step, then each call's rule_next to the next
  * call. The stateful API keeps it in its struct (c->rule) and is the same law. Its columns:
- *   0 predicted [rad]: the last plan's one-step prediction theta_hat(k|k-1), without the compensation
+ *   0 predicted [rad/s]: the last plan's one-step velocity prediction dtheta_hat(k|k-1) = dtheta + dt w_1, without the compensation
  *   1 d_hat [rad/s^2]: the acceleration disturbance estimate
  *   2 side [1]: +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0
  *   3 limited [1]: 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0
@@ -181,13 +181,13 @@ typedef struct {
  *   qd_now      [MPCI_UR5_N]               rad                                            desired joint positions theta_d(k)
  *   qd_preview  [MPCI_UR5_N * MPCI_UR5_P]  rad                                            joint preview: column i is theta_d(k+i)
  *   z           [MPCI_UR5_N]               rad*s                                          integral state z = sum(theta_d - theta) dt before this step
- *   rule        [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state by column: predicted, d_hat, side, limited, started, w_last, tau_last (zeros: first step)
+ *   rule        [7 * MPCI_UR5_N]           rad/s, rad/s^2, 1, 1, 1, rad/s^2, N*m          the integral rule's state by column: predicted, d_hat, side, limited, started, w_last, tau_last (zeros: first step)
  *   ident       [MPCI_UR5_QP_NI]           1                                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
  *   warm        [MPCI_UR5_QP_NC]           1                                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
  *   limits      [7 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m, rad/s^3, N*m/s  limits by column: q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                                          integral state after this step
- *   rule_next   [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state after this step (as rule)
+ *   rule_next   [7 * MPCI_UR5_N]           rad/s, rad/s^2, 1, 1, 1, rad/s^2, N*m          the integral rule's state after this step (as rule)
  *   ident_next  [MPCI_UR5_QP_NI]           1                                              the identification's state after this step (as ident)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                                        the plan W: column l is w(k+l-1), l = 1..m
  *   warm_next   [MPCI_UR5_QP_NC]           1                                              the rows active at this step (as warm), the next call's warm
@@ -214,7 +214,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[MPCI_UR5_N],
 /* joint_mpci_qp's controller: the integral does not wind up while limits hold the arm back. */
 typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
-  casadi_real rule[7 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started, w_last, tau_last) [rad, rad/s^2, 1, 1, 1, rad/s^2, N*m] */
+  casadi_real rule[7 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started, w_last, tau_last) [rad/s, rad/s^2, 1, 1, 1, rad/s^2, N*m] */
   casadi_real ident[MPCI_UR5_QP_NI];  /* the identification's state (theta, P, q_prev, dq_prev, tau_prev, started) [1] */
   casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
   casadi_real limits[MPCI_UR5_N * 7]; /* limits, n x 7 column-major; see _set_limits */
@@ -247,14 +247,14 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void);
  *   T_preview   [16 * MPCI_UR5_P]          m (position), 1 (rotation)                     desired poses T_d(k+1) .. T_d(k+p) side by side, base frame
  *   qd_prev     [MPCI_UR5_N]               rad                                            last step's theta_d(k+1) (q(0) at the start)
  *   z           [MPCI_UR5_N]               rad*s                                          integral state z = sum(theta_d - theta) dt before this step
- *   rule        [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state by column: predicted, d_hat, side, limited, started, w_last, tau_last (zeros: first step)
+ *   rule        [7 * MPCI_UR5_N]           rad/s, rad/s^2, 1, 1, 1, rad/s^2, N*m          the integral rule's state by column: predicted, d_hat, side, limited, started, w_last, tau_last (zeros: first step)
  *   ident       [MPCI_UR5_QP_NI]           1                                              the identification's state by part: theta, P, q_prev, dq_prev, tau_prev, started (zeros: first step)
  *   warm        [MPCI_UR5_QP_NC]           1                                              the solver's warm start by plan row (see above): +1 / -1 upper / lower bound active at the last step, else 0 (zeros: none)
  *   limits      [7 * MPCI_UR5_N]           rad, rad, rad/s, rad/s^2, N*m, rad/s^3, N*m/s  limits by column: q_min, q_max, v_max, a_max, tau_max, j_max, tau_rate_max (INFINITY: none)
  *   tau         [MPCI_UR5_N]               N*m                                            joint torques
  *   z_next      [MPCI_UR5_N]               rad*s                                          integral state after this step
  *   qd_next     [MPCI_UR5_N]               rad                                            this step's theta_d(k+1), the next step's qd_prev
- *   rule_next   [7 * MPCI_UR5_N]           rad, rad/s^2, 1, 1, 1, rad/s^2, N*m            the integral rule's state after this step (as rule)
+ *   rule_next   [7 * MPCI_UR5_N]           rad/s, rad/s^2, 1, 1, 1, rad/s^2, N*m          the integral rule's state after this step (as rule)
  *   ident_next  [MPCI_UR5_QP_NI]           1                                              the identification's state after this step (as ident)
  *   w_plan      [MPCI_UR5_N * MPCI_UR5_M]  rad/s^2                                        the plan W: column l is w(k+l-1), l = 1..m
  *   warm_next   [MPCI_UR5_QP_NC]           1                                              the rows active at this step (as warm), the next call's warm
@@ -284,7 +284,7 @@ typedef struct {
   casadi_real z[MPCI_UR5_N];          /* integral state z = sum(theta_d - theta) dt [rad*s] */
   casadi_real qd_prev[MPCI_UR5_N];    /* previous theta_d [rad] (valid when has_qd_prev) */
   int has_qd_prev;                    /* 0 until the first step: then theta_d starts at q */
-  casadi_real rule[7 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started, w_last, tau_last) [rad, rad/s^2, 1, 1, 1, rad/s^2, N*m] */
+  casadi_real rule[7 * MPCI_UR5_N];   /* the integral rule's state (predicted, d_hat, side, limited, started, w_last, tau_last) [rad/s, rad/s^2, 1, 1, 1, rad/s^2, N*m] */
   casadi_real ident[MPCI_UR5_QP_NI];  /* the identification's state (theta, P, q_prev, dq_prev, tau_prev, started) [1] */
   casadi_real warm[MPCI_UR5_QP_NC];   /* the solver's warm start: the rows active at the last step [1] */
   casadi_real limits[MPCI_UR5_N * 7]; /* limits, n x 7 column-major; see _set_limits */

@@ -66,11 +66,11 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * Q_LIM_COLS] = {-6.2831
 #define Q_KAPPA 95.50634032578147f            /* kappa [1/s^3]: the command is w_1 + kappa z+ */
 #define Q_DT 0.025f                  /* dt [s] */
 #define Q_HALF 0.0125f              /* the half step dt/2 [s] (0: torque at the measured state) */
-#define Q_GAIN 6.701125787218915f              /* the prediction-error gain of the integral while limited [s] */
-#define Q_GAIN_PAST 33.505628936094574f    /* the same with beta = 1, where the state is past a limit [s] */
+#define Q_GAIN 0.08376407234023645f              /* the prediction-error gain of the integral while limited [s] */
+#define Q_GAIN_PAST 0.4188203617011822f    /* the same with beta = 1, where the state is past a limit [s] */
 #define Q_REACH 0.0078125f            /* max_i sum_l |A_il|: the farthest a unit plan moves a prediction [s^2] */
 #define Q_GAMMA 0.2f            /* the disturbance estimate's filter rate per period */
-#define Q_TWO_DT2 3199.9999999999995f        /* 2 / dt^2 [1/s^2] */
+#define Q_INV_DT 40.0f          /* 1 / dt [1/s] */
 #define Q_INV_KAPPA 0.010470509042529556f    /* 1 / kappa [s^3] */
 #define Q_RHO 1000000.0f                /* the exact penalty's weight per unit of a relaxed limit */
 #define Q_SLACK_J 1000.0f        /* 1/sqrt of the slacks' quadratic weight 1e-06 */
@@ -79,7 +79,7 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * Q_LIM_COLS] = {-6.2831
 /* The active bit (c->active) of each relaxable kind, by slack. */
 static const int mpci_ur5_qp_kind_bit[Q_NK] = {MPCI_UR5_ACTIVE_POSITION, MPCI_UR5_ACTIVE_VELOCITY, MPCI_UR5_ACTIVE_ACCELERATION, MPCI_UR5_ACTIVE_JERK};
 /* The columns of the integral rule's state (rule, rule_next: n x 7, column-major). */
-#define Q_RULE_PREDICTED 0 /* the last plan's one-step prediction theta_hat(k|k-1), without the compensation [rad] */
+#define Q_RULE_PREDICTED 0 /* the last plan's one-step velocity prediction dtheta_hat(k|k-1) = dtheta + dt w_1, without the compensation [rad/s] */
 #define Q_RULE_D_HAT 1 /* the acceleration disturbance estimate [rad/s^2] */
 #define Q_RULE_SIDE 2 /* +1 / -1: the joint's torque was at its upper / lower limit at the last step, else 0 [1] */
 #define Q_RULE_LIMITED 3 /* 1: a position, velocity or acceleration limit shaped the joint's last plan, else 0 [1] */
@@ -1119,8 +1119,8 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
 }
 
 /* The integral of one step (the "past" rule of docs/constrained.md): MPC-I's
- * z + (qd_now - q) dt; where the last plan of joint j was limited, z + gain (predicted - q)
- * instead (the one-step prediction error), with beta = 1 where the measured state of joint j is
+ * z + (qd_now - q) dt; where the last plan of joint j was limited, z + gain (predicted - dq)
+ * instead (the one-step velocity prediction error), with beta = 1 where the measured state of joint j is
  * past its speed or position limit; frozen where the torque was at its limit and the step would
  * push it further. Joints not yet started (bit j of started clear) have no prediction: MPC-I's.
  * d_out: the disturbance estimate after this step's measurement. */
@@ -1133,11 +1133,11 @@ static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, con
     zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
     d_out[j] = d_in[j];
     if (started >> j & 1ul) {
-      casadi_real measured = -Q_TWO_DT2 * (predicted[j] - q[j]) - Q_KAPPA * z[j];
+      casadi_real measured = -Q_INV_DT * (predicted[j] - dq[j]) - Q_KAPPA * z[j];
       d_out[j] = (1 - Q_GAMMA) * d_in[j] + Q_GAMMA * measured;
       if (limited >> j & 1ul) {
         int past = fabsf(dq[j]) > lim[j + Q_LIM_V_MAX * Q_N] || q[j] > lim[j + Q_LIM_Q_MAX * Q_N] || q[j] < lim[j];
-        zplus[j] = z[j] + (past ? Q_GAIN_PAST : Q_GAIN) * (predicted[j] - q[j]);
+        zplus[j] = z[j] + (past ? Q_GAIN_PAST : Q_GAIN) * (predicted[j] - dq[j]);
       }
     }
     if ((casadi_real)side[j] * (zplus[j] - z[j]) > 0) zplus[j] = z[j];
@@ -1161,12 +1161,11 @@ static int mpci_ur5_qp_onset(unsigned long now, unsigned long before, const casa
   return changed;
 }
 
-/* The one-step prediction of the plan without the compensation: where joint j should be at the
+/* The one-step velocity prediction of the plan without the compensation: joint j's speed at the
  * next step if the model were exact and kappa z+ were the disturbance's opposite. */
-static void mpci_ur5_qp_predict(const casadi_real* q, const casadi_real* dq, const casadi_real* w_plan,
-                                 casadi_real* predicted) {
+static void mpci_ur5_qp_predict(const casadi_real* dq, const casadi_real* w_plan, casadi_real* predicted) {
   int j;
-  for (j = 0; j < Q_N; ++j) predicted[j] = q[j] + Q_DT * dq[j] + 5.0e-01f * Q_DT * Q_DT * w_plan[j];
+  for (j = 0; j < Q_N; ++j) predicted[j] = dq[j] + Q_DT * w_plan[j];
 }
 
 /* One step of constrained MPC-I from explicit state, the stateless and the stateful laws' alike:
@@ -1212,7 +1211,7 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
                               work->ident, work); /* within what the budget leaves */
   }
   if (status < 0) return status;
-  mpci_ur5_qp_predict(q, dq, w_plan, predicted);
+  mpci_ur5_qp_predict(dq, w_plan, predicted);
   if (!mpci_ur5_all_finite(zplus, Q_N) || !mpci_ur5_all_finite(predicted, Q_N) || !mpci_ur5_all_finite(d_hat, Q_N) ||
       (Q_IDENT && !mpci_ur5_all_finite(work->ident, Q_ID_Q))) { /* off: no estimate to check */
     mpci_ur5_zero(tau, Q_N); /* a state beyond the numbers (huge inputs): nothing written but tau */

@@ -331,13 +331,16 @@ class IntegralRule:
         self.beta = beta
 
     @staticmethod
-    def toward(ctrl: ConstrainedMPCI, q, beta: float) -> np.ndarray:
-        """``z + β·2/(κΔt²)·e`` [rad·s], ``e = θ̂(k|k−1) − θ(k)`` the last plan's one-step prediction error.
+    def toward(ctrl: ConstrainedMPCI, dq, beta: float) -> np.ndarray:
+        """``z + β/(κΔt)·e`` [rad·s], ``e = θ̂̇(k|k−1) − θ̇(k)`` the last plan's one-step velocity prediction error.
 
-        ``θ̂ = θ + Δtθ̇ + Δt²/2 w_1`` is without the compensation, so an acceleration disturbance
-        ``d`` gives ``e = −Δt²/2 (κz + d)``: ``κz`` moves by ``β`` of the way to ``−d``.
+        ``θ̂̇ = θ̇ + Δt w_1`` is without the compensation, so an acceleration disturbance ``d``
+        gives ``e = −Δt (κz + d)``: ``κz`` moves by ``β`` of the way to ``−d``. The velocity, not
+        the position: a velocity differentiated and filtered lags by a near-constant time, and the
+        position's prediction from it reads that lag as a disturbance at every acceleration
+        (``docs/design/integral-under-limits.md``).
         """
-        return ctrl.z + beta * 2.0 / (ctrl.cref.kappa * ctrl.dt**2) * (ctrl.predicted - q)
+        return ctrl.z + beta / (ctrl.cref.kappa * ctrl.dt) * (ctrl.predicted - dq)
 
     @staticmethod
     def past(ctrl: ConstrainedMPCI, q, dq) -> np.ndarray:
@@ -353,8 +356,8 @@ class IntegralRule:
         a limit besides, at ``β = 1``: the compensation's lag is what carried it there, so the
         latest measurement replaces the converging estimate.
         """
-        z_next = np.where(ctrl.limited, self.toward(ctrl, q, self.beta), z_ref)
-        return np.where(self.past(ctrl, q, dq), self.toward(ctrl, q, 1.0), z_next)
+        z_next = np.where(ctrl.limited, self.toward(ctrl, dq, self.beta), z_ref)
+        return np.where(self.past(ctrl, q, dq), self.toward(ctrl, dq, 1.0), z_next)
 
     def at_onset(self, ctrl: ConstrainedMPCI, onset, z_next) -> np.ndarray | None:
         """``z⁺`` to solve the plan again with where a limit engages (``onset``), or ``None`` to keep the plan.
@@ -369,7 +372,7 @@ class ConstrainedMPCI:
     """MPC-I over the constrained plan, stateful, its integral by :class:`IntegralRule` (the generated C's).
 
     Every step: ``z_ref = z + (θd(k) − θ)Δt`` (MPC-I); the disturbance estimate
-    ``d̂ ← (1−γ)d̂ + γ(−2e/Δt² − κz)`` (``e`` as in :meth:`IntegralRule.toward`, ``γ`` =
+    ``d̂ ← (1−γ)d̂ + γ(−e/Δt − κz)`` (``e`` as in :meth:`IntegralRule.toward`, ``γ`` =
     :data:`~mpci_codegen.control.plan.GAMMA`); ``z⁺`` by the rule; the plan; the rule's
     ``z⁺`` at the onset of a limit and the plan again. ``z_j`` is frozen where the last step's
     torque of joint ``j`` was at its limit and the new value would push further. The torque is
@@ -421,7 +424,7 @@ class ConstrainedMPCI:
         """``z = 0``, no previous plan, no disturbance estimate."""
         n = self.cref.n
         self.z = np.zeros(n)
-        self.predicted = np.zeros(n)  # θ̂(k|k−1) of the last plan's first step [rad], where started
+        self.predicted = np.zeros(n)  # θ̂̇(k|k−1) of the last plan's first step [rad/s], where started
         self.started = np.zeros(n, bool)  # the joints whose prediction and estimate hold a step's values
         self.limited = np.zeros(n, bool)  # the joints the last plan limited
         self._side = np.zeros(n)
@@ -457,7 +460,7 @@ class ConstrainedMPCI:
         z_ref = self.z + (qd_now - q) * self.dt  # MPC-I, Algorithm 1 line 7
         if not self.started.any():
             return self._freeze(z_ref)
-        measured = -2.0 * (self.predicted - q) / self.dt**2 - self.cref.kappa * self.z  # d of the last period
+        measured = -(self.predicted - dq) / self.dt - self.cref.kappa * self.z  # d of the last period
         self.d_hat = np.where(self.started, (1.0 - GAMMA) * self.d_hat + GAMMA * measured, self.d_hat)
         return self._freeze(np.where(self.started, self.rule.before_plan(self, q, dq, z_ref), z_ref))
 
@@ -540,7 +543,7 @@ class ConstrainedMPCI:
         self._side = np.where(tau >= hi, 1.0, np.where(tau <= lo, -1.0, plan.torque_side))
         clipped = np.clip(tau, lo, hi)
         self.w_last = plan.W[:, 0].copy()
-        self.predicted = q + self.dt * dq + 0.5 * self.dt**2 * plan.W[:, 0]
+        self.predicted = dq + self.dt * plan.W[:, 0]
         self.limited = plan.limited
         self.started = np.ones(self.cref.n, bool)
         self.z, self.plan = z_next, plan

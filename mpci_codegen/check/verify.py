@@ -80,7 +80,11 @@ __all__ = [
 #: Float's relaxed torque is the torque's own bound: the C's plan holds its own torque rows, which the
 #: rule's z+ in float (``joint_mpci_qp``'s ``z_next``: 7e-6 rad·s from the double on the UR5) moves by
 #: kappa M dz, about 2e-3 N·m (measured: 1.8e-3).
-RELAXED_TOLERANCE = {"relaxed objective": (1e-9, 1e-3), "relaxed torque": (1e-9, 5e-3), "relaxed cost": (1e-9, 1e-1)}
+#: Double's relaxed cost is what the objective's bound leaves it: a plan within 1e-9 ρ of the
+#: optimum may trade 5e-9 of slack (ρ × 5e-9 = 5e-3) for as much cost. Measured on the UR5 ('all'
+#: draw 106): the C's plan 5e-9 rad/s less beyond a speed limit, its cost 5.7e-3 higher (6.9e-5
+#: relative), its objective 7e-4 above quadprog's (1.7e-9 of it, 7e-10 ρ).
+RELAXED_TOLERANCE = {"relaxed objective": (1e-9, 1e-3), "relaxed torque": (1e-9, 5e-3), "relaxed cost": (1e-4, 1e-1)}
 #: What a relaxed instance reports without a bound: how far apart the violations and the plans are.
 RELAXED_REPORTED = ("relaxed violation", "relaxed plan")
 #: What a relaxed instance reports: the bounded measures, then the reported ones.
@@ -228,12 +232,12 @@ def _task_pool(ref, rng) -> dict:
 def _rule(ref, rng, q, dq):
     """A random state of the integral's rule (``rule``, n × 7).
 
-    A last prediction near where the state goes, a disturbance estimate, torque sides, limited
-    and started joints (mostly started), a last first acceleration and a last command near the
+    A last velocity prediction near the measured one (a few rad/s² of disturbance), a
+    disturbance estimate, torque sides, limited and started joints (mostly started), a last first acceleration and a last command near the
     torque that holds the arm (0 where the robot adds it: gravity excluded).
     """
     n, dt = ref.n, ref.cfg.controller.dt
-    predicted = q + dt * dq + rng.normal(scale=1e-3, size=n)
+    predicted = dq + rng.normal(scale=5.0 * dt, size=n)
     started = rng.random(n) < 0.8
     hold = ref.holding_command(q)
     effort = np.where(np.isfinite(ref.robot.effort_limit), ref.robot.effort_limit, 100.0)
