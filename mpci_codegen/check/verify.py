@@ -233,8 +233,9 @@ def _rule(ref, rng, q, dq):
     """A random state of the integral's rule (``rule``, n × 7).
 
     A last velocity prediction near the measured one (a few rad/s² of disturbance), a
-    disturbance estimate, torque sides, limited and started joints (mostly started), a last first acceleration and a last command near the
-    torque that holds the arm (0 where the robot adds it: gravity excluded).
+    disturbance estimate, torque sides, limited and started joints (mostly started), a last first
+    acceleration and a last command near the torque that holds the arm (0 where the robot adds
+    it: gravity excluded).
     """
     n, dt = ref.n, ref.cfg.controller.dt
     predicted = dq + rng.normal(scale=5.0 * dt, size=n)
