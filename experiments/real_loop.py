@@ -79,7 +79,7 @@ LAWS = {
     "MPC": ("joint_mpc", False),
     "MPC-I": ("joint_mpci", False),
     "MPC-I comp.": ("joint_mpci", True),
-    "MPC-I QP": ("joint_mpci_qp", False),
+    "MPC-I QP": ("joint_mpci_qp", True),
     "CT-PD": ("ct_pd", False),
     "CT-PID": ("ct_pid", False),
     "impedance": ("joint_impedance", False),
@@ -112,7 +112,7 @@ def _config(robot_key: str, delay: int, constrained: bool):
         lim = _limits_for(robot_for(cfg).n)
         laws += ["ident_terms", "joint_mpci_qp"]
         return cfg.replace(
-            controller={"delay": 0},
+            controller={"delay": delay},
             limits={
                 "v_max": tuple(lim["velocity"]),
                 "a_max": tuple(lim["acceleration"]),
@@ -120,7 +120,7 @@ def _config(robot_key: str, delay: int, constrained: bool):
                 "tau_rate_max": tuple(lim["torque rate"]),
             },
             safety={"torque_limit": tuple(lim["torque"])},
-            output={"laws": laws, "prefix": f"{cfg.output.prefix}_qp"},
+            output={"laws": laws, "prefix": f"{cfg.output.prefix}_qp_d{delay}"},
         )
     return cfg.replace(controller={"delay": delay}, output={"prefix": f"{cfg.output.prefix}_d{delay}"})
 
@@ -173,7 +173,7 @@ def run_case(args: tuple) -> dict:
     robot_key, plant, move, loop_name, label, (key, folder) = args
     law, _ = LAWS[label]
     lib = GeneratedLibrary(folder)
-    cfg = _config(robot_key, 0 if key == "qp" else key, key == "qp")
+    cfg = _config(robot_key, key[1], key[0] == "qp")
     robot = robot_for(cfg)
     excluded = cfg.output.gravity == "excluded"
     loop = loop_for(ROBOTS[robot_key][1], loop_name, excluded)
@@ -199,21 +199,23 @@ def run_case(args: tuple) -> dict:
 
 
 def _folders(root: Path, robots) -> dict:
-    """Emit every configuration the runs need into ``root``: ``{(robot, delay or "qp"): folder}``."""
+    """Emit every configuration the runs need into ``root``: ``{(robot, (kind, delay)): folder}``.
+
+    ``kind``: ``"laws"``, the shipped configuration's laws, or ``"qp"``, the constrained law under
+    the FR3's limits; ``delay``: the periods compensated (0, 1, 2).
+    """
     out = {}
     for robot_key in robots:
-        for key in (0, 1, 2, "qp"):
-            cfg = _config(robot_key, 0 if key == "qp" else key, key == "qp")
-            out[(robot_key, key)] = str(emit(cfg, root / str(key)).folder)
+        for key in ((kind, d) for kind in ("laws", "qp") for d in (0, 1, 2)):
+            cfg = _config(robot_key, key[1], key[0] == "qp")
+            out[(robot_key, key)] = str(emit(cfg, root / f"{key[0]}{key[1]}").folder)
     return out
 
 
 def _folder_for(folders: dict, robot_key: str, loop_name: str, label: str) -> tuple:
     law, compensated = LAWS[label]
-    if law == "joint_mpci_qp":
-        return "qp", folders[(robot_key, "qp")]
-    delay = loop_for(ROBOTS[robot_key][1], loop_name, False).delay
-    key = delay if compensated else 0
+    delay = loop_for(ROBOTS[robot_key][1], loop_name, False).delay if compensated else 0
+    key = ("qp" if law == "joint_mpci_qp" else "laws", delay)
     return key, folders[(robot_key, key)]
 
 

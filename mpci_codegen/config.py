@@ -226,12 +226,7 @@ class ControllerConfig:
                 _set(self, table, _section(table, cls, value))
             elif not isinstance(value, cls):
                 raise ConfigError(table, f"must be a {cls.__name__} or a table of its keys, got {value!r}")
-        if self.controller.delay and self.constrained_laws:
-            raise ConfigError(
-                "controller.delay",
-                f"the constrained laws ({', '.join(self.constrained_laws)}) do not compensate a delay yet: "
-                "remove them from output.laws, or set delay = 0",
-            )
+        self._check_delay()
         big = float(np.finfo(np.float32).max)
         limit = self.safety.torque_limit
         if self.output.precision == "float" and isinstance(limit, tuple) and max(limit) > big:
@@ -248,6 +243,23 @@ class ControllerConfig:
                     f"must be a C identifier (letters, digits, '_', not starting with a digit), got {prefix!r}",
                 )
             _set(self, "output", replace(self.output, prefix=prefix))
+
+    def _check_delay(self) -> None:
+        """Refuse what does not compensate ``[controller] delay`` yet: ``task_nik_qp``, the identification."""
+        if not self.controller.delay:
+            return
+        if "task_nik_qp" in self.constrained_laws:
+            raise ConfigError(
+                "controller.delay",
+                "task_nik_qp does not compensate a delay yet (joint_mpci_qp does): "
+                "remove it from output.laws, or set delay = 0",
+            )
+        if self.constrained_laws and self.limits.identify:
+            raise ConfigError(
+                "limits.identify",
+                f"the identification regresses on the torque of the last step, not the one acting with "
+                f"delay = {self.controller.delay}: set identify = false, or delay = 0",
+            )
 
     @property
     def name(self) -> str:

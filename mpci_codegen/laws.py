@@ -405,6 +405,7 @@ LAWS: dict[str, Law] = {
             carries=(Z_CARRY, RULE_CARRY, IDENT_CARRY, WARM_CARRY),
             stateful=True,
             kind="constrained",
+            predicts=True,
             needs=("rnea", "dynamics", "ident_terms"),
         ),
         Law(
@@ -461,7 +462,9 @@ def at_delay(entry: Law, delay: int) -> Law:
     after = Arg("w_flight_next", "n", d, "rad/s^2", "w_flight after this step", (1e-9, 1e-3), relative=True)
     inputs = tuple(replace(a, doc=a.doc + late) if a.name in _DESIRED else a for a in entry.inputs)
     carry = Carry("w_flight", "w_flight_next", "the accelerations in flight, oldest first")
-    return replace(entry, inputs=inputs + (flight,), outputs=entry.outputs + (after,), carries=entry.carries + (carry,))
+    k = len(inputs) - (inputs[-1].name == "limits")  # a constrained law's limits stay last
+    inputs = inputs[:k] + (flight,) + inputs[k:]
+    return replace(entry, inputs=inputs, outputs=entry.outputs + (after,), carries=entry.carries + (carry,))
 
 
 def law_at(name: str, delay: int = 0) -> Law:

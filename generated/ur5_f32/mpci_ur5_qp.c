@@ -72,6 +72,7 @@ static const casadi_real mpci_ur5_qp_limits_default[Q_N * Q_LIM_COLS] = {-6.2831
 #define Q_GAMMA 0.2f            /* the disturbance estimate's filter rate per period */
 #define Q_INV_DT 40.0f          /* 1 / dt [1/s] */
 #define Q_INV_KAPPA 0.010470509042529556f    /* 1 / kappa [s^3] */
+#define Q_D 0                    /* [controller] delay: the periods before a torque acts (w_flight's columns) */
 #define Q_RHO 1000000.0f                /* the exact penalty's weight per unit of a relaxed limit */
 #define Q_SLACK_J 1000.0f        /* 1/sqrt of the slacks' quadratic weight 1e-06 */
 #define Q_EPS 3e-07f                /* a row is violated beyond eps (1 + |bound|) */
@@ -1118,19 +1119,20 @@ static int mpci_ur5_qp_law(const casadi_real* q, const casadi_real* dq, const ca
   return status;
 }
 
-/* The integral of one step (the "past" rule of docs/constrained.md): MPC-I's
- * z + (qd_now - q) dt; where the last plan of joint j was limited, z + gain (predicted - dq)
- * instead (the one-step velocity prediction error), with beta = 1 where the measured state of joint j is
+/* The integral of one step (the "past" rule of docs/constrained.md): MPC-I's z + (qd_now - qa) dt,
+ * qa the position when the torque acts (the measured q without a delay); where the last plan of
+ * joint j was limited, z + gain (predicted - dq) instead (the one-step velocity prediction error
+ * at the measured speed), with beta = 1 where the measured state of joint j is
  * past its speed or position limit; frozen where the torque was at its limit and the step would
  * push it further. Joints not yet started (bit j of started clear) have no prediction: MPC-I's.
  * d_out: the disturbance estimate after this step's measurement. */
-static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* q, const casadi_real* dq,
-                                  const casadi_real* qd_now, const casadi_real* lim, const casadi_real* predicted,
-                                  unsigned long started, unsigned long limited, const int* side, const casadi_real* d_in,
+static void mpci_ur5_qp_integral(const casadi_real* z, const casadi_real* qa, const casadi_real* q,
+                                  const casadi_real* dq, const casadi_real* qd_now, const casadi_real* lim,
+                                  const casadi_real* predicted, unsigned long started, unsigned long limited, const int* side, const casadi_real* d_in,
                                   casadi_real* d_out, casadi_real* zplus) {
   int j;
   for (j = 0; j < Q_N; ++j) {
-    zplus[j] = z[j] + (qd_now[j] - q[j]) * Q_DT;
+    zplus[j] = z[j] + (qd_now[j] - qa[j]) * Q_DT;
     d_out[j] = d_in[j];
     if (started >> j & 1ul) {
       casadi_real measured = -Q_INV_DT * (predicted[j] - dq[j]) - Q_KAPPA * z[j];
@@ -1161,11 +1163,32 @@ static int mpci_ur5_qp_onset(unsigned long now, unsigned long before, const casa
   return changed;
 }
 
-/* The one-step velocity prediction of the plan without the compensation: joint j's speed at the
- * next step if the model were exact and kappa z+ were the disturbance's opposite. */
-static void mpci_ur5_qp_predict(const casadi_real* dq, const casadi_real* w_plan, casadi_real* predicted) {
+/* The one-step velocity prediction without the compensation: joint j's speed at the next step if
+ * the model were exact and kappa z+ were the disturbance's opposite. The acceleration acting over
+ * the period: the plan's w_1 (its command less kappa z+), or with a delay the oldest command in
+ * flight less kappa z+. */
+static void mpci_ur5_qp_predict(const casadi_real* dq, const casadi_real* w_plan, const casadi_real* flight,
+                                 const casadi_real* zplus, casadi_real* predicted) {
   int j;
-  for (j = 0; j < Q_N; ++j) predicted[j] = dq[j] + Q_DT * w_plan[j];
+  for (j = 0; j < Q_N; ++j)
+    predicted[j] = dq[j] + Q_DT * (flight ? flight[j] - Q_KAPPA * zplus[j] : w_plan[j]);
+}
+
+/* The state when this step's torque acts (qa, dqa): the measured one, or with a delay (flight, the
+ * commands in flight, n x Q_D, oldest first) the measured one moved by each in flight less the
+ * integral's estimate of the disturbance, -kappa z, held over a period (docs/design/delay.md). */
+static void mpci_ur5_qp_acting(const casadi_real* q, const casadi_real* dq, const casadi_real* flight,
+                                const casadi_real* z, casadi_real* qa, casadi_real* dqa) {
+  int i, j;
+  for (j = 0; j < Q_N; ++j) {
+    qa[j] = q[j];
+    dqa[j] = dq[j];
+    for (i = 0; flight && i < Q_D; ++i) {
+      casadi_real a = flight[j + i * Q_N] - Q_KAPPA * z[j];
+      qa[j] += Q_DT * dqa[j] + 5.0e-01f * Q_DT * Q_DT * a;
+      dqa[j] += Q_DT * a;
+    }
+  }
 }
 
 /* One step of constrained MPC-I from explicit state, the stateless and the stateful laws' alike:
@@ -1178,15 +1201,18 @@ static void mpci_ur5_qp_predict(const casadi_real* dq, const casadi_real* w_plan
  * state is built in work->ident; with [limits] identify off, ident_next may be NULL: its zeros are
  * not written), whose change of damping on the joints the last plan limited
  * moves out of z and into the disturbance estimate; its estimate feeds the plan's torque rows and
- * the torque forward. Returns the status; on an error (< 0) nothing but tau, rep and w_plan is
- * written. */
+ * the torque forward. With a delay (flight: the commands in flight, n x Q_D, oldest first; 0 without)
+ * the plan, the torque and MPC-I's error are at the state when the torque acts (qp_acting), the
+ * rule's prediction error at the measured speed, and flight_next (which may be flight itself) is
+ * flight shifted, this step's command w_1 + kappa z+ last. Returns the status; on an error (< 0)
+ * nothing but tau, rep and w_plan is written. */
 static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const casadi_real* qd_now,
                              const casadi_real* qd_preview, const casadi_real* z, const casadi_real* rule,
                              const casadi_real* lim, casadi_real* tau, casadi_real* z_next, casadi_real* rule_next,
                              casadi_real* w_plan, const casadi_real* ident, casadi_real* ident_next,
-                             const casadi_real* warm, casadi_real* warm_next, mpci_ur5_qp_report* rep,
-                             mpci_ur5_qp_work* work) {
-  casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N], zin[Q_N], d_in[Q_N], change[Q_N];
+                             const casadi_real* warm, casadi_real* warm_next, const casadi_real* flight,
+                             casadi_real* flight_next, mpci_ur5_qp_report* rep, mpci_ur5_qp_work* work) {
+  casadi_real zplus[Q_N], d_hat[Q_N], predicted[Q_N], zin[Q_N], d_in[Q_N], change[Q_N], qa[Q_N], dqa[Q_N];
   int side[Q_N], j, status, first, warm_out[Q_NX], warm_out_n = 0; /* this step's active rows, 2 row + side */
   unsigned long limited = 0, started = 0;
   for (j = 0; j < Q_N; ++j) {
@@ -1198,20 +1224,21 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     zin[j] = z[j];
     d_in[j] = rule[j + Q_RULE_D_HAT * Q_N];
   }
-  mpci_ur5_qp_start(q, dq, rule, started, lim, work); /* the rate limits' start: rule is read before written */
+  mpci_ur5_qp_acting(q, dq, flight, z, qa, dqa);
+  mpci_ur5_qp_start(qa, dqa, rule, started, lim, work); /* the rate limits' start: rule is read before written */
   mpci_ur5_qp_ident_step(ident, work->ident, q, dq, change, work);
   mpci_ur5_qp_ident_move(q, dq, change, limited & started, zin, d_in);
-  mpci_ur5_qp_integral(zin, q, dq, qd_now, lim, predicted, started, limited, side, d_in, d_hat, zplus);
-  status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, 0,
+  mpci_ur5_qp_integral(zin, qa, q, dq, qd_now, lim, predicted, started, limited, side, d_in, d_hat, zplus);
+  status = mpci_ur5_qp_law(qa, dqa, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, 0,
                             work->ident, work);
   if (status >= 0 && !rep->info.iter_limit &&
       mpci_ur5_qp_onset(rep->info.limited & started, limited, d_hat, zin, side, zplus)) {
     first = rep->info.iterations; /* a limit engages: solve again from the disturbance estimate, */
-    status = mpci_ur5_qp_law(q, dq, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, first,
+    status = mpci_ur5_qp_law(qa, dqa, qd_preview, zplus, lim, tau, w_plan, rep, warm, warm_out, &warm_out_n, first,
                               work->ident, work); /* within what the budget leaves */
   }
   if (status < 0) return status;
-  mpci_ur5_qp_predict(dq, w_plan, predicted);
+  mpci_ur5_qp_predict(dq, w_plan, flight, zplus, predicted);
   if (!mpci_ur5_all_finite(zplus, Q_N) || !mpci_ur5_all_finite(predicted, Q_N) || !mpci_ur5_all_finite(d_hat, Q_N) ||
       (Q_IDENT && !mpci_ur5_all_finite(work->ident, Q_ID_Q))) { /* off: no estimate to check */
     mpci_ur5_zero(tau, Q_N); /* a state beyond the numbers (huge inputs): nothing written but tau */
@@ -1239,6 +1266,11 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
   for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
   for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;
   for (j = 0; j < Q_N; ++j) rule_next[j + Q_RULE_TAU_LAST * Q_N] = tau[j]; /* the command, as returned */
+  for (j = 0; Q_D && flight && j < Q_N; ++j) { /* read before written: flight_next may be flight */
+    int i;
+    for (i = 0; i + 1 < Q_D; ++i) flight_next[j + i * Q_N] = flight[j + (i + 1) * Q_N];
+    flight_next[j + (Q_D - 1) * Q_N] = w_plan[j] + Q_KAPPA * zplus[j];
+  }
   return status;
 }
 static const casadi_real mpci_ur5_pose_tol = 1e-05f;
@@ -1274,8 +1306,8 @@ static int mpci_ur5_rigid(const casadi_real* T, int poses) {
 int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], const casadi_real qd_now[Q_N],
                             const casadi_real qd_preview[Q_N * Q_P], const casadi_real z[Q_N],
                             const casadi_real rule[Q_N * Q_RULE_COLS], const casadi_real ident[Q_NI],
-                            const casadi_real warm[Q_NC], const casadi_real limits[Q_N * Q_LIM_COLS], casadi_real tau[Q_N],
-                            casadi_real z_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
+                            const casadi_real warm[Q_NC], const casadi_real limits[Q_N * Q_LIM_COLS],
+                            casadi_real tau[Q_N], casadi_real z_next[Q_N], casadi_real rule_next[Q_N * Q_RULE_COLS],
                             casadi_real ident_next[Q_NI], casadi_real w_plan[Q_N * Q_M], casadi_real warm_next[Q_NC],
                             int* iterations) {
   mpci_ur5_qp_report rep;
@@ -1295,7 +1327,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     return MPCI_ERR_BAD_LIMIT;
   }
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, ident,
-                           ident_next, warm, warm_next, &rep, &work);
+                           ident_next, warm, warm_next, 0, 0, &rep, &work);
   *iterations = rep.info.iterations;
   return status;
 }
@@ -1340,7 +1372,7 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     return MPCI_ERR_BAD_LIMIT;
   }
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, &rep, &c->work); /* the next state: only
+                           c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, 0, 0, &rep, &c->work); /* the next state: only
                                                                   on success; identify off: c->ident stays zeros */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
@@ -1401,7 +1433,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
   }
   /* theta_d(k): last theta_d(k+1) */
   status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, ident, ident_next,
-                           warm, warm_next, &rep, &work);
+                           warm, warm_next, 0, 0, &rep, &work); /* no delay compensated */
   *iterations = rep.info.iterations;
   if (status < 0) return status;
   for (j = 0; j < Q_N; ++j) qd_next[j] = preview[j];
@@ -1462,7 +1494,7 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
-                           c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, &rep, &c->work); /* the next state: only
+                           c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, 0, 0, &rep, &c->work); /* the next state: only
                                                                   on success; identify off: c->ident stays zeros */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;

@@ -129,8 +129,11 @@ class ConstrainedReference:
             bias = bias + self._regressor.regressor(ql, dql, np.zeros(self.n)) @ theta
         return mass, bias
 
-    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, ident, warm, limits):
+    def joint_mpci_qp(self, q, dq, qd_now, qd_preview, z, rule, ident, warm, *flight_limits):
         """The stateless ``<prefix>_joint_mpci_qp``: ``(tau [N·m], z_next [rad·s], rule_next, ident_next, W, plan)``.
+
+        Its last inputs are ``limits``, or with ``[controller] delay`` > 0 ``w_flight, limits``,
+        and then ``w_flight_next`` comes before ``plan``.
 
         One step of :class:`ConstrainedMPCI` from the state ``z`` and ``rule`` (``n × 7``, the
         columns of :data:`~mpci_codegen.laws.RULE_STATE`; zeros: the first step) and ``ident``
@@ -140,16 +143,32 @@ class ConstrainedReference:
         ``warm_next`` is returned, and verify compares none).
         """
         del warm
+        w_flight, limits = flight_limits if len(flight_limits) == 2 else (None, *flight_limits)
         ctrl = ConstrainedMPCI(self, limits)
         ctrl.z = np.array(z, dtype=float)
         ctrl.load_rule(rule)
+        if w_flight is not None:
+            ctrl.flight = np.asarray(w_flight, float).reshape(self.n, -1, order="F").copy()
         if ctrl.identification is not None:
             ctrl.identification.load(ident)
         q, dq = np.asarray(q, float), np.asarray(dq, float)
         _, tau = ctrl._plan_step(q, dq, np.asarray(qd_now, float), qd_preview)
-        tau = ctrl.tau_last = self.ref.command(tau, q, dq)  # [output] gravity: the command of the motors' torque
+        tau = ctrl.tau_last = self.ref.command(tau, *ctrl.acting)  # [output] gravity: the motors' torque's command
         ident_next = np.zeros(np.size(ident)) if ctrl.identification is None else ctrl.identification.state()
-        return tau, ctrl.z.copy(), ctrl.rule_state(), ident_next, ctrl.plan.W, ctrl.plan
+        out = (tau, ctrl.z.copy(), ctrl.rule_state(), ident_next, ctrl.plan.W)
+        return (*out, *(() if w_flight is None else (ctrl.flight.reshape(np.shape(w_flight), order="F"),)), ctrl.plan)
+
+    def acting(self, q, dq, flight, z) -> tuple[np.ndarray, np.ndarray]:
+        """The state when the torque acts [rad, rad/s]: ``(q, dq)`` moved by each command in ``flight``.
+
+        ``flight`` (``n × d``, oldest first; ``None``: none) held a period each, less the integral's
+        estimate of the disturbance ``−κz`` (``docs/design/delay.md``), as the C's ``qp_acting``.
+        """
+        q, dq = np.array(q, float), np.array(dq, float)
+        dt = self.ref.cfg.controller.dt
+        for a in () if flight is None else (flight - self.kappa * np.asarray(z, float)[:, None]).T:
+            q, dq = q + dt * dq + 0.5 * dt * dt * a, dq + dt * a
+        return q, dq
 
     def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, ident, warm, limits):
         """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, ident_next, W, plan)``."""
@@ -412,6 +431,12 @@ class ConstrainedMPCI:
             identify = cref.ref.cfg.limits.identify
         self.identification = Identification(cref.ref) if identify else None
         self.dt = self.ref.cfg.controller.dt
+        if law == "task_nik_qp" and self.ref.delay:
+            raise InputError(
+                f"task_nik_qp does not compensate a delay yet: the configuration's delay is {self.ref.delay}"
+            )
+        #: ``[controller] delay`` compensated [periods]: the closed loop gives the desired inputs of k + delay
+        self.delay = self.ref.delay
         self.law = law
         self.inputs = user_inputs(law)
         self.reset()
@@ -432,6 +457,9 @@ class ConstrainedMPCI:
         self.w_last = np.zeros(n)  # the last plan's w_1 [rad/s²]: the jerk rows' start
         self.tau_last = np.zeros(n)  # the last command as returned [N·m]: the torque rate's start
         self._start = None  # this step's RateStart
+        #: The commands in flight, ``n × delay`` (oldest first) [rad/s²]; ``None`` without a delay.
+        self.flight = np.zeros((n, self.ref.delay)) if self.ref.delay else None
+        self.acting = None  # this step's state when its torque acts (q, dq)
         self.plan = None
         self.qd_prev = None  # task_nik_qp: last step's θd(k+1) [rad]
         if self.identification is not None:
@@ -456,8 +484,9 @@ class ConstrainedMPCI:
         push = self._side * (z_next - self.z) > 0  # z raises τ through κ and M's positive diagonal
         return np.where(push, self.z, z_next)
 
-    def _z_next(self, q, dq, qd_now) -> np.ndarray:
-        z_ref = self.z + (qd_now - q) * self.dt  # MPC-I, Algorithm 1 line 7
+    def _z_next(self, qa, q, dq, qd_now) -> np.ndarray:
+        """``z⁺``: MPC-I's at the acting position ``qa``, or the rule's from the measured ``q``, ``dq``."""
+        z_ref = self.z + (qd_now - qa) * self.dt  # MPC-I, Algorithm 1 line 7
         if not self.started.any():
             return self._freeze(z_ref)
         measured = -(self.predicted - dq) / self.dt - self.cref.kappa * self.z  # d of the last period
@@ -475,10 +504,10 @@ class ConstrainedMPCI:
             preview = self.ref.nik_preview(q, inputs[2])
             qd_now = q if self.qd_prev is None else self.qd_prev
         tau_raw, tau = self._plan_step(q, dq, qd_now, preview)
-        tau = self.tau_last = self.ref.command(tau, q, dq)  # [output] gravity: the command of the motors' torque
+        tau = self.tau_last = self.ref.command(tau, *self.acting)  # [output] gravity: the motors' torque's command
         if self.law == "task_nik_qp":
             self.qd_prev = preview[:, 0].copy()
-        self._record(q, qd_now, tau_raw, tau)
+        self._record(self.acting[0], qd_now, tau_raw, tau)
         return tau
 
     def _record(self, q, qd_now, tau_raw, tau) -> None:
@@ -529,21 +558,26 @@ class ConstrainedMPCI:
         """The step of the joint law: ``(τ before its clamp, τ)`` [N·m]; the state advanced."""
         if self.identification is not None:
             self._identify(q, dq)
-        start = self._start = self.cref.rate_start(q, dq, self.limits, self.started, self.w_last, self.tau_last)
-        z_next = self._z_next(q, dq, qd_now)
-        plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta(), start)
+        qa, dqa = self.acting = self.cref.acting(q, dq, self.flight, self.z)
+        start = self._start = self.cref.rate_start(qa, dqa, self.limits, self.started, self.w_last, self.tau_last)
+        z_next = self._z_next(qa, q, dq, qd_now)
+        plan = self.cref.plan(qa, dqa, preview, z_next, self.limits, self._theta(), start)
         onset = plan.limited & ~self.limited & self.started
         if onset.any():
             again = self.rule.at_onset(self, onset, z_next)
             if again is not None:
                 z_next = self._freeze(again)
-                plan = self.cref.plan(q, dq, preview, z_next, self.limits, self._theta(), start)
-        tau = self._torque(q, dq, plan.w)
+                plan = self.cref.plan(qa, dqa, preview, z_next, self.limits, self._theta(), start)
+        tau = self._torque(qa, dqa, plan.w)
         lo, hi = start.tau_lo, start.tau_hi  # τ_max and the torque rate's band
         self._side = np.where(tau >= hi, 1.0, np.where(tau <= lo, -1.0, plan.torque_side))
         clipped = np.clip(tau, lo, hi)
         self.w_last = plan.W[:, 0].copy()
-        self.predicted = dq + self.dt * plan.W[:, 0]
+        if self.flight is None:
+            self.predicted = dq + self.dt * plan.W[:, 0]
+        else:  # the oldest command in flight acts over the next period
+            self.predicted = dq + self.dt * (self.flight[:, 0] - self.cref.kappa * z_next)
+            self.flight = np.column_stack([self.flight[:, 1:], plan.w])
         self.limited = plan.limited
         self.started = np.ones(self.cref.n, bool)
         self.z, self.plan = z_next, plan

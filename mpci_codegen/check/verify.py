@@ -326,7 +326,7 @@ def constrained_sample(law: str, ref, rng, kind: str | None = None) -> tuple[dic
 
     For the feasible kinds of draw the integral rule's state is a first step's (:func:`_no_onset`).
     """
-    entry = LAWS[law]
+    entry = law_at(law, ref.delay)
     pool = _POOLS[entry.samples](ref, rng)
     if kind not in (FEASIBLE, FEASIBLE_PAST):
         # a random warm start can take the relaxed (penalised) problem, whose weights span 1e-6 to
@@ -429,7 +429,7 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
     worst: dict[str, Worst] = {}
     relaxed: dict[str, int] = {}
     for law in laws:
-        entry, c_law = LAWS[law], ConstrainedLaw(lib, law)
+        entry, c_law = law_at(law, ref.delay), ConstrainedLaw(lib, law)
         names = [a.name for a in entry.outputs if a.tol is not None]
         counts = [a.name for a in entry.outputs if a.at_most is not None]
         relative = {a.name: a.relative for a in entry.outputs}
@@ -447,12 +447,17 @@ def compare_constrained(lib, ref, laws, samples: int = 200, seed: int = 0, log=N
                 worst[law].capped += draw.capped
                 outs = {"tau": got.tau, "z_next": got.z_next, "w_plan": got.w_plan, "qd_next": got.qd_next}
                 outs["rule_next"], outs["ident_next"] = got.rule_next, got.ident_next
+                if "w_flight_next" in names:  # with a delay
+                    outs["w_flight_next"] = got.w_flight_next
                 for name in counts:  # the C's own count, bounded by the folder's budget (at_most)
                     worst[law].keep(name, float(getattr(got, name)), draw)
                 if plan.relaxed:
                     relaxed[law] += 1
                     qp = plan.qp
-                    x_c, x_ref = np.asarray(got.w_plan).ravel(), np.asarray(want[-1]).ravel()  # joint-major
+                    x_c, x_ref = (
+                        np.asarray(got.w_plan).ravel(),
+                        np.asarray(want[names.index("w_plan")]).ravel(),
+                    )  # joint-major
                     cost = qp.cost(x_ref)
                     v_c, v_ref = qp.violation(x_c, ref.n), qp.violation(x_ref, ref.n)
                     objective = qp.penalised(x_ref, ref.n)

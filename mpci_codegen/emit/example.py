@@ -184,5 +184,5 @@ def example_main(laws: list[Law], prefix: str, inputs: dict, real: str, constrai
       print_row("{law.name}", k, status, tau);
     }}
   }}""")
-    body.extend(_qp_block(LAWS[name], prefix) for name in constrained)
+    body.extend(_qp_block(LAWS[name], prefix) for name in constrained)  # the step's inputs: the same at any delay
     return "".join(data), "\n".join(body)

@@ -26,7 +26,7 @@ from ..config import ControllerConfig
 from ..control.functions import build_functions, n_operations
 from ..control.joint import joint_gains
 from ..errors import CodegenError
-from ..laws import LAWS
+from ..laws import LAWS, law_at
 from ..limits import Safety, plan_limits, safety_for
 from ..model.robot import RobotModel, robot_for
 from ..status import c_defines, c_doc
@@ -172,7 +172,7 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
         files.update(qp.qp_files(cfg, robot.n, limits, fields, safety.pose_tolerance))
 
     signatures.update({law: constrained_signature(law, cfg, robot.n) for law in cfg.constrained_laws})
-    every_stateful = laws + [LAWS[law] for law in cfg.constrained_laws if LAWS[law].stateful]
+    every_stateful = laws + [law_at(law, cfg.controller.delay) for law in cfg.constrained_laws if LAWS[law].stateful]
     meta = metadata(cfg, robot, gains, safety, signatures, every_stateful, files)
     if cfg.constrained_laws:
         meta["constrained"] = qp.qp_metadata(cfg, robot.n, limits)

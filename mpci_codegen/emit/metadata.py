@@ -23,7 +23,7 @@ import pinocchio as pin
 from ..config import ControllerConfig
 from ..digest import GENERATOR, config_digest
 from ..errors import CodegenError
-from ..laws import LAWS, law_at
+from ..laws import law_at
 from ..limits import Safety, safety_metadata
 from ..model.robot import ROBOTS, RobotModel
 from ..model_files import file_sha256
@@ -65,7 +65,7 @@ def signature(law: str, f: ca.Function, header: str, operations: int, delay: int
 
 def constrained_signature(law: str, cfg: ControllerConfig, n: int) -> dict:
     """A constrained law's entry: kind, symbol, inputs and outputs (name, shape, unit), the functions it calls."""
-    entry = LAWS[law]
+    entry = law_at(law, cfg.controller.delay)
 
     def side(args):
         return [

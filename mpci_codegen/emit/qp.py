@@ -36,7 +36,7 @@ from ..control.plan import (
     plan_matrices,
 )
 from ..errors import ConfigError
-from ..laws import CONSTRAINED_STATE, IDENT_STATE, LAWS, LIMIT_COLUMNS, RULE_STATE, Law, ident_size, plan_rows
+from ..laws import CONSTRAINED_STATE, IDENT_STATE, LIMIT_COLUMNS, RULE_STATE, Law, ident_size, law_at, plan_rows
 from ..status import c_defines, c_doc
 from .c_text import literal, render, to_single_precision
 from .header import doc_block
@@ -167,7 +167,7 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     ``qp_plan.c.in`` (sizes and constants) around the solver (``qp_solver.c.in``), the plan
     (``qp_plan_build.c.in``), the integral's rule (``qp_integral.c.in``) and the laws' fragments.
     """
-    laws = [LAWS[name] for name in cfg.constrained_laws]
+    laws = [law_at(name, cfg.controller.delay) for name in cfg.constrained_laws]
     if not laws:
         return {}
     _check_integral(cfg)
@@ -176,7 +176,8 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     kappa = joint_gains(cfg).kappa
     nx, nc = plan_sizes(n, cfg.controller.p, cfg.controller.m)
     single = real == "float"
-    step = render("qp_step.c.in", prefix=prefix)  # every law's stateful step after its inputs are checked
+    flight = _flight_values(cfg.controller.delay)
+    step = render("qp_step.c.in", prefix=prefix, **flight)  # every law's stateful step after its inputs are checked
     values = dict(
         fields,
         real=real,
@@ -217,7 +218,8 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
         rigid=""
         if "task_nik_qp" not in cfg.constrained_laws
         else render("ctrl_rigid.c.in", prefix=prefix, pose_tol_literal=literal(pose_tolerance, real)),
-        laws="".join(render(_FRAGMENTS[law.name], step=step, **qp_checks(law, prefix)) for law in laws),
+        laws="".join(render(_FRAGMENTS[law.name], step=step, **flight, **qp_checks(law, prefix)) for law in laws),
+        delay=str(cfg.controller.delay),
         arrays=render("array_helpers.c.in", prefix=prefix),
         rule_cols=len(RULE_STATE),
         **_limit_values(prefix),
@@ -236,6 +238,22 @@ def qp_files(cfg: ControllerConfig, n: int, limits: np.ndarray, fields: dict, po
     if single:
         source = to_single_precision(source)
     return {f"{prefix}_qp.h": render("qp_plan.h.in", **values), f"{prefix}_qp.c": source}
+
+
+def _flight_values(delay: int) -> dict[str, str]:
+    """The templates' values of ``[controller] delay``: ``joint_mpci_qp``'s ``w_flight`` and ``w_flight_next``.
+
+    Without a delay the law has neither and passes none (``0``) to ``qp_mpci``.
+    """
+    if not delay:
+        return dict(flight_in="", flight_out="", flight_args="0, 0", flight_init="", step_flight="0, 0")
+    return dict(
+        flight_in="const casadi_real w_flight[Q_N * Q_D], ",
+        flight_out=", casadi_real w_flight_next[Q_N * Q_D]",
+        flight_args="w_flight, w_flight_next",
+        flight_init="  for (i = 0; i < Q_N * Q_D; ++i) c->w_flight[i] = 0;\n",
+        step_flight="c->w_flight, c->w_flight",
+    )
 
 
 def _limit_values(prefix: str) -> dict[str, str]:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CodegenError, InputError
-from ..laws import LAWS, law_names
+from ..laws import law_at, law_names
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
 from ..limit_kinds import active_names
 from ..limits import PlanLimits, check_limits
@@ -60,6 +60,8 @@ class QPResult:
             0 not): the next call's ``warm``.
         ident_next: the identification's state after the step
             (:data:`~mpci_codegen.laws.IDENT_STATE`): the next call's ``ident``.
+        w_flight_next: with ``[controller] delay`` > 0, the commands in flight after the step
+            (``n × delay``, this step's ``w_1 + κz⁺`` last) [rad/s²]: the next call's ``w_flight``.
 
     """
 
@@ -72,6 +74,7 @@ class QPResult:
     rule_next: np.ndarray | None = None
     warm_next: np.ndarray | None = None
     ident_next: np.ndarray | None = None
+    w_flight_next: np.ndarray | None = None
 
 
 def _section(lib: GeneratedLibrary, law: str) -> dict:
@@ -91,7 +94,9 @@ class _Base:
         known = law_names("constrained")
         if law not in known:
             raise InputError(f"{law!r} is not a constrained law: they are {', '.join(known)}")
-        self.lib, self.law, self.entry = lib, law, LAWS[law]
+        self.lib, self.law, self.entry = lib, law, law_at(law, lib.delay)
+        #: ``[controller] delay`` compensated [periods] (the closed loop gives the desired inputs of k + delay)
+        self.delay = lib.delay if self.entry.predicts else 0
         self.meta = _section(lib, law)
         self.n, self.p = lib.n, lib.p
         self.m = int(lib.metadata["constrained"]["m"])
@@ -166,6 +171,7 @@ class ConstrainedLaw(_Base):
             out["rule_next"],
             out["warm_next"],
             out["ident_next"],
+            out.get("w_flight_next"),
         )
 
 

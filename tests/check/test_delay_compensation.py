@@ -110,11 +110,6 @@ def test_a_delay_is_whole_periods_up_to_three(cfg):
             cfg.replace(controller={"delay": bad}, output={"laws": LAWS})
 
 
-def test_the_constrained_laws_refuse_a_delay_they_do_not_compensate(cfg):
-    with pytest.raises(ConfigError, match="constrained laws .* do not compensate a delay"):
-        cfg.replace(controller={"delay": 1})
-
-
 def test_the_constrained_laws_refuse_a_configuration_without_an_integral(cfg, tmp_path):
     from mpci_codegen.emit.generate import emit
 
