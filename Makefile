@@ -100,10 +100,11 @@ demo:
 	echo "make demo took $$s s ($$((s / 60)) min $$((s % 60)) s)"
 
 ## firmware-report: build the examples for Cortex-M7 (double) and M4F (float): code size, stack and instructions
-## per step of every law (QEMU -icount)
+## per step of every law (QEMU -icount), and the constrained laws' worst of 10,000 adversarial draws (about 15 min)
 firmware-report: $(STAMP)
 	$(PY) -m mpci_codegen.check.firmware --out results $(OUT)/ur5 $(OUT)/ur5_f32
 	$(PY) -m mpci_codegen.check.cycles --out results $(OUT)/ur5 $(OUT)/ur5_f32
+	$(PY) -m mpci_codegen.check.worst_case --out results --generated $(OUT)
 	@$(MAKE) --no-print-directory docs
 
 ## bench: per-step cost of every law (C -O2/-O3, callgrind instructions, Python runtime, NumPy reference), scaling

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Callable
 
 from mpci_codegen import limit_kinds, status
-from mpci_codegen.check import bench, cycles, firmware, verify
+from mpci_codegen.check import bench, cycles, firmware, verify, worst_case
 from mpci_codegen.config import DEFAULT_CONFIG
 from mpci_codegen.laws import LAWS
 
@@ -238,6 +238,7 @@ TABLES: tuple[Table, ...] = (
     Table("docs/results.md", "verify", verify.markdown, _VERIFY),
     Table("docs/firmware.md", "firmware.sizes", firmware.markdown, _FIRMWARE),
     Table("docs/firmware.md", "cycles.instructions", cycles.markdown, "results/cycles.json"),
+    Table("docs/firmware.md", "cycles.worst_case", worst_case.markdown, "results/worst_case.json"),
     Table("docs/design/integral-under-limits.md", "constrained.designs", integral_study.table, _CONSTRAINED),
     Table("docs/design/integral-under-limits.md", "constrained.beta", integral_study.beta_table, _CONSTRAINED),
     Table("docs/config.md", "config.ur5", shipped_config, None),
