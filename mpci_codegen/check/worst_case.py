@@ -36,8 +36,9 @@ __all__ = ["ADVERSARIAL", "adversarial_limits", "search", "run", "markdown", "ma
 
 #: The search's own kind of draw, beside verify's.
 ADVERSARIAL = "adversarial"
-#: How many of the worst draws of each law are kept and counted on the target.
-KEPT = 3
+#: How many of the worst draws of each law are kept and counted on the target: ties at the budget
+#: are common, and the host's time that breaks them is noisy, so several are counted.
+KEPT = 10
 #: The shipped configurations.
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -160,25 +161,28 @@ def run(cfg, generated: str | Path = "generated", draws: int = 10_000, seed: int
             counted = count_calls(folder, law, [w["inputs"] for w in found["worst"]], tmp)
             for w, (instructions, iterations) in zip(found["worst"], counted, strict=True):
                 w["instructions"], w["target_iterations"] = instructions, iterations
+            found["worst"].sort(key=lambda w: w["instructions"], reverse=True)  # the most counted first
             out["laws"][law] = found
     return out
 
 
 def markdown(data: dict) -> str:
     """The search's table: per build and law, the iterations over the draws, the worst counted on the target."""
+    from .cycles import CLOCK_HZ, CPI
+
     lines = [
-        "| build | law | draws | iterations: median / 99 % / largest | at the budget | worst draw's kind | "
-        "worst counted: instructions | µs at 480 MHz, CPI 1 |",
-        "|---|---|---:|---:|---:|---|---:|---:|",
+        "| build | law | draws | iterations: median / 99 % / largest | draws at the budget | "
+        f"most counted of the worst {KEPT}: instructions | µs at {CLOCK_HZ / 1e6:.0f} MHz, CPI {CPI:g} |",
+        "|---|---|---:|---:|---:|---:|---:|",
     ]
     for run_ in data["runs"]:
         for law, f in run_["laws"].items():
             a, w = f["all"], f["worst"][0]
             lines.append(
                 f"| {run_['folder']} ({run_['precision']}) | `{law}` | {f['draws']:,} | "
-                f"{a['median']:.0f} / {a['p99']:.0f} / {a['largest']} | {a['at_budget']} of {f['budget']} | "
-                f"{w['kind']} | {w['instructions']:,.0f} ({w['iterations']} iterations) | "
-                f"{w['instructions'] / 480:.3g} |"
+                f"{a['median']:.0f} / {a['p99']:.0f} / {a['largest']} | {a['at_budget']:,} (budget {f['budget']}) | "
+                f"{w['instructions']:,.0f} ({w['kind']}, {w['iterations']} iterations) | "
+                f"{w['instructions'] * CPI / CLOCK_HZ * 1e6:,.0f} |"
             )
     return "\n".join(lines)
 
