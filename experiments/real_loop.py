@@ -19,7 +19,7 @@ Figures per run (:func:`metrics`): RMS joint error during the motion and final e
 largest joint's mean |e| over the last 0.5 s) [deg]; the largest rate of the commanded torque
 [N·m/s]; the control steps that violate each of the FR3's documented limits (:data:`FR3_LIMITS`)
 on the motion of the plant and the commanded torque; an abort (20 commands lost in a row);
-divergence. It writes ``results/real_loop.json``; ``docs/real-loop.md`` renders it
+divergence (of the plant, or the law's own error status: a state beyond the numbers). It writes ``results/real_loop.json``; ``docs/real-loop.md`` renders it
 (:func:`table`, :func:`targets_table`).
 
 Units: rad, s, N·m; errors in degrees.
@@ -46,7 +46,7 @@ from mpci_codegen.sim.simulate import controller_for, joint_errors
 from mpci_codegen.config import load_config
 from mpci_codegen.control.posture import range_middle
 from mpci_codegen.emit.generate import emit
-from mpci_codegen.errors import CommunicationAbortError, PlantDivergedError
+from mpci_codegen.errors import CommunicationAbortError, InputError, PlantDivergedError
 from mpci_codegen.limits import plan_limits
 from mpci_codegen.model.robot import robot_for
 from mpci_codegen.reports import write_json
@@ -189,7 +189,7 @@ def run_case(args: tuple) -> dict:
         tr = run(controller_for(law, lib, limits), model, scen, cfg.controller.dt, cfg.controller.p, horizon)
     except CommunicationAbortError as exc:
         return {**out, "abort": str(exc), "diverged": None, "wall_s": time.perf_counter() - t0}
-    except PlantDivergedError as exc:
+    except (PlantDivergedError, InputError) as exc:  # the plant's divergence, or the law's own error status
         return {**out, "abort": None, "diverged": str(exc)[:160], "wall_s": time.perf_counter() - t0}
     gravity = lib.gravity if excluded else None
     figures = metrics(tr, scen, robot.n, cfg.controller.dt, gravity)
