@@ -8,8 +8,8 @@ periods of delay, the robot's full preset), every law of :data:`LAWS` over its g
 * MPC, MPC-I, computed-torque PD and PID, joint impedance: the configuration with no delay
   compensated (the gains of the shipped file);
 * MPC-I compensated: the same gains with ``[controller] delay`` equal to the loop's;
-* constrained MPC-I with the FR3's documented limits (speed, acceleration, torque; on every arm,
-  so that the counts compare), with no delay compensated (the constrained laws do not yet).
+* constrained MPC-I with the FR3's documented limits (speed, acceleration, jerk, torque, torque
+  rate; on every arm, so that the counts compare), compensating the loop's delay as MPC-I comp. does.
 
 The moves: ``joint``, the arms table's +0.3 rad on every joint over 4 s (6 s simulated), and
 ``fast``, 1.0 rad on every joint over 0.8 s (2.5 s simulated), whose quintic peaks at 2.34 rad/s
@@ -19,8 +19,9 @@ Figures per run (:func:`metrics`): RMS joint error during the motion and final e
 largest joint's mean |e| over the last 0.5 s) [deg]; the largest rate of the commanded torque
 [N·m/s]; the control steps that violate each of the FR3's documented limits (:data:`FR3_LIMITS`)
 on the motion of the plant and the commanded torque; an abort (20 commands lost in a row);
-divergence (of the plant, or the law's own error status: a state beyond the numbers). It writes ``results/real_loop.json``; ``docs/real-loop.md`` renders it
-(:func:`table`, :func:`targets_table`).
+divergence (of the plant, or the law's own error status: a state beyond the numbers). It
+writes ``results/real_loop.json``; ``docs/real-loop.md`` renders it (:func:`table`,
+:func:`targets_table`).
 
 Units: rad, s, N·m; errors in degrees.
 """
