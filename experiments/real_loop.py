@@ -9,7 +9,8 @@ periods of delay, the robot's full preset), every law of :data:`LAWS` over its g
   compensated (the gains of the shipped file);
 * MPC-I compensated: the same gains with ``[controller] delay`` equal to the loop's;
 * constrained MPC-I with the FR3's documented limits (speed, acceleration, jerk, torque, torque
-  rate; on every arm, so that the counts compare), compensating the loop's delay as MPC-I comp. does.
+  rate; on every arm, so that the counts compare), compensating the loop's delay as MPC-I comp. does,
+  and the same uncompensated.
 
 The moves: ``joint``, the arms table's +0.3 rad on every joint over 4 s (6 s simulated), and
 ``fast``, 1.0 rad on every joint over 0.8 s (2.5 s simulated), whose quintic peaks at 2.34 rad/s
@@ -81,6 +82,7 @@ LAWS = {
     "MPC-I": ("joint_mpci", False),
     "MPC-I comp.": ("joint_mpci", True),
     "MPC-I QP": ("joint_mpci_qp", True),
+    "MPC-I QP uncomp.": ("joint_mpci_qp", False),
     "CT-PD": ("ct_pd", False),
     "CT-PID": ("ct_pid", False),
     "impedance": ("joint_impedance", False),
