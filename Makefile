@@ -80,7 +80,7 @@ delay-study: $(STAMP)
 	@$(MAKE) --no-print-directory docs
 
 ## real-loop: every law in the loop a real arm closes, beside the baselines, on three arms at their robots' rates
-## (about 12 min on two cores): results/real_loop.json, docs/real-loop.md
+## (about 7 min on two cores): results/real_loop.json, docs/real-loop.md
 real-loop: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.real_loop --out results
 	@$(MAKE) --no-print-directory docs
