@@ -33,7 +33,10 @@ def test_past_oscillates_on_the_damped_plant_and_the_scheduled_rate_settles():
     ctx = _context()
     damped = plants()["d2 m0 - s1"]
     past, scheduled = (run_one(ctx, rule, damped) for rule in ("past", "β scheduled, k = 1"))
-    assert past["e4"] > 10.0 and scheduled["e4"] < 3.0  # deg at 4 s; measured 32.6 and 1.49
+    # deg at 4 s and 10 s: measured 32.6 and 10 (past), 3.29 and 0.2 (scheduled; 1.49 at 4 s with the rule's
+    # former position error); past never settles within the run, the scheduled rate by 12.7 s
+    assert past["e4"] > 10.0 and past["e10"] > 5.0 and not np.isfinite(past["settled"])
+    assert scheduled["e4"] < past["e4"] / 5 and scheduled["e10"] < 0.5 and np.isfinite(scheduled["settled"])
     assert past["speed_pct"] < 3.0 and past["tau_ratio"] <= 1.0
 
 
