@@ -12,7 +12,9 @@ The harness asserts, per call: the status is a documented code (``MPCI_OK``, a s
 bits of the constrained laws, or an error); every torque is finite; ``|tau_j| <= tau_max_j`` when
 the status is ≥ 0, and for the stateful steps within the torque rate's band from the last command, and all torques zero when it is negative; bad limits are refused
 (``MPCI_ERR_BAD_LIMIT``), and ``_set_limits`` keeps the old ones; the other outputs and the
-controllers' state stay finite. Any sanitizer finding aborts the run.
+controllers' state stay finite. Any sanitizer finding aborts the run. A build compensating
+``[controller] delay = 2`` is driven too (``joint_mpci_qp`` only, its commands in flight drawn as
+the other inputs are).
 """
 
 import os
@@ -179,12 +181,18 @@ int main(int argc, char** argv) {
   real tau[N], z_next[N], qd_next[N], w_plan[N * M], rule[RC * N], rule_next[RC * N], before[RC * N];
   real warm[MPCI_UR5_QP_NC], warm_next[MPCI_UR5_QP_NC], ident[MPCI_UR5_QP_NI], ident_next[MPCI_UR5_QP_NI];
   mpci_ur5_joint_mpci_qp_ctrl a;
+#if FUZZ_DELAY /* a build compensating FUZZ_DELAY periods: joint_mpci_qp takes the commands in flight */
+  real flight[N * FUZZ_DELAY], flight_next[N * FUZZ_DELAY];
+#else
   mpci_ur5_task_nik_qp_ctrl b;
+#endif
   int status, iterations, lbad, lbad_a = 0, lbad_b = 0, i;
   state = 0x9E3779B97F4A7C15ULL ^ (argc > 2 ? strtoull(argv[2], 0, 10) * 0xBF58476D1CE4E5B9ULL : 0);
   if (!state) state = 1;
   mpci_ur5_joint_mpci_qp_init(&a);
+#if !FUZZ_DELAY
   mpci_ur5_task_nik_qp_init(&b, NULL);
+#endif
   for (k = 0; k < steps; ++k) {
     int ordinary = uniform() < 0.5; /* half the steps a tracking run's: moderate states, wide limits */
     double p_bad = (!ordinary && k % 2 == 0) ? 0.04 : 0.0, scale = ordinary ? 1.0 : uniform() < 0.3 ? 30.0 : 3.0;
@@ -202,13 +210,21 @@ int main(int argc, char** argv) {
     limits(L, q, dq, ordinary, &lbad);
 
     iterations = -1;
+#if FUZZ_DELAY
+    fill(flight, N * FUZZ_DELAY, uniform() < 0.1 ? 1e4 : 10.0, p_bad); /* the commands in flight, any values */
+    status = mpci_ur5_joint_mpci_qp(q, dq, qd_now, preview, z, rule, ident, warm, flight, L, tau, z_next, rule_next,
+                                    ident_next, w_plan, warm_next, &iterations, flight_next);
+    if (status >= 0 && !all_finite(flight_next, N * FUZZ_DELAY)) fail("non-finite w_flight_next");
+#else
     status = mpci_ur5_joint_mpci_qp(q, dq, qd_now, preview, z, rule, ident, warm, L, tau, z_next, rule_next, ident_next,
                                     w_plan, warm_next, &iterations);
+#endif
     check(status, tau, L, lbad);
     if (status >= 0 && (!all_finite(z_next, N) || !all_finite(w_plan, N * M) || !all_finite(rule_next, RC * N)))
       fail("non-finite z_next, rule_next or w_plan");
     if (status >= 0 && iterations < 0) fail("iterations not written");
     if (status == MPCI_ERR_BAD_LIMIT && !lbad) fail("good limits refused");
+#if !FUZZ_DELAY
 
     status = mpci_ur5_task_nik_qp(q, dq, T, qd_prev, z, rule, ident, warm, L, tau, z_next, qd_next, rule_next,
                                   ident_next, w_plan, warm_next, &iterations);
@@ -216,20 +232,25 @@ int main(int argc, char** argv) {
     if (status >= 0 && (!all_finite(z_next, N) || !all_finite(qd_next, N) || !all_finite(w_plan, N * M)))
       fail("non-finite z_next, qd_next or w_plan");
     if (status == MPCI_ERR_BAD_LIMIT && !lbad) fail("good limits refused");
+#endif
 
     if (k % 16 == 0) { /* a new run: the random inputs are no tracking run, and they drive z far */
       mpci_ur5_joint_mpci_qp_init(&a);
+#if !FUZZ_DELAY
       mpci_ur5_task_nik_qp_init(&b, uniform() < 0.5 || !all_finite(q, N) ? NULL : q); /* _init takes qd0 as is */
+#endif
     }
     if (k % 8 == 0) { /* new limits for the controllers; bad ones refused, the old ones kept */
       memcpy(Lc, a.limits, sizeof Lc);
       status = mpci_ur5_joint_mpci_qp_set_limits(&a, L);
       if (lbad ? status != MPCI_ERR_BAD_LIMIT || memcmp(Lc, a.limits, sizeof Lc) : status != MPCI_OK)
         fail("joint_mpci_qp_set_limits");
+#if !FUZZ_DELAY
       memcpy(Lc, b.limits, sizeof Lc);
       status = mpci_ur5_task_nik_qp_set_limits(&b, L);
       if (lbad ? status != MPCI_ERR_BAD_LIMIT || memcmp(Lc, b.limits, sizeof Lc) : status != MPCI_OK)
         fail("task_nik_qp_set_limits");
+#endif
     }
     if (k % 500 == 0) { /* a controller's bad limits written by hand: the step refuses them */
       a.limits[3 * N] = (real)NAN;
@@ -243,12 +264,17 @@ int main(int argc, char** argv) {
     status = mpci_ur5_joint_mpci_qp_step(&a, q, dq, qd_now, preview, tau);
     check(status, tau, Lc, lbad_a);
     check_rate(status, tau, Lc, before);
+#if FUZZ_DELAY
+    if (!all_finite(a.z, N) || !all_finite(a.w_flight, N * FUZZ_DELAY)) fail("non-finite controller state");
+    (void)lbad_b; (void)qd_next; (void)T; (void)qd_prev;
+#else
     memcpy(Lc, b.limits, sizeof Lc);
     memcpy(before, b.rule, sizeof before);
     status = mpci_ur5_task_nik_qp_step(&b, q, dq, T, tau);
     check(status, tau, Lc, lbad_b);
     check_rate(status, tau, Lc, before);
     if (!all_finite(a.z, N) || !all_finite(b.z, N) || !all_finite(b.qd_prev, N)) fail("non-finite controller state");
+#endif
   }
   printf("calls %ld bad %ld", calls, bad);
   printf(" ok %ld saturated %ld joint_limit %ld relaxed %ld iter_limit %ld unreachable %ld", counts[8], counts[1],
@@ -271,13 +297,26 @@ FLAGS = [
 ]
 
 
-def build(folder, tmp_path, flags=FLAGS):
-    """The harness against a generated folder's C, built with ``flags``: the executable."""
+def build(folder, tmp_path, flags=FLAGS, delay: int = 0):
+    """The harness against a generated folder's C, built with ``flags``: the executable.
+
+    ``delay``: the folder's ``[controller] delay``; with one, the harness drives ``joint_mpci_qp``
+    with the commands in flight, and not ``task_nik_qp``, which such a build has not.
+    """
     (tmp_path / "fuzz_qp.c").write_text(DRIVER)
     exe = tmp_path / f"fuzz_qp_{folder.name}"
     sources = [str(folder / f"mpci_ur5{suffix}.c") for suffix in ("", "_qp")]
     proc = subprocess.run(
-        [*cc(*flags), f"-I{folder}", str(tmp_path / "fuzz_qp.c"), *sources, "-lm", "-o", str(exe)],
+        [
+            *cc(*flags),
+            f"-DFUZZ_DELAY={delay}",
+            f"-I{folder}",
+            str(tmp_path / "fuzz_qp.c"),
+            *sources,
+            "-lm",
+            "-o",
+            str(exe),
+        ],
         capture_output=True,
         text=True,
     )
@@ -307,3 +346,18 @@ def test_sanitized_fuzz_of_the_constrained_laws(folder, tmp_path):
         assert counts[name] > 0, (name, counts)
     assert counts["unreachable"] == 0 and counts["null"] == 0
     print(f"{folder}: {counts['calls']} calls in {elapsed:.1f} s: {counts}")
+
+
+def test_sanitized_fuzz_of_the_delay_compensating_law(cfg, tmp_path):
+    """``joint_mpci_qp`` built with ``[controller] delay = 2``, its commands in flight drawn too: as above."""
+    from mpci_codegen.emit.generate import emit
+
+    require_sanitizers(tmp_path)
+    dcfg = cfg.replace(controller={"delay": 2}, output={"laws": ["rnea", "dynamics", "ident_terms", "joint_mpci_qp"]})
+    folder = emit(dcfg, tmp_path / "gen").folder
+    exe = build(folder, tmp_path, delay=2)
+    counts = run(exe, -(-CALLS // 4), seed=3)
+    assert counts["calls"] >= CALLS // 2 and counts["bad"] == 0, counts  # two calls a step: no task law
+    for name in ("ok", "saturated", "joint_limit", "relaxed", "nonfinite_input", "bad_limit"):
+        assert counts[name] > 0, (name, counts)
+    print(f"delay 2: {counts['calls']} calls: {counts}")
