@@ -558,12 +558,15 @@ static int mpci_ur5_qp_free(casadi_real qj, casadi_real dqj, const casadi_real* 
   casadi_real bv, ba, hb[Q_P];
   casadi_real c = vmax - dqj, d = -vmax - dqj, a_hi = amax + Q_EPS * (1 + amax), w_max = 0, reach;
   casadi_real v_hi = c + Q_EPS * (1 + fabs(c)), v_lo = d - Q_EPS * (1 + fabs(d));
+  casadi_real jd = lim[j + Q_LIM_J_MAX * Q_N] * Q_DT; /* the jerk rows' half band: none where j_max is infinite */
   int positioned, i, l;
   for (l = 0; l < Q_M; ++l) {
-    casadi_real wl = fabs(wj[l]), jd = lim[j + Q_LIM_J_MAX * Q_N] * Q_DT, centre = l ? 0 : wlast;
-    casadi_real step = wj[l] - (l ? wj[l - 1] : 0), j_hi = centre + jd, j_lo = centre - jd; /* the jerk rows */
+    casadi_real wl = fabs(wj[l]);
     if (wl > a_hi) return 0;
-    if (step > j_hi + Q_EPS * (1 + fabs(j_hi)) || step < j_lo - Q_EPS * (1 + fabs(j_lo))) return 0;
+    if (jd < INFINITY) { /* the jerk rows */
+      casadi_real centre = l ? 0 : wlast, step = wj[l] - (l ? wj[l - 1] : 0), j_hi = centre + jd, j_lo = centre - jd;
+      if (step > j_hi + Q_EPS * (1 + fabs(j_hi)) || step < j_lo - Q_EPS * (1 + fabs(j_lo))) return 0;
+    }
     if (wl > w_max) w_max = wl;
   }
   mpci_ur5_qp_brake(qj, dqj, pv, lim, j, &bv, &ba, hb);
