@@ -33,7 +33,18 @@ from ..reports import write_json
 from ..runtime.metadata import load_metadata
 from .firmware import _make, tools_missing
 
-__all__ = ["program", "count", "measure", "markdown", "main", "CLOCK_HZ", "CPI"]
+__all__ = [
+    "program",
+    "count",
+    "count_calls",
+    "measure",
+    "microseconds",
+    "markdown",
+    "main",
+    "CLOCK_HZ",
+    "CPI",
+    "ASSUMED",
+]
 
 #: The Cortex-M7 the figures are read for [Hz]; and the cycles per instruction assumed (an assumption:
 #: the M7 issues up to two per cycle, and stalls on a flash or cache miss; 1.0 is a round middle).
@@ -199,15 +210,24 @@ def measure(generated: str | Path, workdir: str | Path) -> dict:
     }
 
 
+def microseconds(instructions: float) -> float:
+    """``instructions`` as microseconds on the assumed target (:data:`CLOCK_HZ`, :data:`CPI`)."""
+    return instructions * CPI / CLOCK_HZ * 1e6
+
+
+#: The column heading of :func:`microseconds`.
+ASSUMED = f"µs at {CLOCK_HZ / 1e6:.0f} MHz, CPI {CPI:g}"
+
+
 def _us(instructions: float) -> str:
-    return f"{instructions * CPI / CLOCK_HZ * 1e6:.3g}"
+    return f"{microseconds(instructions):.3g}"
 
 
 def markdown(data: dict) -> str:
     """The instruction table: per folder and law, median and largest counted, and a constrained law at its budget."""
     lines = [
         "| build | law | instructions per step: median | largest counted | at the budget (fitted) | "
-        f"µs at {CLOCK_HZ / 1e6:.0f} MHz, CPI {CPI:g}: largest / budget |",
+        f"{ASSUMED}: largest / budget |",
         "|---|---|---:|---:|---:|---:|",
     ]
     for run in data["runs"]:

@@ -39,7 +39,7 @@ import quadprog
 # kinds of row are definitions of the problem (what both must solve), not parts of an algorithm.
 from ..control.plan import BETA, GAMMA, KINDS, PENALTY, SLACK_WEIGHT, jerk_rows
 from ..errors import InputError
-from ..laws import LIMIT_COLUMNS, RULE_STATE
+from ..laws import LIMIT_COLUMNS, RULE_STATE, flight_arg
 from ..limits import PlanLimits, check_limits
 from ..runtime.protocol import StepReport, user_inputs
 from ..status import CODES
@@ -159,16 +159,17 @@ class ConstrainedReference:
         return (*out, *(() if w_flight is None else (ctrl.flight.reshape(np.shape(w_flight), order="F"),)), ctrl.plan)
 
     def acting(self, q, dq, flight, z) -> tuple[np.ndarray, np.ndarray]:
-        """The state when the torque acts [rad, rad/s]: ``(q, dq)`` moved by each command in ``flight``.
+        """The state when the torque acts [rad, rad/s]: the unconstrained laws' prediction, the C's ``qp_acting``.
 
-        ``flight`` (``n × d``, oldest first; ``None``: none) held a period each, less the integral's
-        estimate of the disturbance ``−κz`` (``docs/design/delay.md``), as the C's ``qp_acting``.
+        ``flight`` (``n × d``, oldest first; ``None``: the measured state) held a period each, less
+        the integral's estimate of the disturbance ``−κz``
+        (:meth:`~mpci_codegen.check.reference.Reference.predicted`, ``docs/design/delay.md``).
         """
-        q, dq = np.array(q, float), np.array(dq, float)
-        dt = self.ref.cfg.controller.dt
-        for a in () if flight is None else (flight - self.kappa * np.asarray(z, float)[:, None]).T:
-            q, dq = q + dt * dq + 0.5 * dt * dt * a, dq + dt * a
-        return q, dq
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        if flight is None:
+            return q, dq
+        shape = flight_arg(self.ref.delay).array_shape(self.n, self.p)  # as the law takes it (one period: a vector)
+        return self.ref.predicted(q, dq, np.reshape(flight, shape, order="F"), z)
 
     def task_nik_qp(self, q, dq, T_preview, qd_prev, z, rule, ident, warm, limits):
         """The stateless ``<prefix>_task_nik_qp``: ``(tau, z_next, qd_next [rad], rule_next, ident_next, W, plan)``."""

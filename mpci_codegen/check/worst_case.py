@@ -30,6 +30,7 @@ import numpy as np
 
 from ..config import load_config
 from ..reports import write_json
+from .cycles import ASSUMED, count_calls, microseconds
 from .limit_draws import DRAWS, FEASIBLE, FEASIBLE_PAST, draw_limits
 
 __all__ = ["ADVERSARIAL", "adversarial_limits", "search", "run", "markdown", "main"]
@@ -146,7 +147,6 @@ def run(cfg, generated: str | Path = "generated", draws: int = 10_000, seed: int
     from ..model.robot import robot_for
     from ..runtime.library import GeneratedLibrary
     from ..runtime.metadata import check_fresh
-    from .cycles import count_calls
     from .reference import Reference
 
     folder = Path(generated) / cfg.name
@@ -168,11 +168,9 @@ def run(cfg, generated: str | Path = "generated", draws: int = 10_000, seed: int
 
 def markdown(data: dict) -> str:
     """The search's table: per build and law, the iterations over the draws, the worst counted on the target."""
-    from .cycles import CLOCK_HZ, CPI
-
     lines = [
         "| build | law | draws | iterations: median / 99 % / largest | draws at the budget | "
-        f"most counted of the worst {KEPT}: instructions | µs at {CLOCK_HZ / 1e6:.0f} MHz, CPI {CPI:g} |",
+        f"most counted of the worst {KEPT}: instructions | {ASSUMED} |",
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for run_ in data["runs"]:
@@ -182,7 +180,7 @@ def markdown(data: dict) -> str:
                 f"| {run_['folder']} ({run_['precision']}) | `{law}` | {f['draws']:,} | "
                 f"{a['median']:.0f} / {a['p99']:.0f} / {a['largest']} | {a['at_budget']:,} (budget {f['budget']}) | "
                 f"{w['instructions']:,.0f} ({w['kind']}, {w['iterations']} iterations) | "
-                f"{w['instructions'] * CPI / CLOCK_HZ * 1e6:,.0f} |"
+                f"{microseconds(w['instructions']):,.0f} |"
             )
     return "\n".join(lines)
 
