@@ -19,7 +19,8 @@ and 9.0 rad/s², 90 % of the FR3's speed and acceleration limits on joints 1–4
 Figures per run (:func:`metrics`): RMS joint error during the motion and final error (the
 largest joint's mean |e| over the last 0.5 s) [deg]; the largest rate of the commanded torque
 [N·m/s]; the control steps that violate each of the FR3's documented limits (:data:`FR3_LIMITS`)
-on the motion of the plant and the commanded torque; an abort (20 commands lost in a row);
+on the motion of the plant and the commanded torque, and for the constrained law on the motion it
+commands too (:func:`commanded`); an abort (20 commands lost in a row);
 divergence (of the plant, or the law's own error status: a state beyond the numbers). It
 writes ``results/real_loop.json``; ``docs/real-loop.md`` renders it (:func:`table`,
 :func:`targets_table`).
@@ -45,6 +46,8 @@ from mpci_codegen.sim.robot_loop import PRESETS, Loop, RobotLoop
 from mpci_codegen.sim.scenarios import JointScenario
 from mpci_codegen.sim.simulate import controller_for, joint_errors
 
+from mpci_codegen.check.plan_reference import ConstrainedReference
+from mpci_codegen.check.reference import Reference
 from mpci_codegen.config import load_config
 from mpci_codegen.control.posture import range_middle
 from mpci_codegen.emit.generate import emit
@@ -171,6 +174,27 @@ def metrics(tr, scen: JointScenario, n: int, dt: float, gravity=None) -> dict:
     }
 
 
+def commanded(tr, kappa: float, delay: int, dt: float) -> dict:
+    """Steps beyond each of the FR3's limits on the motion a constrained law commands: its plan's first step.
+
+    Acceleration: the plan's ``w_1`` (``StepReport.plan_acceleration``); jerk: its change per period,
+    from the zero of the law's start; velocity: the plan's first predicted speed ``θ̇_a + Δt w_1``,
+    ``θ̇_a`` the speed the law predicts when the torque acts (the measured one the law was given,
+    moved by each command in flight less ``κz``: ``docs/design/delay.md``); torque and torque rate are
+    the command's (:func:`metrics`). ``tr.records``: the speed each step was given [rad/s].
+    """
+    w1 = np.array([r.plan_acceleration for r in tr.reports])
+    z_after = np.asarray(tr.z)
+    z_before = np.vstack([np.zeros_like(z_after[:1]), z_after[:-1]])
+    sent = np.vstack([np.zeros((delay, w1.shape[1])), w1 + kappa * z_after])  # the commands, oldest first
+    in_flight = sum(sent[j : j + len(w1)] for j in range(delay)) if delay else 0.0
+    dq_acting = np.asarray(tr.records) + dt * (in_flight - delay * kappa * z_before)
+    lim = _limits_for(w1.shape[1])
+    jerk = np.diff(np.vstack([np.zeros_like(w1[:1]), w1]), axis=0) / dt
+    over = {"velocity": dq_acting + dt * w1, "acceleration": w1, "jerk": jerk}
+    return {k: int(np.sum(np.any(np.abs(v) > lim[k] * (1 + 1e-9), axis=1))) for k, v in over.items()}
+
+
 def run_case(args: tuple) -> dict:
     """One closed loop ``(robot, plant, move, loop, label, (key, folder))``: its figures, or its abort or divergence."""
     robot_key, plant, move, loop_name, label, (key, folder) = args
@@ -185,17 +209,25 @@ def run_case(args: tuple) -> dict:
     scen = JointScenario(move, begin, begin + amplitude, duration, horizon)
     base = Plant(robot, MISMATCH if plant == "mismatch" else NOMINAL)
     model = RobotLoop(base, loop, cfg.controller.dt) if not loop.ideal else base
-    limits = plan_limits(cfg, robot) if law == "joint_mpci_qp" else None
+    qp = law == "joint_mpci_qp"
+    limits = plan_limits(cfg, robot) if qp else None
+    given = (lambda k, t, plant, inputs, report: np.array(inputs["dq"], float)) if qp else None
     out = {"robot": robot_key, "plant": plant, "move": move, "loop": loop_name, "law": label}
     t0 = time.perf_counter()
     try:
-        tr = run(controller_for(law, lib, limits), model, scen, cfg.controller.dt, cfg.controller.p, horizon)
+        ctrl = controller_for(law, lib, limits)
+        tr = run(ctrl, model, scen, cfg.controller.dt, cfg.controller.p, horizon, record=given)
     except CommunicationAbortError as exc:
         return {**out, "abort": str(exc), "diverged": None, "wall_s": time.perf_counter() - t0}
     except (PlantDivergedError, InputError) as exc:  # the plant's divergence, or the law's own error status
         return {**out, "abort": None, "diverged": str(exc)[:160], "wall_s": time.perf_counter() - t0}
     gravity = lib.gravity if excluded else None
     figures = metrics(tr, scen, robot.n, cfg.controller.dt, gravity)
+    if qp:
+        kappa = ConstrainedReference(Reference(robot, cfg)).kappa
+        plan = commanded(tr, kappa, cfg.controller.delay, cfg.controller.dt)
+        v = figures["violations"]
+        figures["commanded"] = {**plan, "torque": v["torque"], "torque rate": v["torque rate"]}
     big = figures["final_deg"] > 90 or not np.isfinite(figures["rms_deg"])
     return {**out, **figures, "abort": None, "diverged": "error above 90 deg" if big else None,
             "wall_s": time.perf_counter() - t0}  # fmt: skip
@@ -273,22 +305,6 @@ def fast_table(data: dict) -> str:
     return table(data, "fast")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run every case (module docstring); 0 on success."""
-    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.real_loop", description=__doc__)
-    parser.add_argument("--out", default="results", help="output folder (default: results)")
-    parser.add_argument("--robot", action="append", choices=list(ROBOTS), help="only these arms (repeatable)")
-    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    args = parser.parse_args(argv)
-    path = run_all(Path(args.out), tuple(args.robot) if args.robot else tuple(ROBOTS), args.workers)
-    print(f"wrote {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def _ratio(a: float, b: float) -> float:
     """``a / b``, infinite where ``b`` is 0 (an error of exactly zero)."""
     return a / b if b > 0 else (np.inf if a > 0 else 1.0)
@@ -331,10 +347,15 @@ def _targets(by: dict, loops) -> list[tuple[str, str, bool]]:
     value, lp = _worst({x: _ratio(m[x]["rms_deg"], m["ideal"]["rms_deg"]) for x in loops}, low=False)
     out.append(("RMS ≤ 1.5× its ideal loop's", f"{value:.3g}× ({lp})", value <= 1.5))
     qp = [by.get((p, lp, "MPC-I QP")) for p in ("nominal", "mismatch") for lp in loops]
-    bad = sum(sum(r["violations"].values()) for r in qp if _ok(r))
+    bad = sum(sum(r["commanded"].values()) for r in qp if _ok(r))
+    seen = sum(sum(r["violations"].values()) for r in qp if _ok(r))
     lost = sum(not _ok(r) for r in qp)
     out.append(
-        ("MPC-I QP: no violation, no abort or divergence", f"{bad} steps, {lost} runs lost", not bad and not lost)
+        (
+            "MPC-I QP: no violation on the commanded motion, no abort or divergence",
+            f"{bad} steps ({seen} on the measured motion), {lost} runs lost",
+            not bad and not lost,
+        )
     )
     for label, factor in (("CT-PD", 10.0), ("CT-PID", 1.0), ("impedance", 1.0)):
         value, lp = _worst(_ratios(by, loops, label, m))
@@ -355,3 +376,19 @@ def targets_table(data: dict) -> str:
         for target, measured, met in _targets(by, LOOPS):
             lines.append(f"| {robot_key} | {move} | {target} | {measured} | {'yes' if met else '**no**'} |")
     return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run every case (module docstring); 0 on success."""
+    parser = argparse.ArgumentParser(prog="python -m mpci_codegen.experiments.real_loop", description=__doc__)
+    parser.add_argument("--out", default="results", help="output folder (default: results)")
+    parser.add_argument("--robot", action="append", choices=list(ROBOTS), help="only these arms (repeatable)")
+    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    args = parser.parse_args(argv)
+    path = run_all(Path(args.out), tuple(args.robot) if args.robot else tuple(ROBOTS), args.workers)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

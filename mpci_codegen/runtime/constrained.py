@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CodegenError, InputError
-from ..laws import law_at, law_names
+from ..laws import RULE_STATE, law_at, law_names
 from ..limit_kinds import COLUMNS as LIMIT_COLUMNS
 from ..limit_kinds import active_names
 from ..limits import PlanLimits, check_limits
@@ -87,6 +87,10 @@ def _section(lib: GeneratedLibrary, law: str) -> dict:
 
 def _error(symbol: str, status: int) -> InputError:
     return InputError(f"{symbol} returned status {status}: {meaning(status)}")
+
+
+#: The rule state's column of the plan's first acceleration ``w_1`` (:data:`~mpci_codegen.laws.RULE_STATE`).
+_W_LAST = [name for name, _, _ in RULE_STATE].index("w_last")
 
 
 class _Base:
@@ -290,6 +294,7 @@ class ConstrainedController(_Base):
             z=self.z,
             qd=None if qd is None else np.array(qd, dtype=float),
             qd_next=self._held() if tau is not None else None,
+            plan_acceleration=None if tau is None else self.rule[:, _W_LAST].copy(),
         )
 
     def _held(self) -> np.ndarray | None:

@@ -91,6 +91,7 @@ def test_the_stateful_step_is_the_stateless_law_carried(delayed):
         tau = ctrl.step(*args)
         out = law(*args, z, rule, ident, warm, flight.squeeze(), lim)
         np.testing.assert_array_equal(tau, out.tau)
+        np.testing.assert_array_equal(ctrl.report.plan_acceleration, out.w_plan[:, 0])  # the motion it commands
         z, rule, ident, warm = out.z_next, out.rule_next, out.ident_next, out.warm_next
         flight = np.reshape(out.w_flight_next, (n, d), order="F")
         limited += bool(ctrl.limited)
@@ -120,3 +121,4 @@ def test_the_fr3_fast_move_holds_in_the_robots_loop(loop):
     assert r["abort"] is None and r["diverged"] is None, r
     assert r["final_deg"] < 0.001 and r["rms_deg"] < 0.01, r
     assert r["max_torque_rate"] <= 1000.0 * (1 + 1e-9) and r["violations"]["torque"] == 0, r
+    assert not any(r["commanded"].values()), r  # the plan's motion within every documented limit
