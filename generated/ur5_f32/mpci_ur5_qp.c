@@ -845,7 +845,8 @@ static void mpci_ur5_qp_unconstrained(const casadi_real* q, const casadi_real* d
       x0[j * Q_M + l] = v;
     }
   }
-  for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
+  for (i = 0; i < Q_N * Q_M; ++i) x[i] = x0[i]; /* two loops, each a plain copy or fill */
+  for (; i < Q_NX; ++i) x[i] = 0;
   for (j = 0; j < Q_N; ++j) {
     casadi_real a0 = x0[j * Q_M] + Q_KAPPA * zplus[j];
     ql[j] = q[j] + dq[j] * Q_HALF + 5.0e-01f * a0 * Q_HALF * Q_HALF;
@@ -997,7 +998,8 @@ static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned 
     if (!pr_->relaxed && info->relaxed) continue;
     pr_->nx = pr_->relaxed ? Q_NX : Q_N * Q_M;
     pr_->nc = pr_->relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
-    for (i = 0; i < Q_NX; ++i) x[i] = i < Q_N * Q_M ? x0[i] : 0;
+    for (i = 0; i < Q_N * Q_M; ++i) x[i] = x0[i];
+    for (; i < Q_NX; ++i) x[i] = 0;
     st = mpci_ur5_qp_solve(pr_, x, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
     info->iterations += w->used;
   }
@@ -1065,14 +1067,13 @@ static int mpci_ur5_qp_plan(const casadi_real* q, const casadi_real* dq, const c
 
 /* A limits array the laws accept (see mpci_ur5_qp.h). */
 static int mpci_ur5_qp_limits_ok(const casadi_real* lim) {
-  int j, c;
-  for (j = 0; j < Q_N; ++j) {
-    casadi_real lo = lim[j], hi = lim[j + Q_LIM_Q_MAX * Q_N];
-    if (lo != lo || hi != hi || lo > hi || lo == INFINITY || hi == -INFINITY) return 0;
-    for (c = Q_LIM_V_MAX; c < Q_LIM_COLS; ++c)
-      if (!(lim[j + c * Q_N] > 0)) return 0; /* every column after the positions: > 0 */
+  int i, ok = 1; /* without branches: every entry is read, the good case costs the least */
+  for (i = 0; i < Q_N; ++i) { /* q_min <= q_max (false for a NaN), q_min < inf, q_max > -inf */
+    casadi_real lo = lim[i], hi = lim[i + Q_LIM_Q_MAX * Q_N];
+    ok &= (lo <= hi) & (lo < INFINITY) & (hi > -INFINITY);
   }
-  return 1;
+  for (i = Q_LIM_V_MAX * Q_N; i < Q_LIM_COLS * Q_N; ++i) ok &= lim[i] > 0; /* every column after the positions */
+  return ok;
 }
 
 /* What one step reports besides the torque. */
@@ -1195,8 +1196,8 @@ static void mpci_ur5_qp_acting(const casadi_real* q, const casadi_real* dq, cons
 }
 
 /* One step of constrained MPC-I from explicit state, the stateless and the stateful laws' alike:
- * the rule's state in (rule: n x 7, column-major, see mpci_ur5_qp.h) and out (rule_next), the
- * integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
+ * the rule's state in (rule: n x 7, column-major, see mpci_ur5_qp.h) and out (rule_next, which
+ * may be rule itself: rule is read before rule_next is written), the integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
  * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
  * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
  * bound active, 0 not; warm is read before anything is written, so warm_next may be warm itself).
@@ -1266,8 +1267,10 @@ static int mpci_ur5_qp_mpci(const casadi_real* q, const casadi_real* dq, const c
     mpci_ur5_copy(ident_next, work->ident, Q_NI);
   else if (ident_next)
     mpci_ur5_zero(ident_next, Q_NI); /* [limits] identify = false: the state all zeros */
-  for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
+  if (!(warm_next == warm && work->warm_rows == 0)) /* the stateful step's c->warm all zeros: none to clear */
+    for (j = 0; j < Q_NC; ++j) warm_next[j] = 0;
   for (j = 0; j < warm_out_n; ++j) warm_next[warm_out[j] >> 1] = (warm_out[j] & 1) ? 1 : -1;
+  if (work->warm_rows >= 0) work->warm_rows = warm_out_n;
   for (j = 0; j < Q_N; ++j) rule_next[j + Q_RULE_TAU_LAST * Q_N] = tau[j]; /* the command, as returned */
   for (j = 0; Q_D && flight && j < Q_N; ++j) { /* read before written: flight_next may be flight */
     int i;
@@ -1329,6 +1332,7 @@ int mpci_ur5_joint_mpci_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], 
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
+  work.warm_rows = -1; /* warm_next is cleared before it is written */
   status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, z, rule, limits, tau, z_next, rule_next, w_plan, ident,
                            ident_next, warm, warm_next, 0, 0, &rep, &work);
   *iterations = rep.info.iterations;
@@ -1341,6 +1345,7 @@ int mpci_ur5_joint_mpci_qp_init(mpci_ur5_joint_mpci_qp_ctrl* c) {
   for (i = 0; i < Q_N; ++i) c->z[i] = 0;
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
+  c->work.warm_rows = 0;
   for (i = 0; i < Q_NI; ++i) c->ident[i] = 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * Q_LIM_COLS);
   c->limited = c->relaxed = c->saturated = c->outside = 0;
@@ -1360,7 +1365,7 @@ size_t mpci_ur5_joint_mpci_qp_ctrl_size(void) { return sizeof(mpci_ur5_joint_mpc
 int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                  const casadi_real qd_now[Q_N], const casadi_real qd_preview[Q_N * Q_P],
                                  casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], rule_next[Q_N * Q_RULE_COLS];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M];
   mpci_ur5_qp_report rep;
   int i, status;
   if (!c || !tau || !q || !dq || !qd_now || !qd_preview) return MPCI_ERR_NULL;
@@ -1374,13 +1379,12 @@ int mpci_ur5_joint_mpci_qp_step(mpci_ur5_joint_mpci_qp_ctrl* c, const casadi_rea
     mpci_ur5_zero(tau, Q_N);
     return MPCI_ERR_BAD_LIMIT;
   }
-  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, c->rule, w_plan,
                            c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, 0, 0, &rep, &c->work); /* the next state: only
-                                                                  on success; identify off: c->ident stays zeros */
+                                                                  on success (c->rule: read before written); identify off: c->ident stays zeros */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
-  for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;
@@ -1435,6 +1439,7 @@ int mpci_ur5_task_nik_qp(const casadi_real q[Q_N], const casadi_real dq[Q_N], co
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   /* theta_d(k): last theta_d(k+1) */
+  work.warm_rows = -1; /* warm_next is cleared before it is written */
   status = mpci_ur5_qp_mpci(q, dq, qd_prev, preview, z, rule, limits, tau, z_next, rule_next, w_plan, ident, ident_next,
                            warm, warm_next, 0, 0, &rep, &work); /* no delay compensated */
   *iterations = rep.info.iterations;
@@ -1453,6 +1458,7 @@ int mpci_ur5_task_nik_qp_init(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real qd
   }
   for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = 0;
   for (i = 0; i < Q_NC; ++i) c->warm[i] = 0;
+  c->work.warm_rows = 0;
   for (i = 0; i < Q_NI; ++i) c->ident[i] = 0;
   c->has_qd_prev = qd0 ? 1 : 0;
   mpci_ur5_copy(c->limits, mpci_ur5_qp_limits_default, Q_N * Q_LIM_COLS);
@@ -1472,7 +1478,7 @@ size_t mpci_ur5_task_nik_qp_ctrl_size(void) { return sizeof(mpci_ur5_task_nik_qp
 
 int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[Q_N], const casadi_real dq[Q_N],
                                const casadi_real T_preview[16 * Q_P], casadi_real tau[Q_N]) {
-  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P], rule_next[Q_N * Q_RULE_COLS];
+  casadi_real zplus[Q_N], w_plan[Q_N * Q_M], qd_preview[Q_N * Q_P];
   const casadi_real* qd_now;
   mpci_ur5_qp_report rep;
   int i, status;
@@ -1496,13 +1502,12 @@ int mpci_ur5_task_nik_qp_step(mpci_ur5_task_nik_qp_ctrl* c, const casadi_real q[
     return MPCI_ERR_NONFINITE_OUTPUT;
   }
   qd_now = c->has_qd_prev ? c->qd_prev : q; /* theta_d(k): the last step's theta_d(k+1) */
-  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, rule_next, w_plan,
+  status = mpci_ur5_qp_mpci(q, dq, qd_now, qd_preview, c->z, c->rule, c->limits, tau, zplus, c->rule, w_plan,
                            c->ident, Q_IDENT ? c->ident : 0, c->warm, c->warm, 0, 0, &rep, &c->work); /* the next state: only
-                                                                  on success; identify off: c->ident stays zeros */
+                                                                  on success (c->rule: read before written); identify off: c->ident stays zeros */
   c->iterations = rep.info.iterations;
   if (status < 0) return status;
   for (i = 0; i < Q_N; ++i) c->z[i] = zplus[i];
-  for (i = 0; i < Q_N * Q_RULE_COLS; ++i) c->rule[i] = rule_next[i];
   c->limited = rep.info.limited;
   c->relaxed = rep.info.relaxed;
   c->active = rep.info.active;

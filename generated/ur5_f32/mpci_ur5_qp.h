@@ -169,6 +169,7 @@ typedef struct {
   casadi_real u[MPCI_UR5_QP_NX + 1];               /* multipliers */
   int act[MPCI_UR5_QP_NX];                         /* active rows */
   int q, used;                                      /* rows active; iterations of the last solve */
+  int warm_rows; /* the stateful step's c->warm: its nonzero rows (0 after _init; -1 in a stateless call) */
   mpci_ur5_qp_problem pr, pj;                      /* the coupled problem, a joint's problem */
   mpci_ur5_qp_alone alone[MPCI_UR5_N];
   casadi_real ident[MPCI_UR5_QP_NI];               /* the identification's next state, built here */
