@@ -6,12 +6,18 @@
 
 #include "mpci_ur5_ctrl.h"
 
+/* x[i] - x[i] is 0 for a finite x[i] and NaN for an infinite or NaN one, so the sums are 0 only if every
+ * x[i] is finite: no branch per entry, two sums that add independently (what -ffast-math would break,
+ * as it breaks isfinite). */
 static int mpci_ur5_all_finite(const casadi_real* x, int count) {
+  casadi_real s0 = 0, s1 = 0;
   int i;
-  for (i = 0; i < count; ++i) {
-    if (!isfinite(x[i])) return 0;
+  for (i = 0; i + 1 < count; i += 2) {
+    s0 += x[i] - x[i];
+    s1 += x[i + 1] - x[i + 1];
   }
-  return 1;
+  if (i < count) s0 += x[i] - x[i];
+  return s0 + s1 == 0;
 }
 
 static void mpci_ur5_copy(casadi_real* dst, const casadi_real* src, int count) {
