@@ -9,7 +9,7 @@
    and every step's inputs (``q, dq, qd_now, qd_preview`` or ``q, dq, T_preview``) are recorded
    with what the struct held before and after it (a :class:`~mpci_codegen.check.qp_bench.Sequence`).
    The torque limits never bind in these closed loops, so :data:`TORQUE_BOUND` adds runs of the
-   step with ``τ_max`` scaled down (``torque_bound`` in the JSON, not in the acceptance).
+   step with ``τ_max`` scaled down (``torque_bound`` in the JSON, its targets apart in the acceptance).
 2. **Time.** :func:`mpci_codegen.check.qp_bench.time_laws` replays them through a C harness
    at ``-O2`` and ``-O3``, times DAQP and quadprog on the same QPs in the same rounds, splits
    the steps by the phases they ran and checks the speed targets (its docstring has the method).
@@ -53,7 +53,7 @@ __all__ = [
 #: The constrained laws and the scenarios of :mod:`.constrained_runs` each runs.
 LAWS = {"joint_mpci_qp": ("joint", ("fast J", "step", "joint stop")), "task_nik_qp": ("task", ("fast F",))}
 PLANTS = tuple(ce.PLANTS)
-#: Extra runs of joint_mpci_qp (not in the acceptance) where the torque limits bind, so that the
+#: Extra runs of joint_mpci_qp (their targets apart in the acceptance) where the torque limits bind, so that the
 #: coupled phase is timed: the step with ``τ_max`` scaled, with the step's limits (``False``) or
 #: the URDF's alone (``True``: ``v_max`` from the URDF, no ``a_max``; at 0.3 the mismatch plant
 #: cannot hold its own weight), ``{label: (urdf, scale)}``.
@@ -333,7 +333,7 @@ def table(data: dict) -> str:
     if "torque_bound" in data:
         sets.append(("`joint_mpci_qp`, torque-bound step (extra)", data["torque_bound"]))
     lines = _timing_lines(data) + _anchor_lines(data["laws"]) + _phase_lines(sets) + _iteration_lines(sets)
-    lines += ["", "The speed targets (-O3, the closed loops only):", ""]
+    lines += ["", "The speed targets (-O3; the torque-bound runs apart):", ""]
     for c in data["acceptance"]:
         measured = "—" if c["measured"] is None else f"{c['measured']:,.1f}"
         lines.append(f"- `{c['law']}`, {c['check']}: {measured} against {c['bound']:,.1f}: {_verdict(c)}")

@@ -76,6 +76,8 @@ ANCHOR_REPEATS = 25
 OPTS = ("-O2", "-O3")
 #: The speed targets of joint_mpci_qp [ns]; task_nik_qp: the NIK chain's time plus these.
 BOUND_MEDIAN_NS, BOUND_ACTIVE_NS, BOUND_MAX_NS, BOUND_DAQP_RATIO = 1000.0, 5000.0, 25000.0, 5.0
+#: The largest step's target with the rate limits: 0.4× the 25.3 µs of the bench before them [ns].
+BOUND_LARGEST_NS = 0.4 * 25300.0
 _DAQP_MODES = {"daqp_warm": {}, "daqp_cold": {"warm": False}, "daqp_warm_O2": {"opt": "-O2"}}
 
 
@@ -351,15 +353,20 @@ def acceptance(data: dict) -> list[dict]:
     """The speed targets, on ``-O3``: ``[{law, check, measured, bound, ok}]`` (times in ns).
 
     ``joint_mpci_qp``: the median over all steps ≤ 1 µs, over the steps with a limit active
-    ≤ 5 µs, the maximum ≤ 25 µs, DAQP (C, warm) at least 5× slower on the same QPs (the ratio
-    of the medians over all steps, and over the active steps). ``task_nik_qp``: the same bounds
+    ≤ 5 µs, the maximum ≤ 25 µs and, with the rate limits, ≤ 0.4 × 25.3 µs (the bench's before
+    them), DAQP (C, warm) at least 5× slower on the same QPs (the ratio of the medians over all
+    steps, over the active steps, and of the largest steps); the torque-bound runs
+    (``joint_mpci_qp, torque-bound``) the last two. ``task_nik_qp``: the same bounds
     plus the NIK chain's own time over the same steps (its median, its median over the active
     steps, its maximum). The DAQP ratio is DAQP's solve against the plan's share of the step: the
     step's time less its torque's RNEA call (``task_nik_qp``: and its NIK chain), timed on the same
     inputs; DAQP is given the QP ready-made.
     """
     checks = []
-    for law, d in data["laws"].items():
+    sets = list(data["laws"].items())
+    if "torque_bound" in data:
+        sets.append(("joint_mpci_qp, torque-bound", data["torque_bound"]))
+    for law, d in sets:
         t = d["timing"]["-O3"]
         task = "nik_preview" in t
         nik = t.get("nik_preview")
@@ -382,24 +389,33 @@ def acceptance(data: dict) -> list[dict]:
                 }
             )
 
-        add(f"median, all steps [ns] (≤ 1 µs{plus})", s["all"]["median_ns"], BOUND_MEDIAN_NS + extra["all"])
-        active = s["active"]["median_ns"] if s["active"] else None
-        add(f"median, limit active [ns] (≤ 5 µs{plus})", active, BOUND_ACTIVE_NS + extra["active"])
-        add(f"maximum [ns] (≤ 25 µs{plus})", s["all"]["max_ns"], BOUND_MAX_NS + extra["max"])
-        key = "daqp_warm_over_plan_O3"
-        for which in ("all", "active"):
-            r = d["ratios"][key][which]
-            measured = None if r is None else r["of_medians"]
-            checks.append(
-                {
-                    "law": law,
-                    "check": f"DAQP warm / the C's plan, median over {which} steps (≥ 5)",
-                    "measured": measured,
-                    "bound": BOUND_DAQP_RATIO,
-                    "ok": None if measured is None else bool(measured >= BOUND_DAQP_RATIO),
-                }
-            )
+        if d is not data.get("torque_bound"):  # the closed loops' own bounds
+            add(f"median, all steps [ns] (≤ 1 µs{plus})", s["all"]["median_ns"], BOUND_MEDIAN_NS + extra["all"])
+            active = s["active"]["median_ns"] if s["active"] else None
+            add(f"median, limit active [ns] (≤ 5 µs{plus})", active, BOUND_ACTIVE_NS + extra["active"])
+            add(f"maximum [ns] (≤ 25 µs{plus})", s["all"]["max_ns"], BOUND_MAX_NS + extra["max"])
+        add(f"largest step [ns] (≤ 0.4 × 25.3 µs{plus})", s["all"]["max_ns"], BOUND_LARGEST_NS + extra["max"])
+        checks.extend(_daqp_checks(law, d, task))
     return checks
+
+
+def _daqp_checks(law: str, d: dict, task: bool) -> list[dict]:
+    """DAQP warm over the C's plan ≥ 5: the medians over all and over the active steps, and the largest steps."""
+    plan = d["timing"]["-O3"]["task_plan" if task else "plan"]["all"]["max_ns"]
+    largest = d["anchors"]["daqp_warm"]["all"]["max_ns"] / plan
+    out = []
+    for which in ("all", "active", "largest"):
+        if which == "largest":
+            measured, what = largest, "the largest step of each"
+        else:
+            r = d["ratios"]["daqp_warm_over_plan_O3"][which]
+            measured, what = (None if r is None else r["of_medians"]), f"median over {which} steps"
+        ok = None if measured is None else bool(measured >= BOUND_DAQP_RATIO)
+        out.append(
+            {"law": law, "check": f"DAQP warm / the C's plan, {what} (≥ 5)", "measured": measured,
+             "bound": BOUND_DAQP_RATIO, "ok": ok}
+        )  # fmt: skip
+    return out
 
 
 # -- everything -------------------------------------------------------------------------------
@@ -424,7 +440,7 @@ def time_laws(lib, cref, sequences: dict, passes: int = PASSES, log=print) -> di
     """:func:`law_figures` of every law's sequences, with the machine and :func:`acceptance`.
 
     ``sequences``: ``{law: [Sequence]}``; under ``"torque-bound"``, extra runs of ``joint_mpci_qp``
-    (the JSON's ``torque_bound``, not in the acceptance).
+    (the JSON's ``torque_bound``, in the acceptance under ``joint_mpci_qp, torque-bound``).
     """
     data: dict = {
         "machine": machine(),

@@ -95,3 +95,28 @@ def test_the_harness_times_the_recorded_steps_and_returns_what_the_binding_retur
     phase, alone = qb.phases_of(qb.qps_of(ctx.lib, ctx.cref, seq), counted["dynamics_calls"])
     assert set(phase.tolist()) == {0, 1} and np.array_equal(alone > 0, seq.active != 0)  # the C's own report
     assert np.all(out["dynamics_calls"] == -1)  # the timed build does not count
+
+
+def _figures(median, active, largest, plan_largest, daqp_largest, ratio_all, ratio_active):
+    stat = {"all": {"median_ns": median, "max_ns": largest}, "active": {"median_ns": active, "max_ns": largest}}
+    return {
+        "timing": {"-O3": {"stateful": stat, "plan": {"all": {"median_ns": median, "max_ns": plan_largest}}}},
+        "anchors": {"daqp_warm": {"all": {"max_ns": daqp_largest}}},
+        "ratios": {
+            "daqp_warm_over_plan_O3": {"all": {"of_medians": ratio_all}, "active": {"of_medians": ratio_active}}
+        },
+    }
+
+
+def test_the_targets_hold_the_largest_step_and_the_torque_bound_runs_to_their_bounds():
+    """0.4 × 25.3 µs on the largest step, and DAQP's largest over the plan's ≥ 5; the torque-bound runs only those."""
+    data = {
+        "laws": {"joint_mpci_qp": _figures(600.0, 2000.0, 10_000.0, 9_000.0, 46_000.0, 5.3, 7.0)},
+        "torque_bound": _figures(600.0, 7000.0, 34_000.0, 33_000.0, 60_000.0, 5.2, 2.2),
+    }
+    checks = {(c["law"], c["check"]): c["ok"] for c in qb.acceptance(data)}
+    closed = {k[1]: ok for k, ok in checks.items() if k[0] == "joint_mpci_qp"}
+    bound = {k[1]: ok for k, ok in checks.items() if k[0] == "joint_mpci_qp, torque-bound"}
+    assert len(closed) == 7 and all(closed.values())  # 10.0 µs ≤ 10.12; 46 / 9 = 5.1
+    assert len(bound) == 4 and not any(k.startswith("median, ") or k.startswith("maximum") for k in bound)
+    assert [bound[k] for k in sorted(bound)] == [False, True, False, False]  # active 2.2, all 5.2, largest 1.8; 34 µs
