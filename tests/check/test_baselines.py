@@ -26,8 +26,9 @@ def test_the_computed_torque_gains_are_mpci_loop_polynomial(ur5, cfg):
 
 
 @pytest.mark.parametrize("precision", ["double", pytest.param("float", marks=pytest.mark.slow)])
-def test_the_committed_c_is_the_reference(precision, lib, lib_f32, ref):
-    worst = compare(lib if precision == "double" else lib_f32, ref, BASELINES, samples=100)
+def test_the_committed_c_is_the_reference(precision, request, ref):
+    library = request.getfixturevalue("lib" if precision == "double" else "lib_f32")  # built only when asked
+    worst = compare(library, ref, BASELINES, samples=100)
     assert not over_tolerance(worst, precision), worst
 
 
