@@ -57,6 +57,7 @@ __all__ = [
     "build_spec",
     "integrator_for",
     "flange_frame",
+    "flange_body",
     "PLANTS",
     "mismatch_from",
 ]
@@ -344,10 +345,7 @@ def build_spec(
             body.inertia[:] = np.asarray(body.inertia) * mismatch.mass_scale
             body.fullinertia[:] = np.asarray(body.fullinertia) * mismatch.mass_scale
     frame = robot.model.frames[robot.frame_id]
-    joint_name = robot.model.names[frame.parentJoint]
-    parent = next((b for b in spec.bodies if any(j.name == joint_name for j in b.joints)), None)
-    if parent is None:  # pragma: no cover - MuJoCo keeps every moving joint
-        raise RuntimeError(f"no MuJoCo body moves with joint {joint_name!r}")
+    parent = flange_body(spec, robot)
     site = parent.add_site()
     site.name = f"ee_{robot.frame}"
     site.pos = frame.placement.translation
@@ -365,6 +363,15 @@ def build_spec(
     return spec
 
 
+def flange_body(spec: mujoco.MjSpec, robot: RobotModel) -> mujoco.MjsBody:
+    """The body of ``spec`` the end-effector frame moves with (the last joint's), where a tool is fixed."""
+    joint_name = robot.model.names[robot.model.frames[robot.frame_id].parentJoint]
+    parent = next((b for b in spec.bodies if any(j.name == joint_name for j in b.joints)), None)
+    if parent is None:  # pragma: no cover - MuJoCo keeps every moving joint
+        raise RuntimeError(f"no MuJoCo body moves with joint {joint_name!r}")
+    return parent
+
+
 class Plant:
     """The simulated arm: reset, measure, apply a torque for a control period, read the pose.
 
@@ -377,6 +384,8 @@ class Plant:
         collisions: contacts between the geoms (default :data:`COLLISIONS`: off).
         integrator: MuJoCo's ``mjtIntegrator`` to use; ``None``: :func:`integrator_for` for a
             URDF, the file's own for an MJCF.
+        scene: what is added around the arm (:class:`~.contact_scene.ContactScene`: a tool, a
+            sensor, a table), with its ``edit(spec, robot, flange_body)`` and ``bind(model)``.
 
     Attributes:
         notes: what the plant changed beyond the module's list (dropped meshes, inertias of
@@ -394,14 +403,19 @@ class Plant:
         saturate: bool = True,
         collisions: bool = COLLISIONS,
         integrator: int | None = None,
+        scene=None,
     ):
-        self.robot, self.mismatch, self.saturate = robot, mismatch, saturate
+        self.robot, self.mismatch, self.saturate, self.scene = robot, mismatch, saturate, scene
         self.notes: list[str] = []
         spec = build_spec(robot, mismatch, timestep, collisions, integrator, self.notes)
+        if scene is not None:
+            scene.edit(spec, robot, flange_body(spec, robot))
         try:
             self.model = spec.compile()
         except ValueError as exc:
             raise _build_error(robot, spec, exc) from exc
+        if scene is not None:
+            scene.bind(self.model)
         self.data = mujoco.MjData(self.model)
         self.limit = np.asarray(robot.effort_limit, dtype=float)
         self.timestep = float(timestep)

@@ -1,0 +1,101 @@
+"""The contact scene (sim/contact_scene.py): the table's stiffness in N/m is the scenario's, the sensor reads the mount.
+
+The FR3 holds its tip on the table with gravity compensated by the plant's own bias forces
+and a known push ``Jᵀ F`` down, and damping on the joints, until it is at rest.
+"""
+
+from importlib import resources
+
+import mujoco
+import numpy as np
+import pytest
+from mpci_codegen.sim.contact_scene import ContactScene, Table, Tool
+from mpci_codegen.sim.plant import Plant
+
+from mpci_codegen.config import load_config
+from mpci_codegen.control.posture import range_middle
+from mpci_codegen.errors import ConfigError
+from mpci_codegen.model.robot import robot_for
+
+PUSH = 10.0  # [N], down
+
+
+@pytest.fixture(scope="module")
+def fr3():
+    with resources.as_file(resources.files("mpci_codegen") / "configs" / "fr3.toml") as path:
+        return robot_for(load_config(path))
+
+
+def _pressed(robot, stiffness: float, seconds: float = 4.0):
+    """The plant at rest with its tip pushed down by PUSH onto a table 2 mm under the tip of the range middle."""
+    q0 = range_middle(robot)
+    probe = Plant(robot, scene=ContactScene(Table(height=-5.0)))
+    probe.reset(q0)
+    tip = probe.scene.tip(probe.data)
+    table = Table(height=tip[2] - Tool().radius - 0.002, stiffness=stiffness, centre=(tip[0], tip[1]))
+    plant = Plant(robot, scene=ContactScene(table))
+    plant.reset(q0)
+    m, d, scene = plant.model, plant.data, plant.scene
+    jac = np.zeros((3, m.nv))
+    for _ in range(int(seconds / 0.001)):
+        mujoco.mj_jacGeom(m, d, jac, None, scene._ids["tip"])
+        plant.apply(d.qfrc_bias - jac.T @ np.array([0.0, 0.0, PUSH]) - 5.0 * d.qvel, 0.001)
+    return plant
+
+
+@pytest.mark.parametrize("stiffness", [1e4, 1e5])
+def test_the_tables_stiffness_is_the_scenarios(fr3, stiffness):
+    plant = _pressed(fr3, stiffness)
+    scene, m, d = plant.scene, plant.model, plant.data
+    assert np.linalg.norm(d.qvel) < 1e-4  # at rest
+    force, depth = scene.normal_force(m, d), scene.penetration(d)
+    assert force == pytest.approx(PUSH, rel=1e-3)
+    assert force / depth == pytest.approx(stiffness, rel=2e-3)
+
+
+def test_the_sensor_reads_what_crosses_the_mount(fr3):
+    """At rest: the flange's force on the tool balances the table's push and the tool's weight."""
+    plant = _pressed(fr3, 1e5)
+    scene, d = plant.scene, plant.data
+    R = d.site_xmat[scene._ids["site"]].reshape(3, 3)
+    weight = scene.tool.mass * 9.81
+    expected = np.array([0.0, 0.0, weight - scene.normal_force(plant.model, d)])
+    np.testing.assert_allclose(R @ scene.wrench(d)[:3], expected, atol=2e-3)
+
+
+class _LinkGeom(ContactScene):
+    """The scene with a 20 cm box on the flange's link, as a file with collision geoms would have."""
+
+    def edit(self, spec, robot, flange_body):
+        box = flange_body.add_geom()
+        box.name, box.type, box.size = "link_box", mujoco.mjtGeom.mjGEOM_BOX, [0.1, 0.1, 0.1]
+        super().edit(spec, robot, flange_body)
+
+
+def test_only_the_tip_touches_the_table(fr3):
+    """A table through the tool and the flange's link (its 5 cm slab 2 cm above the tip): only the tip is in contact."""
+    q0 = range_middle(fr3)
+    probe = Plant(fr3, scene=ContactScene(Table(height=-5.0)))
+    probe.reset(q0)
+    high = Table(height=probe.scene.tip(probe.data)[2] + 0.02, centre=(0.0, 0.0), size=(2.0, 2.0))
+    plant = Plant(fr3, scene=_LinkGeom(high))
+    plant.reset(q0)
+    m, d = plant.model, plant.data
+    table, box, tip = m.geom("table").id, m.geom("link_box").id, plant.scene._ids["tip"]
+    assert mujoco.mj_geomDistance(m, d, box, table, 0.1, None) < 0  # the link's box is in the table too
+    assert d.ncon >= 1 and all(tip in (c.geom1, c.geom2) for c in d.contact[: d.ncon])
+
+
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [
+        (lambda: Table(height=0.1, stiffness=-1.0), "table.stiffness"),
+        (lambda: Table(height=float("nan")), "table.height"),
+        (lambda: Table(height=0.1, friction=0.0), "table.friction"),
+        (lambda: Tool(mass=0.0), "tool.mass"),
+        (lambda: Tool(radius=float("inf")), "tool.radius"),
+    ],
+)
+def test_a_bad_scene_is_refused_naming_the_field(make, field):
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        make()
