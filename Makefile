@@ -17,7 +17,7 @@ CHECK_FLAGS := -std=c99 -Wall -Wextra -Wpedantic -Werror -O2
 FLOAT_FLAGS := -Wdouble-promotion -Wfloat-conversion
 export MUJOCO_GL ?= osmesa
 
-.PHONY: all install codegen check test test-fast lint experiments arms damping-study identification-study delay-study real-loop demo firmware-report bench soak docs clean distclean
+.PHONY: all install codegen check test test-fast lint experiments arms damping-study identification-study delay-study force-study real-loop demo firmware-report bench soak docs clean distclean
 
 all: codegen
 
@@ -71,6 +71,12 @@ damping-study: $(STAMP)
 ## (about 6 min on two cores): results/identification_study.json, docs/design/integral-under-damping.md
 identification-study: $(STAMP)
 	$(PY) -m mpci_codegen.experiments.identification_study --out results
+	@$(MAKE) --no-print-directory docs
+
+## force-study: how force enters MPC-I's prediction, four designs on the normal axis (under a minute):
+## results/force_study.json, docs/design/force.md
+force-study: $(STAMP)
+	$(PY) -m mpci_codegen.experiments.force_study --out results
 	@$(MAKE) --no-print-directory docs
 
 ## delay-study: how a known delay is compensated, the alternatives on three arms at their robots' rates (about

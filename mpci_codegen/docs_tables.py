@@ -46,6 +46,7 @@ from .experiments import (
     constrained_runs,
     damping_study,
     delay_study,
+    force_study,
     friction_study,
     identification_study,
     integral_study,
@@ -286,6 +287,9 @@ TABLES: tuple[Table, ...] = (
         "docs/design/arms-friction-and-period.md", "friction.period", period_study.table, "results/period_study.json"
     ),
     Table("docs/design/delay.md", "delay.study", delay_study.table, "results/delay_study.json"),
+    Table("docs/design/force.md", "force.designs", force_study.table, "results/force_study.json"),
+    Table("docs/design/force.md", "force.ratios", force_study.ratio_table, "results/force_study.json"),
+    Table("docs/design/force.md", "force.tuning", force_study.tuning_table, "results/force_study.json"),
     Table("docs/real-loop.md", "real_loop.joint", real_loop.table, "results/real_loop.json"),
     Table("docs/real-loop.md", "real_loop.fast", real_loop.fast_table, "results/real_loop.json"),
     Table("docs/real-loop.md", "real_loop.targets", real_loop.targets_table, "results/real_loop.json"),
