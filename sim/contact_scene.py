@@ -16,7 +16,7 @@
   is :attr:`Table.stiffness` [N/m] and its damping :attr:`Table.damping` [N·s/m] (:func:`solref`);
   every other geom collides with nothing.
 
-MuJoCo's soft contact with an impedance ``d`` (here constant: ``solimp = (d, d, …)``) and direct
+MuJoCo's soft contact with an impedance ``d`` (here constant and low, :data:`IMPEDANCE`) and direct
 reference parameters ``solref = (−s, −c)`` pushes back, at rest, with
 ``f = (s r + c ṙ) / ((1 − d) A)``: ``r`` the penetration, ``A`` the contact's inverse mass as
 MuJoCo approximates it (``efc_diagApprox``, from the bodies' ``body_invweight0``: fixed once the
@@ -40,8 +40,13 @@ from .plant import flange_frame
 
 __all__ = ["IMPEDANCE", "Table", "Tool", "ContactScene", "solref"]
 
-#: MuJoCo's contact impedance ``d``, constant over the penetration (``solimp = (d, d, 1 mm, 0.5, 2)``).
-IMPEDANCE = 0.95
+#: MuJoCo's contact impedance ``d``, constant over the penetration (``solimp = (d, d, 1 mm, 0.5, 2)``). Low, so that
+#: the surface is a spring and a damper in its dynamics too: MuJoCo's contact force is
+#: ``(a_ref − a₀) / (A + R)`` with ``R = A (1 − d)/d``, and with its usual ``d`` of 0.9–0.95 it takes up most of
+#: the acceleration ``a₀`` pushed into it at once, as a wall would: a 10 N push added for 1 ms raised the contact
+#: force by 9.4 N at ``d`` = 0.95, by 1.1 N (the damping's) at 0.01 on 1e4 N/m. A force law tried on the former
+#: bounced at half the control rate.
+IMPEDANCE = 0.01
 _TOOL, _TIP, _TABLE, _SITE = "tool", "tool_tip", "table", "ft_sensor"
 
 

@@ -53,6 +53,22 @@ def test_the_tables_stiffness_is_the_scenarios(fr3, stiffness):
     assert force / depth == pytest.approx(stiffness, rel=2e-3)
 
 
+@pytest.mark.parametrize("stiffness", [1e4, 1e5])
+def test_the_table_is_a_spring_and_a_damper_not_a_wall(fr3, stiffness):
+    """10 N more push for one 1 ms period: the spring and the damper take it up over time, not at once.
+
+    A wall (MuJoCo's usual impedance, 0.95) passes 94 % of it to the contact force within the period.
+    """
+    plant = _pressed(fr3, stiffness)
+    m, d, scene = plant.model, plant.data, plant.scene
+    jac = np.zeros((3, m.nv))
+    mujoco.mj_jacGeom(m, d, jac, None, scene._ids["tip"])
+    before = scene.normal_force(m, d)
+    plant.apply(d.qfrc_bias - jac.T @ np.array([0.0, 0.0, PUSH + 10.0]), 0.001)
+    mujoco.mj_forward(m, d)
+    assert scene.normal_force(m, d) - before < 0.5 * 10.0
+
+
 def test_the_sensor_reads_what_crosses_the_mount(fr3):
     """At rest: the flange's force on the tool balances the table's push and the tool's weight."""
     plant = _pressed(fr3, 1e5)
