@@ -47,6 +47,9 @@ __all__ = [
 #: the baselines': of :data:`TUNING`, those settling within 0.3 s on both surfaces with the least worst overshoot).
 VARIANTS = {
     "stiffness in the prediction, F_d forward": Design("stiffness, F_d forward", k_hat=0.0),
+    "the same, its stiffness estimated (from 3e5 N/m, margin 1.5)": Design(
+        "stiffness, F_d forward", k_hat=1.0, estimate=(3e3, 3e5), margin=1.5
+    ),
     "stiffness in the prediction, measured F forward": Design("stiffness", k_hat=0.0),
     "admittance around MPC-I (M_a 1 kg, D_a 600 N·s/m)": Design("admittance", m_a=1.0, d_a=600.0),
     "parallel force PI (K_P 0.2, K_I 20 1/s)": Design("force PI", k_p=0.2, k_i=20.0),

@@ -39,7 +39,7 @@ import numpy as np
 
 from .loop import LoopGains
 
-__all__ = ["DESIGNS", "SUBSTEPS", "Axis", "Design", "simulate"]
+__all__ = ["DESIGNS", "SUBSTEPS", "Axis", "Design", "StiffnessEstimate", "simulate"]
 
 #: Physics steps per control period.
 SUBSTEPS = 20
@@ -83,6 +83,9 @@ class Design:
         k_hat: the stiffness the prediction holds [N/m] (``stiffness`` designs).
         m_a, d_a: the admittance's mass [kg] and damping [N·s/m].
         k_p, k_i: the force PI's gains [1], [1/s].
+        estimate: ``(k_min, k_max)`` [N/m]: the ``stiffness`` designs estimate ``k`` in contact
+            (:class:`StiffnessEstimate`) and predict with ``margin`` times the estimate, within the
+            range, starting from ``k_max``; ``None``: ``k_hat`` throughout.
     """
 
     name: str
@@ -91,6 +94,49 @@ class Design:
     d_a: float = 2000.0
     k_p: float = 0.5
     k_i: float = 20.0
+    estimate: tuple[float, float] | None = None
+    margin: float = 1.5
+
+
+class StiffnessEstimate:
+    """The contact's stiffness from the force's secants, taken only where the force has moved.
+
+    Starts at ``k_max``. In contact (the measured force above ``f_min`` [N]) it keeps an anchor
+    ``(x_a, F_a)``; once the force is ``step`` [N] away from it, the secant ``(F − F_a)/(x − x_a)``
+    is a sample, averaged into the estimate with the weight ``rate``, and the anchor moves
+    there. A force that barely moves (a hold, or sensor noise of a few hundredths of a newton)
+    gives no sample, so the estimate does not drift where nothing excites it (a least-squares
+    fit of ``F = k x + b`` did, to a quarter of the true stiffness on a loop that barely touched).
+    :meth:`predicted` is ``margin`` times the estimate, within ``[k_min, k_max]``: an error on the
+    high side only slows the loop (``docs/design/force.md``).
+    """
+
+    def __init__(self, k_min: float, k_max: float, margin: float, rate: float = 0.5, step: float = 2.0,
+                 f_min: float = 1.0):  # fmt: skip
+        self.k_min, self.k_max, self.margin, self.rate, self.step, self.f_min = k_min, k_max, margin, rate, step, f_min
+        self.k = k_max
+        self.anchor = None
+
+    def update(self, x: float, f: float) -> None:
+        """One measurement: the position [m] and the measured force [N]."""
+        if f < self.f_min:
+            self.anchor = None  # out of contact: the next secant starts afresh
+            return
+        if self.anchor is None:
+            self.anchor = (x, f)
+            return
+        x_a, f_a = self.anchor
+        if abs(f - f_a) < self.step or x == x_a:
+            return
+        sample = (f - f_a) / (x - x_a)
+        if sample > 0:
+            self.k += self.rate * (float(np.clip(sample, self.k_min, self.k_max)) - self.k)
+        self.anchor = (x, f)
+
+    @property
+    def predicted(self) -> float:
+        """The stiffness the prediction holds [N/m]: ``margin`` times the estimate, within the range."""
+        return float(np.clip(self.margin * self.k, self.k_min, self.k_max))
 
 
 def _force(axis: Axis, x: float, v: float) -> float:
@@ -115,11 +161,17 @@ class _Law:
         self.z = 0.0  # MPC-I's integral [m·s]
         self.x_r = self.v_r = None  # the admittance's reference [m, m/s]
         self.e_i = 0.0  # the force PI's integral [N·s]
+        est = design.estimate
+        self.k_est = None if est is None else StiffnessEstimate(est[0], est[1], design.margin)
 
     def step(self, x: float, v: float, f: float, f_d: float) -> tuple[float, float]:
         g, dz, name = self.g, self.design, self.design.name
         if name.startswith("stiffness"):
-            w, self.z = _mpci(g, x, v, self.z, x + (f_d - f) / dz.k_hat)
+            k_hat = dz.k_hat
+            if self.k_est is not None:
+                self.k_est.update(x, f)
+                k_hat = self.k_est.predicted
+            w, self.z = _mpci(g, x, v, self.z, x + (f_d - f) / k_hat)
             return w, (f if name == "stiffness" else f_d)
         if name == "admittance":
             if self.x_r is None:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from mpci_codegen.experiments.force_study import F_STEP, T_STEP, step_metrics
 
-from mpci_codegen.design.force import DESIGNS, Axis, Design, _force, simulate
+from mpci_codegen.design.force import DESIGNS, Axis, Design, StiffnessEstimate, _force, simulate
 from mpci_codegen.design.loop import loop_gains
 
 
@@ -52,3 +52,19 @@ def test_the_steps_figures_on_a_known_response():
     assert m["overshoot_pct"] == pytest.approx(10.0) and m["settling_s"] == pytest.approx(0.099, abs=1e-9)
     assert m["static_error_n"] == 0.0 and not m["diverged"]
     assert step_metrics(t, np.full_like(t, np.nan))["diverged"]
+
+
+def test_the_stiffness_estimate_moves_only_where_the_force_does():
+    est = StiffnessEstimate(3e3, 3e5, margin=1.5)
+    rng = np.random.default_rng(0)
+    for _ in range(2000):  # a hold: the force within a few hundredths of a newton
+        est.update(1e-3, 10.0 + rng.normal(scale=0.05))
+    assert est.k == 3e5 and est.predicted == 3e5  # no sample: the top of the range
+    # a ramp on 1e4 N/m, 40 N over 4 mm: a sample every 2 N, each halving the gap to the true stiffness
+    for x in np.linspace(1e-3, 5e-3, 800):
+        est.update(x, 10.0 + 1e4 * (x - 1e-3))
+    assert est.k == pytest.approx(1e4, rel=0.01) and est.predicted == pytest.approx(1.5e4, rel=0.01)
+    est.update(5e-3, 0.0)  # contact lost: no secant across it
+    est.update(6e-3, 30.0)
+    est.update(6.1e-3, 33.0)
+    assert est.k == pytest.approx((1e4 + 3e4) / 2, rel=0.01)  # one sample of 3e4 at weight 0.5
