@@ -8,8 +8,9 @@ exists in C, the design ``docs/design/force.md`` keeps, wrapped around the FR3's
   5 mm above a table (:class:`~mpci_codegen.sim.contact_scene.Table`) of 1e4 or 1e5 N/m;
 * **approach**: the tip's desired pose moves down at 2 cm/s; the tool's weight is held
   (``Jᵀ m g`` at its centre of mass);
-* **contact** when the measured normal force (the wrist sensor's reading less the tool's
-  weight, with 0.05 N of noise) passes 2 N: the desired force ramps to 10 N over 0.2 s;
+* **contact** when the measured normal force (the wrist sensor's reading as the loop gives it,
+  ``RobotLoop.measure_wrench``: 0.05 N of noise in ``fci``; rotated by the measured pose, the
+  tool's weight taken off) passes 2 N: the desired force ramps to 10 N over 0.2 s;
 * **force**: the pose preview's normal coordinate becomes ``x + (F_d − F)/k̂`` (the stiffness in
   the prediction, :class:`~mpci_codegen.design.force.StiffnessEstimate` from 3e5 N/m), and the
   desired force is fed forward as ``Jᵀ F_d``; the tangential position and the orientation are
@@ -47,7 +48,7 @@ from mpci_codegen.runtime.stateful import StatefulTaskNIK
 
 __all__ = ["run_trial", "main"]
 
-F_HOLD, F_CONTACT, RAMP, V_APPROACH, SIGMA_F, GAP = 10.0, 2.0, 0.2, 0.02, 0.05, 0.005  # N, N, s, m/s, N, m
+F_HOLD, F_CONTACT, RAMP, V_APPROACH, GAP = 10.0, 2.0, 0.2, 0.02, 0.005  # N, N, s, m/s, m
 
 
 def _posture(robot, a: np.ndarray, length: float):
@@ -95,7 +96,10 @@ def run_trial(stiffness: float = 1e4, loop: str = "fci", plant: str = "nominal",
         cfg, lib, robot, tool, a, q0, R, tip0, base, arm = _setup(stiffness, loop, plant, Path(tmp))
         model, data, fid, L = robot.model, robot.model.createData(), robot.frame_id, tool.length
         dt, p, lead = cfg.controller.dt, cfg.controller.p, cfg.controller.delay * cfg.controller.dt
-        scene, rng, est = base.scene, np.random.default_rng(1), StiffnessEstimate(3e3, 3e5, 1.5)
+        scene, est = base.scene, StiffnessEstimate(3e3, 3e5, 1.5)
+        R_ee_fl = (
+            np.array(model.frames[fid].placement.rotation).T @ flange_frame(robot)[0]
+        )  # the flange in the ee frame
         arm.reset(q0)
         ctrl = StatefulTaskNIK(lib)
         ctrl.reset(qd0=q0)
@@ -106,8 +110,8 @@ def run_trial(stiffness: float = 1e4, loop: str = "fci", plant: str = "nominal",
             pin.framesForwardKinematics(model, data, q)
             T = data.oMf[fid]
             tip = T.translation + T.rotation @ a * L
-            R_w = base.data.site_xmat[scene._ids["site"]].reshape(3, 3)
-            f = -(R_w @ scene.wrench(base.data)[:3])[2] + tool.mass * 9.81 + rng.normal(scale=SIGMA_F)
+            R_w = T.rotation @ R_ee_fl  # the sensor's frame, from the measured state
+            f = -(R_w @ arm.measure_wrench()[:3])[2] + tool.mass * 9.81
             if t_contact is None and f > F_CONTACT and k > 20:  # the first periods: the arm settling on its hold
                 t_contact = t
             if t_contact is not None:

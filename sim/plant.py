@@ -456,6 +456,13 @@ class Plant:
             dq = dq + self._rng.normal(scale=self.mismatch.noise_dq, size=dq.shape)
         return q, dq
 
+    def measure_wrench(self) -> np.ndarray:
+        """The wrist sensor's reading ``(f, m)`` [N, N·m] (:meth:`~.contact_scene.ContactScene.wrench`)."""
+        if self.scene is None or not hasattr(self.scene, "wrench"):
+            why = "this plant has no wrist sensor to read: build it with scene=ContactScene(...) (sim.contact_scene)"
+            raise ConfigError("scene", why)
+        return self.scene.wrench(self.data)
+
     def pose(self) -> np.ndarray:
         """True pose (4×4) of the end-effector frame in the base frame [m]."""
         T = np.eye(4)

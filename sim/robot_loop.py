@@ -16,6 +16,8 @@ TOML file's ``[loop]`` table (:func:`loop_from`):
 * **dropped commands**: each command is lost with probability ``drop_rate`` and the robot holds
   the last torque it received; ``abort_after`` in a row raise
   :class:`~mpci_codegen.errors.CommunicationAbortError`, as FCI does after 20;
+* **a wrist force/torque sensor**, where the plant has a contact scene: white noise of
+  ``force_noise`` N and ``moment_noise`` N·m on its reading (:meth:`RobotLoop.measure_wrench`);
 * **the robot's gravity compensation** (``robot_gravity``): the robot adds ``g(θ)`` and the
   joints' friction of its own model (the controller's, without the plant's mismatch: the
   generated ``gravity`` function) to the torque it applies, as FCI and UR's ``direct_torque()``
@@ -77,6 +79,8 @@ class Loop:
         drop_rate: the probability that a command is lost [-], 0 <= drop_rate < 1.
         abort_after: consecutive lost commands that abort the run, >= 1.
         robot_gravity: whether the robot adds its own ``g(θ)`` to the command.
+        force_noise, moment_noise: a wrist force/torque sensor's white noise on each force [N] and
+            moment [N·m] (:meth:`RobotLoop.measure_wrench`), >= 0.
         seed: the generator's seed.
     """
 
@@ -90,6 +94,8 @@ class Loop:
     drop_rate: float = 0.0
     abort_after: int = 20
     robot_gravity: bool = False
+    force_noise: float = 0.0
+    moment_noise: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -104,6 +110,8 @@ class Loop:
         _number("gain_error", self.gain_error, 0.0, 0.5, "a fraction from 0 to 0.5")
         _number("drop_rate", self.drop_rate, 0.0, 1.0 - 1e-12, "a probability, 0 <= drop_rate < 1")
         _integer("abort_after", self.abort_after, 1, None, "an integer >= 1 (consecutive dropped commands)")
+        _number("force_noise", self.force_noise, 0.0, math.inf, "a number >= 0 [N]")
+        _number("moment_noise", self.moment_noise, 0.0, math.inf, "a number >= 0 [N*m]")
         if not isinstance(self.robot_gravity, bool):
             raise ConfigError("loop.robot_gravity", f"must be true or false, got {self.robot_gravity!r}")
         _integer("seed", self.seed, 0, None, "an integer >= 0")
@@ -118,8 +126,8 @@ class Loop:
 #: and filtered at 100 Hz, 1 % of the commands lost, 20 in a row abort); ``rtde``: UR's
 #: ``direct_torque()`` at 500 Hz (the controller's measured velocity with noise). Both: one
 #: period of delay, ±5 % torque gain, the robot's gravity compensation. The noise levels
-#: (0.05 N·m of torque, 18-bit UR encoders, 0.002 rad/s of velocity noise) are assumptions of
-#: this project, not vendors' figures.
+#: (0.05 N·m of torque, 18-bit UR encoders, 0.002 rad/s of velocity noise, a wrist sensor's
+#: 0.05 N and 0.002 N·m) are assumptions of this project, not vendors' figures.
 PRESETS: dict[str, Loop] = {
     "ideal": Loop(),
     "fci": Loop(
@@ -131,6 +139,8 @@ PRESETS: dict[str, Loop] = {
         gain_error=0.05,
         drop_rate=0.01,
         robot_gravity=True,
+        force_noise=0.05,
+        moment_noise=0.002,
     ),
     "rtde": Loop(
         delay=1,
@@ -141,6 +151,8 @@ PRESETS: dict[str, Loop] = {
         gain_error=0.05,
         drop_rate=0.01,
         robot_gravity=True,
+        force_noise=0.05,
+        moment_noise=0.002,
     ),
     "kortex": Loop(
         delay=1,
@@ -150,6 +162,8 @@ PRESETS: dict[str, Loop] = {
         torque_noise=0.05,
         gain_error=0.05,
         drop_rate=0.01,
+        force_noise=0.05,
+        moment_noise=0.002,
     ),
 }
 
@@ -205,6 +219,7 @@ class RobotLoop:
         self.plant.reset(q0, dq0)
         n, loop = self.plant.robot.n, self.loop
         self._rng = np.random.default_rng(loop.seed)
+        self._rng_wrench = np.random.default_rng([loop.seed, 1])  # its own: the other draws stay as they were
         self.gain = 1.0 + self._rng.uniform(-loop.gain_error, loop.gain_error, n)
         self._flight = deque([np.zeros(n)] * loop.delay)
         self._held = np.zeros(n)
@@ -229,6 +244,12 @@ class RobotLoop:
         elif loop.velocity == "noisy" and loop.velocity_noise:
             dq = dq + self._rng.normal(scale=loop.velocity_noise, size=dq.shape)
         return q, dq
+
+    def measure_wrench(self) -> np.ndarray:
+        """The wrist sensor's reading ``(f, m)`` [N, N·m] (``Plant.measure_wrench``) with the loop's noise."""
+        w = self.plant.measure_wrench()
+        noise = np.concatenate([np.full(3, self.loop.force_noise), np.full(3, self.loop.moment_noise)])
+        return w + self._rng_wrench.normal(size=6) * noise if noise.any() else w
 
     def _arrived(self, tau: np.ndarray) -> np.ndarray:
         """The command the robot holds this period: the one sent ``delay`` periods ago, or the last on a drop."""

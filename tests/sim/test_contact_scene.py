@@ -115,3 +115,21 @@ def test_only_the_tip_touches_the_table(fr3):
 def test_a_bad_scene_is_refused_naming_the_field(make, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         make()
+
+
+def test_the_loop_adds_its_sensor_noise_seeded(fr3):
+    """fci's wrist sensor: 0.05 N and 0.002 N·m of white noise, the same after a reset; none without a sensor."""
+    from mpci_codegen.sim.robot_loop import PRESETS, RobotLoop
+
+    plant = Plant(fr3, scene=ContactScene(Table(height=-5.0)))
+    arm = RobotLoop(plant, PRESETS["fci"], 0.001)
+    arm.reset(range_middle(fr3))
+    exact = plant.measure_wrench()
+    noise = np.array([arm.measure_wrench() - exact for _ in range(4000)])
+    np.testing.assert_allclose(noise.std(axis=0), [0.05] * 3 + [0.002] * 3, rtol=0.05)
+    gain = arm.gain.copy()
+    arm.reset(range_middle(fr3))
+    np.testing.assert_array_equal(arm.measure_wrench() - exact, noise[0])  # reproducible
+    np.testing.assert_array_equal(arm.gain, gain)
+    with pytest.raises(ConfigError, match="scene: this plant has no wrist sensor"):
+        Plant(fr3).measure_wrench()
