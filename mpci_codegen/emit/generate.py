@@ -120,9 +120,9 @@ def emit(cfg: ControllerConfig, out_root: str | os.PathLike) -> EmitResult:
 
     """
     robot = robot_for(cfg)
-    functions = build_functions(robot, cfg)
     folder = Path(out_root) / cfg.name
-    _prepare(folder)
+    _prepare(folder)  # before the CasADi work: an output that cannot be written is refused at once
+    functions = build_functions(robot, cfg)
     base = cfg.output.prefix
     c_text, h_text = _casadi_c(cfg, functions)
 

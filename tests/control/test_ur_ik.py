@@ -44,7 +44,9 @@ class Arm:
         return self.data.oMf[self.robot.frame_id].copy()
 
 
-@pytest.fixture(scope="module", params=UR)
+@pytest.fixture(  # the UR5 in the one-minute loop, every size in the full suite
+    scope="module", params=[a if a == "ur5" else pytest.param(a, marks=pytest.mark.slow) for a in UR]
+)
 def arm(request):
     return Arm(request.param)
 

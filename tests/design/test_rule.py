@@ -62,7 +62,9 @@ def test_rule_meets_its_spec_for_the_ur5(proposal):
         ),
         pytest.param(G.GainSpec(dt=0.025, p=8, m=3, settling_time=2.0), marks=pytest.mark.slow),
         G.GainSpec(dt=0.025, p=5, m=5, bandwidth=2.0),
-        G.GainSpec(dt=0.025, p=5, m=5, settling_time=1.6, delay=1, compensated=False),
+        pytest.param(
+            G.GainSpec(dt=0.025, p=5, m=5, settling_time=1.6, delay=1, compensated=False), marks=pytest.mark.slow
+        ),
     ],
     ids=["dt0.01-p10", "p8-m3", "bandwidth", "delay"],
 )

@@ -25,7 +25,7 @@ def _files(folder):
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
 
 
-@pytest.mark.parametrize("config", ["ur5.toml", "ur5_f32.toml"])
+@pytest.mark.parametrize("config", ["ur5.toml", pytest.param("ur5_f32.toml", marks=pytest.mark.slow)])  # 4 s
 def test_committed_generated_equals_fresh_regeneration(config, tmp_path):
     from mpci_codegen.config import load_config
 

@@ -4,6 +4,7 @@ The FR3 holds its tip on the table with gravity compensated by the plant's own b
 and a known push ``Jᵀ F`` down, and damping on the joints, until it is at rest.
 """
 
+import copy
 from importlib import resources
 
 import mujoco
@@ -26,8 +27,20 @@ def fr3():
         return robot_for(load_config(path))
 
 
+_PRESSED: dict = {}
+
+
 def _pressed(robot, stiffness: float, seconds: float = 4.0):
-    """The plant at rest with its tip pushed down by PUSH onto a table 2 mm under the tip of the range middle."""
+    """The plant at rest with its tip pushed down by PUSH onto a table 2 mm under the tip of the range middle.
+
+    Built once per stiffness (the tests read it, or step a copy of its data).
+    """
+    if stiffness not in _PRESSED:
+        _PRESSED[stiffness] = _press(robot, stiffness, seconds)
+    return _PRESSED[stiffness]
+
+
+def _press(robot, stiffness: float, seconds: float):
     q0 = range_middle(robot)
     probe = Plant(robot, scene=ContactScene(Table(height=-5.0)))
     probe.reset(q0)
@@ -60,11 +73,13 @@ def test_the_table_is_a_spring_and_a_damper_not_a_wall(fr3, stiffness):
     A wall (MuJoCo's usual impedance, 0.95) passes 94 % of it to the contact force within the period.
     """
     plant = _pressed(fr3, stiffness)
-    m, d, scene = plant.model, plant.data, plant.scene
+    m, scene = plant.model, plant.scene
+    d = copy.copy(plant.data)  # the pressed plant stays as it is for the other tests
     jac = np.zeros((3, m.nv))
     mujoco.mj_jacGeom(m, d, jac, None, scene._ids["tip"])
     before = scene.normal_force(m, d)
-    plant.apply(d.qfrc_bias - jac.T @ np.array([0.0, 0.0, PUSH + 10.0]), 0.001)
+    d.ctrl[:] = d.qfrc_bias - jac.T @ np.array([0.0, 0.0, PUSH + 10.0])
+    mujoco.mj_step(m, d, nstep=round(0.001 / m.opt.timestep))  # one 1 ms period at the plant's step
     mujoco.mj_forward(m, d)
     assert scene.normal_force(m, d) - before < 0.5 * 10.0
 
