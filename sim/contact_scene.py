@@ -36,7 +36,7 @@ import numpy as np
 from mpci_codegen.errors import ConfigError
 from mpci_codegen.model.robot import RobotModel
 
-from .plant import flange_frame
+from .plant import _quat, flange_frame
 
 __all__ = ["IMPEDANCE", "Table", "Tool", "ContactScene", "solref"]
 
@@ -140,10 +140,8 @@ class ContactScene:
         for geom in spec.geoms:  # the arm's own geoms touch nothing
             geom.contype, geom.conaffinity = 0, 0
         R_fl, p_fl = flange_frame(robot)
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R_fl).ravel())
         tool = flange_body.add_body()
-        tool.name, tool.pos, tool.quat = _TOOL, p_fl, quat
+        tool.name, tool.pos, tool.quat = _TOOL, p_fl, _quat(R_fl)
         site = tool.add_site()  # on the tool, at the flange: its sensors read what crosses the mount
         site.name = _SITE
         t = self.tool

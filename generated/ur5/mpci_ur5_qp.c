@@ -851,8 +851,8 @@ static void mpci_ur5_qp_unconstrained(const casadi_real* q, const casadi_real* d
       x0[j * Q_M + l] = v;
     }
   }
-  for (i = 0; i < Q_N * Q_M; ++i) x[i] = x0[i]; /* two loops, each a plain copy or fill */
-  for (; i < Q_NX; ++i) x[i] = 0;
+  mpci_ur5_copy(x, x0, Q_N * Q_M); /* the plan, then the slacks 0: a plain copy and a fill */
+  mpci_ur5_zero(x + Q_N * Q_M, Q_NX - Q_N * Q_M);
   for (j = 0; j < Q_N; ++j) {
     casadi_real a0 = x0[j * Q_M] + Q_KAPPA * zplus[j];
     ql[j] = q[j] + dq[j] * Q_HALF + 5.0e-01 * a0 * Q_HALF * Q_HALF;
@@ -1004,8 +1004,8 @@ static void mpci_ur5_qp_coupled(const casadi_real* x0, casadi_real* x, unsigned 
     if (!pr_->relaxed && info->relaxed) continue;
     pr_->nx = pr_->relaxed ? Q_NX : Q_N * Q_M;
     pr_->nc = pr_->relaxed ? Q_NC : Q_N * Q_R1 + Q_N;
-    for (i = 0; i < Q_N * Q_M; ++i) x[i] = x0[i];
-    for (; i < Q_NX; ++i) x[i] = 0;
+    mpci_ur5_copy(x, x0, Q_N * Q_M);
+    mpci_ur5_zero(x + Q_N * Q_M, Q_NX - Q_N * Q_M);
     st = mpci_ur5_qp_solve(pr_, x, w, 0, MPCI_UR5_QP_MAX_ITER - info->iterations);
     info->iterations += w->used;
   }
@@ -1203,8 +1203,9 @@ static void mpci_ur5_qp_acting(const casadi_real* q, const casadi_real* dq, cons
 
 /* One step of constrained MPC-I from explicit state, the stateless and the stateful laws' alike:
  * the rule's state in (rule: n x 7, column-major, see mpci_ur5_qp.h) and out (rule_next, which
- * may be rule itself: rule is read before rule_next is written), the integral's rule, the plan, the plan again where a limit engages (unless the first stopped at
- * the budget, which the two plans share: a step's iterations are at most QP_MAX_ITER). The
+ * may be rule itself: rule is read before rule_next is written), the integral's rule, the plan,
+ * the plan again where a limit engages (unless the first stopped at the budget, which the two
+ * plans share: a step's iterations are at most QP_MAX_ITER). The
  * solver's warm start is explicit too: warm in, warm_next out (Q_NC rows, +1 / -1 upper / lower
  * bound active, 0 not; warm is read before anything is written, so warm_next may be warm itself).
  * First the identification's step (ident in, ident_next out, which may be ident itself: the new
